@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import re
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import casadi as ca
@@ -26,6 +26,8 @@ import jinja2
 
 TEMPLATES = Path(__file__).with_name("templates")
 CFLAGS = ("-O3", "-std=c99", "-Wall", "-Wextra", "-Werror", "-fPIC")
+#: Work limits of one generated call, rendered into fopid_status.h and _clib.py (one place).
+LIMITS = {"max_substeps": 100_000}  # RK4 substeps per plant step: 4e5 dynamics calls, ~25 ms
 
 
 @dataclass
@@ -40,6 +42,7 @@ class Kernel:
     inputs: list[tuple[str, ca.SX]]
     outputs: list[tuple[str, ca.SX]]
     doc: str = ""
+    module: str = ""
     function: ca.Function = field(init=False)
 
     def __post_init__(self):
@@ -51,7 +54,8 @@ class Kernel:
 
     @property
     def casadi_name(self) -> str:
-        return f"fopid_cs_{self.name}"
+        # the module's name in every exported symbol: several models link into one program
+        return f"fopid_{self.module}_cs_{self.name}" if self.module else f"fopid_cs_{self.name}"
 
     @property
     def in_sizes(self) -> list[int]:
@@ -127,10 +131,20 @@ class Binding:
     doc: str = ""
 
 
-def scalar(name: str, ctype: str) -> dict:
-    """A scalar argument of a binding: ``double`` or ``int``."""
-    convert = {"double": "PyFloat_AsDouble", "int": "PyLong_AsLong", "long long": "PyLong_AsLongLong"}[ctype]
-    return {"name": name, "ctype": ctype, "convert": convert}
+def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = None) -> dict:
+    """A scalar argument of a binding: ``double``, ``int`` or ``long long``.
+
+    Integers are read as a Python int (a float is refused, not truncated) and checked
+    against [lo, hi] (hi may name a C constant) before the C call, so that a value
+    that does not fit the C type is an error, not a silently wrapped number."""
+    if ctype not in ("double", "int", "long long"):
+        raise ValueError(f"scalar ctype {ctype!r}")
+    if ctype == "int" and hi is None:
+        hi = "INT_MAX"
+    if ctype != "double" and lo is None:
+        lo = "LLONG_MIN" if ctype == "long long" else "INT_MIN"
+    return {"name": name, "ctype": ctype, "integer": ctype != "double",
+            "lo": None if lo is None else str(lo), "hi": None if hi is None else str(hi)}
 
 
 def binding(k: Kernel) -> Binding:
@@ -141,6 +155,7 @@ def binding(k: Kernel) -> Binding:
 def module_sources(module: str, kernels: list[Kernel], header_doc: str,
                    extra_c: str = "", extra_h: str = "", extra_bindings=(), **py_ctx) -> dict[str, bytes]:
     """All files of one module: CasADi C, the C API, its Python binding and the Python wrapper."""
+    kernels = [k if k.module == module else replace(k, module=module) for k in kernels]
     files = casadi_sources(module, kernels) if kernels else {}
     ctx = dict(module=module, kernels=kernels, header_doc=header_doc,
                casadi_version=ca.__version__, extra_c=extra_c, extra_h=extra_h)

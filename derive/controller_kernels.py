@@ -27,7 +27,7 @@ from .sym2casadi import SympyToCasadi
 
 FAMILIES = ("P", "PD", "PID", "PDa", "PIl", "PIlDa")
 MODES = ("paper", "feedback")
-OPERATOR_KINDS = ("none", "gl", "sos")
+OPERATOR_KINDS = ("none", "gl-short", "sos", "gl-full")  # index = kind code of the C step
 COEF_SIZE = max(GL_CAPACITY, 6 * SOS_MAX_SECTIONS)
 STATE_OP_SIZE = max(GL_CAPACITY, 2 * SOS_MAX_SECTIONS)
 
@@ -39,7 +39,7 @@ CONFIG_LAYOUT = [
     ("alpha", 1, "derivative order"), ("lam", 1, "integral order"),
     ("u_min", 1, "saturation [V]"), ("u_max", 1, "saturation [V]"), ("period", 1, "T [s]"),
     ("paper_c", 4, "1/Gamma constants of the paper closed forms (paper_constants)"),
-    ("d_kind", 1, "derivative operator: 0 none, 1 gl, 2 sos"), ("d_len", 1, "GL weights or SOS sections"),
+    ("d_kind", 1, "derivative operator: 0 none, 1 gl short, 2 sos, 3 gl full"), ("d_len", 1, "GL weights or SOS sections"),
     ("d_scale", 1, "GL scale T^-alpha"),
     ("i_kind", 1, "integral operator kind"), ("i_len", 1, "GL weights or SOS sections"),
     ("i_scale", 1, "GL scale T^lambda"),

@@ -50,20 +50,21 @@ def files() -> dict[str, bytes]:
     sos = {"name": "sos", "size": "6 * (Py_ssize_t)n_sections"}
     bindings = [
         Binding("sos_step", [sos], [{"name": "z", "size": "2 * (Py_ssize_t)n_sections"}, {"name": "y", "size": 1}],
-                [scalar("n_sections", "int"), scalar("u", "double")], "One sample through the SOS cascade."),
+                [scalar("n_sections", "int", 1, "FOPID_SOS_MAX_SECTIONS"), scalar("u", "double")], "One sample through the SOS cascade."),
         Binding("sos_filter", [sos, {"name": "u", "size": "n"}],
                 [{"name": "z", "size": "2 * (Py_ssize_t)n_sections"}, {"name": "y", "size": "n"}],
-                [scalar("n_sections", "int"), scalar("n", "int")], "n samples through the SOS cascade."),
+                [scalar("n_sections", "int", 1, "FOPID_SOS_MAX_SECTIONS"), scalar("n", "int", 0)], "n samples through the SOS cascade."),
         Binding("gl_step", [{"name": "w", "size": "n_weights"}],
                 [{"name": "hist", "size": GL_CAPACITY}, {"name": "y", "size": 1}],
-                [scalar("n_weights", "int"), scalar("k", "long long"), scalar("scale", "double"), scalar("u", "double")],
+                [scalar("n_weights", "int", 1, "FOPID_GL_CAPACITY"), scalar("k", "long long", 0), scalar("scale", "double"), scalar("u", "double")],
                 "One sample of the Grunwald-Letnikov operator."),
         Binding("gl_filter", [{"name": "w", "size": "n_weights"}, {"name": "u", "size": "n"}],
                 [{"name": "hist", "size": GL_CAPACITY}, {"name": "y", "size": "n"}],
-                [scalar("n_weights", "int"), scalar("n", "int"), scalar("k0", "long long"), scalar("scale", "double")],
+                [scalar("n_weights", "int", 1, "FOPID_GL_CAPACITY"), scalar("n", "int", 0), scalar("k0", "long long", 0), scalar("scale", "double")],
                 "n samples of the Grunwald-Letnikov operator."),
     ]
-    ctx = dict(sos_max=SOS_MAX_SECTIONS, gl_capacity=GL_CAPACITY)
+    ctx = dict(sos_max=SOS_MAX_SECTIONS, gl_capacity=GL_CAPACITY, refined_b=int(ap.REFINED_B),
+               refined_d=int(ap.REFINED_D))
     return module_sources(
         "fo", [], HEADER_DOC,
         extra_c=render("fo_kernels.c.j2", **ctx).decode(), extra_h=render("fo_kernels.h.j2", **ctx).decode(),

@@ -119,7 +119,7 @@ def files() -> dict[str, bytes]:
         Binding("plant_step" + sfx,
                 [{"name": "x", "size": nx}, {"name": "u", "size": N_JOINTS}, {"name": "p", "size": len(PARAMETER_NAMES)}],
                 [{"name": "x_next", "size": nx}],
-                [scalar("period", "double"), scalar("substeps", "int")],
+                [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                 doc=f"State after one period by RK4 substeps ({nx} states).")
         for nx, sfx in ((6, ""), (9, "_inductance"))
     ]

@@ -14,7 +14,7 @@ import casadi as ca
 import sympy as sp
 
 from . import controller_kernels, fo_kernels, manipulator_kernels, servo_kernels, tuning_kernels
-from .codegen import CFLAGS, render
+from .codegen import CFLAGS, LIMITS, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
 GENERATED_DIR = DERIVE_DIR.parent / "generated"
@@ -45,7 +45,8 @@ def derive_all(modules=None) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     for name in names:
         files.update(MODULES[name]())
-    ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=DEPENDS)
+    ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=DEPENDS,
+               limits=LIMITS)
     files["fopid_status.h"] = render("fopid_status.h.j2", **ctx)
     files["fopid_pybind.h"] = render("fopid_pybind.h.j2", **ctx)
     files["_clib.py"] = render("_clib.py.j2", **ctx)

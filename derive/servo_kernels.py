@@ -38,7 +38,7 @@ def files() -> dict[str, bytes]:
     ]
     table = load_table("lino_servo")
     step = Binding("plant_step", [{"name": "x", "size": 2}, {"name": "u", "size": 1}, {"name": "p", "size": 2}],
-                   [{"name": "x_next", "size": 2}], [scalar("period", "double"), scalar("substeps", "int")],
+                   [{"name": "x_next", "size": 2}], [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                    doc="State after one period by RK4 substeps.")
     return module_sources(
         "servo", ks, HEADER_DOC,

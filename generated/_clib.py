@@ -5,10 +5,13 @@ system C compiler (``$CC``, default ``cc``) and flags ``-O3 -std=c99 -Wall -Wext
 into a shared library in the cache folder (``$FOPID_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/fopid``, else ``~/.cache/fopid``), named by a hash of the
 sources, flags and compiler, and loads it with ctypes. Later uses load the
-cached file.
+cached file. Builds are safe when many processes start at once: a lock per
+target, a unique temporary file and an atomic rename.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import hashlib
 import importlib.util
@@ -22,6 +25,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 CFLAGS = ['-O3', '-std=c99', '-Wall', '-Wextra', '-Werror', '-fPIC']
+#: Largest number of RK4 substeps of one plant step (FOPID_MAX_SUBSTEPS in fopid_status.h).
+MAX_SUBSTEPS = 100000
 #: CasADi version the C sources were generated with.
 CASADI_VERSION = "3.8.2"
 
@@ -49,6 +54,42 @@ def sources(module: str) -> list[Path]:
     return own
 
 
+@contextlib.contextmanager
+def build_lock(target: Path):
+    """Exclusive lock for building ``target``: many processes (sweep workers) may start at
+    once on an empty cache; one compiles, the others wait and then load its result."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with open(target.with_name(target.name + ".lock"), "a+b") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def compile_to(out: Path, cmd_head: list[str], cmd_tail: list[str], what: str) -> Path:
+    """Run ``cmd_head -o TMP cmd_tail`` into a unique temporary file beside ``out`` and rename it
+    into place atomically, under :func:`build_lock`; return ``out`` (built at most once)."""
+    if out.exists():
+        return out
+    with build_lock(out):
+        if out.exists():  # another process built it while we waited
+            return out
+        fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
+        os.close(fd)
+        try:
+            cmd = [*cmd_head, "-o", tmp, *cmd_tail]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling {what} failed:\n{' '.join(cmd)}\n{proc.stderr}")
+            os.chmod(tmp, 0o755)
+            os.replace(tmp, out)  # atomic: a reader sees no file or the whole file
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return out
+
+
 def _compile(module: str, srcs: list[Path], out_name: str, flags: list[str]) -> Path:
     key = hashlib.sha256()
     for p in srcs + sorted(HERE.glob("*.h")):
@@ -56,18 +97,8 @@ def _compile(module: str, srcs: list[Path], out_name: str, flags: list[str]) -> 
         key.update(p.read_bytes())
     key.update(" ".join([compiler()] + flags).encode())
     out = cache_dir() / key.hexdigest()[:16] / out_name
-    if out.exists():
-        return out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
-    os.close(fd)
-    cmd = [compiler(), *flags, "-shared", "-I", str(HERE), *map(str, srcs), "-o", tmp, "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        raise RuntimeError(f"compiling generated module {module!r} failed:\n{' '.join(cmd)}\n{proc.stderr}")
-    os.replace(tmp, out)  # atomic: concurrent builders agree on the result
-    return out
+    return compile_to(out, [compiler(), *flags, "-shared", "-I", str(HERE), *map(str, srcs)], ["-lm"],
+                      f"generated module {module!r}")
 
 
 def build(module: str) -> Path:

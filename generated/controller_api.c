@@ -12,17 +12,27 @@ int fopid_controller_paper_terms(const double *T, const double *r, const double 
     casadi_real *res[1] = { R };
     casadi_int iw[1];
     casadi_real w[8];
-    return fopid_cs_paper_terms(arg, res, iw, w, 0);
+    int i;
+    if (fopid_controller_cs_paper_terms(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(R[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 #include "fo_api.h"
 
-/* One operator sample: kind 1 = Grunwald-Letnikov (coef = weights, len = count),
- * kind 2 = second-order sections (coef = rows, len = sections). */
+/* One operator sample: kind 1 = Grunwald-Letnikov, short memory (coef = weights, len = count),
+ * kind 2 = second-order sections (coef = rows, len = sections), kind 3 = Grunwald-Letnikov,
+ * full memory: an error once the history holds len samples, never a silent short memory. */
 static int fopid_ctrl_operator(double kind, double len, double scale, const double *coef, long long k,
         double input, double *op_state, double *out)
 {
     if (kind == 1.0) return fopid_fo_gl_step(coef, (int)len, k, scale, input, op_state, out);
+    if (kind == 3.0) {
+        if (k >= (long long)len) return FOPID_ECAPACITY;
+        return fopid_fo_gl_step(coef, (int)len, k, scale, input, op_state, out);
+    }
     if (kind == 2.0) return fopid_fo_sos_step(coef, (int)len, input, op_state, out);
     return FOPID_EINVAL;
 }

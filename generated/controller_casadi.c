@@ -63,7 +63,7 @@ static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {6, 1, 1};
 static const casadi_int casadi_s2[3] = {2, 1, 1};
 
-/* fopid_cs_paper_terms:(T,r,p[6])->(R[2]) */
+/* fopid_controller_cs_paper_terms:(T,r,p[6])->(R[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
@@ -105,37 +105,37 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_paper_terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_controller_cs_paper_terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_paper_terms_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_controller_cs_paper_terms_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_paper_terms_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_controller_cs_paper_terms_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_paper_terms_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_controller_cs_paper_terms_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_paper_terms_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_controller_cs_paper_terms_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_paper_terms_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_controller_cs_paper_terms_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_paper_terms_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_controller_cs_paper_terms_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_paper_terms_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_controller_cs_paper_terms_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_paper_terms_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_controller_cs_paper_terms_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "T";
@@ -145,7 +145,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_paper_terms_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_paper_terms_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_controller_cs_paper_terms_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "R";
@@ -153,7 +153,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_paper_terms_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_paper_terms_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_controller_cs_paper_terms_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -163,7 +163,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_paper_terms_sparsity_in(casadi_i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_paper_terms_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_controller_cs_paper_terms_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -171,7 +171,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_paper_terms_sparsity_out(casadi_
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_paper_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_controller_cs_paper_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -180,7 +180,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_paper_terms_work(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_paper_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_controller_cs_paper_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);

@@ -17,24 +17,24 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
-int fopid_cs_paper_terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_paper_terms_checkout(void);
-void fopid_cs_paper_terms_release(int mem);
-void fopid_cs_paper_terms_incref(void);
-void fopid_cs_paper_terms_decref(void);
-casadi_int fopid_cs_paper_terms_n_in(void);
-casadi_int fopid_cs_paper_terms_n_out(void);
-casadi_real fopid_cs_paper_terms_default_in(casadi_int i);
-const char* fopid_cs_paper_terms_name_in(casadi_int i);
-const char* fopid_cs_paper_terms_name_out(casadi_int i);
-const casadi_int* fopid_cs_paper_terms_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_paper_terms_sparsity_out(casadi_int i);
-int fopid_cs_paper_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_paper_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_paper_terms_SZ_ARG 3
-#define fopid_cs_paper_terms_SZ_RES 1
-#define fopid_cs_paper_terms_SZ_IW 0
-#define fopid_cs_paper_terms_SZ_W 0
+int fopid_controller_cs_paper_terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_controller_cs_paper_terms_checkout(void);
+void fopid_controller_cs_paper_terms_release(int mem);
+void fopid_controller_cs_paper_terms_incref(void);
+void fopid_controller_cs_paper_terms_decref(void);
+casadi_int fopid_controller_cs_paper_terms_n_in(void);
+casadi_int fopid_controller_cs_paper_terms_n_out(void);
+casadi_real fopid_controller_cs_paper_terms_default_in(casadi_int i);
+const char* fopid_controller_cs_paper_terms_name_in(casadi_int i);
+const char* fopid_controller_cs_paper_terms_name_out(casadi_int i);
+const casadi_int* fopid_controller_cs_paper_terms_sparsity_in(casadi_int i);
+const casadi_int* fopid_controller_cs_paper_terms_sparsity_out(casadi_int i);
+int fopid_controller_cs_paper_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_controller_cs_paper_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_controller_cs_paper_terms_SZ_ARG 3
+#define fopid_controller_cs_paper_terms_SZ_RES 1
+#define fopid_controller_cs_paper_terms_SZ_IW 0
+#define fopid_controller_cs_paper_terms_SZ_W 0
 void fopid_controller__casadi_version(int* major, int* minor, int* patch);
 int fopid_controller__casadi_int_size(void);
 int fopid_controller__casadi_real_size(void);

@@ -45,18 +45,21 @@ static PyObject *py_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "step: expected 6 arguments");
         return NULL;
     }
-    t = (double)PyFloat_AsDouble(args[1]);
+    t = PyFloat_AsDouble(args[1]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "t: expected a number");
         return NULL;
     }
-    r = (double)PyFloat_AsDouble(args[2]);
+    r = PyFloat_AsDouble(args[2]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "r: expected a number");
         return NULL;
     }
-    y = (double)PyFloat_AsDouble(args[3]);
+    y = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "y: expected a number");
         return NULL;
     }
@@ -84,8 +87,9 @@ static PyObject *py_step3(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyErr_SetString(PyExc_TypeError, "step3: expected 6 arguments");
         return NULL;
     }
-    t = (double)PyFloat_AsDouble(args[3]);
+    t = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "t: expected a number");
         return NULL;
     }

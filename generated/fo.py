@@ -18,6 +18,8 @@ from ._clib import extension
 SOS_MAX_SECTIONS = 64
 #: Samples in the Grunwald-Letnikov history ring buffer (full memory is this long).
 GL_CAPACITY = 16384
+#: Constants b, d of the refined Oustaloup correction (Xue, Zhao & Chen 2006).
+REFINED_B, REFINED_D = 10, 9
 
 
 def _rising(x, n: int):

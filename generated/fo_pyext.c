@@ -12,6 +12,7 @@ static PyObject *py_sos_step(PyObject *self, PyObject *const *args, Py_ssize_t n
 {
     Py_buffer b[3];
     int nb = 0, rc;
+    long long iv;
     int n_sections;
     double u;
     (void)self;
@@ -19,13 +20,11 @@ static PyObject *py_sos_step(PyObject *self, PyObject *const *args, Py_ssize_t n
         PyErr_SetString(PyExc_TypeError, "sos_step: expected 5 arguments");
         return NULL;
     }
-    n_sections = (int)PyLong_AsLong(args[1]);
+    if (fopid_int_arg(args[1], 1, FOPID_SOS_MAX_SECTIONS, "n_sections", &iv) < 0) return NULL;
+    n_sections = (int)iv;
+    u = PyFloat_AsDouble(args[2]);
     if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n_sections: expected a number");
-        return NULL;
-    }
-    u = (double)PyFloat_AsDouble(args[2]);
-    if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "u: expected a number");
         return NULL;
     }
@@ -47,6 +46,7 @@ static PyObject *py_sos_filter(PyObject *self, PyObject *const *args, Py_ssize_t
 {
     Py_buffer b[4];
     int nb = 0, rc;
+    long long iv;
     int n_sections;
     int n;
     (void)self;
@@ -54,16 +54,10 @@ static PyObject *py_sos_filter(PyObject *self, PyObject *const *args, Py_ssize_t
         PyErr_SetString(PyExc_TypeError, "sos_filter: expected 6 arguments");
         return NULL;
     }
-    n_sections = (int)PyLong_AsLong(args[2]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n_sections: expected a number");
-        return NULL;
-    }
-    n = (int)PyLong_AsLong(args[3]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n: expected a number");
-        return NULL;
-    }
+    if (fopid_int_arg(args[2], 1, FOPID_SOS_MAX_SECTIONS, "n_sections", &iv) < 0) return NULL;
+    n_sections = (int)iv;
+    if (fopid_int_arg(args[3], 0, INT_MAX, "n", &iv) < 0) return NULL;
+    n = (int)iv;
     if (fopid_vec(args[0], &b[nb], 6 * (Py_ssize_t)n_sections, 0, 1, "sos") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], n, 0, 1, "u") < 0) goto fail;
@@ -84,6 +78,7 @@ static PyObject *py_gl_step(PyObject *self, PyObject *const *args, Py_ssize_t na
 {
     Py_buffer b[3];
     int nb = 0, rc;
+    long long iv;
     int n_weights;
     long long k;
     double scale;
@@ -93,23 +88,19 @@ static PyObject *py_gl_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         PyErr_SetString(PyExc_TypeError, "gl_step: expected 7 arguments");
         return NULL;
     }
-    n_weights = (int)PyLong_AsLong(args[1]);
+    if (fopid_int_arg(args[1], 1, FOPID_GL_CAPACITY, "n_weights", &iv) < 0) return NULL;
+    n_weights = (int)iv;
+    if (fopid_int_arg(args[2], 0, None, "k", &iv) < 0) return NULL;
+    k = (long long)iv;
+    scale = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n_weights: expected a number");
-        return NULL;
-    }
-    k = (long long)PyLong_AsLongLong(args[2]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "k: expected a number");
-        return NULL;
-    }
-    scale = (double)PyFloat_AsDouble(args[3]);
-    if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "scale: expected a number");
         return NULL;
     }
-    u = (double)PyFloat_AsDouble(args[4]);
+    u = PyFloat_AsDouble(args[4]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "u: expected a number");
         return NULL;
     }
@@ -131,6 +122,7 @@ static PyObject *py_gl_filter(PyObject *self, PyObject *const *args, Py_ssize_t 
 {
     Py_buffer b[4];
     int nb = 0, rc;
+    long long iv;
     int n_weights;
     int n;
     long long k0;
@@ -140,23 +132,15 @@ static PyObject *py_gl_filter(PyObject *self, PyObject *const *args, Py_ssize_t 
         PyErr_SetString(PyExc_TypeError, "gl_filter: expected 8 arguments");
         return NULL;
     }
-    n_weights = (int)PyLong_AsLong(args[2]);
+    if (fopid_int_arg(args[2], 1, FOPID_GL_CAPACITY, "n_weights", &iv) < 0) return NULL;
+    n_weights = (int)iv;
+    if (fopid_int_arg(args[3], 0, INT_MAX, "n", &iv) < 0) return NULL;
+    n = (int)iv;
+    if (fopid_int_arg(args[4], 0, None, "k0", &iv) < 0) return NULL;
+    k0 = (long long)iv;
+    scale = PyFloat_AsDouble(args[5]);
     if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n_weights: expected a number");
-        return NULL;
-    }
-    n = (int)PyLong_AsLong(args[3]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "n: expected a number");
-        return NULL;
-    }
-    k0 = (long long)PyLong_AsLongLong(args[4]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "k0: expected a number");
-        return NULL;
-    }
-    scale = (double)PyFloat_AsDouble(args[5]);
-    if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "scale: expected a number");
         return NULL;
     }

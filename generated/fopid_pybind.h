@@ -3,6 +3,7 @@
  * after Python.h; not part of the embeddable C. */
 #ifndef FOPID_PYBIND_H
 #define FOPID_PYBIND_H
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 #include "fopid_status.h"
@@ -51,11 +52,35 @@ static int fopid_vec(PyObject *obj, Py_buffer *view, Py_ssize_t n, int out, int 
     return 0;
 }
 
+/* An integer argument in [lo, hi]: a Python int (bool and float refused, never truncated). */
+static inline int fopid_int_arg(PyObject *obj, long long lo, long long hi, const char *name, long long *value)
+{
+    int overflow = 0;
+    long long v;
+    PyObject *index;
+    if (PyBool_Check(obj) || !PyIndex_Check(obj)) {
+        PyErr_Format(PyExc_TypeError, "%s: expected an integer, got %s", name, Py_TYPE(obj)->tp_name);
+        return -1;
+    }
+    index = PyNumber_Index(obj);
+    if (index == NULL) return -1;
+    v = PyLong_AsLongLongAndOverflow(index, &overflow);
+    Py_DECREF(index);
+    if (overflow || v < lo || v > hi) {
+        PyErr_Format(PyExc_ValueError, "%s: %R is out of range; allowed: %lld .. %lld", name, obj, lo, hi);
+        return -1;
+    }
+    *value = v;
+    return 0;
+}
+
 static PyObject *fopid_status(int rc, const char *fname)
 {
     if (rc == FOPID_OK) Py_RETURN_NONE;
     if (rc == FOPID_ENONFINITE)
         PyErr_Format(PyExc_FloatingPointError, "%s: the result is NaN or infinite (diverged)", fname);
+    else if (rc == FOPID_ECAPACITY)
+        PyErr_Format(PyExc_OverflowError, "%s: a fixed capacity is exhausted (code %d)", fname, rc);
     else
         PyErr_Format(PyExc_ValueError, "%s: an argument is out of range (code %d)", fname, rc);
     return NULL;

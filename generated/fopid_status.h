@@ -5,4 +5,7 @@
 #define FOPID_OK 0
 #define FOPID_EINVAL 1     /* an argument is out of range */
 #define FOPID_ENONFINITE 2 /* a result is NaN or infinite */
+#define FOPID_ECAPACITY 3  /* a fixed capacity is exhausted (full-memory GL history) */
+/* work limits of one call, also checked by the Python API and the runtime's configs */
+#define FOPID_MAX_SUBSTEPS 100000
 #endif

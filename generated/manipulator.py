@@ -19,7 +19,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ._clib import as_vector, extension
+from ._clib import MAX_SUBSTEPS, as_vector, extension
 
 N_JOINTS = 3
 N_STATES = 6
@@ -183,8 +183,8 @@ def plant_step(x, u, period: float, substeps: int = 10, params=None, inductance:
     nx, sfx = _sfx(inductance)
     if not (float(period) > 0.0 and np.isfinite(period)):
         raise ValueError(f"period: {period!r} s is out of range; allowed: > 0")
-    if int(substeps) != substeps or substeps < 1:
-        raise ValueError(f"substeps: {substeps!r} is out of range; allowed: integer >= 1")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ValueError(f"substeps: {substeps!r} is out of range; allowed: integer 1 .. {MAX_SUBSTEPS}")
     out = np.empty(nx)
     getattr(_ext(), "plant_step" + sfx)(_a(x), _a(u), _params(params), float(period), int(substeps), out)
     return out

@@ -12,7 +12,12 @@ int fopid_manipulator_mass_matrix(const double *q, const double *p, double *M)
     casadi_real *res[1] = { M };
     casadi_int iw[1];
     casadi_real w[20];
-    return fopid_cs_mass_matrix(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_mass_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 9; ++i)
+        if (!isfinite(M[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_coriolis_matrix(const double *q, const double *qd, const double *p, double *P)
@@ -21,7 +26,12 @@ int fopid_manipulator_coriolis_matrix(const double *q, const double *qd, const d
     casadi_real *res[1] = { P };
     casadi_int iw[1];
     casadi_real w[25];
-    return fopid_cs_coriolis_matrix(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_coriolis_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 9; ++i)
+        if (!isfinite(P[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_gravity_vector(const double *q, const double *p, double *d)
@@ -30,7 +40,12 @@ int fopid_manipulator_gravity_vector(const double *q, const double *p, double *d
     casadi_real *res[1] = { d };
     casadi_int iw[1];
     casadi_real w[9];
-    return fopid_cs_gravity_vector(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_gravity_vector(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 3; ++i)
+        if (!isfinite(d[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_forward_dynamics(const double *q, const double *qd, const double *u, const double *p, double *qdd)
@@ -39,7 +54,12 @@ int fopid_manipulator_forward_dynamics(const double *q, const double *qd, const 
     casadi_real *res[1] = { qdd };
     casadi_int iw[1];
     casadi_real w[35];
-    return fopid_cs_forward_dynamics(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_forward_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 3; ++i)
+        if (!isfinite(qdd[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_inverse_dynamics(const double *q, const double *qd, const double *qdd, const double *p, double *u)
@@ -48,7 +68,12 @@ int fopid_manipulator_inverse_dynamics(const double *q, const double *qd, const 
     casadi_real *res[1] = { u };
     casadi_int iw[1];
     casadi_real w[32];
-    return fopid_cs_inverse_dynamics(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_inverse_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 3; ++i)
+        if (!isfinite(u[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_energy(const double *q, const double *qd, const double *p, double *E)
@@ -57,7 +82,12 @@ int fopid_manipulator_energy(const double *q, const double *qd, const double *p,
     casadi_real *res[1] = { E };
     casadi_int iw[1];
     casadi_real w[19];
-    return fopid_cs_energy(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_energy(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(E[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_state_derivative(const double *x, const double *u, const double *p, double *xdot)
@@ -66,7 +96,12 @@ int fopid_manipulator_state_derivative(const double *x, const double *u, const d
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
     casadi_real w[35];
-    return fopid_cs_state_derivative(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 6; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_state_jacobians(const double *x, const double *u, const double *p, double *A, double *B)
@@ -75,7 +110,14 @@ int fopid_manipulator_state_jacobians(const double *x, const double *u, const do
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
     casadi_real w[52];
-    return fopid_cs_state_jacobians(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 36; ++i)
+        if (!isfinite(A[i])) return FOPID_ENONFINITE;
+    for (i = 0; i < 18; ++i)
+        if (!isfinite(B[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next)
@@ -84,7 +126,12 @@ int fopid_manipulator_rk4_substep(const double *x, const double *u, const double
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
     casadi_real w[64];
-    return fopid_cs_rk4_substep(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 6; ++i)
+        if (!isfinite(x_next[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_state_derivative_inductance(const double *x, const double *u, const double *p, double *xdot)
@@ -93,7 +140,12 @@ int fopid_manipulator_state_derivative_inductance(const double *x, const double 
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
     casadi_real w[34];
-    return fopid_cs_state_derivative_inductance(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_state_derivative_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 9; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_state_jacobians_inductance(const double *x, const double *u, const double *p, double *A, double *B)
@@ -102,7 +154,14 @@ int fopid_manipulator_state_jacobians_inductance(const double *x, const double *
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
     casadi_real w[50];
-    return fopid_cs_state_jacobians_inductance(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 81; ++i)
+        if (!isfinite(A[i])) return FOPID_ENONFINITE;
+    for (i = 0; i < 27; ++i)
+        if (!isfinite(B[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_manipulator_rk4_substep_inductance(const double *x, const double *u, const double *p, const double *h, double *x_next)
@@ -111,19 +170,24 @@ int fopid_manipulator_rk4_substep_inductance(const double *x, const double *u, c
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
     casadi_real w[79];
-    return fopid_cs_rk4_substep_inductance(arg, res, iw, w, 0);
+    int i;
+    if (fopid_manipulator_cs_rk4_substep_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 9; ++i)
+        if (!isfinite(x_next[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 /* Plant step (6 states): advance the state over one control period
  * with `substeps` classical RK4 steps, the input held constant (zero-order hold).
- * One call per period. Returns FOPID_EINVAL for substeps < 1 or period <= 0 and
+ * One call per period. Returns FOPID_EINVAL for substeps outside 1 .. FOPID_MAX_SUBSTEPS or period <= 0 and
  * FOPID_ENONFINITE if the state diverged (x_next is then left untouched). */
 int fopid_manipulator_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next)
 {
     double xa[6], xb[6], h;
     int k, j;
-    if (substeps < 1 || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 6; ++j) xa[j] = x[j];
     for (k = 0; k < substeps; ++k) {
@@ -139,14 +203,14 @@ int fopid_manipulator_plant_step(const double *x, const double *u, const double 
 
 /* Plant step_inductance (9 states): advance the state over one control period
  * with `substeps` classical RK4 steps, the input held constant (zero-order hold).
- * One call per period. Returns FOPID_EINVAL for substeps < 1 or period <= 0 and
+ * One call per period. Returns FOPID_EINVAL for substeps outside 1 .. FOPID_MAX_SUBSTEPS or period <= 0 and
  * FOPID_ENONFINITE if the state diverged (x_next is then left untouched). */
 int fopid_manipulator_plant_step_inductance(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next)
 {
     double xa[9], xb[9], h;
     int k, j;
-    if (substeps < 1 || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 9; ++j) xa[j] = x[j];
     for (k = 0; k < substeps; ++k) {

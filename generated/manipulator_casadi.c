@@ -91,7 +91,7 @@ static const casadi_int casadi_s7[3] = {1, 1, 1};
 static const casadi_int casadi_s8[3] = {81, 1, 1};
 static const casadi_int casadi_s9[3] = {27, 1, 1};
 
-/* fopid_cs_mass_matrix:(q[3],p[24])->(M[9]) */
+/* fopid_manipulator_cs_mass_matrix:(q[3],p[24])->(M[9]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -216,37 +216,37 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_mass_matrix_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_mass_matrix_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_mass_matrix_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_mass_matrix_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_mass_matrix_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_mass_matrix_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_mass_matrix_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_mass_matrix_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_mass_matrix_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_mass_matrix_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_mass_matrix_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_mass_matrix_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_mass_matrix_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_mass_matrix_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_mass_matrix_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -255,7 +255,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_mass_matrix_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_mass_matrix_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_mass_matrix_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "M";
@@ -263,7 +263,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_mass_matrix_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_mass_matrix_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_mass_matrix_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -272,7 +272,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_mass_matrix_sparsity_in(casadi_i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_mass_matrix_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_mass_matrix_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -280,7 +280,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_mass_matrix_sparsity_out(casadi_
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
@@ -289,7 +289,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix_work(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -298,7 +298,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_mass_matrix_work_bytes(casadi_int *sz_arg, cas
   return 0;
 }
 
-/* fopid_cs_coriolis_matrix:(q[3],qd[3],p[24])->(P[9]) */
+/* fopid_manipulator_cs_coriolis_matrix:(q[3],qd[3],p[24])->(P[9]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -512,37 +512,37 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_coriolis_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_coriolis_matrix_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_coriolis_matrix_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_coriolis_matrix_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_coriolis_matrix_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_coriolis_matrix_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_coriolis_matrix_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_coriolis_matrix_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_coriolis_matrix_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_coriolis_matrix_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_coriolis_matrix_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_coriolis_matrix_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_coriolis_matrix_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_coriolis_matrix_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_coriolis_matrix_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_coriolis_matrix_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -552,7 +552,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_coriolis_matrix_name_in(casadi_int i) 
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_coriolis_matrix_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_coriolis_matrix_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "P";
@@ -560,7 +560,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_coriolis_matrix_name_out(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_coriolis_matrix_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_coriolis_matrix_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -570,7 +570,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_coriolis_matrix_sparsity_in(casa
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_coriolis_matrix_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_coriolis_matrix_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -578,7 +578,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_coriolis_matrix_sparsity_out(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_coriolis_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -587,7 +587,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix_work(casadi_int *sz_arg, casad
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_coriolis_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -596,7 +596,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_coriolis_matrix_work_bytes(casadi_int *sz_arg,
   return 0;
 }
 
-/* fopid_cs_gravity_vector:(q[3],p[24])->(d[3]) */
+/* fopid_manipulator_cs_gravity_vector:(q[3],p[24])->(d[3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
@@ -645,37 +645,37 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_gravity_vector(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_gravity_vector_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_gravity_vector_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_gravity_vector_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_gravity_vector_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_gravity_vector_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_gravity_vector_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_gravity_vector_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_gravity_vector_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_gravity_vector_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_gravity_vector_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_gravity_vector_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_gravity_vector_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_gravity_vector_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_gravity_vector_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_gravity_vector_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -684,7 +684,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_gravity_vector_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_gravity_vector_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_gravity_vector_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "d";
@@ -692,7 +692,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_gravity_vector_name_out(casadi_int i) 
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_gravity_vector_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_gravity_vector_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -701,7 +701,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_gravity_vector_sparsity_in(casad
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_gravity_vector_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_gravity_vector_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -709,7 +709,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_gravity_vector_sparsity_out(casa
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_gravity_vector_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
@@ -718,7 +718,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector_work(casadi_int *sz_arg, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_gravity_vector_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -727,7 +727,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_gravity_vector_work_bytes(casadi_int *sz_arg, 
   return 0;
 }
 
-/* fopid_cs_forward_dynamics:(q[3],qd[3],u[3],p[24])->(qdd[3]) */
+/* fopid_manipulator_cs_forward_dynamics:(q[3],qd[3],u[3],p[24])->(qdd[3]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -938,37 +938,37 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f3(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_forward_dynamics_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_forward_dynamics_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_forward_dynamics_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_forward_dynamics_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_forward_dynamics_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_forward_dynamics_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_forward_dynamics_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_forward_dynamics_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_forward_dynamics_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_forward_dynamics_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_forward_dynamics_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_forward_dynamics_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_forward_dynamics_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_forward_dynamics_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_forward_dynamics_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -979,7 +979,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_forward_dynamics_name_in(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_forward_dynamics_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_forward_dynamics_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "qdd";
@@ -987,7 +987,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_forward_dynamics_name_out(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_forward_dynamics_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_forward_dynamics_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -998,7 +998,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_forward_dynamics_sparsity_in(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_forward_dynamics_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_forward_dynamics_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -1006,7 +1006,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_forward_dynamics_sparsity_out(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
@@ -1015,7 +1015,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics_work(casadi_int *sz_arg, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -1024,7 +1024,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_forward_dynamics_work_bytes(casadi_int *sz_arg
   return 0;
 }
 
-/* fopid_cs_inverse_dynamics:(q[3],qd[3],qdd[3],p[24])->(u[3]) */
+/* fopid_manipulator_cs_inverse_dynamics:(q[3],qd[3],qdd[3],p[24])->(u[3]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1379,37 +1379,37 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f4(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_inverse_dynamics_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_inverse_dynamics_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_inverse_dynamics_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_inverse_dynamics_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_inverse_dynamics_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_inverse_dynamics_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_inverse_dynamics_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_inverse_dynamics_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_inverse_dynamics_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_inverse_dynamics_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_inverse_dynamics_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_inverse_dynamics_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_inverse_dynamics_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_inverse_dynamics_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_inverse_dynamics_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -1420,7 +1420,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_inverse_dynamics_name_in(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_inverse_dynamics_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_inverse_dynamics_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "u";
@@ -1428,7 +1428,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_inverse_dynamics_name_out(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_inverse_dynamics_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_inverse_dynamics_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -1439,7 +1439,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_inverse_dynamics_sparsity_in(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_inverse_dynamics_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_inverse_dynamics_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -1447,7 +1447,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_inverse_dynamics_sparsity_out(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
@@ -1456,7 +1456,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics_work(casadi_int *sz_arg, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -1465,7 +1465,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_inverse_dynamics_work_bytes(casadi_int *sz_arg
   return 0;
 }
 
-/* fopid_cs_energy:(q[3],qd[3],p[24])->(E[2]) */
+/* fopid_manipulator_cs_energy:(q[3],qd[3],p[24])->(E[2]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1578,37 +1578,37 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f5(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_energy_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_energy_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_energy_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_energy_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_energy_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_energy_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_energy_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_energy_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_energy_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_energy_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_energy_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_energy_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_energy_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_energy_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_energy_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_energy_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "q";
@@ -1618,7 +1618,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_energy_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_energy_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_energy_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "E";
@@ -1626,7 +1626,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_energy_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_energy_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_energy_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -1636,7 +1636,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_energy_sparsity_in(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_energy_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_energy_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s3;
@@ -1644,7 +1644,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_energy_sparsity_out(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -1653,7 +1653,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_energy_work(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -1662,7 +1662,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_energy_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* fopid_cs_state_derivative:(x[6],u[3],p[24])->(xdot[6]) */
+/* fopid_manipulator_cs_state_derivative:(x[6],u[3],p[24])->(xdot[6]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -1876,37 +1876,37 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f6(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_derivative_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_derivative_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_state_derivative_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_state_derivative_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_derivative_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -1916,7 +1916,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_in(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_derivative_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "xdot";
@@ -1924,7 +1924,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_out(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_derivative_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s4;
@@ -1934,7 +1934,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_in(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_derivative_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s4;
@@ -1942,7 +1942,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_out(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -1951,7 +1951,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work(casadi_int *sz_arg, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -1960,7 +1960,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg
   return 0;
 }
 
-/* fopid_cs_state_jacobians:(x[6],u[3],p[24])->(A[36],B[18]) */
+/* fopid_manipulator_cs_state_jacobians:(x[6],u[3],p[24])->(A[36],B[18]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -2458,37 +2458,37 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f7(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_jacobians_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_jacobians_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_jacobians_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_jacobians_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_state_jacobians_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_state_jacobians_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_jacobians_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -2498,7 +2498,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_name_in(casadi_int i) 
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_jacobians_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "A";
@@ -2507,7 +2507,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_name_out(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_jacobians_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s4;
@@ -2517,7 +2517,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_sparsity_in(casa
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_jacobians_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s5;
@@ -2526,7 +2526,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_sparsity_out(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 2;
@@ -2535,7 +2535,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_work(casadi_int *sz_arg, casad
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
@@ -2544,7 +2544,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_work_bytes(casadi_int *sz_arg,
   return 0;
 }
 
-/* fopid_cs_rk4_substep:(x[6],u[3],p[24],h)->(x_next[6]) */
+/* fopid_manipulator_cs_rk4_substep:(x[6],u[3],p[24],h)->(x_next[6]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3173,37 +3173,37 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f8(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_rk4_substep_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_rk4_substep_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_rk4_substep_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_rk4_substep_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_rk4_substep_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -3214,7 +3214,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_rk4_substep_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x_next";
@@ -3222,7 +3222,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_rk4_substep_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s4;
@@ -3233,7 +3233,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_rk4_substep_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s4;
@@ -3241,7 +3241,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
@@ -3250,7 +3250,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -3259,7 +3259,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work_bytes(casadi_int *sz_arg, cas
   return 0;
 }
 
-/* fopid_cs_state_derivative_inductance:(x[9],u[3],p[24])->(xdot[9]) */
+/* fopid_manipulator_cs_state_derivative_inductance:(x[9],u[3],p[24])->(xdot[9]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -3526,37 +3526,37 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f9(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_inductance_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_inductance_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_inductance_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_inductance_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_inductance_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_inductance_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_derivative_inductance_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_inductance_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_derivative_inductance_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_inductance_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_derivative_inductance_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_state_derivative_inductance_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_state_derivative_inductance_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_inductance_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_derivative_inductance_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -3566,7 +3566,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_inductance_name_in(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_inductance_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_derivative_inductance_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "xdot";
@@ -3574,7 +3574,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_inductance_name_out(c
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_inductance_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_derivative_inductance_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -3584,7 +3584,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_inductance_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_inductance_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_derivative_inductance_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -3592,7 +3592,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_inductance_spar
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -3601,7 +3601,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance_work(casadi_int *s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_derivative_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -3610,7 +3610,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_inductance_work_bytes(casadi_
   return 0;
 }
 
-/* fopid_cs_state_jacobians_inductance:(x[9],u[3],p[24])->(A[81],B[27]) */
+/* fopid_manipulator_cs_state_jacobians_inductance:(x[9],u[3],p[24])->(A[81],B[27]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4254,37 +4254,37 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f10(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_inductance_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_inductance_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_inductance_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_inductance_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_inductance_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_jacobians_inductance_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_state_jacobians_inductance_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_jacobians_inductance_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_jacobians_inductance_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_jacobians_inductance_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_state_jacobians_inductance_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_state_jacobians_inductance_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_state_jacobians_inductance_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_inductance_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_jacobians_inductance_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -4294,7 +4294,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_inductance_name_in(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_inductance_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_state_jacobians_inductance_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "A";
@@ -4303,7 +4303,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_jacobians_inductance_name_out(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_inductance_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_jacobians_inductance_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -4313,7 +4313,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_inductance_spars
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_inductance_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_state_jacobians_inductance_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s8;
@@ -4322,7 +4322,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_jacobians_inductance_spars
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 2;
@@ -4331,7 +4331,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance_work(casadi_int *sz
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_state_jacobians_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
@@ -4340,7 +4340,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_jacobians_inductance_work_bytes(casadi_i
   return 0;
 }
 
-/* fopid_cs_rk4_substep_inductance:(x[9],u[3],p[24],h)->(x_next[9]) */
+/* fopid_manipulator_cs_rk4_substep_inductance:(x[9],u[3],p[24],h)->(x_next[9]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -5236,37 +5236,37 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f11(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_inductance_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_inductance_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_inductance_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_inductance_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_inductance_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_inductance_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_inductance_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_manipulator_cs_rk4_substep_inductance_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_inductance_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_rk4_substep_inductance_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_inductance_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_manipulator_cs_rk4_substep_inductance_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_rk4_substep_inductance_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_manipulator_cs_rk4_substep_inductance_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_inductance_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_rk4_substep_inductance_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -5277,7 +5277,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_inductance_name_in(casadi_
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_inductance_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_manipulator_cs_rk4_substep_inductance_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x_next";
@@ -5285,7 +5285,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_inductance_name_out(casadi
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_rk4_substep_inductance_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -5296,7 +5296,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_manipulator_cs_rk4_substep_inductance_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s2;
@@ -5304,7 +5304,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
@@ -5313,7 +5313,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_inductance_work(casadi_int *sz_arg
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_manipulator_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);

@@ -17,222 +17,222 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
-int fopid_cs_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_mass_matrix_checkout(void);
-void fopid_cs_mass_matrix_release(int mem);
-void fopid_cs_mass_matrix_incref(void);
-void fopid_cs_mass_matrix_decref(void);
-casadi_int fopid_cs_mass_matrix_n_in(void);
-casadi_int fopid_cs_mass_matrix_n_out(void);
-casadi_real fopid_cs_mass_matrix_default_in(casadi_int i);
-const char* fopid_cs_mass_matrix_name_in(casadi_int i);
-const char* fopid_cs_mass_matrix_name_out(casadi_int i);
-const casadi_int* fopid_cs_mass_matrix_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_mass_matrix_sparsity_out(casadi_int i);
-int fopid_cs_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_mass_matrix_SZ_ARG 2
-#define fopid_cs_mass_matrix_SZ_RES 1
-#define fopid_cs_mass_matrix_SZ_IW 0
-#define fopid_cs_mass_matrix_SZ_W 0
-int fopid_cs_coriolis_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_coriolis_matrix_checkout(void);
-void fopid_cs_coriolis_matrix_release(int mem);
-void fopid_cs_coriolis_matrix_incref(void);
-void fopid_cs_coriolis_matrix_decref(void);
-casadi_int fopid_cs_coriolis_matrix_n_in(void);
-casadi_int fopid_cs_coriolis_matrix_n_out(void);
-casadi_real fopid_cs_coriolis_matrix_default_in(casadi_int i);
-const char* fopid_cs_coriolis_matrix_name_in(casadi_int i);
-const char* fopid_cs_coriolis_matrix_name_out(casadi_int i);
-const casadi_int* fopid_cs_coriolis_matrix_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_coriolis_matrix_sparsity_out(casadi_int i);
-int fopid_cs_coriolis_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_coriolis_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_coriolis_matrix_SZ_ARG 3
-#define fopid_cs_coriolis_matrix_SZ_RES 1
-#define fopid_cs_coriolis_matrix_SZ_IW 0
-#define fopid_cs_coriolis_matrix_SZ_W 0
-int fopid_cs_gravity_vector(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_gravity_vector_checkout(void);
-void fopid_cs_gravity_vector_release(int mem);
-void fopid_cs_gravity_vector_incref(void);
-void fopid_cs_gravity_vector_decref(void);
-casadi_int fopid_cs_gravity_vector_n_in(void);
-casadi_int fopid_cs_gravity_vector_n_out(void);
-casadi_real fopid_cs_gravity_vector_default_in(casadi_int i);
-const char* fopid_cs_gravity_vector_name_in(casadi_int i);
-const char* fopid_cs_gravity_vector_name_out(casadi_int i);
-const casadi_int* fopid_cs_gravity_vector_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_gravity_vector_sparsity_out(casadi_int i);
-int fopid_cs_gravity_vector_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_gravity_vector_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_gravity_vector_SZ_ARG 2
-#define fopid_cs_gravity_vector_SZ_RES 1
-#define fopid_cs_gravity_vector_SZ_IW 0
-#define fopid_cs_gravity_vector_SZ_W 0
-int fopid_cs_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_forward_dynamics_checkout(void);
-void fopid_cs_forward_dynamics_release(int mem);
-void fopid_cs_forward_dynamics_incref(void);
-void fopid_cs_forward_dynamics_decref(void);
-casadi_int fopid_cs_forward_dynamics_n_in(void);
-casadi_int fopid_cs_forward_dynamics_n_out(void);
-casadi_real fopid_cs_forward_dynamics_default_in(casadi_int i);
-const char* fopid_cs_forward_dynamics_name_in(casadi_int i);
-const char* fopid_cs_forward_dynamics_name_out(casadi_int i);
-const casadi_int* fopid_cs_forward_dynamics_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_forward_dynamics_sparsity_out(casadi_int i);
-int fopid_cs_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_forward_dynamics_SZ_ARG 4
-#define fopid_cs_forward_dynamics_SZ_RES 1
-#define fopid_cs_forward_dynamics_SZ_IW 0
-#define fopid_cs_forward_dynamics_SZ_W 0
-int fopid_cs_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_inverse_dynamics_checkout(void);
-void fopid_cs_inverse_dynamics_release(int mem);
-void fopid_cs_inverse_dynamics_incref(void);
-void fopid_cs_inverse_dynamics_decref(void);
-casadi_int fopid_cs_inverse_dynamics_n_in(void);
-casadi_int fopid_cs_inverse_dynamics_n_out(void);
-casadi_real fopid_cs_inverse_dynamics_default_in(casadi_int i);
-const char* fopid_cs_inverse_dynamics_name_in(casadi_int i);
-const char* fopid_cs_inverse_dynamics_name_out(casadi_int i);
-const casadi_int* fopid_cs_inverse_dynamics_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_inverse_dynamics_sparsity_out(casadi_int i);
-int fopid_cs_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_inverse_dynamics_SZ_ARG 4
-#define fopid_cs_inverse_dynamics_SZ_RES 1
-#define fopid_cs_inverse_dynamics_SZ_IW 0
-#define fopid_cs_inverse_dynamics_SZ_W 0
-int fopid_cs_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_energy_checkout(void);
-void fopid_cs_energy_release(int mem);
-void fopid_cs_energy_incref(void);
-void fopid_cs_energy_decref(void);
-casadi_int fopid_cs_energy_n_in(void);
-casadi_int fopid_cs_energy_n_out(void);
-casadi_real fopid_cs_energy_default_in(casadi_int i);
-const char* fopid_cs_energy_name_in(casadi_int i);
-const char* fopid_cs_energy_name_out(casadi_int i);
-const casadi_int* fopid_cs_energy_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_energy_sparsity_out(casadi_int i);
-int fopid_cs_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_energy_SZ_ARG 3
-#define fopid_cs_energy_SZ_RES 1
-#define fopid_cs_energy_SZ_IW 0
-#define fopid_cs_energy_SZ_W 0
-int fopid_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_state_derivative_checkout(void);
-void fopid_cs_state_derivative_release(int mem);
-void fopid_cs_state_derivative_incref(void);
-void fopid_cs_state_derivative_decref(void);
-casadi_int fopid_cs_state_derivative_n_in(void);
-casadi_int fopid_cs_state_derivative_n_out(void);
-casadi_real fopid_cs_state_derivative_default_in(casadi_int i);
-const char* fopid_cs_state_derivative_name_in(casadi_int i);
-const char* fopid_cs_state_derivative_name_out(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_sparsity_out(casadi_int i);
-int fopid_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_state_derivative_SZ_ARG 3
-#define fopid_cs_state_derivative_SZ_RES 1
-#define fopid_cs_state_derivative_SZ_IW 0
-#define fopid_cs_state_derivative_SZ_W 0
-int fopid_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_state_jacobians_checkout(void);
-void fopid_cs_state_jacobians_release(int mem);
-void fopid_cs_state_jacobians_incref(void);
-void fopid_cs_state_jacobians_decref(void);
-casadi_int fopid_cs_state_jacobians_n_in(void);
-casadi_int fopid_cs_state_jacobians_n_out(void);
-casadi_real fopid_cs_state_jacobians_default_in(casadi_int i);
-const char* fopid_cs_state_jacobians_name_in(casadi_int i);
-const char* fopid_cs_state_jacobians_name_out(casadi_int i);
-const casadi_int* fopid_cs_state_jacobians_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_state_jacobians_sparsity_out(casadi_int i);
-int fopid_cs_state_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_state_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_state_jacobians_SZ_ARG 3
-#define fopid_cs_state_jacobians_SZ_RES 2
-#define fopid_cs_state_jacobians_SZ_IW 0
-#define fopid_cs_state_jacobians_SZ_W 0
-int fopid_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_rk4_substep_checkout(void);
-void fopid_cs_rk4_substep_release(int mem);
-void fopid_cs_rk4_substep_incref(void);
-void fopid_cs_rk4_substep_decref(void);
-casadi_int fopid_cs_rk4_substep_n_in(void);
-casadi_int fopid_cs_rk4_substep_n_out(void);
-casadi_real fopid_cs_rk4_substep_default_in(casadi_int i);
-const char* fopid_cs_rk4_substep_name_in(casadi_int i);
-const char* fopid_cs_rk4_substep_name_out(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_int i);
-int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_rk4_substep_SZ_ARG 4
-#define fopid_cs_rk4_substep_SZ_RES 1
-#define fopid_cs_rk4_substep_SZ_IW 0
-#define fopid_cs_rk4_substep_SZ_W 0
-int fopid_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_state_derivative_inductance_checkout(void);
-void fopid_cs_state_derivative_inductance_release(int mem);
-void fopid_cs_state_derivative_inductance_incref(void);
-void fopid_cs_state_derivative_inductance_decref(void);
-casadi_int fopid_cs_state_derivative_inductance_n_in(void);
-casadi_int fopid_cs_state_derivative_inductance_n_out(void);
-casadi_real fopid_cs_state_derivative_inductance_default_in(casadi_int i);
-const char* fopid_cs_state_derivative_inductance_name_in(casadi_int i);
-const char* fopid_cs_state_derivative_inductance_name_out(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_inductance_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_inductance_sparsity_out(casadi_int i);
-int fopid_cs_state_derivative_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_state_derivative_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_state_derivative_inductance_SZ_ARG 3
-#define fopid_cs_state_derivative_inductance_SZ_RES 1
-#define fopid_cs_state_derivative_inductance_SZ_IW 0
-#define fopid_cs_state_derivative_inductance_SZ_W 0
-int fopid_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_state_jacobians_inductance_checkout(void);
-void fopid_cs_state_jacobians_inductance_release(int mem);
-void fopid_cs_state_jacobians_inductance_incref(void);
-void fopid_cs_state_jacobians_inductance_decref(void);
-casadi_int fopid_cs_state_jacobians_inductance_n_in(void);
-casadi_int fopid_cs_state_jacobians_inductance_n_out(void);
-casadi_real fopid_cs_state_jacobians_inductance_default_in(casadi_int i);
-const char* fopid_cs_state_jacobians_inductance_name_in(casadi_int i);
-const char* fopid_cs_state_jacobians_inductance_name_out(casadi_int i);
-const casadi_int* fopid_cs_state_jacobians_inductance_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_state_jacobians_inductance_sparsity_out(casadi_int i);
-int fopid_cs_state_jacobians_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_state_jacobians_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_state_jacobians_inductance_SZ_ARG 3
-#define fopid_cs_state_jacobians_inductance_SZ_RES 2
-#define fopid_cs_state_jacobians_inductance_SZ_IW 0
-#define fopid_cs_state_jacobians_inductance_SZ_W 0
-int fopid_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_rk4_substep_inductance_checkout(void);
-void fopid_cs_rk4_substep_inductance_release(int mem);
-void fopid_cs_rk4_substep_inductance_incref(void);
-void fopid_cs_rk4_substep_inductance_decref(void);
-casadi_int fopid_cs_rk4_substep_inductance_n_in(void);
-casadi_int fopid_cs_rk4_substep_inductance_n_out(void);
-casadi_real fopid_cs_rk4_substep_inductance_default_in(casadi_int i);
-const char* fopid_cs_rk4_substep_inductance_name_in(casadi_int i);
-const char* fopid_cs_rk4_substep_inductance_name_out(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_inductance_sparsity_out(casadi_int i);
-int fopid_cs_rk4_substep_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_rk4_substep_inductance_SZ_ARG 4
-#define fopid_cs_rk4_substep_inductance_SZ_RES 1
-#define fopid_cs_rk4_substep_inductance_SZ_IW 0
-#define fopid_cs_rk4_substep_inductance_SZ_W 0
+int fopid_manipulator_cs_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_mass_matrix_checkout(void);
+void fopid_manipulator_cs_mass_matrix_release(int mem);
+void fopid_manipulator_cs_mass_matrix_incref(void);
+void fopid_manipulator_cs_mass_matrix_decref(void);
+casadi_int fopid_manipulator_cs_mass_matrix_n_in(void);
+casadi_int fopid_manipulator_cs_mass_matrix_n_out(void);
+casadi_real fopid_manipulator_cs_mass_matrix_default_in(casadi_int i);
+const char* fopid_manipulator_cs_mass_matrix_name_in(casadi_int i);
+const char* fopid_manipulator_cs_mass_matrix_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_mass_matrix_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_mass_matrix_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_mass_matrix_SZ_ARG 2
+#define fopid_manipulator_cs_mass_matrix_SZ_RES 1
+#define fopid_manipulator_cs_mass_matrix_SZ_IW 0
+#define fopid_manipulator_cs_mass_matrix_SZ_W 0
+int fopid_manipulator_cs_coriolis_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_coriolis_matrix_checkout(void);
+void fopid_manipulator_cs_coriolis_matrix_release(int mem);
+void fopid_manipulator_cs_coriolis_matrix_incref(void);
+void fopid_manipulator_cs_coriolis_matrix_decref(void);
+casadi_int fopid_manipulator_cs_coriolis_matrix_n_in(void);
+casadi_int fopid_manipulator_cs_coriolis_matrix_n_out(void);
+casadi_real fopid_manipulator_cs_coriolis_matrix_default_in(casadi_int i);
+const char* fopid_manipulator_cs_coriolis_matrix_name_in(casadi_int i);
+const char* fopid_manipulator_cs_coriolis_matrix_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_coriolis_matrix_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_coriolis_matrix_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_coriolis_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_coriolis_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_coriolis_matrix_SZ_ARG 3
+#define fopid_manipulator_cs_coriolis_matrix_SZ_RES 1
+#define fopid_manipulator_cs_coriolis_matrix_SZ_IW 0
+#define fopid_manipulator_cs_coriolis_matrix_SZ_W 0
+int fopid_manipulator_cs_gravity_vector(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_gravity_vector_checkout(void);
+void fopid_manipulator_cs_gravity_vector_release(int mem);
+void fopid_manipulator_cs_gravity_vector_incref(void);
+void fopid_manipulator_cs_gravity_vector_decref(void);
+casadi_int fopid_manipulator_cs_gravity_vector_n_in(void);
+casadi_int fopid_manipulator_cs_gravity_vector_n_out(void);
+casadi_real fopid_manipulator_cs_gravity_vector_default_in(casadi_int i);
+const char* fopid_manipulator_cs_gravity_vector_name_in(casadi_int i);
+const char* fopid_manipulator_cs_gravity_vector_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_gravity_vector_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_gravity_vector_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_gravity_vector_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_gravity_vector_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_gravity_vector_SZ_ARG 2
+#define fopid_manipulator_cs_gravity_vector_SZ_RES 1
+#define fopid_manipulator_cs_gravity_vector_SZ_IW 0
+#define fopid_manipulator_cs_gravity_vector_SZ_W 0
+int fopid_manipulator_cs_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_forward_dynamics_checkout(void);
+void fopid_manipulator_cs_forward_dynamics_release(int mem);
+void fopid_manipulator_cs_forward_dynamics_incref(void);
+void fopid_manipulator_cs_forward_dynamics_decref(void);
+casadi_int fopid_manipulator_cs_forward_dynamics_n_in(void);
+casadi_int fopid_manipulator_cs_forward_dynamics_n_out(void);
+casadi_real fopid_manipulator_cs_forward_dynamics_default_in(casadi_int i);
+const char* fopid_manipulator_cs_forward_dynamics_name_in(casadi_int i);
+const char* fopid_manipulator_cs_forward_dynamics_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_forward_dynamics_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_forward_dynamics_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_forward_dynamics_SZ_ARG 4
+#define fopid_manipulator_cs_forward_dynamics_SZ_RES 1
+#define fopid_manipulator_cs_forward_dynamics_SZ_IW 0
+#define fopid_manipulator_cs_forward_dynamics_SZ_W 0
+int fopid_manipulator_cs_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_inverse_dynamics_checkout(void);
+void fopid_manipulator_cs_inverse_dynamics_release(int mem);
+void fopid_manipulator_cs_inverse_dynamics_incref(void);
+void fopid_manipulator_cs_inverse_dynamics_decref(void);
+casadi_int fopid_manipulator_cs_inverse_dynamics_n_in(void);
+casadi_int fopid_manipulator_cs_inverse_dynamics_n_out(void);
+casadi_real fopid_manipulator_cs_inverse_dynamics_default_in(casadi_int i);
+const char* fopid_manipulator_cs_inverse_dynamics_name_in(casadi_int i);
+const char* fopid_manipulator_cs_inverse_dynamics_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_inverse_dynamics_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_inverse_dynamics_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_inverse_dynamics_SZ_ARG 4
+#define fopid_manipulator_cs_inverse_dynamics_SZ_RES 1
+#define fopid_manipulator_cs_inverse_dynamics_SZ_IW 0
+#define fopid_manipulator_cs_inverse_dynamics_SZ_W 0
+int fopid_manipulator_cs_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_energy_checkout(void);
+void fopid_manipulator_cs_energy_release(int mem);
+void fopid_manipulator_cs_energy_incref(void);
+void fopid_manipulator_cs_energy_decref(void);
+casadi_int fopid_manipulator_cs_energy_n_in(void);
+casadi_int fopid_manipulator_cs_energy_n_out(void);
+casadi_real fopid_manipulator_cs_energy_default_in(casadi_int i);
+const char* fopid_manipulator_cs_energy_name_in(casadi_int i);
+const char* fopid_manipulator_cs_energy_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_energy_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_energy_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_energy_SZ_ARG 3
+#define fopid_manipulator_cs_energy_SZ_RES 1
+#define fopid_manipulator_cs_energy_SZ_IW 0
+#define fopid_manipulator_cs_energy_SZ_W 0
+int fopid_manipulator_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_state_derivative_checkout(void);
+void fopid_manipulator_cs_state_derivative_release(int mem);
+void fopid_manipulator_cs_state_derivative_incref(void);
+void fopid_manipulator_cs_state_derivative_decref(void);
+casadi_int fopid_manipulator_cs_state_derivative_n_in(void);
+casadi_int fopid_manipulator_cs_state_derivative_n_out(void);
+casadi_real fopid_manipulator_cs_state_derivative_default_in(casadi_int i);
+const char* fopid_manipulator_cs_state_derivative_name_in(casadi_int i);
+const char* fopid_manipulator_cs_state_derivative_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_derivative_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_derivative_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_state_derivative_SZ_ARG 3
+#define fopid_manipulator_cs_state_derivative_SZ_RES 1
+#define fopid_manipulator_cs_state_derivative_SZ_IW 0
+#define fopid_manipulator_cs_state_derivative_SZ_W 0
+int fopid_manipulator_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_state_jacobians_checkout(void);
+void fopid_manipulator_cs_state_jacobians_release(int mem);
+void fopid_manipulator_cs_state_jacobians_incref(void);
+void fopid_manipulator_cs_state_jacobians_decref(void);
+casadi_int fopid_manipulator_cs_state_jacobians_n_in(void);
+casadi_int fopid_manipulator_cs_state_jacobians_n_out(void);
+casadi_real fopid_manipulator_cs_state_jacobians_default_in(casadi_int i);
+const char* fopid_manipulator_cs_state_jacobians_name_in(casadi_int i);
+const char* fopid_manipulator_cs_state_jacobians_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_jacobians_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_jacobians_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_state_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_state_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_state_jacobians_SZ_ARG 3
+#define fopid_manipulator_cs_state_jacobians_SZ_RES 2
+#define fopid_manipulator_cs_state_jacobians_SZ_IW 0
+#define fopid_manipulator_cs_state_jacobians_SZ_W 0
+int fopid_manipulator_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_rk4_substep_checkout(void);
+void fopid_manipulator_cs_rk4_substep_release(int mem);
+void fopid_manipulator_cs_rk4_substep_incref(void);
+void fopid_manipulator_cs_rk4_substep_decref(void);
+casadi_int fopid_manipulator_cs_rk4_substep_n_in(void);
+casadi_int fopid_manipulator_cs_rk4_substep_n_out(void);
+casadi_real fopid_manipulator_cs_rk4_substep_default_in(casadi_int i);
+const char* fopid_manipulator_cs_rk4_substep_name_in(casadi_int i);
+const char* fopid_manipulator_cs_rk4_substep_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_rk4_substep_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_rk4_substep_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_rk4_substep_SZ_ARG 4
+#define fopid_manipulator_cs_rk4_substep_SZ_RES 1
+#define fopid_manipulator_cs_rk4_substep_SZ_IW 0
+#define fopid_manipulator_cs_rk4_substep_SZ_W 0
+int fopid_manipulator_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_state_derivative_inductance_checkout(void);
+void fopid_manipulator_cs_state_derivative_inductance_release(int mem);
+void fopid_manipulator_cs_state_derivative_inductance_incref(void);
+void fopid_manipulator_cs_state_derivative_inductance_decref(void);
+casadi_int fopid_manipulator_cs_state_derivative_inductance_n_in(void);
+casadi_int fopid_manipulator_cs_state_derivative_inductance_n_out(void);
+casadi_real fopid_manipulator_cs_state_derivative_inductance_default_in(casadi_int i);
+const char* fopid_manipulator_cs_state_derivative_inductance_name_in(casadi_int i);
+const char* fopid_manipulator_cs_state_derivative_inductance_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_derivative_inductance_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_derivative_inductance_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_state_derivative_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_state_derivative_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_state_derivative_inductance_SZ_ARG 3
+#define fopid_manipulator_cs_state_derivative_inductance_SZ_RES 1
+#define fopid_manipulator_cs_state_derivative_inductance_SZ_IW 0
+#define fopid_manipulator_cs_state_derivative_inductance_SZ_W 0
+int fopid_manipulator_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_state_jacobians_inductance_checkout(void);
+void fopid_manipulator_cs_state_jacobians_inductance_release(int mem);
+void fopid_manipulator_cs_state_jacobians_inductance_incref(void);
+void fopid_manipulator_cs_state_jacobians_inductance_decref(void);
+casadi_int fopid_manipulator_cs_state_jacobians_inductance_n_in(void);
+casadi_int fopid_manipulator_cs_state_jacobians_inductance_n_out(void);
+casadi_real fopid_manipulator_cs_state_jacobians_inductance_default_in(casadi_int i);
+const char* fopid_manipulator_cs_state_jacobians_inductance_name_in(casadi_int i);
+const char* fopid_manipulator_cs_state_jacobians_inductance_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_jacobians_inductance_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_state_jacobians_inductance_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_state_jacobians_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_state_jacobians_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_state_jacobians_inductance_SZ_ARG 3
+#define fopid_manipulator_cs_state_jacobians_inductance_SZ_RES 2
+#define fopid_manipulator_cs_state_jacobians_inductance_SZ_IW 0
+#define fopid_manipulator_cs_state_jacobians_inductance_SZ_W 0
+int fopid_manipulator_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_manipulator_cs_rk4_substep_inductance_checkout(void);
+void fopid_manipulator_cs_rk4_substep_inductance_release(int mem);
+void fopid_manipulator_cs_rk4_substep_inductance_incref(void);
+void fopid_manipulator_cs_rk4_substep_inductance_decref(void);
+casadi_int fopid_manipulator_cs_rk4_substep_inductance_n_in(void);
+casadi_int fopid_manipulator_cs_rk4_substep_inductance_n_out(void);
+casadi_real fopid_manipulator_cs_rk4_substep_inductance_default_in(casadi_int i);
+const char* fopid_manipulator_cs_rk4_substep_inductance_name_in(casadi_int i);
+const char* fopid_manipulator_cs_rk4_substep_inductance_name_out(casadi_int i);
+const casadi_int* fopid_manipulator_cs_rk4_substep_inductance_sparsity_in(casadi_int i);
+const casadi_int* fopid_manipulator_cs_rk4_substep_inductance_sparsity_out(casadi_int i);
+int fopid_manipulator_cs_rk4_substep_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_manipulator_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_manipulator_cs_rk4_substep_inductance_SZ_ARG 4
+#define fopid_manipulator_cs_rk4_substep_inductance_SZ_RES 1
+#define fopid_manipulator_cs_rk4_substep_inductance_SZ_IW 0
+#define fopid_manipulator_cs_rk4_substep_inductance_SZ_W 0
 void fopid_manipulator__casadi_version(int* major, int* minor, int* patch);
 int fopid_manipulator__casadi_int_size(void);
 int fopid_manipulator__casadi_real_size(void);

@@ -320,6 +320,7 @@ static PyObject *py_plant_step(PyObject *self, PyObject *const *args, Py_ssize_t
 {
     Py_buffer b[4];
     int nb = 0, rc;
+    long long iv;
     double period;
     int substeps;
     (void)self;
@@ -327,16 +328,14 @@ static PyObject *py_plant_step(PyObject *self, PyObject *const *args, Py_ssize_t
         PyErr_SetString(PyExc_TypeError, "plant_step: expected 6 arguments");
         return NULL;
     }
-    period = (double)PyFloat_AsDouble(args[3]);
+    period = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "period: expected a number");
         return NULL;
     }
-    substeps = (int)PyLong_AsLong(args[4]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "substeps: expected a number");
-        return NULL;
-    }
+    if (fopid_int_arg(args[4], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
     if (fopid_vec(args[0], &b[nb], 6, 0, 1, "x") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;
@@ -357,6 +356,7 @@ static PyObject *py_plant_step_inductance(PyObject *self, PyObject *const *args,
 {
     Py_buffer b[4];
     int nb = 0, rc;
+    long long iv;
     double period;
     int substeps;
     (void)self;
@@ -364,16 +364,14 @@ static PyObject *py_plant_step_inductance(PyObject *self, PyObject *const *args,
         PyErr_SetString(PyExc_TypeError, "plant_step_inductance: expected 6 arguments");
         return NULL;
     }
-    period = (double)PyFloat_AsDouble(args[3]);
+    period = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
+        PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "period: expected a number");
         return NULL;
     }
-    substeps = (int)PyLong_AsLong(args[4]);
-    if (PyErr_Occurred()) {
-        PyErr_SetString(PyExc_TypeError, "substeps: expected a number");
-        return NULL;
-    }
+    if (fopid_int_arg(args[4], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
     if (fopid_vec(args[0], &b[nb], 9, 0, 1, "x") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;

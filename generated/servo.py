@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._clib import extension
+from ._clib import MAX_SUBSTEPS, extension
 
 PARAMETER_NAMES = ("K_E", "T_E")
 #: Section IV identification: K_E [rad/(V*s)], T_E [s].
@@ -37,7 +37,11 @@ def state_derivative(x, u: float, params=None) -> np.ndarray:
 
 
 def plant_step(x, u: float, period: float, substeps: int = 10, params=None) -> np.ndarray:
-    """State after one period [s] with u [V] held, by RK4 substeps in C."""
+    """State after one period [s] with u [V] held, by RK4 substeps in C (1 .. MAX_SUBSTEPS)."""
+    if not (float(period) > 0.0 and np.isfinite(period)):
+        raise ValueError(f"period: {period!r} s is out of range; allowed: > 0")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ValueError(f"substeps: {substeps!r} is out of range; allowed: integer 1 .. {MAX_SUBSTEPS}")
     out = np.empty(2)
     _ext().plant_step(np.ascontiguousarray(x, dtype=float), np.array([float(u)]),
                       parameters() if params is None else params, float(period), int(substeps), out)

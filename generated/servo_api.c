@@ -12,7 +12,12 @@ int fopid_servo_state_derivative(const double *x, const double *u, const double 
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
     casadi_real w[3];
-    return fopid_cs_state_derivative(arg, res, iw, w, 0);
+    int i;
+    if (fopid_servo_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 int fopid_servo_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next)
@@ -21,19 +26,24 @@ int fopid_servo_rk4_substep(const double *x, const double *u, const double *p, c
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
     casadi_real w[11];
-    return fopid_cs_rk4_substep(arg, res, iw, w, 0);
+    int i;
+    if (fopid_servo_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(x_next[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
 }
 
 /* Plant step (2 states): advance the state over one control period
  * with `substeps` classical RK4 steps, the input held constant (zero-order hold).
- * One call per period. Returns FOPID_EINVAL for substeps < 1 or period <= 0 and
+ * One call per period. Returns FOPID_EINVAL for substeps outside 1 .. FOPID_MAX_SUBSTEPS or period <= 0 and
  * FOPID_ENONFINITE if the state diverged (x_next is then left untouched). */
 int fopid_servo_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next)
 {
     double xa[2], xb[2], h;
     int k, j;
-    if (substeps < 1 || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 2; ++j) xa[j] = x[j];
     for (k = 0; k < substeps; ++k) {

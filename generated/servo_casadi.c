@@ -62,7 +62,7 @@ CASADI_SYMBOL_EXPORT int fopid_servo__casadi_real_size(void) { return (int) size
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 
-/* fopid_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+/* fopid_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2;
@@ -78,37 +78,37 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_state_derivative_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_state_derivative_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_state_derivative_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_state_derivative_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_state_derivative_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_servo_cs_state_derivative_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_state_derivative_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_servo_cs_state_derivative_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_state_derivative_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_servo_cs_state_derivative_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_servo_cs_state_derivative_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -118,7 +118,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_in(casadi_int i)
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_servo_cs_state_derivative_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "xdot";
@@ -126,7 +126,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_state_derivative_name_out(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_servo_cs_state_derivative_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -136,7 +136,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_in(cas
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_servo_cs_state_derivative_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -144,7 +144,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_state_derivative_sparsity_out(ca
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
@@ -153,7 +153,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work(casadi_int *sz_arg, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
@@ -162,7 +162,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg
   return 0;
 }
 
-/* fopid_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
+/* fopid_servo_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -211,37 +211,37 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_checkout(void) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_rk4_substep_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_release(int mem) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_rk4_substep_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_incref(void) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_rk4_substep_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fopid_cs_rk4_substep_decref(void) {
+CASADI_SYMBOL_EXPORT void fopid_servo_cs_rk4_substep_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_n_in(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_servo_cs_rk4_substep_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int fopid_cs_rk4_substep_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int fopid_servo_cs_rk4_substep_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fopid_cs_rk4_substep_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real fopid_servo_cs_rk4_substep_default_in(casadi_int i) {
   (void)i;
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_servo_cs_rk4_substep_name_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x";
@@ -252,7 +252,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* fopid_servo_cs_rk4_substep_name_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return "x_next";
@@ -260,7 +260,7 @@ CASADI_SYMBOL_EXPORT const char* fopid_cs_rk4_substep_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_servo_cs_rk4_substep_sparsity_in(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -271,7 +271,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_servo_cs_rk4_substep_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
     case 0: return casadi_s0;
@@ -279,7 +279,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_
   }
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
@@ -288,7 +288,7 @@ CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fopid_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int fopid_servo_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);

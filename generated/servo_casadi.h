@@ -17,42 +17,42 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
-int fopid_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_state_derivative_checkout(void);
-void fopid_cs_state_derivative_release(int mem);
-void fopid_cs_state_derivative_incref(void);
-void fopid_cs_state_derivative_decref(void);
-casadi_int fopid_cs_state_derivative_n_in(void);
-casadi_int fopid_cs_state_derivative_n_out(void);
-casadi_real fopid_cs_state_derivative_default_in(casadi_int i);
-const char* fopid_cs_state_derivative_name_in(casadi_int i);
-const char* fopid_cs_state_derivative_name_out(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_state_derivative_sparsity_out(casadi_int i);
-int fopid_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_state_derivative_SZ_ARG 3
-#define fopid_cs_state_derivative_SZ_RES 1
-#define fopid_cs_state_derivative_SZ_IW 0
-#define fopid_cs_state_derivative_SZ_W 0
-int fopid_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fopid_cs_rk4_substep_checkout(void);
-void fopid_cs_rk4_substep_release(int mem);
-void fopid_cs_rk4_substep_incref(void);
-void fopid_cs_rk4_substep_decref(void);
-casadi_int fopid_cs_rk4_substep_n_in(void);
-casadi_int fopid_cs_rk4_substep_n_out(void);
-casadi_real fopid_cs_rk4_substep_default_in(casadi_int i);
-const char* fopid_cs_rk4_substep_name_in(casadi_int i);
-const char* fopid_cs_rk4_substep_name_out(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_sparsity_in(casadi_int i);
-const casadi_int* fopid_cs_rk4_substep_sparsity_out(casadi_int i);
-int fopid_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fopid_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fopid_cs_rk4_substep_SZ_ARG 4
-#define fopid_cs_rk4_substep_SZ_RES 1
-#define fopid_cs_rk4_substep_SZ_IW 0
-#define fopid_cs_rk4_substep_SZ_W 0
+int fopid_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_servo_cs_state_derivative_checkout(void);
+void fopid_servo_cs_state_derivative_release(int mem);
+void fopid_servo_cs_state_derivative_incref(void);
+void fopid_servo_cs_state_derivative_decref(void);
+casadi_int fopid_servo_cs_state_derivative_n_in(void);
+casadi_int fopid_servo_cs_state_derivative_n_out(void);
+casadi_real fopid_servo_cs_state_derivative_default_in(casadi_int i);
+const char* fopid_servo_cs_state_derivative_name_in(casadi_int i);
+const char* fopid_servo_cs_state_derivative_name_out(casadi_int i);
+const casadi_int* fopid_servo_cs_state_derivative_sparsity_in(casadi_int i);
+const casadi_int* fopid_servo_cs_state_derivative_sparsity_out(casadi_int i);
+int fopid_servo_cs_state_derivative_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_servo_cs_state_derivative_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_servo_cs_state_derivative_SZ_ARG 3
+#define fopid_servo_cs_state_derivative_SZ_RES 1
+#define fopid_servo_cs_state_derivative_SZ_IW 0
+#define fopid_servo_cs_state_derivative_SZ_W 0
+int fopid_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_servo_cs_rk4_substep_checkout(void);
+void fopid_servo_cs_rk4_substep_release(int mem);
+void fopid_servo_cs_rk4_substep_incref(void);
+void fopid_servo_cs_rk4_substep_decref(void);
+casadi_int fopid_servo_cs_rk4_substep_n_in(void);
+casadi_int fopid_servo_cs_rk4_substep_n_out(void);
+casadi_real fopid_servo_cs_rk4_substep_default_in(casadi_int i);
+const char* fopid_servo_cs_rk4_substep_name_in(casadi_int i);
+const char* fopid_servo_cs_rk4_substep_name_out(casadi_int i);
+const casadi_int* fopid_servo_cs_rk4_substep_sparsity_in(casadi_int i);
+const casadi_int* fopid_servo_cs_rk4_substep_sparsity_out(casadi_int i);
+int fopid_servo_cs_rk4_substep_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_servo_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_servo_cs_rk4_substep_SZ_ARG 4
+#define fopid_servo_cs_rk4_substep_SZ_RES 1
+#define fopid_servo_cs_rk4_substep_SZ_IW 0
+#define fopid_servo_cs_rk4_substep_SZ_W 0
 void fopid_servo__casadi_version(int* major, int* minor, int* patch);
 int fopid_servo__casadi_int_size(void);
 int fopid_servo__casadi_real_size(void);

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import subprocess
 import tempfile
 import time
@@ -21,7 +22,9 @@ from fopid.generated import _clib
 from fopid.generated import manipulator as plant
 
 from .controllers import Controllers
-from .experiment import CSV_COLUMNS, Experiment, Run, make_io, read_trajectory
+from .config import Experiment
+from .experiment import STOP_MESSAGES, Run, make_io
+from .trajectory import CSV_COLUMNS, read_trajectory
 
 TEMPLATES = Path(__file__).with_name("templates")
 FAULT_CODES = {"encoder_dropout": 0, "encoder_stuck": 1, "load_torque": 2, "dac_saturated": 3}
@@ -56,16 +59,20 @@ def render(ex: Experiment) -> str:
                                            t_end=_c(f.t_end), value=_c(f.value)) for f in s.faults],
         params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks, r=[_c(v) for v in ex.r],
         x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits], lim_hi=[_c(b) for _, b in ex.joint_limits],
-        quantize=int(s.quantize), noisy=int(s.noisy), delayed=int(s.delayed),
+        quantize=int(s.quantize), noisy=int(s.noisy), delayed=int(s.delayed), clips=int(s.clips), limited=int(s.limited),
         encoder=int(s.encoder_counts_per_rev > 0), count_scale=_c(io.count_scale), noise_std=_c(s.noise_std_rad),
         dac_range=_c(s.dac_range_v), dac_levels=_c(io.levels), k_a=_c(io.K_A), amp_limit=_c(s.amplifier_limit_v),
         torque_to_volt=_c(io.torque_to_volt), seed=int(s.seed), header=",".join(CSV_COLUMNS),
         step_function="fopid_manipulator_plant_step" + ("_inductance" if ex.inductance else ""),
+        stop={k: v.replace("\\", "\\\\").replace('"', '\\"') for k, v in STOP_MESSAGES.items()},
     )
 
 
 def build(ex: Experiment, out_dir: Path | None = None) -> Path:
-    """Render and compile the program (cached by a hash of everything it is built from)."""
+    """Render and compile the program (cached by a hash of everything it is built from).
+
+    Safe when many processes build at once: the source and the executable are written to
+    unique temporary files and renamed into place under a lock (``_clib.compile_to``)."""
     src = render(ex)
     srcs = _clib.sources("manipulator") + _clib.sources("controller")
     key = hashlib.sha256(src.encode())
@@ -77,16 +84,17 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
     exe = folder / f"sim-{ex.name}-{key.hexdigest()[:12]}"
     if exe.exists():
         return exe
-    c_file = exe.with_suffix(".c")
-    c_file.write_text(src)
-    tmp = exe.with_name(exe.name + ".tmp")
-    cmd = [_clib.compiler(), *[f for f in _clib.CFLAGS if f != "-fPIC"], "-I", str(_clib.HERE), str(c_file),
-           *map(str, srcs), "-o", str(tmp), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"compiling the C runtime failed:\n{' '.join(cmd)}\n{proc.stderr}")
-    tmp.replace(exe)
-    return exe
+    with _clib.build_lock(exe):
+        if exe.exists():
+            return exe
+        c_file = exe.with_suffix(".c")
+        fd, tmp_c = tempfile.mkstemp(prefix=exe.name + ".", suffix=".c", dir=folder)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(src)
+        os.replace(tmp_c, c_file)
+    flags = [f for f in _clib.CFLAGS if f != "-fPIC"]
+    return _clib.compile_to(exe, [_clib.compiler(), *flags, "-I", str(_clib.HERE), str(c_file), *map(str, srcs)],
+                            ["-lm"], "the C runtime")
 
 
 def run_c(ex: Experiment, csv_path: Path | None = None) -> Run:

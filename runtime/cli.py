@@ -26,12 +26,14 @@ def _default_config() -> Path:
 
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     """Run one experiment and write trajectory.csv, metrics.json and the plots into ``out``."""
-    from .experiment import load_experiment, run_python, write_trajectory
+    from .config import load_experiment
+    from .experiment import run_python
+    from .trajectory import write_trajectory
     from .metrics import run_metrics
     from .plots import plot_run
 
     ex = load_experiment(config)
-    out.mkdir(parents=True, exist_ok=True)
+    _writable_folder(out)  # before the run: a bad --out loses no computed result
     if runtime == "c":
         from .c_runtime import run_c
 
@@ -48,26 +50,67 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     for j, m in enumerate(metrics["joints"]):
         fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
         print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f')} %, rise {fmt(m['rise_time_s'], '.3f')} s, "
-              f"settling {fmt(m['settling_time_s'], '.3f')} s, e_ss {m['steady_state_error_rad']:.2e} rad, "
-              f"peak {m['peak_voltage_v']:.2f} V, spec {'met' if m['specification']['meets_specification'] else 'NOT met'}")
+              f"settling {fmt(m['settling_time_s'], '.3f')} s, e_ss {fmt(m['steady_state_error_rad'], '.2e')} rad, "
+              f"peak command {fmt(m['peak_command_v'], '.2f')} V, applied {fmt(m['peak_applied_v'], '.2f')} V, "
+              f"spec {'met' if m['specification']['meets_specification'] else 'NOT met'}")
     if run.stopped:
         print(f"run stopped early: {run.stopped}", file=sys.stderr)
         return 3
     return 0
 
 
-def _simulate(args) -> int:
-    if args.config is None and args.open_loop:
+def _writable_folder(out: Path) -> Path:
+    """Create ``out`` (if needed) and check that files can be written there; a clear error otherwise."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".fopid-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out: {out} is not a writable folder ({exc.strerror})") from None
+    return out
+
+
+OPEN_LOOP_ONLY = ("q0", "voltage", "duration", "period", "substeps")
+
+
+def _simulate(args, given: set) -> int:
+    if args.open_loop:
+        if args.config is not None:
+            raise ValueError("--open-loop: takes no CONFIG (the open loop has no controller); "
+                             "give --q0, --voltage, --duration, --period, --substeps instead")
+        if args.runtime != "python":
+            raise ValueError("--runtime: the open loop runs in the Python runtime only")
         return _open_loop(args)
+    extra = [f"--{k.replace('_', '-')}" for k in OPEN_LOOP_ONLY if k in given]
+    if extra:
+        raise ValueError(f"{extra[0]}: only with --open-loop (a closed-loop run takes its settings from CONFIG)")
     return simulate_to(Path(args.config) if args.config else _default_config(), Path(args.out), args.runtime)
+
+
+def _json(out: dict) -> str:
+    """JSON with a clear error instead of bare NaN/Infinity (which is not JSON)."""
+    def bad(v, path):
+        if isinstance(v, float) and not np.isfinite(v):
+            return path
+        if isinstance(v, dict):
+            return next((b for k, x in v.items() if (b := bad(x, f"{path}.{k}" if path else k))), None)
+        if isinstance(v, (list, tuple)):
+            return next((b for i, x in enumerate(v) if (b := bad(x, f"{path}[{i}]"))), None)
+        return None
+    where = bad(out, "")
+    if where:
+        raise ValueError(f"{where}: the result is not finite for these inputs (NaN or infinity)")
+    return json.dumps(out, indent=2, allow_nan=False)
 
 
 def _open_loop(args) -> int:
     from .openloop import simulate_open_loop
     from .plots import plot_positions_and_voltages
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _writable_folder(Path(args.out))
     x0 = np.r_[args.q0, 0.0, 0.0, 0.0]
     traj = simulate_open_loop(x0, args.voltage, args.duration, args.period, args.substeps)
     with open(out / "trajectory.csv", "w", newline="") as fh:
@@ -104,7 +147,7 @@ def _tune(args) -> int:
            "pm_exact_deg": a.pm_exact_deg, "pm_approx_deg": a.pm_approx_deg, "pm_python_control_deg": a.pm_control_deg,
            "bandwidth_rad_s": a.bandwidth_rad_s, "approx_order": a.approx_order, "approx_center_rad_s": a.approx_center_rad_s}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(_json(out))
     else:
         print(f"PI^{d.nu} for K_E = {d.K_E}, T_E = {d.T_E} s, u_B = {d.u_B}, eps = {d.eps}:")
         print(f"  a~ = {d.a:.6g}, T_C = {d.T_C:.6g} s^nu, K_I = {d.K_I:.6g}, K_P = {d.K_P:.6g}")
@@ -127,7 +170,7 @@ def _fo_approx(args) -> int:
                            "sos": d.sos.tolist(), "max_pole_abs": float(np.abs(d.poles).max()),
                            **{k: v for k, v in d.errors().items()}}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(_json(out))
     else:
         print(f"{approx.method} approximation of s^{approx.nu} (N = {approx.order}) on "
               f"[{approx.band[0]:g}, {approx.band[1]:g}] rad/s")
@@ -187,9 +230,11 @@ def main(argv=None) -> int:
     a.add_argument("--prewarp", type=float, default=None, help="Tustin prewarp frequency [rad/s]")
     a.add_argument("--json", action="store_true", help="print JSON")
     args = ap.parse_args(argv)
+    given = {a.dest for a in s._actions for opt in a.option_strings for x in argv if x == opt or x.startswith(opt + "=")} \
+        if args.command == "simulate" else set()
     try:
         if args.command == "simulate":
-            return _simulate(args)
+            return _simulate(args, given)
         if args.command == "fo":
             return _fo_approx(args)
         if args.command == "tune":
@@ -197,7 +242,8 @@ def main(argv=None) -> int:
         if args.command == "reproduce":
             args.out = args.out or f"out/reproduce-{args.paper}"
             return _reproduce(args)
-    except (ValueError, RuntimeError) as exc:
+    except (ValueError, RuntimeError, ArithmeticError, OSError) as exc:
+        # bad input and failed builds: one line naming the cause, no traceback
         print(f"fopid: error: {exc}", file=sys.stderr)
         return 2
     return 0

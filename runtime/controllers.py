@@ -89,9 +89,11 @@ def _operator_coefficients(spec: OperatorSpec, nu: float, period: float) -> tupl
         if not 2 <= n <= fo.GL_CAPACITY:
             raise ValueError(f"operator.memory: {spec.memory!r} samples is out of range; allowed: 1 .. "
                              f"{fo.GL_CAPACITY - 1}")
-        return 1, n, period ** (-nu), fo.gl_weights(nu, n)
+        # kind 3 (full memory) fails once its history is full instead of turning into a short memory
+        kind = gc.OPERATOR_KINDS.index("gl-full" if spec.method == "gl" else "gl-short")
+        return kind, n, period ** (-nu), fo.gl_weights(nu, n)
     d = approximate(spec.method, nu, spec.order, spec.band).discretize(period, spec.prewarp)
-    return 2, d.sos.shape[0], 1.0, d.sos.reshape(-1)
+    return gc.OPERATOR_KINDS.index("sos"), d.sos.shape[0], 1.0, d.sos.reshape(-1)
 
 
 def config_vector(c: JointController, period: float) -> np.ndarray:

@@ -25,6 +25,13 @@ from fopid.generated import fo
 
 METHODS = ("maione", "oustaloup", "oustaloup-refined")
 DEFAULT_BAND = (1e-2, 1e2)
+#: Largest approximation order N (Maione: degree N; Oustaloup: 2N + 1 zeros and poles). Past
+#: about 20 the polynomial coefficients span more than double precision can root reliably.
+MAX_ORDER = 20
+#: Band edges allowed [rad/s]: inside them every formula stays finite in double precision.
+BAND_LIMITS = (1e-6, 1e8)
+#: Gains of the refined Oustaloup filter (see :func:`oustaloup_refined`).
+REFINED_GAINS = ("band-centre", "published")
 
 
 def _check_nu(nu: float, method: str) -> float:
@@ -35,8 +42,8 @@ def _check_nu(nu: float, method: str) -> float:
 
 
 def _check_order(order) -> int:
-    if int(order) != order or order < 1:
-        raise ValueError(f"order: {order!r} is out of range; allowed: integer N >= 1")
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_ORDER:
+        raise ValueError(f"order: {order!r} is out of range; allowed: integer 1 <= N <= {MAX_ORDER}")
     return int(order)
 
 
@@ -47,6 +54,9 @@ def _check_band(band) -> tuple[float, float]:
         raise ValueError(f"band: {band!r} is not a pair (w_b, w_h) in rad/s") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
         raise ValueError(f"band: ({lo}, {hi}) rad/s is empty or inverted; allowed: 0 < w_b < w_h")
+    if not (BAND_LIMITS[0] <= lo and hi <= BAND_LIMITS[1]):
+        raise ValueError(f"band: ({lo:g}, {hi:g}) rad/s is out of range; allowed: {BAND_LIMITS[0]:g} <= w_b < w_h "
+                         f"<= {BAND_LIMITS[1]:g} rad/s")
     return lo, hi
 
 
@@ -192,18 +202,42 @@ def oustaloup(nu: float, order: int = 4, band=DEFAULT_BAND) -> Approximation:
     return _from_zpk("oustaloup", nu, N, (lo, hi), z, p, fo.oustaloup_gain(nu, hi))
 
 
-def oustaloup_refined(nu: float, order: int = 4, band=DEFAULT_BAND) -> Approximation:
+def oustaloup_refined(nu: float, order: int = 4, band=DEFAULT_BAND, gain: str = "band-centre") -> Approximation:
     """Refined Oustaloup filter (Xue-Zhao-Chen correction, b = 10, d = 9) of s^nu on band.
 
-    Built on the band normalised by its centre w_c = sqrt(w_b w_h), then scaled
-    back (s -> s/w_c, gain w_c^nu); for nu < 0 the reciprocal of the filter for -nu.
+    ``gain = "band-centre"`` (default): built on the band normalised by its centre
+    w_c = sqrt(w_b w_h), then scaled back (s -> s/w_c, gain w_c^nu), with the gain
+    K = w_h^nu of Oustaloup's filter. This is *not* the published gain: Xue, Zhao &
+    Chen (and FOMCON's ``new_fod``) use K = (d w_h / b)^nu, on the band as given.
+    For a band centred on 1 rad/s the two filters differ by the constant factor
+    (b/d)^nu: 20 nu log10(10/9) dB, 0.458 dB at nu = 0.5. Measured on
+    [0.01, 100] rad/s, N = 4 (``tests/test_fo_approx.py``): at the band centre the
+    band-centre gain's magnitude error is 2e-4 to 4e-4 dB for nu = 0.2, 0.5, 0.8, the
+    published gain's 0.18, 0.46 and 0.73 dB; over the inner two decades [0.1, 10]
+    rad/s, 0.006-0.010 dB against 0.18-0.73 dB. Near the band edges the published
+    gain errs less (0.24-0.73 dB against 0.42-0.63 dB over the whole band).
+    ``gain = "published"`` gives the published filter, for comparison with other
+    tools; its band is not normalised (the correction as printed).
+
+    For nu < 0 the filter is the reciprocal of the one for -nu.
     """
     nu, N = _check_nu(nu, "oustaloup-refined"), _check_order(order)
     lo, hi = _check_band(band)
+    if gain not in REFINED_GAINS:
+        raise ValueError(f"gain: {gain!r} is not one of {', '.join(REFINED_GAINS)}")
     if nu < 0:
-        base = oustaloup_refined(-nu, N, (lo, hi))
+        base = oustaloup_refined(-nu, N, (lo, hi), gain)
         z, p, k = base.zpk
         return _from_zpk("oustaloup-refined", nu, N, (lo, hi), p, z, 1.0 / k)
+    if gain == "published":
+        b, d = fo.REFINED_B, fo.REFINED_D
+        core = oustaloup(nu, N, (lo, hi))
+        fn, fd = (np.array(c, dtype=float) for c in fo.refined_factor(nu, hi))
+        z = np.concatenate([core.zpk[0], np.roots(fn)])
+        p = np.concatenate([core.zpk[1], np.roots(fd)])
+        # K (d w_h/b)^nu times the unit-leading-coefficient product and the factor as printed
+        k = (d * hi / b) ** nu * fn[0] / fd[0]
+        return _from_zpk("oustaloup-refined", nu, N, (lo, hi), z, p, k)
     wc = np.sqrt(lo * hi)
     core = oustaloup(nu, N, (lo / wc, hi / wc))
     fn, fd = (np.array(c, dtype=float) for c in fo.refined_factor(nu, hi / wc))

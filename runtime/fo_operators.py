@@ -19,18 +19,22 @@ class GrunwaldLetnikov:
 
     nu > 0 differentiates, nu < 0 integrates (order |nu|). ``memory`` L [samples]:
     None for full memory (the whole run, up to ``fo.GL_CAPACITY`` samples) or the
-    short-memory length.
+    short-memory length. ``samples``: the run's length, checked against the full
+    memory's capacity at construction (a full memory never silently becomes short:
+    past ``GL_CAPACITY`` samples ``step`` raises ``ValueError``).
     """
 
-    def __init__(self, nu: float, period: float = 1e-3, memory: int | None = None):
+    def __init__(self, nu: float, period: float = 1e-3, memory: int | None = None, samples: int | None = None):
         nu = float(nu)
         if not (np.isfinite(nu) and -1.0 <= nu <= 1.0 and nu != 0.0):
             raise ValueError(f"nu: {nu!r} is out of range; allowed: -1 <= nu <= 1, nu != 0")
         self.nu, self.period = nu, _check_positive("period", period, "s")
         if memory is None:
             n = fo.GL_CAPACITY
+            if samples is not None and not 0 <= samples <= fo.GL_CAPACITY:
+                raise ValueError(_full_message(samples))
         else:
-            if int(memory) != memory or not 1 <= memory <= fo.GL_CAPACITY - 1:
+            if isinstance(memory, bool) or int(memory) != memory or not 1 <= memory <= fo.GL_CAPACITY - 1:
                 raise ValueError(f"memory: {memory!r} samples is out of range; allowed: 1 .. {fo.GL_CAPACITY - 1}")
             n = int(memory) + 1
         self.memory = memory
@@ -48,7 +52,7 @@ class GrunwaldLetnikov:
 
     def step(self, u: float) -> float:
         if self.memory is None and self.k >= fo.GL_CAPACITY:
-            raise OverflowError(f"full-memory GL history exceeds {fo.GL_CAPACITY} samples; use a short memory")
+            raise ValueError(_full_message(self.k + 1))
         y = fo.gl_step(self.weights, self.hist, self.k, self.scale, u)
         self.k += 1
         return y
@@ -56,10 +60,16 @@ class GrunwaldLetnikov:
     def filter(self, u) -> np.ndarray:
         u = np.asarray(u, dtype=float)
         if self.memory is None and self.k + u.size > fo.GL_CAPACITY:
-            raise OverflowError(f"full-memory GL history exceeds {fo.GL_CAPACITY} samples; use a short memory")
+            raise ValueError(_full_message(self.k + u.size))
         y = fo.gl_filter(self.weights, u, self.scale, self.hist, self.k)
         self.k += u.size
         return y
+
+
+def _full_message(samples: int) -> str:
+    # the same limit and advice as the configs' check (fopid.runtime.config)
+    return (f"memory: full memory holds at most {fo.GL_CAPACITY} samples, {samples} asked; "
+            f"use a short memory (memory <= {fo.GL_CAPACITY - 1})")
 
 
 class RationalOperator:

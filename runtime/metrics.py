@@ -9,16 +9,29 @@ from __future__ import annotations
 import numpy as np
 
 SPEC = {"overshoot_pct": 2.0, "settling_time_s": 1.0, "steady_state_error_rad": 1e-3}
+#: Settling band: a fraction of the step size (2 %).
+SETTLING_BAND = 0.02
 
 
-def step_metrics(t, q, r: float, q0: float, u) -> dict:
-    """Overshoot [%], 10-90 % rise time [s], 2 % settling time [s], steady-state error [rad],
-    peak |u| [V], IAE [rad s], ITAE [rad s^2] of one joint's step from q0 to r."""
-    t, q, u = np.asarray(t), np.asarray(q), np.asarray(u)
+def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
+    """Figures of merit of one joint's step from q0 to r [rad], sampled at t [s]:
+
+    overshoot [%], 10-90 % rise time [s], 2 % settling time [s] (the first sample after
+    which |r - q| stays within 2 % of the step), steady-state error [rad] (mean error
+    over the last 5 % of the samples), IAE [rad s] and ITAE [rad s^2] (rectangle rule),
+    and the peak voltages: ``peak_command_v`` (the controller's output u),
+    ``peak_applied_v`` (what reached the plant, ua; equal to the command when ua is not
+    given) and ``peak_voltage_v`` (= ``peak_command_v``, kept for scripts that read it).
+    A run without samples (stopped at its first sample) has no figures (None)."""
+    t, q, u = np.asarray(t, dtype=float), np.asarray(q, dtype=float), np.asarray(u, dtype=float)
+    ua = u if ua is None else np.asarray(ua, dtype=float)
+    out = {"overshoot_pct": None, "rise_time_s": None, "settling_time_s": None, "steady_state_error_rad": None,
+           "peak_command_v": None, "peak_applied_v": None, "peak_voltage_v": None, "iae": None, "itae": None}
+    if t.size == 0:
+        return out
     step = r - q0
     h = t[1] - t[0] if t.size > 1 else 0.0
     e = r - q
-    out = {"overshoot_pct": None, "rise_time_s": None, "settling_time_s": None}
     if step != 0:
         s = np.sign(step)
         out["overshoot_pct"] = float(max(0.0, np.max(s * (q - r))) / abs(step) * 100)
@@ -27,14 +40,15 @@ def step_metrics(t, q, r: float, q0: float, u) -> dict:
         i90 = np.flatnonzero(frac >= 0.9)
         if i10.size and i90.size:
             out["rise_time_s"] = float(t[i90[0]] - t[i10[0]])
-        outside = np.flatnonzero(np.abs(e) > 0.02 * abs(step))
+        outside = np.flatnonzero(np.abs(e) > SETTLING_BAND * abs(step))
         if outside.size == 0:
             out["settling_time_s"] = 0.0
         elif outside[-1] < t.size - 1:
             out["settling_time_s"] = float(t[outside[-1] + 1])
     tail = max(1, int(0.05 * t.size))
     out["steady_state_error_rad"] = float(np.mean(e[-tail:]))
-    out["peak_voltage_v"] = float(np.max(np.abs(u))) if u.size else 0.0
+    out["peak_command_v"] = out["peak_voltage_v"] = float(np.max(np.abs(u)))
+    out["peak_applied_v"] = float(np.max(np.abs(ua)))
     out["iae"] = float(np.sum(np.abs(e)) * h)
     out["itae"] = float(np.sum(t * np.abs(e)) * h)
     return out
@@ -44,7 +58,7 @@ def specification(m: dict) -> dict:
     """Pass/fail of each clause of the paper's specification for one joint's metrics."""
     ok_os = m["overshoot_pct"] is not None and m["overshoot_pct"] < SPEC["overshoot_pct"]
     ok_ts = m["settling_time_s"] is not None and m["settling_time_s"] < SPEC["settling_time_s"]
-    ok_ss = abs(m["steady_state_error_rad"]) <= SPEC["steady_state_error_rad"]
+    ok_ss = m["steady_state_error_rad"] is not None and abs(m["steady_state_error_rad"]) <= SPEC["steady_state_error_rad"]
     return {"overshoot_below_2pct": bool(ok_os), "settling_below_1s": bool(ok_ts),
             "zero_steady_state_error": bool(ok_ss), "meets_specification": bool(ok_os and ok_ts and ok_ss)}
 
@@ -52,7 +66,7 @@ def specification(m: dict) -> dict:
 def run_metrics(run) -> dict:
     joints = []
     for j in range(3):
-        m = step_metrics(run.t, run.q[:, j], run.experiment.r[j], run.experiment.q0[j], run.u[:, j])
+        m = step_metrics(run.t, run.q[:, j], run.experiment.r[j], run.experiment.q0[j], run.u[:, j], run.ua[:, j])
         m["specification"] = specification(m)
         joints.append(m)
     return {"experiment": run.experiment.name, "samples": int(run.t.size), "stopped": run.stopped,

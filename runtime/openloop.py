@@ -1,6 +1,7 @@
 """Open-loop simulation of the manipulator: the generated plant step, one call per period."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,9 +34,16 @@ def simulate_open_loop(x0, voltages, duration: float = 2.0, period: float = 1e-3
 
     A diverging state stops the run; the samples so far are kept and ``stopped`` says why.
     """
-    if not (duration > 0):
-        raise ValueError(f"duration: {duration!r} s is out of range; allowed: > 0")
+    from .config import MAX_SAMPLES
+
+    if not (math.isfinite(period) and 1e-6 <= period <= 1.0):
+        raise ValueError(f"period: {period!r} s is out of range; allowed: 1e-06 <= period <= 1 s")
+    if not (math.isfinite(duration) and duration >= period):
+        raise ValueError(f"duration: {duration!r} s is out of range; allowed: period <= duration (finite)")
     n = int(round(duration / period))
+    if n > MAX_SAMPLES:
+        raise ValueError(f"duration: {duration!r} s at period {period} s is {n} samples; allowed: at most "
+                         f"{MAX_SAMPLES} samples per run")
     x = np.empty((n + 1, plant.N_STATES))
     x[0] = x0
     u = np.tile(np.asarray(voltages, dtype=float), (n + 1, 1))

@@ -14,7 +14,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from .experiment import parse_experiment, run_python, write_trajectory  # noqa: E402
+from .config import parse_experiment  # noqa: E402
+from .experiment import run_python  # noqa: E402
+from .trajectory import write_trajectory  # noqa: E402
 from .linearize import joint_servos  # noqa: E402
 from .metrics import run_metrics  # noqa: E402
 from .plots import plot_run  # noqa: E402

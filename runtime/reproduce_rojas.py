@@ -16,7 +16,9 @@ from tqdm import tqdm
 from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 
-from .experiment import load_experiment, run_python, write_trajectory
+from .config import load_experiment
+from .experiment import run_python
+from .trajectory import write_trajectory
 from .metrics import SPEC, run_metrics
 from .plots import plot_run
 

@@ -19,7 +19,9 @@ Per sample and joint:
 - fault ``load_torque``: an external torque tau [N m] on a joint, entering eq. 48 as
   -tau R_a/(n K_m K_A) volts.
 
-``ideal`` turns quantization, noise and delay off.
+``ideal`` makes the I/O chain transparent: no encoder or DAC quantization, no
+noise, no delay, no DAC clipping and no amplifier limit (the plant receives the
+controller's output; only the configured faults still act).
 """
 from __future__ import annotations
 
@@ -89,6 +91,16 @@ class IOSettings:
     def delayed(self) -> bool:
         return not self.ideal and self.delay
 
+    @property
+    def clips(self) -> bool:
+        """The DAC clips to +-dac_range_v (not on ideal I/O)."""
+        return not self.ideal and math.isfinite(self.dac_range_v)
+
+    @property
+    def limited(self) -> bool:
+        """The amplifier limits K_A u to +-amplifier_limit_v (not on ideal I/O)."""
+        return not self.ideal and math.isfinite(self.amplifier_limit_v)
+
 
 class ServoIO:
     """State of the I/O chain during one run (held readings, delayed command, RNG)."""
@@ -108,11 +120,11 @@ class ServoIO:
         self._quant_enc = s.quantize and s.encoder_counts_per_rev > 0
         self._noisy, self._noise = s.noisy, s.noise_std_rad
         self._range = s.dac_range_v
-        self._finite_range = math.isfinite(s.dac_range_v)
+        self._clips = s.clips
         self._quant_dac = s.quantize and self.levels > 0
         self._delayed = s.delayed
         self._lim = s.amplifier_limit_v
-        self._limited = math.isfinite(s.amplifier_limit_v)
+        self._limited = s.limited
         self._enc_faults = tuple(f for f in self.faults if f.kind in ("encoder_stuck", "encoder_dropout"))
         self._act_faults = tuple(f for f in self.faults if f.kind in ("dac_saturated", "load_torque"))
 
@@ -143,7 +155,7 @@ class ServoIO:
                     sat = R if math.isnan(f.value) else f.value
             if sat is not None:
                 v = sat
-            elif self._finite_range:
+            elif self._clips:
                 v = min(max(v, -R), R)
                 if self._quant_dac:
                     v = math.floor((v + R) / (2 * R) * levels + 0.5) * (2 * R) / levels - R

@@ -69,9 +69,14 @@ def design_piv(nu: float, u_B: float = 0.07, eps: float = 0.01, K_E: float | Non
     T_E = servo.DEFAULTS["T_E"] if T_E is None else float(T_E)
     if not (math.isfinite(nu) and 0 < nu < 1):
         raise DesignError(f"nu: {nu!r} is out of range; allowed: 0 < nu < 1")
-    for name, v in (("eps", eps), ("ub", u_B), ("ke", K_E), ("te", T_E)):
-        if not (math.isfinite(v) and v > 0):
-            raise DesignError(f"{name}: {v!r} is out of range; allowed: > 0")
+    # ranges inside which every formula of eqs. 19-22 stays finite in double precision
+    for name, v, lo, hi, unit in (("eps", eps, 0.0, 1.0, ""), ("ub", u_B, 0.0, 10.0, ""),
+                                  ("ke", K_E, 1e-6, 1e6, " rad/(V s)"), ("te", T_E, 1e-6, 1e4, " s")):
+        if not (math.isfinite(v) and lo < v <= hi) and not (name != "eps" and v == lo and lo > 0):
+            raise DesignError(f"{name}: {v!r} is out of range; allowed: {lo:g} {'<' if lo == 0 else '<='} "
+                              f"{name} {'<' if name == 'eps' else '<='} {hi:g}{unit}")
+        if name == "eps" and v == hi:
+            raise DesignError(f"eps: {v!r} is out of range; allowed: 0 < eps < 1")
     denom = math.sin(nu * math.pi / 2) - u_B / tg.UC_RATIO * math.cos(nu * math.pi / 2)
     if denom <= 0:
         raise DesignError(f"a: eq. 21 has no positive solution for nu = {nu}, u_B = {u_B} "

@@ -17,7 +17,8 @@ from scipy.integrate import solve_ivp
 from fopid.derive import manipulator as sym
 from fopid.generated import manipulator as plant
 from fopid.runtime.c_runtime import run_c
-from fopid.runtime.experiment import ConfigError, load_experiment, parse_experiment, run_python
+from fopid.runtime.config import ConfigError, load_experiment, parse_experiment
+from fopid.runtime.experiment import run_python
 from fopid.runtime.metrics import step_metrics
 
 from reference_controller import ReferenceController

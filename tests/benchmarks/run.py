@@ -164,7 +164,8 @@ def bench_closed_loop() -> dict:
     from fopid.derive import manipulator as sym
     from fopid.generated import manipulator as plant
     from fopid.runtime.c_runtime import build
-    from fopid.runtime.experiment import load_experiment, run_python
+    from fopid.runtime.config import load_experiment
+    from fopid.runtime.experiment import run_python
 
     ex = load_experiment(ROOT / "configs" / "rojas_fopid_feedback.toml")
     sim_s = ex.duration
