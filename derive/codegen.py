@@ -139,8 +139,8 @@ def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = 
     that does not fit the C type is an error, not a silently wrapped number."""
     if ctype not in ("double", "int", "long long"):
         raise ValueError(f"scalar ctype {ctype!r}")
-    if ctype == "int" and hi is None:
-        hi = "INT_MAX"
+    if ctype != "double" and hi is None:
+        hi = "INT_MAX" if ctype == "int" else "LLONG_MAX"
     if ctype != "double" and lo is None:
         lo = "LLONG_MIN" if ctype == "long long" else "INT_MIN"
     return {"name": name, "ctype": ctype, "integer": ctype != "double",

@@ -90,7 +90,7 @@ static PyObject *py_gl_step(PyObject *self, PyObject *const *args, Py_ssize_t na
     }
     if (fopid_int_arg(args[1], 1, FOPID_GL_CAPACITY, "n_weights", &iv) < 0) return NULL;
     n_weights = (int)iv;
-    if (fopid_int_arg(args[2], 0, None, "k", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[2], 0, LLONG_MAX, "k", &iv) < 0) return NULL;
     k = (long long)iv;
     scale = PyFloat_AsDouble(args[3]);
     if (PyErr_Occurred()) {
@@ -136,7 +136,7 @@ static PyObject *py_gl_filter(PyObject *self, PyObject *const *args, Py_ssize_t 
     n_weights = (int)iv;
     if (fopid_int_arg(args[3], 0, INT_MAX, "n", &iv) < 0) return NULL;
     n = (int)iv;
-    if (fopid_int_arg(args[4], 0, None, "k0", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[4], 0, LLONG_MAX, "k0", &iv) < 0) return NULL;
     k0 = (long long)iv;
     scale = PyFloat_AsDouble(args[5]);
     if (PyErr_Occurred()) {

@@ -134,7 +134,7 @@ Name = Annotated[str, Field(pattern=f"^{NAME_PATTERN}$")]
 class ExperimentSection(_Section):
     name: Name | None = None
     description: Annotated[str, Field(max_length=2000)] = ""
-    duration: Num(0, lo_open=True, unit="s") = 3.0
+    duration: Num(0, 1e6, lo_open=True, unit="s") = 3.0
     period: Num(1e-6, 1.0, unit="s") = 1e-3
     substeps: Int(1, MAX_SUBSTEPS) = 10
     inductance: bool = False
@@ -165,14 +165,14 @@ class OperatorSection(_Section):
     order: Int(1, MAX_ORDER) = 5
     band: Band = [0.1, 1000.0]
     memory: Int(1, fo.GL_CAPACITY - 1, unit="samples") = 1000
-    prewarp: Num(0, lo_open=True, unit="rad/s") | None = None
+    prewarp: Num(0, BAND_LIMITS[1], lo_open=True, unit="rad/s") | None = None
 
 
 class ControllerSection(_Section):
     family: Literal[FAMILIES] = "PDa"
     mode: Literal["paper", "feedback"] = "paper"
     Kp: PerJoint(Num(0, 1e4, unit="V/rad")) = [40.0] * N_JOINTS
-    Ti: PerJoint(Num(0, lo_open=True, unit="s")) | None = None
+    Ti: PerJoint(Num(0, 1e6, lo_open=True, unit="s")) | None = None
     Td: PerJoint(Num(0, 100.0, unit="s")) = [0.0] * N_JOINTS
     alpha: PerJoint(Num(0, 1, lo_open=True, hi_open=True)) = [0.5] * N_JOINTS
     lam: PerJoint(Num(0, 1, lo_open=True, hi_open=True)) = [0.5] * N_JOINTS
@@ -200,8 +200,8 @@ class IOSection(_Section):
 class FaultSection(_Section):
     kind: Literal[FAULT_KINDS]
     joint: Int(1, N_JOINTS)
-    t_start: Num(0, unit="s")
-    t_end: Num(0, lo_open=True, unit="s") | None = None
+    t_start: Num(0, 1e6, unit="s")
+    t_end: Num(0, 1e6, lo_open=True, unit="s") | None = None
     value: Num(-1e6, 1e6) | None = None
 
 

@@ -17,6 +17,7 @@ from tqdm import tqdm  # noqa: E402
 from .config import parse_experiment  # noqa: E402
 from .experiment import run_python  # noqa: E402
 from .trajectory import write_trajectory  # noqa: E402
+from .verdicts import Criterion, all_of, judge, table  # noqa: E402
 from .linearize import joint_servos  # noqa: E402
 from .metrics import run_metrics  # noqa: E402
 from .plots import plot_run  # noqa: E402
@@ -33,6 +34,62 @@ def _save(fig, path):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _steps(v: list) -> list[float]:
+    """Successive differences of a sequence (None entries make every difference NaN)."""
+    if any(x is None for x in v):
+        return [math.nan]
+    return [b - a for a, b in zip(v, v[1:])]
+
+
+def lino_claims(m: dict) -> list[dict]:
+    """The report's rows from the measurements ``m`` (see :func:`reproduce`); pure, so that each
+    criterion can be tested with a measurement on either side of it."""
+    nus, u_B, eps, order = m["nus"], m["u_B"], m["eps"], m["order"]
+    claims = []
+    worst = max(abs(m["pm_exact_deg"][nu] - m["formula_pm_deg"][nu]) for nu in nus)
+    claims.append(judge("Eq. 20: the phase margin is M_phi = 0.5 (1 - nu) pi",
+                        "; ".join(f"nu = {nu}: formula {m['formula_pm_deg'][nu]:.1f} deg, exact loop "
+                                  f"{m['pm_exact_deg'][nu]:.2f} deg" for nu in nus),
+                        worst, Criterion("max |PM_exact - PM_formula|", "<=", 2.0, "deg")))
+    target = u_B / tg.UC_RATIO
+    rel = max(abs(m["u_c"][nu] - target) / target for nu in nus)
+    claims.append(judge(f"Sec. III: the crossover u_C is close to the bandwidth, u_C = u_B/1.7 = {target:.4f}",
+                        "; ".join(f"nu = {nu}: u_c = {m['u_c'][nu]:.3f}, closed-loop -3 dB at u = {m['u_bw'][nu]:.3f}"
+                                  for nu in nus) + f"; eq. 22 sets |G(j u_B)| = 1/sqrt(eps) = {1 / math.sqrt(eps):.0f}, "
+                        "so the crossover lies above u_B",
+                        rel, Criterion("max |u_c - u_B/1.7| / (u_B/1.7)", "<=", 0.25)))
+    spread = max(m["pm_spread_deg"].values())
+    claims.append(judge("Sec. III-IV: flat phase around crossover, M_phi nearly unchanged under gain variations",
+                        "phase-margin spread over loop gain 0.5x-2x: " + ", ".join(
+                            f"nu = {nu}: {m['pm_spread_deg'][nu]:.1f} deg" for nu in nus) + "; overshoot spread: "
+                        + ", ".join(f"{m['os_spread_pct'][nu]:.1f} %" for nu in nus),
+                        spread, Criterion("largest phase-margin spread", "<=", 5.0, "deg")))
+    ov, rt, st = m["overshoot_pct"], m["rise_time_s"], m["settling_time_s"]
+    claims.append(all_of("Sec. IV: increasing nu gives higher overshoot, lower rise time, longer settling time",
+                         "overshoot " + ", ".join(_fmt(v, ".1f") for v in ov) + " %; rise " + ", ".join(
+                             _fmt(v, ".3f") for v in rt) + " s; settling " + ", ".join(_fmt(v, ".2f") for v in st)
+                         + f" s (nu = {', '.join(map(str, nus))})",
+                         [("overshoot rises", min(_steps(ov)), Criterion("smallest step of overshoot", ">", 0, "%")),
+                          ("rise time falls", max(_steps(rt)), Criterion("largest step of rise time", "<", 0, "s")),
+                          ("settling grows", min(_steps(st)), Criterion("smallest step of settling time", ">", 0,
+                                                                         "s"))]))
+    a_vals = m["a_tilde"]
+    claims.append(judge("Sec. III: a~ > 1 can always be fixed",
+                        f"a~(nu) of eq. 21 for u_B = {u_B}: " + ", ".join(f"{nu}: {v:.3f}" for nu, v in a_vals.items()),
+                        min(a_vals.values()), Criterion("smallest a~", ">", 1.0)))
+    dpm = max(abs(m["pm_approx_deg"][nu] - m["pm_exact_deg"][nu]) for nu in nus)
+    dctl = max(abs(m["pm_control_deg"][nu] - m["pm_approx_deg"][nu]) for nu in nus)
+    claims.append(judge(f"Sec. IV: the N = {order} approximation represents the loop for analysis",
+                        f"phase margin of the approximated loop within {dpm:.2f} deg of the exact one; python-control's "
+                        f"margin agrees with fopid's root-finding to {dctl:.1e} deg",
+                        dpm, Criterion("max |PM_approx - PM_exact|", "<=", 1.0, "deg")))
+    return claims
+
+
+def _fmt(v, f) -> str:
+    return "n/a" if v is None else format(v, f)
 
 
 def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -> int:
@@ -137,52 +194,25 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     (mdir / "metrics.json").write_text(json.dumps(mm, indent=2) + "\n")
     plot_run(mrun, mdir)
 
-    # claims
-    claims = []
-    worst = max(abs(analyses[nu].pm_exact_deg - designs[nu].formula_pm_deg) for nu in NUS)
-    claims.append({"claim": "Eq. 20: the phase margin is M_phi = 0.5 (1 - nu) pi",
-                   "measured": "; ".join(f"nu = {nu}: formula {designs[nu].formula_pm_deg:.1f} deg, exact loop "
-                                         f"{analyses[nu].pm_exact_deg:.2f} deg" for nu in NUS),
-                   "verdict": "does not hold" if worst > 2 else "holds"})
-    claims.append({"claim": "Sec. III: the crossover u_C is close to the bandwidth, u_C = u_B/1.7 = "
-                            f"{u_B / 1.7:.4f}",
-                   "measured": "; ".join(f"nu = {nu}: u_c = {analyses[nu].crossover_rad_s * designs[nu].T_E:.3f}, "
-                                         f"closed-loop -3 dB at u = {analyses[nu].bandwidth_rad_s * designs[nu].T_E:.3f}"
-                                         for nu in NUS) + "; eq. 22 sets |G(j u_B)| = 1/sqrt(eps) = "
-                                         f"{1 / math.sqrt(eps):.0f}, so the crossover lies above u_B",
-                   "verdict": "does not hold"})
-    spread = {nu: max(x["pm_exact_deg"] for x in robust[nu]) - min(x["pm_exact_deg"] for x in robust[nu]) for nu in NUS}
-    os_spread = {nu: max(x["overshoot_pct"] for x in robust[nu]) - min(x["overshoot_pct"] for x in robust[nu])
-                 for nu in NUS}
-    claims.append({"claim": "Sec. III-IV: flat phase around crossover, M_phi nearly unchanged under gain variations",
-                   "measured": "phase-margin spread over loop gain 0.5x-2x: " + ", ".join(
-                       f"nu = {nu}: {spread[nu]:.1f} deg" for nu in NUS) + "; overshoot spread: " + ", ".join(
-                       f"{os_spread[nu]:.1f} %" for nu in NUS),
-                   "verdict": "holds only roughly" if max(spread.values()) > 5 else "holds"})
-    ov = [metrics[nu]["overshoot_pct"] for nu in NUS]
-    rt = [metrics[nu]["rise_time_s"] for nu in NUS]
-    st = [metrics[nu]["settling_time_s"] for nu in NUS]
-    inc = lambda v: all(b > a for a, b in zip(v, v[1:]))  # noqa: E731
-    dec = lambda v: all(b < a for a, b in zip(v, v[1:]))  # noqa: E731
-    claims.append({"claim": "Sec. IV: increasing nu gives higher overshoot, lower rise time, longer settling time",
-                   "measured": "overshoot " + ", ".join(f"{v:.1f}" for v in ov) + " %; rise " + ", ".join(
-                       f"{v:.3f}" for v in rt) + " s; settling " + ", ".join(f"{v:.2f}" for v in st) + " s",
-                   "verdict": ("holds" if inc(ov) and dec(rt) and inc(st) else
-                               "partly: overshoot " + ("rises" if inc(ov) else "does not rise") + ", rise time "
-                               + ("falls" if dec(rt) else "does not fall") + ", settling "
-                               + ("grows" if inc(st) else "does not grow"))})
-    a_vals = {nu: tg.a_tilde(nu, u_B) for nu in (0.05, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9)}
-    claims.append({"claim": "Sec. III: a~ > 1 can always be fixed",
-                   "measured": f"a~(nu) of eq. 21 for u_B = {u_B}: " + ", ".join(
-                       f"{nu}: {v:.3f}" for nu, v in a_vals.items()),
-                   "verdict": "holds" if all(v > 1 for v in a_vals.values()) else
-                   "does not hold: a~ < 1 for the larger orders"})
-    dpm = max(abs(analyses[nu].pm_approx_deg - analyses[nu].pm_exact_deg) for nu in NUS)
-    claims.append({"claim": f"Sec. IV: the N = {order} approximation represents the loop for analysis",
-                   "measured": f"phase margin of the approximated loop within {dpm:.2f} deg of the exact one; "
-                               "python-control's margin agrees with fopid's root-finding to "
-                               f"{max(abs(analyses[nu].pm_control_deg - analyses[nu].pm_approx_deg) for nu in NUS):.1e} deg",
-                   "verdict": "holds"})
+    # claims: measurements first, then the verdicts from them (lino_claims)
+    m = {
+        "nus": NUS, "u_B": u_B, "eps": eps, "order": order,
+        "formula_pm_deg": {nu: designs[nu].formula_pm_deg for nu in NUS},
+        "pm_exact_deg": {nu: analyses[nu].pm_exact_deg for nu in NUS},
+        "pm_approx_deg": {nu: analyses[nu].pm_approx_deg for nu in NUS},
+        "pm_control_deg": {nu: analyses[nu].pm_control_deg for nu in NUS},
+        "u_c": {nu: analyses[nu].crossover_rad_s * designs[nu].T_E for nu in NUS},
+        "u_bw": {nu: analyses[nu].bandwidth_rad_s * designs[nu].T_E for nu in NUS},
+        "pm_spread_deg": {nu: max(x["pm_exact_deg"] for x in robust[nu]) - min(x["pm_exact_deg"] for x in robust[nu])
+                          for nu in NUS},
+        "os_spread_pct": {nu: max(x["overshoot_pct"] for x in robust[nu]) - min(x["overshoot_pct"] for x in robust[nu])
+                          for nu in NUS},
+        "overshoot_pct": [metrics[nu]["overshoot_pct"] for nu in NUS],
+        "rise_time_s": [metrics[nu]["rise_time_s"] for nu in NUS],
+        "settling_time_s": [metrics[nu]["settling_time_s"] for nu in NUS],
+        "a_tilde": {nu: tg.a_tilde(nu, u_B) for nu in (0.05, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9)},
+    }
+    claims = lino_claims(m)
     both = {"pose_rad": [0.0, 0.5, 0.5], "nu": nu_m,
             "joints": [{"K_E": s.K_E, "T_E": s.T_E, "gravity_stiffness": s.gravity_stiffness, "K_P": d.K_P,
                         "K_I": d.K_I, "T_C": d.T_C, "pm_exact_deg": a.pm_exact_deg, "crossover_rad_s": a.crossover_rad_s}
@@ -201,9 +231,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
                      f"{a.crossover_rad_s:.3f} | {a.pm_exact_deg:.2f} | {a.pm_approx_deg:.2f} | "
                      f"{a.bandwidth_rad_s:.3f} | {m['overshoot_pct']:.1f} | {m['rise_time_s']:.3f} | "
                      f"{m['settling_time_s']:.2f} |")
-    cell = lambda x: x.replace("|", "\\|")  # noqa: E731
-    lines += ["", "| claim of the paper | fopid measures | verdict |", "|---|---|---|"]
-    lines += [f"| {cell(c['claim'])} | {cell(c['measured'])} | {cell(c['verdict'])} |" for c in claims]
+    lines += [""] + table(claims)
     lines += ["", "## Both papers together", "",
               "Joints of the manipulator linearized at q = (0, 0.5, 0.5) rad (gravity stiffness neglected), "
               f"PI^{nu_m} designed per joint, run on the nonlinear 3-DOF model with realistic I/O:", "",
@@ -217,7 +245,9 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     lines += ["", "Why the margin differs from eq. 20: see `docs/tuning.md`.", ""]
     lines += [f"![{p.stem}]({p.name})" for p in figs] + ["", "![manipulator](manipulator/positions_voltages.png)", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
-    summary = {"designs": {str(nu): {**designs[nu].__dict__, **analyses[nu].__dict__, **metrics[nu]} for nu in NUS},
+    summary = {"measurements": {k: ({str(a): b for a, b in v.items()} if isinstance(v, dict) else v)
+                                for k, v in m.items()},
+               "designs": {str(nu): {**designs[nu].__dict__, **analyses[nu].__dict__, **metrics[nu]} for nu in NUS},
                "robustness": {str(nu): robust[nu] for nu in NUS}, "claims": claims, "manipulator": both}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     print(f"wrote {out / 'report.md'}, {out / 'summary.json'} and {len(figs)} figures")

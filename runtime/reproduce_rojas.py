@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +20,10 @@ from fopid.generated import manipulator as plant
 from .config import load_experiment
 from .experiment import run_python
 from .trajectory import write_trajectory
+from .controllers import Controllers
 from .metrics import SPEC, run_metrics
 from .plots import plot_run
+from .verdicts import Criterion, judge, table
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 EXPERIMENTS = ["rojas_fopd", "rojas_fopid", "rojas_fopd_ideal",
@@ -42,10 +45,95 @@ def _joint_line(m) -> str:
 
 
 def _spec_claim(label, metrics) -> dict:
+    """Holds iff every joint meets the whole specification in a run that did not stop."""
     joints = metrics["joints"]
-    met = all(j["specification"]["meets_specification"] for j in joints) and metrics["stopped"] is None
+    n_ok = 0 if metrics["stopped"] else sum(j["specification"]["meets_specification"] for j in joints)
     measured = "; ".join(f"joint {i + 1}: {_joint_line(j)}" for i, j in enumerate(joints))
-    return {"claim": label, "measured": measured, "verdict": "holds" if met else "does not hold"}
+    if metrics["stopped"]:
+        measured += f"; stopped: {metrics['stopped']}"
+    crit = Criterion(f"joints meeting overshoot < {SPEC['overshoot_pct']:g} %, settling < {SPEC['settling_time_s']:g} s "
+                     f"and |e_ss| <= {SPEC['steady_state_error_rad']:g} rad", ">=", len(joints))
+    return judge(label, measured, n_ok, crit)
+
+
+def _closed_form_difference() -> float:
+    """Largest relative difference of the generated Sec. IV closed forms from the printed ones."""
+    worst = 0.0
+    for T in np.linspace(0.001, 1.0, 200):
+        for r in (0.25, 0.5, 1.0):
+            Rd, Ri = gc.paper_terms(T, r, 0.5, 0.5)
+            Rd_p = 0.1880 * (3 * r - 2 * T) / math.sqrt(T) - 0.7522 * math.sqrt(T)
+            Ri_p = 0.3761 * math.sqrt(T) * (3 * r - 2 * T)
+            worst = max(worst, abs(Rd - Rd_p) / max(1.0, abs(Rd)), abs(Ri - Ri_p) / max(1.0, abs(Ri)))
+    return worst
+
+
+def _fractional_sensitivity(ex, delta: float = 1e-3) -> list[float]:
+    """Per joint, the largest |d(u - K_p e)/dy| [V/rad] of the configured controller: how much its
+    fractional terms respond to the measurement, by a finite difference of one generated step at
+    20 instants in [0, 1] s (y = r - 0.01 rad, unsaturated). Zero when they depend on (T, r) only."""
+    out = [0.0] * len(ex.joints)
+    r = np.array(ex.r, dtype=float)
+    for t in np.linspace(0.0, 1.0, 20):
+        u0, u1 = np.zeros(3), np.zeros(3)
+        y = r - 0.01
+        for u, yy in ((u0, y), (u1, y + delta)):
+            c = Controllers([replace(j, u_min=-math.inf, u_max=math.inf) for j in ex.joints], ex.period)
+            c.step(float(t), r, yy, u)
+        for j, jc in enumerate(ex.joints):
+            out[j] = max(out[j], abs((u1[j] - u0[j]) / delta + jc.kp))
+    return out
+
+
+def rojas_claims(m: dict) -> list[dict]:
+    """The report's rows from the measurements ``m`` (see :func:`reproduce`); pure, so that each
+    criterion can be tested with a measurement on either side of it."""
+    metrics = m["metrics"]
+    claims = [
+        _spec_claim("Simulation, FOPD (Sec. V, Fig. 4): settling < 1 s, overshoot < 2 %, null e_ss "
+                    "— fopid: paper law, ideal I/O (no quantization, delay, clipping or saturation)",
+                    metrics["rojas_fopd_ideal"]),
+        _spec_claim("Experiment, FOPD (Sec. VIII, Fig. 10): the specification is met", metrics["rojas_fopd"]),
+        _spec_claim("Experiment, FOPID (Sec. VIII, Figs. 11-13): the specification is met", metrics["rojas_fopid"]),
+        _spec_claim("The same FOPD gains with a true fractional derivative of the error (fopid feedback mode)",
+                    metrics["rojas_fopd_feedback"]),
+        _spec_claim("The same FOPID gains with true fractional derivative and integral of the error",
+                    metrics["rojas_fopid_feedback"]),
+    ]
+    ts = [j["settling_time_s"] for n in ("rojas_fopd", "rojas_fopid") for j in metrics[n]["joints"]]
+    worst_ts = math.inf if any(t is None for t in ts) else max(ts)
+    claims.append(judge("Conclusions (Sec. IX): settling time less than 0.5 s",
+                        "settling times " + ", ".join(_fmt(t, ".3f") for t in ts) + " s (FOPD, FOPID; n/a: never "
+                        "settles)", worst_ts, Criterion("largest settling time", "<", 0.5, "s")))
+    claims.append(judge("Sec. IV: R_d = 0.1880(3r - 2T)/sqrt(T) - 0.7522 sqrt(T), R_i = 0.3761 sqrt(T)(3r - 2T)",
+                        "they are the RL half-derivative / half-integral of r - tau with constants 1/(3 sqrt(pi)), "
+                        "4/(3 sqrt(pi)), 2/(3 sqrt(pi)) truncated to 4 digits; generated closed form vs printed: max "
+                        f"relative difference {m['closed_form_worst']:.1e} over T in [1 ms, 1 s]",
+                        m["closed_form_worst"], Criterion("max relative difference", "<=", 1e-3),
+                        note="as terms of T and r; see errata"))
+    share, sens = m["share"], m["fo_sensitivity"]
+    claims.append(judge("Sec. II-C / IV: the fractional terms act on the error e(t) (FO feedback)",
+                        "response of the FOPID law's fractional terms to the measurement, max |d(u - K_p e)/dy| = "
+                        + ", ".join(f"{v:.2g}" for v in sens) + " V/rad per joint; FOPID run: max |K_d R_d| = "
+                        + ", ".join(f"{share[j][0]:.3g}" for j in range(3)) + " V, max |K_i R_i| = "
+                        + ", ".join(f"{share[j][1]:.3g}" for j in range(3)) + " V against peak |u| = "
+                        + ", ".join(f"{share[j][2]:.3g}" for j in range(3)) + " V; paper vs feedback mode "
+                        f"trajectories differ by up to {m['paper_vs_feedback_dq']:.2e} rad",
+                        min(sens), Criterion("smallest response of the fractional terms to y", ">", 1e-6, "V/rad")))
+    lsb = 20.0 / 65535
+    extra_v = abs(m["p12_excess"]) * m["qd2_peak"]
+    claims.append(judge("Eq. 48: the printed P(q, qd) (P12 with n^2 K_m K_b / R_a)",
+                        f"derived from the Lagrangian the term is absent; it would add (K_b n/K_A) qd2 = "
+                        f"{m['p12_excess']:.3f} V per rad/s of arm speed to the base equation: up to {extra_v:.2f} V "
+                        f"at the FOPD run's peak arm speed {m['qd2_peak']:.2f} rad/s (P21, P32 also differ; "
+                        "docs/errata.md)", extra_v,
+                        Criterion("voltage the printed term adds at the peak arm speed", "<=", lsb,
+                                  "V (one LSB of the 16-bit +-10 V DAC)")))
+    worst_c = max(m["c_agreement"].values())
+    claims.append(judge("fopid: Python and C runtimes give the same trajectories",
+                        f"max |q_python - q_c| = {worst_c:.1e} rad over the {len(m['c_agreement'])} shipped configs",
+                        worst_c, Criterion("max |q_python - q_c|", "<=", 1e-9, "rad")))
+    return claims
 
 
 def _paper_term_share(run) -> dict:
@@ -85,57 +173,19 @@ def reproduce(out: Path) -> int:
         c = run_c(runs[name].experiment)
         agreement[name] = float(np.abs(c.q - runs[name].q).max()) if c.q.shape == runs[name].q.shape else math.inf
 
-    claims = [
-        _spec_claim("Simulation, FOPD (Sec. V, Fig. 4): settling < 1 s, overshoot < 2 %, null e_ss "
-                    "— fopid: paper law, ideal I/O", metrics["rojas_fopd_ideal"]),
-        _spec_claim("Experiment, FOPD (Sec. VIII, Fig. 10): the specification is met", metrics["rojas_fopd"]),
-        _spec_claim("Experiment, FOPID (Sec. VIII, Figs. 11-13): the specification is met", metrics["rojas_fopid"]),
-        _spec_claim("The same FOPD gains with a true fractional derivative of the error (fopid feedback mode)",
-                    metrics["rojas_fopd_feedback"]),
-        _spec_claim("The same FOPID gains with true fractional derivative and integral of the error",
-                    metrics["rojas_fopid_feedback"]),
-    ]
-    ts = [j["settling_time_s"] for n in ("rojas_fopd", "rojas_fopid") for j in metrics[n]["joints"]]
-    ok = all(t is not None and t < 0.5 for t in ts)
-    claims.append({"claim": "Conclusions (Sec. IX): settling time less than 0.5 s",
-                   "measured": "settling times " + ", ".join(_fmt(t, ".3f") for t in ts) + " s (FOPD, FOPID)",
-                   "verdict": "holds" if ok else "does not hold"})
-    # closed forms (Sec. IV) against the printed four-digit constants
-    worst = 0.0
-    for T in np.linspace(0.001, 1.0, 200):
-        for r in (0.25, 0.5, 1.0):
-            Rd, Ri = gc.paper_terms(T, r, 0.5, 0.5)
-            Rd_p = 0.1880 * (3 * r - 2 * T) / math.sqrt(T) - 0.7522 * math.sqrt(T)
-            Ri_p = 0.3761 * math.sqrt(T) * (3 * r - 2 * T)
-            worst = max(worst, abs(Rd - Rd_p) / max(1.0, abs(Rd)), abs(Ri - Ri_p) / max(1.0, abs(Ri)))
-    claims.append({"claim": "Sec. IV: R_d = 0.1880(3r - 2T)/sqrt(T) - 0.7522 sqrt(T), R_i = 0.3761 sqrt(T)(3r - 2T)",
-                   "measured": f"they are the RL half-derivative / half-integral of r - tau with constants "
-                               f"1/(3 sqrt(pi)), 4/(3 sqrt(pi)), 2/(3 sqrt(pi)) truncated to 4 digits; generated "
-                               f"closed form vs printed: max relative difference {worst:.1e} over T in [1 ms, 1 s]",
-                   "verdict": "holds (as feedforward terms of T and r; see errata)"})
     share = _paper_term_share(runs["rojas_fopid"])
-    dq = max(float(np.abs(runs[a].q - runs[b].q).max())
-             for a, b in (("rojas_fopd", "rojas_fopd_feedback"), ("rojas_fopid", "rojas_fopid_feedback")))
-    claims.append({"claim": "Sec. II-C / IV: the fractional terms act on the error e(t) (FO feedback)",
-                   "measured": "in the printed laws R_d, R_i depend on T and r only. FOPID run: max |K_d R_d| = "
-                               + ", ".join(f"{share[j][0]:.3g}" for j in range(3)) + " V and max |K_i R_i| = "
-                               + ", ".join(f"{share[j][1]:.3g}" for j in range(3)) + " V against peak |u| = "
-                               + ", ".join(f"{share[j][2]:.3g}" for j in range(3)) + f" V; paper vs feedback mode "
-                               f"trajectories differ by at most {dq:.2e} rad",
-                   "verdict": "does not hold: the terms are feedforward in T and r; K_d R_d is small, "
-                              "K_i R_i turns negative after T = 1.5 r and drags the FOPID joints off target"})
-    coupling = plant.printed_p12_excess()
-    qd2 = float(np.abs(runs["rojas_fopd"].qd[:, 1]).max())
-    claims.append({"claim": "Eq. 48: the printed P(q, qd) (P12 with n^2 K_m K_b / R_a)",
-                   "measured": f"derived from the Lagrangian the term is absent; it would add (K_b n/K_A) qd2 = "
-                               f"{coupling:.3f} V per rad/s of arm speed to the base equation: up to "
-                               f"{coupling * qd2:.2f} V at the FOPD run's peak arm speed {qd2:.2f} rad/s "
-                               "(P21, P32 also differ; docs/errata.md)",
-                   "verdict": "does not hold (misprints; fopid uses the derived model)"})
-    worst_c = max(agreement.values())
-    claims.append({"claim": "fopid: Python and C runtimes give the same trajectories (1e-9 rad)",
-                   "measured": f"max |q_python - q_c| = {worst_c:.1e} rad over the {len(agreement)} shipped configs",
-                   "verdict": "holds" if worst_c <= 1e-9 else "does not hold"})
+    m = {
+        "metrics": metrics,
+        "closed_form_worst": _closed_form_difference(),
+        "fo_sensitivity": _fractional_sensitivity(runs["rojas_fopid"].experiment),
+        "share": share,
+        "paper_vs_feedback_dq": max(float(np.abs(runs[a].q - runs[b].q).max()) for a, b in
+                                    (("rojas_fopd", "rojas_fopd_feedback"), ("rojas_fopid", "rojas_fopid_feedback"))),
+        "p12_excess": plant.printed_p12_excess(),
+        "qd2_peak": float(np.abs(runs["rojas_fopd"].qd[:, 1]).max()),
+        "c_agreement": agreement,
+    }
+    claims = rojas_claims(m)
 
     lines = ["# Reproduction: Rojas-Moreno & Jara-Sandoval, FOPD / FOPID control of a 3-DOF manipulator", "",
              "Generated by `fopid reproduce rojas`. Plant: the model of Section III derived from first principles "
@@ -144,19 +194,19 @@ def reproduce(out: Path) -> int:
              "delay) unless the experiment says ideal. The paper prints no step references: r = 0.5 rad on each "
              f"joint from q = 0. Specification: overshoot < {SPEC['overshoot_pct']} %, settling (2 %) < "
              f"{SPEC['settling_time_s']} s, |e_ss| <= {SPEC['steady_state_error_rad']} rad.", "",
-             "| claim of the paper | fopid measures | verdict |", "|---|---|---|"]
-    cell = lambda x: x.replace("|", "\\|")  # noqa: E731
-    lines += [f"| {cell(c['claim'])} | {cell(c['measured'])} | {cell(c['verdict'])} |" for c in claims]
+             ]
+    lines += table(claims)
     lines += ["", "## Runs", ""]
     for name in EXPERIMENTS:
         ex = runs[name].experiment
         lines += [f"### {name}", "", ex.description, "",
-                  "| joint | overshoot [%] | rise [s] | settling [s] | e_ss [rad] | peak u [V] | IAE | ITAE | spec |",
+                  "| joint | overshoot [%] | rise [s] | settling [s] | e_ss [rad] | peak command / applied [V] | IAE | ITAE | spec |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for j, m in enumerate(metrics[name]["joints"]):
             lines.append(f"| {j + 1} | {_fmt(m['overshoot_pct'], '.2f')} | {_fmt(m['rise_time_s'], '.3f')} | "
-                         f"{_fmt(m['settling_time_s'], '.3f')} | {m['steady_state_error_rad']:.2e} | "
-                         f"{m['peak_voltage_v']:.2f} | {m['iae']:.4f} | {m['itae']:.4f} | "
+                         f"{_fmt(m['settling_time_s'], '.3f')} | {_fmt(m['steady_state_error_rad'], '.2e')} | "
+                         f"{_fmt(m['peak_command_v'], '.2f')} / {_fmt(m['peak_applied_v'], '.2f')} | "
+                         f"{_fmt(m['iae'], '.4f')} | {_fmt(m['itae'], '.4f')} | "
                          f"{'met' if m['specification']['meets_specification'] else 'not met'} |")
         if runs[name].stopped:
             lines.append(f"\nStopped early: {runs[name].stopped}")

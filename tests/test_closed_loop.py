@@ -117,7 +117,7 @@ def test_dac_quantization_and_encoder_resolution():
 def test_one_sample_delay():
     a = run_python(base(io={"ideal": True, "delay": False}, controller={"saturation_v": False}))
     b = run_python(base(io={"ideal": False, "delay": True, "dac_bits": 0, "encoder_counts_per_rev": 0,
-                            "dac_range_v": 1e9}, controller={"saturation_v": False}))
+                            "dac_range_v": 1e3}, controller={"saturation_v": False}))
     assert np.all(b.ua[0] == 0.0)  # nothing applied during the first period
     np.testing.assert_allclose(b.ua[1], b.u[0], rtol=1e-12)
     assert np.abs(a.q - b.q).max() > 1e-4
@@ -152,7 +152,7 @@ def test_load_torque_step_shifts_the_pd_equilibrium():
 
 def test_diverging_run_stops_with_a_report_and_keeps_the_samples():
     ex = base(controller={"Kp": [4000.0, 52.0, 70.0], "Td": [0.0, 0.0, 0.0], "saturation_v": False},
-              io={"ideal": False, "delay": True, "dac_range_v": 1e6,
+              io={"ideal": False, "delay": True, "dac_range_v": 1e3,
                   "joint_limits_rad": [[-3, 3], [-3, 3], [-3, 3]]},
               experiment={"duration": 2.0})
     run = run_python(ex)
@@ -183,16 +183,16 @@ def test_noise_has_the_configured_standard_deviation():
     ({"experiment": {"durations": 3.0}}, r"experiment\.durations: unknown key"),
     ({"io": {"dac_bit": 16}}, r"io\.dac_bit: unknown key"),
     ({"plant": {"mass": 1.0}}, r"plant\.mass: unknown key"),
-    ({"extra": {}}, r"extra: unknown section"),
-    ({"experiment": {"period": -1e-3}}, r"experiment\.period: .* allowed: > 0"),
+    ({"extra": {}}, r"extra: unknown key; allowed: experiment, plant"),
+    ({"experiment": {"period": -1e-3}}, r"experiment\.period: -0\.001 is out of range; allowed: 1e-06 <= value"),
     ({"experiment": {"substeps": 0}}, r"experiment\.substeps"),
     ({"controller": {"Kp": [1.0, 2.0]}}, r"controller\.Kp: expected 3 values"),
     ({"controller": {"family": "PIX"}}, r"controller\.family"),
-    ({"controller": {"alpha": 1.5}}, r"controller\.alpha: 1\.5 is out of range"),
-    ({"reference": {"r": [0.5, 0.5, 9.0]}}, r"reference\.r: 9\.0 is out of range"),
+    ({"controller": {"alpha": 1.5}}, r"controller\.alpha\[0\]: 1\.5 is out of range; allowed: 0 < value < 1"),
+    ({"reference": {"r": [0.5, 0.5, 9.0]}}, r"reference\.r\[2\]: 9\.0 is out of range"),
     ({"io": {"dac_bits": 40}}, r"io\.dac_bits: 40 is out of range"),
-    ({"io": {"ideal": "yes"}}, r"io\.ideal: expected true or false"),
-    ({"plant": {"n": -2.0}}, r"plant: params\.n = -2\.0"),
+    ({"io": {"ideal": "yes"}}, r"io\.ideal: input should be a valid boolean, got 'yes'"),
+    ({"plant": {"n": -2.0}}, r"plant\.n: -2\.0 is out of range; allowed: 0 < value"),
     ({"faults": [{"kind": "meteor", "joint": 1, "t_start": 0.0}]}, r"faults\[0\]\.kind"),
     ({"faults": [{"kind": "load_torque", "joint": 4, "t_start": 0.0, "value": 1.0}]}, r"faults\[0\]\.joint"),
     ({"controller": {"operator": {"method": "bogus"}}}, r"operator\.method"),

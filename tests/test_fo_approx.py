@@ -32,7 +32,11 @@ def test_generated_maione_coefficients_equal_the_exact_polynomials_in_nu(N):
         exact_b = [float(c.subs(nu, v)) for c in b_sym]
         np.testing.assert_allclose(num, exact_a, rtol=1e-13)
         np.testing.assert_allclose(den, exact_b, rtol=1e-13)
-        assert all(sp.Poly(c, nu).is_polynomial if hasattr(sp.Poly(c, nu), "is_polynomial") else True for c in a_sym)
+    # [L] eq. 6: every coefficient is a polynomial in nu of degree <= N with rational coefficients
+    for c in list(a_sym) + list(b_sym):
+        assert sp.sympify(c).is_polynomial(nu)
+        p = sp.Poly(c, nu)
+        assert p.degree() <= N and all(x.is_Rational for x in p.coeffs())
 
 
 def test_maione_coefficients_are_polynomials_in_nu_with_rational_coefficients():

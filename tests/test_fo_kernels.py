@@ -55,8 +55,14 @@ def test_gl_ring_buffer_wraps_for_short_memory():
     ref = np.convolve(u, w)[:n] * 1e-3 ** -0.5
     np.testing.assert_allclose(y, ref, rtol=1e-10, atol=1e-12)
     full = GrunwaldLetnikov(0.5, 1e-3)
-    with pytest.raises(OverflowError, match="short memory"):
+    with pytest.raises(ValueError, match=f"full memory holds at most {fo.GL_CAPACITY} samples, {n} asked"):
         full.filter(u)
+    assert full.k == 0  # nothing was consumed: the operator is still usable
+    with pytest.raises(ValueError, match="full memory holds at most"):
+        GrunwaldLetnikov(0.5, 1e-3, samples=fo.GL_CAPACITY + 1)
+    full.filter(u[:fo.GL_CAPACITY])
+    with pytest.raises(ValueError, match="full memory holds at most"):
+        full.step(1.0)
 
 
 @pytest.mark.parametrize("f, exact, nu", [
