@@ -195,7 +195,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     plot_run(mrun, mdir)
 
     # claims: measurements first, then the verdicts from them (lino_claims)
-    m = {
+    measured = {
         "nus": NUS, "u_B": u_B, "eps": eps, "order": order,
         "formula_pm_deg": {nu: designs[nu].formula_pm_deg for nu in NUS},
         "pm_exact_deg": {nu: analyses[nu].pm_exact_deg for nu in NUS},
@@ -212,7 +212,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
         "settling_time_s": [metrics[nu]["settling_time_s"] for nu in NUS],
         "a_tilde": {nu: tg.a_tilde(nu, u_B) for nu in (0.05, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9)},
     }
-    claims = lino_claims(m)
+    claims = lino_claims(measured)
     both = {"pose_rad": [0.0, 0.5, 0.5], "nu": nu_m,
             "joints": [{"K_E": s.K_E, "T_E": s.T_E, "gravity_stiffness": s.gravity_stiffness, "K_P": d.K_P,
                         "K_I": d.K_I, "T_C": d.T_C, "pm_exact_deg": a.pm_exact_deg, "crossover_rad_s": a.crossover_rad_s}
@@ -246,7 +246,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     lines += [f"![{p.stem}]({p.name})" for p in figs] + ["", "![manipulator](manipulator/positions_voltages.png)", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
     summary = {"measurements": {k: ({str(a): b for a, b in v.items()} if isinstance(v, dict) else v)
-                                for k, v in m.items()},
+                                for k, v in measured.items()},
                "designs": {str(nu): {**designs[nu].__dict__, **analyses[nu].__dict__, **metrics[nu]} for nu in NUS},
                "robustness": {str(nu): robust[nu] for nu in NUS}, "claims": claims, "manipulator": both}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
