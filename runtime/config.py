@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -34,7 +34,7 @@ from pydantic_core import PydanticCustomError
 from fopid.generated import _clib, fo
 from fopid.generated import manipulator as plant
 
-from .controllers import FAMILIES, OPERATORS, JointController, OperatorSpec, config_vector
+from .controllers import FAMILIES, FRACTIONAL, OPERATORS, JointController, OperatorSpec, config_vector
 from .fo_approx import BAND_LIMITS, MAX_ORDER
 from .servo_io import FAULT_KINDS, Fault, IOSettings
 
@@ -295,7 +295,7 @@ def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
     if op.band[0] >= op.band[1]:
         raise ConfigError(f"controller.operator.band: {op.band} is empty or inverted; allowed: [w_b, w_h] with "
                           f"0 < w_b < w_h rad/s")
-    uses_operator = c.family in ("PDa", "PIl", "PIlDa") and c.mode == "feedback"
+    uses_operator = c.family in FRACTIONAL and c.mode == "feedback"
     if uses_operator and op.method == "gl" and samples + 1 > fo.GL_CAPACITY:
         raise ConfigError(
             f"controller.operator.method: 'gl' (full memory) holds at most {fo.GL_CAPACITY} samples "
@@ -334,11 +334,12 @@ def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
                        for j in range(N_JOINTS))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    if uses_operator:
-        # build the operator now: an approximation that cannot be built or discretized is a config error
+    if c.family in FRACTIONAL:
+        # build the operator now, in paper mode too (where it is not used): an approximation that
+        # cannot be built or discretized is a config error, whatever the mode
         for j, jc in enumerate(joints):
             try:
-                config_vector(jc, ex.period)
+                config_vector(replace(jc, mode="feedback"), ex.period)
             except ValueError as exc:
                 raise ConfigError(f"controller.operator: joint {j + 1}: {exc}") from None
     settings = IOSettings(
