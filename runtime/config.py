@@ -34,7 +34,8 @@ from pydantic_core import PydanticCustomError
 from fopid.generated import _clib, fo
 from fopid.generated import manipulator as plant
 
-from .controllers import FAMILIES, FRACTIONAL, OPERATORS, JointController, OperatorSpec, config_vector
+from .bounds import Bounds
+from .controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector
 from .fo_approx import BAND_LIMITS, MAX_ORDER
 from .servo_io import FAULT_KINDS, Fault, IOSettings
 
@@ -53,36 +54,29 @@ class ConfigError(ValueError):
 
 # --- field types -----------------------------------------------------------------------------
 
-def _range_text(lo, hi, lo_open, hi_open, unit) -> str:
-    u = f" {unit}" if unit and unit != "1" else ""
-    if hi is None:
-        return f"{'>' if lo_open else '>='} {lo:g}{u}"
-    if lo is None:
-        return f"{'<' if hi_open else '<='} {hi:g}{u}"
-    return f"{lo:g} {'<' if lo_open else '<='} value {'<' if hi_open else '<='} {hi:g}{u}"
-
-
-def _in_range(lo=None, hi=None, lo_open=False, hi_open=False, unit=""):
-    text = _range_text(lo, hi, lo_open, hi_open, unit)
-
+def _in_range(b: Bounds):
     def check(v):
-        bad = ((lo is not None and (v < lo or (lo_open and v == lo)))
-               or (hi is not None and (v > hi or (hi_open and v == hi))))
-        if bad:
+        if not b.contains(v):
             raise PydanticCustomError("out_of_range", "{value} is out of range; allowed: {allowed}",
-                                      {"value": repr(v), "allowed": text})
+                                      {"value": repr(v), "allowed": b.text()})
         return v
     return AfterValidator(check)
 
 
 def Num(lo=None, hi=None, lo_open=False, hi_open=False, unit=""):
     """A finite number (TOML integer or float, never a bool or a string) in a range."""
-    return Annotated[float, _in_range(lo, hi, lo_open, hi_open, unit)]
+    return Annotated[float, _in_range(Bounds(lo, hi, lo_open, hi_open, unit))]
+
+
+def Gain(name: str):
+    """A per-joint gain or order with the Python API's own bounds (controllers.GAIN_BOUNDS)."""
+    b = GAIN_BOUNDS[name]
+    return PerJoint(Num(b.lo, b.hi, b.lo_open, b.hi_open, b.unit))
 
 
 def Int(lo=None, hi=None, unit=""):
     """A TOML integer (a float such as 5.0 or inf is refused, not truncated) in [lo, hi]."""
-    return Annotated[int, _in_range(lo, hi, unit=unit)]
+    return Annotated[int, _in_range(Bounds(lo, hi, unit=unit))]
 
 
 def _per_joint_before(v, info: ValidationInfo):
@@ -171,11 +165,11 @@ class OperatorSection(_Section):
 class ControllerSection(_Section):
     family: Literal[FAMILIES] = "PDa"
     mode: Literal["paper", "feedback"] = "paper"
-    Kp: PerJoint(Num(0, 1e4, unit="V/rad")) = [40.0] * N_JOINTS
-    Ti: PerJoint(Num(0, 1e6, lo_open=True, unit="s")) | None = None
-    Td: PerJoint(Num(0, 100.0, unit="s")) = [0.0] * N_JOINTS
-    alpha: PerJoint(Num(0, 1, lo_open=True, hi_open=True)) = [0.5] * N_JOINTS
-    lam: PerJoint(Num(0, 1, lo_open=True, hi_open=True)) = [0.5] * N_JOINTS
+    Kp: Gain("Kp") = [40.0] * N_JOINTS
+    Ti: Gain("Ti") | None = None
+    Td: Gain("Td") = [0.0] * N_JOINTS
+    alpha: Gain("alpha") = [0.5] * N_JOINTS
+    lam: Gain("lam") = [0.5] * N_JOINTS
     saturation_v: Annotated[Union[Literal[False], Num(0, 1e4, lo_open=True, unit="V")],
                             BeforeValidator(_number_or_false)] = 10.0
     operator: OperatorSection = OperatorSection()

@@ -17,6 +17,7 @@ import numpy as np
 from fopid.generated import controller as gc
 from fopid.generated import fo
 
+from .bounds import Bounds
 from .fo_approx import approximate
 
 FAMILIES = tuple(gc.FAMILIES)  # P, PD, PID, PDa, PIl, PIlDa
@@ -24,6 +25,14 @@ OPERATORS = ("gl", "gl-short", "maione", "oustaloup", "oustaloup-refined")
 HAS_I = {"PID", "PIl", "PIlDa"}
 HAS_D = {"PD", "PID", "PDa", "PIlDa"}
 FRACTIONAL = {"PDa", "PIl", "PIlDa"}
+#: Allowed gains and orders of one joint (config keys; K_p V/rad, T_i and T_d s). T_i = inf: no integral.
+GAIN_BOUNDS = {
+    "Kp": Bounds(0.0, 1e4, unit="V/rad"),
+    "Ti": Bounds(0.0, 1e6, lo_open=True, unit="s"),
+    "Td": Bounds(0.0, 100.0, unit="s"),
+    "alpha": Bounds(0.0, 1.0, lo_open=True, hi_open=True),
+    "lam": Bounds(0.0, 1.0, lo_open=True, hi_open=True),
+}
 
 
 @dataclass(frozen=True)
@@ -61,15 +70,10 @@ class JointController:
             raise ValueError(f"controller.family: {self.family!r} is not one of {', '.join(FAMILIES)}")
         if self.mode not in gc.MODES:
             raise ValueError(f"controller.mode: {self.mode!r} is not one of {', '.join(gc.MODES)}")
-        if not (math.isfinite(self.kp) and self.kp >= 0):
-            raise ValueError(f"controller.Kp: {self.kp!r} is out of range; allowed: >= 0 V/rad")
-        if not self.ti > 0:
-            raise ValueError(f"controller.Ti: {self.ti!r} is out of range; allowed: > 0 s")
-        if not (math.isfinite(self.td) and self.td >= 0):
-            raise ValueError(f"controller.Td: {self.td!r} is out of range; allowed: >= 0 s")
-        for name, v in (("alpha", self.alpha), ("lam", self.lam)):
-            if not 0 < v < 1:
-                raise ValueError(f"controller.{name}: {v!r} is out of range; allowed: 0 < {name} < 1")
+        for name, v in (("Kp", self.kp), ("Td", self.td), ("alpha", self.alpha), ("lam", self.lam)):
+            GAIN_BOUNDS[name].check(f"controller.{name}", v)
+        if self.ti != math.inf:
+            GAIN_BOUNDS["Ti"].check("controller.Ti", self.ti)
         if not self.u_min < self.u_max:
             raise ValueError(f"controller.saturation: [{self.u_min}, {self.u_max}] V is empty")
 

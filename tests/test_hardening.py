@@ -231,3 +231,14 @@ def test_all_generated_modules_link_into_one_program(tmp_path):
         nm = subprocess.run(["nm", "-g", "--defined-only", str(o)], capture_output=True, text=True, check=True)
         names = [line.split()[-1] for line in nm.stdout.splitlines() if line.strip()]
         assert names and all(n.startswith(f"fopid_{module}_") for n in names), (module, names[:5])
+
+
+@pytest.mark.parametrize("key, field, value", [("Kp", "kp", 1.5e4), ("Td", "td", 101.0), ("alpha", "alpha", 1.0),
+                                               ("lam", "lam", 0.0), ("Ti", "ti", 2e6)])
+def test_config_and_python_api_refuse_the_same_gain_with_the_same_range(key, field, value):
+    with pytest.raises(ConfigError) as a:
+        parse_experiment({"controller": {key: value}})
+    with pytest.raises(ValueError) as b:
+        JointController(**{field: value})
+    allowed = str(b.value).split("allowed: ")[1]
+    assert str(a.value).endswith("allowed: " + allowed) and str(a.value).startswith(f"controller.{key}[0]: ")
