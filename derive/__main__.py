@@ -1,30 +1,48 @@
-"""``python -m fopid.derive [--check] [--out DIR]``: regenerate ``generated/``."""
+"""``python -m fopid.derive [--check] [--out DIR]``: regenerate ``generated/``;
+``--model FILE --out DIR [--check]``: derive a user's model (TOML model file or URDF) into DIR."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
 
-from .pipeline import GENERATED_DIR, derive_all, differences, write
+from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, write
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="fopid derive", description=__doc__)
     ap.add_argument("--check", action="store_true",
                     help="do not write; exit 1 if the checked-in files differ from a fresh derivation")
-    ap.add_argument("--out", type=Path, default=GENERATED_DIR, help="output folder (default: generated/)")
+    ap.add_argument("--out", type=Path, default=None, help="output folder (default: generated/)")
+    ap.add_argument("--model", type=Path, default=None, help="a model file (.toml) or a URDF to derive into --out")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    files = derive_all()
+    if args.model is not None:
+        from .expressions import ExpressionError
+        from .model_file import ModelError
+
+        if args.out is None:
+            print("fopid derive: error: --out: required with --model (the model's generated folder)", file=sys.stderr)
+            return 2
+        try:
+            files = derive_model(args.model)
+        except (ModelError, ExpressionError) as exc:
+            print(f"fopid derive: error: {exc}", file=sys.stderr)
+            return 2
+    else:
+        files = derive_all()
+    args.out = args.out or GENERATED_DIR
     if args.check:
-        diff = differences(files, args.out)
+        diff = differences(files, args.out, None if args.model is None else json.loads(files['manifest.json'])['module'])
         if diff:
-            print(f"generated/ is out of date ({len(diff)} file(s) differ): {', '.join(diff)}; run `make derive`")
+            print(f"{args.out} is out of date ({len(diff)} file(s) differ): {', '.join(diff)}; "
+                  + ("run `make derive`" if args.model is None else "derive the model again"))
             return 1
-        print(f"generated/ matches a fresh derivation ({len(files)} files, {time.perf_counter() - t0:.1f} s)")
+        print(f"{args.out} matches a fresh derivation ({len(files)} files, {time.perf_counter() - t0:.1f} s)")
         return 0
-    changed = write(files, args.out)
+    changed = write(files, args.out, None if args.model is None else json.loads(files['manifest.json'])['module'])
     print(f"derived {len(files)} files into {args.out} in {time.perf_counter() - t0:.1f} s; "
           f"{len(changed)} changed" + (f": {', '.join(changed)}" if changed else ""))
     return 0

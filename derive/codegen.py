@@ -153,7 +153,8 @@ def binding(k: Kernel) -> Binding:
 
 
 def module_sources(module: str, kernels: list[Kernel], header_doc: str,
-                   extra_c: str = "", extra_h: str = "", extra_bindings=(), **py_ctx) -> dict[str, bytes]:
+                   extra_c: str = "", extra_h: str = "", extra_bindings=(), py_template: str | None = None,
+                   **py_ctx) -> dict[str, bytes]:
     """All files of one module: CasADi C, the C API, its Python binding and the Python wrapper."""
     kernels = [k if k.module == module else replace(k, module=module) for k in kernels]
     files = casadi_sources(module, kernels) if kernels else {}
@@ -163,5 +164,5 @@ def module_sources(module: str, kernels: list[Kernel], header_doc: str,
     files[f"{module}_api.c"] = render("api.c.j2", **ctx)
     functions = [binding(k) for k in kernels] + list(extra_bindings)
     files[f"{module}_pyext.c"] = render("pyext.c.j2", functions=functions, **ctx)
-    files[f"{module}.py"] = render(f"{module}.py.j2", functions=functions, **ctx, **py_ctx)
+    files[f"{module}.py"] = render(py_template or f"{module}.py.j2", functions=functions, **ctx, **py_ctx)
     return files

@@ -18,6 +18,8 @@ from .codegen import CFLAGS, LIMITS, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
 GENERATED_DIR = DERIVE_DIR.parent / "generated"
+#: The shipped model files (``fopid.models``): each is derived into generated/ as a module.
+MODELS_DIR = DERIVE_DIR.parent / "models"
 
 #: One entry per generated module: name -> function returning its files.
 MODULES = {
@@ -27,15 +29,32 @@ MODULES = {
     "servo": servo_kernels.files,
     "tuning": tuning_kernels.files,
 }
+def shipped_models() -> dict[str, Path]:
+    """Module name -> model file of every shipped model (``models/*.toml``)."""
+    return {p.stem: p for p in sorted(MODELS_DIR.glob("*.toml"))}
+
+
+def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
+    """Generated files of one model file (TOML or URDF)."""
+    from .chain import ChainModel
+    from .chain_kernels import files
+    from .model_file import load
+
+    return files(ChainModel(load(path)), module)
+
+
 #: Modules whose C calls another module's C.
 DEPENDS = {"controller": ["fo"]}
 
 
-def inputs_hash() -> str:
+def inputs_hash(extra: list[Path] = ()) -> str:
     h = hashlib.sha256()
     for p in sorted(DERIVE_DIR.rglob("*")):
         if p.is_file() and "__pycache__" not in p.parts and p.suffix in (".py", ".j2", ".toml"):
             h.update(p.relative_to(DERIVE_DIR).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    for p in (list(extra) if extra else sorted(MODELS_DIR.glob("*"))):
+        if p.is_file():
+            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -45,6 +64,10 @@ def derive_all(modules=None) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     for name in names:
         files.update(MODULES[name]())
+    if modules is None:
+        for name, path in shipped_models().items():
+            files.update(model_files(path, name))
+        names += list(shipped_models())
     ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=DEPENDS,
                limits=LIMITS)
     files["fopid_status.h"] = render("fopid_status.h.j2", **ctx)
@@ -63,8 +86,33 @@ def derive_all(modules=None) -> dict[str, bytes]:
     return files
 
 
-def write(files: dict[str, bytes], out: Path = GENERATED_DIR) -> list[str]:
-    """Write files, remove stale generated ones; return the names that changed."""
+def derive_model(path: Path) -> dict[str, bytes]:
+    """The generated folder of a user's model: the same kinds of files as generated/ (CasADi C,
+    plain C API, binding, Python API) and a manifest with the model file's hash."""
+    from .model_file import load
+
+    path = Path(path)
+    name = load(path).name
+    files = model_files(path, name)
+    sources = [path]
+    from .model_file import read_toml
+    if path.suffix.lower() != ".urdf":
+        urdf = read_toml(path).get("model", {}).get("urdf")
+        if urdf:
+            sources.append(path.parent / urdf)
+    manifest = {
+        "generator": "fopid.derive", "model": name, "module": name,
+        "model_files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sources},
+        "inputs_sha256": inputs_hash(sources), "sympy_version": sp.__version__, "casadi_version": ca.__version__,
+        "cflags": list(CFLAGS), "files": {k: hashlib.sha256(v).hexdigest() for k, v in sorted(files.items())},
+    }
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return files
+
+
+def write(files: dict[str, bytes], out: Path = GENERATED_DIR, prune: str | None = None) -> list[str]:
+    """Write files, remove stale generated ones; return the names that changed. ``prune``: in a
+    user's folder, only files named ``<prune>_*`` or ``<prune>.py`` count as generated."""
     out.mkdir(parents=True, exist_ok=True)
     changed = []
     for name, data in files.items():
@@ -73,15 +121,17 @@ def write(files: dict[str, bytes], out: Path = GENERATED_DIR) -> list[str]:
             path.write_bytes(data)
             changed.append(name)
     for path in out.iterdir():
-        if path.is_file() and path.name not in files:
+        ours = prune is None or path.name.startswith(prune + "_") or path.name == prune + ".py"
+        if path.is_file() and path.name not in files and ours:
             path.unlink()
             changed.append(path.name)
     return changed
 
 
-def differences(files: dict[str, bytes], out: Path = GENERATED_DIR) -> list[str]:
+def differences(files: dict[str, bytes], out: Path = GENERATED_DIR, prune: str | None = None) -> list[str]:
     """Names whose checked-in bytes differ from ``files`` (missing, changed or stale)."""
     diff = [n for n, d in files.items() if not (out / n).exists() or (out / n).read_bytes() != d]
     if out.exists():
-        diff += [p.name for p in out.iterdir() if p.is_file() and p.name not in files]
+        diff += [p.name for p in out.iterdir() if p.is_file() and p.name not in files
+                 and (prune is None or p.name.startswith(prune + "_") or p.name == prune + ".py")]
     return sorted(diff)

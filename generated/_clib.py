@@ -46,10 +46,14 @@ def compiler() -> str:
 DEPENDS = {'controller': ['fo']}
 
 
-def sources(module: str) -> list[Path]:
-    """Plain C of a module and of the modules it calls (the embeddable part: no Python binding)."""
-    own = sorted(p for p in HERE.glob(f"{module}_*.c") if not p.name.endswith("_pyext.c"))
-    for dep in DEPENDS.get(module, ()):
+def sources(module: str, folder: Path | None = None) -> list[Path]:
+    """Plain C of a module and of the modules it calls (the embeddable part: no Python binding).
+    ``folder``: where the module's files are (default: this package; a derived model's folder)."""
+    folder = Path(folder) if folder is not None else HERE
+    own = sorted(p for p in folder.glob(f"{module}_*.c") if not p.name.endswith("_pyext.c"))
+    if not own:
+        raise FileNotFoundError(f"no generated C for module {module!r} in {folder}; derive it first")
+    for dep in DEPENDS.get(module, ()) if folder == HERE else ():
         own += [p for p in sources(dep) if p not in own]
     return own
 
@@ -90,14 +94,16 @@ def compile_to(out: Path, cmd_head: list[str], cmd_tail: list[str], what: str) -
     return out
 
 
-def _compile(module: str, srcs: list[Path], out_name: str, flags: list[str]) -> Path:
+def _compile(module: str, srcs: list[Path], out_name: str, flags: list[str], folder: Path = HERE) -> Path:
     key = hashlib.sha256()
-    for p in srcs + sorted(HERE.glob("*.h")):
+    headers = sorted(HERE.glob("*.h")) + (sorted(folder.glob("*.h")) if folder != HERE else [])
+    for p in srcs + headers:
         key.update(p.name.encode())
         key.update(p.read_bytes())
     key.update(" ".join([compiler()] + flags).encode())
     out = cache_dir() / key.hexdigest()[:16] / out_name
-    return compile_to(out, [compiler(), *flags, "-shared", "-I", str(HERE), *map(str, srcs)], ["-lm"],
+    includes = ["-I", str(folder)] + (["-I", str(HERE)] if folder != HERE else [])
+    return compile_to(out, [compiler(), *flags, "-shared", *includes, *map(str, srcs)], ["-lm"],
                       f"generated module {module!r}")
 
 
@@ -110,12 +116,15 @@ def build(module: str) -> Path:
 
 
 @functools.lru_cache(maxsize=None)
-def extension(module: str):
-    """The module's Python binding, compiled with its C on first use and cached."""
-    binding = HERE / f"{module}_pyext.c"
+def extension(module: str, folder: Path | None = None):
+    """The module's Python binding, compiled with its C on first use and cached.
+    ``folder``: where the module's files are (default: this package; a derived model's folder)."""
+    folder = Path(folder).resolve() if folder is not None else HERE
+    binding = folder / f"{module}_pyext.c"
     flags = list(CFLAGS) + ["-I", sysconfig.get_paths()["include"]]
     name = f"_{module}_ext"
-    path = _compile(module, sources(module) + [binding], name + sysconfig.get_config_var("EXT_SUFFIX"), flags)
+    path = _compile(module, sources(module, folder) + [binding], name + sysconfig.get_config_var("EXT_SUFFIX"), flags,
+                    folder)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -1,0 +1,187 @@
+"""CasADi kernels of a chain model: what a model's generated folder contains.
+
+The symbolic model (:class:`~fopid.derive.chain.ChainModel`) gives M_link(q), U(q) and the
+motor terms in SymPy; they are translated to CasADi (shared sub-expressions become one
+node each) and the rest is built there, sized for real arms:
+
+- the bias vector C(q, qd) qd = d(M qd)/dq qd - (1/2) d(qd^T M qd)/dq by CasADi's
+  differentiation of M (no symbolic Christoffel expansion on the fast path);
+- forward dynamics by a fixed-size Cholesky factorization of M (symmetric positive
+  definite), unrolled in the generated C: smaller and more accurate than a generic
+  symbolic inverse;
+- C(q, qd) itself, from the Christoffel symbols of the differentiated M, for
+  ``coriolis_matrix`` and the skew-symmetry test.
+
+Every kernel takes the parameter vector ``p`` (order of the model's parameters), so a
+user overrides parameters without re-deriving.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from .chain import ChainModel
+from .codegen import Binding, Kernel, module_sources, render, scalar
+from .manipulator_kernels import rk4
+from .sym2casadi import SympyToCasadi
+
+
+def cholesky_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+    """x with M x = b for a symmetric positive-definite M, by an unrolled Cholesky factorization."""
+    n = M.shape[0]
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = M[j, j] - sum((L[j][k] * L[j][k] for k in range(j)), ca.SX(0))
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, n):
+            L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), ca.SX(0))) / L[j][j]
+    y = [None] * n
+    for i in range(n):
+        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))) / L[i][i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))) / L[i][i]
+    return ca.vertcat(*x)
+
+
+class ChainKernels:
+    """The SX graphs of one model (q, qd, qdd, u, i_a, p symbols and the derived terms)."""
+
+    def __init__(self, model: ChainModel):
+        self.model = model
+        d = model.desc
+        n = self.n = model.n
+        self.params = [p.name for p in d.parameters]
+        self.p = ca.SX.sym("p", len(self.params))
+        sx = {k: ca.SX.sym(k, n) for k in ("q", "qd", "qdd", "u", "i_a")}
+        self.Q, self.QD, self.QDD, self.U, self.I = (sx[k] for k in ("q", "qd", "qdd", "u", "i_a"))
+        mapping = {p.symbol: self.p[j] for j, p in enumerate(d.parameters)}
+        for name, vec in (("q", model.q), ("qd", model.qd), ("qdd", model.qdd), ("u", model.u), ("i_a", model.i_a)):
+            mapping.update({vec[j]: sx[name][j] for j in range(n)})
+        self.conv = SympyToCasadi(mapping)
+        c = self.conv
+        self.M_link = c(model.mass_matrix_link)
+        self.M_total = self.M_link + c(model.rotor_inertia)
+        self.U_pot = c(sp.Matrix([model.potential]))
+        self.g_link = ca.gradient(self.U_pot, self.Q)
+        self.D = c(model.damping)
+        self.gain = c(model.voltage_gain)
+        self.scale = c(model.voltage_scale)
+        Mqd = ca.mtimes(self.M_total, self.QD)
+        # C qd from M alone: d(M qd)/dq qd - (1/2) grad_q(qd^T M qd)
+        self.coriolis_qd = ca.mtimes(ca.jacobian(Mqd, self.Q), self.QD) - 0.5 * ca.gradient(ca.dot(self.QD, Mqd), self.Q)
+        self.bias = self.coriolis_qd + self.g_link + ca.mtimes(self.D, self.QD)
+
+    def coriolis_link(self) -> ca.SX:
+        """Christoffel C(q, qd) of the link + rotor inertia (rotor inertia is constant: same C)."""
+        n, M, Q, QD = self.n, self.M_total, self.Q, self.QD
+        dM = [ca.jacobian(M[:, j], Q) for j in range(n)]  # dM[j][i, k] = d M_ij / d q_k
+        C = ca.SX(n, n)
+        for i in range(n):
+            for j in range(n):
+                C[i, j] = sum((0.5 * (dM[j][i, k] + dM[k][i, j] - dM[k][j, i]) * QD[k] for k in range(n)), ca.SX(0))
+        return C
+
+    def rows_in_volts(self, A: ca.SX) -> ca.SX:
+        return ca.mtimes(ca.diag(self.scale), A)
+
+    def forward(self, u_torque: ca.SX, damping_qd: ca.SX | None = None) -> ca.SX:
+        bias = self.bias if damping_qd is None else self.coriolis_qd + self.g_link + damping_qd
+        return cholesky_solve(self.M_total, u_torque - bias)
+
+    def inductance_dynamics(self):
+        """x = (q, qd, i_a): L_arm di/dt = K_A u - R_a i - K_b n qd; the link sees n K_m i."""
+        d, c = self.model.desc, self.conv
+        motors = [j.motor for j in d.joints]
+        n_ = ca.vertcat(*[c(m.n) for m in motors])
+        Km = ca.vertcat(*[c(m.K_m) for m in motors])
+        Kb = ca.vertcat(*[c(m.K_b) for m in motors])
+        KA = ca.vertcat(*[c(m.K_A) for m in motors])
+        Ra = ca.vertcat(*[c(m.R_a) for m in motors])
+        La = ca.vertcat(*[c(m.L_arm) for m in motors])
+        mech = ca.vertcat(*[c(m.n**2 * m.B_m + m.B_g + j.damping) for m, j in zip(motors, d.joints)])
+        acc = self.forward(n_ * Km * self.I, mech * self.QD)
+        di = (KA * self.U - Ra * self.I - Kb * n_ * self.QD) / La
+        return acc, di
+
+    def kernels(self) -> list[Kernel]:
+        n, Q, QD, QDD, U, p = self.n, self.Q, self.QD, self.QDD, self.U, self.p
+        volts = self.model.desc.has_motors
+        unit = "V" if volts else "N m"
+        M = self.rows_in_volts(self.M_total)
+        P = self.rows_in_volts(self.coriolis_link() + self.D)
+        g = self.rows_in_volts(self.g_link)
+        qdd = self.forward(self.gain * U)
+        kin = 0.5 * ca.dot(QD, ca.mtimes(self.M_total, QD))
+        out = [
+            Kernel("mass_matrix", [("q", Q), ("p", p)], [("M", M)],
+                   f"M(q) [{unit} s^2/rad], row-major {n}x{n} (eq. 48 for this chain)."),
+            Kernel("coriolis_matrix", [("q", Q), ("qd", QD), ("p", p)], [("P", P)],
+                   f"P(q, qd) [{unit} s/rad], row-major {n}x{n}: Christoffel part + damping."),
+            Kernel("gravity_vector", [("q", Q), ("p", p)], [("d", g)], f"d(q) [{unit}]."),
+            Kernel("forward_dynamics", [("q", Q), ("qd", QD), ("u", U), ("p", p)], [("qdd", qdd)],
+                   "qdd [rad/s^2] by the bias vector and a Cholesky solve."),
+            Kernel("inverse_dynamics", [("q", Q), ("qd", QD), ("qdd", QDD), ("p", p)],
+                   [("u", self.rows_in_volts(ca.mtimes(self.M_total, QDD) + self.bias))], f"u [{unit}]."),
+            Kernel("energy", [("q", Q), ("qd", QD), ("p", p)], [("E", ca.vertcat(kin, self.U_pot))],
+                   "(kinetic incl. rotors and gears, potential) energy [J]."),
+            Kernel("voltage_scale", [("p", p)], [("s", self.scale)],
+                   "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."),
+        ]
+        variants = [(False, "")] + ([(True, "_inductance")] if self.model.desc.has_inductance else [])
+        for inductance, sfx in variants:
+            if inductance:
+                x = ca.vertcat(Q, QD, self.I)
+                acc, di = self.inductance_dynamics()
+                f = ca.vertcat(QD, acc, di)
+                label = "x = (q, qd, i_a)"
+            else:
+                x = ca.vertcat(Q, QD)
+                f = ca.vertcat(QD, qdd)
+                label = "x = (q, qd)"
+            xs = ca.SX.sym("x", x.shape[0])
+            f_x = ca.substitute(f, x, xs)
+            fun = ca.Function("f", [xs, U, p], [f_x])
+            h = ca.SX.sym("h")
+            out += [
+                Kernel("state_derivative" + sfx, [("x", xs), ("u", U), ("p", p)], [("xdot", f_x)],
+                       f"dx/dt = f(x, u), {label}."),
+                Kernel("state_jacobians" + sfx, [("x", xs), ("u", U), ("p", p)],
+                       [("A", ca.jacobian(f_x, xs)), ("B", ca.jacobian(f_x, U))], "df/dx and df/du, row-major."),
+                Kernel("rk4_substep" + sfx, [("x", xs), ("u", U), ("p", p), ("h", h)],
+                       [("x_next", rk4(lambda z: fun(z, U, p), xs, h))], f"One RK4 step of length h [s], {label}."),
+            ]
+        return out
+
+
+def parameter_table(model: ChainModel) -> list[dict]:
+    return [{"name": p.name, "value": p.value, "unit": p.unit, "description": p.description,
+             "lower": p.lower, "strict": p.strict} for p in model.desc.parameters]
+
+
+def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
+    """All generated files of one model (module name: the model's name)."""
+    module = module or model.desc.name
+    ck = ChainKernels(model)
+    ks = ck.kernels()
+    n = model.n
+    variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
+    plant_c = "".join(render("manipulator_plant.c.j2", module=module, nx=nx, suffix=sfx).decode()
+                      for nx, sfx in variants)
+    plant_h = "".join(f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
+                      f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
+                      for nx, sfx in variants)
+    steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
+                                          {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],
+                     [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
+                     doc=f"State after one period by RK4 substeps ({nx} states).")
+             for nx, sfx in variants]
+    d = model.desc
+    header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
+              f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
+              "M(q) qdd + P(q, qd) qd + d(q) = u; p = parameter vector (PARAMETER_NAMES of the Python API).")
+    return module_sources(module, ks, header, extra_c=plant_c, extra_h=plant_h, extra_bindings=steps,
+                          py_template="chain.py.j2", parameters=parameter_table(model),
+                          joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
+                          input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
+                          description=d.description, source=d.source)

@@ -1,0 +1,398 @@
+"""Model files: a serial chain of joints with links and optional geared DC motors.
+
+A model is a TOML file (format in ``docs/models.md``) or a URDF (:mod:`fopid.derive.urdf`)
+plus a TOML motor table. Loading checks the structure with a strict schema (unknown keys,
+wrong types and missing fields are errors naming their path), parses every numeric entry
+with the restricted grammar of :mod:`fopid.derive.expressions`, and returns a
+:class:`ChainDescription` of SymPy expressions in the declared parameter symbols.
+
+Kinematics (URDF conventions): joint j's frame is its parent's frame moved by the
+origin (``xyz`` [m], then ``rpy`` [rad], R = Rz(yaw) Ry(pitch) Rx(roll)) and then by
+the joint motion about/along ``axis`` (a unit vector in the joint frame). The link of
+joint j moves with it: ``mass`` [kg], ``com`` [m] and ``inertia`` [kg m^2] about the
+centre of mass, in the joint frame. Fixed joints merge their link into the parent's.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import sympy as sp
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .expressions import ExpressionError, exact_number, parse
+from .parameters import load_table
+
+Value = Union[float, int, str]
+NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
+MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")
+MAX_JOINTS = 12
+
+
+class ModelError(ValueError):
+    """A model file is malformed; the message names the key (and the line where TOML says it)."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class ParameterEntry(_Strict):
+    value: Value | None = None
+    unit: str = "1"
+    description: str = ""
+    lower: float | None = None       # bound checked by the generated API
+    strict: bool = False             # lower bound excluded
+
+
+class ParametersSection(_Strict):
+    model_config = ConfigDict(extra="allow", strict=True, frozen=True)
+    include: str | None = None       # a table of fopid's parameters.toml, e.g. "rojas_table1"
+
+
+class Origin(_Strict):
+    xyz: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+    rpy: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+
+
+class Inertia(_Strict):
+    ixx: Value = 0
+    iyy: Value = 0
+    izz: Value = 0
+    ixy: Value = 0
+    ixz: Value = 0
+    iyz: Value = 0
+
+
+class LinkEntry(_Strict):
+    mass: Value = 0
+    com: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+    inertia: Inertia = Inertia()
+
+
+class MotorEntry(_Strict):
+    n: Value
+    R_a: Value
+    K_m: Value
+    K_b: Value
+    K_A: Value = 1
+    J_m: Value = 0
+    B_m: Value = 0
+    J_g: Value = 0
+    B_g: Value = 0
+    L_arm: Value | None = None       # armature inductance [H]; all motors or none
+
+
+class JointEntry(_Strict):
+    name: Annotated[str, Field(pattern=NAME)]
+    type: Literal["revolute", "continuous", "prismatic", "fixed"] = "revolute"
+    axis: Annotated[list[float | int], Field(min_length=3, max_length=3)] = [0, 0, 1]
+    origin: Origin = Origin()
+    absolute: bool = False           # q measured from the previous joint's reference (parallel axes)
+    damping: Value = 0               # viscous friction at the joint [N m s/rad]
+    link: LinkEntry = LinkEntry()
+    motor: MotorEntry | None = None
+
+
+class ModelSection(_Strict):
+    name: Annotated[str, Field(pattern=NAME)]
+    description: str = ""
+    source: str = ""
+    gravity: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, -9.81]
+    urdf: str | None = None          # a URDF file, relative to the model file
+
+
+class ModelFile(_Strict):
+    model: ModelSection
+    parameters: ParametersSection = ParametersSection()
+    joints: Annotated[list[JointEntry], Field(max_length=4 * MAX_JOINTS)] = []
+    motors: dict[str, MotorEntry] = {}   # URDF models: motor per joint name
+
+
+# --- the description the derivation works on --------------------------------------------------
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    value: sp.Rational
+    unit: str
+    description: str
+    lower: float
+    strict: bool
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name, positive=self.strict and self.lower >= 0)
+
+
+@dataclass
+class Link:
+    mass: sp.Expr
+    com: sp.Matrix        # 3x1, joint frame [m]
+    inertia: sp.Matrix    # 3x3 about the COM, joint frame [kg m^2]
+
+
+@dataclass
+class Motor:
+    n: sp.Expr
+    R_a: sp.Expr
+    K_m: sp.Expr
+    K_b: sp.Expr
+    K_A: sp.Expr
+    J_m: sp.Expr
+    B_m: sp.Expr
+    J_g: sp.Expr
+    B_g: sp.Expr
+    L_arm: sp.Expr | None = None
+
+
+@dataclass
+class Joint:
+    name: str
+    kind: str                 # "revolute" or "prismatic"
+    axis: sp.Matrix           # unit 3x1 in the joint frame
+    rotation: sp.Matrix       # origin rotation (3x3) from the parent frame
+    xyz: sp.Matrix            # origin translation (3x1) [m]
+    absolute: bool
+    damping: sp.Expr
+    link: Link
+    motor: Motor | None
+
+
+@dataclass
+class ChainDescription:
+    name: str
+    description: str
+    source: str
+    gravity: sp.Matrix
+    parameters: list[Parameter]
+    joints: list[Joint]
+    origin_file: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def symbols(self) -> dict[str, sp.Symbol]:
+        return {p.name: p.symbol for p in self.parameters}
+
+    @property
+    def has_motors(self) -> bool:
+        return bool(self.joints) and self.joints[0].motor is not None
+
+    @property
+    def has_inductance(self) -> bool:
+        return self.has_motors and all(j.motor.L_arm is not None for j in self.joints)
+
+
+def rpy_matrix(r, p, y) -> sp.Matrix:
+    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
+    cr, sr, cp, spp, cy, sy = sp.cos(r), sp.sin(r), sp.cos(p), sp.sin(p), sp.cos(y), sp.sin(y)
+    Rx = sp.Matrix([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = sp.Matrix([[cp, 0, spp], [0, 1, 0], [-spp, 0, cp]])
+    Rz = sp.Matrix([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz * Ry * Rx
+
+
+def _unit_axis(axis, where) -> sp.Matrix:
+    a = [exact_number(v) for v in axis]
+    norm2 = sum(v * v for v in a)
+    if norm2 == 0:
+        raise ModelError(f"{where}.axis: {list(axis)} is the zero vector; allowed: a non-zero direction")
+    return sp.Matrix(a) / sp.sqrt(norm2)
+
+
+def _error_path(loc) -> str:
+    out = ""
+    for p in loc:
+        out += f"[{p}]" if isinstance(p, int) else ("." if out else "") + str(p)
+    return out
+
+
+def _schema_error(exc: ValidationError) -> ModelError:
+    e = exc.errors(include_url=False)[0]
+    path = _error_path(e["loc"]) or "model file"
+    if e["type"] == "extra_forbidden":
+        return ModelError(f"{path}: unknown key")
+    if e["type"] == "missing":
+        return ModelError(f"{path}: missing")
+    return ModelError(f"{path}: {e['msg'][0].lower() + e['msg'][1:]}, got {e.get('input')!r}")
+
+
+def read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ModelError(f"model: {path} does not exist") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise ModelError(f"model: {path} cannot be read as a TOML text file ({type(exc).__name__})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"model: {path} is not valid TOML: {exc}") from None
+
+
+def load(path) -> ChainDescription:
+    """Read a model: a TOML model file, or a URDF (torque-driven joints, no motor table)."""
+    path = Path(path)
+    if path.suffix.lower() == ".urdf":
+        from .urdf import chain_from_urdf
+
+        return chain_from_urdf(path, ModelFile.model_validate({"model": {"name": _name_from(path)}}), path)
+    data = read_toml(path)
+    try:
+        mf = ModelFile.model_validate(data)
+    except ValidationError as exc:
+        raise _schema_error(exc) from None
+    if mf.model.urdf is not None:
+        if mf.joints:
+            raise ModelError("joints: a model with model.urdf takes its joints from the URDF; remove [[joints]]")
+        from .urdf import chain_from_urdf
+
+        return chain_from_urdf(path.parent / mf.model.urdf, mf, path)
+    if mf.motors:
+        raise ModelError("motors: only for model.urdf models; give each joint its [joints.motor]")
+    return describe(mf, str(path))
+
+
+def _name_from(path: Path) -> str:
+    stem = re.sub(r"[^A-Za-z0-9_]", "_", path.stem)
+    return stem if re.match(NAME, stem) else "model_" + stem[:30]
+
+
+def parameters_of(mf: ModelFile) -> list[Parameter]:
+    entries: dict[str, dict] = {}
+    if mf.parameters.include is not None:
+        try:
+            table = load_table(mf.parameters.include)
+        except KeyError as exc:
+            raise ModelError(f"parameters.include: {exc.args[0]}") from None
+        for k, p in table.items():
+            entries[k] = {"value": p.value, "unit": p.unit, "description": p.description, "lower": 0.0,
+                          "strict": False}
+    for k, raw in (mf.parameters.model_extra or {}).items():
+        where = f"parameters.{k}"
+        if not re.match(NAME, k) or k in ("pi",) or k.startswith("q"):
+            raise ModelError(f"{where}: invalid parameter name; allowed: a letter then letters, digits, _ "
+                             "(not pi, not starting with q: q1.. are the joint coordinates)")
+        if isinstance(raw, (int, float, str)) and not isinstance(raw, bool):
+            raw = {"value": raw}
+        try:
+            e = ParameterEntry.model_validate(raw)
+        except ValidationError as exc:
+            err = _schema_error(exc)
+            raise ModelError(f"{where}.{err}" if not str(err).startswith("model file") else f"{where}: {err}") from None
+        base = entries.get(k, {"unit": "1", "description": "", "lower": 0.0, "strict": False})
+        merged = {**base, **{f: getattr(e, f) for f in e.model_fields_set}}
+        if merged.get("value") is None:
+            raise ModelError(f"{where}.value: missing")
+        try:
+            merged["value"] = exact_number(merged["value"])
+        except ExpressionError as exc:
+            raise ModelError(f"{where}.value: {exc}") from None
+        entries[k] = merged
+    out = []
+    for k, e in entries.items():
+        lower = float(e["lower"]) if e["lower"] is not None else -math.inf
+        v = e["value"]
+        if v < lower or (e["strict"] and v == lower):
+            raise ModelError(f"parameters.{k}: value {v} is below its bound ({'>' if e['strict'] else '>='} {lower:g})")
+        out.append(Parameter(k, v, e["unit"], e["description"], lower, bool(e["strict"])))
+    return out
+
+
+def describe(mf: ModelFile, origin_file: str = "") -> ChainDescription:
+    """The validated description of a TOML model with [[joints]]."""
+    params = parameters_of(mf)
+    syms = {p.name: p.symbol for p in params}
+
+    def ex(v, where):
+        try:
+            return parse(v, syms, where)
+        except ExpressionError as exc:
+            raise ModelError(str(exc)) from None
+
+    gravity = sp.Matrix([ex(v, f"model.gravity[{i}]") for i, v in enumerate(mf.model.gravity)])
+    joints: list[Joint] = []
+    pending_R, pending_x = sp.eye(3), sp.zeros(3, 1)   # fixed joints before the first moving one
+    names = set()
+    for i, je in enumerate(mf.joints):
+        where = f"joints[{i}]"
+        if je.name in names:
+            raise ModelError(f"{where}.name: {je.name!r} is used twice")
+        names.add(je.name)
+        R = rpy_matrix(*[ex(v, f"{where}.origin.rpy[{k}]") for k, v in enumerate(je.origin.rpy)])
+        x = sp.Matrix([ex(v, f"{where}.origin.xyz[{k}]") for k, v in enumerate(je.origin.xyz)])
+        I = je.link.inertia
+        inertia = sp.Matrix([[ex(I.ixx, f"{where}.link.inertia.ixx"), ex(I.ixy, f"{where}.link.inertia.ixy"),
+                              ex(I.ixz, f"{where}.link.inertia.ixz")],
+                             [ex(I.ixy, f"{where}.link.inertia.ixy"), ex(I.iyy, f"{where}.link.inertia.iyy"),
+                              ex(I.iyz, f"{where}.link.inertia.iyz")],
+                             [ex(I.ixz, f"{where}.link.inertia.ixz"), ex(I.iyz, f"{where}.link.inertia.iyz"),
+                              ex(I.izz, f"{where}.link.inertia.izz")]])
+        link = Link(ex(je.link.mass, f"{where}.link.mass"),
+                    sp.Matrix([ex(v, f"{where}.link.com[{k}]") for k, v in enumerate(je.link.com)]), inertia)
+        if je.type == "fixed":
+            if je.motor is not None or je.absolute:
+                raise ModelError(f"{where}: a fixed joint has no motor and no coordinate")
+            if joints:
+                merge_fixed(joints[-1], R, x, link)
+            else:  # in front of the first moving joint: only its transform matters (a static base)
+                pending_x, pending_R = pending_x + pending_R * x, pending_R * R
+            continue
+        if len(joints) >= MAX_JOINTS:
+            raise ModelError(f"{where}: more than {MAX_JOINTS} moving joints; allowed: at most {MAX_JOINTS}")
+        motor = None
+        if je.motor is not None:
+            motor = Motor(*[ex(getattr(je.motor, k), f"{where}.motor.{k}") for k in MOTOR_KEYS],
+                          None if je.motor.L_arm is None else ex(je.motor.L_arm, f"{where}.motor.L_arm"))
+        j = Joint(je.name, "prismatic" if je.type == "prismatic" else "revolute", _unit_axis(je.axis, where),
+                  pending_R * R, pending_x + pending_R * x, je.absolute, ex(je.damping, f"{where}.damping"), link,
+                  motor)
+        pending_R, pending_x = sp.eye(3), sp.zeros(3, 1)
+        if je.absolute:
+            check_absolute(joints, j, where)
+        joints.append(j)
+    return finish(ChainDescription(mf.model.name, mf.model.description, mf.model.source, gravity, params, joints,
+                                   origin_file))
+
+
+def check_absolute(previous: list[Joint], j: Joint, where: str) -> None:
+    if not previous:
+        raise ModelError(f"{where}.absolute: the first joint has no previous joint to be measured against")
+    p = previous[-1]
+    if j.kind != "revolute" or p.kind != "revolute":
+        raise ModelError(f"{where}.absolute: only for a revolute joint after a revolute joint")
+    if j.rotation != sp.eye(3) or (j.axis - p.axis).applyfunc(sp.simplify) != sp.zeros(3, 1):
+        raise ModelError(f"{where}.absolute: needs the previous joint's axis and no origin rotation "
+                         "(the angles of parallel axes add)")
+
+
+def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
+    """Merge a link attached by a fixed joint (origin R, x in the parent's frame) into the parent's link."""
+    a, m2 = parent.link, link.mass
+    c2 = x + R * link.com
+    I2 = R * link.inertia * R.T
+    m = a.mass + m2
+    if m == 0:
+        return
+    c = (a.mass * a.com + m2 * c2) / m
+
+    def shifted(I, mass, d):
+        return I + mass * ((d.T * d)[0] * sp.eye(3) - d * d.T)
+
+    parent.link = Link(m, c, shifted(a.inertia, a.mass, a.com - c) + shifted(I2, m2, c2 - c))
+
+
+def finish(d: ChainDescription) -> ChainDescription:
+    if not d.joints:
+        raise ModelError("joints: the model has no moving joint")
+    motors = [j.motor is not None for j in d.joints]
+    if any(motors) and not all(motors):
+        missing = [j.name for j in d.joints if j.motor is None]
+        raise ModelError(f"joints: {', '.join(missing)} without a motor; give every joint a motor or none "
+                         "(the input is volts with motors, N m without)")
+    if d.has_motors and any(j.motor.L_arm is not None for j in d.joints) and not d.has_inductance:
+        raise ModelError("motor.L_arm: give every motor an armature inductance or none")
+    return d
