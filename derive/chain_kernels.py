@@ -4,13 +4,15 @@ The symbolic model (:class:`~fopid.derive.chain.ChainModel`) gives M_link(q), U(
 motor terms in SymPy; they are translated to CasADi (shared sub-expressions become one
 node each) and the rest is built there, sized for real arms:
 
-- the bias vector C(q, qd) qd = d(M qd)/dq qd - (1/2) d(qd^T M qd)/dq by CasADi's
-  differentiation of M (no symbolic Christoffel expansion on the fast path);
+- the bias vector h(q, qd) = C(q, qd) qd + g(q) by a recursive Newton-Euler pass
+  (Luh, Walker & Paul 1980) over the same link data, in CasADi: O(n) operations, no
+  symbolic expansion on the fast path;
 - forward dynamics by a fixed-size Cholesky factorization of M (symmetric positive
   definite), unrolled in the generated C: smaller and more accurate than a generic
   symbolic inverse;
-- C(q, qd) itself, from the Christoffel symbols of the differentiated M, for
-  ``coriolis_matrix`` and the skew-symmetry test.
+- C(q, qd) itself as (1/2) d(h - g)/d(qd): h - g = sum_jk Gamma_ijk qd_j qd_k with the
+  Christoffel symbols Gamma_ijk symmetric in j, k, so its qd-Jacobian is exactly 2 C
+  (the C for which dM/dt - 2C is skew-symmetric).
 
 Every kernel takes the parameter vector ``p`` (order of the model's parameters), so a
 user overrides parameters without re-deriving.
@@ -61,32 +63,70 @@ class ChainKernels:
         self.conv = SympyToCasadi(mapping)
         c = self.conv
         self.M_link = c(model.mass_matrix_link)
-        self.M_total = self.M_link + c(model.rotor_inertia)
+        self.rotor = c(model.rotor_inertia)
+        self.M_total = self.M_link + self.rotor
         self.U_pot = c(sp.Matrix([model.potential]))
         self.g_link = ca.gradient(self.U_pot, self.Q)
         self.D = c(model.damping)
         self.gain = c(model.voltage_gain)
         self.scale = c(model.voltage_scale)
-        Mqd = ca.mtimes(self.M_total, self.QD)
-        # C qd from M alone: d(M qd)/dq qd - (1/2) grad_q(qd^T M qd)
-        self.coriolis_qd = ca.mtimes(ca.jacobian(Mqd, self.Q), self.QD) - 0.5 * ca.gradient(ca.dot(self.QD, Mqd), self.Q)
-        self.bias = self.coriolis_qd + self.g_link + ca.mtimes(self.D, self.QD)
+        self.rigid_bias = self.rnea(self.QD, ca.SX.zeros(self.n), gravity=True)  # C_link qd + g_link
+        self.coriolis_qd = self.rnea(self.QD, ca.SX.zeros(self.n), gravity=False)
+        self.bias = self.rigid_bias + ca.mtimes(self.D, self.QD)
+
+    def rnea(self, qd: ca.SX, qdd: ca.SX, gravity: bool = True) -> ca.SX:
+        """Generalized forces of the links (no rotors, no damping) for (q, qd, qdd) [N m], by
+        the recursive Newton-Euler algorithm in joint frames; coordinates q map to the relative
+        joint motions theta = T q (absolute joints), and forces back by T^T."""
+        d, c, n = self.model.desc, self.conv, self.n
+        T = ca.DM(sp.matrix2numpy(self.model.coordinate_map, dtype=float))
+        th, thd, thdd = ca.mtimes(T, self.Q), ca.mtimes(T, qd), ca.mtimes(T, qdd)
+        g = c(d.gravity) if gravity else ca.SX.zeros(3)
+        w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), -g  # base: a_0 = -g carries gravity
+        Rs, ps, Fs, Ns, cs, axes = [], [], [], [], [], []
+        for i, jt in enumerate(d.joints):
+            ax = c(jt.axis)
+            R0 = c(jt.rotation)
+            R = ca.mtimes(R0, _rot(ax, th[i])) if jt.kind == "revolute" else R0
+            p = c(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
+            Rt = R.T
+            a = ca.mtimes(Rt, a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
+            if jt.kind == "revolute":
+                w_new = ca.mtimes(Rt, w) + ax * thd[i]
+                dw = ca.mtimes(Rt, dw) + ax * thdd[i] + ca.cross(w_new, ax * thd[i])
+                w = w_new
+            else:
+                w, dw = ca.mtimes(Rt, w), ca.mtimes(Rt, dw)
+                a = a + ax * thdd[i] + 2 * ca.cross(w, ax * thd[i])
+            com, I, m = c(jt.link.com), c(jt.link.inertia), c(jt.link.mass)
+            ac = a + ca.cross(dw, com) + ca.cross(w, ca.cross(w, com))
+            Fs.append(m * ac)
+            Ns.append(ca.mtimes(I, dw) + ca.cross(w, ca.mtimes(I, w)))
+            Rs.append(R)
+            ps.append(p)
+            cs.append(com)
+            axes.append(ax)
+        tau = [None] * n
+        f, nn = ca.SX.zeros(3), ca.SX.zeros(3)
+        for i in reversed(range(n)):
+            if i + 1 < n:
+                fc = ca.mtimes(Rs[i + 1], f)
+                nn = Ns[i] + ca.mtimes(Rs[i + 1], nn) + ca.cross(cs[i], Fs[i]) + ca.cross(ps[i + 1], fc)
+                f = fc + Fs[i]
+            else:
+                f, nn = Fs[i], Ns[i] + ca.cross(cs[i], Fs[i])
+            tau[i] = ca.dot(axes[i], nn if d.joints[i].kind == "revolute" else f)
+        return ca.mtimes(T.T, ca.vertcat(*tau))
 
     def coriolis_link(self) -> ca.SX:
-        """Christoffel C(q, qd) of the link + rotor inertia (rotor inertia is constant: same C)."""
-        n, M, Q, QD = self.n, self.M_total, self.Q, self.QD
-        dM = [ca.jacobian(M[:, j], Q) for j in range(n)]  # dM[j][i, k] = d M_ij / d q_k
-        C = ca.SX(n, n)
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = sum((0.5 * (dM[j][i, k] + dM[k][i, j] - dM[k][j, i]) * QD[k] for k in range(n)), ca.SX(0))
-        return C
+        """Christoffel C(q, qd) = (1/2) d(C qd)/d(qd) (rotor inertia is constant: the same C)."""
+        return 0.5 * ca.jacobian(self.coriolis_qd, self.QD)
 
     def rows_in_volts(self, A: ca.SX) -> ca.SX:
         return ca.mtimes(ca.diag(self.scale), A)
 
     def forward(self, u_torque: ca.SX, damping_qd: ca.SX | None = None) -> ca.SX:
-        bias = self.bias if damping_qd is None else self.coriolis_qd + self.g_link + damping_qd
+        bias = self.bias if damping_qd is None else self.rigid_bias + damping_qd
         return cholesky_solve(self.M_total, u_torque - bias)
 
     def inductance_dynamics(self):
@@ -122,7 +162,8 @@ class ChainKernels:
             Kernel("forward_dynamics", [("q", Q), ("qd", QD), ("u", U), ("p", p)], [("qdd", qdd)],
                    "qdd [rad/s^2] by the bias vector and a Cholesky solve."),
             Kernel("inverse_dynamics", [("q", Q), ("qd", QD), ("qdd", QDD), ("p", p)],
-                   [("u", self.rows_in_volts(ca.mtimes(self.M_total, QDD) + self.bias))], f"u [{unit}]."),
+                   [("u", self.rows_in_volts(self.rnea(QD, QDD) + ca.mtimes(self.rotor, QDD)
+                                             + ca.mtimes(self.D, QD)))], f"u [{unit}] by Newton-Euler."),
             Kernel("energy", [("q", Q), ("qd", QD), ("p", p)], [("E", ca.vertcat(kin, self.U_pot))],
                    "(kinetic incl. rotors and gears, potential) energy [J]."),
             Kernel("voltage_scale", [("p", p)], [("s", self.scale)],
@@ -152,6 +193,13 @@ class ChainKernels:
                        [("x_next", rk4(lambda z: fun(z, U, p), xs, h))], f"One RK4 step of length h [s], {label}."),
             ]
         return out
+
+
+def _rot(axis: ca.SX, th: ca.SX) -> ca.SX:
+    """Rotation by th about a unit axis (Rodrigues), as SX."""
+    K = ca.vertcat(ca.horzcat(0, -axis[2], axis[1]), ca.horzcat(axis[2], 0, -axis[0]),
+                   ca.horzcat(-axis[1], axis[0], 0))
+    return ca.SX.eye(3) + ca.sin(th) * K + (1 - ca.cos(th)) * ca.mtimes(K, K)
 
 
 def parameter_table(model: ChainModel) -> list[dict]:

@@ -25,7 +25,7 @@ int fopid_rojas3dof_coriolis_matrix(const double *q, const double *qd, const dou
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { P };
     casadi_int iw[1];
-    casadi_real w[81];
+    casadi_real w[28];
     int i;
     if (fopid_rojas3dof_cs_coriolis_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -53,7 +53,7 @@ int fopid_rojas3dof_forward_dynamics(const double *q, const double *qd, const do
     const casadi_real *arg[4] = { q, qd, u, p };
     casadi_real *res[1] = { qdd };
     casadi_int iw[1];
-    casadi_real w[117];
+    casadi_real w[42];
     int i;
     if (fopid_rojas3dof_cs_forward_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -67,7 +67,7 @@ int fopid_rojas3dof_inverse_dynamics(const double *q, const double *qd, const do
     const casadi_real *arg[4] = { q, qd, qdd, p };
     casadi_real *res[1] = { u };
     casadi_int iw[1];
-    casadi_real w[120];
+    casadi_real w[34];
     int i;
     if (fopid_rojas3dof_cs_inverse_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -109,7 +109,7 @@ int fopid_rojas3dof_state_derivative(const double *x, const double *u, const dou
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[117];
+    casadi_real w[42];
     int i;
     if (fopid_rojas3dof_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -123,7 +123,7 @@ int fopid_rojas3dof_state_jacobians(const double *x, const double *u, const doub
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[338];
+    casadi_real w[125];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -139,7 +139,7 @@ int fopid_rojas3dof_rk4_substep(const double *x, const double *u, const double *
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[138];
+    casadi_real w[68];
     int i;
     if (fopid_rojas3dof_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -153,7 +153,7 @@ int fopid_rojas3dof_state_derivative_inductance(const double *x, const double *u
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[116];
+    casadi_real w[46];
     int i;
     if (fopid_rojas3dof_cs_state_derivative_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -167,7 +167,7 @@ int fopid_rojas3dof_state_jacobians_inductance(const double *x, const double *u,
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[341];
+    casadi_real w[128];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -183,7 +183,7 @@ int fopid_rojas3dof_rk4_substep_inductance(const double *x, const double *u, con
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[158];
+    casadi_real w[89];
     int i;
     if (fopid_rojas3dof_cs_rk4_substep_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

@@ -47,7 +47,7 @@ int fopid_rojas3dof_gravity_vector(const double *q, const double *p, double *d);
  */
 int fopid_rojas3dof_forward_dynamics(const double *q, const double *qd, const double *u, const double *p, double *qdd);
 
-/* u [V].
+/* u [V] by Newton-Euler.
  *   in  q[3]
  *   in  qd[3]
  *   in  qdd[3]
