@@ -25,6 +25,7 @@ import sympy as sp
 from .chain import ChainModel
 from .codegen import Binding, Kernel, module_sources, render, scalar
 from .manipulator_kernels import rk4
+from .model_file import ModelError
 from .sym2casadi import SympyToCasadi
 
 
@@ -207,10 +208,32 @@ def parameter_table(model: ChainModel) -> list[dict]:
              "lower": p.lower, "strict": p.strict} for p in model.desc.parameters]
 
 
+def check_positive_definite(ck: ChainKernels) -> None:
+    """M(q) at the model's parameter values must be symmetric positive definite (the Cholesky
+    solve relies on it): checked at q = 0 and at 20 seeded poses; a ``ModelError`` otherwise."""
+    import numpy as np
+
+    d = ck.model.desc
+    Mf = ca.Function("M", [ck.Q, ck.p], [ck.M_total])
+    pv = np.array([float(p.value) for p in d.parameters])
+    rng = np.random.default_rng(0)
+    for q in [np.zeros(ck.n)] + [rng.uniform(-np.pi, np.pi, ck.n) for _ in range(20)]:
+        M = np.array(Mf(q, pv))
+        eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+        if not np.isfinite(M).all() or eig.min() <= 1e-12 * max(1.0, float(np.abs(eig).max())):
+            flat = [d.joints[i].name for i in range(ck.n) if not M[i, i] > 0]
+            raise ModelError(
+                f"model {d.name}: M(q) is not positive definite at q = {np.round(q, 3).tolist()} (smallest "
+                f"eigenvalue {eig.min():.3g}); "
+                + (f"joint(s) {', '.join(flat)} move no mass or inertia and have no rotor inertia"
+                   if flat else "a coordinate moves no inertia of its own (check masses, inertias and axes)"))
+
+
 def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     """All generated files of one model (module name: the model's name)."""
     module = module or model.desc.name
     ck = ChainKernels(model)
+    check_positive_definite(ck)
     ks = ck.kernels()
     n = model.n
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])

@@ -52,6 +52,7 @@ class ParameterEntry(_Strict):
 class ParametersSection(_Strict):
     model_config = ConfigDict(extra="allow", strict=True, frozen=True)
     include: str | None = None       # a table of fopid's parameters.toml, e.g. "rojas_table1"
+    include_only: list[str] | None = None  # only these entries of it
 
 
 class Origin(_Strict):
@@ -268,7 +269,13 @@ def parameters_of(mf: ModelFile) -> list[Parameter]:
             table = load_table(mf.parameters.include)
         except KeyError as exc:
             raise ModelError(f"parameters.include: {exc.args[0]}") from None
+        only = mf.parameters.include_only
+        missing = sorted(set(only or ()) - set(table))
+        if missing:
+            raise ModelError(f"parameters.include_only: {missing[0]!r} is not in table {mf.parameters.include!r}")
         for k, p in table.items():
+            if only is not None and k not in only:
+                continue
             entries[k] = {"value": p.value, "unit": p.unit, "description": p.description, "lower": 0.0,
                           "strict": False}
     for k, raw in (mf.parameters.model_extra or {}).items():

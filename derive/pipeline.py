@@ -80,6 +80,7 @@ def derive_all(modules=None) -> dict[str, bytes]:
         "sympy_version": sp.__version__,
         "casadi_version": ca.__version__,
         "cflags": list(CFLAGS),
+        "models": list(shipped_models()) if modules is None else [],
         "files": {k: hashlib.sha256(v).hexdigest() for k, v in sorted(files.items())},
     }
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
