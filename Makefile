@@ -10,7 +10,7 @@ all: run
 venv: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install -q -e '.[test]'
+	$(BIN)/pip install -q -e '.[all]'
 	touch $(STAMP)
 
 # the main job on shipped defaults

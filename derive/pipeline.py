@@ -7,6 +7,7 @@ in ``generated/manifest.json``.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from .codegen import CFLAGS, LIMITS, render
 DERIVE_DIR = Path(__file__).resolve().parent
 GENERATED_DIR = DERIVE_DIR.parent / "generated"
 #: The shipped model files (``fopid.models``): each is derived into generated/ as a module.
-MODELS_DIR = DERIVE_DIR.parent / "models"
+MODELS_DIR = Path(importlib.import_module("fopid.models").__file__).resolve().parent
 
 #: One entry per generated module: name -> function returning its files.
 MODULES = {
