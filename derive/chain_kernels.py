@@ -75,6 +75,10 @@ class ChainKernels:
         self.coriolis_qd = self.rnea(self.QD, ca.SX.zeros(self.n), gravity=False)
         self.bias = self.rigid_bias + ca.mtimes(self.D, self.QD)
 
+    def per_motor(self, key: str, default) -> ca.SX:
+        return ca.vertcat(*[self.conv(getattr(j.motor, key)) if j.motor else ca.SX(default)
+                            for j in self.model.desc.joints])
+
     def rnea(self, qd: ca.SX, qdd: ca.SX, gravity: bool = True) -> ca.SX:
         """Generalized forces of the links (no rotors, no damping) for (q, qd, qdd) [N m], by
         the recursive Newton-Euler algorithm in joint frames; coordinates q map to the relative
@@ -169,6 +173,10 @@ class ChainKernels:
                    "(kinetic incl. rotors and gears, potential) energy [J]."),
             Kernel("voltage_scale", [("p", p)], [("s", self.scale)],
                    "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."),
+            Kernel("gear_ratio", [("p", p)], [("n", self.per_motor("n", 1))],
+                   "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."),
+            Kernel("amplifier_gain", [("p", p)], [("K_A", self.per_motor("K_A", 1))],
+                   "Per joint the amplifier gain K_A (1 without motors)."),
         ]
         variants = [(False, "")] + ([(True, "_inductance")] if self.model.desc.has_inductance else [])
         for inductance, sfx in variants:

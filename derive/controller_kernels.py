@@ -27,6 +27,8 @@ from .sym2casadi import SympyToCasadi
 
 FAMILIES = ("P", "PD", "PID", "PDa", "PIl", "PIlDa")
 MODES = ("paper", "feedback")
+#: Joints of one step_n call, at most (the model files' limit).
+MAX_JOINTS = 12
 OPERATOR_KINDS = ("none", "gl-short", "sos", "gl-full")  # index = kind code of the C step
 COEF_SIZE = max(GL_CAPACITY, 6 * SOS_MAX_SECTIONS)
 STATE_OP_SIZE = max(GL_CAPACITY, 2 * SOS_MAX_SECTIONS)
@@ -99,7 +101,8 @@ def files() -> dict[str, bytes]:
     cfg_off, cfg_size = offsets(CONFIG_LAYOUT)
     st_off, st_size = offsets(STATE_LAYOUT)
     ctx = dict(cfg=cfg_off, st=st_off, cfg_size=cfg_size, st_size=st_size, families=FAMILIES,
-               coef_size=COEF_SIZE, state_op_size=STATE_OP_SIZE, gl_capacity=GL_CAPACITY)
+               coef_size=COEF_SIZE, state_op_size=STATE_OP_SIZE, gl_capacity=GL_CAPACITY,
+               max_joints=MAX_JOINTS)
     bindings = [
         # cfg is built and validated by the runtime (it may hold +-inf saturation limits):
         # "trusted" skips the per-call finiteness scan of its 32k entries
@@ -107,9 +110,11 @@ def files() -> dict[str, bytes]:
                                                                {"name": "u", "size": 1}],
                 [scalar("t", "double"), scalar("r", "double"), scalar("y", "double")],
                 "One controller sample for one joint."),
-        Binding("step3", [{"name": "cfg", "size": 3 * cfg_size, "trusted": True}, {"name": "r", "size": 3}, {"name": "y", "size": 3}],
-                [{"name": "state", "size": 3 * st_size}, {"name": "u", "size": 3}],
-                [scalar("t", "double")], "One controller sample for the three joints."),
+        Binding("step_n", [{"name": "cfg", "size": f"(Py_ssize_t)n * {cfg_size}", "trusted": True},
+                           {"name": "r", "size": "n"}, {"name": "y", "size": "n"}],
+                [{"name": "state", "size": f"(Py_ssize_t)n * {st_size}"}, {"name": "u", "size": "n"}],
+                [scalar("t", "double"), scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
+                "One controller sample for n joints."),
     ]
     return module_sources(
         "controller", ks, HEADER_DOC,

@@ -154,6 +154,20 @@ def voltage_scale(params=None) -> np.ndarray:
     return out
 
 
+def gear_ratio(params=None) -> np.ndarray:
+    """Per joint the gear ratio n (1 without motors)."""
+    out = np.empty(N_JOINTS)
+    _ext().gear_ratio(_params(params), out)
+    return out
+
+
+def amplifier_gain(params=None) -> np.ndarray:
+    """Per joint the amplifier gain K_A (1 without motors)."""
+    out = np.empty(N_JOINTS)
+    _ext().amplifier_gain(_params(params), out)
+    return out
+
+
 def _sfx(inductance: bool) -> tuple[int, str]:
     if inductance and not HAS_INDUCTANCE:
         raise ValueError(f"inductance: model {MODEL_NAME!r} has no armature inductance (motor.L_arm)")

@@ -70,6 +70,18 @@ int fopid_arm6_energy(const double *q, const double *qd, const double *p, double
  */
 int fopid_arm6_voltage_scale(const double *p, double *s);
 
+/* Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q.
+ *   in  p[10]
+ *   out n[6]
+ */
+int fopid_arm6_gear_ratio(const double *p, double *n);
+
+/* Per joint the amplifier gain K_A (1 without motors).
+ *   in  p[10]
+ *   out K_A[6]
+ */
+int fopid_arm6_amplifier_gain(const double *p, double *K_A);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[12]
  *   in  u[6]

@@ -179,6 +179,48 @@ fail:
     return NULL;
 }
 
+static PyObject *py_gear_ratio(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[2];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "gear_ratio: expected 2 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 6, 1, 0, "n") < 0) goto fail;
+    ++nb;
+    rc = fopid_arm6_gear_ratio((const double *)b[0].buf, (double *)b[1].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "gear_ratio");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_amplifier_gain(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[2];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "amplifier_gain: expected 2 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 6, 1, 0, "K_A") < 0) goto fail;
+    ++nb;
+    rc = fopid_arm6_amplifier_gain((const double *)b[0].buf, (double *)b[1].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "amplifier_gain");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyObject *py_state_derivative(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[4];
@@ -302,6 +344,8 @@ static PyMethodDef fopid_methods[] = {
     {"inverse_dynamics", (PyCFunction)(void (*)(void))py_inverse_dynamics, METH_FASTCALL, "u [V] by Newton-Euler."},
     {"energy", (PyCFunction)(void (*)(void))py_energy, METH_FASTCALL, "(kinetic incl. rotors and gears, potential) energy [J]."},
     {"voltage_scale", (PyCFunction)(void (*)(void))py_voltage_scale, METH_FASTCALL, "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."},
+    {"gear_ratio", (PyCFunction)(void (*)(void))py_gear_ratio, METH_FASTCALL, "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."},
+    {"amplifier_gain", (PyCFunction)(void (*)(void))py_amplifier_gain, METH_FASTCALL, "Per joint the amplifier gain K_A (1 without motors)."},
     {"state_derivative", (PyCFunction)(void (*)(void))py_state_derivative, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd)."},
     {"state_jacobians", (PyCFunction)(void (*)(void))py_state_jacobians, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},

@@ -20,6 +20,8 @@ OPERATOR_KINDS = ['none', 'gl-short', 'sos', 'gl-full']
 
 CONFIG_SIZE = 32788
 STATE_SIZE = 32772
+#: Joints of one step_n call, at most (FOPID_CTRL_MAX_JOINTS).
+MAX_JOINTS = 12
 #: Offset of each configuration field: family (index into FAMILIES); mode (0 paper, 1 feedback); kp (K_p [V/rad]); ki (K_i = K_p/T_i [V/(rad s)] (fractional: V/(rad s^lambda))); kd (K_d = K_p T_d [V s/rad] (fractional: V s^alpha/rad)); alpha (derivative order); lam (integral order); u_min (saturation [V]); u_max (saturation [V]); period (T [s]); paper_c (1/Gamma constants of the paper closed forms (paper_constants)); d_kind (derivative operator: 0 none, 1 gl short, 2 sos, 3 gl full); d_len (GL weights or SOS sections); d_scale (GL scale T^-alpha); i_kind (integral operator kind); i_len (GL weights or SOS sections); i_scale (GL scale T^lambda); d_coef (GL weights or SOS rows of the derivative operator); i_coef (GL weights or SOS rows of the integral operator).
 CONFIG = { "family": 0, "mode": 1, "kp": 2, "ki": 3, "kd": 4, "alpha": 5, "lam": 6, "u_min": 7, "u_max": 8, "period": 9, "paper_c": 10, "d_kind": 14, "d_len": 15, "d_scale": 16, "i_kind": 17, "i_len": 18, "i_scale": 19, "d_coef": 20, "i_coef": 16404, }
 #: Offset of each state field: k (samples taken); e_prev (previous error [rad]); integ (integer-order integral [rad s]); sat_prev (previous output saturation: -1, 0, +1); d_state (derivative operator state); i_state (integral operator state).
@@ -59,6 +61,6 @@ def step(cfg: np.ndarray, state: np.ndarray, t: float, r: float, y: float) -> fl
     return float(u[0])
 
 
-def step3(cfg: np.ndarray, state: np.ndarray, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
-    """One sample of the three joint controllers into ``u`` [V] (shape 3); ``state`` updated in place."""
-    _ext().step3(cfg, r, y, float(t), state, u)
+def step_n(cfg: np.ndarray, state: np.ndarray, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+    """One sample of n joint controllers (n = len(u)) into ``u``; ``state`` updated in place."""
+    _ext().step_n(cfg, r, y, float(t), len(u), state, u)

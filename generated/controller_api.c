@@ -102,12 +102,15 @@ int fopid_controller_step(const double *cfg, double t, double r, double y, doubl
     return FOPID_OK;
 }
 
-int fopid_controller_step3(const double *cfg, const double *r, const double *y, double t, double *state, double *u)
+/* One controller sample for n joints: cfg holds n configurations, state n states. */
+int fopid_controller_step_n(const double *cfg, const double *r, const double *y, double t, int n, double *state,
+        double *u)
 {
     int j, rc;
-    for (j = 0; j < 3; ++j) {
-        rc = fopid_controller_step(cfg + j * FOPID_CTRL_CFG_SIZE, t, r[j], y[j], state + j * FOPID_CTRL_STATE_SIZE,
-                &u[j]);
+    if (n < 1 || n > FOPID_CTRL_MAX_JOINTS) return FOPID_EINVAL;
+    for (j = 0; j < n; ++j) {
+        rc = fopid_controller_step(cfg + (long)j * FOPID_CTRL_CFG_SIZE, t, r[j], y[j],
+                state + (long)j * FOPID_CTRL_STATE_SIZE, &u[j]);
         if (rc) return rc;
     }
     return FOPID_OK;

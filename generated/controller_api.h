@@ -64,7 +64,10 @@ int fopid_controller_paper_terms(const double *T, const double *r, const double 
 #define FOPID_CTRL_PILDA 5
 
 int fopid_controller_step(const double *cfg, double t, double r, double y, double *state, double *u);
-int fopid_controller_step3(const double *cfg, const double *r, const double *y, double t, double *state, double *u);
+/* Largest number of joints of one step_n call. */
+#define FOPID_CTRL_MAX_JOINTS 12
+int fopid_controller_step_n(const double *cfg, const double *r, const double *y, double t, int n, double *state,
+        double *u);
 
 #ifdef __cplusplus
 }

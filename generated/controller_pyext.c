@@ -77,14 +77,16 @@ fail:
     return NULL;
 }
 
-static PyObject *py_step3(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static PyObject *py_step_n(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[5];
     int nb = 0, rc;
+    long long iv;
     double t;
+    int n;
     (void)self;
-    if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "step3: expected 6 arguments");
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "step_n: expected 7 arguments");
         return NULL;
     }
     t = PyFloat_AsDouble(args[3]);
@@ -93,19 +95,21 @@ static PyObject *py_step3(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyErr_SetString(PyExc_TypeError, "t: expected a number");
         return NULL;
     }
-    if (fopid_vec(args[0], &b[nb], 98364, 0, 0, "cfg") < 0) goto fail;
+    if (fopid_int_arg(args[4], 1, FOPID_CTRL_MAX_JOINTS, "n", &iv) < 0) return NULL;
+    n = (int)iv;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32788, 0, 0, "cfg") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[1], &b[nb], 3, 0, 1, "r") < 0) goto fail;
+    if (fopid_vec(args[1], &b[nb], n, 0, 1, "r") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[2], &b[nb], 3, 0, 1, "y") < 0) goto fail;
+    if (fopid_vec(args[2], &b[nb], n, 0, 1, "y") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[4], &b[nb], 98316, 1, 0, "state") < 0) goto fail;
+    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n * 32772, 1, 0, "state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[5], &b[nb], 3, 1, 0, "u") < 0) goto fail;
+    if (fopid_vec(args[6], &b[nb], n, 1, 0, "u") < 0) goto fail;
     ++nb;
-    rc = fopid_controller_step3((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, t, (double *)b[3].buf, (double *)b[4].buf);
+    rc = fopid_controller_step_n((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, t, n, (double *)b[3].buf, (double *)b[4].buf);
     while (nb > 0) PyBuffer_Release(&b[--nb]);
-    return fopid_status(rc, "step3");
+    return fopid_status(rc, "step_n");
 fail:
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return NULL;
@@ -114,7 +118,7 @@ fail:
 static PyMethodDef fopid_methods[] = {
     {"paper_terms", (PyCFunction)(void (*)(void))py_paper_terms, METH_FASTCALL, "[R] Section IV closed forms (R_d, R_i) at time T [s] for reference r [rad]; p = (alpha, lambda, 1/Gamma constants from paper_constants)."},
     {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL, "One controller sample for one joint."},
-    {"step3", (PyCFunction)(void (*)(void))py_step3, METH_FASTCALL, "One controller sample for the three joints."},
+    {"step_n", (PyCFunction)(void (*)(void))py_step_n, METH_FASTCALL, "One controller sample for n joints."},
     {NULL, NULL, 0, NULL}
 };
 

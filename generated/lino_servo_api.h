@@ -70,6 +70,18 @@ int fopid_lino_servo_energy(const double *q, const double *qd, const double *p, 
  */
 int fopid_lino_servo_voltage_scale(const double *p, double *s);
 
+/* Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q.
+ *   in  p[2]
+ *   out n[1]
+ */
+int fopid_lino_servo_gear_ratio(const double *p, double *n);
+
+/* Per joint the amplifier gain K_A (1 without motors).
+ *   in  p[2]
+ *   out K_A[1]
+ */
+int fopid_lino_servo_amplifier_gain(const double *p, double *K_A);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[2]
  *   in  u[1]

@@ -31,6 +31,8 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
+#define casadi_f11 CASADI_PREFIX(f11)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -750,8 +752,186 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_voltage_scale_work_bytes(casadi_int
   return 0;
 }
 
-/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+/* fopid_lino_servo_cs_gear_ratio:(p[2])->(n) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0;
+  a0=1.;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_gear_ratio(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_gear_ratio_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_gear_ratio_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_gear_ratio_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_gear_ratio_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_gear_ratio_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_gear_ratio_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_gear_ratio_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_gear_ratio_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_gear_ratio_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "n";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_gear_ratio_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_gear_ratio_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_gear_ratio_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_gear_ratio_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_amplifier_gain:(p[2])->(K_A) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0;
+  a0=1.;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_amplifier_gain_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_amplifier_gain_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_amplifier_gain_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_amplifier_gain_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_amplifier_gain_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_amplifier_gain_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_amplifier_gain_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_amplifier_gain_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "K_A";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_amplifier_gain_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_amplifier_gain_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2;
   a0=arg[0]? arg[0][1] : 0;
@@ -771,7 +951,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_checkout(void) {
@@ -854,7 +1034,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_work_bytes(casadi_
 }
 
 /* fopid_lino_servo_cs_state_jacobians:(x[2],u,p[2])->(A[4],B[2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3;
   a0=0.;
@@ -880,7 +1060,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_checkout(void) {
@@ -965,7 +1145,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_work_bytes(casadi_i
 }
 
 /* fopid_lino_servo_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
@@ -1024,7 +1204,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_checkout(void) {

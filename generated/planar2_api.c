@@ -104,6 +104,34 @@ int fopid_planar2_voltage_scale(const double *p, double *s)
     return FOPID_OK;
 }
 
+int fopid_planar2_gear_ratio(const double *p, double *n)
+{
+    const casadi_real *arg[1] = { p };
+    casadi_real *res[1] = { n };
+    casadi_int iw[1];
+    casadi_real w[1];
+    int i;
+    if (fopid_planar2_cs_gear_ratio(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(n[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
+int fopid_planar2_amplifier_gain(const double *p, double *K_A)
+{
+    const casadi_real *arg[1] = { p };
+    casadi_real *res[1] = { K_A };
+    casadi_int iw[1];
+    casadi_real w[1];
+    int i;
+    if (fopid_planar2_cs_amplifier_gain(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(K_A[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
 int fopid_planar2_state_derivative(const double *x, const double *u, const double *p, double *xdot)
 {
     const casadi_real *arg[3] = { x, u, p };

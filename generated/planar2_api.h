@@ -70,6 +70,18 @@ int fopid_planar2_energy(const double *q, const double *qd, const double *p, dou
  */
 int fopid_planar2_voltage_scale(const double *p, double *s);
 
+/* Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q.
+ *   in  p[18]
+ *   out n[2]
+ */
+int fopid_planar2_gear_ratio(const double *p, double *n);
+
+/* Per joint the amplifier gain K_A (1 without motors).
+ *   in  p[18]
+ *   out K_A[2]
+ */
+int fopid_planar2_amplifier_gain(const double *p, double *K_A);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[4]
  *   in  u[2]

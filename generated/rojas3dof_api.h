@@ -70,6 +70,18 @@ int fopid_rojas3dof_energy(const double *q, const double *qd, const double *p, d
  */
 int fopid_rojas3dof_voltage_scale(const double *p, double *s);
 
+/* Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q.
+ *   in  p[26]
+ *   out n[3]
+ */
+int fopid_rojas3dof_gear_ratio(const double *p, double *n);
+
+/* Per joint the amplifier gain K_A (1 without motors).
+ *   in  p[26]
+ *   out K_A[3]
+ */
+int fopid_rojas3dof_amplifier_gain(const double *p, double *K_A);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[6]
  *   in  u[3]

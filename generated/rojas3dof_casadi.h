@@ -143,6 +143,42 @@ int fopid_rojas3dof_cs_voltage_scale_work_bytes(casadi_int *sz_arg, casadi_int* 
 #define fopid_rojas3dof_cs_voltage_scale_SZ_RES 1
 #define fopid_rojas3dof_cs_voltage_scale_SZ_IW 0
 #define fopid_rojas3dof_cs_voltage_scale_SZ_W 0
+int fopid_rojas3dof_cs_gear_ratio(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_rojas3dof_cs_gear_ratio_checkout(void);
+void fopid_rojas3dof_cs_gear_ratio_release(int mem);
+void fopid_rojas3dof_cs_gear_ratio_incref(void);
+void fopid_rojas3dof_cs_gear_ratio_decref(void);
+casadi_int fopid_rojas3dof_cs_gear_ratio_n_in(void);
+casadi_int fopid_rojas3dof_cs_gear_ratio_n_out(void);
+casadi_real fopid_rojas3dof_cs_gear_ratio_default_in(casadi_int i);
+const char* fopid_rojas3dof_cs_gear_ratio_name_in(casadi_int i);
+const char* fopid_rojas3dof_cs_gear_ratio_name_out(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_gear_ratio_sparsity_in(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_gear_ratio_sparsity_out(casadi_int i);
+int fopid_rojas3dof_cs_gear_ratio_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_rojas3dof_cs_gear_ratio_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_rojas3dof_cs_gear_ratio_SZ_ARG 1
+#define fopid_rojas3dof_cs_gear_ratio_SZ_RES 1
+#define fopid_rojas3dof_cs_gear_ratio_SZ_IW 0
+#define fopid_rojas3dof_cs_gear_ratio_SZ_W 0
+int fopid_rojas3dof_cs_amplifier_gain(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_rojas3dof_cs_amplifier_gain_checkout(void);
+void fopid_rojas3dof_cs_amplifier_gain_release(int mem);
+void fopid_rojas3dof_cs_amplifier_gain_incref(void);
+void fopid_rojas3dof_cs_amplifier_gain_decref(void);
+casadi_int fopid_rojas3dof_cs_amplifier_gain_n_in(void);
+casadi_int fopid_rojas3dof_cs_amplifier_gain_n_out(void);
+casadi_real fopid_rojas3dof_cs_amplifier_gain_default_in(casadi_int i);
+const char* fopid_rojas3dof_cs_amplifier_gain_name_in(casadi_int i);
+const char* fopid_rojas3dof_cs_amplifier_gain_name_out(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_amplifier_gain_sparsity_in(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_amplifier_gain_sparsity_out(casadi_int i);
+int fopid_rojas3dof_cs_amplifier_gain_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_rojas3dof_cs_amplifier_gain_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_rojas3dof_cs_amplifier_gain_SZ_ARG 1
+#define fopid_rojas3dof_cs_amplifier_gain_SZ_RES 1
+#define fopid_rojas3dof_cs_amplifier_gain_SZ_IW 0
+#define fopid_rojas3dof_cs_amplifier_gain_SZ_W 0
 int fopid_rojas3dof_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fopid_rojas3dof_cs_state_derivative_checkout(void);
 void fopid_rojas3dof_cs_state_derivative_release(int mem);

@@ -19,12 +19,11 @@ import jinja2
 import numpy as np
 
 from fopid.generated import _clib
-from fopid.generated import manipulator as plant
 
 from .controllers import Controllers
 from .config import Experiment
 from .experiment import STOP_MESSAGES, Run, make_io
-from .trajectory import CSV_COLUMNS, read_trajectory
+from .trajectory import csv_columns, read_trajectory
 
 TEMPLATES = Path(__file__).with_name("templates")
 FAULT_CODES = {"encoder_dropout": 0, "encoder_stuck": 1, "load_torque": 2, "dac_saturated": 3}
@@ -48,22 +47,23 @@ def render(ex: Experiment) -> str:
     cfg = ctrl.cfg[: nz[-1] + 1] if nz.size else ctrl.cfg[:1]
     vals = [_c(v) for v in cfg]
     chunks = [", ".join(vals[i:i + 8]) for i in range(0, len(vals), 8)]
+    plant, nj = ex.model, ex.n_joints
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
-    x0 = [*ex.q0, *ex.qd0] + [0.0] * (nx - 6)
+    x0 = [*ex.q0, *ex.qd0] + [0.0] * (nx - 2 * nj)
     s = io.s
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     return env.get_template("sim_main.c.j2").render(
-        name=ex.name, plant_module="manipulator", nx=nx, samples=ex.samples, period=_c(ex.period),
+        name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
         substeps=ex.substeps, faults=[dict(kind=FAULT_CODES[f.kind], joint=f.joint, t_start=_c(f.t_start),
                                            t_end=_c(f.t_end), value=_c(f.value)) for f in s.faults],
         params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks, r=[_c(v) for v in ex.r],
         x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits], lim_hi=[_c(b) for _, b in ex.joint_limits],
         quantize=int(s.quantize), noisy=int(s.noisy), delayed=int(s.delayed), clips=int(s.clips), limited=int(s.limited),
-        encoder=int(s.encoder_counts_per_rev > 0), count_scale=_c(io.count_scale), noise_std=_c(s.noise_std_rad),
-        dac_range=_c(s.dac_range_v), dac_levels=_c(io.levels), k_a=_c(io.K_A), amp_limit=_c(s.amplifier_limit_v),
-        torque_to_volt=_c(io.torque_to_volt), seed=int(s.seed), header=",".join(CSV_COLUMNS),
-        step_function="fopid_manipulator_plant_step" + ("_inductance" if ex.inductance else ""),
+        encoder=int(s.encoder_counts_per_rev > 0), count_scale=[_c(v) for v in io.count_scale], noise_std=_c(s.noise_std_rad),
+        dac_range=_c(s.dac_range_v), dac_levels=_c(io.levels), k_a=[_c(v) for v in io.K_A], amp_limit=_c(s.amplifier_limit_v),
+        torque_to_volt=[_c(v) for v in io.torque_to_volt], seed=int(s.seed), header=",".join(csv_columns(nj)),
+        step_function=f"fopid_{plant.MODEL_NAME}_plant_step" + ("_inductance" if ex.inductance else ""),
         stop={k: v.replace("\\", "\\\\").replace('"', '\\"') for k, v in STOP_MESSAGES.items()},
     )
 
@@ -74,9 +74,10 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
     Safe when many processes build at once: the source and the executable are written to
     unique temporary files and renamed into place under a lock (``_clib.compile_to``)."""
     src = render(ex)
-    srcs = _clib.sources("manipulator") + _clib.sources("controller")
+    folder_m = ex.model.HERE
+    srcs = _clib.sources(ex.model.MODEL_NAME, folder_m) + _clib.sources("controller")
     key = hashlib.sha256(src.encode())
-    for p in srcs + sorted(_clib.HERE.glob("*.h")):
+    for p in srcs + sorted(_clib.HERE.glob("*.h")) + sorted(Path(folder_m).glob("*.h")):
         key.update(p.read_bytes())
     key.update(" ".join([_clib.compiler(), *_clib.CFLAGS]).encode())
     folder = Path(out_dir) if out_dir else _clib.cache_dir() / "sim"
@@ -93,7 +94,8 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
             fh.write(src)
         os.replace(tmp_c, c_file)
     flags = [f for f in _clib.CFLAGS if f != "-fPIC"]
-    return _clib.compile_to(exe, [_clib.compiler(), *flags, "-I", str(_clib.HERE), str(c_file), *map(str, srcs)],
+    return _clib.compile_to(exe, [_clib.compiler(), *flags, "-I", str(folder_m), "-I", str(_clib.HERE), str(c_file),
+                                  *map(str, srcs)],
                             ["-lm"], "the C runtime")
 
 

@@ -24,6 +24,7 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -32,14 +33,16 @@ from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fi
 from pydantic_core import PydanticCustomError
 
 from fopid.generated import _clib, fo
-from fopid.generated import manipulator as plant
 
 from .bounds import Bounds
 from .controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector
 from .fo_approx import BAND_LIMITS, MAX_ORDER
+from .models import SHIPPED, ModelNotFound, load_model
 from .servo_io import FAULT_KINDS, Fault, IOSettings
 
-N_JOINTS = plant.N_JOINTS
+#: The model a config without ``experiment.model`` runs (paper 000's manipulator).
+DEFAULT_MODEL = "rojas3dof"
+MAX_JOINTS = 12
 #: Samples of one run (duration / period), at most.
 MAX_SAMPLES = 1_000_000
 #: RK4 substeps of one run (samples x substeps), at most.
@@ -80,15 +83,16 @@ def Int(lo=None, hi=None, unit=""):
 
 
 def _per_joint_before(v, info: ValidationInfo):
+    n = info.context["n_joints"]
     # a scalar means the same value on every joint
     if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return [v] * N_JOINTS
+        return [v] * n
     if not isinstance(v, list):
         raise PydanticCustomError("joint_count", "expected a number or a list of {n} numbers (one per joint), "
-                                  "got {got}", {"n": N_JOINTS, "got": repr(v)})
-    if isinstance(v, list) and len(v) != N_JOINTS:
+                                  "got {got}", {"n": n, "got": repr(v)})
+    if isinstance(v, list) and len(v) != n:
         raise PydanticCustomError("joint_count", "expected {n} values (one per joint) or one, got {got}",
-                                  {"n": N_JOINTS, "got": len(v)})
+                                  {"n": n, "got": len(v)})
     return v
 
 
@@ -125,8 +129,14 @@ NAME_PATTERN = r"[A-Za-z0-9_.-]{1,64}"
 Name = Annotated[str, Field(pattern=f"^{NAME_PATTERN}$")]
 
 
+def per_joint(default):
+    """A per-joint field's default: one value for every joint (expanded with the model's n)."""
+    return Field(default=default, validate_default=True)
+
+
 class ExperimentSection(_Section):
     name: Name | None = None
+    model: Annotated[str, Field(min_length=1, max_length=4096)] = DEFAULT_MODEL
     description: Annotated[str, Field(max_length=2000)] = ""
     duration: Num(0, 1e6, lo_open=True, unit="s") = 3.0
     period: Num(1e-6, 1.0, unit="s") = 1e-3
@@ -134,21 +144,12 @@ class ExperimentSection(_Section):
     inductance: bool = False
 
 
-def _plant_section():
-    fields = {}
-    for k in plant.PARAMETER_NAMES:
-        lower, strict = plant.BOUNDS[k]
-        fields[k] = (Num(lower, 1e12, lo_open=bool(strict), unit=plant.UNITS[k]) | None, None)
-    return create_model("PlantSection", __base__=_Section, **fields)
-
-
-PlantSection = _plant_section()
 
 
 class ReferenceSection(_Section):
-    r: PerJoint(Num(-math.pi, math.pi, unit="rad")) = [0.5] * N_JOINTS
-    q0: PerJoint(Num(-math.pi, math.pi, unit="rad")) = [0.0] * N_JOINTS
-    qd0: PerJoint(Num(-100.0, 100.0, unit="rad/s")) = [0.0] * N_JOINTS
+    r: PerJoint(Num(-math.pi, math.pi, unit="rad")) = per_joint(0.5)
+    q0: PerJoint(Num(-math.pi, math.pi, unit="rad")) = per_joint(0.0)
+    qd0: PerJoint(Num(-100.0, 100.0, unit="rad/s")) = per_joint(0.0)
 
 
 Band = Annotated[list[Num(BAND_LIMITS[0], BAND_LIMITS[1], unit="rad/s")], Field(min_length=2, max_length=2)]
@@ -165,11 +166,11 @@ class OperatorSection(_Section):
 class ControllerSection(_Section):
     family: Literal[FAMILIES] = "PDa"
     mode: Literal["paper", "feedback"] = "paper"
-    Kp: Gain("Kp") = [40.0] * N_JOINTS
+    Kp: Gain("Kp") = per_joint(40.0)
     Ti: Gain("Ti") | None = None
-    Td: Gain("Td") = [0.0] * N_JOINTS
-    alpha: Gain("alpha") = [0.5] * N_JOINTS
-    lam: Gain("lam") = [0.5] * N_JOINTS
+    Td: Gain("Td") = per_joint(0.0)
+    alpha: Gain("alpha") = per_joint(0.5)
+    lam: Gain("lam") = per_joint(0.5)
     saturation_v: Annotated[Union[Literal[False], Num(0, 1e4, lo_open=True, unit="V")],
                             BeforeValidator(_number_or_false)] = 10.0
     operator: OperatorSection = OperatorSection()
@@ -187,25 +188,34 @@ class IOSection(_Section):
     delay: bool = False
     noise_std_rad: Num(0, 1.0, unit="rad") = 0.0
     seed: Int(0, (1 << 63) - 1) = 1
-    joint_limits_rad: Annotated[list[JointLimit], Field(min_length=N_JOINTS, max_length=N_JOINTS)] = \
-        [[-math.pi, math.pi]] * N_JOINTS
+    joint_limits_rad: Annotated[list[JointLimit], Field(min_length=1, max_length=MAX_JOINTS)] | None = None
 
 
 class FaultSection(_Section):
     kind: Literal[FAULT_KINDS]
-    joint: Int(1, N_JOINTS)
+    joint: Int(1, MAX_JOINTS)
     t_start: Num(0, 1e6, unit="s")
     t_end: Num(0, 1e6, lo_open=True, unit="s") | None = None
     value: Num(-1e6, 1e6) | None = None
 
 
-class ConfigFile(_Section):
-    experiment: ExperimentSection = ExperimentSection()
-    plant: PlantSection = PlantSection()
-    reference: ReferenceSection = ReferenceSection()
-    controller: ControllerSection = ControllerSection()
-    io: IOSection = IOSection()
-    faults: Annotated[list[FaultSection], Field(max_length=64)] = []
+_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection)
+
+
+@lru_cache(maxsize=64)
+def schema_for(model) -> type[BaseModel]:
+    """The whole config schema of one model: its [plant] keys are the model's parameters, with
+    the model's bounds and units."""
+    fields = {}
+    for k in model.PARAMETER_NAMES:
+        lower, strict = model.BOUNDS[k]
+        fields[k] = (Num(lower, 1e12, lo_open=bool(strict), unit=model.UNITS[k]) | None, None)
+    plant_section = create_model(f"PlantSection_{model.MODEL_NAME}", __base__=_Section, **fields)
+    sections = {"experiment": ExperimentSection, "plant": plant_section, **_SECTIONS}
+    return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
+                        **{k: (sections[k], Field(default_factory=dict, validate_default=True))
+                           for k in ("experiment", "plant", "reference", "controller", "io")},
+                        faults=(Annotated[list[FaultSection], Field(max_length=64)], []))
 
 
 # --- errors ------------------------------------------------------------------------------------
@@ -246,7 +256,8 @@ def _first_error(exc: ValidationError) -> ConfigError:
 
 @dataclass(frozen=True)
 class Experiment:
-    """A validated experiment: what both runtimes run."""
+    """A validated experiment: what both runtimes run. ``model`` is the plant's generated API
+    (:func:`fopid.runtime.load_model`), ``model_spec`` what the config named."""
 
     name: str
     description: str
@@ -261,22 +272,52 @@ class Experiment:
     joints: tuple
     io: IOSettings
     joint_limits: tuple
+    model: object = None
+    model_spec: str = DEFAULT_MODEL
 
     @property
     def samples(self) -> int:
         return int(round(self.duration / self.period))
 
+    @property
+    def n_joints(self) -> int:
+        return len(self.r)
 
-def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
-    """Validate a configuration mapping (the TOML document) into an :class:`Experiment`."""
+
+def _resolve_model(data: dict, base: Path | None):
+    ex = data.get("experiment", {})
+    spec = ex.get("model", DEFAULT_MODEL) if isinstance(ex, dict) else DEFAULT_MODEL
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"experiment.model: expected a model name or path, got {spec!r}")
+    if spec in SHIPPED:
+        return spec, load_model(spec)
+    path = Path(spec)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    try:
+        return spec, load_model(path)
+    except ModelNotFound as exc:
+        raise ConfigError(f"experiment.model: {exc}".replace("model: model: ", "model: ")) from None
+
+
+def parse_experiment(data: dict, name: str = "experiment", base: Path | None = None) -> Experiment:
+    """Validate a configuration mapping (the TOML document) into an :class:`Experiment`.
+    ``base``: the folder that relative model paths are taken from (the config file's)."""
     if not isinstance(data, dict):
         raise ConfigError(f"config: expected a table, got {type(data).__name__}")
+    spec, model = _resolve_model(data, base)
+    n = model.n_joints
     try:
-        cfg = ConfigFile.model_validate(data)
+        cfg = schema_for(model).model_validate(data, context={"n_joints": n})
     except ValidationError as exc:
         raise _first_error(exc) from None
     ex, c, op, io = cfg.experiment, cfg.controller, cfg.controller.operator, cfg.io
 
+    if n > MAX_JOINTS:
+        raise ConfigError(f"experiment.model: {n} joints; allowed: at most {MAX_JOINTS}")
+    if ex.inductance and not model.HAS_INDUCTANCE:
+        raise ConfigError(f"experiment.inductance: model {model.MODEL_NAME!r} has no armature inductance "
+                          "(motor.L_arm)")
     if ex.period > ex.duration:
         raise ConfigError(f"experiment.period: {ex.period} s exceeds experiment.duration = {ex.duration} s")
     samples = int(round(ex.duration / ex.period))
@@ -298,13 +339,16 @@ def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
             f"{fo.GL_CAPACITY - 1} or a rational approximation")
     params = {k: v for k, v in cfg.plant.model_dump().items() if v is not None}
     try:
-        plant.parameters(**params)
+        model.parameters(**params)
     except ValueError as exc:
-        raise ConfigError(f"plant.{exc}") from None
+        raise ConfigError(f"plant.{exc}".replace("plant.params.", "plant.")) from None
 
     faults = []
     for i, f in enumerate(cfg.faults):
         where = f"faults[{i}]"
+        if f.joint > n:
+            raise ConfigError(f"{where}.joint: {f.joint} is out of range; allowed: 1 <= value <= {n} "
+                              f"(the joints of {model.MODEL_NAME})")
         if f.t_end is not None and not f.t_end > f.t_start:
             raise ConfigError(f"{where}.t_end: {f.t_end} s is out of range; allowed: > t_start = {f.t_start} s")
         if f.kind == "load_torque" and f.value is None:
@@ -316,16 +360,19 @@ def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
                               f"{io.dac_range_v:g} V (io.dac_range_v: a DAC cannot exceed its range)")
         faults.append(Fault(f.kind, f.joint - 1, f.t_start, math.inf if f.t_end is None else f.t_end,
                             math.nan if f.value is None else f.value))
-    for j, (lo, hi) in enumerate(io.joint_limits_rad):
+    limits = io.joint_limits_rad if io.joint_limits_rad is not None else [[-math.pi, math.pi]] * n
+    if len(limits) != n:
+        raise ConfigError(f"io.joint_limits_rad: expected {n} pairs [low, high] (one per joint), got {len(limits)}")
+    for j, (lo, hi) in enumerate(limits):
         if not lo < hi:
             raise ConfigError(f"io.joint_limits_rad[{j}]: [{lo}, {hi}] is empty; allowed: [low, high] with low < high")
 
-    spec = OperatorSpec(op.method, op.order, tuple(op.band), op.memory, op.prewarp)
+    spec_op = OperatorSpec(op.method, op.order, tuple(op.band), op.memory, op.prewarp)
     sat = math.inf if c.saturation_v is False else float(c.saturation_v)
-    ti = c.Ti if c.Ti is not None else [math.inf] * N_JOINTS
+    ti = c.Ti if c.Ti is not None else [math.inf] * n
     try:
-        joints = tuple(JointController(c.family, c.mode, c.Kp[j], ti[j], c.Td[j], c.alpha[j], c.lam[j], -sat, sat, spec)
-                       for j in range(N_JOINTS))
+        joints = tuple(JointController(c.family, c.mode, c.Kp[j], ti[j], c.Td[j], c.alpha[j], c.lam[j], -sat, sat,
+                                       spec_op) for j in range(n))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     if c.family in FRACTIONAL:
@@ -343,7 +390,7 @@ def parse_experiment(data: dict, name: str = "experiment") -> Experiment:
         seed=io.seed, faults=tuple(faults))
     return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
                       tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in io.joint_limits_rad))
+                      tuple((float(a), float(b)) for a, b in limits), model, spec)
 
 
 def load_experiment(path) -> Experiment:
@@ -365,4 +412,4 @@ def load_experiment(path) -> Experiment:
     except OSError as exc:
         raise ConfigError(f"config: {path} cannot be read: {exc.strerror}") from None
     stem = path.stem if re.fullmatch(NAME_PATTERN, path.stem) else "experiment"
-    return parse_experiment(data, stem)
+    return parse_experiment(data, stem, path.parent)

@@ -122,18 +122,18 @@ def config_vector(c: JointController, period: float) -> np.ndarray:
 
 
 class Controllers:
-    """The three joint controllers, stepped together by one generated C call per sample."""
+    """The joint controllers of a model (one per joint), stepped together by one generated C call per sample."""
 
     def __init__(self, joints: list[JointController], period: float):
-        if len(joints) != 3:
-            raise ValueError(f"controller: expected 3 joints, got {len(joints)}")
+        if not 1 <= len(joints) <= gc.MAX_JOINTS:
+            raise ValueError(f"controller: expected 1 .. {gc.MAX_JOINTS} joints, got {len(joints)}")
         self.joints, self.period = joints, period
         self.cfg = np.concatenate([config_vector(c, period) for c in joints])
         self.reset()
 
     def reset(self) -> None:
-        self.state = np.zeros(3 * gc.STATE_SIZE)
+        self.state = np.zeros(len(self.joints) * gc.STATE_SIZE)
 
     def step(self, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
         """Controller outputs for reference r and measurement y [rad] into u [V]."""
-        gc.step3(self.cfg, self.state, t, r, y, u)
+        gc.step_n(self.cfg, self.state, t, r, y, u)

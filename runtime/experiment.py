@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fopid.generated import manipulator as plant
-
 from .config import Experiment
 from .controllers import Controllers
 from .servo_io import ServoIO
@@ -50,24 +48,27 @@ class Run:
 
 
 def make_io(ex: Experiment) -> ServoIO:
-    p = {**plant.DEFAULTS, **ex.params}
-    return ServoIO(ex.io, p["n"], p["K_A"], plant.voltage_scale(ex.params))
+    """The servo I/O chain of an experiment: per joint its gear ratio (encoders on the motor
+    shaft), amplifier gain and torque-to-input factor, from the model at the run's parameters."""
+    m, p = ex.model, ex.model.parameters(**ex.params)
+    return ServoIO(ex.io, m.gear_ratio(p), m.amplifier_gain(p), m.voltage_scale(p), channels=ex.n_joints)
 
 
 def run_python(ex: Experiment) -> Run:
     """Run an experiment in the Python runtime (one generated controller call and one
     generated plant-step call per period)."""
-    n, h = ex.samples, ex.period
+    n, h, nj = ex.samples, ex.period, ex.n_joints
+    plant = ex.model
     params = plant.parameters(**ex.params)
     ctrl = Controllers(list(ex.joints), h)
     io = make_io(ex)
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
     x, x_next = np.zeros(nx), np.zeros(nx)
-    x[:3], x[3:6] = ex.q0, ex.qd0
+    x[:nj], x[nj:2 * nj] = ex.q0, ex.qd0
     r = np.array(ex.r, dtype=float)
-    rec = np.empty((n + 1, 15))  # q, qd, y, u, ua per sample
+    rec = np.empty((n + 1, 5 * nj))  # q, qd, y, u, ua per sample
     t_arr = np.arange(n + 1) * h
-    y, u, ua = np.zeros(3), np.zeros(3), np.zeros(3)
+    y, u, ua = np.zeros(nj), np.zeros(nj), np.zeros(nj)
     lo = [lim[0] for lim in ex.joint_limits]
     hi = [lim[1] for lim in ex.joint_limits]
     # the generated plant step, called directly: its arguments are validated here, once
@@ -90,10 +91,10 @@ def run_python(ex: Experiment) -> Run:
             break
         io.actuate(u, t, ua)
         row = rec[k]
-        row[0:6] = x[:6]
-        row[6:9] = y
-        row[9:12] = u
-        row[12:15] = ua
+        row[0:2 * nj] = x[:2 * nj]
+        row[2 * nj:3 * nj] = y
+        row[3 * nj:4 * nj] = u
+        row[4 * nj:5 * nj] = ua
         if k == n:
             break
         try:
@@ -102,7 +103,7 @@ def run_python(ex: Experiment) -> Run:
             stopped, last = STOP_MESSAGES["diverged"] % t, k
             break
         x, x_next = x_next, x
-        for j in range(3):
+        for j in range(nj):
             if not lo[j] <= x[j] <= hi[j]:
                 stopped, last = STOP_MESSAGES["joint_limit"] % (j + 1, lo[j], hi[j], t + h, x[j]), k
                 break
@@ -110,5 +111,5 @@ def run_python(ex: Experiment) -> Run:
             break
     m = last + 1
     rec = rec[:m]
-    return Run(ex, t_arr[:m], np.tile(r, (m, 1)), rec[:, 0:3].copy(), rec[:, 3:6].copy(), rec[:, 6:9].copy(),
-               rec[:, 9:12].copy(), rec[:, 12:15].copy(), stopped)
+    cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
+    return Run(ex, t_arr[:m], np.tile(r, (m, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped)

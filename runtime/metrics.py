@@ -65,7 +65,7 @@ def specification(m: dict) -> dict:
 
 def run_metrics(run) -> dict:
     joints = []
-    for j in range(3):
+    for j in range(run.q.shape[1]):
         m = step_metrics(run.t, run.q[:, j], run.experiment.r[j], run.experiment.q0[j], run.u[:, j], run.ua[:, j])
         m["specification"] = specification(m)
         joints.append(m)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fopid.generated import manipulator as plant
+from fopid.generated import rojas3dof as plant  # the paper's manipulator (models/rojas3dof.toml)
 
 
 @dataclass

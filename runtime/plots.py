@@ -8,21 +8,23 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-JOINTS = ("base q1", "arm q2", "forearm q3")
+def _joint_label(run, j: int) -> str:
+    names = getattr(run.experiment.model, "joint_names", None) if run is not None else None
+    return f"{names[j]} q{j + 1}" if names else f"q{j + 1}"
 
 
-def plot_positions_and_voltages(t, q, u, path: Path, title: str, r=None) -> Path:
-    """Joint positions [rad] (and references) above armature voltages [V]."""
+def plot_positions_and_voltages(t, q, u, path: Path, title: str, r=None, labels=None, unit: str = "V") -> Path:
+    """Joint positions [rad] (and references) above the inputs (armature voltages [V] or torques)."""
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for j in range(q.shape[1]):
-        line, = ax1.plot(t, q[:, j], label=JOINTS[j])
+        line, = ax1.plot(t, q[:, j], label=labels[j] if labels else f"q{j + 1}")
         if r is not None:
             ax1.plot(t, r[:, j], "--", color=line.get_color(), lw=0.8)
         ax2.plot(t, u[:, j], color=line.get_color(), label=f"u{j + 1}")
     ax1.set_ylabel("position [rad]")
     ax1.legend(loc="best")
     ax1.grid(True, alpha=0.3)
-    ax2.set_ylabel("voltage [V]")
+    ax2.set_ylabel(f"input [{unit}]")
     ax2.set_xlabel("time [s]")
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc="best")
@@ -39,8 +41,11 @@ def plot_run(run, out_dir: Path) -> list[Path]:
     voltages, then one figure per joint."""
     out_dir = Path(out_dir)
     title = run.experiment.name + (f" (stopped: {run.stopped})" if run.stopped else "")
-    paths = [plot_positions_and_voltages(run.t, run.q, run.u, out_dir / "positions_voltages.png", title, r=run.r)]
-    for j in range(3):
+    n = run.q.shape[1]
+    unit = getattr(run.experiment.model, "input_unit", "V")
+    paths = [plot_positions_and_voltages(run.t, run.q, run.u, out_dir / "positions_voltages.png", title, r=run.r,
+                                         labels=[_joint_label(run, j) for j in range(n)], unit=unit)]
+    for j in range(n):
         fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
         ax1.plot(run.t, run.q[:, j], label=f"q{j + 1}")
         ax1.plot(run.t, run.r[:, j], "--", lw=0.8, label=f"r{j + 1}")
@@ -48,10 +53,10 @@ def plot_run(run, out_dir: Path) -> list[Path]:
         ax1.grid(True, alpha=0.3)
         ax1.legend(loc="best")
         ax2.plot(run.t, run.u[:, j], color="C3", label=f"u{j + 1}")
-        ax2.set_ylabel("voltage [V]")
+        ax2.set_ylabel(f"input [{unit}]")
         ax2.set_xlabel("time [s]")
         ax2.grid(True, alpha=0.3)
-        fig.suptitle(f"{run.experiment.name}: {JOINTS[j]}")
+        fig.suptitle(f"{run.experiment.name}: {_joint_label(run, j)}")
         fig.tight_layout()
         p = out_dir / f"joint{j + 1}.png"
         fig.savefig(p, dpi=110)

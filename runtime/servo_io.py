@@ -105,12 +105,17 @@ class IOSettings:
 class ServoIO:
     """State of the I/O chain during one run (held readings, delayed command, RNG)."""
 
-    def __init__(self, s: IOSettings, gear_ratio: float, K_A: float, torque_to_volt: float, channels: int = 3):
+    def __init__(self, s: IOSettings, gear_ratio, K_A, torque_to_volt, channels: int = 3):
+        """Per channel (joint): ``gear_ratio`` n, amplifier gain ``K_A`` and ``torque_to_volt``
+        [V/(N m)]; each a sequence of ``channels`` values, or one value for all."""
+        per = lambda v: [float(x) for x in v] if hasattr(v, "__len__") else [float(v)] * channels  # noqa: E731
         self.s = s
         self.rng = SplitMix64(s.seed)
-        self.count_scale = gear_ratio * s.encoder_counts_per_rev / (2 * math.pi)
-        self.K_A = K_A
-        self.torque_to_volt = torque_to_volt
+        self.count_scale = [g * s.encoder_counts_per_rev / (2 * math.pi) for g in per(gear_ratio)]
+        self.K_A = per(K_A)
+        self.torque_to_volt = per(torque_to_volt)
+        if not len(self.count_scale) == len(self.K_A) == len(self.torque_to_volt) == channels:
+            raise ValueError(f"servo I/O: expected {channels} values per joint")
         self.levels = float((1 << s.dac_bits) - 1) if s.dac_bits > 0 else 0.0
         self.channels = channels
         self.y_last = [0.0] * channels
@@ -129,11 +134,11 @@ class ServoIO:
         self._act_faults = tuple(f for f in self.faults if f.kind in ("dac_saturated", "load_torque"))
 
     def measure(self, q, t: float, y) -> None:
-        scale = self.count_scale
         faults = [f for f in self._enc_faults if f.active(t)] if self._enc_faults else ()
         for j in range(self.channels):
             v = q[j]
             if self._quant_enc:
+                scale = self.count_scale[j]
                 v = math.floor(v * scale) / scale
             if self._noisy:
                 v += self._noise * self.rng.normal()
@@ -145,7 +150,7 @@ class ServoIO:
 
     def actuate(self, u_cmd, t: float, u_plant) -> None:
         """Controller output [V] -> DAC -> (delay) -> amplifier -> plant input [V] (+ load torque)."""
-        R, levels, lim, K_A = self._range, self.levels, self._lim, self.K_A
+        R, levels, lim = self._range, self.levels, self._lim
         active = [f for f in self._act_faults if f.active(t)] if self._act_faults else ()
         for j in range(self.channels):
             v = u_cmd[j]
@@ -162,8 +167,9 @@ class ServoIO:
             if self._delayed:
                 v, self.u_pending[j] = self.u_pending[j], v
             if self._limited:
+                K_A = self.K_A[j]
                 v = min(max(K_A * v, -lim), lim) / K_A
             for f in active:
                 if f.joint == j and f.kind == "load_torque":
-                    v -= f.value * self.torque_to_volt
+                    v -= f.value * self.torque_to_volt[j]
             u_plant[j] = v

@@ -11,12 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fopid.generated import controller as gc
-from fopid.generated import servo
-
-from .controllers import JointController, OperatorSpec, config_vector
+from .config import parse_experiment
+from .controllers import JointController, OperatorSpec
+from .experiment import run_python
 from .metrics import step_metrics
-from .servo_io import IOSettings, ServoIO
+from .servo_io import IOSettings
 from .tuning import PIvDesign
 
 LINO_IO = IOSettings(dac_bits=16, dac_range_v=10.0, encoder_counts_per_rev=4096, delay=False)
@@ -44,30 +43,23 @@ def controller_for(d: PIvDesign, period: float = 1e-3, order: int = 5, center: f
 
 def run_servo(d: PIvDesign, r: float = 1.0, duration: float = 10.0, period: float = 1e-3, substeps: int = 10,
               order: int = 5, center: float = 1.0, gain: float = 1.0, io: IOSettings = LINO_IO) -> ServoRun:
-    """Step response of the PI^nu servo loop: reference r [rad] from rest."""
+    """Step response of the PI^nu servo loop: reference r [rad] from rest.
+
+    Runs through the same runtime as every experiment (:func:`fopid.runtime.experiment.run_python`)
+    on the one-joint model ``lino_servo`` (eq. 10 with this design's K_E, T_E)."""
     c = controller_for(d, period, order, center, gain, io.dac_range_v)
-    cfg = config_vector(c, period)
-    state = np.zeros(gc.STATE_SIZE)
-    p = servo.parameters(d.K_E, d.T_E)
-    chan = ServoIO(io, 1.0, 1.0, 0.0, channels=1)
-    n = int(round(duration / period))
-    t = np.arange(n + 1) * period
-    th, ys, us = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
-    x = np.zeros(2)
-    y, ua = [0.0], [0.0]
-    stopped = None
-    for k in range(n + 1):
-        chan.measure(x, t[k], y)
-        u = gc.step(cfg, state, t[k], r, y[0])
-        chan.actuate([u], t[k], ua)
-        th[k], ys[k], us[k] = x[0], y[0], u
-        if k == n:
-            break
-        try:
-            x = servo.plant_step(x, ua[0], period, substeps, p)
-        except FloatingPointError:
-            stopped = f"diverged after t = {t[k]:.3f} s"
-            n = k
-            break
-    m = n + 1
-    return ServoRun(t[:m], r, th[:m], ys[:m], us[:m], stopped)
+    data = {
+        "experiment": {"name": "lino_servo", "model": "lino_servo", "duration": float(duration),
+                       "period": float(period), "substeps": int(substeps)},
+        "plant": {"K_E": float(d.K_E), "T_E": float(d.T_E)},
+        "reference": {"r": float(r), "q0": 0.0},
+        "controller": {"family": c.family, "mode": c.mode, "Kp": c.kp, "Ti": c.ti, "lam": c.lam,
+                       "saturation_v": c.u_max,
+                       "operator": {"method": c.operator.method, "order": c.operator.order,
+                                    "band": list(c.operator.band)}},
+        "io": {"ideal": io.ideal, "dac_bits": io.dac_bits, "dac_range_v": io.dac_range_v,
+               "encoder_counts_per_rev": io.encoder_counts_per_rev, "delay": io.delay,
+               "noise_std_rad": io.noise_std_rad, "seed": io.seed, "joint_limits_rad": [[-1e3, 1e3]]},
+    }
+    run = run_python(parse_experiment(data))
+    return ServoRun(run.t, r, run.q[:, 0], run.y[:, 0], run.u[:, 0], run.stopped)
