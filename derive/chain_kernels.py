@@ -1,8 +1,11 @@
 """CasADi kernels of a chain model: what a model's generated folder contains.
 
-The symbolic model (:class:`~fopid.derive.chain.ChainModel`) gives M_link(q), U(q) and the
-motor terms in SymPy; they are translated to CasADi (shared sub-expressions become one
-node each) and the rest is built there, sized for real arms:
+The symbolic model (:class:`~fopid.derive.chain.ChainModel`) gives the link data, U(q) and
+the motor terms in SymPy; they are translated to CasADi (shared sub-expressions become one
+node each) and the dynamics are built there, sized for real arms:
+
+- M(q) by the composite-rigid-body algorithm; the tests hold it to the symbolic
+  M_link = sum_j m_j Jv_j^T Jv_j + Jw_j^T I_j Jw_j of ChainModel;
 
 - the bias vector h(q, qd) = C(q, qd) qd + g(q) by a recursive Newton-Euler pass
   (Luh, Walker & Paul 1980) over the same link data, in CasADi: O(n) operations, no
@@ -63,7 +66,7 @@ class ChainKernels:
             mapping.update({vec[j]: sx[name][j] for j in range(n)})
         self.conv = SympyToCasadi(mapping)
         c = self.conv
-        self.M_link = c(model.mass_matrix_link)
+        self.M_link = self.crba()
         self.rotor = c(model.rotor_inertia)
         self.M_total = self.M_link + self.rotor
         self.U_pot = c(sp.Matrix([model.potential]))
@@ -74,6 +77,52 @@ class ChainKernels:
         self.rigid_bias = self.rnea(self.QD, ca.SX.zeros(self.n), gravity=True)  # C_link qd + g_link
         self.coriolis_qd = self.rnea(self.QD, ca.SX.zeros(self.n), gravity=False)
         self.bias = self.rigid_bias + ca.mtimes(self.D, self.QD)
+
+    def _link_frames(self):
+        """Per joint (R_i, p_i, axis_i): rotation and origin of frame i in frame i-1 after the motion."""
+        d, c = self.model.desc, self.conv
+        T = ca.DM(sp.matrix2numpy(self.model.coordinate_map, dtype=float))
+        th = ca.mtimes(T, self.Q)
+        out = []
+        for i, jt in enumerate(d.joints):
+            ax, R0 = c(jt.axis), c(jt.rotation)
+            R = ca.mtimes(R0, _rot(ax, th[i])) if jt.kind == "revolute" else R0
+            p = c(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
+            out.append((R, p, ax))
+        return T, out
+
+    def crba(self) -> ca.SX:
+        """M_link(q) by the composite-rigid-body algorithm (Walker & Orin 1982) in joint frames:
+        a third of the operations of the Jacobian form for a six-joint arm; the symbolic Jacobian
+        form (ChainModel.mass_matrix_link) is what the tests hold it to."""
+        d, c, n = self.model.desc, self.conv, self.n
+        T, frames = self._link_frames()
+        comp = []
+        for jt in d.joints:
+            m, com, Ic = c(jt.link.mass), c(jt.link.com), c(jt.link.inertia)
+            comp.append([m, m * com, Ic - m * ca.mtimes(_skew(com), _skew(com))])  # about the joint origin
+        for i in reversed(range(1, n)):  # composite bodies, tip to base, each in its joint's frame
+            m, h, Io = comp[i]
+            R, p, _ = frames[i]
+            hR = ca.mtimes(R, h)
+            P, H = _skew(p), _skew(hR)
+            I_parent = ca.mtimes(ca.mtimes(R, Io), R.T) - ca.mtimes(P, H) - ca.mtimes(H, P) - m * ca.mtimes(P, P)
+            pm, ph, pI = comp[i - 1]
+            comp[i - 1] = [pm + m, ph + hR + m * p, pI + I_parent]
+        M = ca.SX(n, n)
+        for i in range(n):
+            m, h, Io = comp[i]
+            a = frames[i][2]
+            revolute = d.joints[i].kind == "revolute"
+            f, nn = (ca.cross(a, h), ca.mtimes(Io, a)) if revolute else (m * a, ca.cross(h, a))
+            for j in range(i, -1, -1):  # the force of a unit motion of joint i, seen by joints j <= i
+                M[i, j] = ca.dot(frames[j][2], nn if d.joints[j].kind == "revolute" else f)
+                M[j, i] = M[i, j]
+                if j > 0:
+                    R, p, _ = frames[j]
+                    f = ca.mtimes(R, f)
+                    nn = ca.mtimes(R, nn) + ca.cross(p, f)
+        return ca.mtimes(ca.mtimes(T.T, M), T)
 
     def per_motor(self, key: str, default) -> ca.SX:
         return ca.vertcat(*[self.conv(getattr(j.motor, key)) if j.motor else ca.SX(default)
@@ -202,6 +251,10 @@ class ChainKernels:
                        [("x_next", rk4(lambda z: fun(z, U, p), xs, h))], f"One RK4 step of length h [s], {label}."),
             ]
         return out
+
+
+def _skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
 
 
 def _rot(axis: ca.SX, th: ca.SX) -> ca.SX:

@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import controller_kernels, fo_kernels, manipulator_kernels, servo_kernels, tuning_kernels
+from . import controller_kernels, fo_kernels, manipulator_kernels, servo_kernels, servoio_kernels, tuning_kernels
 from .codegen import CFLAGS, LIMITS, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
@@ -28,6 +28,7 @@ MODULES = {
     "fo": fo_kernels.files,
     "controller": controller_kernels.files,
     "servo": servo_kernels.files,
+    "servoio": servoio_kernels.files,
     "tuning": tuning_kernels.files,
 }
 def shipped_models() -> dict[str, Path]:

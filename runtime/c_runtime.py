@@ -26,7 +26,6 @@ from .experiment import STOP_MESSAGES, Run, make_io
 from .trajectory import csv_columns, read_trajectory
 
 TEMPLATES = Path(__file__).with_name("templates")
-FAULT_CODES = {"encoder_dropout": 0, "encoder_stuck": 1, "load_torque": 2, "dac_saturated": 3}
 
 
 def _c(v: float) -> str:
@@ -50,19 +49,14 @@ def render(ex: Experiment) -> str:
     plant, nj = ex.model, ex.n_joints
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
     x0 = [*ex.q0, *ex.qd0] + [0.0] * (nx - 2 * nj)
-    s = io.s
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     return env.get_template("sim_main.c.j2").render(
         name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
-        substeps=ex.substeps, faults=[dict(kind=FAULT_CODES[f.kind], joint=f.joint, t_start=_c(f.t_start),
-                                           t_end=_c(f.t_end), value=_c(f.value)) for f in s.faults],
-        params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks, r=[_c(v) for v in ex.r],
-        x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits], lim_hi=[_c(b) for _, b in ex.joint_limits],
-        quantize=int(s.quantize), noisy=int(s.noisy), delayed=int(s.delayed), clips=int(s.clips), limited=int(s.limited),
-        encoder=int(s.encoder_counts_per_rev > 0), count_scale=[_c(v) for v in io.count_scale], noise_std=_c(s.noise_std_rad),
-        dac_range=_c(s.dac_range_v), dac_levels=_c(io.levels), k_a=[_c(v) for v in io.K_A], amp_limit=_c(s.amplifier_limit_v),
-        torque_to_volt=[_c(v) for v in io.torque_to_volt], seed=int(s.seed), header=",".join(csv_columns(nj)),
+        substeps=ex.substeps, params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks,
+        r=[_c(v) for v in ex.r], x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
+        lim_hi=[_c(b) for _, b in ex.joint_limits], io_cfg=[_c(v) for v in io.cfg], seed=int(io.s.seed),
+        header=",".join(csv_columns(nj)),
         step_function=f"fopid_{plant.MODEL_NAME}_plant_step" + ("_inductance" if ex.inductance else ""),
         stop={k: v.replace("\\", "\\\\").replace('"', '\\"') for k, v in STOP_MESSAGES.items()},
     )
@@ -75,7 +69,7 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
     unique temporary files and renamed into place under a lock (``_clib.compile_to``)."""
     src = render(ex)
     folder_m = ex.model.HERE
-    srcs = _clib.sources(ex.model.MODEL_NAME, folder_m) + _clib.sources("controller")
+    srcs = _clib.sources(ex.model.MODEL_NAME, folder_m) + _clib.sources("controller") + _clib.sources("servoio")
     key = hashlib.sha256(src.encode())
     for p in srcs + sorted(_clib.HERE.glob("*.h")) + sorted(Path(folder_m).glob("*.h")):
         key.update(p.read_bytes())

@@ -286,7 +286,9 @@ class Experiment:
 
 def _resolve_model(data: dict, base: Path | None):
     ex = data.get("experiment", {})
-    spec = ex.get("model", DEFAULT_MODEL) if isinstance(ex, dict) else DEFAULT_MODEL
+    if not isinstance(ex, dict):
+        raise ConfigError(f"experiment: expected a table, got {ex!r}")
+    spec = ex.get("model", DEFAULT_MODEL)
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"experiment.model: expected a model name or path, got {spec!r}")
     if spec in SHIPPED:

@@ -38,10 +38,14 @@ def mp_eval(fn, *values) -> list:
 
 
 def rel_err(a, ref) -> float:
-    """Normwise relative error max|a - ref| / max|ref| (ref in mpmath precision)."""
+    """Normwise relative error max|a - ref| / max|ref| (ref in mpmath precision).
+
+    The scale is at least the smallest normal double (2.2e-308): a reference below it has no
+    double to be compared with (qd = 4e-293 gives a kinetic energy of 8e-587), and the error
+    is then measured against what doubles can represent."""
     ref = np.asarray(ref, dtype=object).ravel()
     a = np.asarray(a, dtype=float).ravel()
-    scale = max(abs(r) for r in ref)
+    scale = max(max(abs(r) for r in ref), mpmath.mpf(np.finfo(float).tiny))
     num = max(abs(mpmath.mpf(float(x)) - r) for x, r in zip(a, ref))
     return float(num / scale) if scale != 0 else float(num)
 

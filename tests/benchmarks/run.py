@@ -210,7 +210,57 @@ def _timed(fn) -> float:
     return time.perf_counter() - t0
 
 
-SECTIONS = {"manipulator": bench_manipulator, "fo": bench_fo, "closed_loop": bench_closed_loop}
+def bench_models() -> dict:
+    """The six-joint arm from a URDF (models/arm6.toml): derivation from clean, forward dynamics in a
+    C loop and through the Python API, against Pinocchio's ABA on the same URDF from Python."""
+    from fopid.generated import _clib
+    from fopid.runtime import load_model
+
+    model_file = ROOT / "models" / "arm6.toml"
+    times = []
+    for _ in range(3):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "fopid.derive", "--model", str(model_file), "--out", tmp],
+                           check=True, capture_output=True)
+            times.append(time.perf_counter() - t0)
+    derive_s = statistics.median(times)
+    m = load_model("arm6")
+    p = m.parameters()
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "bench_fd6"
+        srcs = [str(s) for s in _clib.sources("arm6")]
+        subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), '-DMODEL_HEADER="arm6_api.h"',
+                        "-DFD=fopid_arm6_forward_dynamics", f"-DNJ={m.n_joints}", f"-DNP={len(p)}",
+                        str(HERE / "bench_model_fd.c"), *srcs, "-o", str(exe), "-lm"], check=True)
+        runs = [float(subprocess.run([str(exe), "1000000", *map(repr, p)], capture_output=True, text=True,
+                                     check=True).stdout.split()[0]) for _ in range(5)]
+    c_ns = statistics.median(runs)
+    q, qd, u = np.linspace(0.1, 0.6, 6), np.linspace(0.2, -0.05, 6), np.ones(6)
+    py_ns = _median_ns(lambda: m.forward_dynamics(q, qd, u, p), 20000)
+    res = {"derive_6dof_s": derive_s, "forward_dynamics_6dof_c_ns": c_ns, "forward_dynamics_6dof_python_ns": py_ns}
+    print("six-joint arm (models/arm6.toml, URDF + motor table):")
+    print(f"  fopid derive from clean  {derive_s:10.2f} s    (target <= 10 s)")
+    print(f"  generated C, C loop      {c_ns:10.1f} ns   (target <= 500 ns)")
+    print(f"  Python API (generated)   {py_ns:10.1f} ns")
+    try:
+        import pinocchio as pin
+    except ImportError:
+        print("  Pinocchio not installed (test extra): no ABA baseline")
+        return res
+    pm = pin.buildModelFromUrdf(str(ROOT / "models" / "arm6.urdf"))
+    pd = pm.createData()
+    qp = np.zeros(pm.nq)
+    qp[:5] = q[:5]
+    qp[5], qp[6] = np.cos(q[5]), np.sin(q[5])  # the continuous joint: (cos, sin)
+    aba_ns = _median_ns(lambda: pin.aba(pm, pd, qp, qd, u), 20000)
+    res["pinocchio_aba_6dof_python_ns"] = aba_ns
+    print(f"  Pinocchio ABA, Python    {aba_ns:10.1f} ns   (baseline; fopid's C is {aba_ns / c_ns:.1f}x faster, "
+          f"its Python API {aba_ns / py_ns:.2f}x)")
+    return res
+
+
+SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "fo": bench_fo, "closed_loop": bench_closed_loop}
 
 
 def main(argv=None) -> int:
