@@ -207,17 +207,19 @@ def test_concurrent_c_runtime_builds_on_an_empty_cache(tmp_path):
     assert left == []
 
 
-# 12. every generated symbol carries its module's name; all modules link together ------------
+# 12. every generated symbol carries its module's name; all modules and models link together ---
 
 def test_all_generated_modules_link_into_one_program(tmp_path):
     main = tmp_path / "main.c"
+    models = ("manipulator", "rojas3dof", "planar2", "arm6", "lino_servo")
     main.write_text(
-        '#include "manipulator_api.h"\n#include "servo_api.h"\n#include "controller_api.h"\n'
-        "int main(void) {\n  double q[3] = {0}, qd[3] = {0}, u[3] = {1, 1, 1}, p[32] = {0}, out[3];\n"
+        "".join(f'#include "{m}_api.h"\n' for m in models + ("servo", "controller", "servoio"))
+        + "int main(void) {\n  double q[6] = {0}, qd[6] = {0}, u[6] = {1, 1, 1, 1, 1, 1}, p[64] = {0}, out[6];\n"
         "  double x[2] = {0}, us[1] = {1}, ps[2] = {1, 1}, xd[2];\n"
-        "  (void)fopid_manipulator_forward_dynamics(q, qd, u, p, out);\n"
-        "  (void)fopid_servo_state_derivative(x, us, ps, xd);\n  return 0;\n}\n")
-    srcs = sorted({str(p) for m in ("manipulator", "servo", "controller") for p in _clib.sources(m)})
+        + "".join(f"  (void)fopid_{m}_forward_dynamics(q, qd, u, p, out);\n" for m in models)
+        + "  (void)fopid_servo_state_derivative(x, us, ps, xd);\n  return 0;\n}\n")
+    mods = models + ("servo", "controller", "servoio")
+    srcs = sorted({str(p) for m in mods for p in _clib.sources(m)})
     exe = tmp_path / "linked"
     r = subprocess.run([_clib.compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-I", str(_clib.HERE), str(main),
                         *srcs, "-o", str(exe), "-lm"], capture_output=True, text=True)
@@ -226,7 +228,7 @@ def test_all_generated_modules_link_into_one_program(tmp_path):
     for src in srcs:
         o = tmp_path / (Path(src).stem + ".o")
         subprocess.run([_clib.compiler(), "-std=c99", "-c", "-I", str(_clib.HERE), src, "-o", str(o)], check=True)
-        objs.append((Path(src).name.split("_")[0], o))
+        objs.append((next(m for m in sorted(mods + ("fo",), key=len, reverse=True) if Path(src).name.startswith(m + "_")), o))
     for module, o in objs:
         nm = subprocess.run(["nm", "-g", "--defined-only", str(o)], capture_output=True, text=True, check=True)
         names = [line.split()[-1] for line in nm.stdout.splitlines() if line.strip()]
