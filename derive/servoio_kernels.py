@@ -42,6 +42,10 @@ def files() -> dict[str, bytes]:
                 [{"name": "state", "size": "2 + 2 * (Py_ssize_t)n"}, {"name": "ua", "size": "n"}],
                 [scalar("cfg_len", "int", 1, "INT_MAX"), scalar("n", "int", 1, "FOPID_SERVOIO_MAX_CHANNELS"),
                  scalar("t", "double")], "Controller output u -> DAC -> delay -> amplifier -> plant input ua."),
+        Binding("first_outside", [{"name": "lo", "size": "n", "trusted": True}, {"name": "hi", "size": "n", "trusted": True},
+                                  {"name": "x", "size": "n", "trusted": True}],
+                [{"name": "joint", "size": 1}], [scalar("n", "int", 1, "FOPID_SERVOIO_MAX_CHANNELS")],
+                "The loop's joint-limit stop rule: first joint outside its limits, or -1."),
     ]
     return module_sources("servoio", [], HEADER_DOC, extra_c=render("servoio.c.j2", **ctx).decode(),
                           extra_h=render("servoio.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)

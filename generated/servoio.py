@@ -32,3 +32,9 @@ def measure(cfg, q, t: float, state, y) -> None:
 def actuate(cfg, u, t: float, state, ua) -> None:
     """Plant inputs ua from controller outputs u at time t [s]; ``state`` updated in place."""
     _ext().actuate(cfg, u, cfg.size, u.size, float(t), state, ua)
+
+
+def first_outside(lo, hi, x, out) -> int:
+    """The loop's joint-limit stop rule: the first joint (0-based) with x outside [lo, hi], or -1."""
+    _ext().first_outside(lo, hi, x, lo.size, out)
+    return int(out[0])

@@ -121,3 +121,18 @@ int fopid_servoio_actuate(const double *cfg, const double *u, int cfg_len, int n
     return FOPID_OK;
 }
 
+/* The loop's joint-limit stop rule: the first joint j (0-based) with x[j] outside [lo[j], hi[j]]
+ * (NaN counts as outside), or -1, into *joint. */
+int fopid_servoio_first_outside(const double *lo, const double *hi, const double *x, int n, double *joint)
+{
+    int j;
+    if (n < 1 || n > FOPID_SERVOIO_MAX_CHANNELS) return FOPID_EINVAL;
+    *joint = -1.0;
+    for (j = 0; j < n; ++j)
+        if (!(lo[j] <= x[j] && x[j] <= hi[j])) {
+            *joint = (double)j;
+            break;
+        }
+    return FOPID_OK;
+}
+

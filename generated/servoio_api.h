@@ -46,6 +46,8 @@ long fopid_servoio_config_size(int n, int n_faults);
 void fopid_servoio_reset(unsigned long long seed, int n, double *state);
 int fopid_servoio_measure(const double *cfg, const double *q, int cfg_len, int n, double t, double *state, double *y);
 int fopid_servoio_actuate(const double *cfg, const double *u, int cfg_len, int n, double t, double *state, double *ua);
+/* The loop's joint-limit stop rule (both runtimes): first joint outside its limits, or -1. */
+int fopid_servoio_first_outside(const double *lo, const double *hi, const double *x, int n, double *joint);
 
 #ifdef __cplusplus
 }

@@ -86,9 +86,39 @@ fail:
     return NULL;
 }
 
+static PyObject *py_first_outside(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[4];
+    int nb = 0, rc;
+    long long iv;
+    int n;
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "first_outside: expected 5 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[3], 1, FOPID_SERVOIO_MAX_CHANNELS, "n", &iv) < 0) return NULL;
+    n = (int)iv;
+    if (fopid_vec(args[0], &b[nb], n, 0, 0, "lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], n, 0, 0, "hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], n, 0, 0, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 1, 1, 0, "joint") < 0) goto fail;
+    ++nb;
+    rc = fopid_servoio_first_outside((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, n, (double *)b[3].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "first_outside");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"measure", (PyCFunction)(void (*)(void))py_measure, METH_FASTCALL, "Encoders: joint positions q [rad] -> readings y [rad]."},
     {"actuate", (PyCFunction)(void (*)(void))py_actuate, METH_FASTCALL, "Controller output u -> DAC -> delay -> amplifier -> plant input ua."},
+    {"first_outside", (PyCFunction)(void (*)(void))py_first_outside, METH_FASTCALL, "The loop's joint-limit stop rule: first joint outside its limits, or -1."},
     {NULL, NULL, 0, NULL}
 };
 

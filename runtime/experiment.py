@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fopid.generated import servoio
+
 from .config import Experiment
 from .controllers import Controllers
 from .servo_io import ServoIO
@@ -69,8 +71,9 @@ def run_python(ex: Experiment) -> Run:
     rec = np.empty((n + 1, 5 * nj))  # q, qd, y, u, ua per sample
     t_arr = np.arange(n + 1) * h
     y, u, ua = np.zeros(nj), np.zeros(nj), np.zeros(nj)
-    lo = [lim[0] for lim in ex.joint_limits]
-    hi = [lim[1] for lim in ex.joint_limits]
+    lo = np.array([lim[0] for lim in ex.joint_limits])
+    hi = np.array([lim[1] for lim in ex.joint_limits])
+    jout = np.zeros(1)
     # the generated plant step, called directly: its arguments are validated here, once
     step = getattr(plant._ext(), "plant_step_inductance" if ex.inductance else "plant_step")
     substeps = int(ex.substeps)
@@ -103,11 +106,9 @@ def run_python(ex: Experiment) -> Run:
             stopped, last = STOP_MESSAGES["diverged"] % t, k
             break
         x, x_next = x_next, x
-        for j in range(nj):
-            if not lo[j] <= x[j] <= hi[j]:
-                stopped, last = STOP_MESSAGES["joint_limit"] % (j + 1, lo[j], hi[j], t + h, x[j]), k
-                break
-        if stopped:
+        j = servoio.first_outside(lo, hi, x[:nj], jout)  # the same C rule as the C runtime's
+        if j >= 0:
+            stopped, last = STOP_MESSAGES["joint_limit"] % (j + 1, lo[j], hi[j], t + h, x[j]), k
             break
     m = last + 1
     rec = rec[:m]
