@@ -57,7 +57,8 @@ def test_a_config_may_name_a_model_file_beside_it(tmp_path, monkeypatch):
                                        '[controller]\nfamily = "PD"\nKp = [30.0, 20.0]\nTd = [0.05, 0.05]\n')
     ex = load_experiment(tmp_path / "exp.toml")
     assert ex.model.MODEL_NAME == "rig" and ex.model.DEFAULTS["m1"] == 1.5 and ex.n_joints == 2
-    assert run_python(ex).t.size == ex.samples + 1
+    a, b = run_python(ex), run_c(ex)   # the C runtime links the derived folder's C
+    assert a.t.size == b.t.size == ex.samples + 1 and np.abs(a.q - b.q).max() <= 1e-9
 
 
 # --- the servo I/O against an independent reference of its rules ------------------------------
