@@ -299,10 +299,31 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     n = model.n
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
     plant_c = "".join(render("manipulator_plant.c.j2", module=module, nx=nx, suffix=sfx).decode()
+                      + render("closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx).decode()
                       for nx, sfx in variants)
-    plant_h = "".join(f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
-                      f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
-                      for nx, sfx in variants)
+    plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n\n' + "".join(
+        f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
+        f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
+        f"/* One whole closed-loop run (the batch kernel); see api.c. */\n"
+        f"int fopid_{module}_closed_loop{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
+        f"        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,\n"
+        f"        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,\n"
+        f"        double *traj, double *status);\n"
+        for nx, sfx in variants)
+    npar = len(ck.params)
+    loops = [Binding("closed_loop" + sfx,
+                     [{"name": "p", "size": npar}, {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
+                                                    "trusted": True},
+                      {"name": "io_cfg", "size": "io_cfg_len", "trusted": True}, {"name": "x0", "size": nx},
+                      {"name": "r", "size": n}, {"name": "lim_lo", "size": n, "trusted": True},
+                      {"name": "lim_hi", "size": n, "trusted": True}],
+                     [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
+                      {"name": "io_state", "size": f"FOPID_SERVOIO_STATE_SIZE({n})"},
+                      {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {5 * n}"}, {"name": "status", "size": 5}],
+                     [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
+                      scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, 1000000)],
+                     doc=f"One whole closed-loop run ({nx} states).")
+             for nx, sfx in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
                                           {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],
                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
@@ -312,7 +333,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
               f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
               "M(q) qdd + P(q, qd) qd + d(q) = u; p = parameter vector (PARAMETER_NAMES of the Python API).")
-    return module_sources(module, ks, header, extra_c=plant_c, extra_h=plant_h, extra_bindings=steps,
+    return module_sources(module, ks, header, extra_c=plant_c, extra_h=plant_h, extra_bindings=steps + loops,
                           py_template="chain.py.j2", parameters=parameter_table(model),
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,

@@ -47,6 +47,8 @@ def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
 
 #: Modules whose C calls another module's C.
 DEPENDS = {"controller": ["fo"]}
+#: What every chain model's C calls (its closed-loop kernel).
+CHAIN_DEPENDS = ["controller", "servoio"]
 
 
 def inputs_hash(extra: list[Path] = ()) -> str:
@@ -70,7 +72,8 @@ def derive_all(modules=None) -> dict[str, bytes]:
         for name, path in shipped_models().items():
             files.update(model_files(path, name))
         names += list(shipped_models())
-    ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=DEPENDS,
+    depends = {**DEPENDS, **{m: CHAIN_DEPENDS for m in shipped_models()}} if modules is None else DEPENDS
+    ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=depends,
                limits=LIMITS)
     files["fopid_status.h"] = render("fopid_status.h.j2", **ctx)
     files["fopid_pybind.h"] = render("fopid_pybind.h.j2", **ctx)
@@ -104,7 +107,7 @@ def derive_model(path: Path) -> dict[str, bytes]:
         if urdf:
             sources.append(path.parent / urdf)
     manifest = {
-        "generator": "fopid.derive", "model": name, "module": name,
+        "generator": "fopid.derive", "model": name, "module": name, "depends": CHAIN_DEPENDS,
         "model_files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sources},
         "inputs_sha256": inputs_hash(sources), "sympy_version": sp.__version__, "casadi_version": ca.__version__,
         "cflags": list(CFLAGS), "files": {k: hashlib.sha256(v).hexdigest() for k, v in sorted(files.items())},

@@ -15,6 +15,7 @@ import fcntl
 import functools
 import hashlib
 import importlib.util
+import json
 import os
 import subprocess
 import sysconfig
@@ -43,7 +44,7 @@ def compiler() -> str:
 
 
 #: Generated modules whose C another module calls.
-DEPENDS = {'controller': ['fo']}
+DEPENDS = {'controller': ['fo'], 'arm6': ['controller', 'servoio'], 'lino_servo': ['controller', 'servoio'], 'planar2': ['controller', 'servoio'], 'rojas3dof': ['controller', 'servoio']}
 
 
 def sources(module: str, folder: Path | None = None) -> list[Path]:
@@ -53,7 +54,12 @@ def sources(module: str, folder: Path | None = None) -> list[Path]:
     own = sorted(p for p in folder.glob(f"{module}_*.c") if not p.name.endswith("_pyext.c"))
     if not own:
         raise FileNotFoundError(f"no generated C for module {module!r} in {folder}; derive it first")
-    for dep in DEPENDS.get(module, ()) if folder == HERE else ():
+    if folder == HERE:
+        deps = DEPENDS.get(module, ())
+    else:  # a derived model's folder: its manifest names the shipped modules its C calls
+        manifest = folder / "manifest.json"
+        deps = json.loads(manifest.read_text()).get("depends", ()) if manifest.is_file() else ()
+    for dep in deps:
         own += [p for p in sources(dep) if p not in own]
     return own
 

@@ -336,6 +336,62 @@ fail:
     return NULL;
 }
 
+static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[11];
+    int nb = 0, rc;
+    long long iv;
+    int io_cfg_len;
+    double period;
+    int substeps;
+    long long n_samples;
+    (void)self;
+    if (nargs != 15) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop: expected 15 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[7], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    io_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[8]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[9], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_int_arg(args[10], 0, 1000000, "n_samples", &iv) < 0) return NULL;
+    n_samples = (long long)iv;
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 6 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 12, 0, 1, "x0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 6, 0, 1, "r") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 6, 0, 0, "lim_lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 6, 0, 0, "lim_hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[11], &b[nb], 6 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[12], &b[nb], FOPID_SERVOIO_STATE_SIZE(6), 1, 0, "io_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[13], &b[nb], ((Py_ssize_t)n_samples + 1) * 30, 1, 0, "traj") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[14], &b[nb], 5, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    rc = fopid_arm6_closed_loop((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "closed_loop");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))py_mass_matrix, METH_FASTCALL, "M(q) [V s^2/rad], row-major 6x6 (eq. 48 for this chain)."},
     {"coriolis_matrix", (PyCFunction)(void (*)(void))py_coriolis_matrix, METH_FASTCALL, "P(q, qd) [V s/rad], row-major 6x6: Christoffel part + damping."},
@@ -350,6 +406,7 @@ static PyMethodDef fopid_methods[] = {
     {"state_jacobians", (PyCFunction)(void (*)(void))py_state_jacobians, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},
     {"plant_step", (PyCFunction)(void (*)(void))py_plant_step, METH_FASTCALL, "State after one period by RK4 substeps (12 states)."},
+    {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_FASTCALL, "One whole closed-loop run (12 states)."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -183,4 +183,67 @@ int fopid_lino_servo_plant_step(const double *x, const double *u, const double *
     return FOPID_OK;
 }
 
+/* The whole closed-loop experiment in one call (the batch kernel of sweeps): the same loop,
+ * order of operations and stop rules as both runtimes (fopid.runtime.experiment.run_python):
+ * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
+ * -> plant step over one period. Every setting is an input; all memory is the caller's.
+ *   traj[k * 5 + ...] = (q[1], qd[1], y[1], u[1], ua[1]) of sample k
+ *   status = (rows written, stop code, stop joint (0-based), stop time [s], its q [rad]); codes:
+ *   0 complete, 1 controller non-finite, 2 controller capacity, 3 controller error,
+ *   4 diverged, 5 joint limit. */
+int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
+        double *status)
+{
+    double x[2], xn[2], y[1], u[1], ua[1], joint;
+    long long k;
+    int j, rc;
+    status[0] = 0.0;
+    status[1] = 0.0;
+    status[2] = -1.0;
+    status[3] = 0.0;
+    status[4] = 0.0;
+    for (j = 0; j < 2; ++j) x[j] = x0[j];
+    for (k = 0; k <= n_samples; ++k) {
+        const double t = (double)k * period;
+        double *row = traj + k * 5;
+        rc = fopid_servoio_measure(io_cfg, x, io_cfg_len, 1, t, io_state, y);
+        if (rc) return rc;
+        rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 1, ctrl_state, u);
+        if (rc) {
+            status[1] = rc == FOPID_ENONFINITE ? 1.0 : (rc == FOPID_ECAPACITY ? 2.0 : 3.0);
+            status[3] = t;
+            return FOPID_OK;
+        }
+        rc = fopid_servoio_actuate(io_cfg, u, io_cfg_len, 1, t, io_state, ua);
+        if (rc) return rc;
+        for (j = 0; j < 2; ++j) row[j] = x[j];
+        for (j = 0; j < 1; ++j) {
+            row[2 + j] = y[j];
+            row[3 + j] = u[j];
+            row[4 + j] = ua[j];
+        }
+        status[0] = (double)(k + 1);
+        if (k == n_samples) break;
+        rc = fopid_lino_servo_plant_step(x, ua, p, period, substeps, xn);
+        if (rc == FOPID_EINVAL) return rc;
+        if (rc) {
+            status[1] = 4.0;
+            status[3] = t;
+            return FOPID_OK;
+        }
+        for (j = 0; j < 2; ++j) x[j] = xn[j];
+        (void)fopid_servoio_first_outside(lim_lo, lim_hi, x, 1, &joint);
+        if (joint >= 0.0) {
+            status[1] = 5.0;
+            status[2] = joint;
+            status[3] = t + period;
+            status[4] = x[(int)joint];
+            return FOPID_OK;
+        }
+    }
+    return FOPID_OK;
+}
+
 

@@ -108,8 +108,16 @@ int fopid_lino_servo_state_jacobians(const double *x, const double *u, const dou
  */
 int fopid_lino_servo_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
+#include "controller_api.h"
+#include "servoio_api.h"
+
 int fopid_lino_servo_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 2 states */
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
 
 #ifdef __cplusplus
 }

@@ -134,10 +134,23 @@ int fopid_rojas3dof_state_jacobians_inductance(const double *x, const double *u,
  */
 int fopid_rojas3dof_rk4_substep_inductance(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
+#include "controller_api.h"
+#include "servoio_api.h"
+
 int fopid_rojas3dof_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 6 states */
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_rojas3dof_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
 int fopid_rojas3dof_plant_step_inductance(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 9 states */
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_rojas3dof_closed_loop_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
 
 #ifdef __cplusplus
 }
