@@ -127,6 +127,28 @@ def _open_loop(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweep import SweepError, SweepInterrupted, run_sweep, write_run_config
+
+    try:
+        if args.run is not None:
+            path = write_run_config(args.sweep, args.run, args.out)
+            print(f"wrote {path}; run it with: fopid simulate {path}")
+            return 0
+        if args.workers is not None and args.scheduler:
+            raise SweepError("--workers: not with --scheduler (the cluster has its own workers)")
+        summary = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler)
+    except SweepInterrupted as exc:
+        print(f"fopid: {exc}", file=sys.stderr)
+        return 130
+    except SweepError as exc:
+        print(f"fopid: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{summary['runs']} runs -> {args.out}/results.parquet, summary.json; meets the specification: "
+          f"{summary['meets_specification']} ({100 * summary['pass_rate']:.1f} %), stopped: {summary['stopped']}")
+    return 0
+
+
 def _reproduce(args) -> int:
     if args.paper == "lino":
         from .reproduce_lino import reproduce as reproduce_lino
@@ -214,6 +236,12 @@ def main(argv=None) -> int:
     tv.add_argument("--order", type=int, default=5, help="Maione approximation order N (default 5)")
     tv.add_argument("--center", type=float, default=1.0, help="approximation centre [rad/s] (default 1, as printed)")
     tv.add_argument("--json", action="store_true")
+    sw = sub.add_parser("sweep", help="many closed-loop runs of a base config with values varied (Dask)")
+    sw.add_argument("sweep", help="sweep file (TOML)")
+    sw.add_argument("--out", required=True, help="output folder (resumes when it holds the same sweep)")
+    sw.add_argument("--workers", type=int, default=None, help="workers of the local cluster (default: all cores)")
+    sw.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, tcp://HOST:PORT")
+    sw.add_argument("--run", type=int, default=None, help="write the config of this row into --out and stop")
     rp = sub.add_parser("reproduce", help="run a paper's experiments and write a report")
     rp.add_argument("paper", choices=["rojas", "lino"])
     rp.add_argument("--out", default=None, help="output folder (default: out/reproduce-PAPER)")
@@ -239,6 +267,8 @@ def main(argv=None) -> int:
             return _fo_approx(args)
         if args.command == "tune":
             return _tune(args)
+        if args.command == "sweep":
+            return _sweep(args)
         if args.command == "reproduce":
             args.out = args.out or f"out/reproduce-{args.paper}"
             return _reproduce(args)

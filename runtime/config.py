@@ -47,6 +47,11 @@ MAX_JOINTS = 12
 MAX_SAMPLES = 1_000_000
 #: RK4 substeps of one run (samples x substeps), at most.
 MAX_PLANT_SUBSTEPS = 100_000_000
+#: RK4 substeps per period when a config gives none. Measured on the shipped configs against
+#: 64 substeps (tests/test_substeps.py, make bench): 1 substep errs up to 3.6e-6 rad, 2 up to
+#: 2.2e-9 rad, 4 up to 1.3e-10 rad, while the finest encoder resolution is 1.5e-5 rad (arm6).
+#: 2 keeps the integration error four orders of magnitude below what the encoders can see.
+DEFAULT_SUBSTEPS = 2
 #: RK4 substeps of one period, at most (the generated plant step's limit).
 MAX_SUBSTEPS = _clib.MAX_SUBSTEPS
 
@@ -140,7 +145,7 @@ class ExperimentSection(_Section):
     description: Annotated[str, Field(max_length=2000)] = ""
     duration: Num(0, 1e6, lo_open=True, unit="s") = 3.0
     period: Num(1e-6, 1.0, unit="s") = 1e-3
-    substeps: Int(1, MAX_SUBSTEPS) = 10
+    substeps: Int(1, MAX_SUBSTEPS) = DEFAULT_SUBSTEPS
     inductance: bool = False
 
 

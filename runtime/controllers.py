@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -86,8 +87,17 @@ class JointController:
         return self.kp * self.td if self.family in HAS_D else 0.0
 
 
+@lru_cache(maxsize=256)
 def _operator_coefficients(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
-    """(kind, len, scale, coefficients) of D^nu (nu > 0) or I^|nu| (nu < 0) for the C controller."""
+    """(kind, len, scale, coefficients) of D^nu (nu > 0) or I^|nu| (nu < 0) for the C controller.
+    Cached (sweeps build the same operator for thousands of variants); the array is read-only."""
+    kind, n, scale, coef = _build_operator(spec, nu, period)
+    coef = np.array(coef, dtype=float)
+    coef.setflags(write=False)
+    return kind, n, scale, coef
+
+
+def _build_operator(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
     if spec.method in ("gl", "gl-short"):
         n = fo.GL_CAPACITY if spec.method == "gl" else int(spec.memory) + 1
         if not 2 <= n <= fo.GL_CAPACITY:
