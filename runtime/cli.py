@@ -137,7 +137,8 @@ def _sweep(args) -> int:
             return 0
         if args.workers is not None and args.scheduler:
             raise SweepError("--workers: not with --scheduler (the cluster has its own workers)")
-        summary = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler)
+        summary = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+                            trajectories=args.trajectories)
     except SweepInterrupted as exc:
         print(f"fopid: {exc}", file=sys.stderr)
         return 130
@@ -242,6 +243,7 @@ def main(argv=None) -> int:
     sw.add_argument("--workers", type=int, default=None, help="workers of the local cluster (default: all cores)")
     sw.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, tcp://HOST:PORT")
     sw.add_argument("--run", type=int, default=None, help="write the config of this row into --out and stop")
+    sw.add_argument("--trajectories", action="store_true", help="also store every run's samples (Parquet per chunk)")
     rp = sub.add_parser("reproduce", help="run a paper's experiments and write a report")
     rp.add_argument("paper", choices=["rojas", "lino"])
     rp.add_argument("--out", default=None, help="output folder (default: out/reproduce-PAPER)")

@@ -19,30 +19,49 @@ STOP_CODES = {1: "controller_nonfinite", 2: "controller_capacity", 3: "controlle
               5: "joint_limit"}
 
 
+class KernelRun:
+    """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone)."""
+
+    def __init__(self, ex: Experiment):
+        m, nj, n, h = ex.model, ex.n_joints, ex.samples, ex.period
+        self.ex = ex
+        self.ctrl = Controllers(list(ex.joints), h)
+        self.io = make_io(ex)
+        nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
+        self.x0 = np.zeros(nx)
+        self.x0[:nj], self.x0[nj:2 * nj] = ex.q0, ex.qd0
+        self.r = np.array(ex.r, dtype=float)
+        self.lo = np.array([a for a, _ in ex.joint_limits])
+        self.hi = np.array([b for _, b in ex.joint_limits])
+        self.traj = np.empty((n + 1) * 5 * nj)
+        self.status = np.zeros(5)
+        self.params = m.parameters(**ex.params)
+        self.fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
+
+    def call(self) -> None:
+        """One whole run in C (from the initial state: controller and I/O states reset)."""
+        self.ctrl.reset()
+        io_state = self.io.initial_state()
+        self.fn(self.params, self.ctrl.cfg, self.io.cfg, self.x0, self.r, self.lo, self.hi, int(self.io.cfg.size),
+                float(self.ex.period), int(self.ex.substeps), int(self.ex.samples), self.ctrl.state, io_state,
+                self.traj, self.status)
+
+    def result(self) -> Run:
+        ex, nj, status = self.ex, self.ex.n_joints, self.status
+        rows, code, joint, t_stop = int(status[0]), int(status[1]), int(status[2]), float(status[3])
+        rec = self.traj[:rows * 5 * nj].reshape(rows, 5 * nj)
+        cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
+        stopped = None
+        if code == 5:
+            stopped = STOP_MESSAGES["joint_limit"] % (joint + 1, self.lo[joint], self.hi[joint], t_stop, float(status[4]))
+        elif code:
+            stopped = STOP_MESSAGES[STOP_CODES[code]] % t_stop
+        t = np.arange(rows) * ex.period
+        return Run(ex, t, np.tile(self.r, (rows, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped)
+
+
 def run_kernel(ex: Experiment) -> Run:
     """Run an experiment in one call of the model's generated closed-loop kernel."""
-    m, nj, n, h = ex.model, ex.n_joints, ex.samples, ex.period
-    ctrl = Controllers(list(ex.joints), h)
-    io = make_io(ex)
-    nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
-    x0 = np.zeros(nx)
-    x0[:nj], x0[nj:2 * nj] = ex.q0, ex.qd0
-    r = np.array(ex.r, dtype=float)
-    lo = np.array([a for a, _ in ex.joint_limits])
-    hi = np.array([b for _, b in ex.joint_limits])
-    traj = np.empty((n + 1) * 5 * nj)
-    status = np.zeros(5)
-    io_state = io.initial_state()
-    fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
-    fn(m.parameters(**ex.params), ctrl.cfg, io.cfg, x0, r, lo, hi, int(io.cfg.size), float(h), int(ex.substeps),
-       int(n), ctrl.state, io_state, traj, status)
-    rows, code, joint, t_stop = int(status[0]), int(status[1]), int(status[2]), float(status[3])
-    rec = traj[:rows * 5 * nj].reshape(rows, 5 * nj)
-    cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
-    stopped = None
-    if code == 5:
-        stopped = STOP_MESSAGES["joint_limit"] % (joint + 1, lo[joint], hi[joint], t_stop, float(status[4]))
-    elif code:
-        stopped = STOP_MESSAGES[STOP_CODES[code]] % t_stop
-    t = np.arange(rows) * h
-    return Run(ex, t, np.tile(r, (rows, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped)
+    k = KernelRun(ex)
+    k.call()
+    return k.result()

@@ -26,6 +26,7 @@ from .plots import plot_run
 from .verdicts import Criterion, judge, table
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+SWEEP_DIR = Path(__file__).resolve().parents[1] / "sweeps"
 EXPERIMENTS = ["rojas_fopd", "rojas_fopid", "rojas_fopd_ideal",
                "rojas_fopd_feedback", "rojas_fopid_feedback", "rojas_fopd_ideal_feedback"]
 
@@ -85,6 +86,23 @@ def _fractional_sensitivity(ex, delta: float = 1e-3) -> list[float]:
     return out
 
 
+def _robustness() -> dict:
+    """A small payload sweep (sweeps/rojas_robustness.toml) run in this process by the batch kernel."""
+    from .sweep import Sweep, run_chunk
+
+    local = Path("sweeps") / "rojas_robustness.toml"
+    path = local if local.exists() else SWEEP_DIR / "rojas_robustness.toml"
+    sw = Sweep(path)
+    rows = run_chunk(str(path.resolve()), list(range(sw.n_runs)))
+    n = sw.base_ex.n_joints
+    os_ = {j: [r[f"joint{j + 1}.overshoot_pct"] for r in rows] for j in range(n)}
+    m3 = [r["plant.m3"] for r in rows]
+    return {"runs": len(rows), "m3_range": [min(m3), max(m3)],
+            "pass_rate": sum(r["meets_specification"] for r in rows) / len(rows),
+            "stopped": sum(bool(r["stopped"]) for r in rows),
+            "overshoot_min": [min(os_[j]) for j in range(n)], "overshoot_max": [max(os_[j]) for j in range(n)]}
+
+
 def rojas_claims(m: dict) -> list[dict]:
     """The report's rows from the measurements ``m`` (see :func:`reproduce`); pure, so that each
     criterion can be tested with a measurement on either side of it."""
@@ -129,6 +147,13 @@ def rojas_claims(m: dict) -> list[dict]:
                         "docs/errata.md)", extra_v,
                         Criterion("voltage the printed term adds at the peak arm speed", "<=", lsb,
                                   "V (one LSB of the 16-bit +-10 V DAC)")))
+    rb = m["robustness"]
+    claims.append(judge("fopid: the Section VIII FOPD gains meet the specification across the forearm payload",
+                        f"{rb['runs']} runs, m3 in [{rb['m3_range'][0]:.3f}, {rb['m3_range'][1]:.3f}] kg "
+                        f"(sweeps/rojas_robustness.toml): pass rate {100 * rb['pass_rate']:.1f} %, {rb['stopped']} "
+                        "stopped; overshoot spread per joint " + ", ".join(
+                            f"{a:.1f}-{b:.1f} %" for a, b in zip(rb["overshoot_min"], rb["overshoot_max"])),
+                        rb["pass_rate"], Criterion("pass rate", ">=", 0.95)))
     worst_c = max(m["c_agreement"].values())
     claims.append(judge("fopid: Python and C runtimes give the same trajectories",
                         f"max |q_python - q_c| = {worst_c:.1e} rad over the {len(m['c_agreement'])} shipped configs",
@@ -184,6 +209,7 @@ def reproduce(out: Path) -> int:
         "p12_excess": plant.printed_p12_excess(),
         "qd2_peak": float(np.abs(runs["rojas_fopd"].qd[:, 1]).max()),
         "c_agreement": agreement,
+        "robustness": _robustness(),
     }
     claims = rojas_claims(m)
 

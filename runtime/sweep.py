@@ -254,13 +254,16 @@ def _sweep(path: str) -> Sweep:
     return _SWEEPS[path]
 
 
-def run_chunk(sweep_path: str, runs: list[int]) -> list[dict]:
-    """Rows of the given runs (called on a Dask worker; the sweep is read once per worker)."""
+def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
+    """Rows of the given runs (called on a Dask worker; the sweep is read once per worker).
+    With ``trajectories``: (rows, columns of the trajectory table of these runs)."""
     from .kernel import run_kernel
+    from .trajectory import GROUPS
 
     sw = _sweep(sweep_path)
     n = sw.base_ex.n_joints
     rows = []
+    traj: dict[str, list] = {"run": [], "t": [], **{f"{g}{j + 1}": [] for g in GROUPS for j in range(n)}}
     for run in runs:
         row = {"run": int(run)}
         for p, col in zip(sw.paths, sw.columns):
@@ -270,13 +273,21 @@ def run_chunk(sweep_path: str, runs: list[int]) -> list[dict]:
         except ConfigError as exc:
             rows.append({**row, **_empty_metrics(n), "meets_specification": False, "stopped": f"invalid: {exc}"})
             continue
-        m = run_metrics(run_kernel(ex))
+        result = run_kernel(ex)
+        m = run_metrics(result)
+        if trajectories:
+            traj["run"] += [int(run)] * result.t.size
+            traj["t"] += result.t.tolist()
+            for g in GROUPS:
+                arr = getattr(result, g)
+                for j in range(n):
+                    traj[f"{g}{j + 1}"] += arr[:, j].tolist()
         for j, jm in enumerate(m["joints"]):
             for k in METRICS:
                 row[f"joint{j + 1}.{k}"] = jm[k]
         ok = m["stopped"] is None and all(jm["specification"]["meets_specification"] for jm in m["joints"])
         rows.append({**row, "meets_specification": bool(ok), "stopped": m["stopped"] or ""})
-    return rows
+    return (rows, traj) if trajectories else rows
 
 
 def _empty_metrics(n: int) -> dict:
@@ -295,21 +306,27 @@ def _write_part(rows: list[dict], path: Path) -> None:
 
 
 def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True) -> dict:
-    """Run (or resume) a sweep into ``out``; return the summary."""
+              progress: bool = True, trajectories: bool = False) -> dict:
+    """Run (or resume) a sweep into ``out``; return the summary. ``trajectories``: also store every
+    run's samples, one Parquet file per chunk in ``out/trajectories/`` (off by default: 10,000 runs of
+    3 s are about 3.6 GB)."""
     from tqdm import tqdm
 
     sw = Sweep(sweep_file)
     out = Path(out)
     parts = out / "parts"
     parts.mkdir(parents=True, exist_ok=True)
+    tdir = out / "trajectories"
+    if trajectories:
+        tdir.mkdir(exist_ok=True)
     stamp = out / "sweep-manifest.json"
     digest = sw.digest()
     if stamp.exists() and json.loads(stamp.read_text()).get("digest") != digest:
         raise SweepError(f"--out: {out} holds the parts of another sweep (or an edited one); use another folder")
     stamp.write_text(json.dumps({"digest": digest, "runs": sw.n_runs, "chunk": sw.spec.chunk}) + "\n")
     chunks = [list(range(i, min(i + sw.spec.chunk, sw.n_runs))) for i in range(0, sw.n_runs, sw.spec.chunk)]
-    todo = [(k, c) for k, c in enumerate(chunks) if not (parts / f"chunk-{k:06d}.parquet").exists()]
+    todo = [(k, c) for k, c in enumerate(chunks) if not (parts / f"chunk-{k:06d}.parquet").exists()
+            or (trajectories and not (tdir / f"chunk-{k:06d}.parquet").exists())]
     done_runs = sw.n_runs - sum(len(c) for _, c in todo)
     if todo:
         from dask.distributed import Client, LocalCluster, as_completed
@@ -324,10 +341,18 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
         bar = tqdm(total=sw.n_runs, initial=done_runs, unit="run", desc="sweep", disable=not progress)
         try:
             path = str(Path(sweep_file).resolve())
-            futures = {client.submit(run_chunk, path, c, pure=False, retries=2): k for k, c in todo}
+            futures = {client.submit(run_chunk, path, c, trajectories, pure=False, retries=2): k for k, c in todo}
             for fut in as_completed(futures):
                 k = futures[fut]
                 rows = fut.result()
+                if trajectories:
+                    rows, traj = rows
+                    import pyarrow as pa
+                    import pyarrow.parquet as pq
+
+                    tmp = tdir / f"chunk-{k:06d}.parquet.{os.getpid()}.tmp"
+                    pq.write_table(pa.table(traj), tmp)
+                    os.replace(tmp, tdir / f"chunk-{k:06d}.parquet")
                 _write_part(rows, parts / f"chunk-{k:06d}.parquet")
                 bar.update(len(rows))
         except KeyboardInterrupt:

@@ -20,7 +20,9 @@ def rojas_measurements(**over) -> dict:
     metrics = {n: {"stopped": None, "joints": [dict(JOINT_OK) for _ in range(3)]} for n in reproduce_rojas.EXPERIMENTS}
     m = {"metrics": metrics, "closed_form_worst": 1e-4, "fo_sensitivity": [1.0, 1.0, 1.0],
          "share": {j: (0.1, 0.1, 10.0) for j in range(3)}, "paper_vs_feedback_dq": 0.0, "p12_excess": 0.0,
-         "qd2_peak": 10.0, "c_agreement": {n: 0.0 for n in reproduce_rojas.EXPERIMENTS}}
+         "qd2_peak": 10.0, "c_agreement": {n: 0.0 for n in reproduce_rojas.EXPERIMENTS},
+         "robustness": {"runs": 10, "m3_range": [0.2, 0.5], "pass_rate": 1.0, "stopped": 0,
+                        "overshoot_min": [0.5] * 3, "overshoot_max": [1.5] * 3}}
     m.update(over)
     return m
 
@@ -58,7 +60,8 @@ def test_every_rojas_verdict_follows_its_measurement():
         (6, lambda m: m.update(closed_form_worst=1.1e-3)),
         (7, lambda m: m.update(fo_sensitivity=[1.0, 1e-9, 1.0])),
         (8, lambda m: m.update(p12_excess=0.353)),
-        (9, lambda m: m["c_agreement"].update(rojas_fopd=2e-9)),
+        (9, lambda m: m["robustness"].update(pass_rate=0.94)),
+        (10, lambda m: m["c_agreement"].update(rojas_fopd=2e-9)),
     ]
     for row, flip in flips:
         m = rojas_measurements()

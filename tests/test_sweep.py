@@ -49,15 +49,19 @@ values = [0.2, 0.4]
 def test_grid_sweep_table_rows_are_reproducible_alone(tmp_path):
     base_config(tmp_path)
     sf = sweep_file(tmp_path, GRID)
-    summary = run_sweep(sf, tmp_path / "out", workers=2, progress=False)
+    summary = run_sweep(sf, tmp_path / "out", workers=2, progress=False, trajectories=True)
     t = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
+    traj = pq.read_table(tmp_path / "out" / "trajectories" / "chunk-000001.parquet").to_pydict()
+    assert sorted(set(traj["run"])) == [3, 4, 5] and len(traj["run"]) == 3 * 301
     assert [r["run"] for r in t] == list(range(6)) and summary["runs"] == 6
     assert [(r["controller.Kp[1]"], r["plant.m3"]) for r in t] == [(a, b) for a in (30.0, 52.0, 80.0) for b in (0.2, 0.4)]
     for name in ("summary.json", "sweep.toml", "histograms.png", "pass_rate_controller_Kp_1_.png"):
         assert (tmp_path / "out" / name).is_file()
     # row 3 alone: its config, run by the Python runtime, gives the row's metrics
     cfg = write_run_config(sf, 3, tmp_path / "row3")
-    m = run_metrics(run_python(load_experiment(cfg)))
+    rerun = run_python(load_experiment(cfg))
+    m = run_metrics(rerun)
+    np.testing.assert_array_equal(np.array(traj["q2"])[np.array(traj["run"]) == 3], rerun.q[:, 1])
     for j, jm in enumerate(m["joints"]):
         for k in ("overshoot_pct", "settling_time_s", "steady_state_error_rad", "iae", "peak_applied_v"):
             assert t[3][f"joint{j + 1}.{k}"] == jm[k]

@@ -195,7 +195,7 @@ def bench_closed_loop() -> dict:
     ex = full
     res = {"closed_loop_c_rtf": sim_s / c_wall, "closed_loop_python_rtf": sim_s / py_wall,
            "closed_loop_baseline_rtf": sim_s / base_wall}
-    print("closed loop, 3 s FOPID (feedback, Maione N = 5) at 1 kHz, 10 RK4 substeps:")
+    print(f"closed loop, 3 s FOPID (feedback, Maione N = 5) at 1 kHz, {ex.substeps} RK4 substeps:")
     print(f"  C runtime        {res['closed_loop_c_rtf']:10.0f} x real time")
     print(f"  Python runtime   {res['closed_loop_python_rtf']:10.0f} x real time "
           f"(C is {res['closed_loop_c_rtf'] / res['closed_loop_python_rtf']:.1f}x faster)")
@@ -260,7 +260,85 @@ def bench_models() -> dict:
     return res
 
 
-SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "fo": bench_fo, "closed_loop": bench_closed_loop}
+def _c_bench(src: str, out: Path, extra_srcs, defines=()) -> Path:
+    from fopid.generated import _clib
+
+    subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), *defines, str(HERE / src),
+                    *map(str, extra_srcs), "-o", str(out), "-lm"], check=True)
+    return out
+
+
+def bench_sweep() -> dict:
+    """The batch kernel against its floor (substeps x 4 dynamics evaluations + the controller, both
+    timed in C loops in the same run), and 10,000-run sweeps against a Python loop of runs."""
+    import multiprocessing
+
+    from fopid.generated import _clib
+    from fopid.runtime.config import DEFAULT_SUBSTEPS, load_experiment
+    from fopid.runtime.controllers import Controllers
+    from fopid.runtime.experiment import run_python
+    cfg = ROOT / "configs" / "rojas_fopd.toml"
+    ex = load_experiment(cfg)
+    from fopid.runtime.kernel import KernelRun
+
+    kr = KernelRun(ex)
+    kr.call()
+    kernel_s = statistics.median(_timed(kr.call) for _ in range(7))  # the C call alone (setup is per run)
+    period_ns = kernel_s / (ex.samples + 1) * 1e9
+    m = ex.model
+    p = m.parameters(**ex.params)
+    with tempfile.TemporaryDirectory() as tmp:
+        fd = _c_bench("bench_model_fd.c", Path(tmp) / "fd", _clib.sources(m.MODEL_NAME),
+                      ['-DMODEL_HEADER="rojas3dof_api.h"', "-DFD=fopid_rojas3dof_forward_dynamics",
+                       f"-DNJ={m.n_joints}", f"-DNP={len(p)}"])
+        fd_ns = statistics.median(float(subprocess.run([str(fd), "1000000", *map(repr, p)], capture_output=True,
+                                                       text=True, check=True).stdout.split()[0]) for _ in range(5))
+        ctrl = Controllers(list(ex.joints), ex.period)
+        blob = Path(tmp) / "cfg.bin"
+        blob.write_bytes(ctrl.cfg.astype("<f8").tobytes())
+        cb = _c_bench("bench_controller.c", Path(tmp) / "ctrl", _clib.sources("controller"))
+        ctrl_ns = statistics.median(float(subprocess.run([str(cb), str(blob), str(m.n_joints), "200000"],
+                                                         capture_output=True, text=True, check=True).stdout.split()[0])
+                                    for _ in range(5))
+        floor_ns = ex.substeps * 4 * fd_ns + ctrl_ns
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "sweep", str(ROOT / "sweeps" / "rojas_fopd_payload.toml"),
+                        "--out", str(Path(tmp) / "sweep")], check=True, capture_output=True)
+        sweep_s = time.perf_counter() - t0
+    # the baseline a user would write: a process pool over the Python runtime, timed on 200 variants
+    variants = [dict(m3=0.2 + 0.3 * i / 199) for i in range(200)]
+    with multiprocessing.get_context("spawn").Pool(os.cpu_count() or 1) as pool:
+        pool.map(_baseline_run, variants[:4])
+        t0 = time.perf_counter()
+        pool.map(_baseline_run, variants)
+        base_rate = len(variants) / (time.perf_counter() - t0)
+    res = {"closed_loop_kernel_period_ns": period_ns, "closed_loop_floor_ns": floor_ns,
+           "closed_loop_kernel_over_floor": period_ns / floor_ns, "forward_dynamics_rojas3dof_c_ns": fd_ns,
+           "controller_step_c_ns": ctrl_ns, "substeps_default": DEFAULT_SUBSTEPS, "sweep_10k_s": sweep_s,
+           "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate}
+    print(f"batch kernel, rojas_fopd ({ex.substeps} RK4 substeps per 1 ms period):")
+    print(f"  kernel per period        {period_ns:10.1f} ns   ({period_ns / floor_ns:.2f}x the floor, target <= 1.5x)")
+    print(f"  floor                    {floor_ns:10.1f} ns   ({ex.substeps} x 4 x {fd_ns:.1f} ns dynamics + "
+          f"{ctrl_ns:.1f} ns controller)")
+    print(f"  10,000-run sweep         {sweep_s:10.1f} s    (target <= 60 s), {10000 / sweep_s:.0f} runs/s")
+    print(f"  baseline: Pool over run_python {base_rate:6.1f} runs/s ({10000 / sweep_s / base_rate:.1f}x slower)")
+    return res
+
+
+def _baseline_run(over: dict) -> float:
+    from fopid.runtime.config import load_experiment
+    from fopid.runtime.experiment import run_python
+    from fopid.runtime.metrics import run_metrics
+    import tomllib
+
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    data.setdefault("plant", {}).update(over)
+    from fopid.runtime.config import parse_experiment
+
+    return run_metrics(run_python(parse_experiment(data)))["joints"][0]["overshoot_pct"]
+
+
+SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop}
 
 
 def main(argv=None) -> int:
