@@ -177,3 +177,26 @@ def test_a_real_dask_cluster_that_loses_a_worker_completes_the_table(tmp_path):
                 p.kill()
         for p in procs:
             p.wait(timeout=30)
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path):
+    base_config(tmp_path, duration=3.0)
+    n = 600
+    sf = sweep_file(tmp_path, f'method = "random"\nsamples = {n}\nseed = 5\nchunk = 10\n[[sweep.vary]]\n'
+                              'path = "plant.m3"\nlow = 0.2\nhigh = 0.4\n')
+    cmd = [sys.executable, "-m", "fopid.runtime.cli", "sweep", str(sf), "--out", str(tmp_path / "o"), "--workers", "2"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    parts = tmp_path / "o" / "parts"
+    deadline = time.time() + 300
+    while time.time() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 3:
+        time.sleep(0.02)
+    os.killpg(p.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group, as at a terminal
+    out, err = p.communicate(timeout=120)
+    kept = sorted(parts.glob("chunk-*.parquet"))
+    assert p.returncode == 130 and "run the same command again to resume" in err, err
+    assert 3 <= len(kept) < n // 10 and not (tmp_path / "o" / "results.parquet").exists()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
+    assert [x["run"] for x in rows] == list(range(n))
