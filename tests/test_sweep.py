@@ -186,7 +186,10 @@ def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path)
     sf = sweep_file(tmp_path, f'method = "random"\nsamples = {n}\nseed = 5\nchunk = 10\n[[sweep.vary]]\n'
                               'path = "plant.m3"\nlow = 0.2\nhigh = 0.4\n')
     cmd = [sys.executable, "-m", "fopid.runtime.cli", "sweep", str(sf), "--out", str(tmp_path / "o"), "--workers", "2"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # a job started in the background by a non-interactive shell (as CI may be) inherits SIGINT ignored;
+    # a terminal's Ctrl-C assumes the default disposition, so give the child that
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     parts = tmp_path / "o" / "parts"
     deadline = time.time() + 300
     while time.time() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 3:
