@@ -245,13 +245,18 @@ def run_row(sweep_path: str, run: int) -> dict:
 
 
 _SWEEPS: dict[str, Sweep] = {}
+_SWEEPS_DIGEST: dict[str, str] = {}
 
 
 def _sweep(path: str) -> Sweep:
-    if path not in _SWEEPS:
+    # keyed by content too: a long-lived worker of an external cluster may see an edited sweep file
+    key = path + ":" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    sw = _SWEEPS.get(key)
+    if sw is None or sw.digest() != _SWEEPS_DIGEST.get(key):
         _SWEEPS.clear()
-        _SWEEPS[path] = Sweep(path)
-    return _SWEEPS[path]
+        sw = _SWEEPS[key] = Sweep(path)
+        _SWEEPS_DIGEST[key] = sw.digest()
+    return sw
 
 
 def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
