@@ -32,6 +32,12 @@ from .model_file import ModelError
 from .sym2casadi import SympyToCasadi
 
 
+#: Stop reasons of the closed-loop kernel; the index is the code in its status (0: complete).
+#: The runtime's STOP_MESSAGES holds their words, under the same names.
+STOP_CODES = ("complete", "controller_nonfinite", "controller_capacity", "controller_error", "diverged",
+              "joint_limit")
+
+
 def cholesky_solve(M: ca.SX, b: ca.SX) -> ca.SX:
     """x with M x = b for a symmetric positive-definite M, by an unrolled Cholesky factorization."""
     n = M.shape[0]
@@ -299,7 +305,8 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     n = model.n
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
     plant_c = "".join(render("manipulator_plant.c.j2", module=module, nx=nx, suffix=sfx).decode()
-                      + render("closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx).decode()
+                      + render("closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
+                               stop_codes=STOP_CODES).decode()
                       for nx, sfx in variants)
     plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
@@ -337,4 +344,4 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                           py_template="chain.py.j2", parameters=parameter_table(model),
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
-                          description=d.description, source=d.source)
+                          description=d.description, source=d.source, stop_codes=STOP_CODES)

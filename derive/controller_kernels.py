@@ -21,14 +21,12 @@ import casadi as ca
 import sympy as sp
 
 from . import fractional as fr
-from .codegen import Binding, Kernel, module_sources, render, scalar
+from .codegen import LIMITS, Binding, Kernel, module_sources, render, scalar
 from .fo_kernels import GL_CAPACITY, SOS_MAX_SECTIONS, pyexpr
 from .sym2casadi import SympyToCasadi
 
 FAMILIES = ("P", "PD", "PID", "PDa", "PIl", "PIlDa")
 MODES = ("paper", "feedback")
-#: Joints of one step_n call, at most (the model files' limit).
-MAX_JOINTS = 12
 OPERATOR_KINDS = ("none", "gl-short", "sos", "gl-full")  # index = kind code of the C step
 COEF_SIZE = max(GL_CAPACITY, 6 * SOS_MAX_SECTIONS)
 STATE_OP_SIZE = max(GL_CAPACITY, 2 * SOS_MAX_SECTIONS)
@@ -102,7 +100,7 @@ def files() -> dict[str, bytes]:
     st_off, st_size = offsets(STATE_LAYOUT)
     ctx = dict(cfg=cfg_off, st=st_off, cfg_size=cfg_size, st_size=st_size, families=FAMILIES,
                coef_size=COEF_SIZE, state_op_size=STATE_OP_SIZE, gl_capacity=GL_CAPACITY,
-               max_joints=MAX_JOINTS)
+               max_joints=LIMITS["max_joints"])
     bindings = [
         # cfg is built and validated by the runtime (it may hold +-inf saturation limits):
         # "trusted" skips the per-call finiteness scan of its 32k entries

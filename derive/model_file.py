@@ -24,13 +24,14 @@ from typing import Annotated, Literal, Union
 import sympy as sp
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .codegen import LIMITS
 from .expressions import ExpressionError, exact_number, parse
 from .parameters import load_table
 
 Value = Union[float, int, str]
 NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
 MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")
-MAX_JOINTS = 12
+MAX_JOINTS = LIMITS["max_joints"]
 
 
 class ModelError(ValueError):

@@ -18,21 +18,20 @@ readings, pending commands) are caller-owned arrays: no globals, no allocation.
 """
 from __future__ import annotations
 
-from .codegen import Binding, module_sources, render, scalar
+from .codegen import LIMITS, Binding, module_sources, render, scalar
 
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
                  "dac_levels", "amp_limit", "n_faults")
 FAULT_KINDS = ("encoder_dropout", "encoder_stuck", "load_torque", "dac_saturated")
 MAX_FAULTS = 64
-MAX_CHANNELS = 12
 
 HEADER_DOC = """Simulated servo I/O: encoders, DAC, delay, amplifier, faults, seeded noise.
 cfg and state are caller-owned (layout in servoio_api.h); nothing is global."""
 
 
 def files() -> dict[str, bytes]:
-    ctx = dict(fields=CONFIG_FIELDS, fault_kinds=FAULT_KINDS, max_faults=MAX_FAULTS, max_channels=MAX_CHANNELS)
+    ctx = dict(fields=CONFIG_FIELDS, fault_kinds=FAULT_KINDS, max_faults=MAX_FAULTS, max_channels=LIMITS["max_joints"])
     bindings = [
         Binding("measure", [{"name": "cfg", "size": "cfg_len", "trusted": True}, {"name": "q", "size": "n"}],
                 [{"name": "state", "size": "2 + 2 * (Py_ssize_t)n"}, {"name": "y", "size": "n"}],

@@ -33,6 +33,8 @@ joint_names = ("pan", "lift", "elbow", "wrist_1", "wrist_2", "wrist_3", )
 joint_kinds = ("revolute", "revolute", "revolute", "revolute", "revolute", "revolute", )
 n_joints = N_JOINTS
 input_unit = "V"
+#: Stop reasons of the closed-loop kernel (index = the code in its status).
+STOP_CODES = ("complete", "controller_nonfinite", "controller_capacity", "controller_error", "diverged", "joint_limit", )
 
 #: Parameter vector order of the generated functions.
 PARAMETER_NAMES = ("g", "n_big", "n_small", "R_big", "R_small", "K_big", "K_small", "K_A", "J_big", "J_small", )

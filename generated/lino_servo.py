@@ -33,6 +33,8 @@ joint_names = ("shaft", )
 joint_kinds = ("revolute", )
 n_joints = N_JOINTS
 input_unit = "V"
+#: Stop reasons of the closed-loop kernel (index = the code in its status).
+STOP_CODES = ("complete", "controller_nonfinite", "controller_capacity", "controller_error", "diverged", "joint_limit", )
 
 #: Parameter vector order of the generated functions.
 PARAMETER_NAMES = ("K_E", "T_E", )

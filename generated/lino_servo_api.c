@@ -189,8 +189,13 @@ int fopid_lino_servo_plant_step(const double *x, const double *u, const double *
  * -> plant step over one period. Every setting is an input; all memory is the caller's.
  *   traj[k * 5 + ...] = (q[1], qd[1], y[1], u[1], ua[1]) of sample k
  *   status = (rows written, stop code, stop joint (0-based), stop time [s], its q [rad]); codes:
- *   0 complete, 1 controller non-finite, 2 controller capacity, 3 controller error,
- *   4 diverged, 5 joint limit. */
+ *   0 complete
+ *   1 controller_nonfinite
+ *   2 controller_capacity
+ *   3 controller_error
+ *   4 diverged
+ *   5 joint_limit
+ */
 int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
         const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
         double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
@@ -212,7 +217,8 @@ int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const 
         if (rc) return rc;
         rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 1, ctrl_state, u);
         if (rc) {
-            status[1] = rc == FOPID_ENONFINITE ? 1.0 : (rc == FOPID_ECAPACITY ? 2.0 : 3.0);
+            status[1] = rc == FOPID_ENONFINITE ? 1.0
+                : (rc == FOPID_ECAPACITY ? 2.0 : 3.0);
             status[3] = t;
             return FOPID_OK;
         }

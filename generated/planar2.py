@@ -33,6 +33,8 @@ joint_names = ("shoulder", "elbow", )
 joint_kinds = ("revolute", "revolute", )
 n_joints = N_JOINTS
 input_unit = "V"
+#: Stop reasons of the closed-loop kernel (index = the code in its status).
+STOP_CODES = ("complete", "controller_nonfinite", "controller_capacity", "controller_error", "diverged", "joint_limit", )
 
 #: Parameter vector order of the generated functions.
 PARAMETER_NAMES = ("l1", "c1", "c2", "m1", "m2", "I1", "I2", "g", "n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g", "L_arm", )

@@ -33,6 +33,8 @@ joint_names = ("base", "arm", "forearm", )
 joint_kinds = ("revolute", "revolute", "revolute", )
 n_joints = N_JOINTS
 input_unit = "V"
+#: Stop reasons of the closed-loop kernel (index = the code in its status).
+STOP_CODES = ("complete", "controller_nonfinite", "controller_capacity", "controller_error", "diverged", "joint_limit", )
 
 #: Parameter vector order of the generated functions.
 PARAMETER_NAMES = ("m1", "m2", "m3", "d", "r_d", "b", "L_a", "L_b", "L1", "L2", "L3", "J_m", "J_g", "J1", "J2", "J3", "B_m", "B_g", "n", "R_a", "L_arm", "K_A", "K_m", "K_b", "g", "d1", )

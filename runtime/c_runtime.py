@@ -69,8 +69,7 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
     unique temporary files and renamed into place under a lock (``_clib.compile_to``)."""
     src = render(ex)
     folder_m = ex.model.HERE
-    srcs = list(dict.fromkeys(_clib.sources(ex.model.MODEL_NAME, folder_m) + _clib.sources("controller")
-                              + _clib.sources("servoio")))
+    srcs = _clib.sources(ex.model.MODEL_NAME, folder_m)  # with the controller and servoio C it calls
     key = hashlib.sha256(src.encode())
     for p in srcs + sorted(_clib.HERE.glob("*.h")) + sorted(Path(folder_m).glob("*.h")):
         key.update(p.read_bytes())

@@ -33,6 +33,8 @@ from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fi
 from pydantic_core import PydanticCustomError
 
 from fopid.generated import _clib, fo
+from fopid.generated import controller as gc
+from fopid.generated import servoio
 
 from .bounds import Bounds
 from .controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector
@@ -42,7 +44,8 @@ from .servo_io import FAULT_KINDS, Fault, IOSettings
 
 #: The model a config without ``experiment.model`` runs (paper 000's manipulator).
 DEFAULT_MODEL = "rojas3dof"
-MAX_JOINTS = 12
+#: Joints of a model, at most (the generated controller's limit).
+MAX_JOINTS = gc.MAX_JOINTS
 #: Samples of one run (duration / period), at most.
 MAX_SAMPLES = 1_000_000
 #: RK4 substeps of one run (samples x substeps), at most.
@@ -93,17 +96,17 @@ def _per_joint_before(v, info: ValidationInfo):
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         return [v] * n
     if not isinstance(v, list):
-        raise PydanticCustomError("joint_count", "expected a number or a list of {n} numbers (one per joint), "
+        raise PydanticCustomError("expected", "expected a number or a list of {n} numbers (one per joint), "
                                   "got {got}", {"n": n, "got": repr(v)})
     if isinstance(v, list) and len(v) != n:
-        raise PydanticCustomError("joint_count", "expected {n} values (one per joint) or one, got {got}",
+        raise PydanticCustomError("expected", "expected {n} values (one per joint) or one, got {got}",
                                   {"n": n, "got": len(v)})
     return v
 
 
 def _number_or_false(v):
     if v is True or not isinstance(v, (int, float)):
-        raise PydanticCustomError("joint_count", "expected a number (V) or false (no saturation), got {got}",
+        raise PydanticCustomError("expected", "expected a number (V) or false (no saturation), got {got}",
                                   {"got": repr(v)})
     return v
 
@@ -147,8 +150,6 @@ class ExperimentSection(_Section):
     period: Num(1e-6, 1.0, unit="s") = 1e-3
     substeps: Int(1, MAX_SUBSTEPS) = DEFAULT_SUBSTEPS
     inductance: bool = False
-
-
 
 
 class ReferenceSection(_Section):
@@ -220,7 +221,7 @@ def schema_for(model) -> type[BaseModel]:
     return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
                         **{k: (sections[k], Field(default_factory=dict, validate_default=True))
                            for k in ("experiment", "plant", "reference", "controller", "io")},
-                        faults=(Annotated[list[FaultSection], Field(max_length=64)], []))
+                        faults=(Annotated[list[FaultSection], Field(max_length=servoio.MAX_FAULTS)], []))
 
 
 # --- errors ------------------------------------------------------------------------------------
@@ -244,7 +245,7 @@ def _message(err: dict) -> str:
     if typ == "unknown_key":
         key = err["ctx"]["key"]
         return f"{path + '.' if path != 'config' else ''}{key}: unknown key; allowed: {err['ctx']['allowed']}"
-    if typ in ("out_of_range", "joint_count"):
+    if typ in ("out_of_range", "expected"):
         return f"{path}: {err['msg']}"
     got = err.get("input")
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {got!r}"
@@ -253,7 +254,7 @@ def _message(err: dict) -> str:
 def _first_error(exc: ValidationError) -> ConfigError:
     errs = exc.errors(include_url=False)
     # a union (number or false, list or scalar) reports one error per branch: prefer a range error
-    errs.sort(key=lambda e: (e["type"] not in ("out_of_range", "unknown_key", "joint_count"),))
+    errs.sort(key=lambda e: (e["type"] not in ("out_of_range", "unknown_key", "expected"),))
     return ConfigError(_message(errs[0]))
 
 
@@ -320,8 +321,6 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         raise _first_error(exc) from None
     ex, c, op, io = cfg.experiment, cfg.controller, cfg.controller.operator, cfg.io
 
-    if n > MAX_JOINTS:
-        raise ConfigError(f"experiment.model: {n} joints; allowed: at most {MAX_JOINTS}")
     if ex.inductance and not model.HAS_INDUCTANCE:
         raise ConfigError(f"experiment.inductance: model {model.MODEL_NAME!r} has no armature inductance "
                           "(motor.L_arm)")

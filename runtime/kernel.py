@@ -14,11 +14,6 @@ from .config import Experiment
 from .controllers import Controllers
 from .experiment import STOP_MESSAGES, Run, make_io
 
-#: Stop codes of the kernel's status (closed_loop.c.j2) -> STOP_MESSAGES keys.
-STOP_CODES = {1: "controller_nonfinite", 2: "controller_capacity", 3: "controller_error", 4: "diverged",
-              5: "joint_limit"}
-
-
 class KernelRun:
     """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone)."""
 
@@ -51,11 +46,12 @@ class KernelRun:
         rows, code, joint, t_stop = int(status[0]), int(status[1]), int(status[2]), float(status[3])
         rec = self.traj[:rows * 5 * nj].reshape(rows, 5 * nj)
         cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
+        reason = ex.model.STOP_CODES[code]  # generated with the kernel: the same codes
         stopped = None
-        if code == 5:
-            stopped = STOP_MESSAGES["joint_limit"] % (joint + 1, self.lo[joint], self.hi[joint], t_stop, float(status[4]))
-        elif code:
-            stopped = STOP_MESSAGES[STOP_CODES[code]] % t_stop
+        if reason == "joint_limit":
+            stopped = STOP_MESSAGES[reason] % (joint + 1, self.lo[joint], self.hi[joint], t_stop, float(status[4]))
+        elif reason != "complete":
+            stopped = STOP_MESSAGES[reason] % t_stop
         t = np.arange(rows) * ex.period
         return Run(ex, t, np.tile(self.r, (rows, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped)
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 SPEC = {"overshoot_pct": 2.0, "settling_time_s": 1.0, "steady_state_error_rad": 1e-3}
+#: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table).
+METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
+           "peak_applied_v", "peak_voltage_v", "iae", "itae")
 #: Settling band: a fraction of the step size (2 %).
 SETTLING_BAND = 0.02
 
@@ -25,8 +28,7 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     A run without samples (stopped at its first sample) has no figures (None)."""
     t, q, u = np.asarray(t, dtype=float), np.asarray(q, dtype=float), np.asarray(u, dtype=float)
     ua = u if ua is None else np.asarray(ua, dtype=float)
-    out = {"overshoot_pct": None, "rise_time_s": None, "settling_time_s": None, "steady_state_error_rad": None,
-           "peak_command_v": None, "peak_applied_v": None, "peak_voltage_v": None, "iae": None, "itae": None}
+    out = dict.fromkeys(METRICS)
     if t.size == 0:
         return out
     step = r - q0

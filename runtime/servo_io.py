@@ -27,10 +27,7 @@ class Fault:
     joint: int          # 0-based
     t_start: float
     t_end: float = math.inf
-    value: float = math.nan  # N m (load_torque) or V (dac_saturated; nan = +range)
-
-    def active(self, t: float) -> bool:
-        return self.t_start <= t < self.t_end
+    value: float = math.nan  # N m (load_torque) or V (dac_saturated; nan = +range); active t_start <= t < t_end
 
 
 @dataclass(frozen=True)

@@ -47,11 +47,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .config import ConfigError, parse_experiment
-from .metrics import run_metrics
+from .metrics import METRICS, run_metrics
 
 MAX_RUNS = 1_000_000
-METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
-           "peak_applied_v", "peak_voltage_v", "iae", "itae")
 
 
 class SweepError(ValueError):
@@ -181,6 +179,7 @@ class Sweep:
             raise SweepError(f"sweep.samples: required by method = {spec.method!r}")
         self.columns = self._draw()
         self._check_extremes()
+        self.created = self.digest()
 
     @property
     def n_runs(self) -> int:
@@ -193,19 +192,19 @@ class Sweep:
             return [[_plain(r[i]) for r in rows] for i in range(len(spec.vary))]
         n = spec.samples
         if spec.method == "lhs":
-            from scipy.stats import norm, qmc
+            from scipy.stats import qmc
 
             u = qmc.LatinHypercube(d=len(spec.vary), seed=np.random.default_rng(spec.seed)).random(n)
         else:
             u = np.random.default_rng(spec.seed).random((n, len(spec.vary)))
+        from scipy.stats import norm
+
         cols = []
         for i, v in enumerate(spec.vary):
             if v.values is not None:
                 idx = np.minimum((u[:, i] * len(v.values)).astype(int), len(v.values) - 1)
                 cols.append([_plain(v.values[k]) for k in idx])
             elif v.normal is not None:
-                from scipy.stats import norm
-
                 cols.append([float(x) for x in v.normal[0] + v.normal[1] * norm.ppf(np.clip(u[:, i], 1e-12, 1 - 1e-12))])
             else:
                 cols.append([float(x) for x in v.low + (v.high - v.low) * u[:, i]])
@@ -240,23 +239,16 @@ class Sweep:
 
 # --- one chunk of runs (on a worker) -------------------------------------------------------------
 
-def run_row(sweep_path: str, run: int) -> dict:
-    return run_chunk(sweep_path, [run])[0]
-
-
-_SWEEPS: dict[str, Sweep] = {}
-_SWEEPS_DIGEST: dict[str, str] = {}
+_LAST: Sweep | None = None
 
 
 def _sweep(path: str) -> Sweep:
-    # keyed by content too: a long-lived worker of an external cluster may see an edited sweep file
-    key = path + ":" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    sw = _SWEEPS.get(key)
-    if sw is None or sw.digest() != _SWEEPS_DIGEST.get(key):
-        _SWEEPS.clear()
-        sw = _SWEEPS[key] = Sweep(path)
-        _SWEEPS_DIGEST[key] = sw.digest()
-    return sw
+    """The sweep, read once per worker; read again when its files changed (a long-lived worker of an
+    external cluster may see an edited sweep or base config)."""
+    global _LAST
+    if _LAST is None or _LAST.path != Path(path) or _LAST.digest() != _LAST.created:
+        _LAST = Sweep(path)
+    return _LAST
 
 
 def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):

@@ -17,11 +17,10 @@ import numpy as np
 import pytest
 
 from fopid.generated import _clib, fo
-from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 from fopid.runtime import fo_approx as fa
 from fopid.runtime.c_runtime import run_c
-from fopid.runtime.config import MAX_SAMPLES, ConfigError, load_experiment, parse_experiment
+from fopid.runtime.config import MAX_SAMPLES, ConfigError, parse_experiment
 from fopid.runtime.controllers import Controllers, JointController, OperatorSpec
 from fopid.runtime.experiment import STOP_MESSAGES, run_python
 from fopid.runtime.metrics import run_metrics

@@ -10,8 +10,6 @@ example-robot-data (a published robot description).
 """
 from __future__ import annotations
 
-import importlib.util
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -33,10 +31,7 @@ rng = np.random.default_rng(20261214)
 
 
 def ur5_urdf() -> Path | None:
-    try:
-        import cmeel  # noqa: F401  (example-robot-data installs under cmeel.prefix)
-    except ImportError:
-        pass
+    """The UR5 of example-robot-data (installed under site-packages/cmeel.prefix), if present."""
     for base in map(Path, sys.path):
         p = base / "cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
         if p.is_file():

@@ -276,10 +276,10 @@ def bench_sweep() -> dict:
     from fopid.generated import _clib
     from fopid.runtime.config import DEFAULT_SUBSTEPS, load_experiment
     from fopid.runtime.controllers import Controllers
-    from fopid.runtime.experiment import run_python
+    from fopid.runtime.kernel import KernelRun
+
     cfg = ROOT / "configs" / "rojas_fopd.toml"
     ex = load_experiment(cfg)
-    from fopid.runtime.kernel import KernelRun
 
     kr = KernelRun(ex)
     kr.call()
@@ -326,15 +326,14 @@ def bench_sweep() -> dict:
 
 
 def _baseline_run(over: dict) -> float:
-    from fopid.runtime.config import load_experiment
+    import tomllib
+
+    from fopid.runtime.config import parse_experiment
     from fopid.runtime.experiment import run_python
     from fopid.runtime.metrics import run_metrics
-    import tomllib
 
     data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
     data.setdefault("plant", {}).update(over)
-    from fopid.runtime.config import parse_experiment
-
     return run_metrics(run_python(parse_experiment(data)))["joints"][0]["overshoot_pct"]
 
 
