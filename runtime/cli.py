@@ -160,7 +160,54 @@ def _reproduce(args) -> int:
     return reproduce(Path(args.out))
 
 
+def _floats(text: str, option: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"{option}: {text!r} is not a comma-separated list of numbers") from None
+
+
+def _tune_spec(args) -> int:
+    from .design_report import tune_spec
+
+    bounds = {}
+    for b in args.bound or []:
+        key, _, rng = b.partition("=")
+        vals = _floats(rng, f"--bound {key}")
+        if len(vals) != 2:
+            raise ValueError(f"--bound: {b!r}; expected KEY=LOW,HIGH (e.g. Kp=1,500)")
+        bounds[key] = tuple(vals)
+    spec = {"overshoot_pct": args.spec_overshoot, "settling_time_s": args.spec_settling,
+            "steady_state_error_rad": args.spec_ess, "peak_voltage_v": args.spec_peak_voltage,
+            "peak_rate_v_per_s": args.spec_peak_rate}
+    steps = _floats(args.steps, "--steps") if args.steps else None
+    kw = {} if steps is None else {"steps": steps}
+    config = Path(args.config) if args.config else _default_config()
+    code, result = tune_spec(config, Path(args.out), family=args.family, objective=args.objective,
+                             mode=args.mode, robust=args.robust, robust_samples=args.robust_samples,
+                             budget=args.budget, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
+                             scheduler=args.scheduler, spec_overrides=spec, bounds=bounds,
+                             tune_operator=args.tune_operator, progress=not args.quiet, **kw)
+    s = result["search"]
+    print(f"{result['family']}: {s['evaluations']} candidates ({s['runs']} runs) in {s['wall_s']:.1f} s; "
+          f"{result['objective']} = {result['objective_value']:.5g} -> {args.out}/tuned.toml, report.md, tuning.json")
+    for k, v in result["gains"].items():
+        print(f"  {k} = {v}")
+    if result["robustness"] is not None:
+        print(f"  robustness: {result['robustness']['passed']} of {result['robustness']['variants']} variants pass")
+    if code:
+        bad = [k for k, v in result["worst_margin"].items() if v is None or v < 0]
+        print(f"no feasible gains found: the best point violates {', '.join(bad) or 'a clause'} "
+              f"(see {args.out}/report.md)", file=sys.stderr)
+    else:
+        print(f"  meets the specification on every joint and design step (worst margins: "
+              + ", ".join(f"{k} {v:.3g}" for k, v in result["worst_margin"].items()) + ")")
+    return code
+
+
 def _tune(args) -> int:
+    if args.tune_command == "spec":
+        return _tune_spec(args)
     from .tuning import analyse, design_piv
 
     d = design_piv(args.nu, args.ub, args.eps, args.ke, args.te)
@@ -237,6 +284,31 @@ def main(argv=None) -> int:
     tv.add_argument("--order", type=int, default=5, help="Maione approximation order N (default 5)")
     tv.add_argument("--center", type=float, default=1.0, help="approximation centre [rad/s] (default 1, as printed)")
     tv.add_argument("--json", action="store_true")
+    ts = tsub.add_parser("spec", help="design gains that meet a step-response specification on the realistic loop")
+    ts.add_argument("config", nargs="?", default=None, help=f"config (TOML; default {DEFAULT_CONFIG})")
+    ts.add_argument("--out", default="out/tuned", help="output folder (default out/tuned)")
+    ts.add_argument("--family", default=None, choices=["P", "PD", "PID", "PDa", "PIl", "PIlDa"],
+                    help="controller family (default: the config's)")
+    ts.add_argument("--objective", default="itae", choices=["itae", "iae", "energy", "settling"])
+    ts.add_argument("--mode", default="feedback", choices=["feedback", "paper"],
+                    help="fractional terms as feedback of the error (default) or the printed law")
+    ts.add_argument("--steps", default=None, help="design steps [rad], comma-separated (default 0.1,-0.1,0.5,-0.5,1,-1)")
+    ts.add_argument("--robust", default=None, help="sweep file whose variants must all meet the spec")
+    ts.add_argument("--robust-samples", type=int, default=8, help="variants of --robust used in the search (default 8)")
+    ts.add_argument("--budget", type=int, default=1500, help="candidates to evaluate, at most (default 1500)")
+    ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
+    ts.add_argument("--seed", type=int, default=1)
+    ts.add_argument("--workers", type=int, default=None, help="Dask workers (default: all cores; 1: in process)")
+    ts.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    ts.add_argument("--spec-overshoot", type=float, default=None, help="overshoot below [%%]")
+    ts.add_argument("--spec-settling", type=float, default=None, help="2 %% settling time below [s]")
+    ts.add_argument("--spec-ess", type=float, default=None, help="|steady-state error| at most [rad]")
+    ts.add_argument("--spec-peak-voltage", type=float, default=None, help="peak command at most [V]")
+    ts.add_argument("--spec-peak-rate", type=float, default=None, help="peak command rate at most [V/s]")
+    ts.add_argument("--bound", action="append", help="search range KEY=LOW,HIGH (Kp, Ti, Td, alpha, lam, order, "
+                    "band_low, band_high); repeatable")
+    ts.add_argument("--tune-operator", action="store_true", help="also tune the FO operator's order and band")
+    ts.add_argument("--quiet", action="store_true", help="no progress bar")
     sw = sub.add_parser("sweep", help="many closed-loop runs of a base config with values varied (Dask)")
     sw.add_argument("sweep", help="sweep file (TOML)")
     sw.add_argument("--out", required=True, help="output folder (resumes when it holds the same sweep)")

@@ -41,6 +41,7 @@ from .controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointCont
 from .fo_approx import BAND_LIMITS, MAX_ORDER
 from .models import SHIPPED, ModelNotFound, load_model
 from .servo_io import FAULT_KINDS, Fault, IOSettings
+from .spec import PAPER_SPEC, Specification
 
 #: The model a config without ``experiment.model`` runs (paper 000's manipulator).
 DEFAULT_MODEL = "rojas3dof"
@@ -205,7 +206,17 @@ class FaultSection(_Section):
     value: Num(-1e6, 1e6) | None = None
 
 
-_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection)
+class SpecSection(_Section):
+    """The step-response specification every joint must meet (runtime/spec.py); paper 000's by default."""
+
+    overshoot_pct: Num(0, 1e4, lo_open=True, unit="%") = PAPER_SPEC["overshoot_pct"]
+    settling_time_s: Num(0, 1e6, lo_open=True, unit="s") = PAPER_SPEC["settling_time_s"]
+    steady_state_error_rad: Num(0, 1e3, lo_open=True, unit="rad") = PAPER_SPEC["steady_state_error_rad"]
+    peak_voltage_v: Num(0, 1e4, lo_open=True, unit="V") | None = None
+    peak_rate_v_per_s: Num(0, 1e9, lo_open=True, unit="V/s") | None = None
+
+
+_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection)
 
 
 @lru_cache(maxsize=64)
@@ -220,7 +231,7 @@ def schema_for(model) -> type[BaseModel]:
     sections = {"experiment": ExperimentSection, "plant": plant_section, **_SECTIONS}
     return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
                         **{k: (sections[k], Field(default_factory=dict, validate_default=True))
-                           for k in ("experiment", "plant", "reference", "controller", "io")},
+                           for k in ("experiment", "plant", "reference", "controller", "io", "spec")},
                         faults=(Annotated[list[FaultSection], Field(max_length=servoio.MAX_FAULTS)], []))
 
 
@@ -280,6 +291,7 @@ class Experiment:
     joint_limits: tuple
     model: object = None
     model_spec: str = DEFAULT_MODEL
+    spec: Specification = Specification()
 
     @property
     def samples(self) -> int:
@@ -396,7 +408,7 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         seed=io.seed, faults=tuple(faults))
     return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
                       tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec)
+                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
 
 
 def load_experiment(path) -> Experiment:

@@ -1,17 +1,19 @@
-"""Step-response figures of merit per joint, and the paper's specification.
+"""Step-response figures of merit per joint, checked against the run's specification.
 
-Rojas-Moreno & Jara-Sandoval, Sections V and VIII: overshoot < 2 %, settling time
-< 1 s, null steady-state error. "Null" is taken as |e_ss| <= 1e-3 rad (0.06 deg, a
-few encoder counts at the joint), e_ss the mean error over the last 5 % of the run.
+The specification (:mod:`fopid.runtime.spec`) defaults to paper 000's, Sections V and
+VIII: overshoot < 2 %, settling time < 1 s, null steady-state error, "null" taken as
+|e_ss| <= 1e-3 rad (0.06 deg, a few encoder counts at the joint), e_ss the mean error
+over the last 5 % of the run.
 """
 from __future__ import annotations
 
 import numpy as np
 
-SPEC = {"overshoot_pct": 2.0, "settling_time_s": 1.0, "steady_state_error_rad": 1e-3}
+from .spec import PAPER_SPEC as SPEC
+from .spec import Specification, check
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
-           "peak_applied_v", "peak_voltage_v", "iae", "itae")
+           "peak_applied_v", "peak_voltage_v", "peak_rate_v_per_s", "iae", "itae", "control_energy_v2s")
 #: Settling band: a fraction of the step size (2 %).
 SETTLING_BAND = 0.02
 
@@ -24,7 +26,9 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     over the last 5 % of the samples), IAE [rad s] and ITAE [rad s^2] (rectangle rule),
     and the peak voltages: ``peak_command_v`` (the controller's output u),
     ``peak_applied_v`` (what reached the plant, ua; equal to the command when ua is not
-    given) and ``peak_voltage_v`` (= ``peak_command_v``, kept for scripts that read it).
+    given) and ``peak_voltage_v`` (= ``peak_command_v``, kept for scripts that read it),
+    the peak rate of the command max |u[k] - u[k-1]| / T [V/s] and the control energy
+    sum u^2 T [V^2 s].
     A run without samples (stopped at its first sample) has no figures (None)."""
     t, q, u = np.asarray(t, dtype=float), np.asarray(q, dtype=float), np.asarray(u, dtype=float)
     ua = u if ua is None else np.asarray(ua, dtype=float)
@@ -51,27 +55,24 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     out["steady_state_error_rad"] = float(np.mean(e[-tail:]))
     out["peak_command_v"] = out["peak_voltage_v"] = float(np.max(np.abs(u)))
     out["peak_applied_v"] = float(np.max(np.abs(ua)))
+    out["peak_rate_v_per_s"] = float(np.max(np.abs(np.diff(u))) / h) if t.size > 1 else 0.0
+    out["control_energy_v2s"] = float(np.sum(u * u) * h)
     out["iae"] = float(np.sum(np.abs(e)) * h)
     out["itae"] = float(np.sum(t * np.abs(e)) * h)
     return out
 
 
-def specification(m: dict) -> dict:
-    """Pass/fail of each clause of the paper's specification for one joint's metrics."""
-    ok_os = m["overshoot_pct"] is not None and m["overshoot_pct"] < SPEC["overshoot_pct"]
-    ok_ts = m["settling_time_s"] is not None and m["settling_time_s"] < SPEC["settling_time_s"]
-    ok_ss = m["steady_state_error_rad"] is not None and abs(m["steady_state_error_rad"]) <= SPEC["steady_state_error_rad"]
-    return {"overshoot_below_2pct": bool(ok_os), "settling_below_1s": bool(ok_ts),
-            "zero_steady_state_error": bool(ok_ss), "meets_specification": bool(ok_os and ok_ts and ok_ss)}
+def specification(m: dict, spec: Specification | None = None) -> dict:
+    """Each clause of ``spec`` (paper 000's by default) on one joint's metrics, with margins."""
+    return check(spec or Specification(), m)
 
 
 def run_metrics(run) -> dict:
+    spec = getattr(run.experiment, "spec", None) or Specification()
     joints = []
     for j in range(run.q.shape[1]):
         m = step_metrics(run.t, run.q[:, j], run.experiment.r[j], run.experiment.q0[j], run.u[:, j], run.ua[:, j])
-        m["specification"] = specification(m)
+        m["specification"] = specification(m, spec)
         joints.append(m)
     return {"experiment": run.experiment.name, "samples": int(run.t.size), "stopped": run.stopped,
-            "specification": {"overshoot_pct_below": SPEC["overshoot_pct"], "settling_time_s_below":
-                              SPEC["settling_time_s"], "steady_state_error_rad_at_most": SPEC["steady_state_error_rad"]},
-            "joints": joints}
+            "specification": spec.as_dict(), "joints": joints}

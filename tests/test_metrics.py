@@ -43,7 +43,8 @@ def test_steady_state_error_is_the_mean_offset_of_the_tail():
     assert m["steady_state_error_rad"] == pytest.approx(0.01, abs=1e-12)
     assert m["settling_time_s"] is None or m["settling_time_s"] > 0  # the offset is inside the 2 % band (0.01 rad)
     spec = specification(m)
-    assert not spec["zero_steady_state_error"] and not spec["meets_specification"]
+    assert not spec["steady_state_error_rad"]["holds"] and not spec["meets_specification"]
+    assert spec["steady_state_error_rad"]["margin"] == pytest.approx(1e-3 - 0.01, abs=1e-12)
 
 
 def test_overshoot_of_an_underdamped_response_against_its_peak():
@@ -53,7 +54,7 @@ def test_overshoot_of_an_underdamped_response_against_its_peak():
     q = 0.4 * (1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z**2) * np.sin(wd * t)))
     m = step_metrics(t, q, 0.4, 0.0, np.zeros_like(t))
     assert m["overshoot_pct"] == pytest.approx(100 * math.exp(-z * math.pi / math.sqrt(1 - z**2)), rel=1e-6)
-    assert specification(m)["overshoot_below_2pct"] is False
+    assert specification(m)["overshoot_pct"]["holds"] is False
 
 
 def test_peak_command_and_peak_applied_are_separate():
