@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all venv run derive check test bench reproduce clean
+.PHONY: all venv run derive check test bench reproduce tune clean
 all: run
 
 venv: $(STAMP)
@@ -32,6 +32,11 @@ test: venv
 reproduce: venv
 	$(BIN)/fopid reproduce rojas --out out/reproduce-rojas
 	$(BIN)/fopid reproduce lino --out out/reproduce-lino
+
+# FO against integer order, tuned alike to paper 000's spec; writes configs/rojas_{pd,fopd,pid,fopid}_tuned.toml
+tune: venv
+	$(BIN)/fopid tune compare configs/rojas_fopd.toml --robust sweeps/rojas_robustness.toml --out out/compare \
+		--ship configs
 
 bench: venv
 	$(BIN)/python tests/benchmarks/run.py --out build/bench.json

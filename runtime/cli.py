@@ -187,7 +187,8 @@ def _tune_spec(args) -> int:
                              mode=args.mode, robust=args.robust, robust_samples=args.robust_samples,
                              budget=args.budget, time_limit_s=args.time_limit, seed=args.seed, workers=args.workers,
                              scheduler=args.scheduler, spec_overrides=spec, bounds=bounds,
-                             tune_operator=args.tune_operator, progress=not args.quiet, **kw)
+                             tune_operator=args.tune_operator, progress=not args.quiet,
+                             fixed=tuple(f.strip() for f in (args.fix or "").split(",") if f.strip()), **kw)
     s = result["search"]
     print(f"{result['family']}: {s['evaluations']} candidates ({s['runs']} runs) in {s['wall_s']:.1f} s; "
           f"{result['objective']} = {result['objective_value']:.5g} -> {args.out}/tuned.toml, report.md, tuning.json")
@@ -205,9 +206,29 @@ def _tune_spec(args) -> int:
     return code
 
 
+def _tune_compare(args) -> int:
+    from .design_compare import compare
+
+    config = Path(args.config) if args.config else _default_config()
+    fams = [f.strip() for f in args.families.split(",") if f.strip()]
+    result = compare(config, Path(args.out), fams, noise_std_rad=args.noise, robust=args.robust,
+                     robust_samples=args.robust_samples, budget=args.budget, time_limit_s=args.time_limit,
+                     seed=args.seed, workers=args.workers, progress=not args.quiet,
+                     ship=Path(args.ship) if args.ship else None)
+    for fam, r in result["families"].items():
+        print(f"{fam}: meets spec {'yes' if r['meets_specification'] else 'no'}, {r['objective']} "
+              f"{r['objective_value']:.4g}, noise sensitivity {r['noise_sensitivity_v']:.3g} V")
+    for c in result["verdicts"]:
+        print(f"  {c['claim']}: {c['verdict']} ({c['measured']})")
+    print(f"-> {args.out}/compare.md, compare.json")
+    return 0
+
+
 def _tune(args) -> int:
     if args.tune_command == "spec":
         return _tune_spec(args)
+    if args.tune_command == "compare":
+        return _tune_compare(args)
     from .tuning import analyse, design_piv
 
     d = design_piv(args.nu, args.ub, args.eps, args.ke, args.te)
@@ -294,7 +315,8 @@ def main(argv=None) -> int:
                     help="fractional terms as feedback of the error (default) or the printed law")
     ts.add_argument("--steps", default=None, help="design steps [rad], comma-separated (default 0.1,-0.1,0.5,-0.5,1,-1)")
     ts.add_argument("--robust", default=None, help="sweep file whose variants must all meet the spec")
-    ts.add_argument("--robust-samples", type=int, default=8, help="variants of --robust used in the search (default 8)")
+    ts.add_argument("--robust-samples", type=int, default=8,
+                    help="variants of --robust used in the search (default 8; 0: verify on them only)")
     ts.add_argument("--budget", type=int, default=1500, help="candidates to evaluate, at most (default 1500)")
     ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
     ts.add_argument("--seed", type=int, default=1)
@@ -308,7 +330,21 @@ def main(argv=None) -> int:
     ts.add_argument("--bound", action="append", help="search range KEY=LOW,HIGH (Kp, Ti, Td, alpha, lam, order, "
                     "band_low, band_high); repeatable")
     ts.add_argument("--tune-operator", action="store_true", help="also tune the FO operator's order and band")
+    ts.add_argument("--fix", default=None, help="gains kept at the config's values, comma-separated (e.g. lam)")
     ts.add_argument("--quiet", action="store_true", help="no progress bar")
+    tc = tsub.add_parser("compare", help="tune FO and integer-order families alike and compare them")
+    tc.add_argument("config", nargs="?", default=None, help=f"config (TOML; default {DEFAULT_CONFIG})")
+    tc.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
+    tc.add_argument("--families", default="PD,PDa,PID,PIlDa", help="comma-separated (default PD,PDa,PID,PIlDa)")
+    tc.add_argument("--robust", default=None, help="sweep file: robustness pass rate of each tuned family")
+    tc.add_argument("--robust-samples", type=int, default=0, help="variants of --robust used in the search (default 0)")
+    tc.add_argument("--noise", type=float, default=1e-4, help="encoder noise std for the noise sensitivity [rad]")
+    tc.add_argument("--budget", type=int, default=3000, help="candidates per family (default 3000)")
+    tc.add_argument("--time-limit", type=float, default=600.0)
+    tc.add_argument("--seed", type=int, default=1)
+    tc.add_argument("--workers", type=int, default=None)
+    tc.add_argument("--quiet", action="store_true")
+    tc.add_argument("--ship", default=None, help="also copy each tuned config into this folder (configs/)")
     sw = sub.add_parser("sweep", help="many closed-loop runs of a base config with values varied (Dask)")
     sw.add_argument("sweep", help="sweep file (TOML)")
     sw.add_argument("--out", required=True, help="output folder (resumes when it holds the same sweep)")

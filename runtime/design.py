@@ -103,9 +103,13 @@ class SearchSpace:
     """The tuned quantities of one family on n joints, in the optimizer's coordinates
     (log10 for gains and times)."""
 
-    def __init__(self, family: str, n_joints: int, bounds: dict | None = None, tune_operator: bool = False):
+    def __init__(self, family: str, n_joints: int, bounds: dict | None = None, tune_operator: bool = False,
+                 fixed: tuple = ()):
         if family not in TUNED:
             raise DesignError(f"--family: {family!r} is not one of {', '.join(TUNED)}")
+        for k in fixed:
+            if k not in TUNED[family]:
+                raise DesignError(f"--fix: {k!r} is not a gain of family {family} ({', '.join(TUNED[family])})")
         if tune_operator and family not in FRACTIONAL:
             raise DesignError(f"--tune-operator: family {family!r} has no fractional operator")
         self.family, self.n = family, n_joints
@@ -126,7 +130,11 @@ class SearchSpace:
                 raise DesignError(f"--bound {k}: a log-scaled range needs low > 0, got {lo}")
             rng[k] = (lo, hi, rng[k][2])
         self.ranges = rng
-        self.variables = [Variable(f"{k}[{j}]", k, j, *rng[k]) for k in TUNED[family] for j in range(n_joints)]
+        self.fixed = tuple(fixed)  # kept at the base config's values
+        self.variables = [Variable(f"{k}[{j}]", k, j, *rng[k]) for k in TUNED[family] if k not in self.fixed
+                          for j in range(n_joints)]
+        if not self.variables and not tune_operator:
+            raise DesignError("--fix: every gain is fixed; nothing to tune")
         if tune_operator:
             if rng["band_low"][1] >= rng["band_high"][0]:
                 raise DesignError("--bound band_low/band_high: the ranges overlap; the band could be empty")
@@ -146,6 +154,12 @@ class SearchSpace:
         c = copy.deepcopy(base)
         c["family"] = self.family
         for key in TUNED[self.family]:
+            if key in self.fixed:
+                if c.get(key) is None:
+                    raise DesignError(f"--fix {key}: the config gives no {key} to keep")
+                if not isinstance(c[key], list):
+                    c[key] = [c[key]] * self.n
+                continue
             c[key] = [0.0] * self.n
         op = dict(c.get("operator", {}))
         band = list(op.get("band", [0.1, 1000.0]))
@@ -171,7 +185,9 @@ class SearchSpace:
             if v.joint is not None:
                 val = base.get(v.key)
                 val = val[v.joint] if isinstance(val, list) else val
-                if val is None or (v.key == "Td" and val == 0):
+                if val is None and v.key == "Ti":
+                    val = hi  # no integral in the base: start from the weakest one
+                elif val is None or (v.key == "Td" and val == 0):
                     val = math.sqrt(lo * hi) if v.scale == "log" else 0.5 * (lo + hi)
             elif v.key == "order":
                 val = base.get("operator", {}).get("order", 5)
@@ -348,7 +364,7 @@ class _Evaluator:
 
 def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
            time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
-           progress: bool = True) -> Design:
+           progress: bool = True, strategy: str = "best1bin") -> Design:
     """Search the gains (differential evolution, the spec as constraints); return the best point."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
     from tqdm import tqdm
@@ -390,7 +406,7 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
     # pop_total members in scipy's terms: popsize is a multiplier of the dimension
     res = differential_evolution(
         ev.objective, space.bounds, constraints=[NonlinearConstraint(ev.constraints, -np.inf, 0.0)],
-        popsize=max(1, math.ceil(pop_total / dim)), maxiter=maxiter, rng=np.random.default_rng(seed),
+        popsize=max(1, math.ceil(pop_total / dim)), maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
         x0=z0, integrality=space.integrality if space.integrality.any() else None, polish=False,
         vectorized=True, updating="deferred", init="latinhypercube", tol=0.0, atol=0.0, callback=callback)
     bar.close()

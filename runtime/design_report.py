@@ -47,7 +47,8 @@ def load_config(path: Path) -> dict:
 
 
 def robust_variants(sweep_file: Path, samples: int) -> tuple[list[dict], list[dict]]:
-    """(variants used in the search: the sweep's first ``samples`` runs, every variant of the sweep)."""
+    """(variants used in the search: the sweep's first ``samples`` runs, or the nominal plant only when
+    ``samples`` is 0; every variant of the sweep, on which the tuned gains are verified)."""
     from .sweep import Sweep, SweepError
 
     try:
@@ -55,9 +56,10 @@ def robust_variants(sweep_file: Path, samples: int) -> tuple[list[dict], list[di
     except SweepError as exc:
         raise DesignError(f"--robust: {exc}") from None
     every = [{p: col[i] for p, col in zip(sw.paths, sw.columns)} for i in range(sw.n_runs)]
-    if not 1 <= samples:
-        raise DesignError(f"--robust-samples: {samples}; allowed: >= 1")
-    return every[:samples], every
+    if not 0 <= samples <= len(every):
+        raise DesignError(f"--robust-samples: {samples} is out of range; allowed: 0 .. {len(every)} (the variants "
+                          f"of {sweep_file})")
+    return (every[:samples] if samples else [{}]), every
 
 
 def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
@@ -72,7 +74,7 @@ def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
 def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: str = "itae", mode: str = "feedback",
               steps=DEFAULT_STEPS, robust: Path | None = None, robust_samples: int = 8, budget: int = 1500,
               time_limit_s: float = 600.0, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
-              spec_overrides: dict | None = None, bounds: dict | None = None, tune_operator: bool = False,
+              spec_overrides: dict | None = None, bounds: dict | None = None, tune_operator: bool = False, fixed=(),
               progress: bool = True, name: str | None = None) -> tuple[int, dict]:
     """The whole ``fopid tune spec`` job; returns (exit code, tuning.json contents)."""
     from .cli import _writable_folder
@@ -89,7 +91,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     if mode not in ("paper", "feedback"):
         raise DesignError(f"--mode: {mode!r} is not one of paper, feedback")
     base_c["mode"] = mode
-    space = SearchSpace(family, ex0.n_joints, bounds, tune_operator)
+    space = SearchSpace(family, ex0.n_joints, bounds, tune_operator, tuple(fixed))
     variants, every = ([{}], [{}]) if robust is None else robust_variants(Path(robust), robust_samples)
     problem = make_problem(data, config.parent, steps, variants, spec, objective)
     _writable_folder(out)  # before the search: a bad --out loses nothing
@@ -183,19 +185,22 @@ def _summary(config, d: Design, spec, tuned_c, verification, robust_result, prob
     for k in clauses:
         vals = [j["specification"][k]["margin"] for r in verification["after"] for j in r["metrics"]["joints"]]
         worst_margin[k] = None if any(v is None for v in vals) else min(vals)
-    gains = {key: tuned_c[key] for key in TUNED[d.family]}
+    gains = {key: tuned_c[key] for key in TUNED[d.family]}  # fixed ones included, as run
     if d.space.tune_operator:
         gains["operator"] = tuned_c["operator"]
     return {"config": str(config), "config_sha256": hashlib.sha256(Path(config).read_bytes()).hexdigest(),
             "family": d.family, "mode": tuned_c["mode"], "objective": problem.objective,
             "objective_value": d.best["objective"], "start_objective_value": d.start["objective"],
             "specification": spec.as_dict(), "meets_specification": meets, "feasible_in_search": d.feasible,
-            "worst_margin": worst_margin, "steps_rad": list(problem.steps), "gains": gains,
+            "worst_margin": worst_margin,
+            "peak_command_v": max(j["peak_command_v"] for r in verification["after"] for j in r["metrics"]["joints"]),
+            "steps_rad": list(problem.steps), "gains": gains,
             "search": {"optimizer": "scipy.optimize.differential_evolution (constraints: feasibility rules)",
                        "variables": [v.name for v in d.space.variables], "bounds": d.space.ranges,
                        "seed": seed, "budget": budget, "evaluations": d.evaluations, "runs": d.runs,
                        "generations": len(d.history), "stopped_by": d.stopped_by, "wall_s": d.wall_s,
-                       "robust_variants_in_search": len(problem.variants)},
+                       "robust_variants_in_search": len(problem.variants),
+                       "robust_search": bool(problem.variants != [{}])},
             "history": d.history, "verification": per_step, "robustness": robust_result}
 
 
@@ -261,9 +266,10 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
     if rb is None:
         lines.append("No robustness set given (`--robust SWEEP`).")
     else:
+        used = result["search"]["robust_variants_in_search"]
         lines.append(f"{rb['passed']} of {rb['variants']} variants meet the specification on every step "
-                     f"(pass rate {100 * rb['pass_rate']:.1f} %; the search used the first "
-                     f"{result['search']['robust_variants_in_search']}).")
+                     f"(pass rate {100 * rb['pass_rate']:.1f} %; " + (f"the search used the first {used})."
+                     if result["search"]["robust_search"] else "the search used the nominal plant only)."))
     s = result["search"]
     lines += ["", "## Search", "", f"{s['optimizer']}; seed {s['seed']}; {s['evaluations']} candidates "
               f"({s['runs']} closed-loop runs) in {s['wall_s']:.1f} s, {s['generations']} generations, stopped by "

@@ -56,13 +56,15 @@ def make_io(ex: Experiment) -> ServoIO:
     return ServoIO(ex.io, m.gear_ratio(p), m.amplifier_gain(p), m.voltage_scale(p), channels=ex.n_joints)
 
 
-def run_python(ex: Experiment) -> Run:
+def run_python(ex: Experiment, controller=None) -> Run:
     """Run an experiment in the Python runtime (one generated controller call and one
-    generated plant-step call per period)."""
+    generated plant-step call per period). ``controller``: another object with the
+    :class:`~fopid.runtime.controllers.Controllers` ``step(t, r, y, u)`` in place of the
+    config's (an exported controller, for its closed-loop check)."""
     n, h, nj = ex.samples, ex.period, ex.n_joints
     plant = ex.model
     params = plant.parameters(**ex.params)
-    ctrl = Controllers(list(ex.joints), h)
+    ctrl = Controllers(list(ex.joints), h) if controller is None else controller
     io = make_io(ex)
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
     x, x_next = np.zeros(nx), np.zeros(nx)

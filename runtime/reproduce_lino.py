@@ -23,6 +23,7 @@ from .metrics import run_metrics  # noqa: E402
 from .plots import plot_run  # noqa: E402
 from .servo_loop import run_servo  # noqa: E402
 from .tuning import analyse, bode, design_piv  # noqa: E402
+from .lino_time_domain import compare_rule_and_time_domain  # noqa: E402
 from fopid.generated import tuning as tg  # noqa: E402
 
 NUS = (0.2, 0.3, 0.4, 0.5, 0.6)
@@ -85,7 +86,32 @@ def lino_claims(m: dict) -> list[dict]:
                         f"phase margin of the approximated loop within {dpm:.2f} deg of the exact one; python-control's "
                         f"margin agrees with fopid's root-finding to {dctl:.1e} deg",
                         dpm, Criterion("max |PM_approx - PM_exact|", "<=", 1.0, "deg")))
+    td = m["time_domain"]
+    rule, tdd = td["rule"], td["time_domain"]
+    gap_rule = abs(rule["pm_exact_deg"] - td["pm_design_deg"])
+    gap_td = abs(tdd["pm_exact_deg"] - td["pm_design_deg"])
+    gains = (f"rule K_P = {rule['Kp']:.4g}, T_C = {rule['T_C']:.4g}; time domain K_P = {tdd['Kp']:.4g}, "
+             f"T_C = {tdd['T_C']:.4g} (nu = {td['nu']}, peak command <= the rule's {rule['peak_command_v']:.3g} V)")
+    claims.append(judge(f"fopid: a time-domain PI^nu design (fopid tune spec, same rig and effort) comes closer to the "
+                        f"design phase margin {td['pm_design_deg']:.1f} deg (eq. 20) than the rule",
+                        f"exact PM: rule {rule['pm_exact_deg']:.2f} deg, time domain {tdd['pm_exact_deg']:.2f} deg; "
+                        + gains, gap_td - gap_rule,
+                        Criterion("|PM_time - PM_design| - |PM_rule - PM_design|", "<", 0.0, "deg")))
+    claims.append(judge("fopid: the time-domain design's overshoot is within the ideal loop's "
+                        f"{td['overshoot_target_pct']:.1f} % (1/(1 + s^(1+nu)), Talbot inversion)",
+                        f"overshoot {_fmt(tdd['overshoot_pct'], '.1f')} %, settling {_fmt(tdd['settling_time_s'], '.2f')}"
+                        f" s, ITAE {tdd['itae']:.4g} ({tdd['candidates']} candidates)", tdd["overshoot_pct"],
+                        Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
+    claims.append(judge("Sec. III: the rule's loop behaves like the ideal loop (its overshoot)",
+                        f"overshoot {_fmt(rule['overshoot_pct'], '.1f')} %, settling "
+                        f"{_fmt(rule['settling_time_s'], '.2f')} s, ITAE {rule['itae']:.4g}", rule["overshoot_pct"],
+                        Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
     return claims
+
+
+def _config(name: str) -> Path:
+    local = Path("configs") / f"{name}.toml"
+    return local if local.exists() else Path(__file__).resolve().parents[1] / "configs" / f"{name}.toml"
 
 
 def _fmt(v, f) -> str:
@@ -211,6 +237,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
         "rise_time_s": [metrics[nu]["rise_time_s"] for nu in NUS],
         "settling_time_s": [metrics[nu]["settling_time_s"] for nu in NUS],
         "a_tilde": {nu: tg.a_tilde(nu, u_B) for nu in (0.05, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9)},
+        "time_domain": compare_rule_and_time_domain(_config("lino_servo_piv")),
     }
     claims = lino_claims(measured)
     both = {"pose_rad": [0.0, 0.5, 0.5], "nu": nu_m,

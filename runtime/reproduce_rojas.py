@@ -28,7 +28,10 @@ from .verdicts import Criterion, judge, table
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 SWEEP_DIR = Path(__file__).resolve().parents[1] / "sweeps"
 EXPERIMENTS = ["rojas_fopd", "rojas_fopid", "rojas_fopd_ideal",
-               "rojas_fopd_feedback", "rojas_fopid_feedback", "rojas_fopd_ideal_feedback"]
+               "rojas_fopd_feedback", "rojas_fopid_feedback", "rojas_fopd_ideal_feedback",
+               "rojas_fopd_tuned", "rojas_fopid_tuned"]
+#: The configs `fopid tune spec` designed (configs/*_tuned.toml), checked on every design step.
+TUNED = {"rojas_fopd_tuned": "FOPD", "rojas_fopid_tuned": "FOPID"}
 
 
 def _config(name: str) -> Path:
@@ -158,7 +161,39 @@ def rojas_claims(m: dict) -> list[dict]:
     claims.append(judge("fopid: Python and C runtimes give the same trajectories",
                         f"max |q_python - q_c| = {worst_c:.1e} rad over the {len(m['c_agreement'])} shipped configs",
                         worst_c, Criterion("max |q_python - q_c|", "<=", 1e-9, "rad")))
+    for name, label in TUNED.items():
+        t = m["tuned"][name]
+        gains = m["tuned_gains"][name]
+        claims.append(judge(f"fopid tune spec: {label} gains that meet the paper's specification on all three joints "
+                            f"for every design step (configs/{name}.toml; paper's gains: rows 2-5)",
+                            f"{gains}; design steps meeting the spec on every joint: {t['steps_met']} of "
+                            f"{t['steps']} ({', '.join(f'{s:+g}' for s in t['step_sizes'])} rad); worst overshoot "
+                            f"{_fmt(t['worst'].get('overshoot_pct'), '.2f')} %, settling "
+                            f"{_fmt(t['worst'].get('settling_time_s'), '.3f')} s, |e_ss| "
+                            f"{_fmt(t['worst'].get('steady_state_error_rad'), '.1e')} rad",
+                            t["steps_met"], Criterion("design steps meeting the specification", ">=", t["steps"])))
     return claims
+
+
+def _tuned_check(name: str) -> dict:
+    """A shipped tuned config on every default design step (batch kernel, bit-identical to run_python)."""
+    import tomllib
+
+    from .design import DEFAULT_STEPS, make_problem, run_candidate
+
+    path = _config(name)
+    data = tomllib.loads(path.read_text())
+    problem = make_problem(data, path.parent, steps=DEFAULT_STEPS)
+    r = run_candidate(problem, data["controller"], detail=True)
+    met = sum(run["stopped"] is None and all(j["specification"]["meets_specification"] for j in run["joints"])
+              for run in r["runs"])
+    return {"steps_met": int(met), "steps": len(DEFAULT_STEPS), "step_sizes": list(DEFAULT_STEPS),
+            "worst": r["worst"]}
+
+
+def _gains_text(ex) -> str:
+    keys = {"PDa": ("kp", "td", "alpha"), "PIlDa": ("kp", "ti", "td", "alpha", "lam")}[ex.joints[0].family]
+    return "; ".join(f"{k} = " + ", ".join(f"{getattr(j, k):.4g}" for j in ex.joints) for k in keys)
 
 
 def _paper_term_share(run) -> dict:
@@ -210,6 +245,8 @@ def reproduce(out: Path) -> int:
         "qd2_peak": float(np.abs(runs["rojas_fopd"].qd[:, 1]).max()),
         "c_agreement": agreement,
         "robustness": _robustness(),
+        "tuned": {name: _tuned_check(name) for name in TUNED},
+        "tuned_gains": {name: _gains_text(runs[name].experiment) for name in TUNED},
     }
     claims = rojas_claims(m)
 

@@ -22,7 +22,10 @@ def rojas_measurements(**over) -> dict:
          "share": {j: (0.1, 0.1, 10.0) for j in range(3)}, "paper_vs_feedback_dq": 0.0, "p12_excess": 0.0,
          "qd2_peak": 10.0, "c_agreement": {n: 0.0 for n in reproduce_rojas.EXPERIMENTS},
          "robustness": {"runs": 10, "m3_range": [0.2, 0.5], "pass_rate": 1.0, "stopped": 0,
-                        "overshoot_min": [0.5] * 3, "overshoot_max": [1.5] * 3}}
+                        "overshoot_min": [0.5] * 3, "overshoot_max": [1.5] * 3},
+         "tuned": {n: {"steps_met": 6, "steps": 6, "step_sizes": [0.1, -0.1, 0.5, -0.5, 1.0, -1.0],
+                       "worst": {"overshoot_pct": 1.0}} for n in reproduce_rojas.TUNED},
+         "tuned_gains": {n: "Kp = 1, 2, 3" for n in reproduce_rojas.TUNED}}
     m.update(over)
     return m
 
@@ -62,6 +65,8 @@ def test_every_rojas_verdict_follows_its_measurement():
         (8, lambda m: m.update(p12_excess=0.353)),
         (9, lambda m: m["robustness"].update(pass_rate=0.94)),
         (10, lambda m: m["c_agreement"].update(rojas_fopd=2e-9)),
+        (11, lambda m: m["tuned"]["rojas_fopd_tuned"].update(steps_met=5)),
+        (12, lambda m: m["tuned"]["rojas_fopid_tuned"].update(steps_met=0)),
     ]
     for row, flip in flips:
         m = rojas_measurements()
@@ -78,7 +83,13 @@ def lino_measurements(**over) -> dict:
          "u_c": {nu: 0.07 / 1.7 for nu in nus}, "u_bw": {nu: 0.07 for nu in nus},
          "pm_spread_deg": {nu: 2.0 for nu in nus}, "os_spread_pct": {nu: 3.0 for nu in nus},
          "overshoot_pct": [10.0, 20.0], "rise_time_s": [0.3, 0.2], "settling_time_s": [1.0, 2.0],
-         "a_tilde": {0.2: 3.0, 0.9: 1.5}}
+         "a_tilde": {0.2: 3.0, 0.9: 1.5},
+         "time_domain": {"nu": 0.5, "pm_design_deg": 45.0, "overshoot_target_pct": 30.0,
+                         "rule": {"Kp": 0.67, "T_C": 0.085, "pm_exact_deg": 44.0, "overshoot_pct": 29.0,
+                                  "settling_time_s": 2.6, "itae": 0.4, "peak_command_v": 1.0},
+                         "time_domain": {"Kp": 0.7, "T_C": 0.1, "pm_exact_deg": 44.5, "overshoot_pct": 25.0,
+                                         "settling_time_s": 2.0, "itae": 0.3, "peak_command_v": 0.9,
+                                         "candidates": 150, "feasible": True}}}
     m.update(over)
     return m
 
@@ -96,6 +107,16 @@ def test_every_lino_verdict_follows_its_measurement():
         (4, {"a_tilde": {0.2: 3.0, 0.9: 0.99}}),
         (5, {"pm_approx_deg": {0.2: 72.0 + 1 + 1.01, 0.4: 55.0}}),
     ]
+    td = lino_measurements()["time_domain"]
+    worse_pm = copy.deepcopy(td)
+    worse_pm["time_domain"]["pm_exact_deg"] = 46.0  # 1 deg off, as far as the rule
+    flips.append((6, {"time_domain": worse_pm}))
+    high_os = copy.deepcopy(td)
+    high_os["time_domain"]["overshoot_pct"] = 30.01
+    flips.append((7, {"time_domain": high_os}))
+    rule_os = copy.deepcopy(td)
+    rule_os["rule"]["overshoot_pct"] = 44.3
+    flips.append((8, {"time_domain": rule_os}))
     for row, over in flips:
         v = verdicts(reproduce_lino.lino_claims(lino_measurements(**over)))
         assert not v[row] and sum(v) == len(v) - 1, (row, over, v)

@@ -337,7 +337,84 @@ def _baseline_run(over: dict) -> float:
     return run_metrics(run_python(parse_experiment(data)))["joints"][0]["overshoot_pct"]
 
 
-SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop}
+TUNE_STEPS = "0.1,0.5,1.0"
+
+
+def bench_tune() -> dict:
+    """`fopid tune spec` (FOPD, the shipped config, paper 000's spec, 3 design steps, all cores) against
+    the baseline a user would write: scipy's Nelder-Mead on a weighted-penalty cost through the Python
+    runtime, given the same wall time. Reports which of the two meets the spec and in how long."""
+    from scipy.optimize import minimize
+
+    from fopid.runtime.spec import Specification, check
+
+    cfg = ROOT / "configs" / "rojas_fopd.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "tune", "spec", str(cfg), "--steps",
+                               TUNE_STEPS, "--out", str(Path(tmp) / "tuned"), "--quiet"], capture_output=True, text=True)
+        tune_s = time.perf_counter() - t0
+        res = json.loads((Path(tmp) / "tuned" / "tuning.json").read_text())
+    # the baseline: the same variables (log Kp, log Td, alpha per joint), the same start, the same steps
+    import tomllib
+
+    from fopid.runtime.config import parse_experiment
+    from fopid.runtime.experiment import run_python
+    from fopid.runtime.metrics import run_metrics
+
+    data = tomllib.loads(cfg.read_text())
+    steps = [float(x) for x in TUNE_STEPS.split(",")]
+    spec = Specification()
+    state = {"evals": 0, "best": None, "t_feasible": None}
+    t_start = time.perf_counter()
+
+    def cost(z):
+        c = dict(data["controller"], mode="feedback", Kp=list(10 ** z[0:3]), Td=list(10 ** z[3:6]),
+                 alpha=list(np.clip(z[6:9], 0.05, 0.95)))
+        total, feasible = 0.0, True
+        for s in steps:
+            d = dict(data, controller=c, reference={"q0": [0.0] * 3, "r": [s] * 3})
+            try:
+                m = run_metrics(run_python(parse_experiment(d)))
+            except Exception:
+                return 1e6
+            for jm in m["joints"]:
+                ok = check(spec, jm)
+                feasible &= ok["meets_specification"] and m["stopped"] is None
+                # the penalty a user writes: ITAE plus weighted squared violations
+                total += jm["itae"] / s + 100 * sum(max(0.0, -(v["margin"] or -10)) ** 2 / v["limit"] ** 2
+                                                    for k, v in ok.items() if k != "meets_specification")
+        state["evals"] += 1
+        if feasible and state["t_feasible"] is None:
+            state["t_feasible"] = time.perf_counter() - t_start
+        if feasible and (state["best"] is None or total < state["best"]):
+            state["best"] = total
+        if time.perf_counter() - t_start > tune_s:
+            raise StopIteration
+        return total
+
+    ex = parse_experiment(data)
+    z0 = np.array([np.log10(j.kp) for j in ex.joints] + [np.log10(j.td) for j in ex.joints]
+                  + [j.alpha for j in ex.joints])
+    try:
+        minimize(cost, z0, method="Nelder-Mead", options={"maxfev": 100000})
+    except StopIteration:
+        pass
+    out = {"tune_spec_s": tune_s, "tune_spec_evals": res["search"]["runs"],
+           "tune_spec_candidates": res["search"]["evaluations"], "tune_spec_meets": res["meets_specification"],
+           "tune_spec_exit_code": proc.returncode, "tune_baseline_nm_evals": state["evals"] * len(steps),
+           "tune_baseline_nm_meets": state["t_feasible"] is not None,
+           "tune_baseline_nm_first_feasible_s": state["t_feasible"]}
+    print("design to a specification (FOPD, rojas_fopd.toml, 3 design steps):")
+    print(f"  fopid tune spec          {tune_s:10.1f} s    (target <= 60 s), {res['search']['runs']} closed-loop runs, "
+          f"meets the spec: {res['meets_specification']}")
+    nm = "never" if state["t_feasible"] is None else f"first after {state['t_feasible']:.1f} s"
+    print(f"  baseline: Nelder-Mead on a penalty, run_python, same {tune_s:.0f} s: {state['evals'] * len(steps)} runs, "
+          f"meets the spec: {nm}")
+    return out
+
+
+SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop, "tune": bench_tune}
 
 
 def main(argv=None) -> int:
