@@ -17,7 +17,30 @@ def main(argv=None) -> int:
                     help="do not write; exit 1 if the checked-in files differ from a fresh derivation")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: generated/)")
     ap.add_argument("--model", type=Path, default=None, help="a model file (.toml) or a URDF to derive into --out")
+    ap.add_argument("--export-plant", type=Path, default=None, metavar="MODEL",
+                    help="write the plant of a model file as self-contained C into --out (fopid export plant)")
+    ap.add_argument("--params", default=None, help="with --export-plant: the parameter vector, a JSON list")
+    ap.add_argument("--prefix", default="fopid_", help="with --export-plant: prefix of the C names")
+    ap.add_argument("--bake", action="store_true", help="with --export-plant: parameters baked into the graphs")
     args = ap.parse_args(argv)
+    if args.export_plant is not None:
+        from .export_plant import plant_files
+        from .expressions import ExpressionError
+        from .model_file import ModelError
+
+        if args.out is None or args.params is None:
+            print("fopid derive: error: --export-plant needs --out and --params", file=sys.stderr)
+            return 2
+        try:
+            files = plant_files(args.export_plant, json.loads(args.params), args.prefix, args.bake)
+        except (ModelError, ExpressionError, ValueError) as exc:
+            print(f"fopid derive: error: {exc}", file=sys.stderr)
+            return 2
+        args.out.mkdir(parents=True, exist_ok=True)
+        for name, data in files.items():
+            (args.out / name).write_bytes(data)
+        print(json.dumps(sorted(files)))
+        return 0
     t0 = time.perf_counter()
     if args.model is not None:
         from .expressions import ExpressionError

@@ -224,6 +224,36 @@ def _tune_compare(args) -> int:
     return 0
 
 
+def _export(args) -> int:
+    if args.export_command == "plant":
+        from .export_plant import export_plant
+
+        r = export_plant(Path(args.config), Path(args.out), prefix=args.prefix, bake_params=args.bake_params,
+                         force=args.force)
+        print(f"plant of {r['model']} ({'parameters baked in' if args.bake_params else 'parameter vector input'}) "
+              f"-> {args.out}: " + ", ".join(r["files"]))
+        return 0
+    from .export_build import export_controller
+
+    r = export_controller(Path(args.config), Path(args.out), precision=args.precision, prefix=args.prefix,
+                          runtime_params=args.runtime_params, force=args.force, target=not args.no_target)
+    m = r["measured"]
+    print(f"{r['family']} controller, {r['n']} joints, {r['precision']} -> {args.out}/{r['prefix']}controller.c, .h, "
+          f"README.md, Makefile, test_{r['prefix']}controller.c")
+    print(f"  replay of {m['ref_samples']} samples: max relative error {m['replay_rel']:.3e} (bound {m['tolerance']:.3e})")
+    t = m["target"]
+    if t["available"]:
+        line = f"  Cortex-M4F: .text {t['text']} B, .data {t['data']} B, .bss {t['bss']} B, stack {t['stack_bytes']} B"
+        q = t.get("qemu") or {}
+        if q.get("available"):
+            line += (f"; qemu replay {'PASS' if q['passed'] else 'FAIL'}, {q['instructions_per_step']:.0f} instructions "
+                     f"per step ({q['us_per_step_at_168mhz']:.2f} us at 168 MHz)")
+        print(line)
+    else:
+        print(f"  Cortex-M4F: not measured ({t['reason']})")
+    return 0
+
+
 def _tune(args) -> int:
     if args.tune_command == "spec":
         return _tune_spec(args)
@@ -352,6 +382,22 @@ def main(argv=None) -> int:
     sw.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, tcp://HOST:PORT")
     sw.add_argument("--run", type=int, default=None, help="write the config of this row into --out and stop")
     sw.add_argument("--trajectories", action="store_true", help="also store every run's samples (Parquet per chunk)")
+    ex_p = sub.add_parser("export", help="export a config's controller (or plant) as self-contained C")
+    ex_sub = ex_p.add_subparsers(dest="export_command", required=True)
+    ec = ex_sub.add_parser("controller", help="the joint controllers as C99 for a servo drive, with a test harness")
+    ec.add_argument("config", help="config (TOML)")
+    ec.add_argument("--out", required=True, help="output folder (must be empty or new, or give --force)")
+    ec.add_argument("--precision", default="double", help="double (default) or float")
+    ec.add_argument("--prefix", default="fopid_", help="prefix of every C name (default fopid_)")
+    ec.add_argument("--runtime-params", action="store_true", help="gains in a params struct passed to step")
+    ec.add_argument("--force", action="store_true", help="replace the contents of a non-empty --out")
+    ec.add_argument("--no-target", action="store_true", help="skip the Cortex-M4F build and qemu run")
+    epl = ex_sub.add_parser("plant", help="the plant step (RK4 over the generated dynamics) for hardware-in-the-loop")
+    epl.add_argument("config", help="config (TOML)")
+    epl.add_argument("--out", required=True, help="output folder (must be empty or new, or give --force)")
+    epl.add_argument("--prefix", default="fopid_", help="prefix of the wrapper's C names (default fopid_)")
+    epl.add_argument("--bake-params", action="store_true", help="the config's parameters as constants")
+    epl.add_argument("--force", action="store_true", help="replace the contents of a non-empty --out")
     rp = sub.add_parser("reproduce", help="run a paper's experiments and write a report")
     rp.add_argument("paper", choices=["rojas", "lino"])
     rp.add_argument("--out", default=None, help="output folder (default: out/reproduce-PAPER)")
@@ -377,6 +423,8 @@ def main(argv=None) -> int:
             return _fo_approx(args)
         if args.command == "tune":
             return _tune(args)
+        if args.command == "export":
+            return _export(args)
         if args.command == "sweep":
             return _sweep(args)
         if args.command == "reproduce":
