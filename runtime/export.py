@@ -91,6 +91,14 @@ def _float_pole_check(sos: np.ndarray, where: str) -> float:
     return worst
 
 
+def _state_space_rows(sos: np.ndarray) -> np.ndarray:
+    """(b0, b1 - a1 b0, b2 - a2 b0, 1, a1, a2) per section, formed in double."""
+    out = sos.copy()
+    out[:, 1] = sos[:, 1] - sos[:, 4] * sos[:, 0]
+    out[:, 2] = sos[:, 2] - sos[:, 5] * sos[:, 0]
+    return out
+
+
 def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, config: Path) -> dict:
     """The one description of an exported controller, every number as the C literal and as a float."""
     check_request(precision, prefix)
@@ -110,7 +118,9 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
          "fractional": fractional, "config": str(config), "config_name": Path(config).name,
          "config_sha": hashlib.sha256(Path(config).read_bytes()).hexdigest(), "operator": None,
          "saturated": all(math.isfinite(j.u_max) and math.isfinite(j.u_min) for j in joints),
-         "values": {}, "max_pole_radius": {}}
+         "values": {}, "max_pole_radius": {},
+         # double: the arithmetic of fopid's controller; float: the sections as state space (docs/export.md)
+         "realization": "tdf2" if precision == "double" else "sections-state-space"}
     cfgs = [config_vector(j, ex.period) for j in joints]
     vals = {"kp": [c[o["kp"]] for c in cfgs], "ki": [c[o["ki"]] for c in cfgs], "kd": [c[o["kd"]] for c in cfgs],
             "u_min": [j.u_min for j in joints], "u_max": [j.u_max for j in joints]}
@@ -125,7 +135,7 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
             n = int(cfgs[0][o[f"{term}_len"]])
             if kind == "sos":
                 rows = [c[o[f"{term}_coef"]:o[f"{term}_coef"] + 6 * n].reshape(n, 6) for c in cfgs]
-                vals[f"{term}_sos"] = [r.tolist() for r in rows]
+                vals[f"{term}_sos"] = [(r if precision == "double" else _state_space_rows(r)).tolist() for r in rows]
                 radius = [float(np.max(np.abs(np.concatenate([np.roots(row[3:6]) for row in r])))) for r in rows]
                 if precision == "float":
                     radius = [_float_pole_check(r, f"controller.operator (joint {j + 1}, "

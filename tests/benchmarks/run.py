@@ -414,7 +414,141 @@ def bench_tune() -> dict:
     return out
 
 
-SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop, "tune": bench_tune}
+def _float32_sos(sos, u):
+    """Transposed direct form II sections in float32 arithmetic (the exported C's realization)."""
+    c = np.asarray(sos, dtype=np.float32)
+    z = np.zeros((c.shape[0], 2), dtype=np.float32)
+    y = np.empty(len(u))
+    for k, x in enumerate(np.asarray(u, dtype=np.float32)):
+        for i in range(c.shape[0]):
+            out = np.float32(c[i, 0] * x + z[i, 0])
+            z[i, 0] = c[i, 1] * x - c[i, 4] * out + z[i, 1]
+            z[i, 1] = c[i, 2] * x - c[i, 5] * out
+            x = out
+        y[k] = x
+    return y
+
+
+def _float32_sections_ss(sos, u):
+    """The sections as state space with rows (b0, b1 - a1 b0, b2 - a2 b0, a1, a2) formed in double, in
+    float32 arithmetic (the exported float C's realization)."""
+    c = np.asarray(sos, dtype=float)
+    g = np.stack([c[:, 0], c[:, 1] - c[:, 4] * c[:, 0], c[:, 2] - c[:, 5] * c[:, 0], c[:, 4], c[:, 5]],
+                 axis=1).astype(np.float32)
+    z = np.zeros((c.shape[0], 2), dtype=np.float32)
+    y = np.empty(len(u))
+    for k, x in enumerate(np.asarray(u, dtype=np.float32)):
+        for i in range(c.shape[0]):
+            out = np.float32(g[i, 0] * x + z[i, 0])
+            z0 = np.float32(g[i, 1] * x - g[i, 3] * z[i, 0] + z[i, 1])
+            z[i, 1] = np.float32(g[i, 2] * x - g[i, 4] * z[i, 0])
+            z[i, 0] = z0
+            x = out
+        y[k] = x
+    return y
+
+
+def _float32_ss(A, B, C, D, u):
+    """A dense state-space realization in float32 arithmetic."""
+    A, B, C, D = (np.asarray(m, dtype=np.float32) for m in (A, B, C, D))
+    x = np.zeros(A.shape[0], dtype=np.float32)
+    y = np.empty(len(u))
+    for k, uk in enumerate(np.asarray(u, dtype=np.float32)):
+        y[k] = float((C @ x)[0] + D[0, 0] * uk)
+        x = (A @ x + B[:, 0] * uk).astype(np.float32)
+    return y
+
+
+def realization_study() -> dict:
+    """float32 against float64 output of each realization of the shipped operators, on the error
+    signal of the shipped run: TDF-II sections (fopid's double arithmetic), the sections as state
+    space (the float export), the dense state space of the cascade, and that state space balanced
+    (scipy.linalg.matrix_balance, a diagonal similarity)."""
+    from scipy.linalg import matrix_balance
+
+    from fopid.runtime.config import load_experiment
+    from fopid.runtime.experiment import run_python
+    from fopid.runtime.fo_approx import approximate
+
+    out = {}
+    for name, term in (("rojas_fopd_feedback", "alpha"), ("lino_servo_piv", "lam"), ("planar2_fopid", "alpha")):
+        ex = load_experiment(ROOT / "configs" / f"{name}.toml")
+        jc = ex.joints[0]
+        nu = jc.alpha if term == "alpha" else -jc.lam
+        op = jc.operator
+        d = approximate(op.method, nu, op.order, op.band).discretize(ex.period, op.prewarp)
+        e = (np.array(ex.r) - run_python(ex).y)[:, 0]
+        ref = d.filter(e)
+        scale = max(1e-12, float(np.max(np.abs(ref))))
+        A, B, C, D = d.state_space()
+        _, (sc, _) = matrix_balance(A, permute=False, separate=True)
+        Tm = np.diag(sc)
+        Ab = np.linalg.solve(Tm, A @ Tm)
+        Bb, Cb = np.linalg.solve(Tm, B), C @ Tm
+        res = {"sos_tdf2": _float32_sos(d.sos, e), "sections_state_space": _float32_sections_ss(d.sos, e),
+               "state_space": _float32_ss(A, B, C, D, e),
+               "state_space_balanced": _float32_ss(Ab, Bb, Cb, D, e)}
+        out[name] = {k: float(np.max(np.abs(v - ref)) / scale) for k, v in res.items()}
+        out[name]["band"] = list(op.band)
+    return out
+
+
+def bench_export() -> dict:
+    """`fopid export`: the baked plant's forward dynamics against the parameter-vector one (same
+    wrapper, same C loop), the exported controller of every family and precision on the Cortex-M4F
+    (sizes, stack, instructions per step under qemu), and the float32 realization study."""
+    import tomllib
+
+    import tomli_w
+
+    from fopid.runtime.export_build import cross_tools, export_controller
+    from fopid.runtime.export_plant import export_plant
+
+    res = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for bake in (False, True):
+            folder = tmp / ("baked" if bake else "vector")
+            export_plant(ROOT / "configs" / "rojas_fopd.toml", folder, prefix="bench_", bake_params=bake)
+            exe = tmp / f"fd_{bake}"
+            subprocess.run(["cc", "-O3", "-std=c99", "-I", str(folder), "-DNJ=3", str(HERE / "bench_plant_fd.c"),
+                            str(folder / "bench_plant.c"), str(folder / "bench_plant_casadi.c"), "-o", str(exe),
+                            "-lm"], check=True)
+            ns = statistics.median(float(subprocess.run([str(exe), "1000000"], capture_output=True, text=True,
+                                                        check=True).stdout.split()[0]) for _ in range(5))
+            res["forward_dynamics_c_baked_ns" if bake else "forward_dynamics_c_export_vector_ns"] = ns
+        targets = {}
+        base = tomllib.loads((ROOT / "configs" / "rojas_fopid_feedback.toml").read_text())
+        for fam in ("P", "PD", "PID", "PDa", "PIl", "PIlDa"):
+            for prec in ("double", "float"):
+                data = dict(base, controller=dict(base["controller"], family=fam))
+                cfg = tmp / f"{fam}.toml"
+                cfg.write_text(tomli_w.dumps(data))
+                r = export_controller(cfg, tmp / f"exp_{fam}_{prec}", precision=prec, prefix="b_",
+                                      target=all(cross_tools().values()))
+                t = r["measured"]["target"]
+                q = t.get("qemu") or {}
+                targets[f"{fam}_{prec}"] = {"text": t.get("text"), "data": t.get("data"), "bss": t.get("bss"),
+                                            "stack_bytes": t.get("stack_bytes"),
+                                            "instructions_per_step": q.get("instructions_per_step"),
+                                            "us_per_step_at_168mhz": q.get("us_per_step_at_168mhz"),
+                                            "replay_rel": r["measured"]["replay_rel"]}
+        res["export_cm4"] = targets
+    res["export_float32_realizations"] = realization_study()
+    print("export (rojas3dof plant; controllers of rojas_fopid_feedback.toml, every family):")
+    print(f"  forward dynamics, baked      {res['forward_dynamics_c_baked_ns']:8.1f} ns  (parameter vector: "
+          f"{res['forward_dynamics_c_export_vector_ns']:.1f} ns, "
+          f"{res['forward_dynamics_c_export_vector_ns'] / res['forward_dynamics_c_baked_ns']:.2f}x)")
+    for k, v in targets.items():
+        ins = "n/a" if v["instructions_per_step"] is None else f"{v['instructions_per_step']:.0f}"
+        print(f"  {k:14s} .text {v['text']} B, stack {v['stack_bytes']} B, {ins} instructions/step")
+    for k, v in res["export_float32_realizations"].items():
+        print(f"  float32 error / peak, {k}: " + ", ".join(f"{a} {b:.2e}" for a, b in v.items() if a != "band"))
+    return res
+
+
+SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop, "tune": bench_tune,
+            "export": bench_export}
 
 
 def main(argv=None) -> int:
