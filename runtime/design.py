@@ -314,10 +314,9 @@ class Design:
 class _Evaluator:
     """Evaluates populations (in parallel on a Dask client, or here), caching by point."""
 
-    def __init__(self, problem: Problem, space: SearchSpace, base_controller: dict, client, max_evals: int,
-                 deadline: float, progress):
+    def __init__(self, problem: Problem, space: SearchSpace, base_controller: dict, client, deadline: float, progress):
         self.problem, self.space, self.base_controller = problem, space, base_controller
-        self.client, self.max_evals, self.deadline, self.progress = client, max_evals, deadline, progress
+        self.client, self.deadline, self.progress = client, deadline, progress
         self.cache: dict[bytes, dict] = {}
         self.order: list[bytes] = []
         self.evaluations = 0
@@ -382,7 +381,7 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
     maxiter = max(0, budget // pop_total - 1)
     t0 = time.perf_counter()
     bar = tqdm(total=pop_total * (maxiter + 1), unit="cand", desc=f"tune {space.family}", disable=not progress)
-    ev = _Evaluator(problem, space, base_controller, client, budget, t0 + time_limit_s, bar)
+    ev = _Evaluator(problem, space, base_controller, client, t0 + time_limit_s, bar)
     z0 = space.start(base_controller)
     start = ev.batch(z0[None, :])[0]
     history: list[dict] = []
@@ -404,14 +403,12 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
             raise StopIteration
 
     # pop_total members in scipy's terms: popsize is a multiplier of the dimension
-    res = differential_evolution(
+    differential_evolution(
         ev.objective, space.bounds, constraints=[NonlinearConstraint(ev.constraints, -np.inf, 0.0)],
         popsize=max(1, math.ceil(pop_total / dim)), maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
         x0=z0, integrality=space.integrality if space.integrality.any() else None, polish=False,
         vectorized=True, updating="deferred", init="latinhypercube", tol=0.0, atol=0.0, callback=callback)
     bar.close()
-    if res.nit < maxiter and stopped_by[0] == "budget" and "converge" in str(res.message).lower():
-        stopped_by[0] = "converged"
     # the best point seen anywhere (feasible first, then least violation, then objective)
     key = min(ev.cache, key=lambda k: (not ev.cache[k]["feasible"], sum(ev.cache[k]["violation"].values()),
                                        ev.cache[k]["objective"]))

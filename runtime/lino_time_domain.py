@@ -8,9 +8,9 @@ the design's promise. This module measures, on the realistic servo loop of
 
 - the rule's gains: the exact phase margin (runtime/tuning.py) and the step overshoot;
 - gains found by ``fopid tune spec`` (family PI^lambda, lambda = nu fixed, K_P and T_C
-  free) with the ideal loop's overshoot as the spec, the rule's own peak voltage as a
-  limit (the same actuator effort: without it ITAE buys speed with voltage) and ITAE as
-  the objective: the same two numbers.
+  free) with the ideal loop's overshoot as the spec and ITAE as the objective, twice:
+  within the rig's +-10 V, and with the rule's own peak voltage as a limit (the same
+  actuator effort: without it ITAE buys speed with voltage); the same two numbers.
 
 The ideal loop's overshoot is computed by numerical inverse Laplace transform (Talbot's
 method, mpmath), independently of any simulation.
@@ -68,23 +68,26 @@ def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1)
     step = ex.r[0] - ex.q0[0]
 
     rule = run_metrics(run_python(ex))["joints"][0]
-    spec = Specification(overshoot_pct=os_target, settling_time_s=ex.duration, steady_state_error_rad=1e-3,
-                         peak_voltage_v=rule["peak_command_v"])
-    problem = make_problem(data, Path(config).parent, steps=(step,), spec=spec)
-    space = SearchSpace("PIl", 1, bounds={"Kp": (0.05, 20.0), "Ti": (0.005, 10.0)}, fixed=("lam",))
-    d = design(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
-    tuned_c = space.controller(d.best_z, data["controller"])
-    tuned_data = copy.deepcopy(data)
-    tuned_data["controller"] = tuned_c
-    td = run_metrics(run_python(parse_experiment(tuned_data, "time_domain", Path(config).parent)))["joints"][0]
-    kp_t, tc_t = tuned_c["Kp"][0], tuned_c["Ti"][0]
+    designs = {}
+    for key, peak in (("time_domain", None), ("time_domain_same_effort", rule["peak_command_v"])):
+        spec = Specification(overshoot_pct=os_target, settling_time_s=ex.duration, steady_state_error_rad=1e-3,
+                             peak_voltage_v=peak)
+        problem = make_problem(data, Path(config).parent, steps=(step,), spec=spec)
+        space = SearchSpace("PIl", 1, bounds={"Kp": (0.05, 20.0), "Ti": (0.005, 10.0)}, fixed=("lam",))
+        d = design(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
+        tuned_c = space.controller(d.best_z, data["controller"])
+        tuned_data = copy.deepcopy(data)
+        tuned_data["controller"] = tuned_c
+        td = run_metrics(run_python(parse_experiment(tuned_data, key, Path(config).parent)))["joints"][0]
+        kp_t, tc_t = tuned_c["Kp"][0], tuned_c["Ti"][0]
+        designs[key] = {"Kp": kp_t, "T_C": tc_t, "pm_exact_deg": phase_margin_deg(kp_t, tc_t, nu, K_E, T_E),
+                        "overshoot_pct": td["overshoot_pct"], "settling_time_s": td["settling_time_s"],
+                        "itae": td["itae"], "peak_command_v": td["peak_command_v"], "candidates": d.evaluations,
+                        "feasible": d.feasible, "peak_limit_v": peak}
     return {
         "nu": nu, "pm_design_deg": pm_design, "overshoot_target_pct": os_target,
         "rule": {"Kp": jc.kp, "T_C": jc.ti, "pm_exact_deg": phase_margin_deg(jc.kp, jc.ti, nu, K_E, T_E),
                  "overshoot_pct": rule["overshoot_pct"], "settling_time_s": rule["settling_time_s"],
                  "itae": rule["itae"], "peak_command_v": rule["peak_command_v"]},
-        "time_domain": {"Kp": kp_t, "T_C": tc_t, "pm_exact_deg": phase_margin_deg(kp_t, tc_t, nu, K_E, T_E),
-                        "overshoot_pct": td["overshoot_pct"], "settling_time_s": td["settling_time_s"],
-                        "itae": td["itae"], "peak_command_v": td["peak_command_v"], "candidates": d.evaluations,
-                        "feasible": d.feasible},
+        **designs,
     }

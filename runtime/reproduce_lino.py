@@ -87,24 +87,31 @@ def lino_claims(m: dict) -> list[dict]:
                         f"margin agrees with fopid's root-finding to {dctl:.1e} deg",
                         dpm, Criterion("max |PM_approx - PM_exact|", "<=", 1.0, "deg")))
     td = m["time_domain"]
-    rule, tdd = td["rule"], td["time_domain"]
-    gap_rule = abs(rule["pm_exact_deg"] - td["pm_design_deg"])
-    gap_td = abs(tdd["pm_exact_deg"] - td["pm_design_deg"])
-    gains = (f"rule K_P = {rule['Kp']:.4g}, T_C = {rule['T_C']:.4g}; time domain K_P = {tdd['Kp']:.4g}, "
-             f"T_C = {tdd['T_C']:.4g} (nu = {td['nu']}, peak command <= the rule's {rule['peak_command_v']:.3g} V)")
-    claims.append(judge(f"fopid: a time-domain PI^nu design (fopid tune spec, same rig and effort) comes closer to the "
-                        f"design phase margin {td['pm_design_deg']:.1f} deg (eq. 20) than the rule",
-                        f"exact PM: rule {rule['pm_exact_deg']:.2f} deg, time domain {tdd['pm_exact_deg']:.2f} deg; "
-                        + gains, gap_td - gap_rule,
-                        Criterion("|PM_time - PM_design| - |PM_rule - PM_design|", "<", 0.0, "deg")))
-    claims.append(judge("fopid: the time-domain design's overshoot is within the ideal loop's "
-                        f"{td['overshoot_target_pct']:.1f} % (1/(1 + s^(1+nu)), Talbot inversion)",
-                        f"overshoot {_fmt(tdd['overshoot_pct'], '.1f')} %, settling {_fmt(tdd['settling_time_s'], '.2f')}"
-                        f" s, ITAE {tdd['itae']:.4g} ({tdd['candidates']} candidates)", tdd["overshoot_pct"],
-                        Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
+    rule = td["rule"]
+    gap = lambda d: abs(d["pm_exact_deg"] - td["pm_design_deg"])  # noqa: E731
+    for key, label in (("time_domain", "within the rig's +-10 V"),
+                       ("time_domain_same_effort", f"at the rule's peak voltage {rule['peak_command_v']:.3g} V")):
+        tdd = td[key]
+        gains = (f"rule K_P = {rule['Kp']:.4g}, T_C = {rule['T_C']:.4g}; time domain K_P = {tdd['Kp']:.4g}, "
+                 f"T_C = {tdd['T_C']:.4g} (nu = {td['nu']})")
+        claims.append(judge(f"fopid: a time-domain PI^nu design (fopid tune spec, {label}) comes closer to the "
+                            f"design phase margin {td['pm_design_deg']:.1f} deg (eq. 20) than the rule",
+                            f"exact PM: rule {rule['pm_exact_deg']:.2f} deg, time domain {tdd['pm_exact_deg']:.2f} "
+                            f"deg; overshoot: rule {_fmt(rule['overshoot_pct'], '.1f')} %, time domain "
+                            f"{_fmt(tdd['overshoot_pct'], '.1f')} %; " + gains, gap(tdd) - gap(rule),
+                            Criterion("|PM_time - PM_design| - |PM_rule - PM_design|", "<", 0.0, "deg"),
+                            note="" if tdd["feasible"] else
+                            f"the search's best point, which violates its spec: peak {tdd['peak_command_v']:.3g} V"))
+        claims.append(judge(f"fopid: the time-domain design ({label}) keeps the ideal loop's overshoot "
+                            f"{td['overshoot_target_pct']:.1f} % (1/(1 + s^(1+nu)), Talbot inversion)",
+                            f"overshoot {_fmt(tdd['overshoot_pct'], '.1f')} %, settling "
+                            f"{_fmt(tdd['settling_time_s'], '.2f')} s, peak command {tdd['peak_command_v']:.3g} V, "
+                            f"ITAE {tdd['itae']:.4g} ({tdd['candidates']} candidates)", tdd["overshoot_pct"],
+                            Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
     claims.append(judge("Sec. III: the rule's loop behaves like the ideal loop (its overshoot)",
                         f"overshoot {_fmt(rule['overshoot_pct'], '.1f')} %, settling "
-                        f"{_fmt(rule['settling_time_s'], '.2f')} s, ITAE {rule['itae']:.4g}", rule["overshoot_pct"],
+                        f"{_fmt(rule['settling_time_s'], '.2f')} s, peak command {rule['peak_command_v']:.3g} V, "
+                        f"ITAE {rule['itae']:.4g}", rule["overshoot_pct"],
                         Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
     return claims
 

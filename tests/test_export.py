@@ -115,11 +115,14 @@ def test_exported_double_step_equals_fopid_controller_on_unseen_inputs(tmp_path,
     assert saturated > 0  # the sequence exercised the saturation branch
 
 
-# documented in docs/export.md (float32 in the loop, shipped configs, the bands as shipped)
-FLOAT_BOUNDS = {"overshoot_pct": 0.05, "settling_time_s": 0.005, "steady_state_error_rad": 1e-5}
+# documented in docs/export.md: |change| of (overshoot [%], settling [s], e_ss [rad]) with float32 in the
+# loop; the last two configs' I^lambda / D^alpha bands reach 0.01 / 0.1 rad/s, poles within 1e-4 of z = 1
+FLOAT_BOUNDS = {"rojas_fopd_feedback": (0.05, 0.005, 1e-5), "rojas_fopid_feedback": (0.05, 0.005, 1e-5),
+                "arm6_pid": (0.05, 0.005, 1e-5), "planar2_fopid": (0.01, 0.005, 5e-4),
+                "lino_servo_piv": (0.1, 0.05, 1e-2)}
 
 
-@pytest.mark.parametrize("name", ["rojas_fopd_feedback", "rojas_fopid_feedback", "arm6_pid"])
+@pytest.mark.parametrize("name", sorted(FLOAT_BOUNDS))
 def test_float32_in_the_loop_changes_the_step_metrics_within_the_documented_bounds(tmp_path, name):
     cfg = ROOT / "configs" / f"{name}.toml"
     ex = load_experiment(cfg)
@@ -130,7 +133,7 @@ def test_float32_in_the_loop_changes_the_step_metrics_within_the_documented_boun
     assert eff["stopped"] is None
     changed = False
     for j in eff["joints"]:
-        for k, bound in FLOAT_BOUNDS.items():
+        for k, bound in zip(("overshoot_pct", "settling_time_s", "steady_state_error_rad"), FLOAT_BOUNDS[name]):
             assert abs(j[k]["change"]) <= bound, (name, k, j[k])
         changed |= j["itae"]["change"] != 0.0
     assert changed  # float32 did run: the trajectories differ

@@ -89,7 +89,10 @@ def lino_measurements(**over) -> dict:
                                   "settling_time_s": 2.6, "itae": 0.4, "peak_command_v": 1.0},
                          "time_domain": {"Kp": 0.7, "T_C": 0.1, "pm_exact_deg": 44.5, "overshoot_pct": 25.0,
                                          "settling_time_s": 2.0, "itae": 0.3, "peak_command_v": 0.9,
-                                         "candidates": 150, "feasible": True}}}
+                                         "candidates": 150, "feasible": True},
+                         "time_domain_same_effort": {"Kp": 0.7, "T_C": 0.1, "pm_exact_deg": 44.5,
+                                                     "overshoot_pct": 25.0, "settling_time_s": 2.0, "itae": 0.3,
+                                                     "peak_command_v": 0.9, "candidates": 150, "feasible": True}}}
     m.update(over)
     return m
 
@@ -114,9 +117,15 @@ def test_every_lino_verdict_follows_its_measurement():
     high_os = copy.deepcopy(td)
     high_os["time_domain"]["overshoot_pct"] = 30.01
     flips.append((7, {"time_domain": high_os}))
+    worse_pm2 = copy.deepcopy(td)
+    worse_pm2["time_domain_same_effort"]["pm_exact_deg"] = 46.0
+    flips.append((8, {"time_domain": worse_pm2}))
+    high_os2 = copy.deepcopy(td)
+    high_os2["time_domain_same_effort"]["overshoot_pct"] = 30.01
+    flips.append((9, {"time_domain": high_os2}))
     rule_os = copy.deepcopy(td)
     rule_os["rule"]["overshoot_pct"] = 44.3
-    flips.append((8, {"time_domain": rule_os}))
+    flips.append((10, {"time_domain": rule_os}))
     for row, over in flips:
         v = verdicts(reproduce_lino.lino_claims(lino_measurements(**over)))
         assert not v[row] and sum(v) == len(v) - 1, (row, over, v)

@@ -1,5 +1,6 @@
 /* Times a model's generated forward dynamics in a plain C loop (used by `make bench`).
- * Built with -DMODEL_HEADER='"<model>_api.h"' -DFD=fopid_<model>_forward_dynamics -DNJ=<n> -DNP=<params>. */
+ * Built with -DMODEL_HEADER='"<model>_api.h"' -DFD=fopid_<model>_forward_dynamics -DNJ=<n> -DNP=<params>;
+ * with -DFD_NO_PARAMS for a forward dynamics without a parameter input (an exported, baked plant). */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,7 +14,8 @@ int main(int argc, char **argv)
     double acc = 0.0, t;
     struct timespec a, b;
     int j;
-    for (j = 0; j < NP; ++j) p[j] = atof(argv[2 + j]);
+    for (j = 0; j < NP; ++j) p[j] = argc > 2 + j ? atof(argv[2 + j]) : 0.0;
+    (void)p;
     for (j = 0; j < NJ; ++j) {
         q[j] = 0.1 * (j + 1);
         qd[j] = 0.2 - 0.05 * j;
@@ -22,7 +24,11 @@ int main(int argc, char **argv)
     clock_gettime(CLOCK_MONOTONIC, &a);
     for (k = 0; k < n; ++k) {
         q[0] = 1e-7 * (double)k; /* vary the input so the call cannot be hoisted */
+#ifdef FD_NO_PARAMS
+        FD(q, qd, u, qdd);
+#else
         FD(q, qd, u, p, qdd);
+#endif
         acc += qdd[0] + qdd[NJ - 1];
     }
     clock_gettime(CLOCK_MONOTONIC, &b);

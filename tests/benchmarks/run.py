@@ -511,9 +511,10 @@ def bench_export() -> dict:
             folder = tmp / ("baked" if bake else "vector")
             export_plant(ROOT / "configs" / "rojas_fopd.toml", folder, prefix="bench_", bake_params=bake)
             exe = tmp / f"fd_{bake}"
-            subprocess.run(["cc", "-O3", "-std=c99", "-I", str(folder), "-DNJ=3", str(HERE / "bench_plant_fd.c"),
-                            str(folder / "bench_plant.c"), str(folder / "bench_plant_casadi.c"), "-o", str(exe),
-                            "-lm"], check=True)
+            subprocess.run(["cc", "-O3", "-std=c99", "-I", str(folder), "-DNJ=3", "-DNP=1", "-DFD_NO_PARAMS",
+                            '-DMODEL_HEADER="bench_plant.h"', "-DFD=bench_plant_forward_dynamics",
+                            str(HERE / "bench_model_fd.c"), str(folder / "bench_plant.c"),
+                            str(folder / "bench_plant_casadi.c"), "-o", str(exe), "-lm"], check=True)
             ns = statistics.median(float(subprocess.run([str(exe), "1000000"], capture_output=True, text=True,
                                                         check=True).stdout.split()[0]) for _ in range(5))
             res["forward_dynamics_c_baked_ns" if bake else "forward_dynamics_c_export_vector_ns"] = ns
