@@ -190,3 +190,32 @@ def test_shipped_tuned_configs_meet_their_spec_on_every_design_step(name):
     problem = make_problem(data, path.parent, steps=DEFAULT_STEPS)
     r = run_candidate(problem, data["controller"], detail=True)
     assert r["stopped"] == 0 and r["feasible"], r["worst"]
+
+
+def test_robustness_set_is_used_in_the_search_and_its_pass_rate_is_measured(tmp_path):
+    """A sweep over the servo's gain K_E: the tuned gain must meet the overshoot clause on every variant
+    used in the search; the pass rate over all variants is counted run by run."""
+    import tomli_w
+
+    from fopid.runtime.design_report import tune_spec
+
+    cfg = tmp_path / "servo.toml"
+    cfg.write_text(tomli_w.dumps(servo_config()))
+    sweep = tmp_path / "ke.toml"
+    sweep.write_text(f'[sweep]\nbase = "{cfg.name}"\nmethod = "grid"\n[[sweep.vary]]\npath = "plant.K_E"\n'
+                     f'values = [{K_E * 1.3}, {K_E}, {K_E * 0.7}, {K_E * 2.5}]\n')
+    code, res = tune_spec(cfg, tmp_path / "out", family="P", steps=(1.0,), robust=sweep, robust_samples=3,
+                          budget=60, workers=1, progress=False, bounds={"Kp": (1.0, 20.0)})
+    assert code == 0 and res["search"]["robust_variants_in_search"] == 3
+    rb = res["robustness"]
+    assert rb["variants"] == 4
+    # the largest K_E (2.5x) was not in the search: with the gain tuned to the 1.3x edge it overshoots
+    kp = res["gains"]["Kp"][0]
+    data = servo_config(Kp=kp)
+    expected = 0
+    for ke in (K_E * 1.3, K_E, K_E * 0.7, K_E * 2.5):
+        data["plant"] = {"K_E": ke}
+        r = run_candidate(make_problem(data, ROOT / "configs", steps=(1.0,)), data["controller"])
+        expected += r["feasible"]
+    assert rb["passed"] == expected and expected == 3
+    assert "3 of 4 variants" in (tmp_path / "out" / "report.md").read_text()
