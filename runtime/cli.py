@@ -306,6 +306,14 @@ def _fo_approx(args) -> int:
     return 0
 
 
+def _export_args(p) -> None:
+    """What both export commands take."""
+    p.add_argument("config", help="config (TOML)")
+    p.add_argument("--out", required=True, help="output folder (must be empty or new, or give --force)")
+    p.add_argument("--prefix", default="fopid_", help="prefix of every C name (default fopid_)")
+    p.add_argument("--force", action="store_true", help="replace the contents of a non-empty --out")
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "derive":
@@ -385,19 +393,13 @@ def main(argv=None) -> int:
     ex_p = sub.add_parser("export", help="export a config's controller (or plant) as self-contained C")
     ex_sub = ex_p.add_subparsers(dest="export_command", required=True)
     ec = ex_sub.add_parser("controller", help="the joint controllers as C99 for a servo drive, with a test harness")
-    ec.add_argument("config", help="config (TOML)")
-    ec.add_argument("--out", required=True, help="output folder (must be empty or new, or give --force)")
+    _export_args(ec)
     ec.add_argument("--precision", default="double", help="double (default) or float")
-    ec.add_argument("--prefix", default="fopid_", help="prefix of every C name (default fopid_)")
     ec.add_argument("--runtime-params", action="store_true", help="gains in a params struct passed to step")
-    ec.add_argument("--force", action="store_true", help="replace the contents of a non-empty --out")
     ec.add_argument("--no-target", action="store_true", help="skip the Cortex-M4F build and qemu run")
     epl = ex_sub.add_parser("plant", help="the plant step (RK4 over the generated dynamics) for hardware-in-the-loop")
-    epl.add_argument("config", help="config (TOML)")
-    epl.add_argument("--out", required=True, help="output folder (must be empty or new, or give --force)")
-    epl.add_argument("--prefix", default="fopid_", help="prefix of the wrapper's C names (default fopid_)")
+    _export_args(epl)
     epl.add_argument("--bake-params", action="store_true", help="the config's parameters as constants")
-    epl.add_argument("--force", action="store_true", help="replace the contents of a non-empty --out")
     rp = sub.add_parser("reproduce", help="run a paper's experiments and write a report")
     rp.add_argument("paper", choices=["rojas", "lino"])
     rp.add_argument("--out", default=None, help="output folder (default: out/reproduce-PAPER)")
