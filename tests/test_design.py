@@ -219,3 +219,21 @@ def test_robustness_set_is_used_in_the_search_and_its_pass_rate_is_measured(tmp_
         expected += r["feasible"]
     assert rb["passed"] == expected and expected == 3
     assert "3 of 4 variants" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_tune_operator_varies_order_and_band_within_their_bounds(tmp_path):
+    data = servo_config(family="PIl", Ti=1.0, lam=0.5, operator={"method": "maione", "order": 5, "band": [0.01, 100.0]})
+    problem = make_problem(data, ROOT / "configs", steps=(1.0,))
+    space = SearchSpace("PIl", 1, bounds={"order": (2, 6), "band_high": (100.0, 500.0)}, tune_operator=True)
+    assert [v.name for v in space.variables][-3:] == ["order", "band_low", "band_high"]
+    d = design(problem, space, data["controller"], budget=40, seed=2, progress=False)
+    c = space.controller(d.best_z, data["controller"])
+    op = c["operator"]
+    assert isinstance(op["order"], int) and 2 <= op["order"] <= 6
+    assert 1e-3 <= op["band"][0] <= 1.0 and 100.0 <= op["band"][1] <= 500.0
+    # the tuned controller is a valid config that runs
+    cfg = dict(data, controller=c)
+    run = run_metrics(run_kernel(parse_experiment(cfg, "tuned", ROOT / "configs")))
+    assert run["stopped"] is None
+    with pytest.raises(DesignError, match="--bound band_low/band_high"):
+        SearchSpace("PIl", 1, bounds={"band_low": (0.1, 200.0)}, tune_operator=True)
