@@ -201,7 +201,7 @@ def _tune_spec(args) -> int:
         print(f"no feasible gains found: the best point violates {', '.join(bad) or 'a clause'} "
               f"(see {args.out}/report.md)", file=sys.stderr)
     else:
-        print(f"  meets the specification on every joint and design step (worst margins: "
+        print("  meets the specification on every joint and design step (worst margins: "
               + ", ".join(f"{k} {v:.3g}" for k, v in result["worst_margin"].items()) + ")")
     return code
 

@@ -411,6 +411,16 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
                       tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
 
 
+#: The shipped configs (configs/ of the source tree).
+SHIPPED_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def shipped_config(name: str) -> Path:
+    """A shipped config by name: ``configs/NAME.toml`` of the working folder if there, else the source tree's."""
+    local = Path("configs") / f"{name}.toml"
+    return local if local.exists() else SHIPPED_CONFIGS / f"{name}.toml"
+
+
 def load_experiment(path) -> Experiment:
     """Read and validate a TOML configuration file."""
     path = Path(path)

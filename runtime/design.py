@@ -47,7 +47,7 @@ from .config import ConfigError, parse_experiment
 from .controllers import FRACTIONAL, GAIN_BOUNDS
 from .fo_approx import BAND_LIMITS, MAX_ORDER
 from .metrics import run_metrics
-from .spec import Specification, check, violation
+from .spec import Specification, clause_value, violation
 
 #: The gains each family tunes, per joint (config keys).
 TUNED = {"P": ("Kp",), "PD": ("Kp", "Td"), "PID": ("Kp", "Ti", "Td"), "PDa": ("Kp", "Td", "alpha"),
@@ -262,9 +262,10 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
                     jm = {**jm, "settling_time_s": ex.duration}
                 for k, g in violation(spec, jm, STOPPED_VIOLATION).items():
                     viol[k] = max(viol[k], g)
-                for k, c in check(spec, jm).items():
-                    if k != "meets_specification" and c["value"] is not None:
-                        worst[k] = max(worst.get(k, -math.inf), c["value"])
+                for k in viol:
+                    v = clause_value(k, jm)
+                    if v is not None:
+                        worst[k] = max(worst.get(k, -math.inf), v)
                 terms.append(_objective(problem.objective, jm, abs(step), ex.duration))
     obj = float(np.max(terms)) if problem.objective == "settling" else float(np.mean(terms))
     out = {"objective": obj, "violation": viol, "worst": worst, "stopped": stopped,

@@ -14,7 +14,6 @@ FO objective is lower (ratio FO/IO < 1); the report says so either way.
 """
 from __future__ import annotations
 
-import copy
 import json
 import shutil
 import tomllib
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import parse_experiment
-from .design_report import tune_spec
+from .design_report import _plain, tune_spec
 from .experiment import run_python
 from .verdicts import Criterion, judge, table
 
@@ -36,7 +35,6 @@ DEFAULT_FAMILIES = ("PD", "PDa", "PID", "PIlDa")
 def noise_sensitivity(tuned_toml: Path, noise_std_rad: float, window_s: float = 1.0) -> float:
     """Std of the command [V] over the last ``window_s`` of the config's own step with encoder noise, worst joint."""
     data = tomllib.loads(Path(tuned_toml).read_text())
-    data = copy.deepcopy(data)
     data.setdefault("io", {})["noise_std_rad"] = noise_std_rad
     ex = parse_experiment(data, "noise", Path(tuned_toml).parent)
     run = run_python(ex)
@@ -97,12 +95,6 @@ def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: f
     (out / "compare.json").write_text(json.dumps(result, indent=2, allow_nan=False, default=_plain) + "\n")
     (out / "compare.md").write_text("\n".join(_report(result)) + "\n")
     return result
-
-
-def _plain(v):
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    raise TypeError(type(v).__name__)
 
 
 def _f(v, f=".4g"):

@@ -12,6 +12,7 @@ every joint's every clause against the spec's criterion.
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 import hashlib
 import json
 import math
@@ -62,13 +63,21 @@ def robust_variants(sweep_file: Path, samples: int) -> tuple[list[dict], list[di
     return (every[:samples] if samples else [{}]), every
 
 
+#: The command-line flag of each clause.
+SPEC_FLAGS = {"overshoot_pct": "--spec-overshoot", "settling_time_s": "--spec-settling",
+              "steady_state_error_rad": "--spec-ess", "peak_voltage_v": "--spec-peak-voltage",
+              "peak_rate_v_per_s": "--spec-peak-rate"}
+
+
 def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
-    base = ex_spec.as_dict()
-    base.update({k: v for k, v in args_spec.items() if v is not None})
-    try:
-        return Specification(**base)
-    except ValueError as exc:
-        raise DesignError(str(exc).replace("spec.", "--spec-", 1).replace("_", "-")) from None
+    """The config's spec with the flags given on top; a flag out of range is named as the flag."""
+    given = {k: v for k, v in args_spec.items() if v is not None}
+    for k, v in given.items():
+        try:
+            Specification(**{k: v})
+        except ValueError as exc:
+            raise DesignError(f"{SPEC_FLAGS[k]}: {str(exc).split(': ', 1)[1]}") from None
+    return Specification(**{**ex_spec.as_dict(), **given})
 
 
 def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: str = "itae", mode: str = "feedback",
@@ -131,8 +140,7 @@ def _robustness(problem: Problem, controller: dict, every: list[dict], client) -
     """Every variant of the robustness set, every design step: the pass rate of the tuned gains."""
     from .design import run_candidates
 
-    probs = [Problem(problem.base, problem.base_dir, problem.steps, [v], problem.spec, problem.objective,
-                     problem.n_joints) for v in every]
+    probs = [replace(problem, variants=[v]) for v in every]
     if client is None:
         results = [run_candidate(p, controller) for p in probs]
     else:
@@ -161,8 +169,8 @@ def _verify(problem: Problem, original: dict, tuned: dict, base_dir: Path) -> di
     out = {}
     for label, data in (("before", original), ("after", tuned)):
         rows = []
+        p = replace(problem, base=data, variants=[{}])
         for step in problem.steps:
-            p = Problem(data, problem.base_dir, problem.steps, [{}], problem.spec, problem.objective, problem.n_joints)
             cfg = p.config(data.get("controller", {}), step, {})
             cfg["spec"] = problem.spec
             ex = parse_experiment(cfg, f"{label}_{step:+g}", base_dir)

@@ -23,7 +23,6 @@ at most 31 characters.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import re
 import shutil
@@ -77,16 +76,18 @@ def check_request(precision: str, prefix: str) -> None:
                           "30 letters, digits or _ (e.g. arm_)")
 
 
-def _float_pole_check(sos: np.ndarray, where: str) -> float:
-    """Largest pole radius of the sections with float32-rounded coefficients; refuse >= 1."""
+def _pole_radius(sos: np.ndarray, precision: str, where: str) -> float:
+    """Largest pole radius of the sections, their coefficients rounded to the export's precision;
+    refuse >= 1 (a rounded pole on or outside the unit circle)."""
     worst = 0.0
     for i, row in enumerate(sos):
-        a = np.array(row[3:6], dtype=np.float32).astype(float)
+        a = np.array(row[3:6], dtype=np.float32 if precision == "float" else np.float64).astype(float)
         radius = float(np.max(np.abs(np.roots(a)))) if a[2] != 0 or a[1] != 0 else 0.0
         worst = max(worst, radius)
         if radius >= 1.0:
+            kind = "float32" if precision == "float" else "double"
             raise ExportError(f"{where}: section {i + 1} has a pole of radius {radius:.9f} once its coefficients "
-                              "are rounded to float32 (outside the unit circle: unstable); export in double, or "
+                              f"are rounded to {kind} (outside the unit circle: unstable); export in double, or "
                               "raise controller.operator.band[0] (poles near z = 1 come from a low band edge)")
     return worst
 
@@ -112,7 +113,6 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
         raise ExportError("controller.operator.method: 'gl' (full memory, a 16384-sample history per term) cannot "
                           "be exported; use 'gl-short' with a memory, or a rational approximation (maione, oustaloup)")
     o = gc.CONFIG
-    lit = lambda v: literal(v, precision)  # noqa: E731
     d = {"prefix": prefix, "precision": precision, "runtime_params": runtime_params, "family": fam,
          "law": LAWS[fam], "n": ex.n_joints, "period": ex.period, "has_i": fam in HAS_I, "has_d": fam in HAS_D,
          "fractional": fractional, "config": str(config), "config_name": Path(config).name,
@@ -136,12 +136,10 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
             if kind == "sos":
                 rows = [c[o[f"{term}_coef"]:o[f"{term}_coef"] + 6 * n].reshape(n, 6) for c in cfgs]
                 vals[f"{term}_sos"] = [(r if precision == "double" else _state_space_rows(r)).tolist() for r in rows]
-                radius = [float(np.max(np.abs(np.concatenate([np.roots(row[3:6]) for row in r])))) for r in rows]
-                if precision == "float":
-                    radius = [_float_pole_check(r, f"controller.operator (joint {j + 1}, "
-                                                   f"{'D^alpha' if term == 'd' else 'I^lambda'})")
-                              for j, r in enumerate(rows)]
-                d["max_pole_radius"][term] = max(radius)
+                d["max_pole_radius"][term] = max(
+                    _pole_radius(r, precision, f"controller.operator (joint {j + 1}, "
+                                               f"{'D^alpha' if term == 'd' else 'I^lambda'})")
+                    for j, r in enumerate(rows))
                 d[f"{term}_sections"] = n
             else:  # gl-short
                 vals[f"{term}_gl"] = [c[o[f"{term}_coef"]:o[f"{term}_coef"] + n].tolist() for c in cfgs]
@@ -186,12 +184,13 @@ def render_sources(d: dict) -> dict[str, str]:
 
 
 def record_reference(ex: Experiment, samples: int = MAX_REFERENCE_SAMPLES) -> dict:
-    """The first ``samples`` samples of the config run in fopid's Python runtime: t, r, y, u."""
+    """The first ``samples`` samples of the config run in fopid's Python runtime: t, r, y, u (and the
+    whole ``run``)."""
     from .experiment import run_python
 
     run = run_python(ex)
     m = min(samples, run.t.size)
-    return {"t": run.t[:m], "r": run.r[:m], "y": run.y[:m], "u": run.u[:m], "stopped": run.stopped}
+    return {"t": run.t[:m], "r": run.r[:m], "y": run.y[:m], "u": run.u[:m], "run": run}
 
 
 def render_reference(d: dict, ref: dict, tolerance: float, tolerance_text: str) -> dict[str, str]:
@@ -209,13 +208,18 @@ def render_reference(d: dict, ref: dict, tolerance: float, tolerance_text: str) 
     return files
 
 
-def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
-    """Write all files at once: into a temporary folder beside ``out``, then moved into place."""
-    out = Path(out)
+def check_out(out: Path, force: bool) -> None:
+    """An export folder must be new, empty, or replaced with ``force``; checked before any work."""
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out: {out} exists and is not a folder")
     if out.exists() and any(out.iterdir()) and not force:
         raise ExportError(f"--out: {out} exists and is not empty; give --force to replace its contents")
+
+
+def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
+    """Write all files at once: into a temporary folder beside ``out``, then moved into place."""
+    out = Path(out)
+    check_out(out, force)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -237,6 +241,3 @@ def load(config: Path) -> Experiment:
     except ConfigError as exc:
         raise ExportError(f"config: {exc}") from None
 
-
-def export_json(d: dict, extra: dict) -> str:
-    return json.dumps({**d, **extra}, indent=2, allow_nan=False, default=float) + "\n"

@@ -53,7 +53,9 @@ class ExportedController:
         self.state = ctypes.create_string_buffer(int(size()))
         self.params = None
         if description["runtime_params"]:
-            self.params = ctypes.create_string_buffer(1 << 20)
+            psize = getattr(self.lib, f"{p}params_size")
+            psize.restype = ctypes.c_ulong
+            self.params = ctypes.create_string_buffer(int(psize()))
             getattr(self.lib, f"{p}default_params")(self.params)
         self.reset()
         arr = self.real * self.n
@@ -86,13 +88,14 @@ class ExportedController:
         return out
 
 
-def closed_loop_effect(ex, folder: Path, description: dict) -> dict:
-    """The config run twice in fopid's loop: with fopid's controller and with the exported one (the plant
-    in double both times); every step metric of every joint and its change."""
+def closed_loop_effect(ex, folder: Path, description: dict, reference_run=None) -> dict:
+    """The config run in fopid's loop with the exported controller, against the run with fopid's
+    (``reference_run``, run here when not given; the plant in double both times): every step metric of
+    every joint and its change."""
     from .experiment import run_python
     from .metrics import METRICS, run_metrics
 
-    ref = run_metrics(run_python(ex))
+    ref = run_metrics(reference_run if reference_run is not None else run_python(ex))
     exp_run = run_python(ex, controller=ExportedController(folder, description))
     got = run_metrics(exp_run)
     joints = []
@@ -158,14 +161,12 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
     import tempfile
     import tomllib
 
-    from .export import (ExportError, _env, _context, check_request, describe, load, record_reference,
+    from .export import (ExportError, _env, _context, check_out, check_request, describe, load, record_reference,
                          render_reference, render_sources, write_folder)
 
     config, out = Path(config), Path(out)
     check_request(precision, prefix)
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not force)):
-        raise ExportError(f"--out: {out} exists and is not " + ("a folder" if not out.is_dir() else
-                          "empty; give --force to replace its contents"))
+    check_out(out, force)
     ex = load(config)
     if "controller" not in tomllib.loads(config.read_text()):
         raise ExportError(f"config: {config} has no [controller] table; nothing to export")
@@ -196,7 +197,7 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
         for name, body in files.items():
             (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp / name).write_text(body)
-        effect = closed_loop_effect(ex, tmp, d)
+        effect = closed_loop_effect(ex, tmp, d, ref["run"])
         proc = subprocess.run(["make", "-s", "-C", str(tmp), "test"], capture_output=True, text=True)
         if proc.returncode:
             raise ExportError(f"the exported harness failed on the host:\n{proc.stdout}\n{proc.stderr}")

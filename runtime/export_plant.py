@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .export import ExportError, check_request, load, write_folder
+from .export import ExportError, check_out, check_request, load, write_folder
 from .models import SHIPPED
 
 #: States of the reference steps in the harness.
@@ -46,7 +46,7 @@ def _reference(ex, seed: int = 1) -> dict:
 
 
 def _harness(prefix: str, ref: dict, tol: float) -> dict[str, str]:
-    P, PU = prefix, prefix.upper()
+    P = prefix
     rows = lambda a: ",\n".join("    { " + ", ".join(repr(float(v)) for v in r) + " }" for r in a)  # noqa: E731
     nx, n = ref["x"].shape[1], ref["u"].shape[1]
     test = f"""/* test_{P}plant.c -- plant steps recorded from fopid's generated plant step (exported; do not edit). */
@@ -102,9 +102,7 @@ def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: b
                  force: bool = False) -> dict:
     check_request("double", prefix)
     out = Path(out)
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not force)):
-        raise ExportError(f"--out: {out} exists and is not " + ("a folder" if not out.is_dir() else
-                          "empty; give --force to replace its contents"))
+    check_out(out, force)
     ex = load(Path(config))
     if ex.inductance:
         raise ExportError("experiment.inductance: the plant export covers the 2n-state model (no armature "

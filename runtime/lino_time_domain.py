@@ -24,8 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fopid.generated import servo
-
 from .config import parse_experiment
 from .design import SearchSpace, design, make_problem
 from .experiment import run_python
@@ -61,8 +59,9 @@ def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1)
     ex = parse_experiment(data, "rule", Path(config).parent)
     jc = ex.joints[0]
     nu = jc.lam
-    K_E = ex.params.get("K_E", servo.DEFAULTS["K_E"])
-    T_E = ex.params.get("T_E", servo.DEFAULTS["T_E"])
+    # the plant's own eq. 10 constants, as the model runs them (config overrides included)
+    pv = dict(zip(ex.model.PARAMETER_NAMES, ex.model.parameters(**ex.params)))
+    K_E, T_E = float(pv["K_E"]), float(pv["T_E"])
     pm_design = 90.0 * (1.0 - nu)  # eq. 20, in degrees
     os_target = ideal_loop_overshoot(nu)
     step = ex.r[0] - ex.q0[0]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import PAPER_SPEC as SPEC
 from .spec import Specification, check
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",

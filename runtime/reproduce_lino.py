@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from .config import parse_experiment  # noqa: E402
+from .config import shipped_config  # noqa: E402
 from .experiment import run_python  # noqa: E402
 from .trajectory import write_trajectory  # noqa: E402
 from .verdicts import Criterion, all_of, judge, table  # noqa: E402
@@ -114,11 +115,6 @@ def lino_claims(m: dict) -> list[dict]:
                         f"ITAE {rule['itae']:.4g}", rule["overshoot_pct"],
                         Criterion("overshoot", "<=", td["overshoot_target_pct"], "%")))
     return claims
-
-
-def _config(name: str) -> Path:
-    local = Path("configs") / f"{name}.toml"
-    return local if local.exists() else Path(__file__).resolve().parents[1] / "configs" / f"{name}.toml"
 
 
 def _fmt(v, f) -> str:
@@ -244,7 +240,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
         "rise_time_s": [metrics[nu]["rise_time_s"] for nu in NUS],
         "settling_time_s": [metrics[nu]["settling_time_s"] for nu in NUS],
         "a_tilde": {nu: tg.a_tilde(nu, u_B) for nu in (0.05, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9)},
-        "time_domain": compare_rule_and_time_domain(_config("lino_servo_piv")),
+        "time_domain": compare_rule_and_time_domain(shipped_config("lino_servo_piv")),
     }
     claims = lino_claims(measured)
     both = {"pose_rad": [0.0, 0.5, 0.5], "nu": nu_m,

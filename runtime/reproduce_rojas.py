@@ -18,25 +18,21 @@ from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 
 from .config import load_experiment
+from .config import shipped_config as _config
 from .experiment import run_python
 from .trajectory import write_trajectory
 from .controllers import Controllers
-from .metrics import SPEC, run_metrics
+from .metrics import run_metrics
+from .spec import PAPER_SPEC as SPEC
 from .plots import plot_run
 from .verdicts import Criterion, judge, table
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 SWEEP_DIR = Path(__file__).resolve().parents[1] / "sweeps"
 EXPERIMENTS = ["rojas_fopd", "rojas_fopid", "rojas_fopd_ideal",
                "rojas_fopd_feedback", "rojas_fopid_feedback", "rojas_fopd_ideal_feedback",
                "rojas_fopd_tuned", "rojas_fopid_tuned"]
 #: The configs `fopid tune spec` designed (configs/*_tuned.toml), checked on every design step.
 TUNED = {"rojas_fopd_tuned": "FOPD", "rojas_fopid_tuned": "FOPID"}
-
-
-def _config(name: str) -> Path:
-    local = Path("configs") / f"{name}.toml"
-    return local if local.exists() else CONFIG_DIR / f"{name}.toml"
 
 
 def _fmt(v, f=".3g"):
