@@ -24,7 +24,7 @@ from .codegen import _silence_unused, cprefix, render
 def plant_files(model_path: Path, params: list[float], prefix: str, bake: bool) -> dict[str, bytes]:
     from .chain import ChainModel
     from .chain_kernels import ChainKernels, parameter_table
-    from .model_file import load
+    from .model_reader import load
 
     model = ChainModel(load(model_path))
     ck = ChainKernels(model)

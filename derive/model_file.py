@@ -1,7 +1,7 @@
 """Model files: a serial chain of joints with links and optional geared DC motors.
 
 A model is a TOML file (format in ``docs/models.md``) or a URDF (:mod:`fopid.derive.urdf`)
-plus a TOML motor table. Loading checks the structure with a strict schema (unknown keys,
+plus a TOML motor table; :func:`fopid.derive.model_reader.load` reads either. Loading checks the structure with a strict schema (unknown keys,
 wrong types and missing fields are errors naming their path), parses every numeric entry
 with the restricted grammar of :mod:`fopid.derive.expressions`, and returns a
 :class:`ChainDescription` of SymPy expressions in the declared parameter symbols.
@@ -310,38 +310,6 @@ def read_toml(path: Path) -> dict:
         raise ModelError(f"model: {path} is not valid TOML: {cut(str(exc))}") from None
     except RecursionError:
         raise ModelError(f"model: {path} is not valid TOML: arrays or tables nested too deeply") from None
-
-
-def load(path) -> ChainDescription:
-    """Read a model: a TOML model file, or a URDF (torque-driven joints, no motor table)."""
-    path = Path(path)
-    if path.suffix.lower() == ".urdf":
-        from .urdf import chain_from_urdf
-
-        return chain_from_urdf(path, ModelFile.model_validate({"model": {"name": name_from(path)}}), path)
-    data = read_toml(path)
-    try:
-        mf = ModelFile.model_validate(data)
-    except ValidationError as exc:
-        raise _schema_error(exc) from None
-    check_model_name(mf.model.name)
-    if mf.model.urdf is not None:
-        if mf.joints:
-            raise ModelError("joints: a model with model.urdf takes its joints from the URDF; remove [[joints]]")
-        from .urdf import chain_from_urdf
-
-        return chain_from_urdf(path.parent / mf.model.urdf, mf, path)
-    if mf.motors:
-        raise ModelError("motors: only for model.urdf models; give each joint its [joints.motor]")
-    return describe(mf, str(path))
-
-
-def name_from(path: Path) -> str:
-    """The model name of a bare URDF: its file name made a valid, unreserved name."""
-    stem = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9_]", "_", path.stem))[:40]
-    if not re.match(NAME, stem) or stem in RESERVED_NAMES or keyword.iskeyword(stem) or keyword.issoftkeyword(stem):
-        stem = ("model_" + stem.strip("_"))[:40].rstrip("_") if stem.strip("_") else "model"
-    return stem
 
 
 def parameters_of(mf: ModelFile) -> list[Parameter]:

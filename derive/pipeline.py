@@ -43,7 +43,7 @@ def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
     (``regressor_<module>``, :mod:`fopid.derive.regressor_kernels`)."""
     from .chain import ChainModel
     from .chain_kernels import files
-    from .model_file import load
+    from .model_reader import load
     from . import regressor_kernels
 
     model = ChainModel(load(path))
@@ -100,7 +100,7 @@ def derive_all(modules=None) -> dict[str, bytes]:
 def derive_model(path: Path) -> dict[str, bytes]:
     """The generated folder of a user's model: the same kinds of files as generated/ (CasADi C,
     plain C API, binding, Python API) and a manifest with the model file's hash."""
-    from .model_file import load
+    from .model_reader import load
 
     path = Path(path)
     name = load(path).name

@@ -38,7 +38,7 @@ int fopid_arm6_coriolis_matrix(const double *q, const double *qd, const double *
  */
 int fopid_arm6_gravity_vector(const double *q, const double *p, double *d);
 
-/* qdd [rad/s^2] by the bias vector and a Cholesky solve.
+/* qdd [rad/s^2] by the bias vector and an L D L^T solve.
  *   in  q[6]
  *   in  qd[6]
  *   in  u[6]

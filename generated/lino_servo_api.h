@@ -38,7 +38,7 @@ int fopid_lino_servo_coriolis_matrix(const double *q, const double *qd, const do
  */
 int fopid_lino_servo_gravity_vector(const double *q, const double *p, double *d);
 
-/* qdd [rad/s^2] by the bias vector and a Cholesky solve.
+/* qdd [rad/s^2] by the bias vector and an L D L^T solve.
  *   in  q[1]
  *   in  qd[1]
  *   in  u[1]

@@ -44,7 +44,6 @@ extern "C" {
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
-#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -60,8 +59,6 @@ extern "C" {
     #define CASADI_SYMBOL_EXPORT
   #endif
 #endif
-
-casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fopid_lino_servo__casadi_version(int* major, int* minor, int* patch) {
@@ -366,8 +363,6 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a0=(a0-a1);
   a1=arg[3]? arg[3][1] : 0;
   a1=(a1/a2);
-  a1=sqrt(a1);
-  a0=(a0/a1);
   a0=(a0/a1);
   if (res[0]!=0) res[0][0]=a0;
   return 0;
@@ -942,8 +937,6 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a1=(a1-a0);
   a0=arg[2]? arg[2][1] : 0;
   a0=(a0/a2);
-  a0=sqrt(a0);
-  a1=(a1/a0);
   a1=(a1/a0);
   if (res[0]!=0) res[0][1]=a1;
   return 0;
@@ -1046,14 +1039,11 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a2=(1./a1);
   a3=arg[2]? arg[2][1] : 0;
   a3=(a3/a1);
-  a3=sqrt(a3);
-  a2=(a2/a3);
   a2=(a2/a3);
   a2=(-a2);
   if (res[0]!=0) res[0][3]=a2;
   if (res[1]!=0) res[1][0]=a0;
   a3=(1./a3);
-  a3=casadi_sq(a3);
   if (res[1]!=0) res[1][1]=a3;
   return 0;
 }
@@ -1161,8 +1151,6 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a06-a08);
   a09=arg[2]? arg[2][1] : 0;
   a09=(a09/a07);
-  a09=sqrt(a09);
-  a08=(a08/a09);
   a08=(a08/a09);
   a05=(a05*a08);
   a05=(a03+a05);
@@ -1172,14 +1160,12 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a05=(a05/a07);
   a05=(a06-a05);
   a05=(a05/a09);
-  a05=(a05/a09);
   a04=(a04*a05);
   a04=(a03+a04);
   a11=(2.*a04);
   a10=(a10+a11);
   a04=(a04/a07);
   a04=(a06-a04);
-  a04=(a04/a09);
   a04=(a04/a09);
   a01=(a01*a04);
   a01=(a03+a01);
@@ -1193,7 +1179,6 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=(a08+a04);
   a01=(a01/a07);
   a06=(a06-a01);
-  a06=(a06/a09);
   a06=(a06/a09);
   a08=(a08+a06);
   a02=(a02*a08);

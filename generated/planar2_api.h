@@ -38,7 +38,7 @@ int fopid_planar2_coriolis_matrix(const double *q, const double *qd, const doubl
  */
 int fopid_planar2_gravity_vector(const double *q, const double *p, double *d);
 
-/* qdd [rad/s^2] by the bias vector and a Cholesky solve.
+/* qdd [rad/s^2] by the bias vector and an L D L^T solve.
  *   in  q[2]
  *   in  qd[2]
  *   in  u[2]

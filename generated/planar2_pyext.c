@@ -567,7 +567,7 @@ static PyMethodDef fopid_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))py_mass_matrix, METH_FASTCALL, "M(q) [V s^2/rad], row-major 2x2 (eq. 48 for this chain)."},
     {"coriolis_matrix", (PyCFunction)(void (*)(void))py_coriolis_matrix, METH_FASTCALL, "P(q, qd) [V s/rad], row-major 2x2: Christoffel part + damping."},
     {"gravity_vector", (PyCFunction)(void (*)(void))py_gravity_vector, METH_FASTCALL, "d(q) [V]."},
-    {"forward_dynamics", (PyCFunction)(void (*)(void))py_forward_dynamics, METH_FASTCALL, "qdd [rad/s^2] by the bias vector and a Cholesky solve."},
+    {"forward_dynamics", (PyCFunction)(void (*)(void))py_forward_dynamics, METH_FASTCALL, "qdd [rad/s^2] by the bias vector and an L D L^T solve."},
     {"inverse_dynamics", (PyCFunction)(void (*)(void))py_inverse_dynamics, METH_FASTCALL, "u [V] by Newton-Euler."},
     {"energy", (PyCFunction)(void (*)(void))py_energy, METH_FASTCALL, "(kinetic incl. rotors and gears, potential) energy [J]."},
     {"voltage_scale", (PyCFunction)(void (*)(void))py_voltage_scale, METH_FASTCALL, "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."},

@@ -151,7 +151,7 @@ int fopid_rojas3dof_state_jacobians(const double *x, const double *u, const doub
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[69];
+    casadi_real w[68];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -195,7 +195,7 @@ int fopid_rojas3dof_state_jacobians_inductance(const double *x, const double *u,
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[71];
+    casadi_real w[70];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

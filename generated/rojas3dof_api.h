@@ -38,7 +38,7 @@ int fopid_rojas3dof_coriolis_matrix(const double *q, const double *qd, const dou
  */
 int fopid_rojas3dof_gravity_vector(const double *q, const double *p, double *d);
 
-/* qdd [rad/s^2] by the bias vector and a Cholesky solve.
+/* qdd [rad/s^2] by the bias vector and an L D L^T solve.
  *   in  q[3]
  *   in  qd[3]
  *   in  u[3]

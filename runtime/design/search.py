@@ -236,9 +236,10 @@ class Problem:
 def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> dict:
     """Run one candidate on every design step and variant; the objective, the worst value and
     relative violation of each clause, and (``detail``) every run's metrics."""
-    from ..sim.kernel import run_kernel
+    from ..sim.kernel import KernelRun
 
     spec = Specification(**problem.spec)
+    kernel = None
     worst: dict[str, float] = {}
     viol = dict.fromkeys(spec.clauses(), 0.0)
     terms, stopped, runs = [], 0, []
@@ -252,7 +253,9 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
                 terms.append(STOPPED_OBJECTIVE)
                 runs.append({"variant": vi, "step": step, "stopped": f"invalid: {exc}", "joints": []})
                 continue
-            m = run_metrics(run_kernel(ex))
+            kernel = KernelRun(ex, buffers=kernel)  # the candidate's runs share one set of buffers
+            kernel.call()
+            m = run_metrics(kernel.result(copy=False))
             if detail:
                 runs.append({"variant": vi, "step": step, "stopped": m["stopped"], "joints": m["joints"]})
             if m["stopped"]:

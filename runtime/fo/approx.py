@@ -17,6 +17,7 @@ D. Xue, C. Zhao, Y.Q. Chen, A modified approximation method of fractional order
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy import signal
@@ -129,22 +130,35 @@ class Approximation:
         inside = (np.abs(pd) < 1.0) | (np.abs(pd - 1.0) < 1e-12)
         if not inside.all():
             raise ValueError(f"discretized {self.method} filter is unstable: max |pole| = {np.abs(pd).max():.6g}")
-        sos = signal.zpk2sos(zd, pd, kd)
-        b, a = signal.zpk2tf(zd, pd, kd)
-        return DiscreteFilter(self, period, prewarp, sos, np.real(b), np.real(a), pd)
+        return DiscreteFilter(self, period, prewarp, signal.zpk2sos(zd, pd, kd), zd, pd, kd)
 
 
 @dataclass
 class DiscreteFilter:
-    """A discretized approximation: second-order sections, transfer function in z^-1, poles."""
+    """A discretized approximation: second-order sections (what the C controller runs), zeros,
+    poles and gain in z, and the transfer function in z^-1 (``b``, ``a``, built when first read:
+    a controller needs only the sections)."""
 
     source: Approximation
     period: float
     prewarp: float | None
     sos: np.ndarray
-    b: np.ndarray
-    a: np.ndarray
+    zeros: np.ndarray
     poles: np.ndarray
+    gain: float
+
+    @cached_property
+    def _tf(self) -> tuple[np.ndarray, np.ndarray]:
+        b, a = signal.zpk2tf(self.zeros, self.poles, self.gain)
+        return np.real(b), np.real(a)
+
+    @property
+    def b(self) -> np.ndarray:
+        return self._tf[0]
+
+    @property
+    def a(self) -> np.ndarray:
+        return self._tf[1]
 
     @property
     def state_size(self) -> int:

@@ -18,9 +18,12 @@ from ..sim.loop import Run, make_io
 from ..sim.units import position_units
 
 class KernelRun:
-    """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone)."""
+    """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone).
+    ``buffers``: a finished KernelRun whose output buffers this one reuses when their sizes agree (a
+    sweep's or a search's next run: no new pages to fault in per run); its results are overwritten
+    by this run's :meth:`call`."""
 
-    def __init__(self, ex: Experiment):
+    def __init__(self, ex: Experiment, buffers: "KernelRun | None" = None):
         m, nj, n, h = ex.model, ex.n_joints, ex.samples, ex.period
         self.ex = ex
         self.ctrl = Controllers(list(ex.joints), h)
@@ -31,8 +34,11 @@ class KernelRun:
         self.r = np.array(ex.r, dtype=float)
         self.lo = np.array([a for a, _ in ex.joint_limits])
         self.hi = np.array([b for _, b in ex.joint_limits])
-        self.traj = np.empty((n + 1) * len(ROW_GROUPS) * nj)
-        self.status = np.zeros(5)
+        size = (n + 1) * len(ROW_GROUPS) * nj
+        if buffers is not None and buffers.traj.size == size:
+            self.traj, self.status = buffers.traj, buffers.status
+        else:
+            self.traj, self.status = np.empty(size), np.zeros(5)
         self.params = m.parameters(**ex.params)
         self.fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
 

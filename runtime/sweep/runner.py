@@ -284,10 +284,11 @@ def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
     """Rows of the given runs (called on a Dask worker; the sweep is read once per worker).
     With ``trajectories``: (rows, columns of the trajectory table of these runs, as numpy arrays:
     8 bytes a value, where Python lists took 32)."""
-    from ..sim.kernel import run_kernel
+    from ..sim.kernel import KernelRun
     from ..sim.trajectory import GROUPS
 
     sw = _sweep(sweep_path)
+    kernel = None
     n = sw.base_ex.n_joints
     rows = []
     pieces: dict[str, list] = {"run": [], "t": [], **{f"{g}{j + 1}": [] for g in GROUPS for j in range(n)}}
@@ -300,7 +301,9 @@ def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
         except ConfigError as exc:
             rows.append({**row, **_empty_metrics(n), "meets_specification": False, "stopped": f"invalid: {exc}"})
             continue
-        result = run_kernel(ex)
+        kernel = KernelRun(ex, buffers=kernel)  # one set of buffers for the chunk: no page faults per run
+        kernel.call()
+        result = kernel.result(copy=False)
         m = run_metrics(result)
         if trajectories:
             pieces["run"].append(np.full(result.t.size, int(run), dtype=np.int64))
@@ -550,7 +553,9 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
             v = np.array([x for x in cols.get(f"joint{j + 1}.{k}", []) if x is not None], dtype=float)
             v = v[np.isfinite(v)]
             if v.size:
-                ax.hist(v, bins=_bins(v), alpha=0.5, label=f"joint {j + 1}")
+                # one filled outline per joint, not a rectangle per bin: 10,000-run tables plot in
+                # a fraction of the time (patches dominated the sweep's end)
+                ax.hist(v, bins=_bins(v), alpha=0.5, histtype="stepfilled", label=f"joint {j + 1}")
         ax.set_xlabel(k)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)

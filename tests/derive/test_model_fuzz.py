@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
-from fopid.derive.model_file import ChainDescription, ModelError, load
+from fopid.derive.model_file import ChainDescription, ModelError
+from fopid.derive.model_reader import load
 from fopid.derive.pipeline import MODELS_DIR, derive_model
 
 BASE_TOML = tomllib.loads((MODELS_DIR / "planar2.toml").read_text())

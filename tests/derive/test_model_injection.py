@@ -25,7 +25,8 @@ import pytest
 from jinja2 import nodes
 
 from fopid.derive import codegen
-from fopid.derive.model_file import MAX_TEXT, MAX_UNIT, ModelError, load
+from fopid.derive.model_file import MAX_TEXT, MAX_UNIT, ModelError
+from fopid.derive.model_reader import load
 from fopid.derive.pipeline import GENERATED_DIR, derive_model, write
 
 sys.path.insert(0, str(Path(__file__).parent))

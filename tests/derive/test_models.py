@@ -20,7 +20,8 @@ import pytest
 import sympy as sp
 
 from fopid.derive.chain import ChainModel
-from fopid.derive.model_file import ModelError, load
+from fopid.derive.model_file import ModelError
+from fopid.derive.model_reader import load
 from fopid.generated import manipulator
 from fopid.runtime import load_model
 

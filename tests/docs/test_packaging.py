@@ -52,6 +52,10 @@ def test_the_wheel_holds_the_data_files(wheel_env):
               "fopid/generated/rojas3dof_casadi.c", "fopid/generated/manifest.json", "fopid/derive/parameters.toml",
               "fopid/runtime/sim/sim_config.h.j2", "fopid/generated/sim/sim_main.c", "fopid/runtime/export/templates/cm4/startup.c"):
         assert f in names, f
+    # every package of the source tree (a capability left out of pyproject's list would be missing)
+    for folder in ("derive", "generated", "runtime"):
+        for init in sorted((ROOT / folder).rglob("__init__.py")):
+            assert f"fopid/{init.relative_to(ROOT).as_posix()}" in names, init
     shipped = {p.name for p in (ROOT / "configs").glob("*.toml")}
     assert shipped == {Path(n).name for n in names if n.startswith("fopid/configs/") and n.endswith(".toml")}
 
@@ -67,6 +71,8 @@ def test_the_installed_wheel_runs_the_default_commands_from_elsewhere(wheel_env)
     assert (work / "out" / "metrics.json").is_file() and "rojas_fopd (python runtime)" in r.stdout
     r = run(env_dir, work, "reproduce", "rojas", "--help")
     assert r.returncode == 0 and "--out" in r.stdout, r.stderr
+    r = run(env_dir, work, "identify", "servo", "--help")  # a capability the wheel once left out
+    assert r.returncode == 0 and "--fractional" in r.stdout, r.stderr
     r = run(env_dir, work, "derive", "--check", timeout=1200)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "pip install 'fopid[urdf]'" in r.stderr

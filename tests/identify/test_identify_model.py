@@ -134,7 +134,7 @@ def test_model_cli_writes_strict_json_a_model_file_and_a_config(tmp_path, capsys
     assert r["condition_number"] > 1 and r["least_squares"]["rank"] == 2
     for f in ("report.md", "voltage.png", "model.toml", "config.toml"):
         assert (out / f).is_file(), f
-    from fopid.derive.model_file import load
+    from fopid.derive.model_reader import load
 
     vals = {p.name: float(p.value) for p in load(out / "model.toml").parameters}
     assert vals["K_E"] == r["parameters"]["K_E"]

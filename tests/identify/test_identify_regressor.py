@@ -17,7 +17,7 @@ import pytest
 import sympy as sp
 
 from fopid.derive.chain import ChainModel
-from fopid.derive.model_file import load
+from fopid.derive.model_reader import load
 from fopid.derive.regressor import Regressor, laurent_terms, NotLaurent
 from fopid.runtime import load_model
 from fopid.runtime.identify.model import IdentificationError, linear_fit, load_regressor, select, Signals

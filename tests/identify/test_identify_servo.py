@@ -156,7 +156,7 @@ def test_servo_cli_outputs(tmp_path):
     assert "K/(s (T s + 1))" in (out / "report.md").read_text()
     import tomllib
 
-    from fopid.derive.model_file import load
+    from fopid.derive.model_reader import load
     from fopid.runtime.sim.config import parse_experiment
 
     desc = load(out / "model.toml")           # paper 002's servo model with the identified K_E, T_E

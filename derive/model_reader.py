@@ -1,0 +1,45 @@
+"""Reading a model from its file: a TOML model file (:mod:`fopid.derive.model_file`) or a URDF
+(:mod:`fopid.derive.urdf`, with the TOML motor table of ``model.urdf`` or none for a bare URDF).
+
+The one entry point of the derive stage for a model on disk; the two formats import the shared
+description from ``model_file`` and nothing imports back (no circle).
+"""
+from __future__ import annotations
+
+import keyword
+import re
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from .model_file import (NAME, RESERVED_NAMES, ChainDescription, ModelError, ModelFile, _schema_error,
+                         check_model_name, describe, read_toml)
+from .urdf import chain_from_urdf
+
+
+def load(path) -> ChainDescription:
+    """Read a model: a TOML model file, or a URDF (torque-driven joints, no motor table)."""
+    path = Path(path)
+    if path.suffix.lower() == ".urdf":
+        return chain_from_urdf(path, ModelFile.model_validate({"model": {"name": name_from(path)}}), path)
+    data = read_toml(path)
+    try:
+        mf = ModelFile.model_validate(data)
+    except ValidationError as exc:
+        raise _schema_error(exc) from None
+    check_model_name(mf.model.name)
+    if mf.model.urdf is not None:
+        if mf.joints:
+            raise ModelError("joints: a model with model.urdf takes its joints from the URDF; remove [[joints]]")
+        return chain_from_urdf(path.parent / mf.model.urdf, mf, path)
+    if mf.motors:
+        raise ModelError("motors: only for model.urdf models; give each joint its [joints.motor]")
+    return describe(mf, str(path))
+
+
+def name_from(path: Path) -> str:
+    """The model name of a bare URDF: its file name made a valid, unreserved name."""
+    stem = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9_]", "_", path.stem))[:40]
+    if not re.match(NAME, stem) or stem in RESERVED_NAMES or keyword.iskeyword(stem) or keyword.issoftkeyword(stem):
+        stem = ("model_" + stem.strip("_"))[:40].rstrip("_") if stem.strip("_") else "model"
+    return stem
