@@ -348,7 +348,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                       {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"}, {"name": "status", "size": 5}],
                      [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
-                     doc=f"One whole closed-loop run ({nx} states).")
+                     doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
              for nx, sfx in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
                                           {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],

@@ -231,6 +231,9 @@ class Binding:
     outputs: list[dict]  # {"name", "size"}
     scalars: list[dict] = field(default_factory=list)  # {"name", "ctype", "convert"}
     doc: str = ""
+    #: The call runs without the GIL (a whole run: other threads go on); short calls keep it, since
+    #: releasing costs more than they take.
+    release_gil: bool = False
 
 
 def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = None) -> dict:

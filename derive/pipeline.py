@@ -14,8 +14,8 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import (controller_kernels, fo_kernels, loop_kernels, manipulator_kernels, servo_kernels, servoio_kernels,
-               tuning_kernels)
+from . import (controller_kernels, fo_kernels, loop_kernels, manipulator_kernels, metrics_kernels, servo_kernels,
+               servoio_kernels, tuning_kernels)
 from .codegen import CFLAGS, LIMITS, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
@@ -30,6 +30,7 @@ MODULES = {
     "controller": controller_kernels.files,
     "servo": servo_kernels.files,
     "servoio": servoio_kernels.files,
+    "metrics": metrics_kernels.files,
     "tuning": tuning_kernels.files,
     "loop": loop_kernels.files,  # no C module: loop.py and the standalone program sim/sim_main.c
 }

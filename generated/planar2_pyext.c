@@ -499,7 +499,9 @@ static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_
     ++nb;
     if (fopid_vec(args[14], &b[nb], 5, 1, 0, "status") < 0) goto fail;
     ++nb;
+    Py_BEGIN_ALLOW_THREADS
     rc = fopid_planar2_closed_loop((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop");
 fail:
@@ -555,7 +557,9 @@ static PyObject *py_closed_loop_inductance(PyObject *self, PyObject *const *args
     ++nb;
     if (fopid_vec(args[14], &b[nb], 5, 1, 0, "status") < 0) goto fail;
     ++nb;
+    Py_BEGIN_ALLOW_THREADS
     rc = fopid_planar2_closed_loop_inductance((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop_inductance");
 fail:

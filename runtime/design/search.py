@@ -38,7 +38,7 @@ import copy
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -244,9 +244,17 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
     viol = dict.fromkeys(spec.clauses(), 0.0)
     terms, stopped, runs = [], 0, []
     for vi, variant in enumerate(problem.variants):
+        # the steps of a variant differ only in the reference, and every step's reference was checked by
+        # make_problem: the candidate's config is validated once per variant, the other steps patch r
+        patch_r = not any(p.startswith("reference.") for p in variant)
+        first = None
         for step in problem.steps:
             try:
-                ex = parse_experiment(problem.config(controller, step, variant), "candidate", Path(problem.base_dir))
+                if first is None or not patch_r:
+                    ex = first = parse_experiment(problem.config(controller, step, variant), "candidate",
+                                                  Path(problem.base_dir))
+                else:
+                    ex = replace(first, r=tuple(q + s for q, s in zip(first.q0, step)))
             except ConfigError as exc:  # a gain the schema refuses: infeasible, not a crash
                 stopped += 1
                 viol = {k: STOPPED_VIOLATION for k in viol}
@@ -342,7 +350,10 @@ class _Evaluator:
                     results.append(run_candidate(self.problem, c))
                     self.progress.update(1)
             else:
-                n = max(1, len(self.client.scheduler_info()["workers"]))
+                from ..sweep.cluster import slots
+
+                # two chunks per slot: a chunk of fast (early-stopping) candidates does not leave a slot idle
+                n = min(len(ctrls), 2 * slots(self.client))
                 chunks = [ctrls[i::n] for i in range(n)]
                 futs = self.client.map(run_candidates, [self.problem] * len(chunks), chunks, pure=False)
                 parts = self.client.gather(futs)

@@ -155,15 +155,20 @@ def _configuration(joints: tuple[JointController, ...], period: float) -> np.nda
 class Controllers:
     """The joint controllers of a model (one per joint), stepped together by one generated C call per sample."""
 
-    def __init__(self, joints: list[JointController], period: float):
+    def __init__(self, joints: list[JointController], period: float, state: np.ndarray | None = None):
+        """``state``: an array to hold the controllers' state (zeroed here), e.g. a finished run's (the
+        state is 262 KB per joint, mostly the GL ring: a sweep's runs reuse one array)."""
         if not 1 <= len(joints) <= gc.MAX_JOINTS:
             raise ValueError(f"controller: expected 1 .. {gc.MAX_JOINTS} joints, got {len(joints)}")
         self.joints, self.period = joints, period
         self.cfg = _configuration(tuple(joints), float(period))
+        size = len(joints) * gc.STATE_SIZE
+        self.state = state if state is not None and state.shape == (size,) else np.zeros(size)
         self.reset()
 
     def reset(self) -> None:
-        self.state = np.zeros(len(self.joints) * gc.STATE_SIZE)
+        """Every controller back to its initial (zero) state, in place."""
+        self.state.fill(0.0)
 
     def step(self, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
         """Controller outputs for reference r and measurement y [rad] into u [V]."""

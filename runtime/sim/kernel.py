@@ -26,7 +26,7 @@ class KernelRun:
     def __init__(self, ex: Experiment, buffers: "KernelRun | None" = None):
         m, nj, n, h = ex.model, ex.n_joints, ex.samples, ex.period
         self.ex = ex
-        self.ctrl = Controllers(list(ex.joints), h)
+        self.ctrl = Controllers(list(ex.joints), h, state=None if buffers is None else buffers.ctrl.state)
         self.io = make_io(ex)
         nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
         self.x0 = np.zeros(nx)

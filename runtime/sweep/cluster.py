@@ -1,10 +1,16 @@
 """The Dask client of a sweep or a design: a local cluster of a checked size, or a scheduler address
 reached within a timeout; Ctrl-C reaches this process only, never the local workers.
 
+Local layout (:func:`layout`): ``--workers N`` runs N tasks at once, as threads of worker processes,
+at most :data:`THREADS_PER_PROCESS` per process. The batch kernel releases the GIL for a whole run
+(the Python of a run, its set-up and figures, is about a fifth of it), so up to that many threads share
+one process at nearly the speed of as many processes, without spawning them (2.8 s on 2 cores) or
+sending results between them; past it, more processes, since the Python parts would queue on one GIL.
+One process is this one (no worker processes at all).
+
 Limits (README, "Sweeps and Monte Carlo"): 1 to :func:`max_workers` local workers (4 per core, at
-most 64: each worker is a process with its own open files and a copy of the compiled kernel; past
-that the machine runs out of file descriptors long before it runs faster); a scheduler must answer
-within ``--connect-timeout`` seconds (default :data:`CONNECT_TIMEOUT_S`).
+most 64: past that the machine runs out of file descriptors long before it runs faster); a scheduler
+must answer within ``--connect-timeout`` seconds (default :data:`CONNECT_TIMEOUT_S`).
 """
 from __future__ import annotations
 
@@ -22,6 +28,16 @@ CONNECT_TIMEOUT_S = 10.0
 MAX_CONNECT_TIMEOUT_S = 600.0
 #: Absolute cap on local workers, whatever the cores.
 WORKER_CAP = 64
+#: Threads of one local worker process (see the module's docstring).
+THREADS_PER_PROCESS = 4
+
+
+def layout(workers: int) -> tuple[int, int]:
+    """(processes, threads per process) of ``workers`` parallel tasks: threads of as few processes as
+    :data:`THREADS_PER_PROCESS` allows, spread evenly (7 workers: 2 processes of 4 threads, 8 slots; never
+    fewer slots than asked)."""
+    processes = -(-workers // THREADS_PER_PROCESS)
+    return processes, -(-workers // processes)
 
 
 def max_workers() -> int:
@@ -118,20 +134,31 @@ def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S, option: str = 
                              f"({type(exc).__name__} reading its reply)") from None
 
 
+def slots(client) -> int:
+    """Tasks a client's cluster runs at once: the threads of all its workers (at least 1)."""
+    return max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+
+
 def local_cluster(workers: int):
-    """(client, cluster) of ``workers`` local worker processes that ignore SIGINT: a Ctrl-C at the
+    """(client, cluster) running ``workers`` tasks at once (:func:`layout`). With one process, its
+    worker threads run in this process; with more, the worker processes ignore SIGINT: a Ctrl-C at the
     terminal reaches the whole process group, and only this process should answer it (the workers
     would print KeyboardInterrupt tracebacks; the cluster is closed here)."""
     from dask.distributed import Client, LocalCluster
 
+    processes, threads = layout(workers)
+    # silence_logs: the workers' logs of tasks cancelled by Ctrl-C and of heartbeats to a scheduler that is
+    # closing are not the user's business (a failing task reaches the client as its exception)
+    if processes == 1:
+        cluster = LocalCluster(n_workers=1, threads_per_worker=threads, processes=False, dashboard_address=None,
+                               silence_logs=logging.CRITICAL)
+        return Client(cluster), cluster
     previous = signal.getsignal(signal.SIGINT)
     restore = previous is not None
     if restore:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the spawned nannies and workers
     try:
-        # silence_logs: the workers' logs of tasks cancelled by Ctrl-C and of heartbeats to a scheduler that is
-        # closing are not the user's business (a failing task reaches the client as its exception)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=processes, threads_per_worker=threads, processes=True, dashboard_address=None,
                                silence_logs=logging.CRITICAL)
     finally:
         if restore:

@@ -40,6 +40,7 @@ import math
 import os
 import re
 import shutil
+import threading
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Literal
@@ -51,7 +52,8 @@ from ..sim.bounds import echo
 from ..sim.outputs import to_python
 from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds
 from ..sim.tomlfile import load_toml
-from .cluster import CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster
+from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
+                      slots)
 from ..sim.metrics import METRICS, run_metrics
 from ..sim.outputs import write_json
 
@@ -269,15 +271,17 @@ class Sweep:
 # --- one chunk of runs (on a worker) -------------------------------------------------------------
 
 _LAST: Sweep | None = None
+_LAST_LOCK = threading.Lock()  # a worker's threads share the cache: one reads the sweep, the others wait
 
 
 def _sweep(path: str) -> Sweep:
-    """The sweep, read once per worker; read again when its files changed (a long-lived worker of an
-    external cluster may see an edited sweep or base config)."""
+    """The sweep, read once per worker process; read again when its files changed (a long-lived worker
+    of an external cluster may see an edited sweep or base config). A Sweep is read-only once built."""
     global _LAST
-    if _LAST is None or _LAST.path != Path(path) or _LAST.digest() != _LAST.created:
-        _LAST = Sweep(path)
-    return _LAST
+    with _LAST_LOCK:
+        if _LAST is None or _LAST.path != Path(path) or _LAST.digest() != _LAST.created:
+            _LAST = Sweep(path)
+        return _LAST
 
 
 def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
@@ -430,11 +434,10 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             try:
                 path = str(Path(sweep_file).resolve())
                 if trajectories and scheduler:  # a cluster's size is known once connected: its threads
-                    check_trajectory_memory(sw, max(1, sum(w.get("nthreads", 1) for w in
-                                                           client.scheduler_info()["workers"].values())))
+                    check_trajectory_memory(sw, slots(client))
                 # with trajectories, at most one chunk per worker and one more in flight: a finished chunk
                 # stays in its worker's memory until it is written here
-                window = (len(client.scheduler_info()["workers"]) or 1) + 1 if trajectories else len(todo)
+                window = slots(client) + 1 if trajectories else len(todo)
                 pending = iter(todo)
 
                 def submit(n):
