@@ -25,8 +25,10 @@ derive: venv
 check: venv
 	$(BIN)/fopid derive --check
 
+# the suite on every core (pytest-xdist; a test file's tests stay on one worker, so the fixtures
+# it builds once are built once); `$(BIN)/python -m pytest` runs it serially
 test: venv
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # the papers' experiments and claims, with verdicts -> out/reproduce-*/report.md
 reproduce: venv

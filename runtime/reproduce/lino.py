@@ -164,10 +164,10 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
 
     # Fig. 3-6: step responses in the servo loop and their figures of merit against nu
     runs = {nu: run_servo(designs[nu], order=order) for nu in tqdm(NUS, desc="step responses")}
-    metrics = {nu: runs[nu].metrics() for nu in NUS}
+    metrics = {nu: run_metrics(runs[nu])["joints"][0] for nu in NUS}
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for nu in NUS:
-        ax.plot(runs[nu].t, runs[nu].theta, label=f"nu = {nu}")
+        ax.plot(runs[nu].t, runs[nu].q[:, 0], label=f"nu = {nu}")
     ax.axhline(1.0, color="k", lw=0.5)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position [rad]")
@@ -189,7 +189,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     robust = {}
     for nu in tqdm(NUS, desc="gain sweep"):
         robust[nu] = [{"gain": k, "pm_exact_deg": analyse(designs[nu], order, gain=k).pm_exact_deg,
-                       "overshoot_pct": run_servo(designs[nu], order=order, gain=k, duration=8.0).metrics()["overshoot_pct"]}
+                       "overshoot_pct": run_metrics(run_servo(designs[nu], order=order, gain=k, duration=8.0))["joints"][0]["overshoot_pct"]}
                       for k in GAINS]
     fig, (r1, r2) = plt.subplots(1, 2, figsize=(10, 4))
     for nu in NUS:

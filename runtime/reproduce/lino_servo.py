@@ -7,31 +7,15 @@ its s^-nu realised by Maione's approximation discretized by Tustin at the period
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 
-import numpy as np
 
 from ..sim.config import parse_experiment
 from ..sim.controllers import JointController, OperatorSpec
-from ..sim.loop import run_python
-from ..sim.metrics import step_metrics
+from ..sim.loop import Run, run_python
 from ..sim.servo_io import IOSettings
 from ..design.loop_shaping import PIvDesign
 
 LINO_IO = IOSettings(dac_bits=16, dac_range_v=10.0, encoder_counts_per_rev=4096, delay=False)
-
-
-@dataclass
-class ServoRun:
-    t: np.ndarray
-    r: float
-    theta: np.ndarray
-    y: np.ndarray
-    u: np.ndarray
-    stopped: str | None
-
-    def metrics(self) -> dict:
-        return step_metrics(self.t, self.theta, self.r, 0.0, self.u)
 
 
 def controller_for(d: PIvDesign, period: float = 1e-3, order: int = 5, center: float = 1.0,
@@ -42,8 +26,9 @@ def controller_for(d: PIvDesign, period: float = 1e-3, order: int = 5, center: f
 
 
 def run_servo(d: PIvDesign, r: float = 1.0, duration: float = 10.0, period: float = 1e-3, substeps: int = 10,
-              order: int = 5, center: float = 1.0, gain: float = 1.0, io: IOSettings = LINO_IO) -> ServoRun:
-    """Step response of the PI^nu servo loop: reference r [rad] from rest.
+              order: int = 5, center: float = 1.0, gain: float = 1.0, io: IOSettings = LINO_IO) -> Run:
+    """Step response of the PI^nu servo loop: reference r [rad] from rest, as the :class:`Run` of
+    one joint that every experiment gives (``run_metrics(run)["joints"][0]`` its figures).
 
     Runs through the same runtime as every experiment (:func:`fopid.runtime.sim.loop.run_python`)
     on the one-joint model ``lino_servo`` (eq. 10 with this design's K_E, T_E)."""
@@ -61,5 +46,4 @@ def run_servo(d: PIvDesign, r: float = 1.0, duration: float = 10.0, period: floa
                "encoder_counts_per_rev": io.encoder_counts_per_rev, "delay": io.delay,
                "noise_std_rad": io.noise_std_rad, "seed": io.seed, "joint_limits_rad": [[-1e3, 1e3]]},
     }
-    run = run_python(parse_experiment(data))
-    return ServoRun(run.t, r, run.q[:, 0], run.y[:, 0], run.u[:, 0], run.stopped)
+    return run_python(parse_experiment(data))

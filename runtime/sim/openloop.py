@@ -14,8 +14,9 @@ DEFAULT_MODEL = "rojas3dof"
 
 
 @dataclass
-class Trajectory:
-    """Sampled run: t [s], x (q [rad or m], qd, ...), u [V or N m]; ``stopped`` says why a run ended early."""
+class OpenLoopRun:
+    """An open-loop run (inputs applied, no controller: the counterpart of :class:`~fopid.runtime.sim.loop.Run`):
+    t [s], x (q [rad or m], qd, ...), u [V or N m]; ``stopped`` says why a run ended early."""
 
     t: np.ndarray
     x: np.ndarray
@@ -35,7 +36,7 @@ class Trajectory:
 
 
 def simulate_open_loop(x0, voltages, duration: float = 2.0, period: float = 1e-3, substeps: int = 10,
-                       params=None, model=None) -> Trajectory:
+                       params=None, model=None) -> OpenLoopRun:
     """Apply constant inputs ``voltages`` [V, or N m without motors] from state ``x0`` (q, qd) for
     ``duration`` [s] to ``model`` (a name or path; default rojas3dof).
 
@@ -71,5 +72,5 @@ def simulate_open_loop(x0, voltages, duration: float = 2.0, period: float = 1e-3
             n = k
             break
     t = np.arange(n + 1) * period
-    return Trajectory(t, x[: n + 1], u[: n + 1], stopped, {"model": plant.MODEL_NAME,
+    return OpenLoopRun(t, x[: n + 1], u[: n + 1], stopped, {"model": plant.MODEL_NAME,
                                                             "joint_names": tuple(plant.joint_names)}, nj)

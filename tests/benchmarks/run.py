@@ -272,7 +272,9 @@ def _c_bench(src: str, out: Path, extra_srcs, defines=()) -> Path:
 @functools.lru_cache(maxsize=1)
 def closed_loop_floor() -> dict:
     """The floor of one closed-loop period of rojas_fopd: substeps x 4 dynamics evaluations + the
-    controller, both timed in C loops in this run; and the batch kernel's own time per period."""
+    controller, both timed in C loops in this run; and the batch kernel's own time per period. Each
+    the fastest of 7 timings (a floor: what the machine does when nothing else runs; the median took
+    other work on a shared machine into the floor and flattered every ratio to it)."""
     from fopid.generated import _clib
     from fopid.runtime.sim.config import load_experiment
     from fopid.runtime.sim.controllers import Controllers
@@ -281,22 +283,22 @@ def closed_loop_floor() -> dict:
     ex = load_experiment(ROOT / "configs" / "rojas_fopd.toml")
     kr = KernelRun(ex)
     kr.call()
-    kernel_s = statistics.median(_timed(kr.call) for _ in range(7))  # the C call alone (setup is per run)
+    kernel_s = min(_timed(kr.call) for _ in range(7))  # the C call alone (setup is per run)
     m = ex.model
     p = m.parameters(**ex.params)
     with tempfile.TemporaryDirectory() as tmp:
         fd = _c_bench("bench_model_fd.c", Path(tmp) / "fd", _clib.sources(m.MODEL_NAME),
                       ['-DMODEL_HEADER="rojas3dof_api.h"', "-DFD=fopid_rojas3dof_forward_dynamics",
                        f"-DNJ={m.n_joints}", f"-DNP={len(p)}"])
-        fd_ns = statistics.median(float(subprocess.run([str(fd), "1000000", *map(repr, p)], capture_output=True,
-                                                       text=True, check=True).stdout.split()[0]) for _ in range(5))
+        fd_ns = min(float(subprocess.run([str(fd), "1000000", *map(repr, p)], capture_output=True,
+                                         text=True, check=True).stdout.split()[0]) for _ in range(7))
         ctrl = Controllers(list(ex.joints), ex.period)
         blob = Path(tmp) / "cfg.bin"
         blob.write_bytes(ctrl.cfg.astype("<f8").tobytes())
         cb = _c_bench("bench_controller.c", Path(tmp) / "ctrl", _clib.sources("controller"))
-        ctrl_ns = statistics.median(float(subprocess.run([str(cb), str(blob), str(m.n_joints), "200000"],
-                                                         capture_output=True, text=True, check=True).stdout.split()[0])
-                                    for _ in range(5))
+        ctrl_ns = min(float(subprocess.run([str(cb), str(blob), str(m.n_joints), "200000"],
+                                           capture_output=True, text=True, check=True).stdout.split()[0])
+                      for _ in range(7))
     return {"substeps": ex.substeps, "periods": ex.samples + 1, "fd_ns": fd_ns, "ctrl_ns": ctrl_ns,
             "floor_ns": ex.substeps * 4 * fd_ns + ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
 

@@ -18,6 +18,7 @@ from fopid.generated import manipulator as plant
 from fopid.generated import tuning as tg
 from fopid.runtime.sim.controllers import config_vector
 from fopid.runtime.sim.linearize import joint_servos
+from fopid.runtime.sim.metrics import run_metrics
 from fopid.runtime.reproduce.lino_servo import controller_for, run_servo
 from fopid.runtime.design.loop_shaping import DesignError, analyse, design_piv
 
@@ -182,7 +183,7 @@ def test_cli_tune_piv_json():
 
 def test_servo_loop_step_response_settles_on_the_reference():
     run = run_servo(design_piv(0.3), r=1.0, duration=8.0)
-    m = run.metrics()
+    m = run_metrics(run)["joints"][0]
     assert run.stopped is None
     assert abs(m["steady_state_error_rad"]) < 5e-3  # a few encoder counts (2 pi/4096 = 1.5e-3 rad)
     assert 0 < m["overshoot_pct"] < 60
