@@ -40,7 +40,7 @@ Value = Union[float, int, str]
 NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
 NAME_RULE = "a letter, then up to 39 letters, digits or _ (no '__')"
 #: Module names of fopid's own generated code: no model may take them.
-RESERVED_NAMES = ("manipulator", "fo", "controller", "servo", "servoio", "tuning", "loop", "sim", "export", "fopid")
+RESERVED_NAMES = ("manipulator", "fo", "controller", "servo", "servoio", "metrics", "tuning", "loop", "sim", "export", "fopid")
 #: Names a parameter may not take: the expression grammar's functions and constant.
 RESERVED_PARAMETERS = ("pi", "sqrt", "sin", "cos", "tan", "exp")
 MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")

@@ -16,8 +16,11 @@ def test_generated_c_compiles_with_all_warnings_as_errors(tmp_path, std):
     srcs = [p for p in GENERATED_DIR.glob("*.c") if not p.name.endswith("_pyext.c")]
     assert srcs
     for src in srcs:
-        cmd = [os.environ.get("CC", "cc"), f"-std={std}", "-O3", "-Wall", "-Wextra", "-Werror", "-pedantic",
-               "-Wshadow", "-Wconversion", "-Wno-sign-conversion", "-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))]
+        # C99 at the build's -O3 (warnings of the optimizer's analyses, such as maybe-uninitialized, included);
+        # C11 for the language alone (-fsyntax-only: the same front-end warnings in a fraction of the time)
+        out = ["-O3", "-c", "-o", str(tmp_path / (src.stem + ".o"))] if std == "c99" else ["-fsyntax-only"]
+        cmd = [os.environ.get("CC", "cc"), f"-std={std}", "-Wall", "-Wextra", "-Werror", "-pedantic",
+               "-Wshadow", "-Wconversion", "-Wno-sign-conversion", *out, str(src)]
         r = subprocess.run(cmd, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
 
@@ -44,7 +47,8 @@ def test_generated_c_allocates_nothing_and_has_no_mutable_globals(tmp_path):
         text = src.read_text()
         assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", text), src.name
         obj = tmp_path / (src.stem + ".o")
-        subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-O2", "-c", str(src), "-o", str(obj)], check=True)
+        # -O0: every object the source defines is emitted (nothing optimized away), so none hides
+        subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-O0", "-c", str(src), "-o", str(obj)], check=True)
         syms = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
         # writable data (.data 'D/d', .bss 'B/b', common 'C') would be mutable global state
         writable = [line for line in syms.splitlines() if re.match(r"^\S*\s+[DdBbC]\s", line)]
