@@ -36,3 +36,63 @@ def test_kernel_stops_like_the_runtimes():
     assert k.stopped == p.stopped and k.stopped.startswith("joint 1 beyond its limit [-0.2, 0.2]")
     assert k.t.size == p.t.size < ex.samples + 1
     np.testing.assert_array_equal(k.q, p.q)
+
+
+def test_runs_in_threads_equal_serial_runs_and_reuse_buffers_safely():
+    """The kernel releases the GIL (a sweep's threads run it side by side): runs of different plants
+    in two threads at once give the bits of the same runs one after another, and a KernelRun that
+    takes a finished run's buffers gives that run's result again."""
+    import threading
+
+    from fopid.runtime.sim.kernel import KernelRun
+    from fopid.runtime.sim.metrics import run_metrics
+
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    exs = [parse_experiment({**data, "plant": {**data.get("plant", {}), "m3": m3}}) for m3 in (0.2, 0.3, 0.4, 0.5)]
+    serial = [run_kernel(ex).q.copy() for ex in exs]
+    out = [None] * len(exs)
+
+    def work(i):
+        k = None
+        for j in range(i, len(exs), 2):
+            k = KernelRun(exs[j], buffers=k)
+            k.call()
+            out[j] = (k.result(copy=True).q, run_metrics(k.result(copy=False)))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for j, ex in enumerate(exs):
+        np.testing.assert_array_equal(out[j][0], serial[j])
+        assert out[j][1] == run_metrics(run_kernel(ex))
+    assert not np.array_equal(serial[0], serial[3])  # the plants differ: the comparison can fail
+
+
+def test_a_kernel_call_lets_other_threads_run():
+    """During one long run (30 s of samples) another Python thread keeps counting: the GIL is released."""
+    import threading
+
+    from fopid.runtime.sim.kernel import KernelRun
+
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    data["experiment"]["duration"] = 30.0
+    k = KernelRun(parse_experiment(data))
+    count, stop = [0], threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            count[0] += 1
+
+    th = threading.Thread(target=spin)
+    th.start()
+    try:
+        k.call()
+        before = count[0]
+        k.call()  # ~50 ms of C: with the GIL held the spinner would not advance at all
+        during = count[0] - before
+    finally:
+        stop.set()
+        th.join()
+    assert during > 1000, during
