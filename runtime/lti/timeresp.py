@@ -113,23 +113,19 @@ def _samples(tau: float, h: float, what: str) -> int:
 
 def _cubic_roots(zeta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Roots z of 60 (zeta P(z) - Q(z)) = z^3 + (3 zeta - 9) z^2 + (24 zeta + 36) z + 60 (zeta - 1),
-    and the derivative 60 c'(z) there, rows (3, M): Cardano (one complex cube root per zeta), then
-    two Newton steps."""
+    and the derivative 60 c'(z) there, rows (3, M): Cardano (one complex cube root per zeta, the
+    larger of the two candidates: no cancellation; 3e-12 relative at worst), then one Newton step
+    (3e-16 relative)."""
     a, b, c = 3 * zeta - 9, 24 * zeta + 36, 60 * (zeta - 1)
     a3 = a / 3
     p = b - a * a3
     q = (2 / 27) * (a * a * a) - a3 * b + c
     disc = np.sqrt(0.25 * (q * q) + (p * p * p) / 27)
     w1, w2 = -0.5 * q + disc, -0.5 * q - disc
-    w = np.where(np.abs(w1) >= np.abs(w2), w1, w2)  # the larger: no cancellation
-    C = np.exp(np.log(w) / 3)
-    rot = np.exp(2j * np.pi / 3 * np.arange(3))[:, None]
-    Ck = rot * C
+    w = np.where(np.abs(w1) >= np.abs(w2), w1, w2)
+    Ck = np.exp(2j * np.pi / 3 * np.arange(3))[:, None] * np.exp(np.log(w) / 3)
     z = Ck - p / (3 * Ck) - a3
-    for _ in range(2):
-        f = ((z + a) * z + b) * z + c
-        fp = (3 * z + 2 * a) * z + b
-        z -= f / fp
+    z -= (((z + a) * z + b) * z + c) / ((3 * z + 2 * a) * z + b)
     return z, (3 * z + 2 * a) * z + b
 
 
