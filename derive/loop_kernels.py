@@ -23,21 +23,22 @@ import casadi as ca
 from .codegen import render
 
 #: (name, printf format of the message, the values the format takes), index = stop code.
-#: Values: t [s] (the sample's time), joint (1-based), lo and hi (its limits [rad]), q [rad].
+#: Values: t [s] (the sample's time), joint (1-based), lo and hi (its limits), q, and the joint's
+#: position unit (rad, or m for a prismatic joint).
 STOP_REASONS = (
     ("complete", "", ()),
     ("controller_nonfinite", "controller output non-finite at t = %.4f s", ("t",)),
     ("controller_capacity", "controller history full at t = %.4f s (full-memory GL)", ("t",)),
     ("controller_error", "controller rejected its input at t = %.4f s", ("t",)),
     ("diverged", "state non-finite after t = %.4f s (diverged)", ("t",)),
-    ("joint_limit", "joint %d beyond its limit [%g, %g] rad at t = %.4f s (q = %.4g rad)",
-     ("joint", "lo", "hi", "t", "q")),
+    ("joint_limit", "joint %d beyond its limit [%g, %g] %s at t = %.4f s (q = %.4g %s)",
+     ("joint", "lo", "hi", "unit", "t", "q", "unit")),
 )
 STOP_CODES = tuple(name for name, _, _ in STOP_REASONS)
 #: A stop's values in the kernel's status vector (status[2] = 0-based joint, [3] = t, [4] = q);
 #: ``lim_lo``/``lim_hi`` are the program's limits.
 STOP_VALUES_C = {"t": "status[3]", "joint": "(int)status[2] + 1", "lo": "lim_lo[(int)status[2]]",
-                 "hi": "lim_hi[(int)status[2]]", "q": "status[4]"}
+                 "hi": "lim_hi[(int)status[2]]", "q": "status[4]", "unit": "SIM_UNITS[(int)status[2]]"}
 
 #: One row of the kernel's trajectory buffer: (group, states it holds); each group has n_joints values.
 ROW_GROUPS = ("q", "qd", "y", "u", "ua")

@@ -56,7 +56,7 @@ static void sim_report_stop(const double *status, const double *lim_lo, const do
         fprintf(stderr, "state non-finite after t = %.4f s (diverged)\n", status[3]);
         break;
     case FOPID_STOP_JOINT_LIMIT:
-        fprintf(stderr, "joint %d beyond its limit [%g, %g] rad at t = %.4f s (q = %.4g rad)\n", (int)status[2] + 1, lim_lo[(int)status[2]], lim_hi[(int)status[2]], status[3], status[4]);
+        fprintf(stderr, "joint %d beyond its limit [%g, %g] %s at t = %.4f s (q = %.4g %s)\n", (int)status[2] + 1, lim_lo[(int)status[2]], lim_hi[(int)status[2]], SIM_UNITS[(int)status[2]], status[3], status[4], SIM_UNITS[(int)status[2]]);
         break;
     default:
         fprintf(stderr, "stopped with unknown code %d\n", (int)status[1]);

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.outputs import finite_or_none, strict_json, writable_folder
+from ..sim.outputs import writable_folder, write_json
+from ..sim.units import common, position_units
 from .common import DEFAULT_CONFIG_HELP, config_or_default
 
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
@@ -29,23 +30,50 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
         write_trajectory(run, out / "trajectory.csv")
     metrics = run_metrics(run)
     metrics["runtime"] = runtime
-    (out / "metrics.json").write_text(strict_json(finite_or_none(metrics)) + "\n")  # inf/NaN -> null
+    write_json(out / "metrics.json", metrics)  # inf/NaN -> null (README: strict JSON)
     pngs = plot_run(run, out)
     print(f"{ex.name} ({runtime} runtime): {run.t.size} samples -> {out}/trajectory.csv, metrics.json, "
           + ", ".join(p.name for p in pngs))
+    units = position_units(ex.model)
+    volts = ex.model.input_unit
     for j, m in enumerate(metrics["joints"]):
         fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+        spec = m["specification"]
+        why = ", ".join(k for k, c in spec.items() if k != "meets_specification" and not c["holds"])
         print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f')} %, rise {fmt(m['rise_time_s'], '.3f')} s, "
-              f"settling {fmt(m['settling_time_s'], '.3f')} s, e_ss {fmt(m['steady_state_error_rad'], '.2e')} rad, "
-              f"peak command {fmt(m['peak_command_v'], '.2f')} V, applied {fmt(m['peak_applied_v'], '.2f')} V, "
-              f"spec {'met' if m['specification']['meets_specification'] else 'NOT met'}")
+              f"settling {fmt(m['settling_time_s'], '.3f')} s, e_ss {fmt(m['steady_state_error_rad'], '.2e')} "
+              f"{units[j]}, peak command {fmt(m['peak_command_v'], '.2f')} {volts}, applied "
+              f"{fmt(m['peak_applied_v'], '.2f')} {volts}, spec "
+              + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
+    if not all(m["specification"]["meets_specification"] for m in metrics["joints"]):
+        print(spec_note(ex, Path(config)))
     if run.stopped:
         print(f"run stopped early: {run.stopped}", file=sys.stderr)
         return 3
     return 0
 
 
-OPEN_LOOP_ONLY = ("q0", "voltage", "duration", "period", "substeps")
+def spec_note(ex, config: Path) -> str:
+    """Why a run may miss the spec, and where gains that meet it are: the paper's configs run the
+    paper's Section VIII gains on the realistic rig (DAC, +-10 V, encoders), which the paper's ideal
+    loop never had; tuned configs beside them meet the spec on this rig."""
+    from ..sim.shipped import shipped_config
+
+    spec = ex.spec.text().replace(" rad", " " + common(position_units(ex.model)))  # m for prismatic joints
+    tuned = shipped_config(f"{ex.name}_tuned") if not ex.name.endswith("_tuned") else None
+    if ex.name.startswith("rojas_") and "paper" in ex.description.lower():
+        base = (f"  ({ex.name}: the paper's Section VIII gains on the realistic rig, 16-bit DAC, +-10 V saturation "
+                f"and encoders, not the paper's ideal loop; the spec is {spec})")
+    else:
+        base = f"  (the spec: {spec}; the config's [spec] table or paper 000's)"
+    if tuned is not None and tuned.exists():
+        base += f"\n  gains tuned to meet it on this rig: {tuned} (make tune, fopid tune spec)"
+    else:
+        base += "\n  gains that meet it: fopid tune spec CONFIG --out DIR"
+    return base
+
+
+OPEN_LOOP_ONLY = ("model", "q0", "voltage", "duration", "period", "substeps")
 
 
 def _simulate(args, given: set) -> int:
@@ -62,26 +90,51 @@ def _simulate(args, given: set) -> int:
     return simulate_to(config_or_default(args.config), Path(args.out), args.runtime)
 
 
-def _open_loop(args) -> int:
-    from ..sim.openloop import simulate_open_loop
-    from ..sim.plots import plot_positions_and_voltages
+def _per_joint(values, n: int, default: list[float], option: str) -> list[float]:
+    """An open-loop option's values: one per joint, or one for every joint; the default when not given."""
+    if values is None:
+        return default
+    if len(values) == 1:
+        return values * n
+    if len(values) != n:
+        raise ValueError(f"{option}: {len(values)} values; allowed: one per joint ({n}) or a single number")
+    return values
 
+
+def _open_loop(args) -> int:
+    from ..sim.models import load_model
+    from ..sim.openloop import DEFAULT_MODEL, simulate_open_loop
+    from ..sim.plots import plot_positions_and_voltages
+    from ..sim.units import common, position_units
+
+    model = args.model or DEFAULT_MODEL
+    try:
+        plant = load_model(model)
+    except ValueError as exc:
+        raise ValueError(f"--model: {exc}".replace("--model: model: ", "--model: ")) from None
+    n = plant.n_joints
+    # the paper's arm starts from its Fig. pose; any other model from q = 0
+    q0 = _per_joint(args.q0, n, [0.0, 0.3, -0.3] if model == "rojas3dof" else [0.0] * n, "--q0")
+    volts = _per_joint(args.voltage, n, [1.0] * n, "--voltage")
     out = writable_folder(Path(args.out))
-    x0 = np.r_[args.q0, 0.0, 0.0, 0.0]
-    traj = simulate_open_loop(x0, args.voltage, args.duration, args.period, args.substeps)
+    x0 = np.r_[q0, np.zeros(n)]
+    traj = simulate_open_loop(x0, volts, args.duration, args.period, args.substeps, model=plant)
     with open(out / "trajectory.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"])
+        w.writerow(["t", *[f"q{j + 1}" for j in range(n)], *[f"qd{j + 1}" for j in range(n)],
+                    *[f"u{j + 1}" for j in range(n)]])
         for t, x, u in zip(traj.t, traj.x, traj.u):
-            w.writerow([f"{t:.6f}", *(f"{v:.12g}" for v in x), *(f"{v:.6g}" for v in u)])
+            w.writerow([f"{t:.6f}", *(f"{v:.12g}" for v in x[:2 * n]), *(f"{v:.6g}" for v in u)])
+    unit = plant.input_unit
     png = plot_positions_and_voltages(traj.t, traj.q, traj.u, out / "positions.png",
-                                      f"open loop, u = {args.voltage} V from q0 = {args.q0} rad")
+                                      f"{plant.MODEL_NAME} open loop, u = {volts} {unit} from q0 = {q0}",
+                                      labels=list(plant.joint_names), unit=unit,
+                                      position_unit=common(position_units(plant)))
     print(f"wrote {out / 'trajectory.csv'}, {png}")
     if traj.stopped:
         print(f"run stopped early: {traj.stopped}", file=sys.stderr)
         return 3
     return 0
-
 
 
 def register(sub) -> None:
@@ -91,9 +144,15 @@ def register(sub) -> None:
     s.add_argument("--runtime", choices=["python", "c"], default="python",
                    help="python loop over the generated C, or the standalone C program")
     s.add_argument("--open-loop", action="store_true", help="no controller: constant voltages (see --voltage)")
-    s.add_argument("--q0", type=float, nargs=3, default=[0.0, 0.3, -0.3], metavar="RAD", help="open loop only")
-    s.add_argument("--voltage", type=float, nargs=3, default=[1.0, 1.0, 1.0], metavar="V", help="open loop only")
-    s.add_argument("--duration", type=float, default=2.0, help="open loop only [s]")
+    s.add_argument("--model", default=None, help="open loop only: the model (a shipped name, a model file or a "
+                   "derived folder; default: rojas3dof)")
+    s.add_argument("--q0", type=float, nargs="+", default=None, metavar="Q",
+                   help="open loop only: start pose, one per joint or one for all [rad, m for prismatic joints] "
+                        "(default: 0 0.3 -0.3 on rojas3dof, else 0)")
+    s.add_argument("--voltage", type=float, nargs="+", default=None, metavar="V",
+                   help="open loop only: constant input, one per joint or one for all [V; N m without motors] "
+                        "(default: 1)")
+    s.add_argument("--duration", type=float, default=2.0, help="open loop only: duration [s]")
     s.add_argument("--period", type=float, default=1e-3, help="open loop only: period [s]")
     s.add_argument("--substeps", type=int, default=10, help="open loop only: RK4 substeps per period")
     s.set_defaults(func=run)

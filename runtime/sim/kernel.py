@@ -15,6 +15,7 @@ from fopid.generated.loop import ROW_GROUPS, stop_message
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
 from ..sim.loop import Run, make_io
+from ..sim.units import position_units
 
 class KernelRun:
     """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone)."""
@@ -55,7 +56,7 @@ class KernelRun:
         stopped = None
         if reason == "joint_limit":
             stopped = stop_message(reason, joint=joint + 1, lo=self.lo[joint], hi=self.hi[joint], t=t_stop,
-                                   q=float(status[4]))
+                                   q=float(status[4]), unit=position_units(ex.model)[joint])
         elif reason != "complete":
             stopped = stop_message(reason, t=t_stop)
         t = np.arange(rows) * ex.period

@@ -22,6 +22,7 @@ from fopid.generated.loop import STOP_MESSAGES, stop_message
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
 from ..sim.servo_io import ServoIO
+from ..sim.units import position_units
 
 __all__ = ["Run", "STOP_MESSAGES", "make_io", "run_python"]
 
@@ -104,7 +105,7 @@ def run_python(ex: Experiment, controller=None) -> Run:
         x, x_next = x_next, x
         j = servoio.first_outside(lo, hi, x[:nj], jout)  # the same C rule as the C runtime's
         if j >= 0:
-            stopped, last = stop_message("joint_limit", joint=j + 1, lo=lo[j], hi=hi[j], t=t + h, q=x[j]), k
+            stopped, last = stop_message("joint_limit", joint=j + 1, lo=lo[j], hi=hi[j], t=t + h, q=x[j], unit=position_units(plant)[j]), k
             break
     m = last + 1
     rec = rec[:m]
