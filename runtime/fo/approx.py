@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from scipy import signal
 
 from fopid.generated import fo
 
@@ -117,6 +116,8 @@ class Approximation:
 
     def discretize(self, period: float = 1e-3, prewarp: float | None = None) -> "DiscreteFilter":
         """Tustin's rule s = c (z - 1)/(z + 1), c = 2/T, or w_p / tan(w_p T/2) with prewarping at w_p [rad/s]."""
+        from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
+
         period = _check_positive("period", period, "s")
         c = 2.0 / period
         if prewarp is not None:
@@ -149,6 +150,8 @@ class DiscreteFilter:
 
     @cached_property
     def _tf(self) -> tuple[np.ndarray, np.ndarray]:
+        from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
+
         b, a = signal.zpk2tf(self.zeros, self.poles, self.gain)
         return np.real(b), np.real(a)
 
@@ -166,6 +169,8 @@ class DiscreteFilter:
 
     def response(self, w) -> np.ndarray:
         """Frequency response at w [rad/s] (z = exp(j w T))."""
+        from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
+
         _, h = signal.sosfreqz(self.sos, worN=np.asarray(w, dtype=float) * self.period)
         return h
 
@@ -272,6 +277,8 @@ def oustaloup_refined(nu: float, order: int = 4, band=DEFAULT_BAND, gain: str = 
 
 
 def _from_zpk(method, nu, N, band, z, p, k) -> Approximation:
+    from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
+
     num, den = signal.zpk2tf(z, p, k)
     return Approximation(method, nu, N, band, np.real(num), np.real(den), None, (z, p, k))
 
