@@ -364,9 +364,9 @@ def parameters_of(mf: ModelFile) -> list[Parameter]:
         v = e["value"]
         fv = float(v)  # as the generated API checks it
         if fv < lower or (e["strict"] and fv == lower):
-            shown = str(v) if len(str(v)) <= 40 else f"{float(v):.6g}"
-            raise ModelError(f"parameters.{k}: value {shown} is below its bound ({'>' if e['strict'] else '>='} "
-                             f"{lower:g})")
+            unit = "" if e["unit"] in ("1", "") else f" {cut(str(e['unit']))}"
+            raise ModelError(f"parameters.{k}: {fv:.6g}{unit} is out of range; allowed: "
+                             f"{'>' if e['strict'] else '>='} {lower:g}{unit}")
         out.append(Parameter(k, v, e["unit"], e["description"], lower, bool(e["strict"])))
     return out
 

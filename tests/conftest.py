@@ -58,3 +58,11 @@ def sym_model():
 @pytest.fixture(scope="session")
 def defaults() -> np.ndarray:
     return gen.parameters()
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Files holding slow tests (``@pytest.mark.slow``) first, the rest in their order: on several
+    workers (``make test``: a file's tests stay on one worker) the long files start at once instead
+    of one of them finishing alone at the end."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)

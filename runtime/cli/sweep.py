@@ -18,7 +18,7 @@ def run(args) -> int:
         if args.connect_timeout is not None and not args.scheduler:
             raise SweepError("--connect-timeout: only with --scheduler")
         summary = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
-                            trajectories=args.trajectories,
+                            trajectories=args.trajectories, progress=not args.quiet,
                             connect_timeout_s=args.connect_timeout if args.connect_timeout is not None
                             else CONNECT_TIMEOUT_S)
     except SweepInterrupted as exc:
@@ -43,4 +43,5 @@ def register(sub) -> None:
                     help="seconds to wait for --scheduler to answer (default: 10)")
     sw.add_argument("--run", type=int, default=None, help="write the config of this row into --out and stop (default: run the sweep)")
     sw.add_argument("--trajectories", action="store_true", help="also store every run's samples (Parquet per chunk)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar (for logs)")
     sw.set_defaults(func=run)

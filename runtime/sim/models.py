@@ -48,6 +48,9 @@ def _load(spec: str):
         return _from_folder(path)
     if path.is_file() and path.suffix.lower() in (".toml", ".urdf"):
         return _from_folder(derive_cached(path))
+    if path.suffix.lower() in (".toml", ".urdf") and not path.exists():
+        raise ModelNotFound(f"model: the model file {echo(str(path.resolve()))} does not exist (a relative path is "
+                            f"taken from the config's folder); shipped models: {', '.join(SHIPPED)}")
     raise ModelNotFound(f"model: {echo(spec)} is not a shipped model ({', '.join(SHIPPED)}), a derived folder or a "
                         "model file (.toml, .urdf)")
 

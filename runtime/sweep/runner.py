@@ -500,6 +500,8 @@ def out_lock(out: Path):
         fh.write(f"pid {os.getpid()}\n")
         fh.flush()
         yield
+        fh.seek(0)
+        fh.truncate()  # empty while no sweep holds it (kept, not removed: a removed lock file races)
     finally:
         fh.close()  # releases the lock
 

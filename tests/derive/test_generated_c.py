@@ -11,6 +11,7 @@ import pytest
 from fopid.derive.pipeline import GENERATED_DIR
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("std", ["c99", "c11"])
 def test_generated_c_compiles_with_all_warnings_as_errors(tmp_path, std):
     srcs = [p for p in GENERATED_DIR.glob("*.c") if not p.name.endswith("_pyext.c")]

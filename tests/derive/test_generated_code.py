@@ -26,30 +26,33 @@ def test_checked_in_generated_files_match_a_fresh_derivation(fresh):
     assert differences(fresh) == []
 
 
-def test_derivation_is_deterministic_across_processes_and_hash_seeds(tmp_path):
-    """Two fresh processes with different PYTHONHASHSEED write identical bytes."""
-    outs = []
-    for seed in ("0", "12345"):
-        out = tmp_path / seed
-        env = {**os.environ, "PYTHONHASHSEED": seed}
-        subprocess.run([sys.executable, "-m", "fopid.derive", "--out", str(out)], check=True, env=env,
-                       capture_output=True)
-        outs.append({p.relative_to(out).as_posix(): p.read_bytes() for p in out.rglob("*") if p.is_file()})
-    assert outs[0] == outs[1]
+def _write(tree: dict, folder: Path) -> None:
+    for name, data in tree.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(data)
 
 
+@pytest.mark.slow
+def test_derivation_is_deterministic_across_processes_and_hash_seeds(tmp_path, fresh):
+    """A derivation in another process with another PYTHONHASHSEED (``fopid derive --check``, which
+    derives afresh and compares every byte) finds nothing to report in the tree derived here."""
+    _write(fresh, tmp_path)
+    seed = "12345" if os.environ.get("PYTHONHASHSEED") != "12345" else "54321"
+    r = subprocess.run([sys.executable, "-m", "fopid.derive", "--check", "--out", str(tmp_path)], capture_output=True,
+                       text=True, env={**os.environ, "PYTHONHASHSEED": seed})
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.slow
 def test_check_command_detects_a_modified_file(tmp_path, fresh):
-    for name, data in fresh.items():
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / name).write_bytes(data)
-    cmd = [sys.executable, "-m", "fopid.derive", "--check", "--out", str(tmp_path)]
-    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    _write(fresh, tmp_path)
     # an edited file at the top, one in a subfolder (the export's kernels) and a stale one there: all named
     c = tmp_path / "manipulator_api.c"
     c.write_bytes(c.read_bytes().replace(b"return", b"return  ", 1))
     (tmp_path / "export" / "controller_float.c").write_text("/* edited */\n")
     (tmp_path / "sim" / "stale.c").write_text("/* left over */\n")
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "fopid.derive", "--check", "--out", str(tmp_path)], capture_output=True,
+                       text=True)
     assert r.returncode == 1
     for name in ("manipulator_api.c", "export/controller_float.c", "sim/stale.c"):
         assert name in r.stdout, (name, r.stdout)

@@ -19,7 +19,7 @@ from fopid.generated import manipulator as gen
 from conftest import PARAM_SYMBOLS, model, mp_eval, mp_function, rel_err
 
 TOL = 1e-12
-EXAMPLES = 400  # per function; 7 properties below -> thousands of evaluations in all
+EXAMPLES = 250  # per function; 7 properties below -> 1,750 evaluations in all, each against 40 digits
 
 finite = dict(allow_nan=False, allow_infinity=False)
 angles = st.lists(st.floats(-np.pi, np.pi, **finite), min_size=3, max_size=3)

@@ -374,3 +374,12 @@ def test_a_urdf_models_motor_table_is_checked_naming_the_joint(tmp_path):
     data["motors"]["elbow"]["R_a"] = -2
     refused(write_model(tmp_path / "arm.toml", data),
             r"^motors\.elbow\.R_a: -2 \(armature resistance \[ohm\]\); allowed: > 0$")
+
+
+def test_docs_list_the_reserved_model_names():
+    """docs/models.md names every reserved model name, and no other."""
+    import re
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "models.md").read_text()
+    passage = text[text.index("A model may not be named like"):text.index("or a Python keyword")]
+    assert set(re.findall(r"`(\w+)`", passage)) == set(RESERVED_NAMES)

@@ -248,6 +248,7 @@ def test_six_joint_arm_with_motors_against_pinocchio():
     _pin_compare(text, load_model("arm6"), _reflected_inertia(MODELS / "arm6.toml"))
 
 
+@pytest.mark.slow
 def test_published_ur5_against_pinocchio(tmp_path):
     urdf = ur5_urdf()
     if urdf is None:
@@ -283,7 +284,7 @@ GOOD = (MODELS / "planar2.toml").read_text()
     (lambda s: s.replace('com = ["c2", 0, 0]', 'com = ["c9", 0, 0]'),
      r"joints\[1\]\.link\.com\[0\]: 'c9' in 'c9' is not a declared parameter"),
     (lambda s: s.replace('com = ["c2", 0, 0]', 'com = ["c2.real", 0, 0]'), r"Attribute in 'c2.real' is not allowed"),
-    (lambda s: s.replace('m1 = { value = "1.2"', 'm1 = { value = "-1.2"'), r"parameters\.m1: value -6/5 is below its bound"),
+    (lambda s: s.replace('m1 = { value = "1.2"', 'm1 = { value = "-1.2"'), r"parameters\.m1: -1\.2 kg is out of range; allowed: > 0 kg"),
     (lambda s: s.replace('axis = [0, 0, 1]\norigin', 'axis = [0, 0, 0]\norigin'), r"joints\[1\]\.axis: .* zero vector"),
     (lambda s: s.replace('[[joints]]\nname = "elbow"', '[[joints]]\nname = "shoulder"'), r"joints\[1\]\.name: 'shoulder' is used twice"),
     (lambda s: s.replace("mass = \"m1\"", "mass = true"), r"joints\[0\]\.link\.mass"),

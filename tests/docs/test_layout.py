@@ -11,6 +11,7 @@ function-local ones included (a circle hidden behind a local import is still a c
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,6 +48,7 @@ def _targets(mod: str, f: Path, node, mods) -> list[str]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
 def import_graph() -> dict[str, set[str]]:
     mods = _modules()
     graph = {}

@@ -16,6 +16,22 @@ def run(*args):
                           capture_output=True, text=True)
 
 
+def run_here(*args) -> tuple[int, str]:
+    """(exit code, stderr) of the command in this process (the JSON test above runs it as a program)."""
+    import contextlib
+    import io
+
+    from fopid.runtime.cli import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        try:
+            rc = main(["fo", "approx", *args])
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, err.getvalue()
+
+
 def test_json_output_has_the_documented_fields():
     r = run("--method", "maione", "--nu", "0.5", "--order", "5", "--band", "0.1", "1000", "--period", "0.001",
             "--json")
@@ -43,9 +59,9 @@ def test_json_output_has_the_documented_fields():
     (["--method", "oustaloup", "--nu", "0.5", "--center", "2"], "center"),
 ])
 def test_bad_input_names_the_argument(args, field):
-    r = run(*args)
-    assert r.returncode == 2
-    assert f"error: {field}" in r.stderr
+    rc, err = run_here(*args)
+    assert rc == 2
+    assert f"error: {field}" in err and "Traceback" not in err
 
 
 def test_prewarp_at_or_above_nyquist_is_rejected():

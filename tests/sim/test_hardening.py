@@ -192,7 +192,10 @@ def test_a_trajectory_with_no_rows_reads_back_empty(tmp_path):
 @pytest.mark.slow
 def test_concurrent_c_runtime_builds_on_an_empty_cache(tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text((ROOT / "configs" / "rojas_fopd.toml").read_text().replace("duration = 3.0", "duration = 0.2"))
+    # the smallest shipped model (lino_servo): what is tested is four builds racing, not the compiler's speed
+    text = (ROOT / "configs" / "lino_servo_piv.toml").read_text()
+    assert "duration = 8.0" in text
+    cfg.write_text(text.replace("duration = 8.0", "duration = 0.2"))
     env = {**os.environ, "FOPID_CACHE_DIR": str(tmp_path / "cache")}
     procs = [subprocess.Popen([sys.executable, "-m", "fopid.runtime.cli", "simulate", str(cfg), "--runtime", "c",
                                "--out", str(tmp_path / f"o{i}")], env=env, stdout=subprocess.PIPE,
@@ -220,14 +223,18 @@ def test_all_generated_modules_link_into_one_program(tmp_path):
     mods = models + ("servo", "controller", "servoio")
     srcs = sorted({str(p) for m in mods for p in _clib.sources(m)})
     exe = tmp_path / "linked"
-    r = subprocess.run([_clib.compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-I", str(_clib.HERE), str(main),
-                        *srcs, "-o", str(exe), "-lm"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    objs = []
-    for src in srcs:
+    objs = []  # each source compiled once: the objects are linked together and their symbols read
+    for src in [str(main), *srcs]:
         o = tmp_path / (Path(src).stem + ".o")
-        subprocess.run([_clib.compiler(), "-std=c99", "-c", "-I", str(_clib.HERE), src, "-o", str(o)], check=True)
-        objs.append((next(m for m in sorted(mods + ("fo",), key=len, reverse=True) if Path(src).name.startswith(m + "_")), o))
+        r = subprocess.run([_clib.compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", "-I", str(_clib.HERE), src,
+                            "-o", str(o)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        if src != str(main):
+            objs.append((next(m for m in sorted(mods + ("fo",), key=len, reverse=True)
+                              if Path(src).name.startswith(m + "_")), o))
+    r = subprocess.run([_clib.compiler(), str(tmp_path / "main.o"), *[str(o) for _, o in objs], "-o", str(exe), "-lm"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr  # no symbol defined twice, none missing
     for module, o in objs:
         nm = subprocess.run(["nm", "-g", "--defined-only", str(o)], capture_output=True, text=True, check=True)
         names = [line.split()[-1] for line in nm.stdout.splitlines() if line.strip()]

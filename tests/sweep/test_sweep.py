@@ -134,8 +134,8 @@ def test_a_diverging_or_invalid_run_is_a_row_and_another_sweep_is_refused(tmp_pa
 
 @pytest.mark.slow
 def test_a_real_dask_cluster_that_loses_a_worker_completes_the_table(tmp_path):
-    base_config(tmp_path, duration=3.0)
-    n = 1200
+    base_config(tmp_path, duration=1.0)
+    n = 600  # 60 chunks: the worker dies after 2 of them, with most of the table still to compute
     body = f'method = "random"\nsamples = {n}\nseed = 11\nchunk = 10\n[[sweep.vary]]\npath = "plant.m3"\nlow = 0.2\nhigh = 0.4\n'
     sf = sweep_file(tmp_path, body)
     bindir = Path(sys.executable).parent
@@ -180,12 +180,14 @@ def test_a_real_dask_cluster_that_loses_a_worker_completes_the_table(tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path):
-    base_config(tmp_path, duration=3.0)
-    n = 600
+@pytest.mark.parametrize("workers", [2, 5])  # threads of this process; two worker processes of 3 threads
+def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path, workers):
+    base_config(tmp_path, duration=1.0)
+    n = 400
     sf = sweep_file(tmp_path, f'method = "random"\nsamples = {n}\nseed = 5\nchunk = 10\n[[sweep.vary]]\n'
                               'path = "plant.m3"\nlow = 0.2\nhigh = 0.4\n')
-    cmd = [sys.executable, "-m", "fopid.runtime.cli", "sweep", str(sf), "--out", str(tmp_path / "o"), "--workers", "2"]
+    cmd = [sys.executable, "-m", "fopid.runtime.cli", "sweep", str(sf), "--out", str(tmp_path / "o"), "--workers",
+           str(workers)]
     # a job started in the background by a non-interactive shell (as CI may be) inherits SIGINT ignored;
     # a terminal's Ctrl-C assumes the default disposition, so give the child that
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
