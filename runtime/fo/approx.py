@@ -116,8 +116,6 @@ class Approximation:
 
     def discretize(self, period: float = 1e-3, prewarp: float | None = None) -> "DiscreteFilter":
         """Tustin's rule s = c (z - 1)/(z + 1), c = 2/T, or w_p / tan(w_p T/2) with prewarping at w_p [rad/s]."""
-        from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
-
         period = _check_positive("period", period, "s")
         c = 2.0 / period
         if prewarp is not None:
@@ -125,13 +123,17 @@ class Approximation:
             if prewarp * period / 2 >= np.pi / 2:
                 raise ValueError(f"prewarp: {prewarp} rad/s is at or above the Nyquist frequency {np.pi / period:.6g} rad/s")
             c = prewarp / np.tan(prewarp * period / 2)
-        z, p, k = self.zpk
-        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs=c / 2)
+        zd, pd, kd = tustin_zpk(*self.zpk, c)
         # a pole at s = 0 (refined Oustaloup of an integrator) maps to z = 1: integral action, allowed
         inside = (np.abs(pd) < 1.0) | (np.abs(pd - 1.0) < 1e-12)
         if not inside.all():
             raise ValueError(f"discretized {self.method} filter is unstable: max |pole| = {np.abs(pd).max():.6g}")
-        return DiscreteFilter(self, period, prewarp, signal.zpk2sos(zd, pd, kd), zd, pd, kd)
+        sos = real_root_sos(zd, pd, kd)
+        if sos is None:  # complex roots: scipy's pairing (scipy.signal takes 1-2 s to import: only here)
+            from scipy import signal
+
+            sos = signal.zpk2sos(zd, pd, kd)
+        return DiscreteFilter(self, period, prewarp, sos, zd, pd, kd)
 
 
 @dataclass
@@ -150,10 +152,7 @@ class DiscreteFilter:
 
     @cached_property
     def _tf(self) -> tuple[np.ndarray, np.ndarray]:
-        from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
-
-        b, a = signal.zpk2tf(self.zeros, self.poles, self.gain)
-        return np.real(b), np.real(a)
+        return _polynomials(self.zeros, self.poles, self.gain)
 
     @property
     def b(self) -> np.ndarray:
@@ -277,10 +276,55 @@ def oustaloup_refined(nu: float, order: int = 4, band=DEFAULT_BAND, gain: str = 
 
 
 def _from_zpk(method, nu, N, band, z, p, k) -> Approximation:
-    from scipy import signal  # imported when used: scipy.signal takes 1-2 s to import
+    num, den = _polynomials(z, p, k)
+    return Approximation(method, nu, N, band, num, den, None, (z, p, k))
 
-    num, den = signal.zpk2tf(z, p, k)
-    return Approximation(method, nu, N, band, np.real(num), np.real(den), None, (z, p, k))
+
+def _polynomials(z, p, k) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator k prod(x - z_i) and denominator prod(x - p_i), highest power first (real roots, or
+    complex ones in conjugate pairs: numpy.poly gives real coefficients)."""
+    return np.real(k * np.poly(z)), np.real(np.poly(p))
+
+
+def tustin_zpk(z, p, k: float, c: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Zeros, poles and gain in z of the continuous (z, p, k) under s = c (z - 1)/(z + 1): each root
+    r goes to (c + r)/(c - r), the zeros at infinity of a strictly proper filter to z = -1, and the gain
+    is k prod(c - z_i)/prod(c - p_i) (the map scipy.signal.bilinear_zpk applies with fs = c/2; the
+    runtime builds controllers without importing scipy.signal, which takes 1-2 s)."""
+    z, p = np.atleast_1d(np.asarray(z)), np.atleast_1d(np.asarray(p))
+    if z.size > p.size:
+        raise ValueError(f"an improper filter ({z.size} zeros, {p.size} poles) has no Tustin discretization")
+    zd = np.concatenate([(c + z) / (c - z), -np.ones(p.size - z.size)])
+    return zd, (c + p) / (c - p), float(k * np.real(np.prod(c - z) / np.prod(c - p)))
+
+
+def real_root_sos(zd, pd, kd: float) -> np.ndarray | None:
+    """Second-order sections [b0 b1 b2 1 a1 a2] of a filter with real zeros and poles (the
+    approximations' own, as the controller runs them), or None when a root is complex. Each pole is
+    paired with its nearest free zero, poles nearest the unit circle first (their sections are the
+    sensitive ones); two such pairs make a section, ordered so that the poles nearest the unit circle
+    come last, and the gain goes into the first section: the ordering rules of scipy's ``zpk2sos``
+    ('nearest' pairing), on real roots, in O(n^2) numpy operations instead of its Python loops."""
+    zd, pd = np.asarray(zd), np.asarray(pd)
+    if (np.iscomplexobj(zd) and np.any(zd.imag != 0)) or (np.iscomplexobj(pd) and np.any(pd.imag != 0)) \
+            or zd.size != pd.size or pd.size == 0:
+        return None
+    zd, pd = np.real(zd).astype(float), np.real(pd).astype(float)
+    free = list(zd)
+    pairs = []
+    for pole in sorted(pd, key=lambda x: 1.0 - abs(x)):  # nearest the unit circle first
+        j = min(range(len(free)), key=lambda i: abs(free[i] - pole))
+        pairs.append((free.pop(j), pole))
+    sections = []
+    for i in range(0, len(pairs), 2):  # pairs (nearest first) two by two
+        group = pairs[i:i + 2]
+        b = np.poly([zz for zz, _ in group])
+        a = np.poly([pp for _, pp in group])
+        b, a = np.pad(b, (0, 3 - b.size)), np.pad(a, (0, 3 - a.size))
+        sections.append(np.concatenate([b, a]))
+    sos = np.array(sections[::-1])  # the poles nearest the unit circle in the last section
+    sos[0, :3] *= kd
+    return sos
 
 
 def _maione_at(nu, order, band, center):
