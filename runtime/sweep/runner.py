@@ -40,6 +40,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -431,6 +432,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             except ValueError as exc:
                 raise SweepError(str(exc)) from None
             bar = tqdm(total=sw.n_runs, initial=done_runs, unit="run", desc="sweep", disable=not progress)
+            ctrl_c = _CtrlC()
             try:
                 path = str(Path(sweep_file).resolve())
                 if trajectories and scheduler:  # a cluster's size is known once connected: its threads
@@ -449,6 +451,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                 futures = submit(window)
                 queue = as_completed(list(futures))
                 for fut in queue:
+                    ctrl_c.check()  # a Ctrl-C that landed in a finalizer (and was swallowed there) counts
                     k = futures.pop(fut)
                     rows = fut.result()
                     fut.release()
@@ -465,12 +468,14 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                         os.replace(tmp, tdir / f"chunk-{k:06d}.parquet")
                     _write_part(rows, parts / f"chunk-{k:06d}.parquet")
                     bar.update(len(rows))
+                ctrl_c.check()
             except KeyboardInterrupt:
                 bar.close()
                 kept = len(list(parts.glob("chunk-*.parquet")))
                 raise SweepInterrupted(f"sweep stopped: {kept} of {len(chunks)} chunks kept in {parts}; run the same "
                                        "command again to resume") from None
             finally:
+                ctrl_c.restore()
                 bar.close()
                 with _quiet_dask():  # closing while tasks run logs cancellations
                     client.close()
@@ -504,6 +509,32 @@ def out_lock(out: Path):
         fh.truncate()  # empty while no sweep holds it (kept, not removed: a removed lock file races)
     finally:
         fh.close()  # releases the lock
+
+
+class _CtrlC:
+    """SIGINT during a sweep: raise KeyboardInterrupt as Python does, and remember it, so that one
+    raised inside a finalizer (Python prints it as "Exception ignored" and goes on) still stops the
+    sweep at the next chunk (:meth:`check`). Only in the main thread, where signals are delivered."""
+
+    def __init__(self):
+        self.seen = False
+        self.previous = None
+        # not where SIGINT is ignored (a background job of a non-interactive shell): that stays as it was
+        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+            self.previous = signal.signal(signal.SIGINT, self._handler)
+
+    def _handler(self, signum, frame):
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        if self.seen:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+            self.previous = None
 
 
 class SweepInterrupted(RuntimeError):
