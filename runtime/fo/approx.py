@@ -303,8 +303,9 @@ def real_root_sos(zd, pd, kd: float) -> np.ndarray | None:
     approximations' own, as the controller runs them), or None when a root is complex. Each pole is
     paired with its nearest free zero, poles nearest the unit circle first (their sections are the
     sensitive ones); two such pairs make a section, ordered so that the poles nearest the unit circle
-    come last, and the gain goes into the first section: the ordering rules of scipy's ``zpk2sos``
-    ('nearest' pairing), on real roots, in O(n^2) numpy operations instead of its Python loops."""
+    come last, and the gain goes into the first section: after the rules of scipy's ``zpk2sos``
+    ('nearest' pairing), for real roots only (the sections equal scipy's in most cases, and their
+    frequency response always to 1e-8: tests/fo/test_tustin_sections.py), without its import."""
     zd, pd = np.asarray(zd), np.asarray(pd)
     if (np.iscomplexobj(zd) and np.any(zd.imag != 0)) or (np.iscomplexobj(pd) and np.any(pd.imag != 0)) \
             or zd.size != pd.size or pd.size == 0:
