@@ -17,9 +17,10 @@ def test_generated_c_compiles_with_all_warnings_as_errors(tmp_path, std):
     srcs = [p for p in GENERATED_DIR.glob("*.c") if not p.name.endswith("_pyext.c")]
     assert srcs
     for src in srcs:
-        # C99 at the build's -O3 (warnings of the optimizer's analyses, such as maybe-uninitialized, included);
-        # C11 for the language alone (-fsyntax-only: the same front-end warnings in a fraction of the time)
-        out = ["-O3", "-c", "-o", str(tmp_path / (src.stem + ".o"))] if std == "c99" else ["-fsyntax-only"]
+        # C99 with the optimizer's analyses (maybe-uninitialized and the like need -O1 or more; -O1 takes half
+        # the time of -O3 on the large CasADi files, and every module is also built at -O3 -Wall -Wextra -Werror
+        # by _clib when the suite imports it); C11 for the language alone (-fsyntax-only)
+        out = ["-O1", "-c", "-o", str(tmp_path / (src.stem + ".o"))] if std == "c99" else ["-fsyntax-only"]
         cmd = [os.environ.get("CC", "cc"), f"-std={std}", "-Wall", "-Wextra", "-Werror", "-pedantic",
                "-Wshadow", "-Wconversion", "-Wno-sign-conversion", *out, str(src)]
         r = subprocess.run(cmd, capture_output=True, text=True)
