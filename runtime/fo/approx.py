@@ -317,13 +317,10 @@ def real_root_sos(zd, pd, kd: float) -> np.ndarray | None:
         j = min(range(len(free)), key=lambda i: abs(free[i] - pole))
         pairs.append((free.pop(j), pole))
     sections = []
-    for i in range(0, len(pairs), 2):  # pairs (nearest first) two by two
-        group = pairs[i:i + 2]
-        b = np.poly([zz for zz, _ in group])
-        a = np.poly([pp for _, pp in group])
-        b, a = np.pad(b, (0, 3 - b.size)), np.pad(a, (0, 3 - a.size))
-        sections.append(np.concatenate([b, a]))
-    sos = np.array(sections[::-1])  # the poles nearest the unit circle in the last section
+    for i in range(0, len(pairs), 2):  # pairs (nearest first) two by two: (x - r1)(x - r2) = x^2 - (r1 + r2) x + r1 r2
+        (z1, p1), (z2, p2) = pairs[i], pairs[i + 1] if i + 1 < len(pairs) else (0.0, 0.0)
+        sections.append([1.0, -(z1 + z2), z1 * z2, 1.0, -(p1 + p2), p1 * p2])
+    sos = np.array(sections[::-1], dtype=float)  # the poles nearest the unit circle in the last section
     sos[0, :3] *= kd
     return sos
 
