@@ -1,7 +1,7 @@
 """The Dask client of a sweep or a design: a local cluster of a checked size, or a scheduler address
 reached within a timeout; Ctrl-C reaches this process only, never the local workers.
 
-Local layout (:func:`layout`): ``--workers N`` runs N tasks at once, as threads of worker processes,
+Local layout (:func:`layout`): ``--workers N`` runs up to N tasks at once, as threads of worker processes,
 at most :data:`THREADS_PER_PROCESS` per process. The batch kernel releases the GIL for a whole run
 (the Python of a run, its set-up and figures, is about a fifth of it), so up to that many threads share
 one process at nearly the speed of as many processes, without spawning them (2.8 s on 2 cores) or
@@ -34,10 +34,11 @@ THREADS_PER_PROCESS = 4
 
 def layout(workers: int) -> tuple[int, int]:
     """(processes, threads per process) of ``workers`` parallel tasks: threads of as few processes as
-    :data:`THREADS_PER_PROCESS` allows, spread evenly (7 workers: 2 processes of 4 threads, 8 slots; never
-    fewer slots than asked)."""
+    :data:`THREADS_PER_PROCESS` allows, the same number in each (Dask's local clusters are uniform), never
+    more slots than asked (7 workers: 2 processes of 3 threads), so that the memory bound of
+    ``--trajectories``, checked for ``workers`` slots, holds."""
     processes = -(-workers // THREADS_PER_PROCESS)
-    return processes, -(-workers // processes)
+    return processes, workers // processes
 
 
 def max_workers() -> int:

@@ -144,3 +144,14 @@ def test_trajectory_memory_is_estimated_and_bounded_before_running(tmp_path, cap
     assert trajectory_memory(Sweep(sf1), 1) <= TRAJECTORY_MEMORY_LIMIT
     # without --trajectories nothing is held per sample: no limit applies
     assert Path(sf1).is_file()
+
+
+def test_the_local_layout_never_runs_more_tasks_than_workers_asked():
+    from fopid.runtime.sweep.cluster import THREADS_PER_PROCESS, layout
+
+    for w in range(1, 65):
+        p, t = layout(w)
+        assert 1 <= t <= THREADS_PER_PROCESS and p * t <= w  # the --trajectories memory bound is for w slots
+        assert p == -(-w // THREADS_PER_PROCESS)               # as few processes as the thread cap allows
+        assert p * t > w - p                                   # at most one slot per process left unused
+    assert layout(2) == (1, 2) and layout(8) == (2, 4)
