@@ -73,6 +73,7 @@ class ChainKernels:
             mapping.update({vec[j]: sx[name][j] for j in range(n)})
         self.conv = SympyToCasadi(mapping)
         c = self.conv
+        self.frames = self._link_frames()  # one sin/cos per joint, shared by CRBA and Newton-Euler
         self.M_link = self.crba()
         self.rotor = c(model.rotor_inertia)
         self.M_total = self.M_link + self.rotor
@@ -86,34 +87,28 @@ class ChainKernels:
         self.bias = self.rigid_bias + ca.mtimes(self.D, self.QD)
 
     def _link_frames(self):
-        """Per joint (R_i, p_i, axis_i): rotation and origin of frame i in frame i-1 after the motion."""
-        d, c = self.model.desc, self.conv
+        """(T, per joint (R_i, p_i, axis_i)): the coordinate map and the rotation and origin of frame i
+        in frame i-1 after the motion, built once (the SX graph does not merge a second sin(q_i))."""
         T = ca.DM(sp.matrix2numpy(self.model.coordinate_map, dtype=float))
-        th = ca.mtimes(T, self.Q)
-        out = []
-        for i, jt in enumerate(d.joints):
-            ax, R0 = c(jt.axis), c(jt.rotation)
-            R = ca.mtimes(R0, _rot(ax, th[i])) if jt.kind == "revolute" else R0
-            p = c(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
-            out.append((R, p, ax))
-        return T, out
+        return T, list(link_frames(self.model.desc, self.conv, ca.mtimes(T, self.Q)))
 
     def crba(self) -> ca.SX:
         """M_link(q) by the composite-rigid-body algorithm (Walker & Orin 1982) in joint frames:
         a third of the operations of the Jacobian form for a six-joint arm; the symbolic Jacobian
         form (ChainModel.mass_matrix_link) is what the tests hold it to."""
         d, c, n = self.model.desc, self.conv, self.n
-        T, frames = self._link_frames()
+        T, frames = self.frames
         comp = []
         for jt in d.joints:
             m, com, Ic = c(jt.link.mass), c(jt.link.com), c(jt.link.inertia)
-            comp.append([m, m * com, Ic - m * ca.mtimes(_skew(com), _skew(com))])  # about the joint origin
+            comp.append([m, m * com, _symmetric(Ic - m * ca.mtimes(_skew(com), _skew(com)))])  # about the joint origin
         for i in reversed(range(1, n)):  # composite bodies, tip to base, each in its joint's frame
             m, h, Io = comp[i]
             R, p, _ = frames[i]
             hR = ca.mtimes(R, h)
             P, H = _skew(p), _skew(hR)
-            I_parent = ca.mtimes(ca.mtimes(R, Io), R.T) - ca.mtimes(P, H) - ca.mtimes(H, P) - m * ca.mtimes(P, P)
+            PH = ca.mtimes(P, H)  # H P = (P H)^T for skew P, H
+            I_parent = _symmetric(ca.mtimes(ca.mtimes(R, Io), R.T) - PH - PH.T - m * ca.mtimes(P, P))
             pm, ph, pI = comp[i - 1]
             comp[i - 1] = [pm + m, ph + hR + m * p, pI + I_parent]
         M = ca.SX(n, n)
@@ -140,11 +135,11 @@ class ChainKernels:
         the recursive Newton-Euler algorithm in joint frames; coordinates q map to the relative
         joint motions theta = T q (absolute joints), and forces back by T^T."""
         d, c, n = self.model.desc, self.conv, self.n
-        T = ca.DM(sp.matrix2numpy(self.model.coordinate_map, dtype=float))
-        th, thd, thdd = ca.mtimes(T, self.Q), ca.mtimes(T, qd), ca.mtimes(T, qdd)
+        T, frames = self.frames
+        thd, thdd = ca.mtimes(T, qd), ca.mtimes(T, qdd)
         g = c(d.gravity) if gravity else ca.SX.zeros(3)
         Rs, ps, Fs, Ns, cs, axes = [], [], [], [], [], []
-        for jt, R, p, ax, w, dw, a in joint_motions(d, c, th, thd, thdd, -g):  # base: a_0 = -g carries gravity
+        for jt, R, p, ax, w, dw, a in joint_motions(d, c, None, thd, thdd, -g, frames):  # base: a_0 = -g: gravity
             com, I, m = c(jt.link.com), c(jt.link.inertia), c(jt.link.mass)
             ac = a + ca.cross(dw, com) + ca.cross(w, ca.cross(w, com))
             Fs.append(m * ac)
@@ -246,16 +241,25 @@ class ChainKernels:
         return out
 
 
-def joint_motions(desc, conv, th, thd, thdd, a0):
+def link_frames(desc, conv, th):
+    """Per joint (R, p, axis): the rotation and origin of frame i in frame i-1 after the joint motion
+    theta_i (URDF convention: origin transform, then the motion about or along the axis)."""
+    for i, jt in enumerate(desc.joints):
+        ax, R0 = conv(jt.axis), conv(jt.rotation)
+        R = ca.mtimes(R0, _rot(jt.axis, ax, th[i])) if jt.kind == "revolute" else R0
+        p = conv(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
+        yield R, p, ax
+
+
+def joint_motions(desc, conv, th, thd, thdd, a0, frames=None):
     """The forward pass of Newton-Euler in joint frames: per joint (joint, R, p, axis, w, dw, a), R and
     p the rotation and origin of frame i in frame i-1 after the motion, w, dw, a the angular velocity,
     angular acceleration and origin acceleration of frame i in its own coordinates, from the base's
-    acceleration ``a0`` (-g carries gravity) and the joint motions theta, theta', theta''."""
+    acceleration ``a0`` (-g carries gravity) and the joint motions theta, theta', theta'' (``frames``:
+    the :func:`link_frames` of theta when already built)."""
     w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), a0
-    for i, jt in enumerate(desc.joints):
-        ax, R0 = conv(jt.axis), conv(jt.rotation)
-        R = ca.mtimes(R0, _rot(ax, th[i])) if jt.kind == "revolute" else R0
-        p = conv(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
+    frames = frames if frames is not None else link_frames(desc, conv, th)
+    for i, (jt, (R, p, ax)) in enumerate(zip(desc.joints, frames)):
         Rt = R.T
         a = ca.mtimes(Rt, a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
         if jt.kind == "revolute":
@@ -268,15 +272,41 @@ def joint_motions(desc, conv, th, thd, thdd, a0):
         yield jt, R, p, ax, w, dw, a
 
 
+def _symmetric(A: ca.SX) -> ca.SX:
+    """A symmetric matrix from its upper triangle: the lower entries' nodes go unused, so the
+    generated code computes each pair once (SX does not see that two products are equal)."""
+    n = A.shape[0]
+    out = ca.SX(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = A[i, j]
+            out[j, i] = A[i, j]
+    return out
+
+
 def _skew(v: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
 
 
-def _rot(axis: ca.SX, th: ca.SX) -> ca.SX:
-    """Rotation by th about a unit axis (Rodrigues), as SX."""
-    K = ca.vertcat(ca.horzcat(0, -axis[2], axis[1]), ca.horzcat(axis[2], 0, -axis[0]),
-                   ca.horzcat(-axis[1], axis[0], 0))
-    return ca.SX.eye(3) + ca.sin(th) * K + (1 - ca.cos(th)) * ca.mtimes(K, K)
+def _rot(axis_exact: sp.Matrix, axis: ca.SX, th: ca.SX) -> ca.SX:
+    """Rotation by th about a unit axis, as SX: c I + s [a]x + (1 - c) a a^T (Rodrigues); about a
+    coordinate axis +-e_k written entry by entry (c, +-s, 1), which the general form's constant
+    folding would not reach (1 - (1 - c) stays two operations)."""
+    c, s = ca.cos(th), ca.sin(th)
+    a = list(axis_exact)
+    if all(v.is_Integer for v in a) and sorted(abs(int(v)) for v in a) == [0, 0, 1]:
+        k = next(i for i, v in enumerate(a) if v != 0)
+        sign = int(a[k])
+        i, j = (k + 1) % 3, (k + 2) % 3
+        R = ca.SX(3, 3)
+        R[k, k] = 1
+        R[i, i] = c
+        R[j, j] = c
+        R[j, i] = sign * s
+        R[i, j] = -sign * s
+        return R
+    K = _skew(axis)
+    return c * ca.SX.eye(3) + s * K + (1 - c) * ca.mtimes(axis, axis.T)
 
 
 def parameter_table(model: ChainModel) -> list[dict]:

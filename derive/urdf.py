@@ -115,8 +115,17 @@ def _num(x) -> sp.Rational:
         raise ModelError(f"a transform of the URDF is out of range: {exc}") from None
 
 
+#: A rotation entry within this of 0, 1 or -1 is that number: the parser's cos(pi/2) is 6.1e-17, not
+#: the 0 of the rotation the file means, and would make each such rotation dense (operations on
+#: 1e-17 in every generated function); the change, below 1e-14 rad, is under any file's precision.
+ROTATION_SNAP = 1e-14
+
+
 def _rot_xyz(T) -> tuple[sp.Matrix, sp.Matrix]:
-    T = np.asarray(T, dtype=float)
+    T = np.array(T, dtype=float)
+    R = T[:3, :3]
+    for v in (0.0, 1.0, -1.0):
+        R[np.abs(R - v) < ROTATION_SNAP] = v
     R = sp.Matrix(3, 3, lambda i, j: _num(T[i, j]))
     return R, sp.Matrix([_num(v) for v in T[:3, 3]])
 

@@ -11,7 +11,7 @@ int fopid_arm6_mass_matrix(const double *q, const double *p, double *M)
     const casadi_real *arg[2] = { q, p };
     casadi_real *res[1] = { M };
     casadi_int iw[1];
-    casadi_real w[64];
+    casadi_real w[42];
     int i;
     if (fopid_arm6_cs_mass_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -25,7 +25,7 @@ int fopid_arm6_coriolis_matrix(const double *q, const double *qd, const double *
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { P };
     casadi_int iw[1];
-    casadi_real w[138];
+    casadi_real w[128];
     int i;
     if (fopid_arm6_cs_coriolis_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -39,7 +39,7 @@ int fopid_arm6_gravity_vector(const double *q, const double *p, double *d)
     const casadi_real *arg[2] = { q, p };
     casadi_real *res[1] = { d };
     casadi_int iw[1];
-    casadi_real w[38];
+    casadi_real w[30];
     int i;
     if (fopid_arm6_cs_gravity_vector(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -53,7 +53,7 @@ int fopid_arm6_forward_dynamics(const double *q, const double *qd, const double 
     const casadi_real *arg[4] = { q, qd, u, p };
     casadi_real *res[1] = { qdd };
     casadi_int iw[1];
-    casadi_real w[117];
+    casadi_real w[100];
     int i;
     if (fopid_arm6_cs_forward_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -67,7 +67,7 @@ int fopid_arm6_inverse_dynamics(const double *q, const double *qd, const double 
     const casadi_real *arg[4] = { q, qd, qdd, p };
     casadi_real *res[1] = { u };
     casadi_int iw[1];
-    casadi_real w[117];
+    casadi_real w[106];
     int i;
     if (fopid_arm6_cs_inverse_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -81,7 +81,7 @@ int fopid_arm6_energy(const double *q, const double *qd, const double *p, double
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { E };
     casadi_int iw[1];
-    casadi_real w[68];
+    casadi_real w[50];
     int i;
     if (fopid_arm6_cs_energy(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -137,7 +137,7 @@ int fopid_arm6_state_derivative(const double *x, const double *u, const double *
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[117];
+    casadi_real w[100];
     int i;
     if (fopid_arm6_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -151,7 +151,7 @@ int fopid_arm6_state_jacobians(const double *x, const double *u, const double *p
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[351];
+    casadi_real w[306];
     int i;
     if (fopid_arm6_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -167,7 +167,7 @@ int fopid_arm6_rk4_substep(const double *x, const double *u, const double *p, co
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[196];
+    casadi_real w[180];
     int i;
     if (fopid_arm6_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

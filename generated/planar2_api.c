@@ -11,7 +11,7 @@ int fopid_planar2_mass_matrix(const double *q, const double *p, double *M)
     const casadi_real *arg[2] = { q, p };
     casadi_real *res[1] = { M };
     casadi_int iw[1];
-    casadi_real w[11];
+    casadi_real w[10];
     int i;
     if (fopid_planar2_cs_mass_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -25,7 +25,7 @@ int fopid_planar2_coriolis_matrix(const double *q, const double *qd, const doubl
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { P };
     casadi_int iw[1];
-    casadi_real w[16];
+    casadi_real w[14];
     int i;
     if (fopid_planar2_cs_coriolis_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -53,7 +53,7 @@ int fopid_planar2_forward_dynamics(const double *q, const double *qd, const doub
     const casadi_real *arg[4] = { q, qd, u, p };
     casadi_real *res[1] = { qdd };
     casadi_int iw[1];
-    casadi_real w[22];
+    casadi_real w[20];
     int i;
     if (fopid_planar2_cs_forward_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -67,7 +67,7 @@ int fopid_planar2_inverse_dynamics(const double *q, const double *qd, const doub
     const casadi_real *arg[4] = { q, qd, qdd, p };
     casadi_real *res[1] = { u };
     casadi_int iw[1];
-    casadi_real w[23];
+    casadi_real w[21];
     int i;
     if (fopid_planar2_cs_inverse_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -81,7 +81,7 @@ int fopid_planar2_energy(const double *q, const double *qd, const double *p, dou
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { E };
     casadi_int iw[1];
-    casadi_real w[16];
+    casadi_real w[15];
     int i;
     if (fopid_planar2_cs_energy(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -137,7 +137,7 @@ int fopid_planar2_state_derivative(const double *x, const double *u, const doubl
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[22];
+    casadi_real w[20];
     int i;
     if (fopid_planar2_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -151,7 +151,7 @@ int fopid_planar2_state_jacobians(const double *x, const double *u, const double
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[31];
+    casadi_real w[30];
     int i;
     if (fopid_planar2_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -167,7 +167,7 @@ int fopid_planar2_rk4_substep(const double *x, const double *u, const double *p,
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[39];
+    casadi_real w[37];
     int i;
     if (fopid_planar2_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -181,7 +181,7 @@ int fopid_planar2_state_derivative_inductance(const double *x, const double *u, 
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[21];
+    casadi_real w[19];
     int i;
     if (fopid_planar2_cs_state_derivative_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -195,7 +195,7 @@ int fopid_planar2_state_jacobians_inductance(const double *x, const double *u, c
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[33];
+    casadi_real w[31];
     int i;
     if (fopid_planar2_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -211,7 +211,7 @@ int fopid_planar2_rk4_substep_inductance(const double *x, const double *u, const
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[54];
+    casadi_real w[52];
     int i;
     if (fopid_planar2_cs_rk4_substep_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

@@ -11,7 +11,7 @@ int fopid_regressor_planar2_regressor(const double *q, const double *qd, const d
     const casadi_real *arg[4] = { q, qd, qdd, p };
     casadi_real *res[1] = { Y };
     casadi_int iw[1];
-    casadi_real w[22];
+    casadi_real w[20];
     int i;
     if (fopid_regressor_planar2_cs_regressor(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

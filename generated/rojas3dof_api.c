@@ -11,7 +11,7 @@ int fopid_rojas3dof_mass_matrix(const double *q, const double *p, double *M)
     const casadi_real *arg[2] = { q, p };
     casadi_real *res[1] = { M };
     casadi_int iw[1];
-    casadi_real w[20];
+    casadi_real w[19];
     int i;
     if (fopid_rojas3dof_cs_mass_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -25,7 +25,7 @@ int fopid_rojas3dof_coriolis_matrix(const double *q, const double *qd, const dou
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { P };
     casadi_int iw[1];
-    casadi_real w[28];
+    casadi_real w[27];
     int i;
     if (fopid_rojas3dof_cs_coriolis_matrix(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -53,7 +53,7 @@ int fopid_rojas3dof_forward_dynamics(const double *q, const double *qd, const do
     const casadi_real *arg[4] = { q, qd, u, p };
     casadi_real *res[1] = { qdd };
     casadi_int iw[1];
-    casadi_real w[37];
+    casadi_real w[32];
     int i;
     if (fopid_rojas3dof_cs_forward_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -67,7 +67,7 @@ int fopid_rojas3dof_inverse_dynamics(const double *q, const double *qd, const do
     const casadi_real *arg[4] = { q, qd, qdd, p };
     casadi_real *res[1] = { u };
     casadi_int iw[1];
-    casadi_real w[34];
+    casadi_real w[33];
     int i;
     if (fopid_rojas3dof_cs_inverse_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -81,7 +81,7 @@ int fopid_rojas3dof_energy(const double *q, const double *qd, const double *p, d
     const casadi_real *arg[3] = { q, qd, p };
     casadi_real *res[1] = { E };
     casadi_int iw[1];
-    casadi_real w[22];
+    casadi_real w[20];
     int i;
     if (fopid_rojas3dof_cs_energy(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -137,7 +137,7 @@ int fopid_rojas3dof_state_derivative(const double *x, const double *u, const dou
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[37];
+    casadi_real w[32];
     int i;
     if (fopid_rojas3dof_cs_state_derivative(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -151,7 +151,7 @@ int fopid_rojas3dof_state_jacobians(const double *x, const double *u, const doub
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[68];
+    casadi_real w[58];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -167,7 +167,7 @@ int fopid_rojas3dof_rk4_substep(const double *x, const double *u, const double *
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[65];
+    casadi_real w[60];
     int i;
     if (fopid_rojas3dof_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -181,7 +181,7 @@ int fopid_rojas3dof_state_derivative_inductance(const double *x, const double *u
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[40];
+    casadi_real w[34];
     int i;
     if (fopid_rojas3dof_cs_state_derivative_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -195,7 +195,7 @@ int fopid_rojas3dof_state_jacobians_inductance(const double *x, const double *u,
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[70];
+    casadi_real w[58];
     int i;
     if (fopid_rojas3dof_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -211,7 +211,7 @@ int fopid_rojas3dof_rk4_substep_inductance(const double *x, const double *u, con
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[85];
+    casadi_real w[80];
     int i;
     if (fopid_rojas3dof_cs_rk4_substep_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

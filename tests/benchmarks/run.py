@@ -44,8 +44,7 @@ def bench_manipulator() -> dict:
         srcs = [str(s) for s in _clib.sources("manipulator")]
         subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), str(HERE / "bench_forward_dynamics.c"),
                         *srcs, "-o", str(exe), "-lm"], check=True)
-        runs = [float(subprocess.run([str(exe), "2000000", *map(repr, p)], capture_output=True, text=True,
-                                     check=True).stdout.split()[0]) for _ in range(5)]
+        runs = [_c_ns([str(exe), "2000000", *_c_numbers(p)]) for _ in range(5)]
     c_ns = statistics.median(runs)
 
     # 2. through the Python API
@@ -234,15 +233,16 @@ def bench_models() -> dict:
         subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), '-DMODEL_HEADER="arm6_api.h"',
                         "-DFD=fopid_arm6_forward_dynamics", f"-DNJ={m.n_joints}", f"-DNP={len(p)}",
                         str(HERE / "bench_model_fd.c"), *srcs, "-o", str(exe), "-lm"], check=True)
-        runs = [float(subprocess.run([str(exe), "1000000", *map(repr, p)], capture_output=True, text=True,
-                                     check=True).stdout.split()[0]) for _ in range(5)]
+        runs = [_c_ns([str(exe), "1000000", *_c_numbers(p)]) for _ in range(5)]
     c_ns = statistics.median(runs)
+    c_fastest_ns = min(runs)  # the machine when nothing else runs (it is shared)
     q, qd, u = np.linspace(0.1, 0.6, 6), np.linspace(0.2, -0.05, 6), np.ones(6)
     py_ns = _median_ns(lambda: m.forward_dynamics(q, qd, u, p), 20000)
-    res = {"derive_6dof_s": derive_s, "forward_dynamics_6dof_c_ns": c_ns, "forward_dynamics_6dof_python_ns": py_ns}
+    res = {"derive_6dof_s": derive_s, "forward_dynamics_6dof_c_ns": c_ns, "forward_dynamics_6dof_c_fastest_ns": c_fastest_ns,
+           "forward_dynamics_6dof_python_ns": py_ns}
     print("six-joint arm (models/arm6.toml, URDF + motor table):")
     print(f"  fopid derive from clean  {derive_s:10.2f} s    (target <= 10 s)")
-    print(f"  generated C, C loop      {c_ns:10.1f} ns   (target <= 500 ns)")
+    print(f"  generated C, C loop      {c_ns:10.1f} ns   (median of 5; fastest {c_fastest_ns:.1f} ns; target <= 250 ns)")
     print(f"  Python API (generated)   {py_ns:10.1f} ns")
     try:
         import pinocchio as pin
@@ -259,6 +259,20 @@ def bench_models() -> dict:
     print(f"  Pinocchio ABA, Python    {aba_ns:10.1f} ns   (baseline; fopid's C is {aba_ns / c_ns:.1f}x faster, "
           f"its Python API {aba_ns / py_ns:.2f}x)")
     return res
+
+
+def _c_numbers(p) -> list[str]:
+    """Parameter values as the C loops' command line takes them (repr of a numpy float is
+    'np.float64(9.81)', which atof reads as 0: a loop timing the dynamics of zero masses)."""
+    return [repr(float(v)) for v in p]
+
+
+def _c_ns(cmd: list[str]) -> float:
+    """ns per call printed by a C timing loop; its checksum must be finite (else it timed NaNs)."""
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.split()
+    if not np.isfinite(float(out[-1])):
+        raise RuntimeError(f"{Path(cmd[0]).name}: the timed calls returned non-finite values ({out[-1]})")
+    return float(out[0])
 
 
 def _c_bench(src: str, out: Path, extra_srcs, defines=()) -> Path:
@@ -290,15 +304,12 @@ def closed_loop_floor() -> dict:
         fd = _c_bench("bench_model_fd.c", Path(tmp) / "fd", _clib.sources(m.MODEL_NAME),
                       ['-DMODEL_HEADER="rojas3dof_api.h"', "-DFD=fopid_rojas3dof_forward_dynamics",
                        f"-DNJ={m.n_joints}", f"-DNP={len(p)}"])
-        fd_ns = min(float(subprocess.run([str(fd), "1000000", *map(repr, p)], capture_output=True,
-                                         text=True, check=True).stdout.split()[0]) for _ in range(7))
+        fd_ns = min(_c_ns([str(fd), "1000000", *_c_numbers(p)]) for _ in range(7))
         ctrl = Controllers(list(ex.joints), ex.period)
         blob = Path(tmp) / "cfg.bin"
         blob.write_bytes(ctrl.cfg.astype("<f8").tobytes())
         cb = _c_bench("bench_controller.c", Path(tmp) / "ctrl", _clib.sources("controller"))
-        ctrl_ns = min(float(subprocess.run([str(cb), str(blob), str(m.n_joints), "200000"],
-                                           capture_output=True, text=True, check=True).stdout.split()[0])
-                      for _ in range(7))
+        ctrl_ns = min(_c_ns([str(cb), str(blob), str(m.n_joints), "200000"]) for _ in range(7))
     return {"substeps": ex.substeps, "periods": ex.samples + 1, "fd_ns": fd_ns, "ctrl_ns": ctrl_ns,
             "floor_ns": ex.substeps * 4 * fd_ns + ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
 
@@ -539,8 +550,7 @@ def bench_export() -> dict:
                             '-DMODEL_HEADER="bench_plant.h"', "-DFD=bench_plant_forward_dynamics",
                             str(HERE / "bench_model_fd.c"), str(folder / "bench_plant.c"),
                             str(folder / "bench_plant_casadi.c"), "-o", str(exe), "-lm"], check=True)
-            ns = statistics.median(float(subprocess.run([str(exe), "1000000"], capture_output=True, text=True,
-                                                        check=True).stdout.split()[0]) for _ in range(5))
+            ns = statistics.median(_c_ns([str(exe), "1000000"]) for _ in range(5))
             res["forward_dynamics_c_baked_ns" if bake else "forward_dynamics_c_export_vector_ns"] = ns
         targets = {}
         base = tomllib.loads((ROOT / "configs" / "rojas_fopid_feedback.toml").read_text())

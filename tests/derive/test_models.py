@@ -248,6 +248,61 @@ def test_six_joint_arm_with_motors_against_pinocchio():
     _pin_compare(text, load_model("arm6"), _reflected_inertia(MODELS / "arm6.toml"))
 
 
+def _urdf_joints(joints) -> str:
+    """A chain of links (mass 1.3 kg off every axis) on ``joints``: (type, origin xyz, rpy, axis)."""
+    out = ['<robot name="axes">', '<link name="world"/>']
+    for i, (kind, xyz, rpy, axis) in enumerate(joints):
+        out.append(f'<link name="l{i}"><inertial><origin xyz="0.03 -0.02 0.11" rpy="0.3 0 0.2"/><mass value="1.3"/>'
+                   '<inertia ixx="0.02" iyy="0.015" izz="0.01" ixy="0.001" ixz="0" iyz="-0.002"/></inertial></link>')
+        out.append(f'<joint name="j{i}" type="{kind}"><parent link="{"world" if i == 0 else f"l{i - 1}"}"/>'
+                   f'<child link="l{i}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+                   '<limit lower="-10" upper="10" effort="1" velocity="1"/></joint>')
+    return "\n".join(out + ["</robot>"])
+
+
+def test_urdf_rotations_of_quarter_turns_are_exact_and_small_angles_kept(tmp_path):
+    # the parser's cos(pi/2) is 6.1e-17; the file means 0 (and a dense rotation costs operations)
+    path = tmp_path / "axes.urdf"
+    path.write_text(_urdf_joints([("revolute", "0 0 0.1", "0 1.5707963267948966 0", "0 1 0"),
+                                  ("revolute", "0 0 0.2", "1e-6 0 0", "0 0 1")]))
+    d = load(path)
+    assert d.joints[0].rotation == sp.Matrix([[0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+    R = np.array(d.joints[1].rotation, dtype=float)
+    np.testing.assert_allclose(R[2, 1], np.sin(1e-6), rtol=1e-12)  # a real small angle is not rounded away
+
+
+def test_forward_dynamics_takes_one_sine_and_cosine_per_joint_angle():
+    import casadi as ca
+
+    from fopid.derive.chain_kernels import ChainKernels
+
+    ck = ChainKernels(ChainModel(load(MODELS / "arm6.toml")))
+    f = ca.Function("fd", [ck.Q, ck.QD, ck.U, ck.p], [ck.forward(ck.gain * ck.U)])
+    ops = [f.instruction_id(k) for k in range(f.n_instructions())]
+    # pan turns about gravity's axis: M and the bias forces do not depend on its angle, the other five do
+    assert (ops.count(ca.OP_SIN), ops.count(ca.OP_COS)) == (5, 5)
+
+
+def test_general_and_negative_axes_and_a_prismatic_joint_against_pinocchio(tmp_path):
+    import casadi as ca
+
+    from fopid.derive.chain_kernels import ChainKernels
+
+    text = _urdf_joints([("revolute", "0 0 0.1", "0 0 0", "0 0 -1"), ("revolute", "0.1 0 0.2", "0.4 -0.2 0.1", "0 0.6 0.8"),
+                         ("prismatic", "0 0.05 0.2", "0 0.3 0", "1 0 0"), ("revolute", "0 0 0.15", "0 0 0", "-1 0 0")])
+    path = tmp_path / "axes.urdf"
+    path.write_text(text)
+    ck = ChainKernels(ChainModel(load(path)))
+    f = ca.Function("fd", [ck.Q, ck.QD, ck.U, ck.p], [ck.forward(ck.U)])
+    model = pin.buildModelFromXML(text)
+    data = model.createData()
+    for _ in range(20):
+        q, qd, tau = rng.uniform(-3, 3, 4), rng.uniform(-2, 2, 4), rng.uniform(-5, 5, 4)
+        q[2] = rng.uniform(-0.3, 0.3)
+        np.testing.assert_allclose(np.array(f(q, qd, tau, [])).ravel(), pin.aba(model, data, q, qd, tau),
+                                   rtol=1e-10, atol=1e-10)
+
+
 @pytest.mark.slow
 def test_published_ur5_against_pinocchio(tmp_path):
     urdf = ur5_urdf()
