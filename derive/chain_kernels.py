@@ -11,8 +11,8 @@ node each) and the dynamics are built there, sized for real arms:
   (Luh, Walker & Paul 1980) over the same link data, in CasADi: O(n) operations, no
   symbolic expansion on the fast path;
 - forward dynamics by a fixed-size L D L^T factorization of M (symmetric positive
-  definite), unrolled in the generated C: smaller and more accurate than a generic
-  symbolic inverse, and without the square roots of Cholesky;
+  definite), pivots from the tip to the base, unrolled in the generated C: smaller and more
+  accurate than a generic symbolic inverse, and without the square roots of Cholesky;
 - C(q, qd) itself as (1/2) d(h - g)/d(qd): h - g = sum_jk Gamma_ijk qd_j qd_k with the
   Christoffel symbols Gamma_ijk symmetric in j, k, so its qd-Jacobian is exactly 2 C
   (the C for which dM/dt - 2C is skew-symmetric).
@@ -33,28 +33,37 @@ from .model_file import ModelError
 from .sym2casadi import SympyToCasadi
 
 
-def ldlt_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:
     """x with M x = b for a symmetric positive-definite M, by an unrolled M = L D L^T factorization
     (Golub & Van Loan, Matrix Computations, alg. 4.1.2): no square roots and one division per pivot
-    (1/d_j, then products), where Cholesky takes n square roots and n(n+1)/2 + 2n divisions. On arm6
-    it measured 17 % faster than the Cholesky solve in the generated C, with the same results to 1e-14."""
+    (1/d_j, then products), where Cholesky takes n square roots and n(n+1)/2 + 2n divisions.
+
+    ``tip_first``: pivots from the last coordinate to the first (M = U D U^T, the elimination order
+    of the articulated-body algorithm): on arm6 it measured 11-16 % faster than base-first in the
+    same C loop (fewer operations, and the tip's entries, which the composite-body pass finishes
+    first, start the factorization); base-first L D L^T measured 17 % faster than Cholesky."""
     n = M.shape[0]
+    order = list(reversed(range(n))) if tip_first else list(range(n))
+    Mp = [[M[order[i], order[j]] for j in range(n)] for i in range(n)]
     L = [[None] * n for _ in range(n)]
     d_inv = [None] * n
     d = [None] * n
     for j in range(n):
         ld = [L[j][k] * d[k] for k in range(j)]  # l_jk d_k, shared by the column below
-        d[j] = M[j, j] - sum((L[j][k] * ld[k] for k in range(j)), ca.SX(0))
+        d[j] = Mp[j][j] - sum((L[j][k] * ld[k] for k in range(j)), ca.SX(0))
         d_inv[j] = 1 / d[j]
         for i in range(j + 1, n):
-            L[i][j] = (M[i, j] - sum((L[i][k] * ld[k] for k in range(j)), ca.SX(0))) * d_inv[j]
+            L[i][j] = (Mp[i][j] - sum((L[i][k] * ld[k] for k in range(j)), ca.SX(0))) * d_inv[j]
     y = [None] * n
     for i in range(n):  # L y = b
-        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+        y[i] = b[order[i]] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
     x = [None] * n
     for i in reversed(range(n)):  # D L^T x = y
         x[i] = y[i] * d_inv[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
-    return ca.vertcat(*x)
+    out = [None] * n
+    for i, k in enumerate(order):
+        out[k] = x[i]
+    return ca.vertcat(*out)
 
 
 class ChainKernels:

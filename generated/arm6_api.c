@@ -151,7 +151,7 @@ int fopid_arm6_state_jacobians(const double *x, const double *u, const double *p
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[306];
+    casadi_real w[284];
     int i;
     if (fopid_arm6_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

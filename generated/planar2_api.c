@@ -151,7 +151,7 @@ int fopid_planar2_state_jacobians(const double *x, const double *u, const double
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[30];
+    casadi_real w[34];
     int i;
     if (fopid_planar2_cs_state_jacobians(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -181,7 +181,7 @@ int fopid_planar2_state_derivative_inductance(const double *x, const double *u, 
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[19];
+    casadi_real w[20];
     int i;
     if (fopid_planar2_cs_state_derivative_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -195,7 +195,7 @@ int fopid_planar2_state_jacobians_inductance(const double *x, const double *u, c
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[2] = { A, B };
     casadi_int iw[1];
-    casadi_real w[31];
+    casadi_real w[34];
     int i;
     if (fopid_planar2_cs_state_jacobians_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

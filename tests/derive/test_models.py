@@ -406,3 +406,18 @@ def test_load_model_from_a_model_file_derives_into_the_cache(tmp_path, monkeypat
     q = np.array([0.3, -0.2])
     assert not np.allclose(m.mass_matrix(q), ref.mass_matrix(q))
     np.testing.assert_allclose(m.mass_matrix(q), ref.mass_matrix(q, {"l1": 0.35}), rtol=1e-13)
+
+
+@pytest.mark.parametrize("tip_first", [True, False])
+def test_ldlt_solve_of_either_pivot_order_against_numpy(tip_first):
+    import casadi as ca
+
+    from fopid.derive.chain_kernels import ldlt_solve
+
+    Ms, bs = ca.SX.sym("M", 6, 6), ca.SX.sym("b", 6)
+    f = ca.Function("solve", [Ms, bs], [ldlt_solve(Ms, bs, tip_first)])
+    for _ in range(20):
+        A = rng.normal(size=(6, 6))
+        M = A @ A.T + 0.1 * np.eye(6)
+        b = rng.normal(size=6)
+        np.testing.assert_allclose(np.array(f(M, b)).ravel(), np.linalg.solve(M, b), rtol=1e-9, atol=1e-11)
