@@ -115,6 +115,22 @@ def _compile(module: str, srcs: list[Path], out_name: str, flags: list[str], fol
                       f"generated module {module!r}")
 
 
+def object_file(src: Path, flags: list[str], include_dirs: list[Path]) -> Path:
+    """``src`` compiled (``-c``) into an object file in the cache, once: named by a hash of the
+    source, every header of ``include_dirs``, the flags and the compiler. Programs that differ
+    only in their own ``main`` (the C runtime's experiments) link these instead of compiling the
+    model's C again."""
+    key = hashlib.sha256(src.name.encode() + src.read_bytes())
+    for d in include_dirs:
+        for p in sorted(Path(d).glob("*.h")):
+            key.update(p.name.encode())
+            key.update(p.read_bytes())
+    key.update(" ".join([compiler()] + flags).encode())
+    out = cache_dir() / "obj" / key.hexdigest()[:16] / (src.stem + ".o")
+    includes = [a for d in include_dirs for a in ("-I", str(d))]
+    return compile_to(out, [compiler(), *flags, "-c", *includes, str(src)], [], f"{src.name}")
+
+
 def build(module: str) -> Path:
     """Compile a module's plain C into a shared library in the cache (once); return its path."""
     srcs = sources(module)

@@ -82,8 +82,12 @@ def build(ex: Experiment, out_dir: Path | None = None) -> Path:
     exe = folder / f"sim-{ex.name}-{key.hexdigest()[:12]}"
     include = _write_config(exe, config)
     flags = [f for f in _clib.CFLAGS if f != "-fPIC"]
+    if exe.exists():
+        return exe
+    # the model's C is the same for every experiment: compiled once to objects, linked to each program
+    objs = [_clib.object_file(s, flags, [Path(folder_m), _clib.HERE]) for s in srcs]
     return _clib.compile_to(exe, [_clib.compiler(), *flags, "-I", str(include), "-I", str(folder_m), "-I",
-                                  str(_clib.HERE), str(PROGRAM), *map(str, srcs)], ["-lm"], "the C runtime")
+                                  str(_clib.HERE), str(PROGRAM), *map(str, objs)], ["-lm"], "the C runtime")
 
 
 def _write_config(exe: Path, config: str) -> Path:
