@@ -261,7 +261,10 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
                 terms.append(STOPPED_OBJECTIVE)
                 runs.append({"variant": vi, "step": step, "stopped": f"invalid: {exc}", "joints": []})
                 continue
-            kernel = KernelRun(ex, buffers=kernel)  # the candidate's runs share one set of buffers
+            if ex is not first:  # another step of the variant: the same controllers, I/O and parameters
+                kernel = kernel.with_reference(ex)
+            else:
+                kernel = KernelRun(ex, buffers=kernel)  # the candidate's runs share one set of buffers
             kernel.call()
             m = run_metrics(kernel.result(copy=False))
             if detail:

@@ -32,10 +32,13 @@ from ..sim.spec import Specification
 from ..design.loop_shaping import PIvDesign, analyse
 
 
-def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 300) -> float:
+def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
     """Overshoot [%] of the unit step response of 1/(1 + s^(1+nu)) (w_c = 1 rad/s; the overshoot does
-    not depend on w_c), by Talbot inversion of 1/(s (1 + s^(1+nu))) on a grid refined around its peak."""
+    not depend on w_c), by Talbot inversion of 1/(s (1 + s^(1+nu))): the highest of ``n`` grid points
+    on (0, t_max] s, then the peak between its neighbours by bounded Brent (to 1e-7 s: the peak is
+    flat, so its value is exact to far below 1e-9)."""
     import mpmath as mp
+    from scipy.optimize import minimize_scalar
 
     f = lambda s: 1 / (s * (1 + s ** (1 + nu)))  # noqa: E731
     y = lambda t: float(mp.invertlaplace(f, t, method="talbot"))  # noqa: E731
@@ -43,8 +46,8 @@ def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 300) -> float:
     vals = [y(t) for t in ts]
     i = int(np.argmax(vals))
     lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, n - 1)]
-    peak = max(y(t) for t in np.linspace(lo, hi, 41))  # the peak is flat: 41 points bound it to 1e-6
-    return 100.0 * (peak - 1.0)
+    best = minimize_scalar(lambda t: -y(t), bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+    return 100.0 * (max(-best.fun, vals[i]) - 1.0)
 
 
 def phase_margin_deg(kp: float, tc: float, nu: float, K_E: float, T_E: float) -> float:

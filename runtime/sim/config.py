@@ -37,7 +37,8 @@ from fopid.generated import servoio
 
 from ..sim.bounds import Bounds, echo
 from ..sim.tomlfile import MAX_DEPTH, load_toml, too_deep
-from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector
+from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector,
+                               configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
@@ -437,7 +438,15 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     if c.family in FRACTIONAL:
         # build the operator now, in paper mode too (where it is not used): an approximation that
         # cannot be built or discretized is a config error, whatever the mode
-        for j, jc in enumerate(joints):
+        try:  # in feedback mode the configuration the controllers will use (cached: built once)
+            if c.mode == "feedback":
+                controller_configuration(joints, float(ex.period))
+                checked = ()
+            else:
+                checked = joints
+        except ValueError:
+            checked = joints  # find the joint to name
+        for j, jc in enumerate(checked):
             try:
                 config_vector(replace(jc, mode="feedback"), ex.period)
             except ValueError as exc:

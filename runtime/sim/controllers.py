@@ -143,7 +143,7 @@ def config_vector(c: JointController, period: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _configuration(joints: tuple[JointController, ...], period: float) -> np.ndarray:
+def configuration(joints: tuple[JointController, ...], period: float) -> np.ndarray:
     """The configuration of n joints, read-only (the C step takes it as const). Cached: a sweep that
     varies the plant runs the same controllers thousands of times, and one configuration holds
     2 x GL_CAPACITY doubles per joint."""
@@ -161,7 +161,7 @@ class Controllers:
         if not 1 <= len(joints) <= gc.MAX_JOINTS:
             raise ValueError(f"controller: expected 1 .. {gc.MAX_JOINTS} joints, got {len(joints)}")
         self.joints, self.period = joints, period
-        self.cfg = _configuration(tuple(joints), float(period))
+        self.cfg = configuration(tuple(joints), float(period))
         size = len(joints) * gc.STATE_SIZE
         self.state = state if state is not None and state.shape == (size,) else np.zeros(size)
         self.reset()

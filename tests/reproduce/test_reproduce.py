@@ -160,3 +160,33 @@ def test_reproduce_writes_a_report_whose_verdicts_match_its_numbers(paper, tmp_p
             m[k] = {float(a): b for a, b in m[k].items()}
         m["nus"] = [float(x) for x in m["nus"]]
         assert [c["verdict"] for c in reproduce_lino.lino_claims(m)] == [c["verdict"] for c in claims]
+
+
+@pytest.mark.parametrize("nu", [0.3, 0.5, 0.8])
+def test_ideal_loop_overshoot_against_the_mittag_leffler_step_response(nu):
+    # the unit step response of 1/(1 + s^a) is 1 - E_a(-t^a) (Mittag-Leffler); its series at 40 digits,
+    # maximised on a fine grid and refined by golden section: a second method, no Laplace inversion
+    import mpmath as mp
+
+    from fopid.runtime.reproduce.lino_time_domain import ideal_loop_overshoot
+
+    a = 1 + nu
+    with mp.workdps(40):
+        def y(t):
+            z, total, k = -mp.mpf(t) ** a, mp.mpf(0), 0
+            while True:  # terms grow, then fall below 1e-30 of the partial sums' scale
+                term = z ** k / mp.gamma(a * k + 1)
+                total += term
+                if k > abs(z) and abs(term) < mp.mpf(10) ** -30:
+                    return 1 - total
+                k += 1
+
+        ts = [0.1 * k for k in range(1, 101)]  # the first peak, the highest, is before 10 s
+        i = max(range(len(ts)), key=lambda k: y(ts[k]))
+        lo, hi = mp.mpf(ts[i - 1]), mp.mpf(ts[i + 1])
+        g = (mp.sqrt(5) - 1) / 2
+        for _ in range(60):
+            c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+            lo, hi = (lo, d) if y(c) > y(d) else (c, hi)
+        peak = float(y((lo + hi) / 2))
+    assert ideal_loop_overshoot(nu) == pytest.approx(100 * (peak - 1), abs=1e-6)
