@@ -182,7 +182,7 @@ def test_a_real_dask_cluster_that_loses_a_worker_completes_the_table(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [2, 5])  # threads of this process; two worker processes of 3 threads
 def test_ctrl_c_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path, workers):
-    base_config(tmp_path, duration=1.0)
+    base_config(tmp_path, duration=0.5)
     n = 400
     sf = sweep_file(tmp_path, f'method = "random"\nsamples = {n}\nseed = 5\nchunk = 10\n[[sweep.vary]]\n'
                               'path = "plant.m3"\nlow = 0.2\nhigh = 0.4\n')
