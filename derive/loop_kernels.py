@@ -51,6 +51,9 @@ CSV_GROUPS = (
     ("y", "rad", "measured position"),
     ("ua", "V", "applied plant input"),
 )
+#: printf format of every number in trajectory.csv: 17 significant digits read back exactly, and
+#: both runtimes print the same bytes (C's printf and Python's % are both correctly rounded).
+CSV_NUMBER = "%.17g"
 #: Rows of the standalone program's buffer per kernel call: streaming, memory O(chunk).
 SIM_CHUNK = 1024
 
@@ -66,6 +69,6 @@ def files() -> dict[str, bytes]:
             raise RuntimeError(f"CSV group {g!r} is neither the reference nor a row group of the kernel")
     stops = [{"name": n, "code": i, "message": m, "c_message": c_string(m), "values": list(v),
               "c_values": [STOP_VALUES_C[x] for x in v]} for i, (n, m, v) in enumerate(STOP_REASONS)]
-    ctx = dict(stops=stops, row_groups=ROW_GROUPS, csv_groups=CSV_GROUPS, chunk=SIM_CHUNK,
+    ctx = dict(stops=stops, row_groups=ROW_GROUPS, csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,
                casadi_version=ca.__version__)
     return {"loop.py": render("loop.py.j2", **ctx), "sim/sim_main.c": render("sim_main.c.j2", **ctx)}

@@ -37,7 +37,10 @@ CSV_GROUPS = (
     ("y", "rad", "measured position"),
     ("ua", "V", "applied plant input"),
 )
-__all__ = ["MAX_SAMPLES", "STOP_CODES", "STOP_MESSAGES", "STOP_VALUES", "ROW_GROUPS", "CSV_GROUPS", "csv_columns",
+#: printf format of every number in trajectory.csv (both runtimes print the same bytes).
+CSV_NUMBER = "%.17g"
+
+__all__ = ["CSV_NUMBER", "MAX_SAMPLES", "STOP_CODES", "STOP_MESSAGES", "STOP_VALUES", "ROW_GROUPS", "CSV_GROUPS", "csv_columns",
            "stop_message"]
 
 

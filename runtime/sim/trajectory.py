@@ -7,12 +7,11 @@ sample has a header and no rows.
 """
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
-from fopid.generated.loop import CSV_GROUPS, csv_columns
+from fopid.generated.loop import CSV_GROUPS, CSV_NUMBER, csv_columns
 
 from ..sim.loop import Run
 
@@ -21,13 +20,12 @@ __all__ = ["GROUPS", "csv_columns", "read_trajectory", "write_trajectory"]
 
 
 def write_trajectory(run: Run, path: Path) -> Path:
-    """Write the samples of ``run`` to ``path`` (doubles printed so that they read back exactly)."""
+    """Write the samples of ``run`` to ``path``: every number in ``CSV_NUMBER`` format (read back
+    exactly; the C runtime prints the same bytes for the same run)."""
     with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(csv_columns(run.q.shape[1]))
+        fh.write(",".join(csv_columns(run.q.shape[1])) + "\n")
         data = np.column_stack([run.t] + [getattr(run, g) for g in GROUPS])
-        for row in data:
-            w.writerow([repr(float(v)) for v in row])
+        np.savetxt(fh, data, fmt=CSV_NUMBER, delimiter=",")
     return path
 
 

@@ -61,3 +61,19 @@ def test_the_program_has_no_loop_of_its_own_and_the_runtime_renders_data_only():
     # the executable keeps O(chunk) rows, not the run: its buffers do not depend on the duration
     assert re.search(r"static double traj\[SIM_CHUNK \* SIM_ROW\];", prog)
     assert _clib.MAX_SAMPLES > CHUNK
+
+
+@pytest.mark.parametrize("stop", [False, True])
+def test_both_runtimes_write_the_same_trajectory_bytes(stop, tmp_path):
+    from fopid.runtime.sim.trajectory import write_trajectory
+
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    data["experiment"]["duration"] = 1.5
+    if stop:  # a run cut short by a joint limit in its second chunk
+        data["io"]["joint_limits_rad"] = [[-3.0, 0.45], [-3.0, 3.0], [-3.0, 3.0]]
+    ex = parse_experiment(data)
+    c = run_c(ex, tmp_path / "c.csv")
+    p = run_python(ex)
+    assert bool(c.stopped) == stop
+    write_trajectory(p, tmp_path / "py.csv")
+    assert (tmp_path / "c.csv").read_bytes() == (tmp_path / "py.csv").read_bytes()
