@@ -71,6 +71,9 @@ STOPPED_VIOLATION = 1e3
 STOPPED_OBJECTIVE = 1e9
 MAX_EVALUATIONS = 100_000
 MAX_RUNS_PER_CANDIDATE = 1_000
+#: Tasks per worker slot of each generation (a search's barrier): the more, the less a slot waits idle
+#: for the slowest chunk at the end of a generation; each task costs the scheduler a few ms.
+CHUNKS_PER_SLOT = 2
 
 
 # --- the search space ---------------------------------------------------------------------------
@@ -355,8 +358,9 @@ class _Evaluator:
             else:
                 from ..sweep.cluster import slots
 
-                # two chunks per slot: a chunk of fast (early-stopping) candidates does not leave a slot idle
-                n = min(len(ctrls), 2 * slots(self.client))
+                # several chunks per slot: a chunk of fast (early-stopping) candidates does not leave a slot
+                # idle at the generation's end
+                n = min(len(ctrls), CHUNKS_PER_SLOT * slots(self.client))
                 chunks = [ctrls[i::n] for i in range(n)]
                 futs = self.client.map(run_candidates, [self.problem] * len(chunks), chunks, pure=False)
                 parts = self.client.gather(futs)
