@@ -121,9 +121,10 @@ def _build_operator(spec: OperatorSpec, nu: float, period: float) -> tuple[int, 
     return gc.OPERATOR_KINDS.index("sos"), d.sos.shape[0], 1.0, d.sos.reshape(-1)
 
 
-def config_vector(c: JointController, period: float) -> np.ndarray:
-    """The flat configuration array of one joint for the generated controller."""
-    cfg = np.zeros(gc.CONFIG_SIZE)
+def config_vector(c: JointController, period: float, out: np.ndarray | None = None) -> np.ndarray:
+    """The flat configuration array of one joint for the generated controller (into ``out``, zeros of
+    CONFIG_SIZE, when given)."""
+    cfg = np.zeros(gc.CONFIG_SIZE) if out is None else out
     o = gc.CONFIG
     cfg[o["family"]] = FAMILIES.index(c.family)
     cfg[o["mode"]] = gc.MODES.index(c.mode)
@@ -147,7 +148,11 @@ def configuration(joints: tuple[JointController, ...], period: float) -> np.ndar
     """The configuration of n joints, read-only (the C step takes it as const). Cached: a sweep that
     varies the plant runs the same controllers thousands of times, and one configuration holds
     2 x GL_CAPACITY doubles per joint."""
-    cfg = np.concatenate([config_vector(c, period) for c in joints])
+    # written in place: most of a joint's entries (the GL weights) stay the zero pages of np.zeros, which
+    # a short operator never touches (a concatenation would write all 2 x GL_CAPACITY doubles per joint)
+    cfg = np.zeros(len(joints) * gc.CONFIG_SIZE)
+    for j, c in enumerate(joints):
+        config_vector(c, period, cfg[j * gc.CONFIG_SIZE:(j + 1) * gc.CONFIG_SIZE])
     cfg.setflags(write=False)
     return cfg
 
