@@ -53,15 +53,31 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     return 0
 
 
+def _as_shipped(ex) -> bool:
+    """True when ``ex`` is one of fopid's shipped configs as shipped (same name and every setting)."""
+    from ..sim.config import ConfigError, load_experiment
+    from ..sim.shipped import shipped_configs
+
+    path = next((p for p in shipped_configs() if p.stem == ex.name), None)
+    if path is None:
+        return False
+    try:
+        return load_experiment(path) == ex
+    except (ConfigError, OSError):
+        return False
+
+
 def spec_note(ex, config: Path) -> str:
     """Why a run may miss the spec, and where gains that meet it are: the paper's configs run the
     paper's Section VIII gains on the realistic rig (DAC, +-10 V, encoders), which the paper's ideal
-    loop never had; tuned configs beside them meet the spec on this rig."""
+    loop never had; tuned configs beside them meet the spec on this rig. Said only of a shipped config
+    run as shipped: a changed copy gets the general note."""
     from ..sim.shipped import shipped_config
 
     spec = ex.spec.text().replace(" rad", " " + common(position_units(ex.model)))  # m for prismatic joints
-    tuned = shipped_config(f"{ex.name}_tuned") if not ex.name.endswith("_tuned") else None
-    if ex.name.startswith("rojas_") and "paper" in ex.description.lower():
+    shipped = _as_shipped(ex)
+    tuned = shipped_config(f"{ex.name}_tuned") if shipped and not ex.name.endswith("_tuned") else None
+    if shipped and ex.name.startswith("rojas_") and "paper" in ex.description.lower():
         base = (f"  ({ex.name}: the paper's Section VIII gains on the realistic rig, 16-bit DAC, +-10 V saturation "
                 f"and encoders, not the paper's ideal loop; the spec is {spec})")
     else:
@@ -69,7 +85,7 @@ def spec_note(ex, config: Path) -> str:
     if tuned is not None and tuned.exists():
         base += f"\n  gains tuned to meet it on this rig: {tuned} (make tune, fopid tune spec)"
     else:
-        base += "\n  gains that meet it: fopid tune spec CONFIG --out DIR"
+        base += f"\n  gains that meet it: fopid tune spec {config} --out DIR"
     return base
 
 

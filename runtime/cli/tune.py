@@ -32,6 +32,9 @@ def _tune_spec(args) -> int:
     s = result["search"]
     print(f"{result['family']}: {s['evaluations']} candidates ({s['runs']} runs) in {s['wall_s']:.1f} s; "
           f"{result['objective']} = {result['objective_value']:.5g} -> {args.out}/tuned.toml, report.md, tuning.json")
+    if result["config_mode"] != result["mode"]:
+        print(f"  mode: {result['mode']} (the config's law is {result['config_mode']}; --mode {result['config_mode']} "
+              "tunes that one)")
     for k, v in result["gains"].items():
         print(f"  {k} = {v}")
     if result["robustness"] is not None:

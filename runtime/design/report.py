@@ -134,6 +134,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     verification = _verify(problem, data, tuned, config.parent, tuned_path)
     meets = all(r["meets"] for r in verification["after"]) and verification["simulate"]["meets"]
     result = _summary(config, d, spec, tuned_c, verification, robust_result, problem, meets, seed, budget)
+    result["config_mode"] = ex0.joints[0].mode  # the law the config ran (--mode may have changed it)
     _write_tuned(tuned_path, tuned, result, problem, spec)
     _write(out, result, d, verification, problem, spec)
     return (0 if meets else NO_FEASIBLE), result
@@ -272,7 +273,9 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
         lines.append("**No feasible gains found**: the best point found violates the clauses marked below "
                      f"(`fopid simulate tuned.toml` {sim} the specification).")
     lines += ["", f"Objective: {result['objective']} = {result['objective_value']:.6g} (start: "
-              f"{result['start_objective_value']:.6g}). Mode: {result['mode']}. Design steps: "
+              f"{result['start_objective_value']:.6g}). Mode: {result['mode']}"
+              + (f" (the config's: {result['config_mode']}; `--mode {result['config_mode']}` keeps it)"
+                 if result.get("config_mode", result["mode"]) != result["mode"] else "") + ". Design steps: "
               f"{', '.join(step_text(s) for s in problem.steps)} ({_units_text(result)}) from the start pose, all "
               "joints at once (the config's own step among them).", ""]
     lines += ["## Gains", "", "| quantity | " + " | ".join(f"joint {j + 1}" for j in range(problem.n_joints)) + " |",

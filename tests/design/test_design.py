@@ -156,13 +156,29 @@ def test_infeasible_spec_ends_with_a_report_and_exit_code_3(tmp_path, capsys):
     code = main(["tune", "spec", str(cfg), "--out", str(tmp_path / "out"), "--spec-settling", "0.001",
                  "--steps", "1.0", "--budget", "20", "--workers", "1", "--quiet"])
     assert code == 3
-    err = capsys.readouterr().err
+    cap = capsys.readouterr()
+    err = cap.err
     assert "no feasible gains found" in err and "settling_time_s" in err
     report = (tmp_path / "out" / "report.md").read_text()
     assert "No feasible gains found" in report and "does not hold" in report
     result = json.loads((tmp_path / "out" / "tuning.json").read_text())
     assert result["meets_specification"] is False and result["worst_margin"]["settling_time_s"] < 0
     assert (tmp_path / "out" / "tuned.toml").exists() and (tmp_path / "out" / "convergence.png").exists()
+    assert "candidates" in cap.out and "mode:" not in cap.out  # feedback in, feedback out: nothing to say
+
+
+def test_a_search_in_another_mode_than_the_configs_says_so(tmp_path, capsys):
+    import tomli_w
+
+    cfg = tmp_path / "servo.toml"
+    cfg.write_text(tomli_w.dumps(servo_config(family="PIl", Ti=1.0, lam=0.5, mode="paper")))
+    main(["tune", "spec", str(cfg), "--out", str(tmp_path / "out"), "--steps", "1.0", "--budget", "20",
+          "--workers", "1", "--quiet"])
+    out = capsys.readouterr().out
+    assert "mode: feedback (the config's law is paper; --mode paper tunes that one)" in out
+    result = json.loads((tmp_path / "out" / "tuning.json").read_text())
+    assert (result["mode"], result["config_mode"]) == ("feedback", "paper")
+    assert "Mode: feedback (the config's: paper" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_bad_cli_requests_exit_2(tmp_path, capsys):

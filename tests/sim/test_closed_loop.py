@@ -239,3 +239,20 @@ def test_step_metrics_of_an_analytic_second_order_response():
     assert m["settling_time_s"] > 0.5 * -math.log(0.02) / (z * wn)
     assert m["iae"] == pytest.approx(np.sum(np.abs(1 - y)) * 1e-4)
     assert abs(m["steady_state_error_rad"]) < 1e-6
+
+
+def test_the_paper_note_is_said_only_of_a_shipped_config_run_as_shipped(tmp_path):
+    import tomllib
+
+    from fopid.runtime.cli.simulate import spec_note
+    from fopid.runtime.sim.config import load_experiment, parse_experiment
+
+    path = ROOT / "configs" / "rojas_fopd.toml"
+    note = spec_note(load_experiment(path), path)
+    assert "Section VIII gains" in note and "rojas_fopd_tuned.toml" in note
+    data = tomllib.loads(path.read_text())
+    data["controller"]["Kp"][0] = 35.0  # a user's copy with another gain: not the paper's gains any more
+    changed = parse_experiment(data, "rojas_fopd", path.parent)
+    note = spec_note(changed, tmp_path / "my.toml")
+    assert "Section VIII" not in note and "_tuned" not in note
+    assert f"fopid tune spec {tmp_path / 'my.toml'} --out DIR" in note
