@@ -434,6 +434,8 @@ def bench_tune() -> dict:
     tune_floor_s = _floor_s(res["search"]["runs"], parse_experiment(data).samples + 1)
     out = {"tune_spec_s": tune_s, "tune_spec_evals": res["search"]["runs"], "tune_spec_floor_s": tune_floor_s,
            "tune_spec_over_floor": tune_s / tune_floor_s,
+           # the search alone (the command also writes plots and a report and verifies tuned.toml)
+           "tune_search_s": res["search"]["wall_s"], "tune_search_over_floor": res["search"]["wall_s"] / tune_floor_s,
            "tune_spec_candidates": res["search"]["evaluations"], "tune_spec_meets": res["meets_specification"],
            "tune_spec_exit_code": proc.returncode, "tune_baseline_nm_evals": state["evals"] * len(steps),
            "tune_baseline_nm_meets": state["t_feasible"] is not None,
@@ -443,6 +445,8 @@ def bench_tune() -> dict:
           f"meets the spec: {res['meets_specification']}")
     print(f"  against the floor        {tune_s / tune_floor_s:10.2f} x    (those runs at the kernel floor on every core: "
           f"{tune_floor_s:.1f} s; target <= 1.5x)")
+    print(f"  the search alone         {res['search']['wall_s'] / tune_floor_s:10.2f} x    ({res['search']['wall_s']:.1f} s; "
+          "the rest is start-up, verification, report and plots)")
     nm = "never" if state["t_feasible"] is None else f"first after {state['t_feasible']:.1f} s"
     print(f"  baseline: Nelder-Mead on a penalty, run_python, same {tune_s:.0f} s: {state['evals'] * len(steps)} runs, "
           f"meets the spec: {nm}")
