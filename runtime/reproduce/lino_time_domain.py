@@ -40,8 +40,10 @@ def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
     import mpmath as mp
     from scipy.optimize import minimize_scalar
 
-    f = lambda s: 1 / (s * (1 + s ** (1 + nu)))  # noqa: E731
-    y = lambda t: float(mp.invertlaplace(f, t, method="talbot"))  # noqa: E731
+    def y(t):  # at double precision whatever the caller's mpmath precision (its cost grows with it)
+        with mp.workdps(15):
+            return float(mp.invertlaplace(lambda s: 1 / (s * (1 + s ** (1 + nu))), t, method="talbot"))
+
     ts = np.linspace(t_max / n, t_max, n)
     vals = [y(t) for t in ts]
     i = int(np.argmax(vals))

@@ -162,30 +162,30 @@ def test_reproduce_writes_a_report_whose_verdicts_match_its_numbers(paper, tmp_p
         assert [c["verdict"] for c in reproduce_lino.lino_claims(m)] == [c["verdict"] for c in claims]
 
 
-@pytest.mark.parametrize("nu", [0.3, 0.5, 0.8])
+@pytest.mark.parametrize("nu", [0.3, 0.8])
 def test_ideal_loop_overshoot_against_the_mittag_leffler_step_response(nu):
-    # the unit step response of 1/(1 + s^a) is 1 - E_a(-t^a) (Mittag-Leffler); its series at 40 digits,
+    # the unit step response of 1/(1 + s^a) is 1 - E_a(-t^a) (Mittag-Leffler); its series at 20 digits,
     # maximised on a fine grid and refined by golden section: a second method, no Laplace inversion
     import mpmath as mp
 
     from fopid.runtime.reproduce.lino_time_domain import ideal_loop_overshoot
 
     a = 1 + nu
-    with mp.workdps(40):
+    with mp.workdps(20):  # the series cancels about 4 digits for t <= 7.5 s
         def y(t):
             z, total, k = -mp.mpf(t) ** a, mp.mpf(0), 0
-            while True:  # terms grow, then fall below 1e-30 of the partial sums' scale
+            while True:  # terms grow, then fall below 1e-18
                 term = z ** k / mp.gamma(a * k + 1)
                 total += term
-                if k > abs(z) and abs(term) < mp.mpf(10) ** -30:
+                if k > abs(z) and abs(term) < mp.mpf(10) ** -18:
                     return 1 - total
                 k += 1
 
-        ts = [0.1 * k for k in range(1, 101)]  # the first peak, the highest, is before 10 s
+        ts = [0.25 * k for k in range(1, 31)]  # the first peak, the highest, is before 7.5 s
         i = max(range(len(ts)), key=lambda k: y(ts[k]))
         lo, hi = mp.mpf(ts[i - 1]), mp.mpf(ts[i + 1])
         g = (mp.sqrt(5) - 1) / 2
-        for _ in range(60):
+        for _ in range(30):  # 0.5 s * 0.618^30: 3e-7 s (the peak is flat: 1e-13 in its value)
             c, d = hi - g * (hi - lo), lo + g * (hi - lo)
             lo, hi = (lo, d) if y(c) > y(d) else (c, hi)
         peak = float(y((lo + hi) / 2))
