@@ -40,8 +40,10 @@ def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:
 
     ``tip_first``: pivots from the last coordinate to the first (M = U D U^T, the elimination order
     of the articulated-body algorithm): on arm6 it measured 11-16 % faster than base-first in the
-    same C loop (fewer operations, and the tip's entries, which the composite-body pass finishes
-    first, start the factorization); base-first L D L^T measured 17 % faster than Cholesky."""
+    same C loop (fewer operations: a structural zero of M, arm6's wrist_2-wrist_3 entry, stays out
+    of the factor, where base-first elimination fills it in; and the tip's entries, which the
+    composite-body pass finishes first, start the factorization); base-first L D L^T measured 17 %
+    faster than Cholesky."""
     n = M.shape[0]
     order = list(reversed(range(n))) if tip_first else list(range(n))
     Mp = [[M[order[i], order[j]] for j in range(n)] for i in range(n)]
