@@ -282,24 +282,47 @@ def _message(err: dict) -> str:
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {echo(got)}"
 
 
-_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad)\[(\d+)\]")
+_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad)(?:\[(\d+)\])?[:\[ ]")
 
 
 def _joint_units(message: str, model) -> str:
-    """A per-joint key's message in its joint's unit: m (m/s, V/m) for a prismatic joint, not rad."""
+    """A per-joint key's message in its joint's unit: m (m/s, V/m) for a prismatic joint, not rad (a
+    scalar given for every joint: m when every joint is prismatic)."""
     from .units import joint_kinds
 
     m = _PER_JOINT_KEY.match(message)
-    if m is None or int(m.group(2)) >= model.n_joints or joint_kinds(model)[int(m.group(2))] != "prismatic":
+    kinds = joint_kinds(model)
+    if m is None:
+        return message
+    if m.group(2) is None:
+        if any(k != "prismatic" for k in kinds):
+            return message
+    elif int(m.group(2)) >= model.n_joints or kinds[int(m.group(2))] != "prismatic":
         return message
     return message.replace(" rad/s", " m/s").replace(" V/rad", " V/m").replace(" rad", " m")
 
 
-def _first_error(exc: ValidationError) -> ConfigError:
+def _first_error(exc: ValidationError, data: dict | None = None) -> ConfigError:
     errs = exc.errors(include_url=False)
     # a union (number or false, list or scalar) reports one error per branch: prefer a range error
     errs.sort(key=lambda e: (e["type"] not in ("out_of_range", "unknown_key", "expected"),))
-    return ConfigError(_message(errs[0]))
+    err = errs[0]
+    loc = tuple(err["loc"])
+    if data is not None and loc and isinstance(loc[-1], int) and not isinstance(_raw(data, loc[:-1]), list):
+        err = {**err, "loc": loc[:-1]}  # a scalar given for every joint: name the key, not joint 1's entry
+    return ConfigError(_message(err))
+
+
+def _raw(data, loc):
+    """The value at ``loc`` in the config mapping as written (None when not there)."""
+    for k in loc:
+        if isinstance(data, dict) and isinstance(k, str) and k in data:
+            data = data[k]
+        elif isinstance(data, list) and isinstance(k, int) and 0 <= k < len(data):
+            data = data[k]
+        else:
+            return None
+    return data
 
 
 # --- the validated experiment ------------------------------------------------------------------
@@ -372,7 +395,7 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     try:
         cfg = schema_for(model).model_validate(data, context={"n_joints": n})
     except ValidationError as exc:
-        raise ConfigError(_joint_units(str(_first_error(exc)), model)) from None
+        raise ConfigError(_joint_units(str(_first_error(exc, data)), model)) from None
     ex, c, op, io = cfg.experiment, cfg.controller, cfg.controller.operator, cfg.io
 
     if ex.inductance and not model.HAS_INDUCTANCE:

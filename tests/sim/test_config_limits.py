@@ -92,3 +92,12 @@ def test_an_over_long_out_folder_is_a_clear_error(tmp_path, capsys):
     assert main(["simulate", "--out", str(tmp_path / ("x" * 300))]) == 2
     err = capsys.readouterr().err
     assert err.startswith("fopid: error: --out: ") and "File name too long" in err and len(err) < MAX_MESSAGE
+
+
+def test_a_scalar_for_every_joint_is_named_as_written_and_a_list_entry_by_its_index():
+    with pytest.raises(ConfigError, match=r"^controller\.alpha: 3\.5 is out of range; allowed: 0 < value < 1$"):
+        parse_experiment({"controller": {"family": "PDa", "alpha": 3.5}})
+    with pytest.raises(ConfigError, match=r"^controller\.alpha\[1\]: 3\.5 is out of range"):
+        parse_experiment({"controller": {"family": "PDa", "alpha": [0.5, 3.5, 0.5]}})
+    with pytest.raises(ConfigError, match=r"^reference\.r: 4\.0 is out of range"):
+        parse_experiment({"reference": {"r": 4.0}})

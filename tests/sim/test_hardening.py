@@ -253,4 +253,4 @@ def test_config_and_python_api_refuse_the_same_gain_with_the_same_range(key, fie
     with pytest.raises(ValueError) as b:
         JointController(**{field: value})
     assert str(b.value) == f"controller.{key}: {value!r} is out of range; allowed: {allowed}"
-    assert str(a.value) == f"controller.{key}[0]: {value!r} is out of range; allowed: {allowed}"
+    assert str(a.value) == str(b.value)  # a scalar for every joint is named as written: the same words

@@ -33,9 +33,11 @@ def test_console_metrics_and_errors_say_m(tmp_path, capsys):
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) in (0, 3)
     out = capsys.readouterr().out
     assert " m, peak command" in out and " rad" not in out.split("joint 1:")[1].split("\n")[0]
+    with pytest.raises(ConfigError, match=r"^reference\.r: 5\.0 is out of range; allowed: .* m$"):
+        parse_experiment({**axis_config(), "reference": {"r": 5.0}})  # a scalar: named as written
     with pytest.raises(ConfigError, match=r"^reference\.r\[0\]: 5\.0 is out of range; allowed: .* m$"):
-        parse_experiment({**axis_config(), "reference": {"r": 5.0}})
-    with pytest.raises(ConfigError, match=r"^controller\.Kp\[0\]: .* V/m$"):
+        parse_experiment({**axis_config(), "reference": {"r": [5.0]}})
+    with pytest.raises(ConfigError, match=r"^controller\.Kp: .* V/m$"):
         parse_experiment({**axis_config(), "controller": {"Kp": -1.0}})
 
 
