@@ -123,9 +123,9 @@ ROTATION_SNAP = 1e-14
 
 def _rot_xyz(T) -> tuple[sp.Matrix, sp.Matrix]:
     T = np.array(T, dtype=float)
-    R = T[:3, :3]
+    rot = T[:3, :3]  # a view: snapped in T
     for v in (0.0, 1.0, -1.0):
-        R[np.abs(R - v) < ROTATION_SNAP] = v
+        rot[np.abs(rot - v) < ROTATION_SNAP] = v
     R = sp.Matrix(3, 3, lambda i, j: _num(T[i, j]))
     return R, sp.Matrix([_num(v) for v in T[:3, 3]])
 

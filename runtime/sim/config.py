@@ -461,19 +461,16 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     if c.family in FRACTIONAL:
         # build the operator now, in paper mode too (where it is not used): an approximation that
         # cannot be built or discretized is a config error, whatever the mode
-        try:  # in feedback mode the configuration the controllers will use (cached: built once)
-            if c.mode == "feedback":
-                controller_configuration(joints, float(ex.period))
-                checked = ()
-            else:
-                checked = joints
-        except ValueError:
-            checked = joints  # find the joint to name
-        for j, jc in enumerate(checked):
-            try:
-                config_vector(replace(jc, mode="feedback"), ex.period)
-            except ValueError as exc:
-                raise ConfigError(f"controller.operator: joint {j + 1}: {exc}") from None
+        feedback = joints if c.mode == "feedback" else tuple(replace(jc, mode="feedback") for jc in joints)
+        try:  # the configuration, cached: in feedback mode the controllers take this one
+            controller_configuration(feedback, float(ex.period))
+        except ValueError as whole:
+            for j, jc in enumerate(feedback):  # the joint to name
+                try:
+                    config_vector(jc, ex.period)
+                except ValueError as exc:
+                    raise ConfigError(f"controller.operator: joint {j + 1}: {exc}") from None
+            raise ConfigError(f"controller.operator: {whole}") from None
     settings = IOSettings(
         ideal=io.ideal, dac_bits=io.dac_bits, dac_range_v=io.dac_range_v,
         amplifier_limit_v=math.inf if io.amplifier_limit_v is None else io.amplifier_limit_v,

@@ -40,10 +40,7 @@ def bench_manipulator() -> dict:
 
     # 1. generated C in a C loop
     with tempfile.TemporaryDirectory() as tmp:
-        exe = Path(tmp) / "bench_fd"
-        srcs = [str(s) for s in _clib.sources("manipulator")]
-        subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), str(HERE / "bench_forward_dynamics.c"),
-                        *srcs, "-o", str(exe), "-lm"], check=True)
+        exe = _c_bench("bench_forward_dynamics.c", Path(tmp) / "bench_fd", _clib.sources("manipulator"))
         runs = [_c_ns([str(exe), "2000000", *_c_numbers(p)]) for _ in range(5)]
     c_ns = statistics.median(runs)
 
@@ -228,11 +225,9 @@ def bench_models() -> dict:
     m = load_model("arm6")
     p = m.parameters()
     with tempfile.TemporaryDirectory() as tmp:
-        exe = Path(tmp) / "bench_fd6"
-        srcs = [str(s) for s in _clib.sources("arm6")]
-        subprocess.run([_clib.compiler(), *_clib.CFLAGS, "-I", str(_clib.HERE), '-DMODEL_HEADER="arm6_api.h"',
-                        "-DFD=fopid_arm6_forward_dynamics", f"-DNJ={m.n_joints}", f"-DNP={len(p)}",
-                        str(HERE / "bench_model_fd.c"), *srcs, "-o", str(exe), "-lm"], check=True)
+        exe = _c_bench("bench_model_fd.c", Path(tmp) / "bench_fd6", _clib.sources("arm6"),
+                       ['-DMODEL_HEADER="arm6_api.h"', "-DFD=fopid_arm6_forward_dynamics", f"-DNJ={m.n_joints}",
+                        f"-DNP={len(p)}"])
         runs = [_c_ns([str(exe), "1000000", *_c_numbers(p)]) for _ in range(5)]
     c_ns = statistics.median(runs)
     c_fastest_ns = min(runs)  # the machine when nothing else runs (it is shared)
