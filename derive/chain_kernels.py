@@ -361,9 +361,9 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
     plant_c = "".join(render("manipulator_plant.c.j2", module=module, nx=nx, suffix=sfx).decode()
                       + render("closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
-                               row_groups=ROW_GROUPS).decode()
+                               row_groups=ROW_GROUPS, n_params=len(ck.params)).decode()
                       for nx, sfx in variants)
-    plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n\n' + "".join(
+    plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
         f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
         f"/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */\n"
@@ -376,6 +376,11 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
         f"        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,\n"
         f"        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,\n"
         f"        double *traj, double *status);\n"
+        f"/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */\n"
+        f"int fopid_{module}_closed_loop_batch{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
+        f"        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,\n"
+        f"        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,\n"
+        f"        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
         for nx, sfx in variants)
     npar = len(ck.params)
     loops = [Binding("closed_loop" + sfx,
@@ -391,6 +396,25 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                      doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
              for nx, sfx in variants]
+    runs = "(Py_ssize_t)n_runs"
+    loops += [Binding("closed_loop_batch" + sfx,
+                      [{"name": "p", "size": f"{runs} * {npar}"},
+                       {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE", "trusted": True},
+                       {"name": "io_cfg", "size": f"{runs} * io_cfg_len", "trusted": True},
+                       {"name": "io_state0", "size": f"{runs} * FOPID_SERVOIO_STATE_SIZE({n})", "trusted": True},
+                       {"name": "x0", "size": f"{runs} * {nx}"}, {"name": "r", "size": f"{runs} * {n}"},
+                       {"name": "lim_lo", "size": n, "trusted": True}, {"name": "lim_hi", "size": n, "trusted": True},
+                       {"name": "t", "size": "(Py_ssize_t)n_samples + 1"}],
+                      [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
+                       {"name": "io_state", "size": f"FOPID_SERVOIO_STATE_SIZE({n})"},
+                       {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"},
+                       {"name": "status", "size": f"{runs} * 5"},
+                       {"name": "metrics", "size": f"{runs} * {n} * FOPID_METRICS_COUNT"}],
+                      [scalar("n_runs", "int", 1, "FOPID_MAX_BATCH_RUNS"), scalar("io_cfg_len", "int", 1, "INT_MAX"),
+                       scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"),
+                       scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
+                      doc=f"n_runs whole closed-loop runs and their figures of merit ({nx} states).", release_gil=True)
+              for nx, sfx in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
                                           {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],
                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],

@@ -30,7 +30,8 @@ CFLAGS = ("-O3", "-std=c99", "-Wall", "-Wextra", "-Werror", "-fPIC")
 #: Work limits of one generated call, rendered into fopid_status.h and _clib.py (one place).
 LIMITS = {"max_substeps": 100_000,  # RK4 substeps per plant step: 4e5 dynamics calls, ~25 ms
           "max_joints": 12,         # joints of a model, controllers of one step_n call, I/O channels
-          "max_samples": 1_000_000}  # samples of one run: the Python runtime's arrays stay ~120 MB
+          "max_samples": 1_000_000,  # samples of one run: the Python runtime's arrays stay ~120 MB
+          "max_batch_runs": 10_000}  # runs of one batch-kernel call (a sweep's largest chunk)
 
 
 @dataclass

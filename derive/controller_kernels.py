@@ -135,6 +135,10 @@ def files() -> dict[str, bytes]:
                 [{"name": "state", "size": f"(Py_ssize_t)n * {st_size}"}, {"name": "u", "size": "n"}],
                 [scalar("t", "double"), scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
                 "One controller sample for n joints."),
+        Binding("reset_n", [{"name": "cfg", "size": f"(Py_ssize_t)n * {cfg_size}", "trusted": True}],
+                [{"name": "state", "size": f"(Py_ssize_t)n * {st_size}"}],
+                [scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
+                "n joint controllers back to their initial state."),
     ]
     files = module_sources(
         "controller", ks, HEADER_DOC,

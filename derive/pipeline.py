@@ -54,7 +54,7 @@ def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
 #: Modules whose C calls another module's C.
 DEPENDS = {"controller": ["fo"]}
 #: What every chain model's C calls (its closed-loop kernel).
-CHAIN_DEPENDS = ["controller", "servoio"]
+CHAIN_DEPENDS = ["controller", "servoio", "metrics"]
 
 
 def inputs_hash(extra: list[Path] = ()) -> str:

@@ -30,6 +30,8 @@ CFLAGS = ['-O3', '-std=c99', '-Wall', '-Wextra', '-Werror', '-fPIC']
 MAX_SUBSTEPS = 100000
 #: Largest number of samples (periods) of one closed-loop run (FOPID_MAX_SAMPLES in fopid_status.h).
 MAX_SAMPLES = 1000000
+#: Largest number of runs of one batch-kernel call (FOPID_MAX_BATCH_RUNS in fopid_status.h).
+MAX_BATCH_RUNS = 10000
 #: CasADi version the C sources were generated with.
 CASADI_VERSION = "3.8.2"
 
@@ -46,7 +48,7 @@ def compiler() -> str:
 
 
 #: Generated modules whose C another module calls.
-DEPENDS = {'controller': ['fo'], 'arm6': ['controller', 'servoio'], 'lino_servo': ['controller', 'servoio'], 'planar2': ['controller', 'servoio'], 'rojas3dof': ['controller', 'servoio']}
+DEPENDS = {'controller': ['fo'], 'arm6': ['controller', 'servoio', 'metrics'], 'lino_servo': ['controller', 'servoio', 'metrics'], 'planar2': ['controller', 'servoio', 'metrics'], 'rojas3dof': ['controller', 'servoio', 'metrics']}
 
 
 def sources(module: str, folder: Path | None = None) -> list[Path]:

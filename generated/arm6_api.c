@@ -283,3 +283,34 @@ int fopid_arm6_closed_loop(const double *p, const double *ctrl_cfg, const double
 }
 
 
+/* n_runs whole runs in one call (a sweep's chunk, a candidate's design steps): they share the
+ * controllers' configuration, the joint limits, the timing and the I/O layout; run i has its own
+ * parameters p + i*10, I/O configuration io_cfg + i*io_cfg_len, initial I/O state
+ * io_state0 + i*FOPID_SERVOIO_STATE_SIZE(6), initial state x0 + i*12 and reference r + i*6.
+ * Each starts from the controllers' initial state (fopid_controller_reset_n); its samples go to
+ * traj (one run long, overwritten by the next run), its status (as above) to status + i*5 and its
+ * figures of merit (metrics_api.h, at times t[k] = k*period) to metrics + i*6*FOPID_METRICS_COUNT. */
+int fopid_arm6_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,
+        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,
+        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
+{
+    int run, j, rc;
+    if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_samples < 0 || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
+    for (run = 0; run < n_runs; ++run) {
+        double *st = status + 5 * run;
+        rc = fopid_controller_reset_n(ctrl_cfg, 6, ctrl_state);
+        if (rc) return rc;
+        for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(6); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(6) * run + j];
+        rc = fopid_arm6_closed_loop(p + 10 * run, ctrl_cfg, io_cfg + (long long)io_cfg_len * run,
+                x0 + 12 * run, r + 6 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
+                io_state, traj, st);
+        if (rc) return rc;
+        rc = fopid_metrics_step_metrics(t, traj, r + 6 * run, x0 + 12 * run, (long long)st[0], 6,
+                30, 0, 18, 24,
+                metrics + 6 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
+    }
+    return FOPID_OK;
+}
+

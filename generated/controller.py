@@ -81,3 +81,9 @@ def step(cfg: np.ndarray, state: np.ndarray, t: float, r: float, y: float) -> fl
 def step_n(cfg: np.ndarray, state: np.ndarray, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
     """One sample of n joint controllers (n = len(u)) into ``u``; ``state`` updated in place."""
     _ext().step_n(cfg, r, y, float(t), len(u), state, u)
+
+
+def reset_n(cfg: np.ndarray, state: np.ndarray) -> None:
+    """The n joint controllers of ``cfg`` back to their initial state, in place (as a zeroed state;
+    only what a run reads before writing it is cleared)."""
+    _ext().reset_n(cfg, len(cfg) // CONFIG_SIZE, state)

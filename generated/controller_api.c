@@ -112,3 +112,22 @@ int fopid_controller_step_n(const double *cfg, const double *r, const double *y,
     return FOPID_OK;
 }
 
+/* The head of each state (sample index, previous error, integral, saturation) and the section states
+ * of an SOS operator are zeroed. A GL operator's ring is not: fopid_fo_gl_step reads only the
+ * entries of samples 0 .. k of its run (count <= k + 1), each written before it is read. */
+int fopid_controller_reset_n(const double *cfg, int n, double *state)
+{
+    int j, i;
+    if (n < 1 || n > FOPID_CTRL_MAX_JOINTS) return FOPID_EINVAL;
+    for (j = 0; j < n; ++j) {
+        const double *c = cfg + (long)j * FOPID_CTRL_CFG_SIZE;
+        double *st = state + (long)j * FOPID_CTRL_STATE_SIZE;
+        for (i = 0; i < FOPID_CTRL_ST_D_STATE; ++i) st[i] = 0.0;
+        if (c[FOPID_CTRL_CFG_D_KIND] == FOPID_CTRL_OP_SOS)
+            for (i = 0; i < 2 * FOPID_SOS_MAX_SECTIONS; ++i) st[FOPID_CTRL_ST_D_STATE + i] = 0.0;
+        if (c[FOPID_CTRL_CFG_I_KIND] == FOPID_CTRL_OP_SOS)
+            for (i = 0; i < 2 * FOPID_SOS_MAX_SECTIONS; ++i) st[FOPID_CTRL_ST_I_STATE + i] = 0.0;
+    }
+    return FOPID_OK;
+}
+

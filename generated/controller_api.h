@@ -81,6 +81,9 @@ int fopid_controller_step(const double *cfg, double t, double r, double y, doubl
 #define FOPID_CTRL_MAX_JOINTS 12
 int fopid_controller_step_n(const double *cfg, const double *r, const double *y, double t, int n, double *state,
         double *u);
+/* n joint controllers back to their initial state (as zeroed, clearing only what a run reads
+ * before it writes it): a reused state is cleared in a few hundred bytes instead of 262 KB a joint. */
+int fopid_controller_reset_n(const double *cfg, int n, double *state);
 
 #ifdef __cplusplus
 }

@@ -115,10 +115,36 @@ fail:
     return NULL;
 }
 
+static PyObject *py_reset_n(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[2];
+    int nb = 0, rc;
+    long long iv;
+    int n;
+    (void)self;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "reset_n: expected 3 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[1], 1, FOPID_CTRL_MAX_JOINTS, "n", &iv) < 0) return NULL;
+    n = (int)iv;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32788, 0, 0, "cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n * 32772, 1, 0, "state") < 0) goto fail;
+    ++nb;
+    rc = fopid_controller_reset_n((const double *)b[0].buf, n, (double *)b[1].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "reset_n");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"paper_terms", (PyCFunction)(void (*)(void))py_paper_terms, METH_FASTCALL, "[R] Section IV closed forms (R_d, R_i) at time T [s] for reference r [rad]; p = (alpha, lambda, 1/Gamma constants from paper_constants)."},
     {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL, "One controller sample for one joint."},
     {"step_n", (PyCFunction)(void (*)(void))py_step_n, METH_FASTCALL, "One controller sample for n joints."},
+    {"reset_n", (PyCFunction)(void (*)(void))py_reset_n, METH_FASTCALL, "n joint controllers back to their initial state."},
     {NULL, NULL, 0, NULL}
 };
 

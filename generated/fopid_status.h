@@ -9,6 +9,7 @@
 /* work limits of one call, also checked by the Python API and the runtime's configs */
 #define FOPID_MAX_SUBSTEPS 100000
 #define FOPID_MAX_SAMPLES 1000000   /* samples (periods) of one closed-loop run */
+#define FOPID_MAX_BATCH_RUNS 10000   /* runs of one closed_loop_batch call */
 /* why a closed-loop run ended: status[1] of the batch kernel (fopid.generated.loop.STOP_CODES) */
 #define FOPID_STOP_COMPLETE 0
 #define FOPID_STOP_CONTROLLER_NONFINITE 1

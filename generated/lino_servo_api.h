@@ -110,6 +110,7 @@ int fopid_lino_servo_rk4_substep(const double *x, const double *u, const double 
 
 #include "controller_api.h"
 #include "servoio_api.h"
+#include "metrics_api.h"
 
 int fopid_lino_servo_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 2 states */
@@ -123,6 +124,11 @@ int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const 
         const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
         double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
         double *traj, double *status);
+/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
+int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,
+        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,
+        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
 
 #ifdef __cplusplus
 }

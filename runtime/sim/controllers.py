@@ -172,8 +172,9 @@ class Controllers:
         self.reset()
 
     def reset(self) -> None:
-        """Every controller back to its initial (zero) state, in place."""
-        self.state.fill(0.0)
+        """Every controller back to its initial state, in place (the generated reset: what a run reads
+        before writing it, not the whole 262 KB a joint)."""
+        gc.reset_n(self.cfg, self.state)
 
     def step(self, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
         """Controller outputs for reference r and measurement y [rad] into u [V]."""

@@ -67,19 +67,27 @@ class KernelRun:
         """The run of the last :meth:`call`; ``copy=False`` gives views of the kernel's buffer (for a
         KernelRun that is called once, as :func:`run_kernel` does)."""
         ex, nj, status = self.ex, self.ex.n_joints, self.status
-        rows, code, joint, t_stop = int(status[0]), int(status[1]), int(status[2]), float(status[3])
+        rows = int(status[0])
         rec = self.traj[:rows * len(ROW_GROUPS) * nj].reshape(rows, len(ROW_GROUPS) * nj)
         col = {g: rec[:, i * nj:(i + 1) * nj].copy() if copy else rec[:, i * nj:(i + 1) * nj]
                for i, g in enumerate(ROW_GROUPS)}
-        reason = ex.model.STOP_CODES[code]  # generated with the kernel: the same codes
-        stopped = None
-        if reason == "joint_limit":
-            stopped = stop_message(reason, joint=joint + 1, lo=self.lo[joint], hi=self.hi[joint], t=t_stop,
-                                   q=float(status[4]), unit=position_units(ex.model)[joint])
-        elif reason != "complete":
-            stopped = stop_message(reason, t=t_stop)
+        stopped = stop_reason(ex, status)
         t = np.arange(rows) * ex.period
         return Run(ex, t, np.tile(self.r, (rows, 1)), col["q"], col["qd"], col["y"], col["u"], col["ua"], stopped)
+
+
+def stop_reason(ex: Experiment, status) -> str | None:
+    """The reason a run ended early (None: it is complete), from the kernel's status of it (the
+    stop codes are generated with the kernel)."""
+    code, joint, t_stop = int(status[1]), int(status[2]), float(status[3])
+    reason = ex.model.STOP_CODES[code]
+    if reason == "complete":
+        return None
+    if reason == "joint_limit":
+        lo, hi = ex.joint_limits[joint]
+        return stop_message(reason, joint=joint + 1, lo=lo, hi=hi, t=t_stop, q=float(status[4]),
+                            unit=position_units(ex.model)[joint])
+    return stop_message(reason, t=t_stop)
 
 
 def run_kernel(ex: Experiment) -> Run:

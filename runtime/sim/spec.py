@@ -97,6 +97,18 @@ def check(spec: Specification, m: dict) -> dict:
     return out
 
 
+def meets_each(spec: Specification, figures) -> "np.ndarray":
+    """``check(spec, m)["meets_specification"]`` of many joints' metrics at once: ``figures`` maps
+    each figure of step_metrics to an array (NaN: missing); the result has the arrays' shape."""
+    import numpy as np
+
+    ok = np.ones(np.shape(next(iter(figures.values()))), dtype=bool)  # no clause: met (as all([]))
+    for k, crit in spec.clauses().items():
+        v = np.asarray(figures[CLAUSES[k].figure], dtype=float)
+        ok &= crit.holds_each(np.abs(v) if k == "steady_state_error_rad" else v)  # as clause_value
+    return ok
+
+
 def violation(spec: Specification, m: dict, missing: float) -> dict[str, float]:
     """Relative excess of each active clause (0 when met), ``missing`` for a missing figure."""
     out = {}

@@ -34,6 +34,13 @@ class Criterion:
             return False
         return bool(_OPS[self.op](value, self.threshold))
 
+    def holds_each(self, values):
+        """:meth:`holds` of each entry of an array (NaN: a missing value, which does not hold)."""
+        import numpy as np
+
+        v = np.asarray(values, dtype=float)
+        return _OPS[self.op](v, self.threshold) & ~np.isnan(v)
+
     def text(self) -> str:
         unit = f" {self.unit}" if self.unit else ""
         return f"{self.quantity} {self.op} {self.threshold:g}{unit}"

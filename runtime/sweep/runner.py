@@ -205,15 +205,15 @@ class Sweep:
             u = qmc.LatinHypercube(d=len(spec.vary), seed=np.random.default_rng(spec.seed)).random(n)
         else:
             u = np.random.default_rng(spec.seed).random((n, len(spec.vary)))
-        from scipy.stats import norm
-
         cols = []
         for i, v in enumerate(spec.vary):
             if v.values is not None:
                 idx = np.minimum((u[:, i] * len(v.values)).astype(int), len(v.values) - 1)
                 cols.append([to_python(v.values[k]) for k in idx])
             elif v.normal is not None:
-                cols.append([float(x) for x in v.normal[0] + v.normal[1] * norm.ppf(np.clip(u[:, i], 1e-12, 1 - 1e-12))])
+                from scipy.special import ndtri  # the standard normal's quantile (scipy.stats' norm.ppf)
+
+                cols.append([float(x) for x in v.normal[0] + v.normal[1] * ndtri(np.clip(u[:, i], 1e-12, 1 - 1e-12))])
             else:
                 cols.append([float(x) for x in v.low + (v.high - v.low) * u[:, i]])
         return cols
@@ -285,18 +285,24 @@ def _sweep(path: str) -> Sweep:
         return _LAST
 
 
-def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
-    """Rows of the given runs (called on a Dask worker; the sweep is read once per worker).
-    With ``trajectories``: (rows, columns of the trajectory table of these runs, as numpy arrays:
-    8 bytes a value, where Python lists took 32)."""
-    from ..sim.kernel import KernelRun
-    from ..sim.trajectory import GROUPS
+def _remember(sw: Sweep, path: str) -> None:
+    """Give this process's workers (threads of a local cluster) the sweep read here, under the path
+    their tasks name, instead of reading and checking it again."""
+    global _LAST
+    twin = copy.copy(sw)
+    twin.path = Path(path)
+    with _LAST_LOCK:
+        _LAST = twin
 
+
+def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
+    """Rows of the given runs (called on a Dask worker; the sweep is read once per worker): one call
+    of the batch kernel for the chunk (:func:`~fopid.runtime.sim.batch.run_batch`, runs and figures
+    in C, the GIL released). With ``trajectories``: (rows, columns of the trajectory table of these
+    runs, as numpy arrays: 8 bytes a value, where Python lists took 32), one kernel call per run."""
     sw = _sweep(sweep_path)
-    kernel = None
     n = sw.base_ex.n_joints
-    rows = []
-    pieces: dict[str, list] = {"run": [], "t": [], **{f"{g}{j + 1}": [] for g in GROUPS for j in range(n)}}
+    rows, valid = [], []
     for run in runs:
         row = {"run": int(run)}
         for p, col in zip(sw.paths, sw.columns):
@@ -306,31 +312,68 @@ def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
         except ConfigError as exc:
             rows.append({**row, **_empty_metrics(n), "meets_specification": False, "stopped": f"invalid: {exc}"})
             continue
+        rows.append(row)
+        valid.append((row, ex))
+    if trajectories:
+        return rows, _run_with_trajectories(valid, n)
+    if valid:
+        _measure([ex for _, ex in valid], [row for row, _ in valid], n)
+    return rows
+
+
+def _measure(exs: list, rows: list[dict], n: int) -> None:
+    """The figures, verdict and stop reason of each run into its row (batch kernel)."""
+    from ..sim.batch import run_batch
+    from ..sim.spec import Specification, meets_each
+
+    res = run_batch(exs)
+    figures = {k: res.metrics[:, :, i] for i, k in enumerate(METRICS)}
+    ok = np.zeros(len(exs), dtype=bool)
+    specs = [getattr(ex, "spec", None) or Specification() for ex in exs]
+    for spec in set(specs):  # one spec unless the sweep varies it
+        sel = np.array([s == spec for s in specs])
+        ok[sel] = meets_each(spec, {k: v[sel] for k, v in figures.items()}).all(axis=1)
+    values = res.metrics.tolist()
+    for i, row in enumerate(rows):
+        for j in range(n):
+            for k, v in zip(METRICS, values[i][j]):
+                row[f"joint{j + 1}.{k}"] = None if v != v else v
+        row["meets_specification"] = bool(ok[i]) and res.stopped[i] is None
+        row["stopped"] = res.stopped[i] or ""
+
+
+def _run_with_trajectories(valid: list, n: int) -> dict:
+    """Each run by its own kernel call (its samples are kept): figures into its row; the chunk's
+    trajectory table."""
+    from ..sim.kernel import KernelRun
+    from ..sim.trajectory import GROUPS
+
+    kernel = None
+    pieces: dict[str, list] = {"run": [], "t": [], **{f"{g}{j + 1}": [] for g in GROUPS for j in range(n)}}
+    for row, ex in valid:
         kernel = KernelRun(ex, buffers=kernel)  # one set of buffers for the chunk: no page faults per run
         kernel.call()
         result = kernel.result(copy=False)
         m = run_metrics(result)
-        if trajectories:
-            pieces["run"].append(np.full(result.t.size, int(run), dtype=np.int64))
-            pieces["t"].append(result.t)
-            for g in GROUPS:
-                arr = getattr(result, g)
-                for j in range(n):
-                    pieces[f"{g}{j + 1}"].append(arr[:, j].copy())  # a column, not a view of the run
+        pieces["run"].append(np.full(result.t.size, row["run"], dtype=np.int64))
+        pieces["t"].append(result.t)
+        for g in GROUPS:
+            arr = getattr(result, g)
+            for j in range(n):
+                pieces[f"{g}{j + 1}"].append(arr[:, j].copy())  # a column, not a view of the run
         del result
         for j, jm in enumerate(m["joints"]):
             for k in METRICS:
                 row[f"joint{j + 1}.{k}"] = jm[k]
         ok = m["stopped"] is None and all(jm["specification"]["meets_specification"] for jm in m["joints"])
-        rows.append({**row, "meets_specification": bool(ok), "stopped": m["stopped"] or ""})
-    if not trajectories:
-        return rows
+        row["meets_specification"] = bool(ok)
+        row["stopped"] = m["stopped"] or ""
     traj = {}
     for k in list(pieces):  # one column at a time: the pieces of a column are freed as it is joined
         parts = pieces.pop(k)
         traj[k] = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64 if k == "run" else float)
         del parts
-    return rows, traj
+    return traj
 
 
 #: Memory that a sweep's trajectories may take at once [bytes], in the workers and in this process
@@ -435,6 +478,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             ctrl_c = _CtrlC()
             try:
                 path = str(Path(sweep_file).resolve())
+                _remember(sw, path)  # the workers of a local cluster of one process are threads of this one
                 if trajectories and scheduler:  # a cluster's size is known once connected: its threads
                     check_trajectory_memory(sw, slots(client))
                 # with trajectories, at most one chunk per worker and one more in flight: a finished chunk
@@ -595,7 +639,8 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         ax.set_xlabel(k)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
+    # fixed margins: tight_layout draws the figure once more to measure it (a third of the sweep's end)
+    fig.subplots_adjust(left=0.09, right=0.97, top=0.99, bottom=0.03, hspace=0.55)
     paths.append(out / "histograms.png")
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
@@ -621,7 +666,7 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         ax.set_ylabel("pass rate")
         ax.set_ylim(-0.05, 1.05)
         ax.grid(True, alpha=0.3)
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.13, right=0.97, top=0.95, bottom=0.17)
         paths.append(out / f"pass_rate_{re.sub(r'[^A-Za-z0-9_]', '_', p)}.png")
         fig.savefig(paths[-1], dpi=90)
         plt.close(fig)

@@ -1,0 +1,133 @@
+"""Many closed-loop runs in one call of the batch kernel, with their figures of merit.
+
+``run_batch(experiments)`` gives, for every experiment, what
+``run_metrics(run_kernel(ex))`` gives (the same generated C for the loop and for the
+figures, so the same numbers to the bit), without a trajectory and without Python
+between runs: the generated ``closed_loop_batch`` runs a group of experiments and
+measures each in one call that releases the GIL (a sweep's chunk, a candidate's
+design steps). Experiments are grouped, in order, by what one call shares: the model,
+the controllers, the joint limits, the period, substeps and samples and the I/O layout;
+the parameters, the I/O settings that depend on them, the initial state and the
+reference vary within a group.
+
+Limits: at most :data:`MAX_BATCH_RUNS` runs per call (longer lists take several calls).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fopid.generated import metrics as gm
+from fopid.generated._clib import MAX_BATCH_RUNS
+from fopid.generated.loop import ROW_GROUPS
+
+from ..sim.config import Experiment
+from ..sim.controllers import configuration, gc
+from ..sim.kernel import stop_reason
+from ..sim.loop import make_io
+from ..sim.spec import Specification, check
+
+#: Entries of one run's status: (rows written, stop code, stop joint, stop time [s], its q).
+STATUS_SIZE = 5
+
+
+@dataclass
+class BatchResult:
+    """The runs of :func:`run_batch`, in the order given: ``status`` (runs x 5, as the kernel's),
+    ``metrics`` (runs x joints x len(METRICS), NaN: no value) and ``stopped`` (None or the reason
+    the run ended early, as :attr:`Run.stopped <fopid.runtime.sim.loop.Run>`)."""
+
+    experiments: list
+    status: np.ndarray
+    metrics: np.ndarray
+    stopped: list
+
+    def run_metrics(self, i: int) -> dict:
+        """What :func:`~fopid.runtime.sim.metrics.run_metrics` gives for run ``i``."""
+        ex = self.experiments[i]
+        spec = getattr(ex, "spec", None) or Specification()
+        joints = [{k: None if v != v else v for k, v in zip(gm.METRICS, row)} for row in self.metrics[i].tolist()]
+        for m in joints:
+            m["specification"] = check(spec, m)
+        return {"experiment": ex.name, "samples": int(self.status[i, 0]), "stopped": self.stopped[i],
+                "specification": spec.as_dict(), "joints": joints}
+
+
+class _Buffers:
+    """The kernel's work arrays of one group, kept for the next group of the same sizes."""
+
+    def __init__(self):
+        self.ctrl_state = self.traj = None
+
+    def get(self, nj: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
+        size = (samples + 1) * len(ROW_GROUPS) * nj
+        if self.traj is None or self.traj.size != size or self.ctrl_state.size != nj * gc.STATE_SIZE:
+            self.ctrl_state, self.traj = np.zeros(nj * gc.STATE_SIZE), np.empty(size)
+        return self.ctrl_state, self.traj
+
+
+def _shared(ex: Experiment) -> tuple:
+    """What the runs of one kernel call share."""
+    return (ex.model, ex.inductance, ex.joints, ex.period, ex.substeps, ex.samples, ex.joint_limits,
+            len(ex.io.faults))
+
+
+def groups(experiments: Sequence[Experiment]) -> list[tuple[int, int]]:
+    """(start, stop) of the consecutive runs that one kernel call takes (:func:`_shared` equal, at
+    most :data:`MAX_BATCH_RUNS`)."""
+    out, start = [], 0
+    for i in range(1, len(experiments) + 1):
+        if (i == len(experiments) or i - start == MAX_BATCH_RUNS
+                or _shared(experiments[i]) != _shared(experiments[start])):
+            out.append((start, i))
+            start = i
+    return out
+
+
+def run_batch(experiments: Sequence[Experiment], buffers: _Buffers | None = None) -> BatchResult:
+    """Every experiment run whole by the batch kernel and measured (figures of merit per joint,
+    :data:`~fopid.runtime.sim.metrics.METRICS`); see the module's docstring."""
+    experiments = list(experiments)
+    n = len(experiments)
+    if n == 0:
+        raise ValueError("run_batch: no experiments")
+    nj = experiments[0].n_joints
+    status = np.zeros((n, STATUS_SIZE))
+    metrics = np.full((n, nj, len(gm.METRICS)), np.nan)
+    buffers = buffers or _Buffers()
+    stopped: list = [None] * n
+    for a, b in groups(experiments):
+        _call(experiments[a:b], status[a:b], metrics[a:b], buffers)
+        for i in range(a, b):
+            stopped[i] = stop_reason(experiments[i], status[i])
+    return BatchResult(experiments, status, metrics, stopped)
+
+
+def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers) -> None:
+    ex = exs[0]
+    m, nj, runs = ex.model, ex.n_joints, len(exs)
+    nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
+    p = np.empty((runs, len(m.PARAMETER_NAMES)))
+    ios = [make_io(e) for e in exs]
+    io_cfg = np.concatenate([io.cfg for io in ios])
+    io_state0 = np.concatenate([io.initial_state() for io in ios])
+    x0 = np.zeros((runs, nx))
+    r = np.empty((runs, nj))
+    for i, e in enumerate(exs):
+        p[i] = m.parameters(**e.params)
+        x0[i, :nj], x0[i, nj:2 * nj] = e.q0, e.qd0
+        r[i] = e.r
+    lo = np.array([a for a, _ in ex.joint_limits])
+    hi = np.array([b for _, b in ex.joint_limits])
+    t = np.arange(ex.samples + 1) * ex.period
+    cfg = configuration(tuple(ex.joints), float(ex.period))
+    ctrl_state, traj = buffers.get(nj, ex.samples)
+    fn = getattr(m._ext(), "closed_loop_batch_inductance" if ex.inductance else "closed_loop_batch")
+    out_status = np.empty(runs * STATUS_SIZE)
+    out_metrics = np.empty(runs * nj * len(gm.METRICS))
+    fn(p.reshape(-1), cfg, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, int(ios[0].cfg.size),
+       float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state, np.empty(io_state0.size // runs), traj, out_status, out_metrics)
+    status[:] = out_status.reshape(runs, STATUS_SIZE)
+    metrics[:] = out_metrics.reshape(runs, nj, len(gm.METRICS))

@@ -1,0 +1,123 @@
+"""The batch kernel of many runs (runtime/sim/batch.py, generated closed_loop_batch) against the
+single-run kernel and the Python figures of merit, run by run; the controllers' reset against a
+zeroed state."""
+import copy
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fopid.generated import controller as gc
+from fopid.generated._clib import MAX_BATCH_RUNS
+from fopid.runtime.sim.batch import groups, run_batch
+from fopid.runtime.sim.config import parse_experiment
+from fopid.runtime.sim.controllers import Controllers
+from fopid.runtime.sim.kernel import run_kernel
+from fopid.runtime.sim.metrics import run_metrics
+from fopid.runtime.sim.spec import Specification, check, meets_each
+
+ROOT = Path(__file__).resolve().parents[2]
+BASE = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+
+
+def config(**sections) -> dict:
+    data = copy.deepcopy(BASE)
+    data["experiment"]["duration"] = 0.4
+    for sec, vals in sections.items():
+        data.setdefault(sec, {}).update(vals)
+    return data
+
+
+def experiment(**sections):
+    return parse_experiment(config(**sections), "batch", ROOT / "configs")
+
+
+def test_every_run_of_a_batch_equals_its_own_kernel_run_and_metrics():
+    # parameters, I/O gains (K_A), noise seeds, initial states and references vary within one call;
+    # one run leaves its joint range (stopped by the joint limit) between two complete ones
+    lim = [[-1.0, 1.0], [-3.0, 3.0], [-3.0, 3.0]]
+    exs = [experiment(plant={"m3": 0.2 + 0.05 * i, "K_A": 7.5 + 0.4 * i},
+                      io={"noise_std_rad": 1e-4, "seed": i + 1, "joint_limits_rad": lim},
+                      reference={"q0": [0.01 * i, 0.0, -0.01 * i], "r": [0.5, 0.3 + 0.1 * i, 0.5]})
+           for i in range(4)]
+    exs.insert(2, experiment(reference={"r": [2.0, 0.5, 0.5]}, io={"joint_limits_rad": lim}))
+    res = run_batch(exs)
+    assert len(groups(exs)) == 1  # one call: these share the controllers, limits, timing and I/O layout
+    for i, ex in enumerate(exs):
+        assert res.run_metrics(i) == run_metrics(run_kernel(ex)), i
+    assert res.stopped[2] is not None and "joint 1" in res.stopped[2]
+    assert all(res.stopped[i] is None for i in (0, 1, 3, 4))
+    assert int(res.status[2, 0]) < exs[2].samples + 1 == int(res.status[0, 0])
+
+
+@pytest.mark.parametrize("operator", [{"method": "gl-short", "memory": 200}, {"method": "gl"},
+                                      {"method": "oustaloup", "order": 4}])
+def test_a_reused_controller_state_runs_as_a_fresh_one(operator):
+    # the same experiment twice in one call, after a run with other gains: the reset between runs
+    # must leave nothing of the run before in the operator's state (GL ring, SOS sections)
+    other = experiment(controller={"mode": "feedback", "Kp": [60.0, 30.0, 90.0], "operator": operator})
+    ex = experiment(controller={"mode": "feedback", "operator": operator})
+    ref = run_metrics(run_kernel(ex))
+    res = run_batch([other, ex, ex])
+    assert len(groups([other, ex, ex])) == 2
+    assert res.run_metrics(1) == ref and res.run_metrics(2) == ref
+
+
+@pytest.mark.parametrize("operator", [{"method": "gl-short", "memory": 50}, {"method": "gl"},
+                                      {"method": "maione", "order": 5}])
+def test_controller_reset_gives_the_outputs_of_a_zeroed_state(operator):
+    ex = experiment(controller={"mode": "feedback", "family": "PIlDa", "Ti": 0.5, "lam": 0.4,
+                                "operator": operator})
+    ctrl = Controllers(list(ex.joints), ex.period)
+    rng = np.random.default_rng(3)
+    ys = rng.normal(0.0, 0.2, (300, ex.n_joints))
+
+    def outputs(state):
+        u, out = np.zeros(ex.n_joints), []
+        for k, y in enumerate(ys):
+            gc.step_n(ctrl.cfg, state, k * ex.period, np.array(ex.r), y, u)
+            out.append(u.copy())
+        return np.array(out)
+
+    fresh = outputs(np.zeros(ctrl.state.size))
+    dirty = np.full(ctrl.state.size, 7.0)
+    gc.reset_n(ctrl.cfg, dirty)
+    assert np.array_equal(outputs(dirty), fresh)
+    # the state that reset clears matters: without it the outputs differ
+    assert not np.array_equal(outputs(np.full(ctrl.state.size, 7.0)), fresh)
+
+
+def test_groups_split_at_what_one_call_shares_and_at_the_run_limit():
+    a = experiment()
+    b = experiment(controller={"Kp": [41.0, 52.0, 70.0]})
+    assert groups([a, a, b, b, a]) == [(0, 2), (2, 4), (4, 5)]
+    n = MAX_BATCH_RUNS + 3
+    assert groups([a] * n) == [(0, MAX_BATCH_RUNS), (MAX_BATCH_RUNS, n)]
+    with pytest.raises(ValueError, match="no experiments"):
+        run_batch([])
+
+
+def test_the_kernel_refuses_a_batch_past_its_run_limit():
+    ex = experiment()
+    fn = ex.model._ext().closed_loop_batch
+    with pytest.raises(ValueError, match="n_runs"):
+        fn(*([np.zeros(1)] * 9), MAX_BATCH_RUNS + 1, 1, 0.001, 1, 1, *([np.zeros(1)] * 5))
+
+
+@pytest.mark.parametrize("spec", [Specification(), Specification(overshoot_pct=None, settling_time_s=0.3,
+                                                                   steady_state_error_rad=None, peak_voltage_v=9.0),
+                                  Specification(overshoot_pct=None, settling_time_s=None, steady_state_error_rad=None)])
+def test_meets_each_is_check_on_every_joint(spec):
+    rng = np.random.default_rng(5)
+    figs = {"overshoot_pct": rng.uniform(0, 4, 200), "settling_time_s": rng.uniform(0, 2, 200),
+            "steady_state_error_rad": rng.uniform(-2e-3, 2e-3, 200), "peak_command_v": rng.uniform(5, 12, 200),
+            "peak_rate_v_per_s": rng.uniform(0, 1e4, 200)}
+    for k in figs:
+        figs[k][rng.integers(0, 200, 20)] = math.nan  # missing figures do not meet their clause
+    got = meets_each(spec, figs)
+    want = [check(spec, {k: None if math.isnan(v[i]) else float(v[i]) for k, v in figs.items()})["meets_specification"]
+            for i in range(200)]
+    assert got.tolist() == want
+    assert got.any() and (not got.all() or not spec.clauses())
