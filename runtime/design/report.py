@@ -330,6 +330,8 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..sim.plots import fixed_margins
+
     n, steps = problem.n_joints, problem.steps
     units = joint_units(problem)
     pos = units[0] if len(set(units)) == 1 else "rad or m"
@@ -351,7 +353,7 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
         axes[0][0].legend(fontsize=7)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
-        fig.tight_layout()
+        fixed_margins(fig, left=0.95, top=0.3, wgap=0.55, hgap=0.2)
         fig.savefig(out / fname, dpi=90)
         plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -366,6 +368,6 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
     ax2.plot(ev, [h["best_violation"] or 0.0 for h in d.history], "C3--", lw=0.8, label="violation of the best")
     ax2.set_ylabel("total relative violation", color="C3")
     ax.legend(loc="upper right", fontsize=7)
-    fig.tight_layout()
+    fixed_margins(fig, right=0.8)
     fig.savefig(out / "convergence.png", dpi=90)
     plt.close(fig)

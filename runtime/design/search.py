@@ -46,7 +46,7 @@ import numpy as np
 from ..sim.config import ConfigError, parse_experiment
 from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
-from ..sim.metrics import run_metrics
+from ..sim.metrics import METRICS
 from ..sim.spec import Specification, clause_value, violation
 from . import OBJECTIVES, DesignError
 from ..sim.units import common, joint_kinds, position_units
@@ -238,14 +238,16 @@ class Problem:
 
 def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> dict:
     """Run one candidate on every design step and variant; the objective, the worst value and
-    relative violation of each clause, and (``detail``) every run's metrics."""
-    from ..sim.kernel import KernelRun
+    relative violation of each clause, and (``detail``) every run's metrics. The runs go to the
+    batch kernel together (:func:`~fopid.runtime.sim.batch.run_batch`: one call for the runs that
+    share the controllers, the runs and their figures in C)."""
+    from ..sim.batch import run_batch
 
     spec = Specification(**problem.spec)
-    kernel = None
     worst: dict[str, float] = {}
     viol = dict.fromkeys(spec.clauses(), 0.0)
     terms, stopped, runs = [], 0, []
+    cases = []  # (variant, step, experiment or the config error)
     for vi, variant in enumerate(problem.variants):
         # the steps of a variant differ only in the reference, and every step's reference was checked by
         # make_problem: the candidate's config is validated once per variant, the other steps patch r
@@ -259,36 +261,40 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
                 else:
                     ex = replace(first, r=tuple(q + s for q, s in zip(first.q0, step)))
             except ConfigError as exc:  # a gain the schema refuses: infeasible, not a crash
-                stopped += 1
-                viol = {k: STOPPED_VIOLATION for k in viol}
-                terms.append(STOPPED_OBJECTIVE)
-                runs.append({"variant": vi, "step": step, "stopped": f"invalid: {exc}", "joints": []})
+                ex = exc
+            cases.append((vi, step, ex))
+    exs = [ex for _, _, ex in cases if not isinstance(ex, ConfigError)]
+    res = run_batch(exs) if exs else None
+    i = -1
+    for vi, step, ex in cases:
+        if isinstance(ex, ConfigError):
+            stopped += 1
+            viol = {k: STOPPED_VIOLATION for k in viol}
+            terms.append(STOPPED_OBJECTIVE)
+            runs.append({"variant": vi, "step": step, "stopped": f"invalid: {ex}", "joints": []})
+            continue
+        i += 1
+        if detail:
+            m = res.run_metrics(i)
+            runs.append({"variant": vi, "step": step, "stopped": m["stopped"], "joints": m["joints"]})
+        if res.stopped[i]:
+            stopped += 1
+            viol = {k: STOPPED_VIOLATION for k in viol}
+            terms.append(STOPPED_OBJECTIVE)
+            continue
+        for j, row in enumerate(res.metrics[i].tolist()):
+            if step[j] == 0:  # a joint that holds its pose in this case: no step response to judge
                 continue
-            if ex is not first:  # another step of the variant: the same controllers, I/O and parameters
-                kernel = kernel.with_reference(ex)
-            else:
-                kernel = KernelRun(ex, buffers=kernel)  # the candidate's runs share one set of buffers
-            kernel.call()
-            m = run_metrics(kernel.result(copy=False))
-            if detail:
-                runs.append({"variant": vi, "step": step, "stopped": m["stopped"], "joints": m["joints"]})
-            if m["stopped"]:
-                stopped += 1
-                viol = {k: STOPPED_VIOLATION for k in viol}
-                terms.append(STOPPED_OBJECTIVE)
-                continue
-            for j, jm in enumerate(m["joints"]):
-                if step[j] == 0:  # a joint that holds its pose in this case: no step response to judge
-                    continue
-                if jm["settling_time_s"] is None:  # never settled: at least the run's length
-                    jm = {**jm, "settling_time_s": ex.duration}
-                for k, g in violation(spec, jm, STOPPED_VIOLATION).items():
-                    viol[k] = max(viol[k], g)
-                for k in viol:
-                    v = clause_value(k, jm)
-                    if v is not None:
-                        worst[k] = max(worst.get(k, -math.inf), v)
-                terms.append(_objective(problem.objective, jm, abs(step[j]), ex.duration))
+            jm = {k: None if v != v else v for k, v in zip(METRICS, row)}
+            if jm["settling_time_s"] is None:  # never settled: at least the run's length
+                jm["settling_time_s"] = ex.duration
+            for k, g in violation(spec, jm, STOPPED_VIOLATION).items():
+                viol[k] = max(viol[k], g)
+            for k in viol:
+                v = clause_value(k, jm)
+                if v is not None:
+                    worst[k] = max(worst.get(k, -math.inf), v)
+            terms.append(_objective(problem.objective, jm, abs(step[j]), ex.duration))
     obj = float(np.max(terms)) if problem.objective == "settling" else float(np.mean(terms))
     out = {"objective": obj, "violation": viol, "worst": worst, "stopped": stopped,
            "feasible": all(g == 0.0 for g in viol.values())}

@@ -10,6 +10,19 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .units import common, position_units  # noqa: E402
 
+
+def fixed_margins(fig, left: float = 0.8, right: float = 0.2, bottom: float = 0.5, top: float = 0.35,
+                  wgap: float = 0.6, hgap: float = 0.45) -> None:
+    """The figure's margins and the gaps between its axes, in inches, set at once (room for tick
+    labels, axis labels and a title). ``tight_layout`` would draw the figure once more to measure
+    every label: on a 2-core machine a third to a half of a plot's time."""
+    w, h = fig.get_size_inches()
+    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    aw = (w - left - right - (cols - 1) * wgap) / cols
+    ah = (h - bottom - top - (rows - 1) * hgap) / rows
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wgap / aw if cols > 1 else 0.2, hspace=hgap / ah if rows > 1 else 0.2)
+
 def _joint_label(run, j: int) -> str:
     names = getattr(run.experiment.model, "joint_names", None) if run is not None else None
     return f"{names[j]} q{j + 1}" if names else f"q{j + 1}"
@@ -33,7 +46,7 @@ def plot_positions_and_voltages(t, q, u, path: Path, title: str, r=None, labels=
     ax2.grid(True, alpha=0.3)
     ax2.legend(loc="best")
     fig.suptitle(title)
-    fig.tight_layout()
+    fixed_margins(fig, top=0.5, hgap=0.25)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -63,7 +76,7 @@ def plot_run(run, out_dir: Path) -> list[Path]:
         ax2.set_xlabel("time [s]")
         ax2.grid(True, alpha=0.3)
         fig.suptitle(f"{run.experiment.name}: {_joint_label(run, j)}")
-        fig.tight_layout()
+        fixed_margins(fig, top=0.5, hgap=0.25)
         p = out_dir / f"joint{j + 1}.png"
         fig.savefig(p, dpi=110)
         plt.close(fig)

@@ -624,6 +624,8 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..sim.plots import fixed_margins
+
     cols = table.to_pydict()
     n = sw.base_ex.n_joints
     paths = []
@@ -639,8 +641,7 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         ax.set_xlabel(k)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
-    # fixed margins: tight_layout draws the figure once more to measure it (a third of the sweep's end)
-    fig.subplots_adjust(left=0.09, right=0.97, top=0.99, bottom=0.03, hspace=0.55)
+    fixed_margins(fig, top=0.15, bottom=0.5, hgap=0.55)
     paths.append(out / "histograms.png")
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
@@ -666,7 +667,7 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         ax.set_ylabel("pass rate")
         ax.set_ylim(-0.05, 1.05)
         ax.grid(True, alpha=0.3)
-        fig.subplots_adjust(left=0.13, right=0.97, top=0.95, bottom=0.17)
+        fixed_margins(fig, top=0.15)
         paths.append(out / f"pass_rate_{re.sub(r'[^A-Za-z0-9_]', '_', p)}.png")
         fig.savefig(paths[-1], dpi=90)
         plt.close(fig)
