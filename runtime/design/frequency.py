@@ -79,7 +79,6 @@ import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy import optimize
 
 from ..lti.fotf import FOTF, exp_delay, s as S_VAR
 from ..sim.controllers import GAIN_BOUNDS
@@ -595,6 +594,8 @@ def _point(pb: _Problem, x) -> _Point:
 def _search(pb: _Problem) -> tuple[list[_Point], dict]:
     """The bounded search of the module docstring; returns candidate points (feasible ones first,
     best first) and its statistics."""
+    from scipy import optimize  # here: `fopid` starts without scipy.optimize
+
     t0 = time.perf_counter()
     names = pb.variables()
     stats = {"variables": names, "grid_points": 0, "local_searches": 0, "iterations": 0, "roots": 0}
@@ -653,6 +654,8 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
 
 def _sup(fun, lo: float, hi: float, per_decade: int = 200) -> tuple[float, float]:
     """max |fun(w)| over [lo, hi] [rad/s]: a log grid, then a bounded search around its largest point."""
+    from scipy import optimize  # here: `fopid` starts without scipy.optimize
+
     n = max(int(math.ceil(math.log10(hi / lo) * per_decade)) + 1, 3)
     w = np.logspace(math.log10(lo), math.log10(hi), n)
     m = np.abs(fun(w))

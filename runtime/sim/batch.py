@@ -14,6 +14,7 @@ Limits: at most :data:`MAX_BATCH_RUNS` runs per call (longer lists take several 
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -55,17 +56,29 @@ class BatchResult:
                 "specification": spec.as_dict(), "joints": joints}
 
 
-class _Buffers:
-    """The kernel's work arrays of one group, kept for the next group of the same sizes."""
+#: Largest work arrays [bytes] that a thread keeps between calls (a sweep's or a search's next call
+#: then faults in no new pages); longer runs' arrays are freed after their call.
+KEEP_BYTES = 16 << 20
+
+
+class _Buffers(threading.local):
+    """The kernel's work arrays (controller states, one run's samples), one set per thread, kept for
+    the next call of the same sizes when they are at most :data:`KEEP_BYTES`."""
 
     def __init__(self):
         self.ctrl_state = self.traj = None
 
     def get(self, nj: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
         size = (samples + 1) * len(ROW_GROUPS) * nj
-        if self.traj is None or self.traj.size != size or self.ctrl_state.size != nj * gc.STATE_SIZE:
-            self.ctrl_state, self.traj = np.zeros(nj * gc.STATE_SIZE), np.empty(size)
-        return self.ctrl_state, self.traj
+        if self.traj is not None and self.traj.size == size and self.ctrl_state.size == nj * gc.STATE_SIZE:
+            return self.ctrl_state, self.traj
+        ctrl_state, traj = np.zeros(nj * gc.STATE_SIZE), np.empty(size)
+        if (ctrl_state.nbytes + traj.nbytes) <= KEEP_BYTES:
+            self.ctrl_state, self.traj = ctrl_state, traj
+        return ctrl_state, traj
+
+
+_BUFFERS = _Buffers()
 
 
 def _shared(ex: Experiment) -> tuple:
@@ -86,7 +99,7 @@ def groups(experiments: Sequence[Experiment]) -> list[tuple[int, int]]:
     return out
 
 
-def run_batch(experiments: Sequence[Experiment], buffers: _Buffers | None = None) -> BatchResult:
+def run_batch(experiments: Sequence[Experiment]) -> BatchResult:
     """Every experiment run whole by the batch kernel and measured (figures of merit per joint,
     :data:`~fopid.runtime.sim.metrics.METRICS`); see the module's docstring."""
     experiments = list(experiments)
@@ -96,10 +109,9 @@ def run_batch(experiments: Sequence[Experiment], buffers: _Buffers | None = None
     nj = experiments[0].n_joints
     status = np.zeros((n, STATUS_SIZE))
     metrics = np.full((n, nj, len(gm.METRICS)), np.nan)
-    buffers = buffers or _Buffers()
     stopped: list = [None] * n
     for a, b in groups(experiments):
-        _call(experiments[a:b], status[a:b], metrics[a:b], buffers)
+        _call(experiments[a:b], status[a:b], metrics[a:b], _BUFFERS)
         for i in range(a, b):
             stopped[i] = stop_reason(experiments[i], status[i])
     return BatchResult(experiments, status, metrics, stopped)

@@ -7,8 +7,8 @@ nothing here is asserted by the test suite.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -278,12 +278,16 @@ def _c_bench(src: str, out: Path, extra_srcs, defines=()) -> Path:
     return out
 
 
-@functools.lru_cache(maxsize=1)
+_FLOOR: dict = {}
+
+
 def closed_loop_floor() -> dict:
     """The floor of one closed-loop period of rojas_fopd: substeps x 4 dynamics evaluations + the
     controller, both timed in C loops in this run; and the batch kernel's own time per period. Each
-    the fastest of 7 timings (a floor: what the machine does when nothing else runs; the median took
-    other work on a shared machine into the floor and flattered every ratio to it)."""
+    the fastest of 7 timings, and of every earlier call in this run: each timed command measures it
+    before and after itself (a floor is what the machine does when nothing else runs, and a shared
+    machine's speed moves within minutes; the median took other work into the floor and flattered
+    every ratio to it)."""
     from fopid.generated import _clib
     from fopid.runtime.sim.config import load_experiment
     from fopid.runtime.sim.controllers import Controllers
@@ -305,13 +309,21 @@ def closed_loop_floor() -> dict:
         blob.write_bytes(ctrl.cfg.astype("<f8").tobytes())
         cb = _c_bench("bench_controller.c", Path(tmp) / "ctrl", _clib.sources("controller"))
         ctrl_ns = min(_c_ns([str(cb), str(blob), str(m.n_joints), "200000"]) for _ in range(7))
-    return {"substeps": ex.substeps, "periods": ex.samples + 1, "fd_ns": fd_ns, "ctrl_ns": ctrl_ns,
-            "floor_ns": ex.substeps * 4 * fd_ns + ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
+    now = {"fd_ns": fd_ns, "ctrl_ns": ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
+    for k, v in now.items():
+        _FLOOR[k] = min(v, _FLOOR.get(k, v))
+    return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR,
+            "floor_ns": ex.substeps * 4 * _FLOOR["fd_ns"] + _FLOOR["ctrl_ns"]}
 
 
-def _floor_s(runs: int, periods: int) -> float:
+def _floor_s(runs: int, periods: int, floor_ns: float) -> float:
     """Seconds that ``runs`` closed-loop runs of ``periods`` periods take at the floor on every core."""
-    return runs * periods * closed_loop_floor()["floor_ns"] * 1e-9 / (os.cpu_count() or 1)
+    return runs * periods * floor_ns * 1e-9 / (os.cpu_count() or 1)
+
+
+#: Timed runs of `fopid sweep` and of `fopid tune spec`; each ratio takes the fastest (a shared
+#: machine's speed moves by up to 1.5x within minutes; the floor is the fastest of its timings).
+TIMED_COMMAND_REPEATS = 2
 
 
 def bench_sweep() -> dict:
@@ -321,14 +333,19 @@ def bench_sweep() -> dict:
 
     from fopid.runtime.sim.config import DEFAULT_SUBSTEPS
 
-    fl = closed_loop_floor()
+    closed_loop_floor()
+    sweeps = []
+    for k in range(TIMED_COMMAND_REPEATS):  # the fastest, as the floor is the fastest of its timings
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "sweep",
+                            str(ROOT / "sweeps" / "rojas_fopd_payload.toml"), "--out", str(Path(tmp) / "sweep")],
+                           check=True, capture_output=True)
+            sweeps.append(time.perf_counter() - t0)
+    sweep_s = min(sweeps)
+    fl = closed_loop_floor()  # again, after the sweep: the fastest of before and after
     period_ns, floor_ns, fd_ns, ctrl_ns = fl["kernel_period_ns"], fl["floor_ns"], fl["fd_ns"], fl["ctrl_ns"]
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "sweep", str(ROOT / "sweeps" / "rojas_fopd_payload.toml"),
-                        "--out", str(Path(tmp) / "sweep")], check=True, capture_output=True)
-        sweep_s = time.perf_counter() - t0
-    sweep_floor_s = _floor_s(10000, fl["periods"])
+    sweep_floor_s = _floor_s(10000, fl["periods"], floor_ns)
     # the baseline a user would write: a process pool over the Python runtime, timed on 200 variants
     variants = [dict(m3=0.2 + 0.3 * i / 199) for i in range(200)]
     with multiprocessing.get_context("spawn").Pool(os.cpu_count() or 1) as pool:
@@ -339,14 +356,15 @@ def bench_sweep() -> dict:
     res = {"closed_loop_kernel_period_ns": period_ns, "closed_loop_floor_ns": floor_ns,
            "closed_loop_kernel_over_floor": period_ns / floor_ns, "forward_dynamics_rojas3dof_c_ns": fd_ns,
            "controller_step_c_ns": ctrl_ns, "substeps_default": DEFAULT_SUBSTEPS, "sweep_10k_s": sweep_s,
-           "sweep_10k_floor_s": sweep_floor_s, "sweep_over_floor": sweep_s / sweep_floor_s,
+           "sweep_10k_floor_s": sweep_floor_s, "sweep_over_floor": sweep_s / sweep_floor_s, "sweep_10k_runs_s": sweeps,
            "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate}
     print(f"batch kernel, rojas_fopd ({fl['substeps']} RK4 substeps per 1 ms period):")
     print(f"  kernel per period        {period_ns:10.1f} ns   ({period_ns / floor_ns:.2f}x the floor, target <= 1.5x)")
     print(f"  floor                    {floor_ns:10.1f} ns   ({fl['substeps']} x 4 x {fd_ns:.1f} ns dynamics + "
           f"{ctrl_ns:.1f} ns controller)")
     print(f"  10,000-run sweep         {sweep_s:10.1f} s    ({sweep_s / sweep_floor_s:.2f}x the floor of "
-          f"{sweep_floor_s:.1f} s on {os.cpu_count()} cores, target <= 1.5x), {10000 / sweep_s:.0f} runs/s")
+          f"{sweep_floor_s:.1f} s on {os.cpu_count()} cores, target <= 1.5x), {10000 / sweep_s:.0f} runs/s; "
+          f"fastest of {', '.join(f'{x:.1f}' for x in sweeps)} s")
     print(f"  baseline: Pool over run_python {base_rate:6.1f} runs/s ({10000 / sweep_s / base_rate:.1f}x slower)")
     return res
 
@@ -375,12 +393,17 @@ def bench_tune() -> dict:
     from fopid.runtime.sim.spec import Specification, check
 
     cfg = ROOT / "configs" / "rojas_fopd.toml"
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "tune", "spec", str(cfg), "--steps",
-                               TUNE_STEPS, "--out", str(Path(tmp) / "tuned"), "--quiet"], capture_output=True, text=True)
-        tune_s = time.perf_counter() - t0
-        res = json.loads((Path(tmp) / "tuned" / "tuning.json").read_text())
+    closed_loop_floor()
+    tune_s = math.inf
+    for k in range(TIMED_COMMAND_REPEATS):  # the fastest (the search is seeded: the same runs each time)
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "tune", "spec", str(cfg), "--steps",
+                                   TUNE_STEPS, "--out", str(Path(tmp) / "tuned"), "--quiet"], capture_output=True,
+                                  text=True)
+            took = time.perf_counter() - t0
+            if took < tune_s:
+                tune_s, res = took, json.loads((Path(tmp) / "tuned" / "tuning.json").read_text())
     # the baseline: the same variables (log Kp, log Td, alpha per joint), the same start, the same steps
     import tomllib
 
@@ -426,7 +449,8 @@ def bench_tune() -> dict:
         minimize(cost, z0, method="Nelder-Mead", options={"maxfev": 100000})
     except StopIteration:
         pass
-    tune_floor_s = _floor_s(res["search"]["runs"], parse_experiment(data).samples + 1)
+    fl = closed_loop_floor()  # before and after the command (as bench_sweep): the fastest
+    tune_floor_s = _floor_s(res["search"]["runs"], parse_experiment(data).samples + 1, fl["floor_ns"])
     out = {"tune_spec_s": tune_s, "tune_spec_evals": res["search"]["runs"], "tune_spec_floor_s": tune_floor_s,
            "tune_spec_over_floor": tune_s / tune_floor_s,
            # the search alone (the command also writes plots and a report and verifies tuned.toml)
