@@ -27,7 +27,8 @@ Outputs in DIR: ``results.parquet`` (one row per run: ``run``, one column per va
 ``stopped``), ``summary.json`` (counts, pass rate, quantiles), PNG plots (histograms, pass
 rate against each varied parameter) and ``sweep.toml`` (a copy, for provenance).
 
-Limits: at most :data:`MAX_RUNS` runs; chunks of 1 to 10,000 runs.
+Limits: at most :data:`MAX_RUNS` runs; chunks of 1 to ``MAX_BATCH_RUNS`` (10,000) runs, the most
+that one call of the batch kernel runs.
 """
 from __future__ import annotations
 
@@ -48,6 +49,8 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from fopid.generated._clib import MAX_BATCH_RUNS
 
 from ..sim.bounds import echo
 from ..sim.outputs import to_python
@@ -82,7 +85,7 @@ class SweepSection(_Strict):
     method: Literal["grid", "random", "lhs"] = "grid"
     samples: Annotated[int, Field(ge=1, le=MAX_RUNS)] | None = None
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
-    chunk: Annotated[int, Field(ge=1, le=10_000)] = 200
+    chunk: Annotated[int, Field(ge=1, le=MAX_BATCH_RUNS)] = 200
     vary: Annotated[list[Vary], Field(max_length=64)] = []
 
 
