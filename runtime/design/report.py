@@ -368,6 +368,6 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
     ax2.plot(ev, [h["best_violation"] or 0.0 for h in d.history], "C3--", lw=0.8, label="violation of the best")
     ax2.set_ylabel("total relative violation", color="C3")
     ax.legend(loc="upper right", fontsize=7)
-    fixed_margins(fig, right=0.8)
+    fixed_margins(fig, left=1.15, right=0.8)  # a log axis within a decade labels its minor ticks (5.95e-3)
     fig.savefig(out / "convergence.png", dpi=90)
     plt.close(fig)

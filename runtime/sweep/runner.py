@@ -93,6 +93,16 @@ class SweepFile(_Strict):
     sweep: SweepSection
 
 
+def _keys_at(loc: tuple) -> list[str]:
+    """The keys that the sweep file's table at ``loc`` (a pydantic error's location) takes."""
+    model = SweepFile
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        model = {"sweep": SweepSection, "vary": Vary}.get(part, model)
+    return list(model.model_fields)
+
+
 # --- paths into a config ----------------------------------------------------------------------
 
 _PATH = re.compile(r"^(?P<keys>[^\[]+)(\[(?P<index>\d+)\])?$")
@@ -119,7 +129,8 @@ def set_path(data: dict, path: str, value, n_joints: int) -> None:
             raise SweepError(f"{path}: the base config has no {leaf!r} to vary one joint of; give the whole list")
         old = [old] * n_joints
     if i >= len(old):
-        raise SweepError(f"{path}: index {i} is out of range; the config has {len(old)} joints")
+        raise SweepError(f"{path}: index {i} is out of range; allowed: 0 .. {len(old) - 1} (0-based: [0] is joint 1; "
+                         f"the config has {len(old)} joints)")
     old = list(old)
     old[i] = value
     cur[leaf] = old
@@ -138,6 +149,8 @@ class Sweep:
         except ValidationError as exc:
             e = exc.errors(include_url=False)[0]
             where = ".".join(str(x) if not isinstance(x, int) else f"[{x}]" for x in e["loc"]).replace(".[", "[")
+            if e["type"] == "extra_forbidden":
+                raise SweepError(f"{where}: unknown key; allowed: {', '.join(_keys_at(e['loc'][:-1]))}") from None
             raise SweepError(f"{where}: {e['msg'][0].lower() + e['msg'][1:]}, got {echo(e.get('input'))}") from None
         self.spec = spec
         try:
@@ -254,7 +267,10 @@ class Sweep:
             probes = v.values if v.values is not None else ([v.low, v.high] if v.low is not None else [v.normal[0]])
             for val in probes:
                 data = copy.deepcopy(self.base)
-                set_path(data, v.path, to_python(val), self.base_ex.n_joints)
+                try:
+                    set_path(data, v.path, to_python(val), self.base_ex.n_joints)
+                except SweepError as exc:
+                    raise SweepError(f"sweep.vary[{i}].path: {exc}") from None
                 try:
                     ex = parse_experiment(data, "sweep", self.base_path.parent)
                 except ConfigError as exc:
@@ -634,13 +650,17 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
     paths = []
     fig, axes = plt.subplots(len(METRICS), 1, figsize=(7, 2.0 * len(METRICS)))
     for ax, k in zip(axes, METRICS):
+        per_joint = []
         for j in range(n):
             v = np.array([x for x in cols.get(f"joint{j + 1}.{k}", []) if x is not None], dtype=float)
-            v = v[np.isfinite(v)]
-            if v.size:
-                # one filled outline per joint, not a rectangle per bin: 10,000-run tables plot in
-                # a fraction of the time (patches dominated the sweep's end)
-                ax.hist(v, bins=_bins(v), alpha=0.5, histtype="stepfilled", label=f"joint {j + 1}")
+            per_joint.append(v[np.isfinite(v)])
+        if any(v.size for v in per_joint):
+            edges = bin_edges(np.concatenate(per_joint))  # the joints share the bins: a narrow one is a spike
+            for j, v in enumerate(per_joint):
+                if v.size:
+                    # one filled outline per joint, not a rectangle per bin: 10,000-run tables plot in
+                    # a fraction of the time (patches dominated the sweep's end)
+                    ax.hist(v, bins=edges, alpha=0.5, histtype="stepfilled", label=f"joint {j + 1}")
         ax.set_xlabel(k)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -655,17 +675,16 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         if not categorical and not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
             continue
         x = np.array(vals, dtype=float)
-        edges = np.unique(np.quantile(x, np.linspace(0, 1, 11)))
         fig, ax = plt.subplots(figsize=(6, 3))
         if categorical:
             levels = sorted(set(vals))
             ax.bar([str(v).lower() for v in levels], [ok[x == float(v)].mean() for v in levels])
-        elif edges.size > 1:
-            idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, edges.size - 2)
-            rate = [ok[idx == b].mean() if (idx == b).any() else np.nan for b in range(edges.size - 1)]
-            ax.step(edges[:-1], rate, where="post")
         else:
-            ax.plot(x[:1], [ok.mean()], "o")
+            xs, rate = pass_rate_curve(x, ok)
+            if xs.size == rate.size:  # one point per value
+                ax.plot(xs, rate, "o-")
+            else:  # one step per decile, over its whole width
+                ax.stairs(rate, xs)
         ax.set_xlabel(p)
         ax.set_ylabel("pass rate")
         ax.set_ylim(-0.05, 1.05)
@@ -677,11 +696,34 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
     return paths
 
 
-def _bins(v: np.ndarray) -> int:
-    """40 histogram bins, or 1 when the values are equal to within rounding (numpy refuses 40 bins
-    over a range of a few ulps: 0.029 and 0.029000000000000005 s)."""
-    span, scale = float(np.ptp(v)), float(np.max(np.abs(v)))
-    return 40 if span > 1e-9 * max(scale, 1e-300) else 1
+#: Histogram bins of a sweep's figures.
+HISTOGRAM_BINS = 40
+#: A varied value with at most this many distinct values gets one pass-rate point per value.
+PASS_RATE_LEVELS = 12
+
+
+def bin_edges(v: np.ndarray) -> np.ndarray:
+    """:data:`HISTOGRAM_BINS` equal bins over the values, or one narrow bin around them when they
+    are equal to within rounding (numpy refuses 40 bins over a range of a few ulps: 0.029 and
+    0.029000000000000005 s)."""
+    lo, hi = float(np.min(v)), float(np.max(v))
+    scale = max(abs(lo), abs(hi))
+    if hi - lo > 1e-9 * max(scale, 1e-300):
+        return np.linspace(lo, hi, HISTOGRAM_BINS + 1)
+    half = max(1e-3 * scale, 1e-12)
+    return np.array([lo - half, hi + half])
+
+
+def pass_rate_curve(x: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pass rate against a varied value: (values, rate at each) when it takes at most
+    :data:`PASS_RATE_LEVELS` values (a grid), else (the edges of its deciles, rate in each: one
+    more edge than rates; the last decile holds its largest value)."""
+    levels = np.unique(x)
+    if levels.size <= PASS_RATE_LEVELS:
+        return levels, np.array([ok[x == v].mean() for v in levels])
+    edges = np.unique(np.quantile(x, np.linspace(0, 1, 11)))
+    idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, edges.size - 2)
+    return edges, np.array([ok[idx == b].mean() if (idx == b).any() else np.nan for b in range(edges.size - 1)])
 
 
 def write_run_config(sweep_file, run: int, out) -> Path:

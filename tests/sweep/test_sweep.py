@@ -93,7 +93,12 @@ def test_bad_sweeps_are_refused_before_anything_runs(tmp_path):
         ('[[sweep.vary]]\npath = "controller.Kp"\nvalues = [[1.0, 2.0]]\n', r"controller\.Kp: expected a list of 3"),
         ('method = "random"\n[[sweep.vary]]\npath = "plant.m3"\nlow = 0.2\nhigh = 0.4\n', r"sweep\.samples: required"),
         ('[[sweep.vary]]\npath = "plant.m3"\nlow = 0.2\nhigh = 0.4\n', r"method = 'grid' takes values"),
-        ('[[sweep.vary]]\npath = "controller.Kp[7]"\nvalues = [1.0]\n', r"index 7 is out of range"),
+        ('[[sweep.vary]]\npath = "controller.Kp[7]"\nvalues = [1.0]\n',
+         r"sweep\.vary\[0\]\.path: controller\.Kp\[7\]: index 7 is out of range; allowed: 0 \.\. 2 \(0-based"),
+        ('seeed = 3\n[[sweep.vary]]\npath = "plant.m3"\nvalues = [0.3]\n',
+         r"sweep\.seeed: unknown key; allowed: base, method, samples, seed, chunk, vary$"),
+        ('[[sweep.vary]]\npath = "plant.m3"\nvalue = [0.3]\n',
+         r"sweep\.vary\[0\]\.value: unknown key; allowed: path, low, high, values, normal$"),
     ]
     for body, message in cases:
         with pytest.raises(SweepError, match=message):

@@ -16,8 +16,8 @@ import pytest
 
 from fopid.runtime.cli import main
 from fopid.runtime.sweep.cluster import max_workers
-from fopid.runtime.sweep.runner import (TRAJECTORY_MEMORY_LIMIT, Sweep, SweepError, _bins, out_lock, run_sweep,
-                                        trajectory_memory)
+from fopid.runtime.sweep.runner import (TRAJECTORY_MEMORY_LIMIT, Sweep, SweepError, bin_edges, out_lock,
+                                        pass_rate_curve, run_sweep, trajectory_memory)
 
 BASE = "[experiment]\nduration = 0.1\n[controller]\nfamily = \"PD\"\nmode = \"feedback\"\nTd = 0.05\n"
 
@@ -95,9 +95,34 @@ def test_models_of_other_joint_counts_are_refused_up_front(tmp_path):
 
 
 def test_bins_of_values_equal_to_within_rounding():
-    assert _bins(np.array([0.029, 0.029000000000000005, 0.029])) == 1  # numpy refuses 40 bins there
-    assert _bins(np.array([0.029, 0.031])) == 40
-    assert _bins(np.array([0.0, 0.0])) == 1
+    e = bin_edges(np.array([0.029, 0.029000000000000005, 0.029]))  # numpy refuses 40 bins there
+    assert e.size == 2 and e[0] < 0.029 and e[1] > 0.029000000000000005
+    e = bin_edges(np.array([0.029, 0.031]))
+    assert e.size == 41 and e[0] == 0.029 and e[-1] == 0.031
+    e = bin_edges(np.array([0.0, 0.0]))
+    assert e.size == 2 and e[0] < 0.0 < e[1]
+
+
+def test_a_narrow_joint_shares_the_bins_and_stays_visible():
+    # joint 1 spreads 2e-6, joint 2 spreads 1e-3: on common bins joint 1 is one full bin, not a sliver
+    rng = np.random.default_rng(0)
+    narrow, wide = 5e-4 + 2e-6 * rng.random(500), rng.uniform(-1e-3, 0.0, 500)
+    edges = bin_edges(np.concatenate([narrow, wide]))
+    counts, _ = np.histogram(narrow, edges)
+    assert counts.max() == 500 and (counts > 0).sum() == 1
+
+
+def test_pass_rate_per_grid_value_and_per_decile_up_to_the_largest_value():
+    x = np.repeat([0.2, 0.3, 0.4, 0.5], 10)
+    ok = (x >= 0.4) & (np.arange(40) % 2 == 0)
+    xs, rate = pass_rate_curve(x, ok.astype(float))
+    assert xs.tolist() == [0.2, 0.3, 0.4, 0.5] and rate.tolist() == [0.0, 0.0, 0.5, 0.5]
+    x = np.linspace(5.0, 120.0, 300)
+    ok = (x > 108.5).astype(float)  # only the top decile passes (from 108.5: 5 of its 30 runs are below)
+    edges, rate = pass_rate_curve(x, ok)
+    assert edges.size == rate.size + 1 and edges[-1] == 120.0
+    assert rate[-1] == pytest.approx(np.mean(x[x >= edges[-2]] > 108.5)) and rate[-1] > 0.5
+    assert np.all(rate[:-1] == 0.0)
 
 
 @pytest.mark.slow
