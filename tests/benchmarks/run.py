@@ -312,8 +312,10 @@ def closed_loop_floor() -> dict:
     now = {"fd_ns": fd_ns, "ctrl_ns": ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
     for k, v in now.items():
         _FLOOR[k] = min(v, _FLOOR.get(k, v))
-    return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR,
-            "floor_ns": ex.substeps * 4 * _FLOOR["fd_ns"] + _FLOOR["ctrl_ns"]}
+    # the kernel does the floor's work and more: a kernel faster than the C loops' sum means those were
+    # timed in a slow spell, and the kernel's own time is the lower (honest) floor
+    floor_ns = min(ex.substeps * 4 * _FLOOR["fd_ns"] + _FLOOR["ctrl_ns"], _FLOOR["kernel_period_ns"])
+    return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR, "floor_ns": floor_ns}
 
 
 def _floor_s(runs: int, periods: int, floor_ns: float) -> float:
@@ -360,8 +362,8 @@ def bench_sweep() -> dict:
            "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate}
     print(f"batch kernel, rojas_fopd ({fl['substeps']} RK4 substeps per 1 ms period):")
     print(f"  kernel per period        {period_ns:10.1f} ns   ({period_ns / floor_ns:.2f}x the floor, target <= 1.5x)")
-    print(f"  floor                    {floor_ns:10.1f} ns   ({fl['substeps']} x 4 x {fd_ns:.1f} ns dynamics + "
-          f"{ctrl_ns:.1f} ns controller)")
+    print(f"  floor                    {floor_ns:10.1f} ns   (the lower of {fl['substeps']} x 4 x {fd_ns:.1f} ns dynamics + "
+          f"{ctrl_ns:.1f} ns controller and the kernel's own time)")
     print(f"  10,000-run sweep         {sweep_s:10.1f} s    ({sweep_s / sweep_floor_s:.2f}x the floor of "
           f"{sweep_floor_s:.1f} s on {os.cpu_count()} cores, target <= 1.5x), {10000 / sweep_s:.0f} runs/s; "
           f"fastest of {', '.join(f'{x:.1f}' for x in sweeps)} s")
