@@ -270,6 +270,16 @@ def _c_ns(cmd: list[str]) -> float:
     return float(out[0])
 
 
+def _c_ns_together(cmd: list[str], n: int) -> float:
+    """ns per call of the C timing loop ``cmd`` when ``n`` copies run at once (every core busy, as in a
+    sweep): the mean of their timings."""
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(n)]
+    outs = [p.communicate()[0].split() for p in procs]
+    if any(p.returncode for p in procs) or not all(np.isfinite(float(o[-1])) for o in outs):
+        raise RuntimeError(f"{Path(cmd[0]).name}: a concurrent timing loop failed or timed non-finite values")
+    return float(np.mean([float(o[0]) for o in outs]))
+
+
 def _c_bench(src: str, out: Path, extra_srcs, defines=()) -> Path:
     from fopid.generated import _clib
 
@@ -309,13 +319,18 @@ def closed_loop_floor() -> dict:
         blob.write_bytes(ctrl.cfg.astype("<f8").tobytes())
         cb = _c_bench("bench_controller.c", Path(tmp) / "ctrl", _clib.sources("controller"))
         ctrl_ns = min(_c_ns([str(cb), str(blob), str(m.n_joints), "200000"]) for _ in range(7))
-    now = {"fd_ns": fd_ns, "ctrl_ns": ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9}
+        cores = os.cpu_count() or 1  # the same loops on every core at once: what the cores do together
+        fd_all_ns = min(_c_ns_together([str(fd), "1000000", *_c_numbers(p)], cores) for _ in range(5))
+        ctrl_all_ns = min(_c_ns_together([str(cb), str(blob), str(m.n_joints), "200000"], cores) for _ in range(5))
+    now = {"fd_ns": fd_ns, "ctrl_ns": ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9,
+           "fd_all_cores_ns": fd_all_ns, "ctrl_all_cores_ns": ctrl_all_ns}
     for k, v in now.items():
         _FLOOR[k] = min(v, _FLOOR.get(k, v))
     # the kernel does the floor's work and more: a kernel faster than the C loops' sum means those were
     # timed in a slow spell, and the kernel's own time is the lower (honest) floor
     floor_ns = min(ex.substeps * 4 * _FLOOR["fd_ns"] + _FLOOR["ctrl_ns"], _FLOOR["kernel_period_ns"])
-    return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR, "floor_ns": floor_ns}
+    return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR, "floor_ns": floor_ns,
+            "floor_all_cores_ns": ex.substeps * 4 * _FLOOR["fd_all_cores_ns"] + _FLOOR["ctrl_all_cores_ns"]}
 
 
 def _floor_s(runs: int, periods: int, floor_ns: float) -> float:
@@ -359,7 +374,10 @@ def bench_sweep() -> dict:
            "closed_loop_kernel_over_floor": period_ns / floor_ns, "forward_dynamics_rojas3dof_c_ns": fd_ns,
            "controller_step_c_ns": ctrl_ns, "substeps_default": DEFAULT_SUBSTEPS, "sweep_10k_s": sweep_s,
            "sweep_10k_floor_s": sweep_floor_s, "sweep_over_floor": sweep_s / sweep_floor_s, "sweep_10k_runs_s": sweeps,
-           "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate}
+           "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate,
+           # the floor's C loops on every core at once: what this machine's cores do together
+           "closed_loop_floor_all_cores_ns": fl["floor_all_cores_ns"],
+           "sweep_over_all_cores_floor": sweep_s / _floor_s(10000, fl["periods"], fl["floor_all_cores_ns"])}
     print(f"batch kernel, rojas_fopd ({fl['substeps']} RK4 substeps per 1 ms period):")
     print(f"  kernel per period        {period_ns:10.1f} ns   ({period_ns / floor_ns:.2f}x the floor, target <= 1.5x)")
     print(f"  floor                    {floor_ns:10.1f} ns   (the lower of {fl['substeps']} x 4 x {fd_ns:.1f} ns dynamics + "
@@ -367,6 +385,10 @@ def bench_sweep() -> dict:
     print(f"  10,000-run sweep         {sweep_s:10.1f} s    ({sweep_s / sweep_floor_s:.2f}x the floor of "
           f"{sweep_floor_s:.1f} s on {os.cpu_count()} cores, target <= 1.5x), {10000 / sweep_s:.0f} runs/s; "
           f"fastest of {', '.join(f'{x:.1f}' for x in sweeps)} s")
+    all_ns = fl["floor_all_cores_ns"]
+    print(f"  floor, every core busy   {all_ns:10.1f} ns   (the same C loops on all {os.cpu_count()} cores at once: "
+          f"{floor_ns / all_ns:.2f} of the one-core speed; the sweep is {res['sweep_over_all_cores_floor']:.2f}x "
+          "that floor)")
     print(f"  baseline: Pool over run_python {base_rate:6.1f} runs/s ({10000 / sweep_s / base_rate:.1f}x slower)")
     return res
 
