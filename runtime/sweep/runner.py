@@ -437,13 +437,16 @@ def _empty_metrics(n: int) -> dict:
 
 # --- driving it ------------------------------------------------------------------------------------
 
-def _write_part(rows: list[dict], path: Path) -> None:
+def _write_part(rows: list[dict], path: Path):
+    """One chunk's rows as a Parquet part (atomically); returns the table."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    pq.write_table(pa.Table.from_pylist(rows), tmp)
+    table = pa.Table.from_pylist(rows)
+    pq.write_table(table, tmp)
     os.replace(tmp, path)
+    return table
 
 
 def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None = None,
@@ -482,6 +485,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
         todo = [(k, c) for k, c in enumerate(chunks) if not (parts / f"chunk-{k:06d}.parquet").exists()
                 or (trajectories and not (tdir / f"chunk-{k:06d}.parquet").exists())]
         done_runs = sw.n_runs - sum(len(c) for _, c in todo)
+        written: dict = {}  # the parts written by this call, as tables (not read back at the end)
         if todo:
             from dask.distributed import as_completed
 
@@ -513,6 +517,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
 
                 futures = submit(window)
                 queue = as_completed(list(futures))
+                n_slots, warmed = slots(client), False
                 for fut in queue:
                     ctrl_c.check()  # a Ctrl-C that landed in a finalizer (and was swallowed there) counts
                     k = futures.pop(fut)
@@ -529,8 +534,13 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                         tmp = tdir / f"chunk-{k:06d}.parquet.{os.getpid()}.tmp"
                         pq.write_table(pa.table(traj), tmp)
                         os.replace(tmp, tdir / f"chunk-{k:06d}.parquet")
-                    _write_part(rows, parts / f"chunk-{k:06d}.parquet")
+                    written[k] = _write_part(rows, parts / f"chunk-{k:06d}.parquet")
                     bar.update(len(rows))
+                    if not warmed and len(futures) < n_slots:
+                        # the last chunks leave a core idle: load the plots' library now, not after them
+                        import matplotlib.pyplot  # noqa: F401
+
+                        warmed = True
                 ctrl_c.check()
             except KeyboardInterrupt:
                 bar.close()
@@ -544,7 +554,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                     client.close()
                     if cluster is not None:
                         cluster.close()
-        return finish(sw, out, len(chunks))
+        return finish(sw, out, len(chunks), written)
 
 
 @contextlib.contextmanager
@@ -604,11 +614,15 @@ class SweepInterrupted(RuntimeError):
     """Ctrl-C during a sweep: the finished chunks are kept."""
 
 
-def finish(sw: Sweep, out: Path, n_chunks: int) -> dict:
+def finish(sw: Sweep, out: Path, n_chunks: int, written: dict | None = None) -> dict:
+    """results.parquet, summary.json and the plots from the parts (``written``: the tables of the parts
+    that this process wrote, by chunk; the others are read)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    tables = [pq.read_table(out / "parts" / f"chunk-{k:06d}.parquet") for k in range(n_chunks)]
+    written = written or {}
+    tables = [written[k] if k in written else pq.read_table(out / "parts" / f"chunk-{k:06d}.parquet")
+              for k in range(n_chunks)]
     table = pa.concat_tables(tables, promote_options="default").sort_by("run")
     runs = table.column("run").to_pylist()
     if runs != list(range(sw.n_runs)):
