@@ -16,7 +16,7 @@ import pytest
 
 from fopid.runtime.cli import main
 from fopid.runtime.sweep.cluster import max_workers
-from fopid.runtime.sweep.runner import (TRAJECTORY_MEMORY_LIMIT, Sweep, SweepError, bin_edges, out_lock,
+from fopid.runtime.sweep.runner import (TRAJECTORY_MEMORY_LIMIT, Sweep, SweepError, bin_edges, finish, out_lock,
                                         pass_rate_curve, run_sweep, trajectory_memory)
 
 BASE = "[experiment]\nduration = 0.1\n[controller]\nfamily = \"PD\"\nmode = \"feedback\"\nTd = 0.05\n"
@@ -135,6 +135,15 @@ def test_a_grid_over_a_boolean_runs_and_plots(tmp_path):
     assert rows[0]["joint2.iae"] != rows[2]["joint2.iae"]
     assert (tmp_path / "o" / "pass_rate_io_delay.png").stat().st_size > 1000
     assert (tmp_path / "o" / "histograms.png").is_file()
+
+
+@pytest.mark.slow
+def test_the_table_merged_from_memory_is_the_one_read_back_from_the_parts(tmp_path):
+    sf = sweep(tmp_path, 'chunk = 1\n[[sweep.vary]]\npath = "io.delay"\nvalues = [true, false]\n' + GRID)
+    run_sweep(sf, tmp_path / "o", workers=2, progress=False)  # every part merged from memory
+    merged = pq.read_table(tmp_path / "o" / "results.parquet")
+    finish(Sweep(sf), tmp_path / "o", 4)  # every part read back from its file
+    assert pq.read_table(tmp_path / "o" / "results.parquet").equals(merged) and merged.num_rows == 4
 
 
 def test_a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs(tmp_path):
