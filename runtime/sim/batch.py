@@ -122,15 +122,19 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     m, nj, runs = ex.model, ex.n_joints, len(exs)
     nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
     p = np.empty((runs, len(m.PARAMETER_NAMES)))
-    ios = [make_io(e) for e in exs]
-    io_cfg = np.concatenate([io.cfg for io in ios])
-    io_state0 = np.concatenate([io.initial_state() for io in ios])
     x0 = np.zeros((runs, nx))
     r = np.empty((runs, nj))
+    ios, seen = [], {}  # runs that share parameters and I/O settings (a candidate's steps) share their I/O
     for i, e in enumerate(exs):
-        p[i] = m.parameters(**e.params)
+        key = (id(e.params), e.io)  # exs holds every params mapping for the whole call: ids stay unique
+        if key not in seen:
+            seen[key] = (make_io(e), m.parameters(**e.params))
+        io, p[i] = seen[key]
+        ios.append(io)
         x0[i, :nj], x0[i, nj:2 * nj] = e.q0, e.qd0
         r[i] = e.r
+    io_cfg = np.concatenate([io.cfg for io in ios])
+    io_state0 = np.concatenate([io.initial_state() for io in ios])
     lo = np.array([a for a, _ in ex.joint_limits])
     hi = np.array([b for _, b in ex.joint_limits])
     t = np.arange(ex.samples + 1) * ex.period
