@@ -391,7 +391,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                       {"name": "lim_hi", "size": n, "trusted": True}],
                      [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
                       {"name": "io_state", "size": f"FOPID_SERVOIO_STATE_SIZE({n})"},
-                      {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"}, {"name": "status", "size": 5}],
+                      {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"}, {"name": "status", "size": "FOPID_LOOP_STATUS_SIZE"}],
                      [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                      doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
@@ -408,7 +408,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                       [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
                        {"name": "io_state", "size": f"FOPID_SERVOIO_STATE_SIZE({n})"},
                        {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"},
-                       {"name": "status", "size": f"{runs} * 5"},
+                       {"name": "status", "size": f"{runs} * FOPID_LOOP_STATUS_SIZE"},
                        {"name": "metrics", "size": f"{runs} * {n} * FOPID_METRICS_COUNT"}],
                       [scalar("n_runs", "int", 1, "FOPID_MAX_BATCH_RUNS"), scalar("io_cfg_len", "int", 1, "INT_MAX"),
                        scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"),

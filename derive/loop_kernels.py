@@ -35,6 +35,9 @@ STOP_REASONS = (
      ("joint", "lo", "hi", "unit", "t", "q", "unit")),
 )
 STOP_CODES = tuple(name for name, _, _ in STOP_REASONS)
+#: The kernel's status vector of one run, in order (FOPID_LOOP_STATUS_SIZE, loop.STATUS_SIZE): the next
+#: sample (rows written), the stop code, the stop joint (0-based), the stop time [s] and its q.
+STATUS_FIELDS = ("next_sample", "stop_code", "stop_joint", "stop_time_s", "stop_q")
 #: A stop's values in the kernel's status vector (status[2] = 0-based joint, [3] = t, [4] = q);
 #: ``lim_lo``/``lim_hi`` are the program's limits.
 STOP_VALUES_C = {"t": "status[3]", "joint": "(int)status[2] + 1", "lo": "lim_lo[(int)status[2]]",
@@ -69,6 +72,6 @@ def files() -> dict[str, bytes]:
             raise RuntimeError(f"CSV group {g!r} is neither the reference nor a row group of the kernel")
     stops = [{"name": n, "code": i, "message": m, "c_message": c_string(m), "values": list(v),
               "c_values": [STOP_VALUES_C[x] for x in v]} for i, (n, m, v) in enumerate(STOP_REASONS)]
-    ctx = dict(stops=stops, row_groups=ROW_GROUPS, csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,
+    ctx = dict(stops=stops, row_groups=ROW_GROUPS, status_size=len(STATUS_FIELDS), csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,
                casadi_version=ca.__version__)
     return {"loop.py": render("loop.py.j2", **ctx), "sim/sim_main.c": render("sim_main.c.j2", **ctx)}

@@ -382,7 +382,7 @@ static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_
     ++nb;
     if (fopid_vec(args[13], &b[nb], ((Py_ssize_t)n_samples + 1) * 30, 1, 0, "traj") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[14], &b[nb], 5, 1, 0, "status") < 0) goto fail;
+    if (fopid_vec(args[14], &b[nb], FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
     ++nb;
     Py_BEGIN_ALLOW_THREADS
     rc = fopid_arm6_closed_loop((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
@@ -447,7 +447,7 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     ++nb;
     if (fopid_vec(args[16], &b[nb], ((Py_ssize_t)n_samples + 1) * 30, 1, 0, "traj") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[17], &b[nb], (Py_ssize_t)n_runs * 5, 1, 0, "status") < 0) goto fail;
+    if (fopid_vec(args[17], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[18], &b[nb], (Py_ssize_t)n_runs * 6 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
     ++nb;

@@ -10,6 +10,8 @@
 #define FOPID_MAX_SUBSTEPS 100000
 #define FOPID_MAX_SAMPLES 1000000   /* samples (periods) of one closed-loop run */
 #define FOPID_MAX_BATCH_RUNS 10000   /* runs of one closed_loop_batch call */
+/* doubles of one run's status in the batch kernel (fopid.derive.loop_kernels.STATUS_FIELDS) */
+#define FOPID_LOOP_STATUS_SIZE 5
 /* why a closed-loop run ended: status[1] of the batch kernel (fopid.generated.loop.STOP_CODES) */
 #define FOPID_STOP_COMPLETE 0
 #define FOPID_STOP_CONTROLLER_NONFINITE 1

@@ -26,6 +26,9 @@ STOP_VALUES = {
     "diverged": ("t", ),
     "joint_limit": ("joint", "lo", "hi", "unit", "t", "q", "unit", ),
 }
+#: Doubles of one run's status in the batch kernel: (next sample, stop code, stop joint (0-based),
+#: stop time [s], its q) (FOPID_LOOP_STATUS_SIZE).
+STATUS_SIZE = 5
 #: One row of the batch kernel's trajectory buffer: these groups, n_joints values each.
 ROW_GROUPS = ("q", "qd", "y", "u", "ua", )
 #: trajectory.csv: ``t`` [s], then these groups, n_joints columns each: (group, unit, meaning).
@@ -40,7 +43,7 @@ CSV_GROUPS = (
 #: printf format of every number in trajectory.csv (both runtimes print the same bytes).
 CSV_NUMBER = "%.17g"
 
-__all__ = ["CSV_NUMBER", "MAX_SAMPLES", "STOP_CODES", "STOP_MESSAGES", "STOP_VALUES", "ROW_GROUPS", "CSV_GROUPS", "csv_columns",
+__all__ = ["CSV_NUMBER", "MAX_SAMPLES", "STOP_CODES", "STOP_MESSAGES", "STOP_VALUES", "STATUS_SIZE", "ROW_GROUPS", "CSV_GROUPS", "csv_columns",
            "stop_message"]
 
 

@@ -68,7 +68,7 @@ int main(int argc, char **argv)
     /* static: a program's buffers (the GL histories are large), not a library's state; main runs once */
     static double ctrl_state[SIM_NJ * FOPID_CTRL_STATE_SIZE]; /* zero: at rest */
     static double traj[SIM_CHUNK * SIM_ROW];
-    double x[SIM_NX], io_state[FOPID_SERVOIO_STATE_SIZE(SIM_NJ)], status[5];
+    double x[SIM_NX], io_state[FOPID_SERVOIO_STATE_SIZE(SIM_NJ)], status[FOPID_LOOP_STATUS_SIZE];
     long long k = 0;
     int j, rc;
     FILE *out = NULL;

@@ -46,7 +46,7 @@ import numpy as np
 from ..sim.config import ConfigError, parse_experiment
 from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
-from ..sim.metrics import METRICS
+from ..sim.metrics import figures
 from ..sim.spec import Specification, clause_value, violation
 from . import OBJECTIVES, DesignError
 from ..sim.units import common, joint_kinds, position_units
@@ -285,7 +285,7 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
         for j, row in enumerate(res.metrics[i].tolist()):
             if step[j] == 0:  # a joint that holds its pose in this case: no step response to judge
                 continue
-            jm = {k: None if v != v else v for k, v in zip(METRICS, row)}
+            jm = figures(row)
             if jm["settling_time_s"] is None:  # never settled: at least the run's length
                 jm["settling_time_s"] = ex.duration
             for k, g in violation(spec, jm, STOPPED_VIOLATION).items():

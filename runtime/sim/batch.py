@@ -22,16 +22,13 @@ import numpy as np
 
 from fopid.generated import metrics as gm
 from fopid.generated._clib import MAX_BATCH_RUNS
-from fopid.generated.loop import ROW_GROUPS
+from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
 
 from ..sim.config import Experiment
 from ..sim.controllers import configuration, gc
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
-from ..sim.spec import Specification, check
-
-#: Entries of one run's status: (rows written, stop code, stop joint, stop time [s], its q).
-STATUS_SIZE = 5
+from ..sim.metrics import figures, measured
 
 
 @dataclass
@@ -47,13 +44,8 @@ class BatchResult:
 
     def run_metrics(self, i: int) -> dict:
         """What :func:`~fopid.runtime.sim.metrics.run_metrics` gives for run ``i``."""
-        ex = self.experiments[i]
-        spec = getattr(ex, "spec", None) or Specification()
-        joints = [{k: None if v != v else v for k, v in zip(gm.METRICS, row)} for row in self.metrics[i].tolist()]
-        for m in joints:
-            m["specification"] = check(spec, m)
-        return {"experiment": ex.name, "samples": int(self.status[i, 0]), "stopped": self.stopped[i],
-                "specification": spec.as_dict(), "joints": joints}
+        return measured(self.experiments[i], int(self.status[i, 0]), self.stopped[i],
+                        [figures(row) for row in self.metrics[i].tolist()])
 
 
 #: Largest work arrays [bytes] that a thread keeps between calls (a sweep's or a search's next call

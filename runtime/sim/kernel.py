@@ -8,12 +8,9 @@ process runs thousands of variants with no compiling (``fopid sweep``).
 """
 from __future__ import annotations
 
-import copy
-from dataclasses import replace
-
 import numpy as np
 
-from fopid.generated.loop import ROW_GROUPS, stop_message
+from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
@@ -41,19 +38,9 @@ class KernelRun:
         if buffers is not None and buffers.traj.size == size:
             self.traj, self.status = buffers.traj, buffers.status
         else:
-            self.traj, self.status = np.empty(size), np.zeros(5)
+            self.traj, self.status = np.empty(size), np.zeros(STATUS_SIZE)
         self.params = m.parameters(**ex.params)
         self.fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
-
-    def with_reference(self, ex: Experiment) -> "KernelRun":
-        """This run's inputs for ``ex``, an experiment that differs from this one's only in the
-        reference r (a search's design steps): the controllers, the servo I/O and the parameter
-        vector, which do not depend on r, are kept; the buffers are shared."""
-        if replace(ex, r=self.ex.r) != self.ex:
-            raise ValueError("with_reference: the experiment differs in more than the reference r")
-        out = copy.copy(self)
-        out.ex, out.r = ex, np.array(ex.r, dtype=float)
-        return out
 
     def call(self) -> None:
         """One whole run in C (from the initial state: controller and I/O states reset)."""

@@ -47,7 +47,13 @@ def joint_step_metrics(t, q, r, q0, u, ua) -> list[dict]:
     rec[:, :nj], rec[:, nj:2 * nj], rec[:, 2 * nj:] = q, u, ua  # one row per sample, as the kernel writes them
     out = np.empty((nj, len(METRICS)))
     gm.step_metrics(t, rec, np.asarray(r, dtype=float), np.asarray(q0, dtype=float), 0, nj, 2 * nj, out)
-    return [{k: None if v != v else v for k, v in zip(METRICS, row)} for row in out.tolist()]
+    return [figures(row) for row in out.tolist()]
+
+
+def figures(row) -> dict:
+    """One joint's figures from the generated C's output row (:data:`METRICS` order; NaN: no value,
+    None here)."""
+    return {k: None if v != v else v for k, v in zip(METRICS, row)}
 
 
 def specification(m: dict, spec: Specification | None = None) -> dict:
@@ -56,9 +62,15 @@ def specification(m: dict, spec: Specification | None = None) -> dict:
 
 
 def run_metrics(run) -> dict:
-    spec = getattr(run.experiment, "spec", None) or Specification()
     joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua)
+    return measured(run.experiment, int(run.t.size), run.stopped, joints)
+
+
+def measured(ex, samples: int, stopped: str | None, joints: list[dict]) -> dict:
+    """A run's metrics.json: its joints' figures, each checked against the experiment's specification
+    (paper 000's by default)."""
+    spec = getattr(ex, "spec", None) or Specification()
     for m in joints:
         m["specification"] = specification(m, spec)
-    return {"experiment": run.experiment.name, "samples": int(run.t.size), "stopped": run.stopped,
-            "specification": spec.as_dict(), "joints": joints}
+    return {"experiment": ex.name, "samples": samples, "stopped": stopped, "specification": spec.as_dict(),
+            "joints": joints}

@@ -104,8 +104,7 @@ def meets_each(spec: Specification, figures) -> "np.ndarray":
 
     ok = np.ones(np.shape(next(iter(figures.values()))), dtype=bool)  # no clause: met (as all([]))
     for k, crit in spec.clauses().items():
-        v = np.asarray(figures[CLAUSES[k].figure], dtype=float)
-        ok &= crit.holds_each(np.abs(v) if k == "steady_state_error_rad" else v)  # as clause_value
+        ok &= crit.holds_each(clause_value(k, figures))
     return ok
 
 

@@ -58,7 +58,7 @@ from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds
 from ..sim.tomlfile import load_toml
 from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
-from ..sim.metrics import METRICS, run_metrics
+from ..sim.metrics import METRICS, figures, run_metrics
 from ..sim.outputs import write_json
 
 MAX_RUNS = 1_000_000
@@ -346,17 +346,17 @@ def _measure(exs: list, rows: list[dict], n: int) -> None:
     from ..sim.spec import Specification, meets_each
 
     res = run_batch(exs)
-    figures = {k: res.metrics[:, :, i] for i, k in enumerate(METRICS)}
+    by_figure = {k: res.metrics[:, :, i] for i, k in enumerate(METRICS)}
     ok = np.zeros(len(exs), dtype=bool)
     specs = [getattr(ex, "spec", None) or Specification() for ex in exs]
     for spec in set(specs):  # one spec unless the sweep varies it
         sel = np.array([s == spec for s in specs])
-        ok[sel] = meets_each(spec, {k: v[sel] for k, v in figures.items()}).all(axis=1)
+        ok[sel] = meets_each(spec, {k: v[sel] for k, v in by_figure.items()}).all(axis=1)
     values = res.metrics.tolist()
     for i, row in enumerate(rows):
         for j in range(n):
-            for k, v in zip(METRICS, values[i][j]):
-                row[f"joint{j + 1}.{k}"] = None if v != v else v
+            for k, v in figures(values[i][j]).items():
+                row[f"joint{j + 1}.{k}"] = v
         row["meets_specification"] = bool(ok[i]) and res.stopped[i] is None
         row["stopped"] = res.stopped[i] or ""
 

@@ -96,20 +96,3 @@ def test_a_kernel_call_lets_other_threads_run():
         stop.set()
         th.join()
     assert during > 1000, during
-
-
-def test_a_kernel_retargeted_to_another_reference_runs_as_a_fresh_one():
-    from dataclasses import replace
-
-    from fopid.runtime.sim.kernel import KernelRun
-
-    ex = load_experiment(ROOT / "configs" / "rojas_fopd.toml")
-    k = KernelRun(ex)
-    k.call()
-    other = replace(ex, r=(0.2, -0.4, 0.9))
-    k2 = k.with_reference(other)
-    k2.call()
-    np.testing.assert_array_equal(k2.result().q, run_python(other).q)  # the Python runtime: the same C, per period
-    assert np.array_equal(k2.result().r[0], [0.2, -0.4, 0.9])
-    with pytest.raises(ValueError, match="more than the reference"):
-        k.with_reference(replace(ex, q0=(0.1, 0.0, 0.0)))
