@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.config import ConfigError, parse_experiment
+from ..sim.config import ConfigError, parse_experiment, with_controller
 from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
 from ..sim.metrics import figures
@@ -73,7 +73,7 @@ MAX_EVALUATIONS = 100_000
 MAX_RUNS_PER_CANDIDATE = 1_000
 #: Tasks per worker slot of each generation (a search's barrier): the more, the less a slot waits idle
 #: for the slowest chunk at the end of a generation; each task costs the scheduler a few ms.
-CHUNKS_PER_SLOT = 2
+CHUNKS_PER_SLOT = 6
 
 
 # --- the search space ---------------------------------------------------------------------------
@@ -220,12 +220,36 @@ class Problem:
     spec: dict
     objective: str
     n_joints: int
+    # the experiments validated whole, by (variant, step): a worker's cache, never pickled
+    _validated: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "_validated"}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state, _validated={})
+
+    def experiment(self, controller: dict, step, vi: int):
+        """The candidate ``controller``'s experiment on ``step`` of variant ``vi``. The first candidate's
+        config is validated whole (:func:`parse_experiment`) and kept; a later one only has its
+        controller table validated into that experiment (:func:`with_controller`, the same schema and
+        rules), unless the variant sets a ``controller.`` key."""
+        variant = self.variants[vi]
+        key = (vi, tuple(step))
+        base = self._validated.get(key)
+        if base is None or any(p.startswith("controller.") for p in variant):
+            ex = parse_experiment(self.config(controller, step, variant), "candidate", Path(self.base_dir))
+            self._validated[key] = ex
+            return ex
+        return with_controller(base, controller)
 
     def config(self, controller: dict, step: float, variant: dict) -> dict:
         from ..sweep.runner import set_path
 
         data = copy.deepcopy(self.base)
-        data["controller"] = controller
+        # a copy: a variant's controller key is set in this config, never in the candidate's table (whose
+        # operator table a search shares with the base controller's)
+        data["controller"] = copy.deepcopy(controller)
         for p, val in variant.items():
             set_path(data, p, val, self.n_joints)
         ref = data.setdefault("reference", {})
@@ -256,8 +280,7 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
         for step in problem.steps:
             try:
                 if first is None or not patch_r:
-                    ex = first = parse_experiment(problem.config(controller, step, variant), "candidate",
-                                                  Path(problem.base_dir))
+                    ex = first = problem.experiment(controller, step, vi)
                 else:
                     ex = replace(first, r=tuple(q + s for q, s in zip(first.q0, step)))
             except ConfigError as exc:  # a gain the schema refuses: infeasible, not a crash

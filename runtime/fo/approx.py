@@ -215,8 +215,24 @@ def maione(nu: float, order: int = 5, center: float = 1.0, band=None) -> Approxi
     scale = center ** -np.arange(N, -1, -1.0)  # x = s/center
     num, den = center**nu * a * scale, b * scale
     k = num[0] / den[0]
-    return Approximation("maione", nu, N, band, num / den[0], den / den[0], center,
-                         (np.roots(num), np.roots(den), k))
+    zeros, poles = _roots_same_degree(num, den)
+    return Approximation("maione", nu, N, band, num / den[0], den / den[0], center, (zeros, poles, k))
+
+
+def _roots_same_degree(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The roots of two polynomials of one degree (highest power first), as :func:`numpy.roots` finds
+    them (the eigenvalues of the companion matrix), in one LAPACK call for both: a search designs an
+    operator per candidate and joint. Polynomials whose first or last coefficient is zero go to
+    numpy.roots (it strips those)."""
+    if num.size != den.size or num.size < 2 or not (num[0] and num[-1] and den[0] and den[-1]):
+        return np.roots(num), np.roots(den)
+    n = num.size - 1
+    comp = np.zeros((2, n, n))
+    comp[:, 1:, :-1] = np.eye(n - 1)
+    comp[0, 0] = -num[1:] / num[0]
+    comp[1, 0] = -den[1:] / den[0]
+    both = np.linalg.eigvals(comp)
+    return both[0], both[1]
 
 
 def oustaloup(nu: float, order: int = 4, band=DEFAULT_BAND) -> Approximation:

@@ -302,12 +302,14 @@ def _joint_units(message: str, model) -> str:
     return message.replace(" rad/s", " m/s").replace(" V/rad", " V/m").replace(" rad", " m")
 
 
-def _first_error(exc: ValidationError, data: dict | None = None) -> ConfigError:
+def _first_error(exc: ValidationError, data: dict | None = None, prefix: tuple = ()) -> ConfigError:
+    """The error to report (``prefix``: the keys above the validated table, in ``data``)."""
     errs = exc.errors(include_url=False)
     # a union (number or false, list or scalar) reports one error per branch: prefer a range error
     errs.sort(key=lambda e: (e["type"] not in ("out_of_range", "unknown_key", "expected"),))
     err = errs[0]
-    loc = tuple(err["loc"])
+    loc = prefix + tuple(err["loc"])
+    err = {**err, "loc": loc}
     if data is not None and loc and isinstance(loc[-1], int) and not isinstance(_raw(data, loc[:-1]), list):
         err = {**err, "loc": loc[:-1]}  # a scalar given for every joint: name the key, not joint 1's entry
     return ConfigError(_message(err))
@@ -410,16 +412,7 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     if samples * ex.substeps > MAX_PLANT_SUBSTEPS:
         raise ConfigError(f"experiment.substeps: {ex.substeps} substeps x {samples} samples exceeds "
                           f"{MAX_PLANT_SUBSTEPS} RK4 substeps per run")
-    if op.band[0] >= op.band[1]:
-        raise ConfigError(f"controller.operator.band: {op.band} is empty or inverted; allowed: [w_b, w_h] with "
-                          f"0 < w_b < w_h rad/s")
-    uses_operator = c.family in FRACTIONAL and c.mode == "feedback"
-    if uses_operator and op.method == "gl" and samples + 1 > fo.GL_CAPACITY:
-        raise ConfigError(
-            f"controller.operator.method: 'gl' (full memory) holds at most {fo.GL_CAPACITY} samples "
-            f"({(fo.GL_CAPACITY - 1) * ex.period:g} s at experiment.period = {ex.period} s); this run has "
-            f"{samples + 1} (experiment.duration = {ex.duration} s); use 'gl-short' with memory <= "
-            f"{fo.GL_CAPACITY - 1} or a rational approximation")
+    joints = _joint_controllers(c, n, ex.period, ex.duration)
     params = {k: v for k, v in cfg.plant.model_dump().items() if v is not None}
     try:
         model.parameters(**params)
@@ -450,6 +443,31 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         if not lo < hi:
             raise ConfigError(f"io.joint_limits_rad[{j}]: [{lo}, {hi}] is empty; allowed: [low, high] with low < high")
 
+    settings = IOSettings(
+        ideal=io.ideal, dac_bits=io.dac_bits, dac_range_v=io.dac_range_v,
+        amplifier_limit_v=math.inf if io.amplifier_limit_v is None else io.amplifier_limit_v,
+        encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
+        seed=io.seed, faults=tuple(faults))
+    return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
+                      tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
+                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
+
+
+def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:
+    """The n joints' controllers of a validated [controller] table, with the rules that relate it to the
+    run (the full-memory GL history against its ``duration`` [s]) and its operator built and discretized
+    at ``period`` [s]."""
+    op, samples = c.operator, int(round(duration / period))
+    if op.band[0] >= op.band[1]:
+        raise ConfigError(f"controller.operator.band: {op.band} is empty or inverted; allowed: [w_b, w_h] with "
+                          f"0 < w_b < w_h rad/s")
+    uses_operator = c.family in FRACTIONAL and c.mode == "feedback"
+    if uses_operator and op.method == "gl" and samples + 1 > fo.GL_CAPACITY:
+        raise ConfigError(
+            f"controller.operator.method: 'gl' (full memory) holds at most {fo.GL_CAPACITY} samples "
+            f"({(fo.GL_CAPACITY - 1) * period:g} s at experiment.period = {period} s); this run has "
+            f"{samples + 1} (experiment.duration = {duration} s); use 'gl-short' with memory <= "
+            f"{fo.GL_CAPACITY - 1} or a rational approximation")
     spec_op = OperatorSpec(op.method, op.order, tuple(op.band), op.memory, op.prewarp)
     sat = math.inf if c.saturation_v is False else float(c.saturation_v)
     ti = c.Ti if c.Ti is not None else [math.inf] * n
@@ -463,22 +481,31 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         # cannot be built or discretized is a config error, whatever the mode
         feedback = joints if c.mode == "feedback" else tuple(replace(jc, mode="feedback") for jc in joints)
         try:  # the configuration, cached: in feedback mode the controllers take this one
-            controller_configuration(feedback, float(ex.period))
+            controller_configuration(feedback, float(period))
         except ValueError as whole:
             for j, jc in enumerate(feedback):  # the joint to name
                 try:
-                    config_vector(jc, ex.period)
+                    config_vector(jc, period)
                 except ValueError as exc:
                     raise ConfigError(f"controller.operator: joint {j + 1}: {exc}") from None
             raise ConfigError(f"controller.operator: {whole}") from None
-    settings = IOSettings(
-        ideal=io.ideal, dac_bits=io.dac_bits, dac_range_v=io.dac_range_v,
-        amplifier_limit_v=math.inf if io.amplifier_limit_v is None else io.amplifier_limit_v,
-        encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
-        seed=io.seed, faults=tuple(faults))
-    return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
-                      tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
+    return joints
+
+
+def with_controller(ex: Experiment, controller: dict) -> Experiment:
+    """``ex`` with its [controller] table replaced by ``controller``, validated by the same schema and
+    rules as :func:`parse_experiment` (the same errors): a search's candidate, whose other tables were
+    validated once with the experiment ``ex``."""
+    deep = too_deep({"controller": controller})
+    if deep:
+        raise ConfigError(f"{deep}: nested deeper than {MAX_DEPTH} levels of lists and tables; allowed: at most "
+                          f"{MAX_DEPTH}")
+    try:
+        c = ControllerSection.model_validate(controller, context={"n_joints": ex.n_joints})
+    except ValidationError as exc:
+        raise ConfigError(_joint_units(str(_first_error(exc, {"controller": controller}, ("controller",))),
+                                       ex.model)) from None
+    return replace(ex, joints=_joint_controllers(c, ex.n_joints, ex.period, ex.duration))
 
 
 def load_experiment(path) -> Experiment:

@@ -322,15 +322,45 @@ def closed_loop_floor() -> dict:
         cores = os.cpu_count() or 1  # the same loops on every core at once: what the cores do together
         fd_all_ns = min(_c_ns_together([str(fd), "1000000", *_c_numbers(p)], cores) for _ in range(5))
         ctrl_all_ns = min(_c_ns_together([str(cb), str(blob), str(m.n_joints), "200000"], cores) for _ in range(5))
+    kernel_all_s = min(_kernel_s_together(ex, cores) for _ in range(5))
     now = {"fd_ns": fd_ns, "ctrl_ns": ctrl_ns, "kernel_period_ns": kernel_s / (ex.samples + 1) * 1e9,
-           "fd_all_cores_ns": fd_all_ns, "ctrl_all_cores_ns": ctrl_all_ns}
+           "fd_all_cores_ns": fd_all_ns, "ctrl_all_cores_ns": ctrl_all_ns,
+           "kernel_period_all_cores_ns": kernel_all_s / (ex.samples + 1) * 1e9}
     for k, v in now.items():
         _FLOOR[k] = min(v, _FLOOR.get(k, v))
     # the kernel does the floor's work and more: a kernel faster than the C loops' sum means those were
     # timed in a slow spell, and the kernel's own time is the lower (honest) floor
     floor_ns = min(ex.substeps * 4 * _FLOOR["fd_ns"] + _FLOOR["ctrl_ns"], _FLOOR["kernel_period_ns"])
+    # the same rule with every core busy: the C loops' sum or the kernel itself, run on every core at once
+    all_ns = min(ex.substeps * 4 * _FLOOR["fd_all_cores_ns"] + _FLOOR["ctrl_all_cores_ns"],
+                 _FLOOR["kernel_period_all_cores_ns"])
     return {"substeps": ex.substeps, "periods": ex.samples + 1, **_FLOOR, "floor_ns": floor_ns,
-            "floor_all_cores_ns": ex.substeps * 4 * _FLOOR["fd_all_cores_ns"] + _FLOOR["ctrl_all_cores_ns"]}
+            "floor_all_cores_ns": all_ns}
+
+
+def _kernel_s_together(ex, n: int, calls: int = 3) -> float:
+    """Seconds per run of the batch kernel when ``n`` threads run it at once (it releases the GIL),
+    each on its own inputs: the mean over the threads of their time per call."""
+    import threading
+
+    from fopid.runtime.sim.kernel import KernelRun
+
+    runs = [KernelRun(ex) for _ in range(n)]
+    for kr in runs:
+        kr.call()  # pages touched before the timing
+    took = [0.0] * n
+    start = threading.Barrier(n)
+
+    def work(i):
+        start.wait()
+        took[i] = sum(_timed(runs[i].call) for _ in range(calls)) / calls
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(n)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return float(np.mean(took))
 
 
 def _floor_s(runs: int, periods: int, floor_ns: float) -> float:

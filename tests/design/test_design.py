@@ -7,8 +7,10 @@ configs re-simulated on their design steps.
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
+import pickle
 import tomllib
 from pathlib import Path
 
@@ -129,6 +131,27 @@ def test_a_candidate_that_stops_is_infeasible_not_a_crash():
     r = run_candidate(problem, {**data["controller"], "Kp": [200.0]})
     assert r["stopped"] == 1 and not r["feasible"]
     assert all(v == STOPPED_VIOLATION for v in r["violation"].values())
+
+
+def test_a_candidate_after_others_is_judged_as_one_validated_whole():
+    """The first candidate's config is validated whole and kept; later candidates replace only its
+    controller. The reference is a fresh problem per candidate (every config validated whole), on a
+    FO plant config whose variants change the plant (and, in one, the operator: validated whole)."""
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    variants = [{}, {"plant.m3": 0.4}, {"controller.operator.order": 3}]
+    steps = ((0.2, 0.5), (0.2, -0.5), (0.2, 0.5))  # per joint: two design cases
+    cands = [{**data["controller"], "mode": "feedback", "Kp": [kp, 150.0, 60.0], "alpha": [a, 0.6, 0.5]}
+             for kp, a in ((8.0, 0.7), (20.0, 0.4), (5.0, 0.9))]
+    cands.append({**cands[0], "Kp": [-1.0, 1.0, 1.0]})  # refused by the schema: infeasible, in both paths
+    kept = make_problem(data, ROOT / "configs", steps=steps, variants=variants)
+    unchanged = copy.deepcopy((data, cands))
+    for c in cands:
+        fresh = make_problem(data, ROOT / "configs", steps=steps, variants=variants)
+        assert run_candidate(kept, c, detail=True) == run_candidate(fresh, c, detail=True)
+    # the operator variant was set in each run's config, not in the candidates' tables (which share
+    # their operator table with the config's)
+    assert (data, cands) == unchanged
+    assert len(kept._validated) == len(variants) and not any(pickle.loads(pickle.dumps(kept))._validated.values())
 
 
 def test_bad_design_requests_name_the_option():

@@ -140,3 +140,23 @@ def test_sections_are_the_exact_tustin_image(method):
     zs = np.exp(1j * w[:20] * T)
     h_ss = np.array([(C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D)[0, 0] for z in zs])
     np.testing.assert_allclose(h_ss, d.response(w[:20]), rtol=1e-6)
+
+
+@pytest.mark.parametrize("N", [1, 2, 5, 12, 20])
+@pytest.mark.parametrize("nu", [-0.95, -0.3, 0.01, 0.5, 0.99])
+@pytest.mark.parametrize("centre", [0.3, 1.0, 31.6])
+def test_maione_zeros_and_poles_are_numpys_roots_bit_for_bit(N, nu, centre):
+    # the approximation finds both in one eigenvalue call; numpy.roots, one polynomial at a time, is
+    # the reference (the same companion matrices: the same numbers, not just close ones)
+    a = fa.maione(nu, N, centre)
+    scale = centre ** -np.arange(N, -1, -1.0)
+    num_c, den_c = fo.maione_coefficients(N, nu)
+    z, p, _ = a.zpk
+    assert np.array_equal(z, np.roots(centre**nu * num_c * scale))
+    assert np.array_equal(p, np.roots(den_c * scale))
+
+
+def test_roots_of_polynomials_with_a_zero_end_coefficient_are_numpys():
+    num, den = np.array([0.0, 1.0, -3.0, 2.0]), np.array([1.0, -1.0, 0.0, 0.0])  # leading / trailing zeros
+    z, p = fa._roots_same_degree(num, den)
+    assert np.allclose(np.sort(z), [1.0, 2.0]) and np.allclose(np.sort(p), [0.0, 0.0, 1.0])
