@@ -247,8 +247,8 @@ class Problem:
         from ..sweep.runner import set_path
 
         data = copy.deepcopy(self.base)
-        # a copy: a variant's controller key is set in this config, never in the candidate's table (whose
-        # operator table a search shares with the base controller's)
+        # a copy: a variant's controller key is set in this run's config, never in the candidate's table,
+        # which every variant's runs read (the robustness check passes one table to all its variants)
         data["controller"] = copy.deepcopy(controller)
         for p, val in variant.items():
             set_path(data, p, val, self.n_joints)

@@ -148,8 +148,8 @@ def test_a_candidate_after_others_is_judged_as_one_validated_whole():
     for c in cands:
         fresh = make_problem(data, ROOT / "configs", steps=steps, variants=variants)
         assert run_candidate(kept, c, detail=True) == run_candidate(fresh, c, detail=True)
-    # the operator variant was set in each run's config, not in the candidates' tables (which share
-    # their operator table with the config's)
+    # the operator variant was set in its runs' configs, not in the candidates' tables (which every
+    # variant reads) nor in the config's (whose operator table they share here)
     assert (data, cands) == unchanged
     assert len(kept._validated) == len(variants) and not any(pickle.loads(pickle.dumps(kept))._validated.values())
 
