@@ -15,7 +15,9 @@ import copy
 import os
 from dataclasses import replace
 import hashlib
+import importlib
 import math
+import threading
 import tomllib
 from pathlib import Path
 
@@ -107,6 +109,9 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     client = cluster = None
     from ..sweep.cluster import check_workers, connect, local_cluster
 
+    # the optimizer's library (1-1.5 s to import) loads while the cluster starts
+    optimizer = threading.Thread(target=importlib.import_module, args=("scipy.optimize",), daemon=True)
+    optimizer.start()
     try:
         n_workers = check_workers(workers)
         if scheduler:
@@ -115,6 +120,8 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
             client, cluster = local_cluster(n_workers)
     except ValueError as exc:
         raise DesignError(str(exc)) from None
+    # the plots' library loads while the search runs (its runs hold no GIL): not after it, on the clock
+    threading.Thread(target=importlib.import_module, args=("fopid.runtime.sim.plots",), daemon=True).start()
     try:
         d = design(problem, space, base_c, budget=budget, time_limit_s=time_limit_s, seed=seed, client=client,
                    progress=progress)
@@ -224,6 +231,7 @@ def _summary(config, d: Design, spec, tuned_c, verification, robust_result, prob
                        "variables": [v.name for v in d.space.variables], "bounds": d.space.ranges,
                        "seed": seed, "budget": budget, "evaluations": d.evaluations, "runs": d.runs,
                        "generations": len(d.history), "stopped_by": d.stopped_by, "wall_s": d.wall_s,
+                       "kernel_s": d.kernel_s,
                        "robust_variants_in_search": len(problem.variants),
                        "robust_search": bool(problem.variants != [{}])},
             "history": d.history, "verification": per_step, "robustness": robust_result}
@@ -315,7 +323,7 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
     s = result["search"]
     lines += ["", "## Search", "", f"{s['optimizer']}; seed {s['seed']}; {s['evaluations']} candidates "
               f"({s['runs']} closed-loop runs) in {s['wall_s']:.1f} s, {s['generations']} generations, stopped by "
-              f"{s['stopped_by']}.", "", "| generation | candidates | wall [s] | best objective | best violation | "
+              f"{s['stopped_by']}; the runs took {s['kernel_s']:.1f} s in the generated C, summed over the workers.", "", "| generation | candidates | wall [s] | best objective | best violation | "
               "best feasible objective |", "|---|---|---|---|---|---|"]
     for h in d.history:
         lines.append(f"| {h['generation']} | {h['evaluations']} | {h['wall_s']:.1f} | {_fmt(h['best_objective'], '.5g')} "

@@ -320,7 +320,7 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
             terms.append(_objective(problem.objective, jm, abs(step[j]), ex.duration))
     obj = float(np.max(terms)) if problem.objective == "settling" else float(np.mean(terms))
     out = {"objective": obj, "violation": viol, "worst": worst, "stopped": stopped,
-           "feasible": all(g == 0.0 for g in viol.values())}
+           "feasible": all(g == 0.0 for g in viol.values()), "kernel_s": res.kernel_s if res is not None else 0.0}
     if detail:
         out["runs"] = runs
     return out
@@ -357,6 +357,8 @@ class Design:
     wall_s: float
     history: list = field(default_factory=list)
     stopped_by: str = ""
+    #: Seconds the candidates' runs spent in the generated C, summed over the workers.
+    kernel_s: float = 0.0
 
     @property
     def feasible(self) -> bool:
@@ -372,6 +374,7 @@ class _Evaluator:
         self.cache: dict[bytes, dict] = {}
         self.order: list[bytes] = []
         self.evaluations = 0
+        self.kernel_s = 0.0
 
     def batch(self, Z: np.ndarray) -> list[dict]:
         keys = [z.tobytes() for z in Z]
@@ -399,6 +402,7 @@ class _Evaluator:
                         results[i + k * n] = r
                 self.progress.update(len(ctrls))
             for (k, _), r in zip(todo, results):
+                self.kernel_s += r.pop("kernel_s")  # a timing, not a property of the point
                 self.cache[k] = r
                 self.order.append(k)
             self.evaluations += len(todo)
@@ -470,7 +474,7 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
                                        ev.cache[k]["objective"]))
     best_z = np.frombuffer(key, dtype=float).copy()
     return Design(space.family, space, best_z, ev.cache[key], start, ev.evaluations, ev.evaluations * nruns,
-                  time.perf_counter() - t0, history, stopped_by[0])
+                  time.perf_counter() - t0, history, stopped_by[0], ev.kernel_s)
 
 
 def step_text(step) -> str:

@@ -15,6 +15,7 @@ Limits: at most :data:`MAX_BATCH_RUNS` runs per call (longer lists take several 
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -41,6 +42,9 @@ class BatchResult:
     status: np.ndarray
     metrics: np.ndarray
     stopped: list
+    #: Seconds spent in the generated C calls (wall time of this thread, the GIL released): what the
+    #: runs cost at the kernel's speed, to tell a caller's overhead from the machine's speed.
+    kernel_s: float = 0.0
 
     def run_metrics(self, i: int) -> dict:
         """What :func:`~fopid.runtime.sim.metrics.run_metrics` gives for run ``i``."""
@@ -102,14 +106,16 @@ def run_batch(experiments: Sequence[Experiment]) -> BatchResult:
     status = np.zeros((n, STATUS_SIZE))
     metrics = np.full((n, nj, len(gm.METRICS)), np.nan)
     stopped: list = [None] * n
+    kernel_s = 0.0
     for a, b in groups(experiments):
-        _call(experiments[a:b], status[a:b], metrics[a:b], _BUFFERS)
+        kernel_s += _call(experiments[a:b], status[a:b], metrics[a:b], _BUFFERS)
         for i in range(a, b):
             stopped[i] = stop_reason(experiments[i], status[i])
-    return BatchResult(experiments, status, metrics, stopped)
+    return BatchResult(experiments, status, metrics, stopped, kernel_s)
 
 
-def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers) -> None:
+def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers) -> float:
+    """One kernel call for a group; returns the seconds the C call took."""
     ex = exs[0]
     m, nj, runs = ex.model, ex.n_joints, len(exs)
     nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
@@ -135,7 +141,10 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     fn = getattr(m._ext(), "closed_loop_batch_inductance" if ex.inductance else "closed_loop_batch")
     out_status = np.empty(runs * STATUS_SIZE)
     out_metrics = np.empty(runs * nj * len(gm.METRICS))
+    t0 = time.perf_counter()
     fn(p.reshape(-1), cfg, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, int(ios[0].cfg.size),
        float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state, np.empty(io_state0.size // runs), traj, out_status, out_metrics)
+    took = time.perf_counter() - t0
     status[:] = out_status.reshape(runs, STATUS_SIZE)
     metrics[:] = out_metrics.reshape(runs, nj, len(gm.METRICS))
+    return took

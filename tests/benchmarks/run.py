@@ -504,11 +504,17 @@ def bench_tune() -> dict:
     except StopIteration:
         pass
     fl = closed_loop_floor()  # before and after the command (as bench_sweep): the fastest
-    tune_floor_s = _floor_s(res["search"]["runs"], parse_experiment(data).samples + 1, fl["floor_ns"])
+    periods = parse_experiment(data).samples + 1
+    tune_floor_s = _floor_s(res["search"]["runs"], periods, fl["floor_ns"])
+    all_floor_s = _floor_s(res["search"]["runs"], periods, fl["floor_all_cores_ns"])
+    search_s, kernel_s, cores = res["search"]["wall_s"], res["search"]["kernel_s"], os.cpu_count() or 1
     out = {"tune_spec_s": tune_s, "tune_spec_evals": res["search"]["runs"], "tune_spec_floor_s": tune_floor_s,
-           "tune_spec_over_floor": tune_s / tune_floor_s,
+           "tune_spec_over_floor": tune_s / tune_floor_s, "tune_spec_over_all_cores_floor": tune_s / all_floor_s,
            # the search alone (the command also writes plots and a report and verifies tuned.toml)
-           "tune_search_s": res["search"]["wall_s"], "tune_search_over_floor": res["search"]["wall_s"] / tune_floor_s,
+           "tune_search_s": search_s, "tune_search_over_floor": search_s / tune_floor_s,
+           # the search against its own runs' time in C (summed over the workers), measured in the same
+           # search: what the search adds to its kernel calls, whatever the machine's speed at the time
+           "tune_search_kernel_s": kernel_s, "tune_search_over_own_kernel": search_s * cores / kernel_s,
            "tune_spec_candidates": res["search"]["evaluations"], "tune_spec_meets": res["meets_specification"],
            "tune_spec_exit_code": proc.returncode, "tune_baseline_nm_evals": state["evals"] * len(steps),
            "tune_baseline_nm_meets": state["t_feasible"] is not None,
@@ -518,8 +524,12 @@ def bench_tune() -> dict:
           f"meets the spec: {res['meets_specification']}")
     print(f"  against the floor        {tune_s / tune_floor_s:10.2f} x    (those runs at the kernel floor on every core: "
           f"{tune_floor_s:.1f} s; target <= 1.5x)")
-    print(f"  the search alone         {res['search']['wall_s'] / tune_floor_s:10.2f} x    ({res['search']['wall_s']:.1f} s; "
+    print(f"  the search alone         {search_s / tune_floor_s:10.2f} x    ({search_s:.1f} s; "
           "the rest is start-up, verification, report and plots)")
+    print(f"  every core busy          {tune_s / all_floor_s:10.2f} x    (the command against the floor measured with "
+          f"every core busy: {all_floor_s:.1f} s)")
+    print(f"  the search's own kernel  {search_s * cores / kernel_s:10.2f} x    (its runs took {kernel_s:.1f} s in C on "
+          f"{cores} cores: the search's wall time x cores over that)")
     nm = "never" if state["t_feasible"] is None else f"first after {state['t_feasible']:.1f} s"
     print(f"  baseline: Nelder-Mead on a penalty, run_python, same {tune_s:.0f} s: {state['evals'] * len(steps)} runs, "
           f"meets the spec: {nm}")

@@ -147,7 +147,8 @@ def test_a_candidate_after_others_is_judged_as_one_validated_whole():
     unchanged = copy.deepcopy((data, cands))
     for c in cands:
         fresh = make_problem(data, ROOT / "configs", steps=steps, variants=variants)
-        assert run_candidate(kept, c, detail=True) == run_candidate(fresh, c, detail=True)
+        a, b = run_candidate(kept, c, detail=True), run_candidate(fresh, c, detail=True)
+        assert a.pop("kernel_s") >= 0 and b.pop("kernel_s") >= 0 and a == b
     # the operator variant was set in its runs' configs, not in the candidates' tables (which every
     # variant reads) nor in the config's (whose operator table they share here)
     assert (data, cands) == unchanged

@@ -52,6 +52,18 @@ def test_every_run_of_a_batch_equals_its_own_kernel_run_and_metrics():
     assert int(res.status[2, 0]) < exs[2].samples + 1 == int(res.status[0, 0])
 
 
+def test_the_batch_reports_the_seconds_of_its_c_calls():
+    import time
+
+    ex = experiment()
+    t0 = time.perf_counter()
+    one = run_batch([ex])
+    wall_one = time.perf_counter() - t0
+    assert 0 < one.kernel_s <= wall_one  # part of the call's own time (no speed is asserted)
+    two = run_batch([ex, experiment(experiment={"period": 2e-3})])  # two groups: two calls, both counted
+    assert len(groups(two.experiments)) == 2 and two.kernel_s > 0
+
+
 @pytest.mark.parametrize("operator", [{"method": "gl-short", "memory": 200}, {"method": "gl"},
                                       {"method": "oustaloup", "order": 4}])
 def test_a_reused_controller_state_runs_as_a_fresh_one(operator):
