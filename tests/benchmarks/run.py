@@ -407,6 +407,7 @@ def bench_sweep() -> dict:
            "sweep_runs_per_s": 10000 / sweep_s, "sweep_baseline_runs_per_s": base_rate,
            # the floor's C loops on every core at once: what this machine's cores do together
            "closed_loop_floor_all_cores_ns": fl["floor_all_cores_ns"],
+           "closed_loop_kernel_period_all_cores_ns": fl["kernel_period_all_cores_ns"],
            "sweep_over_all_cores_floor": sweep_s / _floor_s(10000, fl["periods"], fl["floor_all_cores_ns"])}
     print(f"batch kernel, rojas_fopd ({fl['substeps']} RK4 substeps per 1 ms period):")
     print(f"  kernel per period        {period_ns:10.1f} ns   ({period_ns / floor_ns:.2f}x the floor, target <= 1.5x)")
@@ -416,7 +417,7 @@ def bench_sweep() -> dict:
           f"{sweep_floor_s:.1f} s on {os.cpu_count()} cores, target <= 1.5x), {10000 / sweep_s:.0f} runs/s; "
           f"fastest of {', '.join(f'{x:.1f}' for x in sweeps)} s")
     all_ns = fl["floor_all_cores_ns"]
-    print(f"  floor, every core busy   {all_ns:10.1f} ns   (the same C loops on all {os.cpu_count()} cores at once: "
+    print(f"  floor, every core busy   {all_ns:10.1f} ns   (the same C loops, and the kernel, on all {os.cpu_count()} cores at once: "
           f"{floor_ns / all_ns:.2f} of the one-core speed; the sweep is {res['sweep_over_all_cores_floor']:.2f}x "
           "that floor)")
     print(f"  baseline: Pool over run_python {base_rate:6.1f} runs/s ({10000 / sweep_s / base_rate:.1f}x slower)")
