@@ -377,10 +377,10 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
         f"        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,\n"
         f"        double *traj, double *status);\n"
         f"/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */\n"
-        f"int fopid_{module}_closed_loop_batch{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
-        f"        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,\n"
-        f"        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,\n"
-        f"        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
+        f"int fopid_{module}_closed_loop_batch{sfx}(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,\n"
+        f"        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,\n"
+        f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,\n"
+        f"        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
         for nx, sfx in variants)
     npar = len(ck.params)
     loops = [Binding("closed_loop" + sfx,
@@ -399,7 +399,9 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     runs = "(Py_ssize_t)n_runs"
     loops += [Binding("closed_loop_batch" + sfx,
                       [{"name": "p", "size": f"{runs} * {npar}"},
-                       {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE", "trusted": True},
+                       {"name": "ctrl_cfg", "size": f"(Py_ssize_t)n_ctrl * {n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
+                        "trusted": True},
+                       {"name": "ctrl_of_run", "size": runs, "trusted": True},
                        {"name": "io_cfg", "size": f"{runs} * io_cfg_len", "trusted": True},
                        {"name": "io_state0", "size": f"{runs} * FOPID_SERVOIO_STATE_SIZE({n})", "trusted": True},
                        {"name": "x0", "size": f"{runs} * {nx}"}, {"name": "r", "size": f"{runs} * {n}"},
@@ -410,10 +412,12 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                        {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"},
                        {"name": "status", "size": f"{runs} * FOPID_LOOP_STATUS_SIZE"},
                        {"name": "metrics", "size": f"{runs} * {n} * FOPID_METRICS_COUNT"}],
-                      [scalar("n_runs", "int", 1, "FOPID_MAX_BATCH_RUNS"), scalar("io_cfg_len", "int", 1, "INT_MAX"),
+                      [scalar("n_runs", "int", 1, "FOPID_MAX_BATCH_RUNS"), scalar("n_ctrl", "int", 1, "FOPID_MAX_BATCH_RUNS"),
+                       scalar("io_cfg_len", "int", 1, "INT_MAX"),
                        scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"),
                        scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
-                      doc=f"n_runs whole closed-loop runs and their figures of merit ({nx} states).", release_gil=True)
+                      doc=f"n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit "
+                          f"({nx} states).", release_gil=True)
               for nx, sfx in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
                                           {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],

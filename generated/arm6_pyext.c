@@ -396,63 +396,68 @@ fail:
 
 static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    Py_buffer b[14];
+    Py_buffer b[15];
     int nb = 0, rc;
     long long iv;
     int n_runs;
+    int n_ctrl;
     int io_cfg_len;
     double period;
     int substeps;
     long long n_samples;
     (void)self;
-    if (nargs != 19) {
-        PyErr_SetString(PyExc_TypeError, "closed_loop_batch: expected 19 arguments");
+    if (nargs != 21) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_batch: expected 21 arguments");
         return NULL;
     }
-    if (fopid_int_arg(args[9], 1, FOPID_MAX_BATCH_RUNS, "n_runs", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[10], 1, FOPID_MAX_BATCH_RUNS, "n_runs", &iv) < 0) return NULL;
     n_runs = (int)iv;
-    if (fopid_int_arg(args[10], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[11], 1, FOPID_MAX_BATCH_RUNS, "n_ctrl", &iv) < 0) return NULL;
+    n_ctrl = (int)iv;
+    if (fopid_int_arg(args[12], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
     io_cfg_len = (int)iv;
-    period = PyFloat_AsDouble(args[11]);
+    period = PyFloat_AsDouble(args[13]);
     if (PyErr_Occurred()) {
         PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "period: expected a number");
         return NULL;
     }
-    if (fopid_int_arg(args[12], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[14], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
     substeps = (int)iv;
-    if (fopid_int_arg(args[13], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
     if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 10, 0, 1, "p") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[1], &b[nb], 6 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    if (fopid_vec(args[1], &b[nb], (Py_ssize_t)n_ctrl * 6 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n_runs * io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n_runs, 0, 0, "ctrl_of_run") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[3], &b[nb], (Py_ssize_t)n_runs * FOPID_SERVOIO_STATE_SIZE(6), 0, 0, "io_state0") < 0) goto fail;
+    if (fopid_vec(args[3], &b[nb], (Py_ssize_t)n_runs * io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[4], &b[nb], (Py_ssize_t)n_runs * 12, 0, 1, "x0") < 0) goto fail;
+    if (fopid_vec(args[4], &b[nb], (Py_ssize_t)n_runs * FOPID_SERVOIO_STATE_SIZE(6), 0, 0, "io_state0") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n_runs * 6, 0, 1, "r") < 0) goto fail;
+    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n_runs * 12, 0, 1, "x0") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[6], &b[nb], 6, 0, 0, "lim_lo") < 0) goto fail;
+    if (fopid_vec(args[6], &b[nb], (Py_ssize_t)n_runs * 6, 0, 1, "r") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[7], &b[nb], 6, 0, 0, "lim_hi") < 0) goto fail;
+    if (fopid_vec(args[7], &b[nb], 6, 0, 0, "lim_lo") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[8], &b[nb], (Py_ssize_t)n_samples + 1, 0, 1, "t") < 0) goto fail;
+    if (fopid_vec(args[8], &b[nb], 6, 0, 0, "lim_hi") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[14], &b[nb], 6 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    if (fopid_vec(args[9], &b[nb], (Py_ssize_t)n_samples + 1, 0, 1, "t") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[15], &b[nb], FOPID_SERVOIO_STATE_SIZE(6), 1, 0, "io_state") < 0) goto fail;
+    if (fopid_vec(args[16], &b[nb], 6 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[16], &b[nb], ((Py_ssize_t)n_samples + 1) * 30, 1, 0, "traj") < 0) goto fail;
+    if (fopid_vec(args[17], &b[nb], FOPID_SERVOIO_STATE_SIZE(6), 1, 0, "io_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[17], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    if (fopid_vec(args[18], &b[nb], ((Py_ssize_t)n_samples + 1) * 30, 1, 0, "traj") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[18], &b[nb], (Py_ssize_t)n_runs * 6 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
+    if (fopid_vec(args[19], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[20], &b[nb], (Py_ssize_t)n_runs * 6 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
     ++nb;
     Py_BEGIN_ALLOW_THREADS
-    rc = fopid_arm6_closed_loop_batch((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, n_runs, io_cfg_len, period, substeps, n_samples, (double *)b[9].buf, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf);
+    rc = fopid_arm6_closed_loop_batch((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, (const double *)b[9].buf, n_runs, n_ctrl, io_cfg_len, period, substeps, n_samples, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf, (double *)b[14].buf);
     Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop_batch");
@@ -476,7 +481,7 @@ static PyMethodDef fopid_methods[] = {
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},
     {"plant_step", (PyCFunction)(void (*)(void))py_plant_step, METH_FASTCALL, "State after one period by RK4 substeps (12 states)."},
     {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_FASTCALL, "One whole closed-loop run (12 states)."},
-    {"closed_loop_batch", (PyCFunction)(void (*)(void))py_closed_loop_batch, METH_FASTCALL, "n_runs whole closed-loop runs and their figures of merit (12 states)."},
+    {"closed_loop_batch", (PyCFunction)(void (*)(void))py_closed_loop_batch, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (12 states)."},
     {NULL, NULL, 0, NULL}
 };
 

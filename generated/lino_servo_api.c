@@ -267,26 +267,35 @@ int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const 
 }
 
 
-/* n_runs whole runs in one call (a sweep's chunk, a candidate's design steps): they share the
- * controllers' configuration, the joint limits, the timing and the I/O layout; run i has its own
- * parameters p + i*2, I/O configuration io_cfg + i*io_cfg_len, initial I/O state
- * io_state0 + i*FOPID_SERVOIO_STATE_SIZE(1), initial state x0 + i*2 and reference r + i*1.
- * Each starts from the controllers' initial state (fopid_controller_reset_n); its samples go to
- * traj (one run long, overwritten by the next run), its status (as above) to status + i*FOPID_LOOP_STATUS_SIZE and its
- * figures of merit (metrics_api.h, at times t[k] = k*period) to metrics + i*1*FOPID_METRICS_COUNT. */
-int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,
-        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,
-        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
+/* n_runs whole runs in one call (a sweep's chunk, a search's candidates): they share the joint
+ * limits, the timing and the I/O layout; run i runs the controllers' configuration number
+ * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
+ * 1*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*2, I/O configuration
+ * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(1), initial state
+ * x0 + i*2 and reference r + i*1. Each starts from its controllers' initial state
+ * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
+ * status (as above) to status + i*FOPID_LOOP_STATUS_SIZE and its figures of merit (metrics_api.h, at
+ * times t[k] = k*period) to metrics + i*1*FOPID_METRICS_COUNT. A configuration number out of range
+ * or not an integer: FOPID_EINVAL before any run. */
+int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
 {
     int run, j, rc;
-    if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_samples < 0 || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
+    if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_ctrl < 1 || n_ctrl > n_runs || n_samples < 0
+            || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
+    for (run = 0; run < n_runs; ++run) {
+        double c = ctrl_of_run[run];
+        if (!(c >= 0.0 && c < (double)n_ctrl) || c != (double)(int)c) return FOPID_EINVAL;
+    }
     for (run = 0; run < n_runs; ++run) {
         double *st = status + FOPID_LOOP_STATUS_SIZE * run;
-        rc = fopid_controller_reset_n(ctrl_cfg, 1, ctrl_state);
+        const double *cfg = ctrl_cfg + (long long)ctrl_of_run[run] * 1 * FOPID_CTRL_CFG_SIZE;
+        rc = fopid_controller_reset_n(cfg, 1, ctrl_state);
         if (rc) return rc;
         for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(1); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(1) * run + j];
-        rc = fopid_lino_servo_closed_loop(p + 2 * run, ctrl_cfg, io_cfg + (long long)io_cfg_len * run,
+        rc = fopid_lino_servo_closed_loop(p + 2 * run, cfg, io_cfg + (long long)io_cfg_len * run,
                 x0 + 2 * run, r + 1 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
                 io_state, traj, st);
         if (rc) return rc;

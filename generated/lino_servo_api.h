@@ -125,10 +125,10 @@ int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const 
         double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
         double *traj, double *status);
 /* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
-int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *io_state0, const double *x0, const double *r, const double *lim_lo, const double *lim_hi,
-        const double *t, int n_runs, int io_cfg_len, double period, int substeps, long long n_samples,
-        double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
+int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
 
 #ifdef __cplusplus
 }

@@ -4,13 +4,14 @@
 ``run_metrics(run_kernel(ex))`` gives (the same generated C for the loop and for the
 figures, so the same numbers to the bit), without a trajectory and without Python
 between runs: the generated ``closed_loop_batch`` runs a group of experiments and
-measures each in one call that releases the GIL (a sweep's chunk, a candidate's
-design steps). Experiments are grouped, in order, by what one call shares: the model,
-the controllers, the joint limits, the period, substeps and samples and the I/O layout;
-the parameters, the I/O settings that depend on them, the initial state and the
-reference vary within a group.
+measures each in one call that releases the GIL (a sweep's chunk, a search's
+candidates). Experiments are grouped, in order, by what one call shares: the model, the
+joint limits, the period, substeps and samples and the I/O layout; the controllers, the
+parameters, the I/O settings that depend on them, the initial state and the reference
+vary within a group.
 
-Limits: at most :data:`MAX_BATCH_RUNS` runs per call (longer lists take several calls).
+Limits: at most :data:`MAX_BATCH_RUNS` runs and :func:`controllers_per_call` distinct
+controllers per call (longer lists take several calls).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from fopid.generated._clib import MAX_BATCH_RUNS
 from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
 
 from ..sim.config import Experiment
-from ..sim.controllers import configuration, gc
+from ..sim.controllers import configuration, gc, write_configuration
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
 from ..sim.metrics import figures, measured
@@ -79,19 +80,27 @@ _BUFFERS = _Buffers()
 
 def _shared(ex: Experiment) -> tuple:
     """What the runs of one kernel call share."""
-    return (ex.model, ex.inductance, ex.joints, ex.period, ex.substeps, ex.samples, ex.joint_limits,
-            len(ex.io.faults))
+    return (ex.model, ex.inductance, ex.period, ex.substeps, ex.samples, ex.joint_limits, len(ex.io.faults))
+
+
+def controllers_per_call(n_joints: int) -> int:
+    """Distinct controllers one kernel call takes, at most: their configurations, 2 x GL_CAPACITY + a
+    few doubles per joint each (786 KB for three joints), take at most :data:`KEEP_BYTES` together."""
+    return max(1, KEEP_BYTES // (8 * n_joints * gc.CONFIG_SIZE))
 
 
 def groups(experiments: Sequence[Experiment]) -> list[tuple[int, int]]:
     """(start, stop) of the consecutive runs that one kernel call takes (:func:`_shared` equal, at
-    most :data:`MAX_BATCH_RUNS`)."""
-    out, start = [], 0
-    for i in range(1, len(experiments) + 1):
-        if (i == len(experiments) or i - start == MAX_BATCH_RUNS
-                or _shared(experiments[i]) != _shared(experiments[start])):
+    most :data:`MAX_BATCH_RUNS` runs and :func:`controllers_per_call` distinct controllers)."""
+    out, start, seen = [], 0, set()
+    for i, ex in enumerate(experiments):
+        if i > start and (i - start == MAX_BATCH_RUNS or _shared(ex) != _shared(experiments[start])
+                          or (ex.joints not in seen and len(seen) == controllers_per_call(ex.n_joints))):
             out.append((start, i))
-            start = i
+            start, seen = i, set()
+        seen.add(ex.joints)
+    if experiments:
+        out.append((start, len(experiments)))
     return out
 
 
@@ -136,13 +145,22 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     lo = np.array([a for a, _ in ex.joint_limits])
     hi = np.array([b for _, b in ex.joint_limits])
     t = np.arange(ex.samples + 1) * ex.period
-    cfg = configuration(tuple(ex.joints), float(ex.period))
+    number: dict = {}  # the runs' distinct controllers, numbered in order of first use
+    ctrl_of_run = np.array([float(number.setdefault(e.joints, len(number))) for e in exs])
+    if len(number) == 1:
+        cfg = configuration(tuple(ex.joints), float(ex.period))
+    else:
+        size = nj * gc.CONFIG_SIZE
+        cfg = np.zeros(len(number) * size)
+        for joints, k in number.items():
+            write_configuration(joints, float(ex.period), cfg[k * size:(k + 1) * size])
     ctrl_state, traj = buffers.get(nj, ex.samples)
     fn = getattr(m._ext(), "closed_loop_batch_inductance" if ex.inductance else "closed_loop_batch")
     out_status = np.empty(runs * STATUS_SIZE)
     out_metrics = np.empty(runs * nj * len(gm.METRICS))
     t0 = time.perf_counter()
-    fn(p.reshape(-1), cfg, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, int(ios[0].cfg.size),
+    fn(p.reshape(-1), cfg, ctrl_of_run, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, len(number),
+       int(ios[0].cfg.size),
        float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state, np.empty(io_state0.size // runs), traj, out_status, out_metrics)
     took = time.perf_counter() - t0
     status[:] = out_status.reshape(runs, STATUS_SIZE)

@@ -148,13 +148,19 @@ def configuration(joints: tuple[JointController, ...], period: float) -> np.ndar
     """The configuration of n joints, read-only (the C step takes it as const). Cached: a sweep that
     varies the plant runs the same controllers thousands of times, and one configuration holds
     2 x GL_CAPACITY doubles per joint."""
-    # written in place: most of a joint's entries (the GL weights) stay the zero pages of np.zeros, which
-    # a short operator never touches (a concatenation would write all 2 x GL_CAPACITY doubles per joint)
-    cfg = np.zeros(len(joints) * gc.CONFIG_SIZE)
-    for j, c in enumerate(joints):
-        config_vector(c, period, cfg[j * gc.CONFIG_SIZE:(j + 1) * gc.CONFIG_SIZE])
+    cfg = write_configuration(joints, period, np.zeros(len(joints) * gc.CONFIG_SIZE))
     cfg.setflags(write=False)
     return cfg
+
+
+def write_configuration(joints, period: float, out: np.ndarray) -> np.ndarray:
+    """The configuration of n joints written into ``out`` (zeros, n x CONFIG_SIZE: a slice of a batch's
+    configurations, say); returns ``out``. Written in place: most of a joint's entries (the GL
+    weights) stay the zero pages of np.zeros, which a short operator never touches (a concatenation
+    would write all 2 x GL_CAPACITY doubles per joint)."""
+    for j, c in enumerate(joints):
+        config_vector(c, period, out[j * gc.CONFIG_SIZE:(j + 1) * gc.CONFIG_SIZE])
+    return out
 
 
 class Controllers:

@@ -11,7 +11,8 @@ import pytest
 
 from fopid.generated import controller as gc
 from fopid.generated._clib import MAX_BATCH_RUNS
-from fopid.runtime.sim.batch import groups, run_batch
+from fopid.generated.metrics import METRICS
+from fopid.runtime.sim.batch import KEEP_BYTES, controllers_per_call, groups, run_batch
 from fopid.runtime.sim.config import parse_experiment
 from fopid.runtime.sim.controllers import Controllers
 from fopid.runtime.sim.kernel import run_kernel
@@ -67,13 +68,15 @@ def test_the_batch_reports_the_seconds_of_its_c_calls():
 @pytest.mark.parametrize("operator", [{"method": "gl-short", "memory": 200}, {"method": "gl"},
                                       {"method": "oustaloup", "order": 4}])
 def test_a_reused_controller_state_runs_as_a_fresh_one(operator):
-    # the same experiment twice in one call, after a run with other gains: the reset between runs
-    # must leave nothing of the run before in the operator's state (GL ring, SOS sections)
-    other = experiment(controller={"mode": "feedback", "Kp": [60.0, 30.0, 90.0], "operator": operator})
+    # the same experiment twice in one call, after a run with other gains and a longer operator (more
+    # sections, a longer memory): the reset between runs must leave nothing of the run before in the
+    # operator's state (GL ring, SOS sections)
+    longer = {**operator, **({"memory": 400} if "memory" in operator else {"order": 8})}
+    other = experiment(controller={"mode": "feedback", "Kp": [60.0, 30.0, 90.0], "operator": longer})
     ex = experiment(controller={"mode": "feedback", "operator": operator})
     ref = run_metrics(run_kernel(ex))
     res = run_batch([other, ex, ex])
-    assert len(groups([other, ex, ex])) == 2
+    assert len(groups([other, ex, ex])) == 1
     assert res.run_metrics(1) == ref and res.run_metrics(2) == ref
 
 
@@ -101,12 +104,19 @@ def test_controller_reset_gives_the_outputs_of_a_zeroed_state(operator):
     assert not np.array_equal(outputs(np.full(ctrl.state.size, 7.0)), fresh)
 
 
-def test_groups_split_at_what_one_call_shares_and_at_the_run_limit():
+def test_groups_split_at_what_one_call_shares_and_at_the_run_and_controller_limits():
     a = experiment()
-    b = experiment(controller={"Kp": [41.0, 52.0, 70.0]})
-    assert groups([a, a, b, b, a]) == [(0, 2), (2, 4), (4, 5)]
+    b = experiment(controller={"Kp": [41.0, 52.0, 70.0]})  # other controllers: the same call
+    c = experiment(experiment={"period": 2e-3})             # another period: another call
+    assert groups([a, a, b, b, a]) == [(0, 5)]
+    assert groups([a, b, c, c, a]) == [(0, 2), (2, 4), (4, 5)]
     n = MAX_BATCH_RUNS + 3
     assert groups([a] * n) == [(0, MAX_BATCH_RUNS), (MAX_BATCH_RUNS, n)]
+    k = controllers_per_call(3)
+    assert k * 3 * gc.CONFIG_SIZE * 8 <= KEEP_BYTES < (k + 1) * 3 * gc.CONFIG_SIZE * 8
+    many = [experiment(controller={"Kp": [10.0 + i, 52.0, 70.0]}) for i in range(k + 2)]
+    # a controller seen before in the call does not count again
+    assert groups(many[:k] + [many[0]] + many[k:]) == [(0, k + 1), (k + 1, k + 3)]
     with pytest.raises(ValueError, match="no experiments"):
         run_batch([])
 
@@ -115,7 +125,56 @@ def test_the_kernel_refuses_a_batch_past_its_run_limit():
     ex = experiment()
     fn = ex.model._ext().closed_loop_batch
     with pytest.raises(ValueError, match="n_runs"):
-        fn(*([np.zeros(1)] * 9), MAX_BATCH_RUNS + 1, 1, 0.001, 1, 1, *([np.zeros(1)] * 5))
+        fn(*([np.zeros(1)] * 10), MAX_BATCH_RUNS + 1, 1, 1, 0.001, 1, 1, *([np.zeros(1)] * 5))
+
+
+def _kernel_args(exs):
+    """The batch kernel's arguments for two runs of ``exs``' shared setup, as run_batch builds them, with the
+    controller numbers left to the caller (the last but 14th argument: ctrl_of_run)."""
+    from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
+    from fopid.runtime.sim.controllers import configuration
+    from fopid.runtime.sim.loop import make_io
+
+    ex, m = exs[0], exs[0].model
+    ios = [make_io(e) for e in exs]
+    p = np.concatenate([m.parameters(**e.params) for e in exs])
+    cfg = np.concatenate([configuration(tuple(e.joints), ex.period) for e in exs])
+    x0 = np.concatenate([np.r_[e.q0, e.qd0] for e in exs])
+    return dict(p=p, cfg=cfg, io_cfg=np.concatenate([io.cfg for io in ios]),
+                io0=np.concatenate([io.initial_state() for io in ios]), x0=x0, r=np.concatenate([e.r for e in exs]),
+                lo=np.array([a for a, _ in ex.joint_limits]), hi=np.array([b for _, b in ex.joint_limits]),
+                t=np.arange(ex.samples + 1) * ex.period, io_len=int(ios[0].cfg.size), ex=ex,
+                state=np.zeros(3 * gc.STATE_SIZE), io_state=np.zeros(ios[0].initial_state().size),
+                traj=np.empty((ex.samples + 1) * len(ROW_GROUPS) * 3), status=np.zeros(len(exs) * STATUS_SIZE),
+                metrics=np.zeros(len(exs) * 3 * len(METRICS)))
+
+
+@pytest.mark.parametrize("numbers", [[0.0, 2.0], [0.0, -1.0], [0.5, 1.0], [0.0, math.nan]])
+def test_the_kernel_refuses_a_controller_number_out_of_range_or_not_an_integer(numbers):
+    exs = [experiment(), experiment(controller={"Kp": [41.0, 52.0, 70.0]})]
+    a = _kernel_args(exs)
+    fn = a["ex"].model._ext().closed_loop_batch
+    with pytest.raises(ValueError):
+        fn(a["p"], a["cfg"], np.array(numbers), a["io_cfg"], a["io0"], a["x0"], a["r"], a["lo"], a["hi"], a["t"], 2, 2,
+           a["io_len"], a["ex"].period, a["ex"].substeps, a["ex"].samples, a["state"], a["io_state"], a["traj"],
+           a["status"], a["metrics"])
+    assert not a["status"].any()  # refused before any run
+
+
+def test_runs_of_different_controllers_in_one_call_equal_their_own_kernel_runs():
+    # gains, FO orders (alpha, lambda), operators of other lengths (a 200-sample GL memory, an Oustaloup
+    # filter of 9 sections, Maione's of 3) and families in one call, in an order that returns to the first
+    fo = {"family": "PIlDa", "mode": "feedback", "Kp": 30.0, "Ti": 1.0, "Td": 0.05, "lam": 0.7}
+    exs = [experiment(controller={"Kp": [41.0, 52.0, 70.0]}),
+           experiment(controller={**fo, "alpha": 0.5, "operator": {"method": "gl-short", "memory": 200}}),
+           experiment(controller={**fo, "alpha": 0.3, "operator": {"method": "oustaloup", "order": 4}}),
+           experiment(controller={"Kp": [41.0, 52.0, 70.0]}),
+           experiment(controller={"family": "PID", "Kp": 30.0, "Ti": 2.0, "Td": 0.02}, plant={"m3": 0.4}),
+           experiment(controller={**fo, "alpha": 0.8, "operator": {"method": "maione", "order": 3}})]
+    assert groups(exs) == [(0, len(exs))]
+    res = run_batch(exs)
+    for i, ex in enumerate(exs):
+        assert res.run_metrics(i) == run_metrics(run_kernel(ex)), i
 
 
 @pytest.mark.parametrize("spec", [Specification(), Specification(overshoot_pct=None, settling_time_s=0.3,
