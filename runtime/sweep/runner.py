@@ -54,7 +54,7 @@ from fopid.generated._clib import MAX_BATCH_RUNS
 
 from ..sim.bounds import echo
 from ..sim.outputs import to_python
-from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds
+from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds, with_controller
 from ..sim.tomlfile import load_toml
 from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
@@ -188,10 +188,12 @@ class Sweep:
             raise SweepError(f"sweep.samples: required by method = {spec.method!r}")
         self.columns = self._draw()
         self._check_extremes()
-        # the fast path of experiment(): only [plant] keys of the model vary
+        # the fast path of experiment(): only [plant] keys of the model and [controller] keys vary
         keys = [p[len("plant."):] for p in self.paths if p.startswith("plant.")]
+        n_ctrl = sum(p.startswith("controller.") for p in self.paths)
         bounds = plant_bounds(self.base_ex.model)
-        self._plant_bounds = bounds if len(keys) == len(self.paths) and all(k in bounds for k in keys) else None
+        fast = len(keys) + n_ctrl == len(self.paths) and all(k in bounds for k in keys)
+        self._plant_bounds = bounds if fast else None
         self._run_name = (self.base.get("experiment") or {}).get("name")
         self.created = self.digest()
 
@@ -235,22 +237,34 @@ class Sweep:
         return cols
 
     def experiment(self, run: int) -> Experiment:
-        """The validated experiment of one run. When only [plant] values vary (and they are floats),
-        the base experiment with those values patched in: the same bounds as the schema's
-        (:func:`~fopid.runtime.sim.config.plant_bounds`), without validating the whole config
-        again for every run (it is the base's, validated once)."""
+        """The validated experiment of one run. When only [plant] values (floats) and [controller]
+        keys vary, the base experiment with the plant values patched in (the same bounds as the
+        schema's, :func:`~fopid.runtime.sim.config.plant_bounds`) and the run's controller table
+        validated into it (:func:`~fopid.runtime.sim.config.with_controller`, the schema's own
+        rules), without validating the whole config again for every run (it is the base's,
+        validated once). The controller is checked first, as :func:`parse_experiment` checks it."""
         if self._plant_bounds is None:
             return parse_experiment(self.config(run), f"run{run}", self.base_path.parent)
+        varied = list(zip(self.paths, self.columns))
+        if any(p.startswith("plant.") and type(col[run]) is not float for p, col in varied):
+            return parse_experiment(self.config(run), f"run{run}", self.base_path.parent)
+        ex = replace(self.base_ex, name=self._run_name or f"run{run}")
+        table = None
+        for p, col in varied:
+            if p.startswith("controller."):
+                if table is None:
+                    table = {"controller": copy.deepcopy(self.base.get("controller", {}))}
+                set_path(table, p, col[run], self.base_ex.n_joints)
+        if table is not None:
+            ex = with_controller(ex, table["controller"])
         params = dict(self.base_ex.params)
-        for p, col in zip(self.paths, self.columns):
-            v = col[run]
-            if type(v) is not float:
-                return parse_experiment(self.config(run), f"run{run}", self.base_path.parent)
-            key = p[len("plant."):]
-            if not self._plant_bounds[key].contains(v):
-                raise ConfigError(f"{p}: {v!r} is out of range; allowed: {self._plant_bounds[key].text()}")
-            params[key] = v
-        return replace(self.base_ex, name=self._run_name or f"run{run}", params=params)
+        for p, col in varied:
+            if p.startswith("plant."):
+                v, key = col[run], p[len("plant."):]
+                if not self._plant_bounds[key].contains(v):
+                    raise ConfigError(f"{p}: {v!r} is out of range; allowed: {self._plant_bounds[key].text()}")
+                params[key] = v
+        return replace(ex, params=params)
 
     def config(self, run: int) -> dict:
         """The config mapping of one run."""

@@ -45,7 +45,29 @@ def test_a_draw_out_of_range_gets_the_schemas_message(tmp_path):
 
 
 def test_a_sweep_of_other_keys_validates_every_run(tmp_path):
-    sw = _sweep(tmp_path, '[[sweep.vary]]\npath = "controller.Kp"\nlow = 30.0\nhigh = 50.0\n')
+    sw = _sweep(tmp_path, '[[sweep.vary]]\npath = "io.noise_std_rad"\nlow = 0.0\nhigh = 1e-4\n')
     assert sw._plant_bounds is None
-    ex = sw.experiment(2)
-    assert [j.kp for j in ex.joints] == [sw.columns[0][2]] * 3
+    assert sw.experiment(2).io.noise_std_rad == sw.columns[0][2]
+
+
+def test_controller_and_plant_sweeps_validate_the_controller_as_the_whole_config_does(tmp_path):
+    # gains of one joint and of all, the FO order (paper mode builds the operator too) and the payload;
+    # a normal on alpha whose tail leaves (0, 1) and a Kp whose tail is negative: refused draws
+    sw = _sweep(tmp_path, '[[sweep.vary]]\npath = "controller.Kp[1]"\nnormal = [52.0, 40.0]\n'
+                          '[[sweep.vary]]\npath = "controller.Td"\nlow = 0.01\nhigh = 0.2\n'
+                          '[[sweep.vary]]\npath = "controller.alpha[0]"\nnormal = [0.8, 0.3]\n'
+                          '[[sweep.vary]]\npath = "plant.m3"\nlow = 0.2\nhigh = 0.5\n', samples=40)
+    assert sw._plant_bounds is not None
+    refused = 0
+    for run in range(sw.n_runs):
+        try:
+            fast = sw.experiment(run)
+        except ConfigError as exc:
+            fast = f"ConfigError: {exc}"
+            refused += 1
+        try:
+            full = parse_experiment(sw.config(run), f"run{run}", sw.base_path.parent)
+        except ConfigError as exc:
+            full = f"ConfigError: {exc}"
+        assert fast == full, run
+    assert 0 < refused < sw.n_runs
