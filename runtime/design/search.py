@@ -262,16 +262,14 @@ class Problem:
 
 def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> dict:
     """Run one candidate on every design step and variant; the objective, the worst value and
-    relative violation of each clause, and (``detail``) every run's metrics. The runs go to the
-    batch kernel together (:func:`~fopid.runtime.sim.batch.run_batch`: one call for the runs that
-    share the controllers, the runs and their figures in C)."""
-    from ..sim.batch import run_batch
+    relative violation of each clause, the seconds its runs took in C, and (``detail``) every
+    run's metrics. The runs go to the batch kernel together (:func:`run_candidates`)."""
+    return run_candidates(problem, [controller], detail)[0]
 
-    spec = Specification(**problem.spec)
-    worst: dict[str, float] = {}
-    viol = dict.fromkeys(spec.clauses(), 0.0)
-    terms, stopped, runs = [], 0, []
-    cases = []  # (variant, step, experiment or the config error)
+
+def _cases(problem: Problem, controller: dict) -> list[tuple]:
+    """(variant number, step, experiment or the config error) of each run of a candidate."""
+    cases = []
     for vi, variant in enumerate(problem.variants):
         # the steps of a variant differ only in the reference, and every step's reference was checked by
         # make_problem: the candidate's config is validated once per variant, the other steps patch r
@@ -286,9 +284,15 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
             except ConfigError as exc:  # a gain the schema refuses: infeasible, not a crash
                 ex = exc
             cases.append((vi, step, ex))
-    exs = [ex for _, _, ex in cases if not isinstance(ex, ConfigError)]
-    res = run_batch(exs) if exs else None
-    i = -1
+    return cases
+
+
+def _judge(problem: Problem, spec: Specification, cases: list, res, first: int, detail: bool) -> dict:
+    """A candidate's verdict from its runs, which are ``res``'s from number ``first`` on."""
+    worst: dict[str, float] = {}
+    viol = dict.fromkeys(spec.clauses(), 0.0)
+    terms, stopped, runs = [], 0, []
+    i = first - 1
     for vi, step, ex in cases:
         if isinstance(ex, ConfigError):
             stopped += 1
@@ -320,7 +324,7 @@ def run_candidate(problem: Problem, controller: dict, detail: bool = False) -> d
             terms.append(_objective(problem.objective, jm, abs(step[j]), ex.duration))
     obj = float(np.max(terms)) if problem.objective == "settling" else float(np.mean(terms))
     out = {"objective": obj, "violation": viol, "worst": worst, "stopped": stopped,
-           "feasible": all(g == 0.0 for g in viol.values()), "kernel_s": res.kernel_s if res is not None else 0.0}
+           "feasible": all(g == 0.0 for g in viol.values())}
     if detail:
         out["runs"] = runs
     return out
@@ -336,9 +340,25 @@ def _objective(name: str, jm: dict, size: float, duration: float) -> float:
     return jm["settling_time_s"] if jm["settling_time_s"] is not None else duration
 
 
-def run_candidates(problem: Problem, controllers: list[dict]) -> list[dict]:
-    """A chunk of candidates (one Dask task)."""
-    return [run_candidate(problem, c) for c in controllers]
+def run_candidates(problem: Problem, controllers: list[dict], detail: bool = False) -> list[dict]:
+    """Candidates (a Dask task's chunk), each as :func:`run_candidate` gives it: all their runs in
+    the batch kernel together (:func:`~fopid.runtime.sim.batch.run_batch`: different controllers
+    in one call, the runs and their figures in C). Each result's ``kernel_s`` is its share of the
+    C time, in proportion to its runs."""
+    from ..sim.batch import run_batch
+
+    spec = Specification(**problem.spec)
+    cases = [_cases(problem, c) for c in controllers]
+    exs = [ex for cs in cases for _, _, ex in cs if not isinstance(ex, ConfigError)]
+    res = run_batch(exs) if exs else None
+    out, first = [], 0
+    for cs in cases:
+        n = sum(not isinstance(ex, ConfigError) for _, _, ex in cs)
+        r = _judge(problem, spec, cs, res, first, detail)
+        r["kernel_s"] = res.kernel_s * n / len(exs) if exs else 0.0
+        out.append(r)
+        first += n
+    return out
 
 
 # --- the search ----------------------------------------------------------------------------------
@@ -383,10 +403,8 @@ class _Evaluator:
         if todo:
             ctrls = [self.space.controller(z, self.base_controller) for _, z in todo]
             if self.client is None:
-                results = []
-                for c in ctrls:
-                    results.append(run_candidate(self.problem, c))
-                    self.progress.update(1)
+                results = run_candidates(self.problem, ctrls)
+                self.progress.update(len(ctrls))
             else:
                 from ..sweep.cluster import slots
 

@@ -20,7 +20,7 @@ import pytest
 from fopid.runtime.cli import main
 from fopid.runtime.sim.config import ConfigError, load_experiment, parse_experiment
 from fopid.runtime.design.search import (DEFAULT_STEPS, STOPPED_VIOLATION, DesignError, SearchSpace, design, make_problem,
-                                  run_candidate)
+                                  run_candidate, run_candidates)
 from fopid.runtime.sim.loop import run_python
 from fopid.runtime.sim.kernel import run_kernel
 from fopid.runtime.sim.metrics import run_metrics, step_metrics
@@ -149,6 +149,11 @@ def test_a_candidate_after_others_is_judged_as_one_validated_whole():
         fresh = make_problem(data, ROOT / "configs", steps=steps, variants=variants)
         a, b = run_candidate(kept, c, detail=True), run_candidate(fresh, c, detail=True)
         assert a.pop("kernel_s") >= 0 and b.pop("kernel_s") >= 0 and a == b
+    # the candidates together (one batch of runs of different controllers) as each alone
+    together = run_candidates(fresh, cands, detail=True)
+    for c, t in zip(cands, together):
+        alone = run_candidate(make_problem(data, ROOT / "configs", steps=steps, variants=variants), c, detail=True)
+        assert t.pop("kernel_s") >= 0 and alone.pop("kernel_s") >= 0 and t == alone
     # the operator variant was set in its runs' configs, not in the candidates' tables (which every
     # variant reads) nor in the config's (whose operator table they share here)
     assert (data, cands) == unchanged
