@@ -514,7 +514,7 @@ def bench_tune() -> dict:
            # the search alone (the command also writes plots and a report and verifies tuned.toml)
            "tune_search_s": search_s, "tune_search_over_floor": search_s / tune_floor_s,
            # the search against its own runs' time in C (summed over the workers), measured in the same
-           # search: what the search adds to its kernel calls, whatever the machine's speed at the time
+           # search: what its Python and scheduling add to its kernel calls at the kernel's speed then
            "tune_search_kernel_s": kernel_s, "tune_search_over_own_kernel": search_s * cores / kernel_s,
            "tune_spec_candidates": res["search"]["evaluations"], "tune_spec_meets": res["meets_specification"],
            "tune_spec_exit_code": proc.returncode, "tune_baseline_nm_evals": state["evals"] * len(steps),
