@@ -32,19 +32,19 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     metrics["runtime"] = runtime
     write_json(out / "metrics.json", metrics)  # inf/NaN -> null (README: strict JSON)
     pngs = plot_run(run, out)
-    print(f"{ex.name} ({runtime} runtime): {run.t.size} samples -> {out}/trajectory.csv, metrics.json, "
-          + ", ".join(p.name for p in pngs))
+    law = ex.joints[0]
+    print(f"{ex.name} ({runtime} runtime, {law.family} {law.mode} law): {run.t.size} samples -> {out}/trajectory.csv, "
+          "metrics.json, " + ", ".join(p.name for p in pngs))
     units = position_units(ex.model)
     volts = ex.model.input_unit
     for j, m in enumerate(metrics["joints"]):
-        fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+        fmt = lambda v, f, unit: "n/a" if v is None else f"{v:{f}} {unit}"  # noqa: E731  (no unit on n/a)
         spec = m["specification"]
         why = ", ".join(k for k, c in spec.items() if k != "meets_specification" and not c["holds"])
-        print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f')} %, rise {fmt(m['rise_time_s'], '.3f')} s, "
-              f"settling {fmt(m['settling_time_s'], '.3f')} s, e_ss {fmt(m['steady_state_error_rad'], '.2e')} "
-              f"{units[j]}, peak command {fmt(m['peak_command_v'], '.2f')} {volts}, applied "
-              f"{fmt(m['peak_applied_v'], '.2f')} {volts}, spec "
-              + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
+        print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f', '%')}, rise {fmt(m['rise_time_s'], '.3f', 's')}, "
+              f"settling {fmt(m['settling_time_s'], '.3f', 's')}, e_ss {fmt(m['steady_state_error_rad'], '.2e', units[j])}, "
+              f"peak command {fmt(m['peak_command_v'], '.2f', volts)}, applied {fmt(m['peak_applied_v'], '.2f', volts)}, "
+              "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
     if not all(m["specification"]["meets_specification"] for m in metrics["joints"]):
         print(spec_note(ex, Path(config)))
     if run.stopped:
@@ -72,6 +72,7 @@ def spec_note(ex, config: Path) -> str:
     paper's Section VIII gains on the realistic rig (DAC, +-10 V, encoders), which the paper's ideal
     loop never had; tuned configs beside them meet the spec on this rig. Said only of a shipped config
     run as shipped: a changed copy gets the general note."""
+    from ..sim.controllers import FRACTIONAL
     from ..sim.shipped import shipped_config
 
     spec = ex.spec.text().replace(" rad", " " + common(position_units(ex.model)))  # m for prismatic joints
@@ -82,6 +83,10 @@ def spec_note(ex, config: Path) -> str:
                 f"and encoders, not the paper's ideal loop; the spec is {spec})")
     else:
         base = f"  (the spec: {spec}; the config's [spec] table or paper 000's)"
+        if ex.joints[0].mode == "paper" and ex.joints[0].family in FRACTIONAL:
+            base += ("\n  controller.mode = \"paper\" (the default): the fractional terms are paper 000's closed forms "
+                     "([R] Section IV), not a fractional operator of the measured error; mode = \"feedback\" applies "
+                     "the operator to the error")
     if tuned is not None and tuned.exists():
         base += f"\n  gains tuned to meet it on this rig: {tuned} (make tune, fopid tune spec)"
     else:

@@ -18,18 +18,19 @@ import hashlib
 import importlib
 import math
 import threading
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from ..sim.config import ConfigError, parse_experiment
-from ..design.search import (Design, DesignError, Problem, SearchSpace, TUNED, design, make_problem, run_candidate,
-                             step_text)
+from ..design.search import (Design, DesignError, Problem, SearchSpace, TUNED, design, make_problem, population,
+                             run_candidate, step_text)
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.outputs import writable_folder, write_json
 from ..sim.spec import Specification
+from ..sim.tomlfile import load_toml
+from ..sim.units import common
 
 #: Exit code of a design that found no feasible gains.
 NO_FEASIBLE = 3
@@ -40,13 +41,8 @@ def _fmt(v, f=".3g"):
 
 
 def load_config(path: Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise DesignError(f"config: {path} does not exist") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DesignError(f"config: {path} cannot be read as TOML ({exc})") from None
+    """The config's TOML document, with the errors ``fopid simulate`` gives (as a DesignError)."""
+    return load_toml(path, "config", DesignError)
 
 
 def robust_variants(sweep_file: Path, samples: int) -> tuple[list[dict], list[dict]]:
@@ -90,6 +86,9 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     """The whole ``fopid tune spec`` job; returns (exit code, tuning.json contents)."""
 
     config = Path(config)
+    if robust_samples < 0:  # refused with or without --robust
+        raise DesignError(f"--robust-samples: {robust_samples} is out of range; allowed: 0 .. the variants of the "
+                          "--robust sweep")
     data = load_config(config)
     try:
         ex0 = parse_experiment(data, config.stem, config.parent)
@@ -102,6 +101,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
         raise DesignError(f"--mode: {mode!r} is not one of paper, feedback")
     base_c["mode"] = mode
     space = SearchSpace(family, ex0.n_joints, bounds, tune_operator, tuple(fixed))
+    population(space, budget)  # a bad --budget is refused before anything starts
     variants, every = ([{}], [{}]) if robust is None else robust_variants(Path(robust), robust_samples)
     problem = make_problem(data, config.parent, steps, variants, spec, objective)
     writable_folder(out)  # before the search: a bad --out loses nothing
@@ -159,6 +159,7 @@ def _robustness(problem: Problem, controller: dict, every: list[dict], client) -
         results = [r[0] for r in client.gather(futs)]
     passed = sum(r["feasible"] for r in results)
     return {"variants": len(every), "passed": passed, "pass_rate": passed / len(every),
+            "stopped": sum(r["stopped"] > 0 for r in results),  # variants with a run that stopped early
             "worst": {k: max(r["worst"].get(k, -math.inf) for r in results) for k in results[0]["worst"]}}
 
 
@@ -271,9 +272,11 @@ def _units_text(result) -> str:
 
 def _report(result, verification, d: Design, problem: Problem, spec: Specification) -> list[str]:
     clauses = spec.clauses()
+    pos = common(result["joint_units"])  # rad, m, or "rad or m": the position clauses' unit (as simulate's)
     lines = [f"# fopid tune spec: {result['family']} on {Path(result['config']).name}", ""]
     if result["meets_specification"]:
-        lines.append(f"**The tuned gains meet the specification** ({spec.text()}) on every joint for every design "
+        lines.append(f"**The tuned gains meet the specification** ({spec.text().replace(' rad', ' ' + pos)}) on every "
+                     "joint for every design "
                      "step, measured in the Python runtime, and `fopid simulate tuned.toml` (the written file, run as "
                      "that command runs it) meets it too.")
     else:
@@ -298,9 +301,11 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
         vals = [(j["specification"][k]["value"], j["specification"][k]["holds"]) for r in verification["after"]
                 for j in r["metrics"]["joints"]]
         ok = all(h for _, h in vals) and all(r["metrics"]["stopped"] is None for r in verification["after"])
-        lines.append(f"| {c.text()} | {_fmt(result['worst_margin'][k])} {c.unit} | {'holds' if ok else 'does not hold'} |")
+        unit = pos if c.unit == "rad" else c.unit
+        lines.append(f"| {c.text().replace(' rad', ' ' + pos)} | {_fmt(result['worst_margin'][k])} {unit} | "
+                     f"{'holds' if ok else 'does not hold'} |")
     lines += ["", "## Before (the config as given) and after, per joint and step", "",
-              "| step [rad] | joint | " + " | ".join(f"{k} before | after" for k in clauses) + " |",
+              f"| step [{pos}] | joint | " + " | ".join(f"{k} before | after" for k in clauses) + " |",
               "|---|---|" + "---|---|" * len(clauses)]
     for b, a in zip(verification["before"], verification["after"]):
         for j in range(problem.n_joints):
@@ -320,11 +325,24 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
         lines.append(f"{rb['passed']} of {rb['variants']} variants meet the specification on every step "
                      f"(pass rate {100 * rb['pass_rate']:.1f} %; " + (f"the search used the first {used})."
                      if result["search"]["robust_search"] else "the search used the nominal plant only)."))
+        lines += ["", "| clause | worst over the variants, joints and steps | on every variant |", "|---|---|---|"]
+        for k, c in clauses.items():
+            unit = pos if c.unit == "rad" else c.unit
+            worst = rb["worst"].get(k)
+            worst = None if worst is None or not math.isfinite(worst) else worst  # no run had the figure
+            ok = c.holds(worst) and rb["stopped"] == 0  # a variant whose run stopped has no figure to hold
+            lines.append(f"| {c.text().replace(' rad', ' ' + pos)} | {_fmt(worst)} {unit} | "
+                         f"{'holds' if ok else 'does not hold'} |")
+        if rb["stopped"]:
+            lines += ["", f"{rb['stopped']} of {rb['variants']} variants had a run that stopped early (no figures)."]
     s = result["search"]
     lines += ["", "## Search", "", f"{s['optimizer']}; seed {s['seed']}; {s['evaluations']} candidates "
-              f"({s['runs']} closed-loop runs) in {s['wall_s']:.1f} s, {s['generations']} generations, stopped by "
-              f"{s['stopped_by']}; the runs took {s['kernel_s']:.1f} s in the generated C, summed over the workers.", "", "| generation | candidates | wall [s] | best objective | best violation | "
-              "best feasible objective |", "|---|---|---|---|---|---|"]
+              f"({s['runs']} closed-loop runs) in {s['wall_s']:.1f} s, "
+              + (f"{s['generations']} generation{'' if s['generations'] == 1 else 's'} after the initial population"
+                 if s["generations"] else "the initial population only") + ", stopped by "
+              f"{s['stopped_by']}; the runs took {s['kernel_s']:.1f} s in the generated C, summed over the workers.",
+              "", "| generation | candidates | wall [s] | best objective | best violation | best feasible objective |",
+              "|---|---|---|---|---|---|"]
     for h in d.history:
         lines.append(f"| {h['generation']} | {h['evaluations']} | {h['wall_s']:.1f} | {_fmt(h['best_objective'], '.5g')} "
                      f"| {_fmt(h['best_violation'], '.3g')} | {_fmt(h['best_feasible_objective'], '.5g')} |")

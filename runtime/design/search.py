@@ -439,6 +439,26 @@ class _Evaluator:
         return np.array([[r["violation"][k] for k in clauses] for r in self.batch(Z)]).T
 
 
+def population(space: SearchSpace, budget: int, popsize: int | None = None) -> tuple[int, int]:
+    """(scipy's popsize multiplier, members of a generation) for a search of at most ``budget``
+    candidates: about ``popsize`` members (default 5 per variable, 10 .. 60), fewer when the budget
+    holds less than the start point and one such generation; scipy's rule is max(5, multiplier x
+    variables). A budget above :data:`MAX_EVALUATIONS` or below the start point and the smallest
+    generation is a DesignError naming ``--budget``."""
+    dim = len(space.variables)
+    if budget > MAX_EVALUATIONS:  # the lowest: the start point and the smallest generation
+        raise DesignError(f"--budget: {budget} is out of range; allowed: {max(5, dim) + 1} .. {MAX_EVALUATIONS} "
+                          "candidates")
+    mult = max(1, math.ceil((popsize or max(10, min(60, 5 * dim))) / dim))
+    if max(5, mult * dim) + 1 > budget:
+        mult = max(1, (budget - 1) // dim)
+    members = max(5, mult * dim)
+    if members + 1 > budget:
+        raise DesignError(f"--budget: {budget} candidates cannot hold the start point and one generation of "
+                          f"{members} ({dim} variables); allowed: {members + 1} .. {MAX_EVALUATIONS} candidates")
+    return mult, members
+
+
 def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
            time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
            progress: bool = True, strategy: str = "best1bin") -> Design:
@@ -446,19 +466,16 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
     from scipy.optimize import NonlinearConstraint, differential_evolution
     from tqdm import tqdm
 
-    if not 1 <= budget <= MAX_EVALUATIONS:
-        raise DesignError(f"--budget: {budget} is out of range; allowed: 1 .. {MAX_EVALUATIONS} candidates")
     if not time_limit_s > 0:
         raise DesignError(f"--time-limit: {time_limit_s} is out of range; allowed: > 0 s")
     nruns = len(problem.steps) * len(problem.variants)
     if nruns > MAX_RUNS_PER_CANDIDATE:
         raise DesignError(f"--robust-samples: {nruns} runs per candidate (steps x variants); allowed: at most "
                           f"{MAX_RUNS_PER_CANDIDATE}")
-    dim = len(space.variables)
-    pop_total = popsize or max(10, min(60, 5 * dim))  # members per generation
-    maxiter = max(0, budget // pop_total - 1)
+    mult, members = population(space, budget, popsize)  # a budget too small for one generation: refused
+    maxiter = (budget - 1) // members - 1  # the start point, then generations of `members`
     t0 = time.perf_counter()
-    bar = tqdm(total=pop_total * (maxiter + 1), unit="cand", desc=f"tune {space.family}", disable=not progress)
+    bar = tqdm(total=1 + members * (maxiter + 1), unit="cand", desc=f"tune {space.family}", disable=not progress)
     ev = _Evaluator(problem, space, base_controller, client, t0 + time_limit_s, bar)
     z0 = space.start(base_controller)
     start = ev.batch(z0[None, :])[0]
@@ -480,10 +497,10 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
             stopped_by[0] = "time limit"
             raise StopIteration
 
-    # pop_total members in scipy's terms: popsize is a multiplier of the dimension
+    # `members` in scipy's terms: popsize is a multiplier of the number of variables
     differential_evolution(
         ev.objective, space.bounds, constraints=[NonlinearConstraint(ev.constraints, -np.inf, 0.0)],
-        popsize=max(1, math.ceil(pop_total / dim)), maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
+        popsize=mult, maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
         x0=z0, integrality=space.integrality if space.integrality.any() else None, polish=False,
         vectorized=True, updating="deferred", init="latinhypercube", tol=0.0, atol=0.0, callback=callback)
     bar.close()

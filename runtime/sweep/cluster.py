@@ -19,6 +19,7 @@ import logging
 import math
 import os
 import signal
+import warnings
 
 from ..sim.bounds import echo
 
@@ -145,9 +146,17 @@ def local_cluster(workers: int):
     worker threads run in this process; with more, the worker processes ignore SIGINT: a Ctrl-C at the
     terminal reaches the whole process group, and only this process should answer it (the workers
     would print KeyboardInterrupt tracebacks; the cluster is closed here)."""
+    processes, threads = layout(workers)
+    # another cluster on this machine holds Dask's default HTTP port: Dask then takes another one and
+    # warns; no dashboard is served here, so that is not the user's business (--quiet stays quiet)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"Port \d+ is already in use", category=UserWarning)
+        return _local_cluster(processes, threads)
+
+
+def _local_cluster(processes: int, threads: int):
     from dask.distributed import Client, LocalCluster
 
-    processes, threads = layout(workers)
     # silence_logs: the workers' logs of tasks cancelled by Ctrl-C and of heartbeats to a scheduler that is
     # closing are not the user's business (a failing task reaches the client as its exception)
     if processes == 1:

@@ -160,6 +160,34 @@ def test_a_candidate_after_others_is_judged_as_one_validated_whole():
     assert len(kept._validated) == len(variants) and not any(pickle.loads(pickle.dumps(kept))._validated.values())
 
 
+@pytest.mark.parametrize("family,budget", [("P", 6), ("P", 11), ("P", 37), ("PDa", 46), ("PDa", 100), ("PIlDa", 31)])
+def test_a_search_evaluates_at_most_its_budget(family, budget):
+    # the start point and whole generations of scipy's population, max(5, popsize x variables): never
+    # past --budget ("candidates to evaluate, at most")
+    data = servo_config()
+    problem = make_problem(data, ROOT / "configs", steps=(1.0,))
+    space = SearchSpace(family, 1)
+    d = design(problem, space, data["controller"], budget=budget, seed=1, progress=False)
+    members = max(5, math.ceil(min(60, max(10, 5 * len(space.variables))) / len(space.variables))
+                  * len(space.variables))
+    assert d.evaluations <= budget
+    if budget > 2 * members:  # room for generations after the first: the budget is used, not wasted
+        assert d.evaluations > budget - members - 1
+
+
+@pytest.mark.parametrize("family,lowest", [("P", 6), ("PDa", 6)])
+def test_a_budget_below_one_generation_is_refused_with_the_lowest_allowed(family, lowest):
+    data = servo_config()
+    problem = make_problem(data, ROOT / "configs", steps=(1.0,))
+    space = SearchSpace(family, 1)
+    for budget in (lowest - 1, 0, -5):
+        with pytest.raises(DesignError, match=rf"^--budget: {budget} .*allowed: {lowest} \.\. 100000 candidates"):
+            design(problem, space, data["controller"], budget=budget, progress=False)
+    with pytest.raises(DesignError, match=rf"^--budget: 100001 is out of range; allowed: {lowest} \.\. 100000"):
+        design(problem, space, data["controller"], budget=100_001, progress=False)
+    assert design(problem, space, data["controller"], budget=lowest, progress=False).evaluations <= lowest
+
+
 def test_bad_design_requests_name_the_option():
     with pytest.raises(DesignError, match="--family"):
         SearchSpace("PDD", 3)
@@ -257,13 +285,19 @@ def test_robustness_set_is_used_in_the_search_and_its_pass_rate_is_measured(tmp_
     # the largest K_E (2.5x) was not in the search: with the gain tuned to the 1.3x edge it overshoots
     kp = res["gains"]["Kp"][0]
     data = servo_config(Kp=kp)
-    expected = 0
+    expected, overshoot = 0, []
     for ke in (K_E * 1.3, K_E, K_E * 0.7, K_E * 2.5):
         data["plant"] = {"K_E": ke}
         r = run_candidate(make_problem(data, ROOT / "configs", steps=(1.0,)), data["controller"])
         expected += r["feasible"]
+        overshoot.append(r["worst"]["overshoot_pct"])
     assert rb["passed"] == expected and expected == 3
-    assert "3 of 4 variants" in (tmp_path / "out" / "report.md").read_text()
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "3 of 4 variants" in report
+    # the worst overshoot over the variants, and its verdict against the 2 % clause, in the report's table
+    row = next(line for line in report.split("## Robustness")[1].splitlines() if line.startswith("| overshoot"))
+    assert float(row.split("|")[2].split()[0]) == pytest.approx(max(overshoot), rel=5e-3)  # 3 digits
+    assert max(overshoot) > 2.0 and row.rstrip().endswith("| does not hold |")
 
 
 def test_tune_operator_varies_order_and_band_within_their_bounds(tmp_path):

@@ -68,7 +68,7 @@ def test_the_installed_wheel_runs_the_default_commands_from_elsewhere(wheel_env)
     assert str(env_dir) in probe.stdout, probe.stdout + probe.stderr  # the wheel's copy, not the source tree
     r = run(env_dir, work, "simulate", "--out", "out")
     assert r.returncode == 0, r.stderr
-    assert (work / "out" / "metrics.json").is_file() and "rojas_fopd (python runtime)" in r.stdout
+    assert (work / "out" / "metrics.json").is_file() and "rojas_fopd (python runtime, PDa paper law)" in r.stdout
     r = run(env_dir, work, "reproduce", "rojas", "--help")
     assert r.returncode == 0 and "--out" in r.stdout, r.stderr
     r = run(env_dir, work, "identify", "servo", "--help")  # a capability the wheel once left out

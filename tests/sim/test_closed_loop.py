@@ -257,3 +257,9 @@ def test_the_paper_note_is_said_only_of_a_shipped_config_run_as_shipped(tmp_path
     note = spec_note(changed, tmp_path / "my.toml")
     assert "Section VIII" not in note and "_tuned" not in note
     assert f"fopid tune spec {tmp_path / 'my.toml'} --out DIR" in note
+    # the copy runs the paper's law (rojas_fopd's mode): said, with the other mode; not of a feedback
+    # law nor of an integer-order family, whose mode changes nothing
+    assert 'controller.mode = "paper"' in note and 'mode = "feedback"' in note
+    for controller in ({"mode": "feedback"}, {"family": "PD", "Td": [0.05] * 3}):
+        data2 = {**data, "controller": {**data["controller"], **controller}}
+        assert 'controller.mode = "paper"' not in spec_note(parse_experiment(data2, "mine", path.parent), tmp_path)
