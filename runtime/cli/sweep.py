@@ -27,6 +27,8 @@ def run(args) -> int:
     except SweepError as exc:
         print(f"fopid: error: {exc}", file=sys.stderr)
         return 2
+    for note in summary["without_effect"]:
+        print(f"fopid: note: {note}", file=sys.stderr)
     print(f"{summary['runs']} runs -> {args.out}/results.parquet, summary.json; meets the specification: "
           f"{summary['meets_specification']} ({100 * summary['pass_rate']:.1f} %), stopped: {summary['stopped']}")
     return 0

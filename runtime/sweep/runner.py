@@ -55,6 +55,7 @@ from fopid.generated._clib import MAX_BATCH_RUNS
 from ..sim.bounds import echo
 from ..sim.outputs import to_python
 from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds, with_controller
+from ..sim.controllers import FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..sim.tomlfile import load_toml
 from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
@@ -195,7 +196,27 @@ class Sweep:
         fast = len(keys) + n_ctrl == len(self.paths) and all(k in bounds for k in keys)
         self._plant_bounds = bounds if fast else None
         self._run_name = (self.base.get("experiment") or {}).get("name")
+        self.without_effect = self._without_effect()
         self.created = self.digest()
+
+    def _without_effect(self) -> list[str]:
+        """Notes on varied controller keys that the base's controller law does not read (every run then
+        gets the same controller): a gain its family lacks, an operator key of a law without one."""
+        if any(p.split("[")[0] in ("controller.family", "controller.mode") for p in self.paths):
+            return []  # the law itself varies: each run's own
+        law = self.base_ex.joints[0]
+        notes = []
+        for p in self.paths:
+            key = p.split("[")[0]
+            if key.startswith("controller.operator.") and (law.family not in FRACTIONAL or law.mode == "paper"):
+                why = (f"the base's {law.family} law in paper mode uses paper 000's closed forms, not the operator "
+                       "(controller.mode = \"feedback\" uses it)" if law.family in FRACTIONAL
+                       else f"the base's {law.family} law has no fractional term")
+                notes.append(f"{p}: has no effect; {why}")
+            elif key in ("controller." + g for g in GAIN_BOUNDS) and key[len("controller."):] not in tuned_gains(law.family):
+                notes.append(f"{p}: has no effect; the base's family {law.family} has no {key[len('controller.'):]} "
+                             f"(its keys: {', '.join(tuned_gains(law.family))})")
+        return notes
 
     @property
     def n_runs(self) -> int:
@@ -662,7 +683,7 @@ def summarize(sw: Sweep, table) -> dict:
     return {"sweep": str(sw.path), "base": str(sw.base_path), "method": sw.spec.method, "seed": sw.spec.seed,
             "runs": sw.n_runs, "stopped": len(stopped), "invalid": sum(s.startswith("invalid") for s in stopped),
             "meets_specification": passed, "pass_rate": passed / sw.n_runs if sw.n_runs else 0.0,
-            "varied": sw.paths, "quantiles": quant}
+            "varied": sw.paths, "without_effect": sw.without_effect, "quantiles": quant}
 
 
 def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:

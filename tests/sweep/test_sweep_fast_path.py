@@ -71,3 +71,26 @@ def test_controller_and_plant_sweeps_validate_the_controller_as_the_whole_config
             full = f"ConfigError: {exc}"
         assert fast == full, run
     assert 0 < refused < sw.n_runs
+
+
+@pytest.mark.parametrize("base,vary,note", [
+    ("rojas_fopd", "controller.operator.order", "paper mode uses paper 000's closed forms"),  # paper law
+    ("rojas_fopd", "controller.Ti", "family PDa has no Ti"),
+    ("rojas_fopd_feedback", "controller.operator.order", None),   # the feedback law runs the operator
+    ("rojas_fopd", "controller.alpha[1]", None),
+])
+def test_a_varied_key_the_base_law_does_not_read_is_noted(tmp_path, base, vary, note):
+    f = tmp_path / "s.toml"
+    values = "[3, 5]" if vary.endswith("order") else ("[0.5, 2.0]" if vary.endswith("Ti") else "[0.4, 0.6]")
+    f.write_text(f'[sweep]\nbase = "{ROOT / "configs" / f"{base}.toml"}"\nmethod = "grid"\n'
+                 f'[[sweep.vary]]\npath = "{vary}"\nvalues = {values}\n')
+    from fopid.runtime.sim.batch import run_batch
+
+    sw = Sweep(f)
+    res = run_batch([sw.experiment(0), sw.experiment(1)])
+    same = res.run_metrics(0)["joints"] == res.run_metrics(1)["joints"]
+    if note is None:
+        assert sw.without_effect == [] and not same  # noted exactly when the runs cannot differ
+    else:
+        assert len(sw.without_effect) == 1 and sw.without_effect[0].startswith(f"{vary}: has no effect")
+        assert note in sw.without_effect[0] and same
