@@ -84,9 +84,9 @@ def spec_note(ex, config: Path) -> str:
     else:
         base = f"  (the spec: {spec}; the config's [spec] table or paper 000's)"
         if ex.joints[0].mode == "paper" and ex.joints[0].family in FRACTIONAL:
-            base += ("\n  controller.mode = \"paper\" (the default): the fractional terms are paper 000's closed forms "
-                     "([R] Section IV), not a fractional operator of the measured error; mode = \"feedback\" applies "
-                     "the operator to the error")
+            base += ("\n  controller.mode = \"paper\" (the default when a config gives none): the fractional terms are "
+                     "paper 000's closed forms (Rojas-Moreno & Jara-Sandoval, Section IV), not a fractional operator of "
+                     "the measured error; mode = \"feedback\" applies the operator to the error")
     if tuned is not None and tuned.exists():
         base += f"\n  gains tuned to meet it on this rig: {tuned} (make tune, fopid tune spec)"
     else:

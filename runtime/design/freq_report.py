@@ -35,6 +35,7 @@ import numpy as np
 from . import DesignError
 from .frequency import (FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design, evaluate, lti_plant)
 from . import isodamping as iso
+from ..sim.verdicts import md_cell
 
 #: Largest phase error [deg] of the implemented controller against the design over [w_c/100, 100 w_c].
 PHASE_TOL_DEG = 0.5
@@ -128,8 +129,8 @@ def _cond_rows(conds: list[dict]) -> list[str]:
     rows = ["| condition | target | achieved | criterion | verdict |", "|---|---|---|---|---|"]
     for c in conds:
         unit = f" {c['unit']}" if c["unit"] else ""
-        rows.append(f"| {c['text']} | {cell(c['target'])}{unit if c['target'] is not None else ''} | "
-                    f"{cell(c['achieved'])}{unit} | {c['criterion']} | {c['verdict']} |")
+        rows.append(f"| {md_cell(c['text'])} | {cell(c['target'])}{unit if c['target'] is not None else ''} | "
+                    f"{cell(c['achieved'])}{unit} | {md_cell(c['criterion'])} | {c['verdict']} |")
     return rows
 
 

@@ -31,6 +31,7 @@ from ..sim.outputs import writable_folder, write_json
 from ..sim.spec import Specification
 from ..sim.tomlfile import load_toml
 from ..sim.units import common
+from ..sim.verdicts import md_cell
 
 #: Exit code of a design that found no feasible gains.
 NO_FEASIBLE = 3
@@ -302,7 +303,7 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
                 for j in r["metrics"]["joints"]]
         ok = all(h for _, h in vals) and all(r["metrics"]["stopped"] is None for r in verification["after"])
         unit = pos if c.unit == "rad" else c.unit
-        lines.append(f"| {c.text().replace(' rad', ' ' + pos)} | {_fmt(result['worst_margin'][k])} {unit} | "
+        lines.append(f"| {md_cell(c.text().replace(' rad', ' ' + pos))} | {_fmt(result['worst_margin'][k])} {unit} | "
                      f"{'holds' if ok else 'does not hold'} |")
     lines += ["", "## Before (the config as given) and after, per joint and step", "",
               f"| step [{pos}] | joint | " + " | ".join(f"{k} before | after" for k in clauses) + " |",
@@ -331,7 +332,7 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
             worst = rb["worst"].get(k)
             worst = None if worst is None or not math.isfinite(worst) else worst  # no run had the figure
             ok = c.holds(worst) and rb["stopped"] == 0  # a variant whose run stopped has no figure to hold
-            lines.append(f"| {c.text().replace(' rad', ' ' + pos)} | {_fmt(worst)} {unit} | "
+            lines.append(f"| {md_cell(c.text().replace(' rad', ' ' + pos))} | {_fmt(worst)} {unit} | "
                          f"{'holds' if ok else 'does not hold'} |")
         if rb["stopped"]:
             lines += ["", f"{rb['stopped']} of {rb['variants']} variants had a run that stopped early (no figures)."]

@@ -503,6 +503,8 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
         popsize=mult, maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
         x0=z0, integrality=space.integrality if space.integrality.any() else None, polish=False,
         vectorized=True, updating="deferred", init="latinhypercube", tol=0.0, atol=0.0, callback=callback)
+    bar.total = ev.evaluations  # the start point may be in the first generation: one candidate fewer
+    bar.refresh()
     bar.close()
     # the best point seen anywhere (feasible first, then least violation, then objective)
     key = min(ev.cache, key=lambda k: (not ev.cache[k]["feasible"], sum(ev.cache[k]["violation"].values()),

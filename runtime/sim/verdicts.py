@@ -74,9 +74,14 @@ def all_of(claim: str, measured: str, parts: list[tuple[str, float | None, Crite
     return Claim(claim, measured, f"holds if all of {text}", None if failed else 1.0, verdict).as_dict()
 
 
+def md_cell(x) -> str:
+    """``x`` as the text of a Markdown table cell: its own ``|`` (|e_ss|, say) escaped, not a column."""
+    return str(x).replace("|", "\\|")
+
+
 def table(claims: list[dict]) -> list[str]:
     """Markdown rows: claim | measured | criterion | verdict."""
-    cell = lambda x: str(x).replace("|", "\\|")  # noqa: E731
+    cell = md_cell
     rows = ["| claim of the paper | fopid measures | criterion | verdict |", "|---|---|---|---|"]
     rows += [f"| {cell(c['claim'])} | {cell(c['measured'])} | {cell(c['criterion'])} | {cell(c['verdict'])} |"
              for c in claims]

@@ -218,6 +218,18 @@ def test_infeasible_spec_ends_with_a_report_and_exit_code_3(tmp_path, capsys):
     assert "no feasible gains found" in err and "settling_time_s" in err
     report = (tmp_path / "out" / "report.md").read_text()
     assert "No feasible gains found" in report and "does not hold" in report
+    # every row of every table has its header's columns (a clause's own |e_ss| escaped, not a column)
+    import re
+
+    columns = None
+    for line in report.splitlines():
+        if not line.startswith("|"):
+            columns = None
+            continue
+        n = len(re.findall(r"(?<!\\)\|", line))
+        columns = n if columns is None else columns
+        assert n == columns, line
+    assert "\\|steady-state error\\|" in report
     result = json.loads((tmp_path / "out" / "tuning.json").read_text())
     assert result["meets_specification"] is False and result["worst_margin"]["settling_time_s"] < 0
     assert (tmp_path / "out" / "tuned.toml").exists() and (tmp_path / "out" / "convergence.png").exists()
