@@ -388,9 +388,14 @@ class Design:
 class _Evaluator:
     """Evaluates populations (in parallel on a Dask client, or here), caching by point."""
 
-    def __init__(self, problem: Problem, space: SearchSpace, base_controller: dict, client, deadline: float, progress):
+    def __init__(self, problem: Problem, space: SearchSpace, base_controller: dict, client, deadline: float, progress,
+                 z0: np.ndarray | None = None):
         self.problem, self.space, self.base_controller = problem, space, base_controller
         self.client, self.deadline, self.progress = client, deadline, progress
+        # the start point's result: scipy's x0 in its first generation is z0 up to the rounding of its
+        # scaling (1e-9 of each variable's range here)
+        lo, hi = np.array(space.bounds).T
+        self.z0, self.tol, self.start = z0, 1e-9 * (hi - lo), None
         self.cache: dict[bytes, dict] = {}
         self.order: list[bytes] = []
         self.evaluations = 0
@@ -419,10 +424,12 @@ class _Evaluator:
                     for k, r in enumerate(part):
                         results[i + k * n] = r
                 self.progress.update(len(ctrls))
-            for (k, _), r in zip(todo, results):
+            for (k, z), r in zip(todo, results):
                 self.kernel_s += r.pop("kernel_s")  # a timing, not a property of the point
                 self.cache[k] = r
                 self.order.append(k)
+                if self.start is None and self.z0 is not None and np.all(np.abs(z - self.z0) <= self.tol):
+                    self.start = r
             self.evaluations += len(todo)
             # bounded: DE needs only the current population and its trials
             while len(self.order) > 20_000:
@@ -442,20 +449,19 @@ class _Evaluator:
 def population(space: SearchSpace, budget: int, popsize: int | None = None) -> tuple[int, int]:
     """(scipy's popsize multiplier, members of a generation) for a search of at most ``budget``
     candidates: about ``popsize`` members (default 5 per variable, 10 .. 60), fewer when the budget
-    holds less than the start point and one such generation; scipy's rule is max(5, multiplier x
-    variables). A budget above :data:`MAX_EVALUATIONS` or below the start point and the smallest
-    generation is a DesignError naming ``--budget``."""
+    holds less than one such generation; scipy's rule is max(5, multiplier x variables). The start
+    point is a member of the first generation (scipy's ``x0``). A budget above
+    :data:`MAX_EVALUATIONS` or below the smallest generation is a DesignError naming ``--budget``."""
     dim = len(space.variables)
-    if budget > MAX_EVALUATIONS:  # the lowest: the start point and the smallest generation
-        raise DesignError(f"--budget: {budget} is out of range; allowed: {max(5, dim) + 1} .. {MAX_EVALUATIONS} "
-                          "candidates")
+    if budget > MAX_EVALUATIONS:  # the lowest: the smallest generation
+        raise DesignError(f"--budget: {budget} is out of range; allowed: {max(5, dim)} .. {MAX_EVALUATIONS} candidates")
     mult = max(1, math.ceil((popsize or max(10, min(60, 5 * dim))) / dim))
-    if max(5, mult * dim) + 1 > budget:
-        mult = max(1, (budget - 1) // dim)
+    if max(5, mult * dim) > budget:
+        mult = max(1, budget // dim)
     members = max(5, mult * dim)
-    if members + 1 > budget:
-        raise DesignError(f"--budget: {budget} candidates cannot hold the start point and one generation of "
-                          f"{members} ({dim} variables); allowed: {members + 1} .. {MAX_EVALUATIONS} candidates")
+    if members > budget:
+        raise DesignError(f"--budget: {budget} candidates cannot hold one generation of {members} ({dim} variables, "
+                          f"the start point among them); allowed: {members} .. {MAX_EVALUATIONS} candidates")
     return mult, members
 
 
@@ -473,12 +479,11 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
         raise DesignError(f"--robust-samples: {nruns} runs per candidate (steps x variants); allowed: at most "
                           f"{MAX_RUNS_PER_CANDIDATE}")
     mult, members = population(space, budget, popsize)  # a budget too small for one generation: refused
-    maxiter = (budget - 1) // members - 1  # the start point, then generations of `members`
+    maxiter = budget // members - 1  # generations of `members`, the first holding the start point
     t0 = time.perf_counter()
-    bar = tqdm(total=1 + members * (maxiter + 1), unit="cand", desc=f"tune {space.family}", disable=not progress)
-    ev = _Evaluator(problem, space, base_controller, client, t0 + time_limit_s, bar)
+    bar = tqdm(total=members * (maxiter + 1), unit="cand", desc=f"tune {space.family}", disable=not progress)
     z0 = space.start(base_controller)
-    start = ev.batch(z0[None, :])[0]
+    ev = _Evaluator(problem, space, base_controller, client, t0 + time_limit_s, bar, z0)
     history: list[dict] = []
     stopped_by = ["budget"]
 
@@ -503,9 +508,10 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
         popsize=mult, maxiter=maxiter, strategy=strategy, rng=np.random.default_rng(seed),
         x0=z0, integrality=space.integrality if space.integrality.any() else None, polish=False,
         vectorized=True, updating="deferred", init="latinhypercube", tol=0.0, atol=0.0, callback=callback)
-    bar.total = ev.evaluations  # the start point may be in the first generation: one candidate fewer
-    bar.refresh()
     bar.close()
+    start = ev.start
+    if start is None:  # not in scipy's first generation (it always keeps x0 there): measured here, past the budget
+        start = ev.batch(z0[None, :])[0]
     # the best point seen anywhere (feasible first, then least violation, then objective)
     key = min(ev.cache, key=lambda k: (not ev.cache[k]["feasible"], sum(ev.cache[k]["violation"].values()),
                                        ev.cache[k]["objective"]))

@@ -160,10 +160,10 @@ def test_a_candidate_after_others_is_judged_as_one_validated_whole():
     assert len(kept._validated) == len(variants) and not any(pickle.loads(pickle.dumps(kept))._validated.values())
 
 
-@pytest.mark.parametrize("family,budget", [("P", 6), ("P", 11), ("P", 37), ("PDa", 46), ("PDa", 100), ("PIlDa", 31)])
+@pytest.mark.parametrize("family,budget", [("P", 5), ("P", 11), ("P", 37), ("PDa", 45), ("PDa", 100), ("PIlDa", 100)])
 def test_a_search_evaluates_at_most_its_budget(family, budget):
-    # the start point and whole generations of scipy's population, max(5, popsize x variables): never
-    # past --budget ("candidates to evaluate, at most")
+    # whole generations of scipy's population, max(5, popsize x variables), the start point in the first:
+    # never past --budget ("candidates to evaluate, at most"), and the start point's own result kept
     data = servo_config()
     problem = make_problem(data, ROOT / "configs", steps=(1.0,))
     space = SearchSpace(family, 1)
@@ -172,10 +172,12 @@ def test_a_search_evaluates_at_most_its_budget(family, budget):
                   * len(space.variables))
     assert d.evaluations <= budget
     if budget > 2 * members:  # room for generations after the first: the budget is used, not wasted
-        assert d.evaluations > budget - members - 1
+        assert d.evaluations > budget - members
+    alone = run_candidate(problem, space.controller(space.start(data["controller"]), data["controller"]))
+    assert alone.pop("kernel_s") >= 0 and d.start == alone  # the start point's result, as run alone
 
 
-@pytest.mark.parametrize("family,lowest", [("P", 6), ("PDa", 6)])
+@pytest.mark.parametrize("family,lowest", [("P", 5), ("PDa", 5)])
 def test_a_budget_below_one_generation_is_refused_with_the_lowest_allowed(family, lowest):
     data = servo_config()
     problem = make_problem(data, ROOT / "configs", steps=(1.0,))
