@@ -224,6 +224,8 @@ def _summary(config, d: Design, spec, tuned_c, verification, robust_result, prob
     return {"config": str(config), "config_sha256": hashlib.sha256(Path(config).read_bytes()).hexdigest(),
             "family": d.family, "mode": tuned_c["mode"], "objective": problem.objective,
             "objective_value": d.best["objective"], "start_objective_value": d.start["objective"],
+            "start_feasible": d.start["feasible"],
+            "start_violates": [k for k, g in d.start["violation"].items() if g > 0],
             "specification": spec.as_dict(), "meets_specification": meets, "feasible_in_search": d.feasible,
             "worst_margin": worst_margin,
             "peak_command_v": max(j["peak_command_v"] for r in verification["after"] for j in r["metrics"]["joints"]),
@@ -284,8 +286,11 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
         sim = "meets" if verification["simulate"]["meets"] else "does not meet"
         lines.append("**No feasible gains found**: the best point found violates the clauses marked below "
                      f"(`fopid simulate tuned.toml` {sim} the specification).")
+    start_note = "" if result["start_feasible"] else (
+        f", infeasible: it violates {', '.join(result['start_violates'])}; the search ranks the violation before "
+        "the objective")
     lines += ["", f"Objective: {result['objective']} = {result['objective_value']:.6g} (start: "
-              f"{result['start_objective_value']:.6g}). Mode: {result['mode']}"
+              f"{result['start_objective_value']:.6g}{start_note}). Mode: {result['mode']}"
               + (f" (the config's: {result['config_mode']}; `--mode {result['config_mode']}` keeps it)"
                  if result.get("config_mode", result["mode"]) != result["mode"] else "") + ". Design steps: "
               f"{', '.join(step_text(s) for s in problem.steps)} ({_units_text(result)}) from the start pose, all "

@@ -232,6 +232,8 @@ def test_infeasible_spec_ends_with_a_report_and_exit_code_3(tmp_path, capsys):
         columns = n if columns is None else columns
         assert n == columns, line
     assert "\\|steady-state error\\|" in report
+    # the start point violates the 1 ms settling clause too, and the report says so by its start objective
+    assert "infeasible: it violates settling_time_s" in report
     result = json.loads((tmp_path / "out" / "tuning.json").read_text())
     assert result["meets_specification"] is False and result["worst_margin"]["settling_time_s"] < 0
     assert (tmp_path / "out" / "tuned.toml").exists() and (tmp_path / "out" / "convergence.png").exists()
