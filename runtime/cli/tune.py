@@ -128,7 +128,8 @@ def register(sub) -> None:
     ts.add_argument("--robust", default=None, help="sweep file whose variants must all meet the spec (default: the nominal plant only)")
     ts.add_argument("--robust-samples", type=int, default=8,
                     help="variants of --robust used in the search (0: verify on them only)")
-    ts.add_argument("--budget", type=int, default=1500, help="candidates to evaluate, at most")
+    ts.add_argument("--budget", type=int, default=1500,
+                    help="candidates to evaluate, at most (whole generations: 5 per tuned variable, 10 .. 60)")
     ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
     ts.add_argument("--seed", type=int, default=1, help="seed of the optimizer (same seed, same result)")
     ts.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core; 1: in this process)")

@@ -346,9 +346,10 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
               f"({s['runs']} closed-loop runs) in {s['wall_s']:.1f} s, "
               + (f"{s['generations']} generation{'' if s['generations'] == 1 else 's'} after the initial population"
                  if s["generations"] else "the initial population only") + ", stopped by "
-              f"{s['stopped_by']}; the runs took {s['kernel_s']:.1f} s in the generated C, summed over the workers.",
-              "", "| generation | candidates | wall [s] | best objective | best violation | best feasible objective |",
-              "|---|---|---|---|---|---|"]
+              f"{s['stopped_by']}; the runs took {s['kernel_s']:.1f} s in the generated C, summed over the workers."]
+    if d.history:  # one row per generation after the initial population
+        lines += ["", "| generation | candidates | wall [s] | best objective | best violation | best feasible objective |",
+                  "|---|---|---|---|---|---|"]
     for h in d.history:
         lines.append(f"| {h['generation']} | {h['evaluations']} | {h['wall_s']:.1f} | {_fmt(h['best_objective'], '.5g')} "
                      f"| {_fmt(h['best_violation'], '.3g')} | {_fmt(h['best_feasible_objective'], '.5g')} |")
