@@ -516,6 +516,9 @@ def bench_tune() -> dict:
            # the search against its own runs' time in C (summed over the workers), measured in the same
            # search: what its Python and scheduling add to its kernel calls at the kernel's speed then
            "tune_search_kernel_s": kernel_s, "tune_search_over_own_kernel": search_s * cores / kernel_s,
+           # the command's work besides the search (start-up, verification, report, plots) and the ratio the
+           # command would have with a search at the floor: the lowest tune_spec_over_floor it can reach
+           "tune_other_s": tune_s - search_s, "tune_spec_over_floor_at_best": (tune_floor_s + tune_s - search_s) / tune_floor_s,
            "tune_spec_candidates": res["search"]["evaluations"], "tune_spec_meets": res["meets_specification"],
            "tune_spec_exit_code": proc.returncode, "tune_baseline_nm_evals": state["evals"] * len(steps),
            "tune_baseline_nm_meets": state["t_feasible"] is not None,
@@ -527,6 +530,8 @@ def bench_tune() -> dict:
           f"{tune_floor_s:.1f} s; target <= 1.5x)")
     print(f"  the search alone         {search_s / tune_floor_s:10.2f} x    ({search_s:.1f} s; "
           "the rest is start-up, verification, report and plots)")
+    print(f"  with a search at floor   {(tune_floor_s + tune_s - search_s) / tune_floor_s:10.2f} x    (the floor + the "
+          f"command's other {tune_s - search_s:.1f} s: start-up, verification, report, plots)")
     print(f"  every core busy          {tune_s / all_floor_s:10.2f} x    (the command against the floor measured with "
           f"every core busy: {all_floor_s:.1f} s)")
     print(f"  the search's own kernel  {search_s * cores / kernel_s:10.2f} x    (its runs took {kernel_s:.1f} s in C on "
