@@ -110,9 +110,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     client = cluster = None
     from ..sweep.cluster import check_workers, connect, local_cluster
 
-    # the optimizer's library (1-1.5 s to import) loads while the cluster starts
-    optimizer = threading.Thread(target=importlib.import_module, args=("scipy.optimize",), daemon=True)
-    optimizer.start()
+    _import_in_background("scipy.optimize")  # the optimizer's library (1-1.5 s) loads while the cluster starts
     try:
         n_workers = check_workers(workers)
         if scheduler:
@@ -122,7 +120,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     except ValueError as exc:
         raise DesignError(str(exc)) from None
     # the plots' library loads while the search runs (its runs hold no GIL): not after it, on the clock
-    threading.Thread(target=importlib.import_module, args=("fopid.runtime.sim.plots",), daemon=True).start()
+    _import_in_background("fopid.runtime.sim.plots")
     try:
         d = design(problem, space, base_c, budget=budget, time_limit_s=time_limit_s, seed=seed, client=client,
                    progress=progress)
@@ -146,6 +144,11 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     _write_tuned(tuned_path, tuned, result, problem, spec)
     _write(out, result, d, verification, problem, spec)
     return (0 if meets else NO_FEASIBLE), result
+
+
+def _import_in_background(module: str) -> None:
+    """Start importing ``module`` in a thread (a later import of it waits for that one to finish)."""
+    threading.Thread(target=importlib.import_module, args=(module,), daemon=True).start()
 
 
 def _robustness(problem: Problem, controller: dict, every: list[dict], client) -> dict:

@@ -35,7 +35,7 @@ from ..sim.metrics import figures, measured
 
 @dataclass
 class BatchResult:
-    """The runs of :func:`run_batch`, in the order given: ``status`` (runs x 5, as the kernel's),
+    """The runs of :func:`run_batch`, in the order given: ``status`` (runs x STATUS_SIZE, as the kernel's),
     ``metrics`` (runs x joints x len(METRICS), NaN: no value) and ``stopped`` (None or the reason
     the run ended early, as :attr:`Run.stopped <fopid.runtime.sim.loop.Run>`)."""
 
@@ -160,8 +160,8 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     out_metrics = np.empty(runs * nj * len(gm.METRICS))
     t0 = time.perf_counter()
     fn(p.reshape(-1), cfg, ctrl_of_run, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, len(number),
-       int(ios[0].cfg.size),
-       float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state, np.empty(io_state0.size // runs), traj, out_status, out_metrics)
+       int(ios[0].cfg.size), float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state,
+       np.empty(io_state0.size // runs), traj, out_status, out_metrics)
     took = time.perf_counter() - t0
     status[:] = out_status.reshape(runs, STATUS_SIZE)
     metrics[:] = out_metrics.reshape(runs, nj, len(gm.METRICS))

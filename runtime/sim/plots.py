@@ -23,6 +23,7 @@ def fixed_margins(fig, left: float = 0.8, right: float = 0.2, bottom: float = 0.
     fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
                         wspace=wgap / aw if cols > 1 else 0.2, hspace=hgap / ah if rows > 1 else 0.2)
 
+
 def _joint_label(run, j: int) -> str:
     names = getattr(run.experiment.model, "joint_names", None) if run is not None else None
     return f"{names[j]} q{j + 1}" if names else f"q{j + 1}"

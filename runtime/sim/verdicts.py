@@ -81,8 +81,7 @@ def md_cell(x) -> str:
 
 def table(claims: list[dict]) -> list[str]:
     """Markdown rows: claim | measured | criterion | verdict."""
-    cell = md_cell
     rows = ["| claim of the paper | fopid measures | criterion | verdict |", "|---|---|---|---|"]
-    rows += [f"| {cell(c['claim'])} | {cell(c['measured'])} | {cell(c['criterion'])} | {cell(c['verdict'])} |"
+    rows += [f"| {md_cell(c['claim'])} | {md_cell(c['measured'])} | {md_cell(c['criterion'])} | {md_cell(c['verdict'])} |"
              for c in claims]
     return rows

@@ -573,7 +573,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                     bar.update(len(rows))
                     if not warmed and len(futures) < n_slots:
                         # the last chunks leave a core idle: load the plots' library now, not after them
-                        import matplotlib.pyplot  # noqa: F401
+                        from ..sim import plots  # noqa: F401  (Agg, then pyplot)
 
                         warmed = True
                 ctrl_c.check()
