@@ -155,7 +155,7 @@ def bench_closed_loop() -> dict:
     import sympy as sp
     from scipy.integrate import solve_ivp
 
-    sys.path.insert(0, str(ROOT / "tests"))
+    sys.path.insert(0, str(ROOT / "tests" / "sim"))  # the independent controller of the tests
     from reference_controller import ReferenceController
 
     from fopid.derive import manipulator as sym
