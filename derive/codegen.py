@@ -32,6 +32,15 @@ LIMITS = {"max_substeps": 100_000,  # RK4 substeps per plant step: 4e5 dynamics 
           "max_joints": 12,         # joints of a model, controllers of one step_n call, I/O channels
           "max_samples": 1_000_000,  # samples of one run: the Python runtime's arrays stay ~120 MB
           "max_batch_runs": 10_000}  # runs of one batch-kernel call (a sweep's largest chunk)
+#: Status codes of every generated C function (fopid_status.h, fopid.generated.controller.STATUS and the
+#: exported controller's header): (name, meaning); the code is the index.
+STATUS_CODES = (
+    ("OK", "done"),
+    ("EINVAL", "an argument is out of range"),
+    ("ENONFINITE", "a result is NaN or infinite"),
+    ("ECAPACITY", "a fixed capacity is exhausted (full-memory GL history)"),
+    ("EBADSAMPLE", "a bad sample: an input (t, r or y) non-finite or out of range; no state touched, u safe"),
+)
 
 
 @dataclass
@@ -235,6 +244,9 @@ class Binding:
     #: The call runs without the GIL (a whole run: other threads go on); short calls keep it, since
     #: releasing costs more than they take.
     release_gil: bool = False
+    #: Status codes (C names) the binding returns as an int instead of raising: the C function did its
+    #: documented work (a bad sample's safe output), the caller decides (None is FOPID_OK).
+    returns: tuple = ()
 
 
 def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = None) -> dict:

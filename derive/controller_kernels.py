@@ -14,6 +14,11 @@ u = K_p e + K_i I + K_d D,  e = r - y,  K_i = K_p/T_i,  K_d = K_p T_d  ([R] eqs.
 - output saturation [u_min, u_max] with conditional integration as anti-windup:
   while the previous output was saturated and the error pushes further into the
   limit, the integral term (integer or fractional) is fed 0 instead of e.
+- the bad-sample rule (step_n, and the export's step; control_law.j2): before any joint is
+  updated, t must be finite and every joint's r and y finite with |r|, |y| <= :data:`INPUT_LIMIT`
+  (and t not earlier than the last good sample's where the law reads t: the paper mode). A bad
+  sample touches no state, sets every joint's u to its safe value (:data:`BAD_SAMPLE_RULES`) and
+  returns FOPID_EBADSAMPLE; the next good sample continues from the untouched state.
 """
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ import casadi as ca
 import sympy as sp
 
 from . import fractional as fr
-from .codegen import LIMITS, Binding, Kernel, module_sources, render, scalar
+from .codegen import LIMITS, STATUS_CODES, Binding, Kernel, module_sources, render, scalar
 from .fo_kernels import GL_CAPACITY, SOS_MAX_SECTIONS, pyexpr
 from .sym2casadi import SympyToCasadi
 
@@ -33,6 +38,12 @@ HAS_D = ("PD", "PID", "PDa", "PIlDa")
 FRACTIONAL = ("PDa", "PIl", "PIlDa")
 MODES = ("paper", "feedback")  # index = cfg[mode]
 OPERATOR_KINDS = ("none", "gl-short", "sos", "gl-full")  # index = cfg[d_kind], cfg[i_kind] (FOPID_CTRL_OP_*)
+#: The largest |r| and |y| of a good sample [rad, or m for a prismatic joint]: far beyond any joint's
+#: travel (the runtime's joint limits are within 1e3), far below where e = r - y or K_p e overflow.
+INPUT_LIMIT = 1e6
+#: What a bad sample commands (index = cfg[on_bad_sample], FOPID_CTRL_BAD_*; the export's
+#: --on-bad-sample): 0 V, or the last good sample's command (0 V before the first).
+BAD_SAMPLE_RULES = ("zero", "hold")
 #: Precisions of the export's law kernels (generated/export/controller_<precision>.c).
 EXPORT_PRECISIONS = ("double", "float")
 #: The compile-time switches those kernels read from the export's <prefix>controller_config.h (FX_<name>, 0 or 1).
@@ -47,6 +58,7 @@ EXPORT_SWITCHES = (
     ("I_GL", "I^lambda by short-memory Grunwald-Letnikov (i_w, i_scale, i_hist)"),
     ("SOS_STATE_SPACE", "sections as state space (rows b0, b1 - a1 b0, b2 - a2 b0, 1, a1, a2); 0: TDF-II"),
     ("RUNTIME_PARAMS", "step takes a params struct; 0: it reads the constants FX_CONST(PARAMS)"),
+    ("HOLD_ON_BAD_SAMPLE", "a bad sample commands the last good sample's u; 0: it commands 0 V"),
 )
 COEF_SIZE = max(GL_CAPACITY, 6 * SOS_MAX_SECTIONS)
 STATE_OP_SIZE = max(GL_CAPACITY, 2 * SOS_MAX_SECTIONS)
@@ -64,6 +76,7 @@ CONFIG_LAYOUT = [
     ("d_scale", 1, "GL scale T^-alpha"),
     ("i_kind", 1, "integral operator kind"), ("i_len", 1, "GL weights or SOS sections"),
     ("i_scale", 1, "GL scale T^lambda"),
+    ("on_bad_sample", 1, "a bad sample's command: " + ", ".join(f"{i} {r}" for i, r in enumerate(BAD_SAMPLE_RULES))),
     ("d_coef", COEF_SIZE, "GL weights or SOS rows of the derivative operator"),
     ("i_coef", COEF_SIZE, "GL weights or SOS rows of the integral operator"),
 ]
@@ -71,6 +84,7 @@ CONFIG_LAYOUT = [
 STATE_LAYOUT = [
     ("k", 1, "samples taken"), ("e_prev", 1, "previous error [rad]"), ("integ", 1, "integer-order integral [rad s]"),
     ("sat_prev", 1, "previous output saturation: -1, 0, +1"),
+    ("u_prev", 1, "the last good sample's command [V] (hold)"), ("t_prev", 1, "the last good sample's time [s]"),
     ("d_state", STATE_OP_SIZE, "derivative operator state"), ("i_state", STATE_OP_SIZE, "integral operator state"),
 ]
 
@@ -122,19 +136,22 @@ def files() -> dict[str, bytes]:
     ctx = dict(cfg=cfg_off, st=st_off, cfg_size=cfg_size, st_size=st_size, families=FAMILIES, has_i=HAS_I,
                has_d=HAS_D, fractional=FRACTIONAL, modes=MODES, operator_kinds=OPERATOR_KINDS,
                coef_size=COEF_SIZE, state_op_size=STATE_OP_SIZE, gl_capacity=GL_CAPACITY,
-               max_joints=LIMITS["max_joints"])
+               max_joints=LIMITS["max_joints"], input_limit=INPUT_LIMIT, bad_sample_rules=BAD_SAMPLE_RULES,
+               status_codes=[name for name, _ in STATUS_CODES])
     bindings = [
         # cfg is built and validated by the runtime (it may hold +-inf saturation limits):
         # "trusted" skips the per-call finiteness scan of its 32k entries
         Binding("step", [{"name": "cfg", "size": cfg_size, "trusted": True}], [{"name": "state", "size": st_size},
                                                                {"name": "u", "size": 1}],
                 [scalar("t", "double"), scalar("r", "double"), scalar("y", "double")],
-                "One controller sample for one joint."),
+                "One controller sample for one joint.", returns=("FOPID_EBADSAMPLE",)),
+        # r and y are checked by the C (the bad-sample rule), not refused by the binding: a bad
+        # sample is a documented outcome (u safe, state untouched), returned as its code
         Binding("step_n", [{"name": "cfg", "size": f"(Py_ssize_t)n * {cfg_size}", "trusted": True},
-                           {"name": "r", "size": "n"}, {"name": "y", "size": "n"}],
+                           {"name": "r", "size": "n", "trusted": True}, {"name": "y", "size": "n", "trusted": True}],
                 [{"name": "state", "size": f"(Py_ssize_t)n * {st_size}"}, {"name": "u", "size": "n"}],
                 [scalar("t", "double"), scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
-                "One controller sample for n joints."),
+                "One controller sample for n joints.", returns=("FOPID_EBADSAMPLE",)),
         Binding("reset_n", [{"name": "cfg", "size": f"(Py_ssize_t)n * {cfg_size}", "trusted": True}],
                 [{"name": "state", "size": f"(Py_ssize_t)n * {st_size}"}],
                 [scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
@@ -144,10 +161,11 @@ def files() -> dict[str, bytes]:
         "controller", ks, HEADER_DOC,
         extra_c=render("controller.c.j2", **ctx).decode(), extra_h=render("controller.h.j2", **ctx).decode(),
         extra_bindings=bindings, paper_constants=consts, config_layout=CONFIG_LAYOUT, state_layout=STATE_LAYOUT,
-        export_precisions=EXPORT_PRECISIONS, export_switches=[n for n, _ in EXPORT_SWITCHES], **ctx,
+        export_precisions=EXPORT_PRECISIONS, export_switches=[n for n, _ in EXPORT_SWITCHES],
+        status_docs=STATUS_CODES, **ctx,
     )
     # the same law for `fopid export controller`, one file per precision (copied at export time)
     for real in EXPORT_PRECISIONS:
         files[f"export/controller_{real}.c"] = render("export_controller.c.j2", real=real, switches=EXPORT_SWITCHES,
-                                                       casadi_version=ca.__version__)
+                                                       casadi_version=ca.__version__, bad_sample_rules=BAD_SAMPLE_RULES)
     return files

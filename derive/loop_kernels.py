@@ -36,8 +36,9 @@ STOP_REASONS = (
 )
 STOP_CODES = tuple(name for name, _, _ in STOP_REASONS)
 #: The kernel's status vector of one run, in order (FOPID_LOOP_STATUS_SIZE, loop.STATUS_SIZE): the next
-#: sample (rows written), the stop code, the stop joint (0-based), the stop time [s] and its q.
-STATUS_FIELDS = ("next_sample", "stop_code", "stop_joint", "stop_time_s", "stop_q")
+#: sample (rows written), the stop code, the stop joint (0-based), the stop time [s] and its q, and the
+#: bad samples of the segment (the controller's bad-sample rule: u safe, the run goes on).
+STATUS_FIELDS = ("next_sample", "stop_code", "stop_joint", "stop_time_s", "stop_q", "bad_samples")
 #: A stop's values in the kernel's status vector (status[2] = 0-based joint, [3] = t, [4] = q);
 #: ``lim_lo``/``lim_hi`` are the program's limits.
 STOP_VALUES_C = {"t": "status[3]", "joint": "(int)status[2] + 1", "lo": "lim_lo[(int)status[2]]",

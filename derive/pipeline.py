@@ -16,7 +16,7 @@ import sympy as sp
 
 from . import (controller_kernels, fo_kernels, loop_kernels, manipulator_kernels, metrics_kernels, servo_kernels,
                servoio_kernels, tuning_kernels)
-from .codegen import CFLAGS, LIMITS, render
+from .codegen import CFLAGS, LIMITS, STATUS_CODES, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
 GENERATED_DIR = DERIVE_DIR.parent / "generated"
@@ -80,7 +80,7 @@ def derive_all(modules=None) -> dict[str, bytes]:
         names += list(shipped_models())
     depends = {**DEPENDS, **{m: CHAIN_DEPENDS for m in shipped_models()}} if modules is None else DEPENDS
     ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=depends,
-               limits=LIMITS, stop_codes=loop_kernels.STOP_CODES, status_size=len(loop_kernels.STATUS_FIELDS))
+               limits=LIMITS, status_codes=STATUS_CODES, stop_codes=loop_kernels.STOP_CODES, status_size=len(loop_kernels.STATUS_FIELDS))
     files["fopid_status.h"] = render("fopid_status.h.j2", **ctx)
     files["fopid_pybind.h"] = render("fopid_pybind.h.j2", **ctx)
     files["_clib.py"] = render("_clib.py.j2", **ctx)

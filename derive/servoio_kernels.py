@@ -5,7 +5,8 @@ loop through its binding, the standalone C program directly. Each rule lives her
 Per sample and joint (order fixed; rounding explicit so that results are reproducible):
 - encoder: q -> floor(q n c / 2 pi) counts -> y = counts 2 pi / (n c) (c counts per motor
   revolution, n the gear ratio); plus seeded Gaussian noise (splitmix64 + Box-Muller);
-  faults ``encoder_stuck`` (hold the last reading) and ``encoder_dropout`` (read 0);
+  faults ``encoder_stuck`` (hold the last reading), ``encoder_dropout`` (read 0) and
+  ``encoder_glitch`` (read NaN: a lost frame, which the controller's bad-sample rule meets);
 - DAC: clip to +-range, quantize to ``dac_bits`` bits; fault ``dac_saturated`` forces its value;
 - optional one-sample delay (the command of sample k is applied at k + 1);
 - amplifier: K_A u limited to +-``amplifier_limit_v`` and divided back (K_A is in the plant);
@@ -23,7 +24,7 @@ from .codegen import LIMITS, Binding, module_sources, render, scalar
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
                  "dac_levels", "amp_limit", "n_faults")
-FAULT_KINDS = ("encoder_dropout", "encoder_stuck", "load_torque", "dac_saturated")
+FAULT_KINDS = ("encoder_dropout", "encoder_stuck", "load_torque", "dac_saturated", "encoder_glitch")
 MAX_FAULTS = 64
 
 HEADER_DOC = """Simulated servo I/O: encoders, DAC, delay, amplifier, faults, seeded noise.

@@ -24,18 +24,26 @@ FRACTIONAL = frozenset(['PDa', 'PIl', 'PIlDa'])
 MODES = ['paper', 'feedback']
 OPERATOR_KINDS = ['none', 'gl-short', 'sos', 'gl-full']
 
-CONFIG_SIZE = 32788
-STATE_SIZE = 32772
+CONFIG_SIZE = 32789
+STATE_SIZE = 32774
 #: Joints of one step_n call, at most (FOPID_CTRL_MAX_JOINTS).
 MAX_JOINTS = 12
-#: Offset of each configuration field: family (index into FAMILIES); mode (0 paper, 1 feedback); kp (K_p [V/rad]); ki (K_i = K_p/T_i [V/(rad s)] (fractional: V/(rad s^lambda))); kd (K_d = K_p T_d [V s/rad] (fractional: V s^alpha/rad)); alpha (derivative order); lam (integral order); u_min (saturation [V]); u_max (saturation [V]); period (T [s]); paper_c (1/Gamma constants of the paper closed forms (paper_constants)); d_kind (derivative operator: 0 none, 1 gl-short, 2 sos, 3 gl-full); d_len (GL weights or SOS sections); d_scale (GL scale T^-alpha); i_kind (integral operator kind); i_len (GL weights or SOS sections); i_scale (GL scale T^lambda); d_coef (GL weights or SOS rows of the derivative operator); i_coef (GL weights or SOS rows of the integral operator).
-CONFIG = { "family": 0, "mode": 1, "kp": 2, "ki": 3, "kd": 4, "alpha": 5, "lam": 6, "u_min": 7, "u_max": 8, "period": 9, "paper_c": 10, "d_kind": 14, "d_len": 15, "d_scale": 16, "i_kind": 17, "i_len": 18, "i_scale": 19, "d_coef": 20, "i_coef": 16404, }
-#: Offset of each state field: k (samples taken); e_prev (previous error [rad]); integ (integer-order integral [rad s]); sat_prev (previous output saturation: -1, 0, +1); d_state (derivative operator state); i_state (integral operator state).
-STATE = { "k": 0, "e_prev": 1, "integ": 2, "sat_prev": 3, "d_state": 4, "i_state": 16388, }
+#: Offset of each configuration field: family (index into FAMILIES); mode (0 paper, 1 feedback); kp (K_p [V/rad]); ki (K_i = K_p/T_i [V/(rad s)] (fractional: V/(rad s^lambda))); kd (K_d = K_p T_d [V s/rad] (fractional: V s^alpha/rad)); alpha (derivative order); lam (integral order); u_min (saturation [V]); u_max (saturation [V]); period (T [s]); paper_c (1/Gamma constants of the paper closed forms (paper_constants)); d_kind (derivative operator: 0 none, 1 gl-short, 2 sos, 3 gl-full); d_len (GL weights or SOS sections); d_scale (GL scale T^-alpha); i_kind (integral operator kind); i_len (GL weights or SOS sections); i_scale (GL scale T^lambda); on_bad_sample (a bad sample's command: 0 zero, 1 hold); d_coef (GL weights or SOS rows of the derivative operator); i_coef (GL weights or SOS rows of the integral operator).
+CONFIG = { "family": 0, "mode": 1, "kp": 2, "ki": 3, "kd": 4, "alpha": 5, "lam": 6, "u_min": 7, "u_max": 8, "period": 9, "paper_c": 10, "d_kind": 14, "d_len": 15, "d_scale": 16, "i_kind": 17, "i_len": 18, "i_scale": 19, "on_bad_sample": 20, "d_coef": 21, "i_coef": 16405, }
+#: Offset of each state field: k (samples taken); e_prev (previous error [rad]); integ (integer-order integral [rad s]); sat_prev (previous output saturation: -1, 0, +1); u_prev (the last good sample's command [V] (hold)); t_prev (the last good sample's time [s]); d_state (derivative operator state); i_state (integral operator state).
+STATE = { "k": 0, "e_prev": 1, "integ": 2, "sat_prev": 3, "u_prev": 4, "t_prev": 5, "d_state": 6, "i_state": 16390, }
 #: `fopid export controller`: the precisions of the generated law kernels, and the switches
 #: (FX_<name>, 0 or 1) that the export's <prefix>controller_config.h must define for them.
 EXPORT_PRECISIONS = ['double', 'float']
-EXPORT_SWITCHES = ['HAS_I', 'HAS_D', 'FRACTIONAL', 'SATURATED', 'D_SOS', 'D_GL', 'I_SOS', 'I_GL', 'SOS_STATE_SPACE', 'RUNTIME_PARAMS']
+EXPORT_SWITCHES = ['HAS_I', 'HAS_D', 'FRACTIONAL', 'SATURATED', 'D_SOS', 'D_GL', 'I_SOS', 'I_GL', 'SOS_STATE_SPACE', 'RUNTIME_PARAMS', 'HOLD_ON_BAD_SAMPLE']
+#: Status codes of the generated C (fopid_status.h: FOPID_<name>); the code is the index.
+STATUS = { "OK": 0, "EINVAL": 1, "ENONFINITE": 2, "ECAPACITY": 3, "EBADSAMPLE": 4, }
+#: The bad-sample rule (step_n, and the export's step): a sample is bad when t is not finite, or any
+#: joint's r or y is not finite or |r|, |y| > INPUT_LIMIT [rad, or m], or (paper mode, fractional) t is
+#: earlier than the last good sample's. It touches no state; every joint's u is then its safe value,
+#: cfg[on_bad_sample] indexing BAD_SAMPLE_RULES: 0 V, or the last good sample's command (0 V before one).
+INPUT_LIMIT = 1000000.0
+BAD_SAMPLE_RULES = ['zero', 'hold']
 #: Room for operator coefficients and operator state (doubles).
 COEF_SIZE = 16384
 OPERATOR_STATE_SIZE = 16384
@@ -72,15 +80,17 @@ def paper_terms(T: float, r: float, alpha: float, lam: float) -> tuple[float, fl
 
 
 def step(cfg: np.ndarray, state: np.ndarray, t: float, r: float, y: float) -> float:
-    """One sample of one joint controller; ``state`` is updated in place. Returns u [V]."""
+    """One sample of one joint controller; ``state`` is updated in place. Returns u [V] (a bad
+    sample's safe value, state untouched, when the sample is bad: see :data:`INPUT_LIMIT`)."""
     u = np.empty(1)
     _ext().step(cfg, float(t), float(r), float(y), state, u)
     return float(u[0])
 
 
-def step_n(cfg: np.ndarray, state: np.ndarray, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
-    """One sample of n joint controllers (n = len(u)) into ``u``; ``state`` updated in place."""
-    _ext().step_n(cfg, r, y, float(t), len(u), state, u)
+def step_n(cfg: np.ndarray, state: np.ndarray, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> bool:
+    """One sample of n joint controllers (n = len(u)) into ``u``; ``state`` updated in place. Returns
+    True for a bad sample (:data:`INPUT_LIMIT`): state untouched, every u its safe value."""
+    return _ext().step_n(cfg, r, y, float(t), len(u), state, u) == STATUS["EBADSAMPLE"]
 
 
 def reset_n(cfg: np.ndarray, state: np.ndarray) -> None:

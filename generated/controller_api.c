@@ -36,8 +36,9 @@ static int fopid_ctrl_operator(double kind, double len, double scale, const doub
     return FOPID_EINVAL;
 }
 
-/* One sample of one joint controller: u = K_p e + K_i I + K_d D, saturated (the law: control_law.j2). */
-int fopid_controller_step(const double *cfg, double t, double r, double y, double *state, double *u)
+/* One sample of one joint controller: u = K_p e + K_i I + K_d D, saturated (the law: control_law.j2).
+ * Its inputs passed the bad-sample rule (fopid_controller_step_n). */
+static int fopid_ctrl_law(const double *cfg, double t, double r, double y, double *state, double *u)
 {
     const int family = (int)cfg[FOPID_CTRL_CFG_FAMILY];
     const int paper = cfg[FOPID_CTRL_CFG_MODE] == FOPID_CTRL_MODE_PAPER;
@@ -98,18 +99,39 @@ int fopid_controller_step(const double *cfg, double t, double r, double y, doubl
     return FOPID_OK;
 }
 
-/* One controller sample for n joints: cfg holds n configurations, state n states. */
+/* One controller sample for n joints: cfg holds n configurations, state n states. A bad sample
+ * (control_law.j2: t, r or y non-finite or beyond FOPID_CTRL_INPUT_LIMIT, or t earlier than the last
+ * good sample's for a law that reads t) touches no state, sets every u to its safe value
+ * (cfg[ON_BAD_SAMPLE]) and returns FOPID_EBADSAMPLE. Any other error also sets every u safe. */
 int fopid_controller_step_n(const double *cfg, const double *r, const double *y, double t, int n, double *state,
         double *u)
 {
-    int j, rc;
+    int j, rc = FOPID_OK, ok;
     if (n < 1 || n > FOPID_CTRL_MAX_JOINTS) return FOPID_EINVAL;
+    /* the fractional paper law reads t: t must not go back (k > 0: a good sample was taken) */
+    ok = isfinite(t);
     for (j = 0; j < n; ++j) {
-        rc = fopid_controller_step(cfg + (long)j * FOPID_CTRL_CFG_SIZE, t, r[j], y[j],
-                state + (long)j * FOPID_CTRL_STATE_SIZE, &u[j]);
-        if (rc) return rc;
+        if (!(r[j] >= -FOPID_CTRL_INPUT_LIMIT && r[j] <= FOPID_CTRL_INPUT_LIMIT && y[j] >= -FOPID_CTRL_INPUT_LIMIT && y[j] <= FOPID_CTRL_INPUT_LIMIT)) ok = 0;
+        if (FOPID_CTRL_FRACTIONAL((int)cfg[(long)j * FOPID_CTRL_CFG_SIZE + FOPID_CTRL_CFG_FAMILY]) && cfg[(long)j * FOPID_CTRL_CFG_SIZE + FOPID_CTRL_CFG_MODE] == FOPID_CTRL_MODE_PAPER && state[(long)j * FOPID_CTRL_STATE_SIZE + FOPID_CTRL_ST_K] > 0.0 && t < state[(long)j * FOPID_CTRL_STATE_SIZE + FOPID_CTRL_ST_T_PREV]) ok = 0;
     }
-    return FOPID_OK;
+    if (ok) {
+        for (j = 0; j < n && rc == FOPID_OK; ++j)
+            rc = fopid_ctrl_law(cfg + (long)j * FOPID_CTRL_CFG_SIZE, t, r[j], y[j], state + (long)j * FOPID_CTRL_STATE_SIZE,
+                    &u[j]);
+        if (rc == FOPID_OK) {
+            for (j = 0; j < n; ++j) state[(long)j * FOPID_CTRL_STATE_SIZE + FOPID_CTRL_ST_U_PREV] = u[j];
+            for (j = 0; j < n; ++j) state[(long)j * FOPID_CTRL_STATE_SIZE + FOPID_CTRL_ST_T_PREV] = t;
+            return FOPID_OK;
+        }
+    }
+    for (j = 0; j < n; ++j) u[j] = cfg[(long)j * FOPID_CTRL_CFG_SIZE + FOPID_CTRL_CFG_ON_BAD_SAMPLE] == FOPID_CTRL_BAD_HOLD ? state[(long)j * FOPID_CTRL_STATE_SIZE + FOPID_CTRL_ST_U_PREV] : 0.0;
+    return ok ? rc : FOPID_EBADSAMPLE;
+}
+
+/* One sample of one joint controller: step_n of one joint (the same bad-sample rule). */
+int fopid_controller_step(const double *cfg, double t, double r, double y, double *state, double *u)
+{
+    return fopid_controller_step_n(cfg, &r, &y, t, 1, state, u);
 }
 
 /* The head of each state (sample index, previous error, integral, saturation) and the section states

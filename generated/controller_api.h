@@ -27,7 +27,7 @@ extern "C" {
 int fopid_controller_paper_terms(const double *T, const double *r, const double *p, double *R);
 
 /* Layout of one joint's configuration (doubles). */
-#define FOPID_CTRL_CFG_SIZE 32788
+#define FOPID_CTRL_CFG_SIZE 32789
 #define FOPID_CTRL_CFG_FAMILY 0
 #define FOPID_CTRL_CFG_MODE 1
 #define FOPID_CTRL_CFG_KP 2
@@ -45,16 +45,19 @@ int fopid_controller_paper_terms(const double *T, const double *r, const double 
 #define FOPID_CTRL_CFG_I_KIND 17
 #define FOPID_CTRL_CFG_I_LEN 18
 #define FOPID_CTRL_CFG_I_SCALE 19
-#define FOPID_CTRL_CFG_D_COEF 20
-#define FOPID_CTRL_CFG_I_COEF 16404
+#define FOPID_CTRL_CFG_ON_BAD_SAMPLE 20
+#define FOPID_CTRL_CFG_D_COEF 21
+#define FOPID_CTRL_CFG_I_COEF 16405
 /* Layout of one joint's state (doubles). */
-#define FOPID_CTRL_STATE_SIZE 32772
+#define FOPID_CTRL_STATE_SIZE 32774
 #define FOPID_CTRL_ST_K 0
 #define FOPID_CTRL_ST_E_PREV 1
 #define FOPID_CTRL_ST_INTEG 2
 #define FOPID_CTRL_ST_SAT_PREV 3
-#define FOPID_CTRL_ST_D_STATE 4
-#define FOPID_CTRL_ST_I_STATE 16388
+#define FOPID_CTRL_ST_U_PREV 4
+#define FOPID_CTRL_ST_T_PREV 5
+#define FOPID_CTRL_ST_D_STATE 6
+#define FOPID_CTRL_ST_I_STATE 16390
 /* Controller families (cfg[FAMILY]; fopid.generated.controller.FAMILIES). */
 #define FOPID_CTRL_P 0
 #define FOPID_CTRL_PD 1
@@ -70,12 +73,17 @@ int fopid_controller_paper_terms(const double *T, const double *r, const double 
 /* Modes (cfg[MODE]; MODES). */
 #define FOPID_CTRL_MODE_PAPER 0
 #define FOPID_CTRL_MODE_FEEDBACK 1
+/* A bad sample's command (cfg[ON_BAD_SAMPLE]; BAD_SAMPLE_RULES), and the largest |r|, |y| of a good one. */
+#define FOPID_CTRL_BAD_ZERO 0
+#define FOPID_CTRL_BAD_HOLD 1
+#define FOPID_CTRL_INPUT_LIMIT 1000000.0
 /* Operator kinds (cfg[D_KIND], cfg[I_KIND]; OPERATOR_KINDS). */
 #define FOPID_CTRL_OP_NONE 0
 #define FOPID_CTRL_OP_GL_SHORT 1
 #define FOPID_CTRL_OP_SOS 2
 #define FOPID_CTRL_OP_GL_FULL 3
 
+/* One joint's sample: step_n of one joint. */
 int fopid_controller_step(const double *cfg, double t, double r, double y, double *state, double *u);
 /* Largest number of joints of one step_n call. */
 #define FOPID_CTRL_MAX_JOINTS 12

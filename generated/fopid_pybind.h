@@ -79,6 +79,8 @@ static PyObject *fopid_status(int rc, const char *fname)
     if (rc == FOPID_OK) Py_RETURN_NONE;
     if (rc == FOPID_ENONFINITE)
         PyErr_Format(PyExc_FloatingPointError, "%s: the result is NaN or infinite (diverged)", fname);
+    else if (rc == FOPID_EBADSAMPLE)
+        PyErr_Format(PyExc_ValueError, "%s: a bad sample (t, r or y non-finite or out of range; code %d)", fname, rc);
     else if (rc == FOPID_ECAPACITY)
         PyErr_Format(PyExc_OverflowError, "%s: a fixed capacity is exhausted (code %d)", fname, rc);
     else

@@ -2,16 +2,18 @@
  * with CasADi 3.8.2; do not edit. */
 #ifndef FOPID_STATUS_H
 #define FOPID_STATUS_H
-#define FOPID_OK 0
+/* (fopid.derive.codegen.STATUS_CODES) */
+#define FOPID_OK 0         /* done */
 #define FOPID_EINVAL 1     /* an argument is out of range */
 #define FOPID_ENONFINITE 2 /* a result is NaN or infinite */
 #define FOPID_ECAPACITY 3  /* a fixed capacity is exhausted (full-memory GL history) */
+#define FOPID_EBADSAMPLE 4 /* a bad sample: an input (t, r or y) non-finite or out of range; no state touched, u safe */
 /* work limits of one call, also checked by the Python API and the runtime's configs */
 #define FOPID_MAX_SUBSTEPS 100000
 #define FOPID_MAX_SAMPLES 1000000   /* samples (periods) of one closed-loop run */
 #define FOPID_MAX_BATCH_RUNS 10000   /* runs of one closed_loop_batch call */
 /* doubles of one run's status in the batch kernel (fopid.derive.loop_kernels.STATUS_FIELDS) */
-#define FOPID_LOOP_STATUS_SIZE 5
+#define FOPID_LOOP_STATUS_SIZE 6
 /* why a closed-loop run ended: status[1] of the batch kernel (fopid.generated.loop.STOP_CODES) */
 #define FOPID_STOP_COMPLETE 0
 #define FOPID_STOP_CONTROLLER_NONFINITE 1

@@ -27,8 +27,8 @@ STOP_VALUES = {
     "joint_limit": ("joint", "lo", "hi", "unit", "t", "q", "unit", ),
 }
 #: Doubles of one run's status in the batch kernel: (next sample, stop code, stop joint (0-based),
-#: stop time [s], its q) (FOPID_LOOP_STATUS_SIZE).
-STATUS_SIZE = 5
+#: stop time [s], its q, bad samples) (FOPID_LOOP_STATUS_SIZE).
+STATUS_SIZE = 6
 #: One row of the batch kernel's trajectory buffer: these groups, n_joints values each.
 ROW_GROUPS = ("q", "qd", "y", "u", "ua", )
 #: trajectory.csv: ``t`` [s], then these groups, n_joints columns each: (group, unit, meaning).

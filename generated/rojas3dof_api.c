@@ -248,8 +248,10 @@ int fopid_rojas3dof_plant_step(const double *x, const double *u, const double *p
  * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
  * -> plant step over one period. Every setting is an input; all memory is the caller's.
  *   traj[(k - k_first) * 15 + ...] = (q[3], qd[3], y[3], u[3], ua[3]) of sample k
- *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad]); the codes
- *   are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES).
+ *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad], bad samples);
+ *   the codes are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES). A bad sample (the
+ *   controller's bad-sample rule, FOPID_EBADSAMPLE: a measurement y non-finite or out of range) is
+ *   no stop: its command is the controller's safe value, and status[5] counts it.
  * The segment runs samples k_first .. min(k_end, n_samples + 1) - 1 of a run of n_samples periods
  * from the state x of sample k_first, and leaves x at the next sample: the standalone C runtime
  * streams a run through it chunk by chunk, the batch kernel below runs it whole.
@@ -267,6 +269,7 @@ int fopid_rojas3dof_closed_loop_segment(const double *p, const double *ctrl_cfg,
     status[2] = -1.0;
     status[3] = 0.0;
     status[4] = 0.0;
+    status[5] = 0.0;
     if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES || k_first < 0 || k_end < k_first) return FOPID_EINVAL;
     for (j = 0; j < 6; ++j) x[j] = x_io[j];
     for (k = k_first; k < k_end && k <= n_samples; ++k) {
@@ -275,7 +278,9 @@ int fopid_rojas3dof_closed_loop_segment(const double *p, const double *ctrl_cfg,
         rc = fopid_servoio_measure(io_cfg, x, io_cfg_len, 3, t, io_state, y);
         if (rc) return rc;
         rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 3, ctrl_state, u);
-        if (rc) {
+        if (rc == FOPID_EBADSAMPLE) {
+            status[5] += 1.0;
+        } else if (rc) {
             status[1] = rc == FOPID_ENONFINITE ? FOPID_STOP_CONTROLLER_NONFINITE
                 : (rc == FOPID_ECAPACITY ? FOPID_STOP_CONTROLLER_CAPACITY : FOPID_STOP_CONTROLLER_ERROR);
             status[3] = t;
@@ -394,8 +399,10 @@ int fopid_rojas3dof_plant_step_inductance(const double *x, const double *u, cons
  * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
  * -> plant step_inductance over one period. Every setting is an input; all memory is the caller's.
  *   traj[(k - k_first) * 15 + ...] = (q[3], qd[3], y[3], u[3], ua[3]) of sample k
- *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad]); the codes
- *   are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES).
+ *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad], bad samples);
+ *   the codes are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES). A bad sample (the
+ *   controller's bad-sample rule, FOPID_EBADSAMPLE: a measurement y non-finite or out of range) is
+ *   no stop: its command is the controller's safe value, and status[5] counts it.
  * The segment runs samples k_first .. min(k_end, n_samples + 1) - 1 of a run of n_samples periods
  * from the state x of sample k_first, and leaves x at the next sample: the standalone C runtime
  * streams a run through it chunk by chunk, the batch kernel below runs it whole.
@@ -413,6 +420,7 @@ int fopid_rojas3dof_closed_loop_segment_inductance(const double *p, const double
     status[2] = -1.0;
     status[3] = 0.0;
     status[4] = 0.0;
+    status[5] = 0.0;
     if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES || k_first < 0 || k_end < k_first) return FOPID_EINVAL;
     for (j = 0; j < 9; ++j) x[j] = x_io[j];
     for (k = k_first; k < k_end && k <= n_samples; ++k) {
@@ -421,7 +429,9 @@ int fopid_rojas3dof_closed_loop_segment_inductance(const double *p, const double
         rc = fopid_servoio_measure(io_cfg, x, io_cfg_len, 3, t, io_state, y);
         if (rc) return rc;
         rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 3, ctrl_state, u);
-        if (rc) {
+        if (rc == FOPID_EBADSAMPLE) {
+            status[5] += 1.0;
+        } else if (rc) {
             status[1] = rc == FOPID_ENONFINITE ? FOPID_STOP_CONTROLLER_NONFINITE
                 : (rc == FOPID_ECAPACITY ? FOPID_STOP_CONTROLLER_CAPACITY : FOPID_STOP_CONTROLLER_ERROR);
             status[3] = t;

@@ -76,6 +76,7 @@ int fopid_servoio_measure(const double *cfg, const double *q, int cfg_len, int n
         for (i = 0; i < nf; ++i) {
             if (fopid_servoio_active(faults + 5 * i, j, FOPID_SERVOIO_ENCODER_STUCK, t)) v = state[2 + j];
             else if (fopid_servoio_active(faults + 5 * i, j, FOPID_SERVOIO_ENCODER_DROPOUT, t)) v = 0.0;
+            else if (fopid_servoio_active(faults + 5 * i, j, FOPID_SERVOIO_ENCODER_GLITCH, t)) v = NAN;
         }
         y[j] = v;
         state[2 + j] = v;

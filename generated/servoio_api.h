@@ -37,6 +37,7 @@ extern "C" {
 #define FOPID_SERVOIO_ENCODER_STUCK 1
 #define FOPID_SERVOIO_LOAD_TORQUE 2
 #define FOPID_SERVOIO_DAC_SATURATED 3
+#define FOPID_SERVOIO_ENCODER_GLITCH 4
 /* State: [rng high 32 bits, rng low 32 bits, y_last[n], u_pending[n]]; set rng to the seed
  * and the rest to 0 before the first sample (fopid_servoio_reset). */
 #define FOPID_SERVOIO_STATE_SIZE(n) (2 + 2 * (n))

@@ -17,8 +17,10 @@
  *   FX_I_GL                  I^lambda by short-memory Grunwald-Letnikov (i_w, i_scale, i_hist)
  *   FX_SOS_STATE_SPACE       sections as state space (rows b0, b1 - a1 b0, b2 - a2 b0, 1, a1, a2); 0: TDF-II
  *   FX_RUNTIME_PARAMS        step takes a params struct; 0: it reads the constants FX_CONST(PARAMS)
+ *   FX_HOLD_ON_BAD_SAMPLE    a bad sample commands the last good sample's u; 0: it commands 0 V
  * and the constants FX_CONST(PARAMS); the sizes are FX_CONST(N_JOINTS), D_SECTIONS, I_SECTIONS, D_WEIGHTS,
- * I_WEIGHTS and PERIOD_S of <prefix>controller.h.
+ * I_WEIGHTS and PERIOD_S, the bound INPUT_LIMIT and the status codes OK, ENONFINITE and EBADSAMPLE of
+ * <prefix>controller.h.
  */
 
 typedef FX_NAME(params) fx_params;
@@ -49,6 +51,7 @@ void FX_NAME(init)(fx_state *s)
     for (j = 0; j < FX_CONST(N_JOINTS); ++j) {
         s->sat_prev[j] = 0;
         s->e_prev[j] = 0.0f;
+        s->u_prev[j] = 0.0f;
 #if FX_HAS_I && !FX_FRACTIONAL
         s->integ[j] = 0.0f;
 #endif
@@ -127,7 +130,11 @@ static float fx_gl(const float *w, float scale, float *hist, unsigned int cap, u
 }
 #endif
 
-/* One sample of every joint: u = K_p e + K_i I + K_d D, saturated, with conditional integration. */
+/* One sample of every joint: u = K_p e + K_i I + K_d D, saturated, with conditional integration.
+ * A bad sample (t non-finite, or any joint's r or y non-finite or beyond FX_CONST(INPUT_LIMIT)) is found
+ * before any joint is updated: no state is touched, every u is the safe value (FX_HOLD_ON_BAD_SAMPLE:
+ * the last good sample's u; else 0) and the step returns FX_CONST(EBADSAMPLE). A non-finite output
+ * (ENONFINITE) also sets every u safe; the state is then not defined (reset). */
 #if FX_RUNTIME_PARAMS
 int FX_NAME(step)(const fx_params *p, fx_state *s, float t, const float r[], const float y[], float u[])
 {
@@ -136,14 +143,22 @@ int FX_NAME(step)(fx_state *s, float t, const float r[], const float y[], float 
 {
     const fx_params *p = &FX_CONST(PARAMS);
 #endif
-    int j;
+    int j, ok;
 #if FX_D_GL
     const unsigned int d_count = s->d_count < FX_CONST(D_WEIGHTS) ? s->d_count + 1u : FX_CONST(D_WEIGHTS);
 #endif
 #if FX_I_GL
     const unsigned int i_count = s->i_count < FX_CONST(I_WEIGHTS) ? s->i_count + 1u : FX_CONST(I_WEIGHTS);
 #endif
-    (void)t;  /* the feedback law does not depend on time */
+    /* the feedback law does not read t otherwise: t only has to be finite */
+    ok = isfinite(t);
+    for (j = 0; j < FX_CONST(N_JOINTS); ++j) {
+        if (!(r[j] >= -FX_CONST(INPUT_LIMIT) && r[j] <= FX_CONST(INPUT_LIMIT) && y[j] >= -FX_CONST(INPUT_LIMIT) && y[j] <= FX_CONST(INPUT_LIMIT))) ok = 0;
+    }
+    if (!ok) {
+        for (j = 0; j < FX_CONST(N_JOINTS); ++j) u[j] = FX_HOLD_ON_BAD_SAMPLE ? s->u_prev[j] : 0.0f;
+        return FX_CONST(EBADSAMPLE);
+    }
     for (j = 0; j < FX_CONST(N_JOINTS); ++j) {
         const float e = r[j] - y[j];
         float v;
@@ -177,7 +192,7 @@ int FX_NAME(step)(fx_state *s, float t, const float r[], const float y[], float 
 #if FX_HAS_D
         v += p->kd[j] * D;
 #endif
-        if (!isfinite(v)) return FX_CONST(ENONFINITE);
+        if (!isfinite(v)) break;
 #if FX_SATURATED
         if (v > p->u_max[j]) {
             v = p->u_max[j];
@@ -192,6 +207,11 @@ int FX_NAME(step)(fx_state *s, float t, const float r[], const float y[], float 
         s->e_prev[j] = e;
         u[j] = v;
     }
+    if (j < FX_CONST(N_JOINTS)) {
+        for (j = 0; j < FX_CONST(N_JOINTS); ++j) u[j] = FX_HOLD_ON_BAD_SAMPLE ? s->u_prev[j] : 0.0f;
+        return FX_CONST(ENONFINITE);
+    }
+    for (j = 0; j < FX_CONST(N_JOINTS); ++j) s->u_prev[j] = u[j];
 #if FX_D_GL
     s->d_pos = s->d_pos + 1u == FX_CONST(D_WEIGHTS) ? 0u : s->d_pos + 1u;
     s->d_count = d_count;

@@ -16,7 +16,8 @@ def run(args) -> int:
     from ..export.build import export_controller
 
     r = export_controller(Path(args.config), Path(args.out), precision=args.precision, prefix=args.prefix,
-                          runtime_params=args.runtime_params, force=args.force, target=not args.no_target)
+                          runtime_params=args.runtime_params, force=args.force, target=not args.no_target,
+                          on_bad_sample=args.on_bad_sample)
     m = r["measured"]
     print(f"{r['family']} controller, {r['n']} joints, {r['precision']} -> {args.out}/{r['prefix']}controller.c, .h, "
           f"README.md, Makefile, test_{r['prefix']}controller.c")
@@ -50,6 +51,9 @@ def register(sub) -> None:
     ec.add_argument("--precision", default="double", help="arithmetic of the exported step: double or float")
     ec.add_argument("--runtime-params", action="store_true", help="gains in a params struct passed to step")
     ec.add_argument("--no-target", action="store_true", help="skip the Cortex-M4F build and qemu run")
+    ec.add_argument("--on-bad-sample", default="zero", metavar="zero|hold",
+                    help="what a bad sample (t, r or y NaN, inf or beyond the input limit) commands on every joint: "
+                         "zero (0 V, default) or hold (the last good command); the state is left untouched")
     epl = ex_sub.add_parser("plant", help="the plant step (RK4 over the generated dynamics) for hardware-in-the-loop")
     _export_args(epl)
     epl.add_argument("--bake-params", action="store_true", help="the config's parameters as constants")

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from fopid.generated import _clib
+from fopid.generated import controller as gc
 
 from ..export.controller import WARN_FLAGS
 from ..sim.outputs import json_text
@@ -70,18 +71,20 @@ class ExportedController:
     def reset(self) -> None:
         self._init(self.state)
 
-    def step(self, t: float, r, y, u) -> None:
-        """One sample (the :class:`Controllers` interface): u [V] for r, y [rad], in the export's precision."""
+    def step(self, t: float, r, y, u) -> bool:
+        """One sample (the :class:`Controllers` interface): u [V] for r, y [rad], in the export's precision;
+        True for a bad sample."""
         for j in range(self.n):
             self._r[j], self._y[j] = float(r[j]), float(y[j])
         args = (self.state, self.real(t), self._r, self._y, self._u)
         rc = self._step(self.params, *args) if self.params is not None else self._step(*args)
-        if rc == 2:
+        if rc == gc.STATUS["ENONFINITE"]:
             raise FloatingPointError("exported controller: non-finite output")
-        if rc:
+        if rc not in (gc.STATUS["OK"], gc.STATUS["EBADSAMPLE"]):
             raise ValueError(f"exported controller: status {rc}")
         for j in range(self.n):
             u[j] = self._u[j]
+        return rc == gc.STATUS["EBADSAMPLE"]  # a bad sample: u is the safe value, the state untouched
 
     def replay(self, ref: dict) -> np.ndarray:
         """Outputs for the recorded inputs (t, r, y rounded to the export's precision)."""
@@ -161,9 +164,11 @@ def _fopid_version() -> str:
 
 
 def export_controller(config: Path, out: Path, precision: str = "double", prefix: str = "fopid_",
-                      runtime_params: bool = False, force: bool = False, target: bool = True) -> dict:
+                      runtime_params: bool = False, force: bool = False, target: bool = True,
+                      on_bad_sample: str = "zero") -> dict:
     """The whole ``fopid export controller`` job. Every request is checked before anything is
-    written; the folder is written at once (built in a temporary folder beside it)."""
+    written; the folder is written at once (built in a temporary folder beside it). ``on_bad_sample``:
+    what a bad sample commands, ``zero`` (0 V) or ``hold`` (the last good command)."""
     import tempfile
     import tomllib
 
@@ -171,12 +176,12 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
                          render_reference, render_sources, write_folder)
 
     config, out = Path(config), Path(out)
-    check_request(precision, prefix)
+    check_request(precision, prefix, on_bad_sample)
     check_out(out, force)
     ex = load(config)
     if "controller" not in tomllib.loads(config.read_text()):
         raise ExportError(f"config: {config} has no [controller] table; nothing to export")
-    d = describe(ex, precision, prefix, runtime_params, config)
+    d = describe(ex, precision, prefix, runtime_params, config, on_bad_sample)
     sources = render_sources(d)
     ref = record_reference(ex)
     out.parent.mkdir(parents=True, exist_ok=True)

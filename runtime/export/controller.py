@@ -24,6 +24,11 @@ has fractional terms that are feedforward functions of (t, r), not of the measur
 16384-sample history does not belong on a drive (``gl-short`` or a rational approximation
 exports). A float32 realization whose rounded poles leave the unit circle is refused.
 
+A bad sample (t not finite, or any joint's r or y not finite or beyond
+``fopid.generated.controller.INPUT_LIMIT``) is the generated kernel's rule too: no state touched,
+every u the safe value chosen here (:data:`ON_BAD_SAMPLE`, ``--on-bad-sample``), the step returns
+``<PREFIX>EBADSAMPLE``.
+
 Limits: at most :data:`MAX_REFERENCE_SAMPLES` samples of reference trajectory; prefixes of
 at most 31 characters.
 """
@@ -45,6 +50,11 @@ from ..sim.controllers import FRACTIONAL, HAS_D, HAS_I, config_vector
 from ..sim.units import common, position_units
 
 PRECISIONS = tuple(gc.EXPORT_PRECISIONS)
+#: What a bad sample commands (``--on-bad-sample``): 0 V (the default), or the last good command.
+ON_BAD_SAMPLE = tuple(gc.BAD_SAMPLE_RULES)
+#: The status codes the exported step returns (<PREFIX>name in <prefix>controller.h): the generated C's.
+EXPORT_STATUS = {"OK": "done", "ENONFINITE": "an output is NaN or infinite: every u is the safe value; reset",
+                 "EBADSAMPLE": "a bad sample (t, r or y): state untouched, every u the safe value"}
 PREFIX_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,30}$")
 MAX_REFERENCE_SAMPLES = 1500
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -76,9 +86,12 @@ def literal(v: float, precision: str) -> str:
     return s if ("." in s or "e" in s) else s + ".0"
 
 
-def check_request(precision: str, prefix: str) -> None:
+def check_request(precision: str, prefix: str, on_bad_sample: str = "zero") -> None:
     if precision not in PRECISIONS:
         raise ExportError(f"--precision: {precision!r} is not one of {', '.join(PRECISIONS)}")
+    if on_bad_sample not in ON_BAD_SAMPLE:
+        raise ExportError(f"--on-bad-sample: {on_bad_sample!r} is not one of {', '.join(ON_BAD_SAMPLE)} (zero: 0 V; "
+                          "hold: the last good sample's command)")
     if not PREFIX_RE.match(prefix) or prefix.rstrip("_").lower() in _C_KEYWORDS:
         raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter or _, then up to "
                           "30 letters, digits or _ (e.g. arm_)")
@@ -108,9 +121,11 @@ def _state_space_rows(sos: np.ndarray) -> np.ndarray:
     return out
 
 
-def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, config: Path) -> dict:
-    """The one description of an exported controller, every number as the C literal and as a float."""
-    check_request(precision, prefix)
+def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, config: Path,
+             on_bad_sample: str = "zero") -> dict:
+    """The one description of an exported controller, every number as the C literal and as a float.
+    ``on_bad_sample``: what a bad sample commands (:data:`ON_BAD_SAMPLE`)."""
+    check_request(precision, prefix, on_bad_sample)
     joints = ex.joints
     fam, mode = joints[0].family, joints[0].mode
     fractional = fam in FRACTIONAL
@@ -126,7 +141,7 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
          "fractional": fractional, "config": str(config), "config_name": Path(config).name,
          "config_sha": hashlib.sha256(Path(config).read_bytes()).hexdigest(), "operator": None,
          "saturated": all(math.isfinite(j.u_max) and math.isfinite(j.u_min) for j in joints),
-         "values": {}, "max_pole_radius": {},
+         "values": {}, "max_pole_radius": {}, "on_bad_sample": on_bad_sample, "input_limit": gc.INPUT_LIMIT,
          # rad for revolute joints, m for prismatic ones (the model's joint kinds)
          "units": position_units(ex.model), "pos_unit": common(position_units(ex.model)),
          # double: the arithmetic of fopid's controller; float: the sections as state space (docs/export.md)
@@ -175,6 +190,8 @@ def _context(d: dict) -> dict:
     for k in ("d_gl", "i_gl"):
         ctx[k] = [[lit(x) for x in j] for j in v[k]] if k in v else None
     ctx["switches"] = switches(d)
+    ctx["input_limit"] = lit(d["input_limit"])
+    ctx["status"] = [(name, gc.STATUS[name], doc) for name, doc in EXPORT_STATUS.items()]
     return ctx
 
 
@@ -183,7 +200,8 @@ def switches(d: dict) -> dict[str, bool]:
     v = d["values"]
     on = {"HAS_I": d["has_i"], "HAS_D": d["has_d"], "FRACTIONAL": d["fractional"], "SATURATED": d["saturated"],
           "D_SOS": "d_sos" in v, "D_GL": "d_gl" in v, "I_SOS": "i_sos" in v, "I_GL": "i_gl" in v,
-          "SOS_STATE_SPACE": d["realization"] == "sections-state-space", "RUNTIME_PARAMS": d["runtime_params"]}
+          "SOS_STATE_SPACE": d["realization"] == "sections-state-space", "RUNTIME_PARAMS": d["runtime_params"],
+          "HOLD_ON_BAD_SAMPLE": d["on_bad_sample"] == "hold"}
     if set(on) != set(gc.EXPORT_SWITCHES):  # the kernel's table changed: say so instead of compiling a wrong law
         raise RuntimeError(f"export switches {sorted(on)} differ from the generated kernel's {gc.EXPORT_SWITCHES}")
     return {k: bool(on[k]) for k in gc.EXPORT_SWITCHES}

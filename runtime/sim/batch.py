@@ -50,7 +50,7 @@ class BatchResult:
     def run_metrics(self, i: int) -> dict:
         """What :func:`~fopid.runtime.sim.metrics.run_metrics` gives for run ``i``."""
         return measured(self.experiments[i], int(self.status[i, 0]), self.stopped[i],
-                        [figures(row) for row in self.metrics[i].tolist()])
+                        [figures(row) for row in self.metrics[i].tolist()], int(self.status[i, 5]))
 
 
 #: Largest work arrays [bytes] that a thread keeps between calls (a sweep's or a search's next call

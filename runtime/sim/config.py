@@ -429,7 +429,7 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
             raise ConfigError(f"{where}.t_end: {f.t_end} s is out of range; allowed: > t_start = {f.t_start} s")
         if f.kind == "load_torque" and f.value is None:
             raise ConfigError(f"{where}.value: missing (the load torque in N m)")
-        if f.kind in ("encoder_dropout", "encoder_stuck") and f.value is not None:
+        if f.kind in ("encoder_dropout", "encoder_stuck", "encoder_glitch") and f.value is not None:
             raise ConfigError(f"{where}.value: not used by kind = {f.kind!r}; remove it")
         if f.kind == "dac_saturated" and f.value is not None and abs(f.value) > io.dac_range_v:
             raise ConfigError(f"{where}.value: {f.value} V is out of range; allowed: -{io.dac_range_v:g} .. "

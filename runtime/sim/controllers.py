@@ -182,6 +182,8 @@ class Controllers:
         before writing it, not the whole 262 KB a joint)."""
         gc.reset_n(self.cfg, self.state)
 
-    def step(self, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
-        """Controller outputs for reference r and measurement y [rad] into u [V]."""
-        gc.step_n(self.cfg, self.state, t, r, y, u)
+    def step(self, t: float, r: np.ndarray, y: np.ndarray, u: np.ndarray) -> bool:
+        """Controller outputs for reference r and measurement y [rad] into u [V]. Returns True for a bad
+        sample (the generated rule, :data:`fopid.generated.controller.INPUT_LIMIT`): the state is
+        untouched and u is the safe value (0 V)."""
+        return gc.step_n(self.cfg, self.state, t, r, y, u)

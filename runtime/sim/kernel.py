@@ -60,7 +60,9 @@ class KernelRun:
                for i, g in enumerate(ROW_GROUPS)}
         stopped = stop_reason(ex, status)
         t = np.arange(rows) * ex.period
-        return Run(ex, t, np.tile(self.r, (rows, 1)), col["q"], col["qd"], col["y"], col["u"], col["ua"], stopped)
+        bad = int(status[5])  # bad samples (the controller's rule: the run went on at 0 V)
+        return Run(ex, t, np.tile(self.r, (rows, 1)), col["q"], col["qd"], col["y"], col["u"], col["ua"], stopped,
+                   {"bad_samples": bad} if bad else {})
 
 
 def stop_reason(ex: Experiment, status) -> str | None:

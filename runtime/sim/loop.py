@@ -7,6 +7,10 @@ the input held (zero-order hold; one generated call with RK4 substeps). A run st
 early, keeping the samples so far, if the controller fails, the state becomes
 non-finite or a joint leaves its limits; ``Run.stopped`` says why, in the same words
 as the batch kernel and the C runtime (``fopid.generated.loop``: one table, rendered into their C too).
+A bad sample (a measurement the controller's generated rule refuses: NaN, inf, or beyond
+``fopid.generated.controller.INPUT_LIMIT``; e.g. the ``encoder_glitch`` fault) is no stop: the
+controller leaves its state untouched and commands 0 V, and ``Run.extra["bad_samples"]`` counts
+them (as the batch kernel's status does).
 
 Configuration: :mod:`fopid.runtime.sim.config`; trajectory files: :mod:`fopid.runtime.sim.trajectory`.
 """
@@ -74,12 +78,12 @@ def run_python(ex: Experiment, controller=None) -> Run:
     # the generated plant step, called directly: its arguments are validated here, once
     step = getattr(plant._ext(), "plant_step_inductance" if ex.inductance else "plant_step")
     substeps = int(ex.substeps)
-    stopped, last = None, n
+    stopped, last, bad = None, n, 0
     for k in range(n + 1):
         t = k * h
         io.measure(x, t, y)
         try:
-            ctrl.step(t, r, y, u)
+            bad += bool(ctrl.step(t, r, y, u))
         except FloatingPointError:
             stopped, last = stop_message("controller_nonfinite", t=t), k - 1
             break
@@ -110,4 +114,5 @@ def run_python(ex: Experiment, controller=None) -> Run:
     m = last + 1
     rec = rec[:m]
     cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
-    return Run(ex, t_arr[:m], np.tile(r, (m, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped)
+    return Run(ex, t_arr[:m], np.tile(r, (m, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped,
+               {"bad_samples": bad} if bad else {})

@@ -63,14 +63,18 @@ def specification(m: dict, spec: Specification | None = None) -> dict:
 
 def run_metrics(run) -> dict:
     joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua)
-    return measured(run.experiment, int(run.t.size), run.stopped, joints)
+    return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
 
 
-def measured(ex, samples: int, stopped: str | None, joints: list[dict]) -> dict:
+def measured(ex, samples: int, stopped: str | None, joints: list[dict], bad_samples: int = 0) -> dict:
     """A run's metrics.json: its joints' figures, each checked against the experiment's specification
-    (paper 000's by default)."""
+    (paper 000's by default), and ``bad_samples`` when the controller met any (samples its bad-sample
+    rule refused, commanding 0 V; the key is absent for a run without one)."""
     spec = getattr(ex, "spec", None) or Specification()
     for m in joints:
         m["specification"] = specification(m, spec)
-    return {"experiment": ex.name, "samples": samples, "stopped": stopped, "specification": spec.as_dict(),
-            "joints": joints}
+    out = {"experiment": ex.name, "samples": samples, "stopped": stopped, "specification": spec.as_dict(),
+           "joints": joints}
+    if bad_samples:
+        out["bad_samples"] = int(bad_samples)
+    return out
