@@ -1,0 +1,67 @@
+"""The simulated runtimes apply the controller's bad-sample rule (issue 31, item 2).
+
+An ``encoder_glitch`` fault makes joint 2's encoder read NaN for five samples. Both runtimes (the
+Python loop and the batch kernel) go on through it: those samples command 0 V on every joint (the
+default safe value), the controller's state is left as it was (fed the recorded good measurements
+alone, a fresh controller reproduces every other sample's command), the run completes, and both
+count the five bad samples in their metrics; the two runtimes agree bit for bit.
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fopid.runtime.sim.batch import run_batch
+from fopid.runtime.sim.config import ConfigError, parse_experiment
+from fopid.runtime.sim.controllers import Controllers
+from fopid.runtime.sim.kernel import run_kernel
+from fopid.runtime.sim.loop import run_python
+from fopid.runtime.sim.metrics import run_metrics
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def glitch_experiment(**fault):
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd_feedback.toml").read_text())
+    data["experiment"]["duration"] = 0.3
+    # samples k = 100 .. 104 (t = k ms; the window's edges between samples)
+    data["faults"] = [{"kind": "encoder_glitch", "joint": 2, "t_start": 0.0995, "t_end": 0.1045, **fault}]
+    return parse_experiment(data)
+
+
+def test_both_runtimes_go_on_through_a_glitch_at_the_safe_value_with_the_state_untouched():
+    ex = glitch_experiment()
+    p, k = run_python(ex), run_kernel(ex)
+    assert p.stopped is None and k.stopped is None and p.t.size == ex.samples + 1
+    for name in ("t", "q", "qd", "y", "u", "ua"):
+        np.testing.assert_array_equal(getattr(k, name), getattr(p, name), err_msg=name)
+    bad = np.flatnonzero(np.isnan(p.y).any(axis=1))
+    assert bad.tolist() == [100, 101, 102, 103, 104] and np.isnan(p.y[bad, 1]).all()
+    assert not np.isnan(p.y[:, [0, 2]]).any()
+    assert (p.u[bad] == 0.0).all()  # every joint, not only the glitching one
+    assert (np.abs(p.u[99]) > 0.1).all()  # the sample before commanded something
+    # the state is untouched: the good measurements alone, fed in order, give every good command
+    ctrl = Controllers(list(ex.joints), ex.period)
+    u = np.zeros(3)
+    r = np.array(ex.r)
+    for i in np.setdiff1d(np.arange(p.t.size), bad):
+        assert not ctrl.step(p.t[i], r, p.y[i], u)
+        np.testing.assert_array_equal(u, p.u[i], err_msg=f"sample {i}")
+    for run in (p, k):
+        assert run.extra["bad_samples"] == 5 and run_metrics(run)["bad_samples"] == 5
+    b = run_batch([ex, glitch_experiment(t_start=1.0, t_end=1.1)])  # the second: the window after the run's end
+    assert b.run_metrics(0)["bad_samples"] == 5 and "bad_samples" not in b.run_metrics(1)
+    assert b.stopped == [None, None]
+
+
+def test_a_run_without_bad_samples_keeps_its_metrics_keys():
+    ex = glitch_experiment(t_start=1.0, t_end=1.1)  # after the run: never active
+    assert "bad_samples" not in run_metrics(run_python(ex)) and run_kernel(ex).extra == {}
+
+
+def test_the_glitch_takes_no_value():
+    with pytest.raises(ConfigError, match=r"faults\[0\]\.value: not used by kind = 'encoder_glitch'"):
+        glitch_experiment(value=1.0)
