@@ -192,6 +192,7 @@ def _context(d: dict) -> dict:
     ctx["switches"] = switches(d)
     ctx["input_limit"] = lit(d["input_limit"])
     ctx["status"] = [(name, gc.STATUS[name], doc) for name, doc in EXPORT_STATUS.items()]
+    ctx["status_code"] = {name: gc.STATUS[name] for name in EXPORT_STATUS}
     return ctx
 
 
