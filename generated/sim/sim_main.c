@@ -9,7 +9,8 @@
  *   segment function), the arrays SIM_PARAMS, SIM_CTRL_CFG, SIM_IO_CFG (SIM_IO_CFG_LEN entries),
  *   SIM_R, SIM_X0, SIM_LIM_LO, SIM_LIM_HI, and the model's API header.
  * Usage: ./sim OUT.csv   (exit 0: complete; 3: stopped early, the reason on stderr, worded as
- *                         fopid.generated.loop.STOP_MESSAGES; 2: bad usage or input)
+ *                         fopid.generated.loop.STOP_MESSAGES; 2: bad usage or input; on stdout
+ *                         "bad_samples N" when the controller met N bad samples, none otherwise)
  *        ./sim -         (no output; prints the loop's wall time [s], for benchmarks)
  */
 #define _POSIX_C_SOURCE 199309L
@@ -70,6 +71,7 @@ int main(int argc, char **argv)
     static double traj[SIM_CHUNK * SIM_ROW];
     double x[SIM_NX], io_state[FOPID_SERVOIO_STATE_SIZE(SIM_NJ)], status[FOPID_LOOP_STATUS_SIZE];
     long long k = 0;
+    double bad = 0.0; /* bad samples (the controller's rule; each segment counts its own in status[5]) */
     int j, rc;
     FILE *out = NULL;
     struct timespec t0, t1;
@@ -106,12 +108,14 @@ int main(int argc, char **argv)
         }
         if (out) sim_write_rows(out, k, (long long)status[0] - k, traj);
         k = (long long)status[0];
+        bad += status[5];
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
     if (out && fclose(out) != 0) {
         perror(argv[1]);
         return 2;
     }
+    if (out && bad > 0.0) printf("bad_samples %.0f\n", bad);
     if (status[1] != FOPID_STOP_COMPLETE) {
         sim_report_stop(status, SIM_LIM_LO, SIM_LIM_HI);
         return 3;

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import re
 import subprocess
 import tempfile
 import time
@@ -115,6 +116,9 @@ def run_c(ex: Experiment, csv_path: Path | None = None) -> Run:
         if proc.returncode not in (0, 3):
             raise RuntimeError(f"C runtime failed ({proc.returncode}): {proc.stderr}")
         run = read_trajectory(path, ex, proc.stderr.strip() or None)
+    bad = re.search(r"^bad_samples (\d+)$", proc.stdout, re.M)  # the kernel's count, printed when not 0
+    if bad:
+        run.extra["bad_samples"] = int(bad.group(1))
     run.extra["wall_s"] = wall
     run.extra["executable"] = str(exe)
     return run

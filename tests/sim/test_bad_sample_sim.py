@@ -4,7 +4,8 @@ An ``encoder_glitch`` fault makes joint 2's encoder read NaN for five samples. B
 Python loop and the batch kernel) go on through it: those samples command 0 V on every joint (the
 default safe value), the controller's state is left as it was (fed the recorded good measurements
 alone, a fresh controller reproduces every other sample's command), the run completes, and both
-count the five bad samples in their metrics; the two runtimes agree bit for bit.
+count the five bad samples in their metrics; they agree bit for bit, and with the standalone C
+program (the kernel's segments).
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from fopid.runtime.sim.batch import run_batch
+from fopid.runtime.sim.c_runtime import run_c
 from fopid.runtime.sim.config import ConfigError, parse_experiment
 from fopid.runtime.sim.controllers import Controllers
 from fopid.runtime.sim.kernel import run_kernel
@@ -50,7 +52,10 @@ def test_both_runtimes_go_on_through_a_glitch_at_the_safe_value_with_the_state_u
     for i in np.setdiff1d(np.arange(p.t.size), bad):
         assert not ctrl.step(p.t[i], r, p.y[i], u)
         np.testing.assert_array_equal(u, p.u[i], err_msg=f"sample {i}")
-    for run in (p, k):
+    c = run_c(ex)  # the standalone C program: the kernel's segments, its count printed
+    np.testing.assert_array_equal(c.u, p.u)
+    np.testing.assert_array_equal(c.q, p.q)
+    for run in (p, k, c):
         assert run.extra["bad_samples"] == 5 and run_metrics(run)["bad_samples"] == 5
     b = run_batch([ex, glitch_experiment(t_start=1.0, t_end=1.1)])  # the second: the window after the run's end
     assert b.run_metrics(0)["bad_samples"] == 5 and "bad_samples" not in b.run_metrics(1)
