@@ -70,3 +70,36 @@ def test_a_run_without_bad_samples_keeps_its_metrics_keys():
 def test_the_glitch_takes_no_value():
     with pytest.raises(ConfigError, match=r"faults\[0\]\.value: not used by kind = 'encoder_glitch'"):
         glitch_experiment(value=1.0)
+
+
+@pytest.mark.parametrize("rule", ["zero", "hold"])
+@pytest.mark.parametrize("mode", ["feedback", "paper"])
+def test_fopids_controller_leaves_its_state_and_commands_the_safe_value(rule, mode):
+    """fopid's generated step_n (what both runtimes call), both safe values: a bad sample changes no
+    entry of the state array and sets every joint's u; the paper law, which reads t, also refuses a
+    t earlier than the last good sample's."""
+    from fopid.generated import controller as gc
+
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd_feedback.toml").read_text())
+    data["controller"]["mode"] = mode
+    ex = parse_experiment(data)
+    ctrl = Controllers(list(ex.joints), ex.period)
+    cfg = ctrl.cfg.copy()
+    for j in range(3):
+        cfg[j * gc.CONFIG_SIZE + gc.CONFIG["on_bad_sample"]] = gc.BAD_SAMPLE_RULES.index(rule)
+    state = ctrl.state
+    r, u = np.array(ex.r), np.zeros(3)
+    for k in range(30):
+        assert not gc.step_n(cfg, state, k * 1e-3, r, r * (1 - np.exp(-k / 10.0)), u)
+    last = u.copy()
+    assert (np.abs(last) > 0.1).all()
+    bads = [(0.03, [0.1, np.nan, 0.2]), (0.03, [0.1, 0.2, 2e6]), (np.nan, [0.1, 0.2, 0.3]), (np.inf, [0.1] * 3)]
+    if mode == "paper":
+        bads.append((0.028, [0.1, 0.2, 0.3]))  # t went back: the closed forms would be evaluated in the past
+    for t, y in bads:
+        before = state.copy()
+        u[:] = 7.0
+        assert gc.step_n(cfg, state, t, r, np.array(y), u), (t, y)
+        np.testing.assert_array_equal(state, before)
+        np.testing.assert_array_equal(u, last if rule == "hold" else np.zeros(3))
+    assert not gc.step_n(cfg, state, 0.03, r, np.array([0.1, 0.2, 0.3]), u)  # a good one goes on
