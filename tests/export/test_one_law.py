@@ -1,4 +1,4 @@
-"""The control law, the SOS step and the GL ring have one home (derive/templates/control_law.j2).
+"""The control law, the SOS step, the GL ring and the bad-sample rule have one home (derive/templates/control_law.j2).
 
 fopid's controller and the export's law kernels (generated/export/controller_<precision>.c) are
 both rendered from it by the derive stage; `fopid export controller` copies the kernel and writes
@@ -31,6 +31,8 @@ LAW = {
     "state space": (r"zi\[1\] = c\[2\] \* \{\{ x \}\} - c\[5\] \* zi\[0\];", r"c\[5\] \* zi\[0\]"),
     "GL ring": (r"\{\{ acc \}\} \+= \{\{ w \}\}\[j\] \* \{\{ hist \}\}\[\{\{ idx \}\}\];",
                 r"\+= w\[j\] \* hist\[idx\];"),
+    "bad-sample check": (r"\{\{ y_j \}\} >= -\{\{ limit \}\}", r"y\[j\] >= -\S*INPUT_LIMIT\S* &&"),
+    "safe output": (r"\? \{\{ u_prev_j \}\} : \{\{ zero \}\};", r"\? [^;?]*(u_prev|U_PREV)[^;?]* : 0\.0f?;"),
 }
 #: The same statements in any C or template: arithmetic on the law's quantities.
 LAW_IN_C = [r"\be_int\b", r"\bsat_prev\b[^;\n]*(?<![=!<>])=(?!=)", r"\+=", r"\bisfinite\b", r"\bzi\b", r"\bacc\b",
