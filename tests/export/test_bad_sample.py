@@ -129,7 +129,7 @@ def test_one_bad_sample_leaves_the_state_as_if_it_was_skipped(tmp_path, family, 
             (tmp_path / name).write_text(text)
     (tmp_path / "bad.c").write_text(program(runtime_params))
     exe = tmp_path / "bad"
-    proc = subprocess.run(["cc", *WARN_FLAGS, "-Wno-unused-function", "-O0", "-I", str(tmp_path), "-o", str(exe),
+    proc = subprocess.run(["cc", *WARN_FLAGS, "-O0", "-I", str(tmp_path), "-o", str(exe),
                            str(tmp_path / "bad.c"), str(tmp_path / "z_controller.c"), str(tmp_path / "h_controller.c"),
                            "-lm"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -142,13 +142,12 @@ def test_one_bad_sample_leaves_the_state_as_if_it_was_skipped(tmp_path, family, 
         where = (family, method, precision, c["rule"], c["case"])
         assert c["rc"] == 4, where
         # the documented safe value on every joint: 0 V, or the last good sample's command
+        assert 0.0 not in c["u_before"] and None not in c["u_before"], where  # so hold and zero differ
         expected = [0.0] * 3 if c["rule"] == "zero" else c["u_before"]
         assert c["u_bad"] == expected, where
         assert c["state_same"] == 1, where  # the state's bytes: as if the sample had not been taken
         assert c["same_after"] == 1 and c["state_same_end"] == 1, where  # the next good samples: the same u
         assert c["u_next"] is not None and None not in c["u_next"], where
-    # the runs did command something: hold differs from zero
-    assert any(v != 0.0 for c in cases for v in c["u_before"])
 
 
 def test_the_option_is_checked_and_recorded(tmp_path, capsys):
@@ -161,5 +160,6 @@ def test_the_option_is_checked_and_recorded(tmp_path, capsys):
     for rule, switch in (("zero", "0"), ("hold", "1")):
         files = render_sources(describe(ex, "double", "k_", False, cfg, rule))
         assert f"#define FX_HOLD_ON_BAD_SAMPLE {switch}\n" in files["k_controller_config.h"]
-        assert "#define K_EBADSAMPLE 4" in files["k_controller.h"] and "#define K_INPUT_LIMIT 1000000.0" in files["k_controller.h"]
+        header = files["k_controller.h"]
+        assert "#define K_EBADSAMPLE 4 " in header and "#define K_INPUT_LIMIT 1000000.0\n" in header
     assert describe(ex, "double", "k_", False, cfg)["on_bad_sample"] == "zero"  # the default: 0 V
