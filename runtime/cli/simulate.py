@@ -47,6 +47,9 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
               "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
     if not all(m["specification"]["meets_specification"] for m in metrics["joints"]):
         print(spec_note(ex, Path(config)))
+    if metrics.get("bad_samples"):
+        print(f"  {metrics['bad_samples']} bad sample(s) (a measurement NaN, infinite or beyond the controller's input "
+              "limit): the controllers kept their state and commanded 0 V (docs/export.md, a bad sample)")
     if run.stopped:
         print(f"run stopped early: {run.stopped}", file=sys.stderr)
         return 3
