@@ -23,11 +23,14 @@ def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
 
 
 def run_lti(args) -> int:
-    from ..lti import fotf
+    from ..lti.parse import parse
 
     if args.h is not None and args.step is None:
         raise ValueError("--h: only with --step (the time step of the step response)")
-    G = fotf(args.expr)
+    G = parse(args.expr, "EXPR")
+    if G.is_zero and (args.margins or args.bode):
+        raise ValueError(f"EXPR: {args.expr!r} is G = 0 (|G| = -inf dB, no phase): --margins and --bode need a "
+                         "nonzero transfer function")
     out_dir = writable_folder(Path(args.out)) if args.out else None
     result = {"system": str(G), "dc_gain": G.dcgain(), "relative_degree": G.relative_degree, "delay_s": G.delay}
     lines = [f"G(s) = {G}", f"  DC gain {_fmt(G.dcgain())}, relative degree {_fmt(G.relative_degree, 'g')}"

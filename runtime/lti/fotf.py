@@ -21,8 +21,9 @@ Coefficients are kept as computed (no leading-coefficient normalisation), so tha
 ``fotf("1", "0.8s^2.2+0.5s^0.9+1")`` prints as typed. Nothing else is cancelled: like
 FOMCON, ``G/G`` is N D / (D N), not 1.
 
-Limits: |exponent| <= :data:`MAX_EXPONENT`, 0 <= delay <= :data:`MAX_DELAY` s,
-finite coefficients, at most :data:`MAX_TERMS` terms in N or D.
+Limits: |exponent| <= :data:`MAX_EXPONENT`, a nonzero exponent at least :data:`MIN_ORDER` in
+magnitude, 0 <= delay <= :data:`MAX_DELAY` s, coefficients with :data:`COEF_RANGE[0] <= |c| <=
+COEF_RANGE[1]`, at most :data:`MAX_TERMS` terms in N or D.
 """
 from __future__ import annotations
 
@@ -38,6 +39,14 @@ MAX_EXPONENT = 100.0
 MAX_DELAY = 1e6
 #: Most terms in a numerator or denominator (products of sums grow quickly).
 MAX_TERMS = 2000
+#: Smallest |exponent| of a term other than a constant: s^a with |a| < 1e-6 changes |s^a| by less than
+#: 0.0003 dB over the whole 1e-8..1e8 rad/s range (a constant to every analysis), and its corner
+#: frequencies (c1/c2)^(1/a) leave any float range; exponents are also rounded to DIGITS decimals, so
+#: s^1e-300 would silently be s^0 = 1.
+MIN_ORDER = 1e-6
+#: Magnitudes a nonzero coefficient may have: products and ratios of two of them (feedback, the
+#: polynomial roots of Matignon's test, corner frequencies) stay finite and normal in double precision.
+COEF_RANGE = (1e-150, 1e150)
 #: Exponents and delays are rounded to this many decimals, so that 0.1 + 0.2 and 0.3 are one power.
 DIGITS = 12
 _EPS = np.finfo(float).eps
@@ -92,6 +101,14 @@ def _check_exponent(name: str, a) -> float:
     if not (math.isfinite(a) and abs(a) <= MAX_EXPONENT):
         raise ValueError(f"{name}: exponent {a!r} is out of range; allowed: -{MAX_EXPONENT:g} <= a <= "
                          f"{MAX_EXPONENT:g}")
+    return check_order(name, a)
+
+
+def check_order(name: str, a: float) -> float:
+    """``a``, or ``ValueError`` when it is nonzero but below the order resolution :data:`MIN_ORDER`."""
+    if a != 0.0 and abs(a) < MIN_ORDER:
+        raise ValueError(f"{name}: exponent {a:g} is below the order resolution; allowed: 0 or {MIN_ORDER:g} <= |a| "
+                         f"<= {MAX_EXPONENT:g} (an order this small is a constant: write 1 for s^0)")
     return a
 
 
@@ -123,6 +140,10 @@ def _normalize(num: dict, den: dict, where: str = "den") -> tuple[dict, dict]:
     for name, p in (("num", num), ("den", den)):
         if len(p) > MAX_TERMS:
             raise ValueError(f"{name}: {len(p)} terms; allowed: at most {MAX_TERMS}")
+        for c in p.values():
+            if not COEF_RANGE[0] <= abs(c) <= COEF_RANGE[1]:
+                raise ValueError(f"{name}: coefficient {c:g} is out of range; allowed: {COEF_RANGE[0]:g} <= |c| <= "
+                                 f"{COEF_RANGE[1]:g} (rescale the time or gain units)")
         for a, t in p:
             if abs(a) > MAX_EXPONENT:
                 raise ValueError(f"{name}: exponent {a:g} is out of range; allowed: |a| <= {MAX_EXPONENT:g}")
@@ -455,7 +476,8 @@ class FOTF:
             raise ValueError(f"power: {n!r} is not an integer; only a monomial c s^a (c > 0, no delay) takes a "
                              "real power, e.g. s**0.5")
         c, a = mono
-        return FOTF._make({_key(a * n, 0.0): c ** float(n)}, _const(1.0))
+        check_order("power", a * float(n))
+        return FOTF._make({_key(a * n, 0.0): _check_coef("power", c ** float(n))}, _const(1.0))
 
     def _monomial(self):
         if len(self._num) == 1 and len(self._den) == 1:

@@ -31,6 +31,13 @@ PER_DECADE = 100
 MAX_GRID = 400_000
 #: Widest default search range [rad/s].
 RANGE_LIMITS = (1e-8, 1e8)
+#: Largest phase a delay may turn over the analysis range, tau x w_hi [rad] (about 16 000 turns): the
+#: refined grid needs about 4/pi points per radian of it (~130 000 points here, below MAX_GRID), and every
+#: turn is a phase crossover to solve; past it an analysis would take minutes (or under-resolve the grid).
+MAX_DELAY_PHASE = 1e5
+#: Local maxima of the grid refined by the peak search (the largest ones): a delay makes |S| ripple with
+#: a maximum per turn of phase; the supremum is at one of the largest grid maxima.
+MAX_PEAK_CANDIDATES = 50
 
 
 def _system(G) -> FOTF:
@@ -80,16 +87,23 @@ def freqresp(G, w) -> np.ndarray:
 
 # --- ranges and grids -------------------------------------------------------------------------------
 
+def _unity_frequency(c1: float, a1: float, c2: float, a2: float) -> float | None:
+    """w > 0 where |c1| w^a1 = |c2| w^a2, computed in logs (a tiny a2 - a1 such as s^0.0001 puts it
+    at 10^(+-thousands), which a float power overflows on); None beyond 1e+-300 rad/s."""
+    if a1 == a2 or not c1 or not c2:
+        return None
+    lw = (math.log(abs(c1)) - math.log(abs(c2))) / (a2 - a1)
+    return math.exp(lw) if abs(lw) < 690.0 else None
+
+
 def _corners(p: dict) -> list[float]:
-    items = [(a, abs(c)) for (a, _), c in p.items()]
+    items = [(a, c) for (a, _), c in p.items()]
     out = []
     for i, (a1, c1) in enumerate(items):
         for a2, c2 in items[i + 1:]:
-            if a1 != a2:
-                with np.errstate(all="ignore"):
-                    w = (c1 / c2) ** (1.0 / (a2 - a1))
-                if np.isfinite(w) and w > 0:
-                    out.append(float(w))
+            w = _unity_frequency(c1, a1, c2, a2)
+            if w is not None:
+                out.append(w)
     return out
 
 
@@ -107,10 +121,9 @@ def frequency_range(G) -> tuple[float, float]:
         for lowest in (True, False):
             an, cn = _edge(G._num, lowest)
             ad, cd = _edge(G._den, lowest)
-            if an != ad and cn and cd:
-                w = abs(cd / cn) ** (1.0 / (an - ad))
-                if np.isfinite(w) and w > 0:
-                    pts.append(float(w))
+            w = _unity_frequency(cn, an, cd, ad)
+            if w is not None:
+                pts.append(w)
     pts += [1.0 / t for _, t in (*G._num, *G._den) if t > 0]
     if not pts:
         pts = [1.0]
@@ -121,15 +134,35 @@ def frequency_range(G) -> tuple[float, float]:
     return lo, hi
 
 
+def check_delay_phase(tau: float, w_hi: float, name: str = "delay", what: str = "the analysis range") -> None:
+    """Refuse a delay tau [s] whose phase tau w_hi [rad] up to w_hi [rad/s] exceeds :data:`MAX_DELAY_PHASE`
+    (the grid and the count of phase crossovers grow with it), naming ``name`` and the largest delay allowed."""
+    if tau > 0 and tau * w_hi > MAX_DELAY_PHASE:
+        raise ValueError(f"{name}: {tau:g} s turns the phase by {tau * w_hi:.3g} rad over {what} (up to "
+                         f"{w_hi:.4g} rad/s); allowed: delay x top frequency <= {MAX_DELAY_PHASE:g} rad, i.e. a "
+                         f"delay <= {MAX_DELAY_PHASE / w_hi:.4g} s here (a longer delay needs minutes of analysis)")
+
+
+def _max_delay(G: FOTF) -> float:
+    return max((t for _, t in (*G._num, *G._den)), default=0.0)
+
+
+def _nonzero(G: FOTF, what: str) -> None:
+    if G.is_zero:
+        raise ValueError(f"G: the transfer function is 0 (|G| = -inf dB, no phase): {what} needs a nonzero G")
+
+
 def _check_range(w_range, G) -> tuple[float, float]:
     if w_range is None:
-        return frequency_range(G)
-    try:
-        lo, hi = (float(x) for x in w_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"w_range: {w_range!r} is not a pair (w_lo, w_hi) in rad/s") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-        raise ValueError(f"w_range: ({lo}, {hi}) rad/s; allowed: 0 < w_lo < w_hi, finite")
+        lo, hi = frequency_range(G)
+    else:
+        try:
+            lo, hi = (float(x) for x in w_range)
+        except (TypeError, ValueError):
+            raise ValueError(f"w_range: {w_range!r} is not a pair (w_lo, w_hi) in rad/s") from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+            raise ValueError(f"w_range: ({lo}, {hi}) rad/s; allowed: 0 < w_lo < w_hi, finite")
+    check_delay_phase(_max_delay(G), hi)
     return lo, hi
 
 
@@ -187,6 +220,7 @@ def continuous_phase(G, w) -> np.ndarray:
     """Unwrapped phase [rad] of G(j w) at increasing positive w, anchored at w -> 0+ to the
     low-frequency asymptote (so that 1/s^3 has -270 deg, not +90 deg)."""
     G = _system(G)
+    _nonzero(G, "a phase")
     w = _check_w(w, positive=True)
     wa = min(_anchor_frequency(G), w[0])
     prefix = np.logspace(np.log10(wa), np.log10(w[0]), max(int(np.log10(w[0] / wa) * 20), 2))[:-1] \
@@ -226,10 +260,12 @@ def bode(G, w=None) -> Bode:
         (a_n - a_d) 90 deg (+180 deg for a negative gain).
     """
     G = _system(G)
+    _nonzero(G, "a Bode plot")
     if w is None:
         lo, hi = frequency_range(G)
         w = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * PER_DECADE) + 1)
     w = _check_w(w, positive=True)
+    check_delay_phase(_max_delay(G), float(w[-1]))
     with np.errstate(divide="ignore"):
         mag = 20 * np.log10(np.abs(freqresp(G, w)))
     return Bode(w, mag, np.degrees(continuous_phase(G, w)))
@@ -281,6 +317,23 @@ class Margins:
         return {k: _json(list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
+def solve_bracket(f, a: float, b: float, xtol: float = 1e-15) -> float:
+    """The root of the scalar f in [a, b] whose samples changed sign, by Brent's method.
+
+    The samples that found the bracket may come from another evaluation of the same quantity (a
+    vectorized grid against this scalar f at exp(log w)), so at a root on, or within rounding of, an
+    end the signs of f(a), f(b) can agree: then the end with the smaller |f| is the root (it is zero
+    to rounding), where brentq would refuse the bracket."""
+    fa, fb = float(f(a)), float(f(b))
+    if fa == 0.0 or not math.isfinite(fb):
+        return float(a)
+    if fb == 0.0 or not math.isfinite(fa):
+        return float(b)
+    if (fa < 0) == (fb < 0):
+        return float(a if abs(fa) <= abs(fb) else b)
+    return float(optimize.brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
 def _bracket_roots(f, u: np.ndarray, fu: np.ndarray, ok=None) -> list[float]:
     """Roots of f(u) bracketed by sign changes of the samples fu (and exact zeros), by brentq."""
     out = []
@@ -290,8 +343,10 @@ def _bracket_roots(f, u: np.ndarray, fu: np.ndarray, ok=None) -> list[float]:
     for i in np.nonzero(s[:-1] * s[1:] < 0)[0]:
         if ok is not None and not ok(i):
             continue
-        out.append(optimize.brentq(f, u[i], u[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
-    return sorted(out)
+        out.append(solve_bracket(f, float(u[i]), float(u[i + 1])))
+    # a root at a grid point may close two brackets (or be an exact zero too): one root
+    out = sorted(out)
+    return [x for k, x in enumerate(out) if k == 0 or x > out[k - 1]]
 
 
 def margins(L, w_range=None) -> Margins:
@@ -322,11 +377,16 @@ def _log_grid(lo: float, hi: float, per_decade: int = PER_DECADE) -> np.ndarray:
 def margins_of_response(resp, lo: float, hi: float) -> Margins:
     """:func:`margins` of any open loop given by its vectorized frequency response ``resp(w)``
     over [lo, hi] rad/s (e.g. a sampled loop L(e^{j w h}) up to the Nyquist frequency)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # |L| = 0 or inf at a point (a zero or pole on the axis) is a value here, not a warning
+        return _margins(resp, lo, hi)
+
+
+def _margins(resp, lo: float, hi: float) -> Margins:
     w, v, _ = _refine(resp, _log_grid(lo, hi))
     u = np.log(w)
     r = lambda uu: resp(np.array([math.exp(uu)]))[0]  # noqa: E731
-    with np.errstate(divide="ignore"):
-        mag = np.log(np.abs(v))
+    mag = np.log(np.abs(v))
     wgc = [math.exp(x) for x in _bracket_roots(lambda uu: float(np.log(np.abs(r(uu)))), u, mag)]
     arg = np.angle(-v)  # 0 at a phase crossover; +-pi where L crosses the positive real axis
     wpc = [math.exp(x) for x in _bracket_roots(lambda uu: float(np.angle(-r(uu))), u, arg,
@@ -361,14 +421,19 @@ class Peaks:
 
     @property
     def ms_db(self) -> float:
-        return 20 * math.log10(self.ms)
+        return _db(self.ms)
 
     @property
     def mt_db(self) -> float:
-        return 20 * math.log10(self.mt)
+        return _db(self.mt)
 
     def to_dict(self) -> dict:
         return {k: _json(v) for k, v in {**self.__dict__, "ms_db": self.ms_db, "mt_db": self.mt_db}.items()}
+
+
+def _db(x: float) -> float:
+    """20 log10 x [dB]; -inf for 0 (Mt of a zero loop), inf for inf."""
+    return -math.inf if x == 0 else math.inf if math.isinf(x) else 20 * math.log10(x)
 
 
 def _peak(fun, w: np.ndarray, limits: tuple[float, float]) -> tuple[float, float]:
@@ -378,6 +443,7 @@ def _peak(fun, w: np.ndarray, limits: tuple[float, float]) -> tuple[float, float
     m = np.abs(fun(w))
     best, wbest = -math.inf, math.nan
     cand = [i for i in range(1, m.size - 1) if m[i] >= m[i - 1] and m[i] >= m[i + 1]]
+    cand = sorted(cand, key=lambda i: -m[i])[:MAX_PEAK_CANDIDATES]
     for i in cand:
         r = optimize.minimize_scalar(lambda uu: -float(np.abs(fun(np.exp(uu)))), bounds=(u[i - 1], u[i + 1]),
                                      method="bounded", options={"xatol": 1e-12})
@@ -385,7 +451,7 @@ def _peak(fun, w: np.ndarray, limits: tuple[float, float]) -> tuple[float, float
         if val > best:
             best, wbest = val, (math.exp(r.x) if -r.fun >= m[i] else float(w[i]))
     for val, where in ((limits[0], 0.0), (limits[1], math.inf), (m[0], w[0]), (m[-1], w[-1])):
-        if np.isfinite(val) and val > best * (1 + 1e-12):
+        if not np.isnan(val) and val > best * (1 + 1e-12):  # an infinite limit (L(0) = -1) is the supremum
             best, wbest = float(val), where
     if best == -math.inf:
         return math.inf, math.nan
@@ -410,12 +476,20 @@ def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: fl
     w, _, _ = _refine(resp, _log_grid(lo, hi))
 
     def limits(f):
-        # |f(L)| as w -> 0 and w -> inf; an infinite L gives f's limit at infinity
-        return tuple(math.nan if np.isnan(x) else abs(f(x)) if np.isfinite(x) else abs(f(math.copysign(1e300, x)))
-                     for x in (l0, linf))
+        # |f(L)| as w -> 0 and w -> inf; an infinite L gives f's limit at infinity; L -> -1 gives inf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return tuple(math.nan if np.isnan(x) else float(abs(f(np.float64(x)))) if np.isfinite(x)
+                         else float(abs(f(np.float64(math.copysign(1e300, x))))) for x in (l0, linf))
 
-    S = lambda x: 1.0 / (1.0 + resp(x))  # noqa: E731
-    T = lambda x: (lambda v: v / (1.0 + v))(resp(x))  # noqa: E731
+    def S(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return 1.0 / (1.0 + resp(x))
+
+    def T(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = resp(x)
+            return v / (1.0 + v)
+
     ms, wms = _peak(S, w, limits(lambda x: 1.0 / (1.0 + x)))
     mt, wmt = _peak(T, w, limits(lambda x: x / (1.0 + x)))
     return Peaks(ms, wms, mt, wmt)
@@ -446,5 +520,4 @@ def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
     if i == 0:
         return float(w[0])
     fun = lambda uu: float(20 * np.log10(np.abs(freqresp(G, math.exp(uu)))) - level)  # noqa: E731
-    return math.exp(optimize.brentq(fun, math.log(w[i - 1]), math.log(w[i]), xtol=1e-15,
-                                    rtol=4 * np.finfo(float).eps))
+    return math.exp(solve_bracket(fun, math.log(w[i - 1]), math.log(w[i])))

@@ -48,7 +48,7 @@ def test_lti_text_output(capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["lti", "1/(s+1"], "num: expected ')', found the end of the expression at character 7 of '1/(s+1'"),
+    (["lti", "1/(s+1"], "EXPR: expected ')', found the end of the expression at character 7 of '1/(s+1'"),
     (["lti", "1/(s+1)", "--step", "10", "--h", "1e-6"], "--h: 10000001 samples"),
     (["lti", "1/(s+1)", "--step", "-1"], "--step: -1.0 s; allowed: a finite end time > 0"),
     (["lti", "exp(-0.0105s)/(s+1)", "--step", "1"], "delay: 0.0105 s is not a multiple of the step h = 0.001 s"),
