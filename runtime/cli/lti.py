@@ -32,6 +32,21 @@ def run_lti(args) -> int:
         raise ValueError(f"EXPR: {args.expr!r} is G = 0 (|G| = -inf dB, no phase): --margins and --bode need a "
                          "nonzero transfer function")
     out_dir = writable_folder(Path(args.out)) if args.out else None
+    try:
+        return _analyse(args, G, out_dir)
+    except ValueError as exc:
+        # a limit of the analysis (delay, sweep, roots): name the expression it was reached on
+        msg = str(exc)
+        raise ValueError(msg if msg.startswith("--") else f"EXPR {args.expr!r}: {msg}") from None
+
+
+def _listed(xs, most: int = 12) -> str:
+    """The first ``most`` values of xs, and how many there are in all (a delay has thousands of crossovers)."""
+    text = ", ".join(_fmt(x) for x in xs[:most]) or "-"
+    return text + (f", ... ({len(xs)} in all; --json lists them)" if len(xs) > most else "")
+
+
+def _analyse(args, G, out_dir) -> int:
     result = {"system": str(G), "dc_gain": G.dcgain(), "relative_degree": G.relative_degree, "delay_s": G.delay}
     lines = [f"G(s) = {G}", f"  DC gain {_fmt(G.dcgain())}, relative degree {_fmt(G.relative_degree, 'g')}"
              + (f", delay {G.delay:g} s" if G.delay else "")]
@@ -59,8 +74,8 @@ def run_lti(args) -> int:
                      f"{_fmt(m.phase_margin_deg)} deg at {_fmt(m.gain_crossover, none='(no gain crossover)')} rad/s, "
                      f"delay margin {_fmt(m.delay_margin_s)} s")
         if len(m.gain_crossovers) + len(m.phase_crossovers) > 2:
-            lines.append(f"  all gain crossovers [rad/s]: {', '.join(_fmt(x) for x in m.gain_crossovers) or '-'}; "
-                         f"all phase crossovers: {', '.join(_fmt(x) for x in m.phase_crossovers) or '-'}")
+            lines.append(f"  all gain crossovers [rad/s]: {_listed(m.gain_crossovers)}; "
+                         f"all phase crossovers: {_listed(m.phase_crossovers)}")
         lines.append(f"  Ms {_fmt(pk.ms)} ({_fmt(pk.ms_db, '.3g')} dB) at {_fmt(pk.ms_frequency)} rad/s, Mt "
                      f"{_fmt(pk.mt)} ({_fmt(pk.mt_db, '.3g')} dB) at {_fmt(pk.mt_frequency)} rad/s, closed-loop "
                      f"bandwidth {_fmt(bw, none='undefined')} rad/s")

@@ -161,7 +161,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                        f"{exc}\n")
         return 3, result
     pid, pid_reason = (None, "the design is the PID") if family == "PID" else comparison_pid(plant, spec, prefer)
-    t = iso.step_grid(spec.wc, None)
+    t = iso.step_grid(spec.wc, None, delays=[tt for _, tt in (*plant.G._num, *plant.G._den)], name="--plant delay")
     from ..lti.fotf import feedback
     from ..lti.timeresp import step, step_info
 

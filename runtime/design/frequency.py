@@ -303,6 +303,13 @@ class DesignPlant:
     def nyquist(self) -> float | None:
         return math.pi / self.period if self.period else None
 
+    @property
+    def max_delay(self) -> float:
+        """The largest delay in :meth:`response` [s]: the plant's, and a sampled loop's I/O delay and hold
+        (whose phase is that of half a sample)."""
+        tau = max((t for _, t in (*self.G._num, *self.G._den)), default=0.0)
+        return tau + (self.period * (self.delay_samples + 0.5) if self.period else 0.0)
+
     def response(self, w) -> np.ndarray:
         w = np.asarray(w, dtype=float)
         from ..lti.fotf import eval_jw
@@ -424,6 +431,13 @@ class _Problem:
         self.sigma = float(wc * np.imag(plant.log_derivative(np.array([wc]))[0]))  # w d arg P/d w
         lo, hi = plant.analysis_range(wc)
         self.lo, self.hi = lo, hi
+        from ..lti.freq import check_delay_phase
+
+        try:
+            check_delay_phase(plant.max_delay, hi, f"{plant.label}: delay",
+                              f"the design's range ({DECADES} decades either side of --wc {wc:g} rad/s)")
+        except ValueError as exc:
+            raise DesignError(f"{exc}; or choose a lower --wc") from None
         for name, w in (("--wt", spec.wt), ("--ws", spec.ws)):
             if w is not None and not lo < w < hi:
                 raise DesignError(f"{name}: {w:g} rad/s is outside the analysis range [{lo:.4g}, {hi:.4g}] rad/s "
@@ -718,7 +732,7 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
         s_db = 20 * math.log10(smax)
         conds.append(_judge("S_bound", spec.s_db, s_db, "dB", Criterion("max |S| over w <= w_s", "<=", spec.s_db, "dB"),
                             at_rad_s=ws_at, range_rad_s=[lo, spec.ws]))
-    m = margins_of_response(resp, lo, hi)
+    m = margins_of_response(resp, lo, hi, plant.max_delay)
     conds.append(_judge("worst_phase_margin", spec.pm_deg, m.phase_margin_deg, "deg",
                         Criterion("|worst PM - phi_m|", "<=", TOLERANCES["phase_deg"], "deg"),
                         abs(m.phase_margin_deg - spec.pm_deg) if math.isfinite(m.phase_margin_deg) else None,
@@ -738,7 +752,7 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
                   "achieved": "; ".join(bad) or "all within", "error": None, "unit": "",
                   "criterion": "holds if K_p > 0, 0 < T_i <= 1e6 s, 0 <= T_d <= 100 s, K_p <= 1e4 V/rad",
                   "verdict": "does not hold" if bad else "holds"})
-    pk = peaks_of_response(resp, lo, hi, (C * plant.G).dcgain(), math.nan)
+    pk = peaks_of_response(resp, lo, hi, (C * plant.G).dcgain(), math.nan, plant.max_delay)
     slope_info = {"slope_rad_per_rad_s": slope, "slope_deg_per_decade": slope_dec}
     return {"conditions": conds, "margins": m.to_dict(), "peaks": pk.to_dict(), "stable": stable,
             "phase_slope": slope_info, "meets": all(c["verdict"] == "holds" for c in conds),

@@ -34,9 +34,14 @@ SPREAD_PP = 5.0
 GAIN_PARAMETERS = ("K_A", "K_E")
 
 
-def step_grid(wc: float, period: float | None, periods: float = 12.0, per_period: int = 400) -> np.ndarray:
+def step_grid(wc: float, period: float | None, periods: float = 12.0, per_period: int = 400,
+              delays=(), name: str = "delay") -> np.ndarray:
     """A uniform time grid from 0 for the exact steps: ``periods`` periods of w_c [s]; for a sampled loop a
-    step of half the sampling period (the half-sample hold delay must be a whole number of steps)."""
+    step of half the sampling period (the half-sample hold delay must be a whole number of steps); for a
+    continuous plant with ``delays`` [s], the step shortened to a whole fraction of the shortest one (the
+    exact step needs every delay to be a whole number of steps)."""
+    from ..lti.timeresp import MAX_POINTS
+
     t_end = periods * 2 * math.pi / wc
     if period:
         h = period / 2
@@ -44,6 +49,14 @@ def step_grid(wc: float, period: float | None, periods: float = 12.0, per_period
     else:
         n = periods * per_period
         h = t_end / n
+        tau = min((float(d) for d in delays if d > 0), default=0.0)
+        if tau:
+            h = tau / math.ceil(tau / h - 1e-9)
+            n = int(math.ceil(t_end / h - 1e-9))
+            if n + 1 > MAX_POINTS:
+                raise ValueError(f"{name}: {tau:g} s is too short for the step over {t_end:.4g} s ({periods:g} periods "
+                                 f"of --wc {wc:g} rad/s): whole steps of it take {n + 1} samples; allowed: at most "
+                                 f"{MAX_POINTS} (a delay >= {t_end / (MAX_POINTS - 1):.3g} s, or none)")
     return h * np.arange(int(n) + 1)
 
 

@@ -166,13 +166,31 @@ def _check_range(w_range, G) -> tuple[float, float]:
     return lo, hi
 
 
-def _refine(fun, w: np.ndarray, max_phase: float = np.pi / 4, max_log_mag: float = 0.115):
+def _delay_points(w: np.ndarray, delay: float, max_phase: float) -> np.ndarray:
+    """Evenly spaced frequencies over [w[0], w[-1]] at which a delay [s] turns by at most max_phase [rad]
+    between neighbours: a log grid aliases e^{-j w tau} (a step of 2 pi k + small looks small), so the
+    grid is sized by the delay before it is refined (at most MAX_DELAY_PHASE/max_phase points)."""
+    if not delay or w.size < 2:
+        return np.zeros(0)
+    check_delay_phase(delay, float(w[-1]))
+    n = int(math.ceil(delay * (w[-1] - w[0]) / max_phase)) + 1
+    return np.linspace(w[0], w[-1], n)[1:-1]
+
+
+def _refine(fun, w: np.ndarray, max_phase: float = np.pi / 4, max_log_mag: float = 0.115, delay: float = 0.0):
     """Insert log-midpoints where the wrapped phase of fun turns by more than max_phase [rad] or
     ln|fun| changes by more than max_log_mag (1 dB) between neighbours. Returns (w, fun(w), orig)
-    with ``orig`` marking the points of the input grid."""
+    with ``orig`` marking the points of the input grid. ``delay`` [s]: the largest delay in fun, whose
+    phase the grid resolves first (:func:`_delay_points`)."""
     w = np.asarray(w, dtype=float)
-    v = fun(w)
+    extra = _delay_points(w, delay, max_phase)
     orig = np.ones(w.size, dtype=bool)
+    if extra.size:
+        w = np.concatenate([w, extra])
+        orig = np.concatenate([orig, np.zeros(extra.size, dtype=bool)])
+        order = np.argsort(w, kind="stable")
+        w, orig = w[order], orig[order]
+    v = fun(w)
     for _ in range(40):
         with np.errstate(all="ignore"):
             ratio = v[1:] / v[:-1]
@@ -193,7 +211,7 @@ def analysis_grid(G, w_range=None, per_decade: int = PER_DECADE):
     """The refined search grid of ``G`` over w_range: (w [rad/s], G(j w))."""
     G = _system(G)
     lo, hi = _check_range(w_range, G)
-    w, v, _ = _refine(lambda x: freqresp(G, x), _log_grid(lo, hi, per_decade))
+    w, v, _ = _refine(lambda x: freqresp(G, x), _log_grid(lo, hi, per_decade), delay=_max_delay(G))
     return w, v
 
 
@@ -225,7 +243,7 @@ def continuous_phase(G, w) -> np.ndarray:
     wa = min(_anchor_frequency(G), w[0])
     prefix = np.logspace(np.log10(wa), np.log10(w[0]), max(int(np.log10(w[0] / wa) * 20), 2))[:-1] \
         if wa < w[0] else np.zeros(0)
-    ww, v, orig = _refine(lambda x: freqresp(G, x), np.concatenate([prefix, w]))
+    ww, v, orig = _refine(lambda x: freqresp(G, x), np.concatenate([prefix, w]), delay=_max_delay(G))
     with np.errstate(all="ignore"):
         d = np.angle(v[1:] / v[:-1])
     d = np.where(np.isfinite(d), d, 0.0)
@@ -334,15 +352,39 @@ def solve_bracket(f, a: float, b: float, xtol: float = 1e-15) -> float:
     return float(optimize.brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
-def _bracket_roots(f, u: np.ndarray, fu: np.ndarray, ok=None) -> list[float]:
-    """Roots of f(u) bracketed by sign changes of the samples fu (and exact zeros), by brentq."""
+#: Above this many brackets (the phase crossovers of a delay) they are solved together by a vectorized
+#: bisection to the same tolerance, not one brentq each (16 000 brentq calls take about 6 s).
+MANY_BRACKETS = 64
+
+
+def _bisect_all(fvec, a: np.ndarray, b: np.ndarray, xtol: float = 1e-15) -> np.ndarray:
+    """Roots of the vectorized fvec in every bracket [a_k, b_k] at once, by bisection until each
+    bracket is below xtol + 4 eps |a_k| (at most 60 halvings of a grid step)."""
+    fa = fvec(a)
+    for _ in range(60):
+        if np.all(b - a <= xtol + 4 * np.finfo(float).eps * np.abs(a)):
+            break
+        m = 0.5 * (a + b)
+        fm = fvec(m)
+        left = (fm < 0) == (fa < 0)  # the root is right of m
+        a, fa = np.where(left, m, a), np.where(left, fm, fa)
+        b = np.where(left, b, m)
+    return 0.5 * (a + b)
+
+
+def _bracket_roots(f, u: np.ndarray, fu: np.ndarray, ok=None, fvec=None) -> list[float]:
+    """Roots of f(u) bracketed by sign changes of the samples fu (and exact zeros), by brentq
+    (or all at once by :func:`_bisect_all` with the vectorized ``fvec`` when there are many)."""
     out = []
     s = np.sign(fu)
     for i in np.nonzero(s == 0)[0]:
         out.append(float(u[i]))
-    for i in np.nonzero(s[:-1] * s[1:] < 0)[0]:
-        if ok is not None and not ok(i):
-            continue
+    idx = [i for i in np.nonzero(s[:-1] * s[1:] < 0)[0] if ok is None or ok(i)]
+    if fvec is not None and len(idx) > MANY_BRACKETS:
+        idx = np.array(idx)
+        out += [float(x) for x in _bisect_all(fvec, u[idx], u[idx + 1])]
+        idx = []
+    for i in idx:
         out.append(solve_bracket(f, float(u[i]), float(u[i + 1])))
     # a root at a grid point may close two brackets (or be an exact zero too): one root
     out = sorted(out)
@@ -366,7 +408,7 @@ def margins(L, w_range=None) -> Margins:
     """
     L = _system(L)
     lo, hi = _check_range(w_range, L)
-    return margins_of_response(lambda x: freqresp(L, x), lo, hi)
+    return margins_of_response(lambda x: freqresp(L, x), lo, hi, _max_delay(L))
 
 
 def _log_grid(lo: float, hi: float, per_decade: int = PER_DECADE) -> np.ndarray:
@@ -374,25 +416,31 @@ def _log_grid(lo: float, hi: float, per_decade: int = PER_DECADE) -> np.ndarray:
     return np.logspace(np.log10(lo), np.log10(hi), n)
 
 
-def margins_of_response(resp, lo: float, hi: float) -> Margins:
+def margins_of_response(resp, lo: float, hi: float, delay: float = 0.0) -> Margins:
     """:func:`margins` of any open loop given by its vectorized frequency response ``resp(w)``
-    over [lo, hi] rad/s (e.g. a sampled loop L(e^{j w h}) up to the Nyquist frequency)."""
+    over [lo, hi] rad/s (e.g. a sampled loop L(e^{j w h}) up to the Nyquist frequency); ``delay``
+    [s]: the largest delay in it (the grid resolves its phase; limited by :data:`MAX_DELAY_PHASE`)."""
+    check_delay_phase(delay, hi)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # |L| = 0 or inf at a point (a zero or pole on the axis) is a value here, not a warning
-        return _margins(resp, lo, hi)
+        return _margins(resp, lo, hi, delay)
 
 
-def _margins(resp, lo: float, hi: float) -> Margins:
-    w, v, _ = _refine(resp, _log_grid(lo, hi))
+def _margins(resp, lo: float, hi: float, delay: float) -> Margins:
+    w, v, _ = _refine(resp, _log_grid(lo, hi), delay=delay)
     u = np.log(w)
     r = lambda uu: resp(np.array([math.exp(uu)]))[0]  # noqa: E731
     mag = np.log(np.abs(v))
-    wgc = [math.exp(x) for x in _bracket_roots(lambda uu: float(np.log(np.abs(r(uu)))), u, mag)]
+    wgc = [math.exp(x) for x in _bracket_roots(lambda uu: float(np.log(np.abs(r(uu)))), u, mag,
+                                               fvec=lambda uu: np.log(np.abs(resp(np.exp(uu)))))]
     arg = np.angle(-v)  # 0 at a phase crossover; +-pi where L crosses the positive real axis
     wpc = [math.exp(x) for x in _bracket_roots(lambda uu: float(np.angle(-r(uu))), u, arg,
-                                               ok=lambda i: abs(arg[i]) < np.pi / 2 and abs(arg[i + 1]) < np.pi / 2)]
-    gms = tuple(float(-20 * np.log10(abs(r(math.log(x))))) for x in wpc)
-    pms = [float(np.remainder(np.degrees(np.angle(r(math.log(x)))), 360.0) - 180.0) for x in wgc]
+                                               ok=lambda i: abs(arg[i]) < np.pi / 2 and abs(arg[i + 1]) < np.pi / 2,
+                                               fvec=lambda uu: np.angle(-resp(np.exp(uu))))]
+    # L at the crossings, at exp(log w) as the solver saw them (one vectorized call)
+    lpc, lgc = (resp(np.exp(np.log(np.array(x, dtype=float)))) if x else np.zeros(0, complex) for x in (wpc, wgc))
+    gms = tuple(float(x) for x in -20 * np.log10(np.abs(lpc)))
+    pms = [float(x) for x in np.remainder(np.degrees(np.angle(lgc)), 360.0) - 180.0]
     gm, wp = math.inf, None
     if gms:
         i = int(np.argmin(np.abs(gms)))
@@ -467,13 +515,16 @@ def sensitivity_peaks(L, w_range=None) -> Peaks:
     lo, hi = _check_range(w_range, L)
     l0 = L.dcgain()
     linf = math.nan if L.delay or L.has_internal_delay else L.limit_at_infinity()  # no limit with a delay
-    return peaks_of_response(lambda x: freqresp(L, x), lo, hi, l0, linf)
+    return peaks_of_response(lambda x: freqresp(L, x), lo, hi, l0, linf, _max_delay(L))
 
 
-def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: float = math.nan) -> Peaks:
+def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: float = math.nan,
+                      delay: float = 0.0) -> Peaks:
     """:func:`sensitivity_peaks` of any open loop given by ``resp(w)`` over [lo, hi] rad/s; ``l0``,
-    ``linf``: its limits at w -> 0 and w -> inf when known (nan: not used)."""
-    w, _, _ = _refine(resp, _log_grid(lo, hi))
+    ``linf``: its limits at w -> 0 and w -> inf when known (nan: not used); ``delay`` [s] as in
+    :func:`margins_of_response`."""
+    check_delay_phase(delay, hi)
+    w, _, _ = _refine(resp, _log_grid(lo, hi), delay=delay)
 
     def limits(f):
         # |f(L)| as w -> 0 and w -> inf; an infinite L gives f's limit at infinity; L -> -1 gives inf

@@ -44,6 +44,8 @@ MAX_DENOMINATOR = 100
 TOL = 1e-9
 #: Largest degree of the polynomial in w = s^q that Matignon's test roots.
 MAX_DEGREE = 1000
+#: The argument principle sweeps w within 10^-SWEEP_DECADES .. 10^SWEEP_DECADES rad/s.
+SWEEP_DECADES = 100
 
 
 def _system(G) -> FOTF:
@@ -211,16 +213,27 @@ def winding_count(G) -> int:
         return 1  # a zero at s = 0 (marginal): not asymptotically stable
     from .freq import _refine
 
-    # from where D(j w) ~ D(0) (every other term below 5 % of |D(0)|) to where the top term outweighs the rest
+    # from where D(j w) ~ D(0) (every other term below 5 % of |D(0)|) to where the top term outweighs the rest;
+    # in logs: exponents close together (s^1.0001 against s) put these ends at 10^(+-thousands) rad/s
     others = [(a, abs(c)) for (a, _), c in den.items() if a > 0]
-    lo = min([(0.05 * abs(d0) / (len(den) * c)) ** (1 / a) for a, c in others] +
-             [0.05 / t for _, t in den if t > 0] + [1.0])
+    log_lo = min([math.log10(0.05 * abs(d0) / (len(den) * c)) / a for a, c in others] +
+                 [math.log10(0.05 / t) for _, t in den if t > 0] + [0.0])
     ctop = abs(sum(c for (a, t), c in den.items() if a == amax))
-    hi = max([(10 * len(den) * c / ctop) ** (1 / (amax - a)) for a, c in
-              [(a, abs(c)) for (a, _), c in den.items() if a < amax]] + [1.0])
-    w = np.logspace(np.log10(lo), np.log10(hi), max(int(np.log10(hi / lo) * 50), 50))
-    ww, v, _ = _refine(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf)
-    scale = sum(abs(c) * ww ** a for (a, _), c in den.items())
+    log_hi = max([math.log10(10 * len(den) * c / ctop) / (amax - a) for a, c in
+                  [(a, abs(c)) for (a, _), c in den.items() if a < amax]] + [0.0])
+    if log_lo < -SWEEP_DECADES or log_hi > SWEEP_DECADES:
+        raise ValueError(f"den: the argument principle would sweep w from 1e{log_lo:.0f} to 1e{log_hi:.0f} rad/s "
+                         f"(exponents {', '.join(f'{a:g}' for a in sorted({a for a, _ in den}))} too close together "
+                         f"or too small for their coefficients); allowed: within 1e-{SWEEP_DECADES} .. "
+                         f"1e{SWEEP_DECADES} rad/s (exponents at least 0.01 apart usually are)")
+    w = np.logspace(log_lo, log_hi, max(int((log_hi - log_lo) * 50), 50))
+    with np.errstate(over="ignore", invalid="ignore"):
+        ww, v, _ = _refine(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf,
+                           delay=max(t for _, t in den))
+        scale = sum(abs(c) * ww ** a for (a, _), c in den.items())
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(scale))):
+        raise ValueError(f"den: D(j w) overflows on the sweep up to 1e{log_hi:.0f} rad/s (exponents up to {amax:g}); "
+                         "the argument principle cannot decide (rescale the time unit)")
     if np.any(np.abs(v) <= 1e-12 * scale):
         return 1  # a zero on (or within rounding of) the imaginary axis: not asymptotically stable
     d = np.angle(v[1:] / v[:-1])
