@@ -43,6 +43,9 @@ ALPHA_RANGE = (0.05, 1.95)
 MAX_DELAY_SAMPLES = 1000
 DEFAULT_MAX_DELAY = 50
 VALIDATION_RANGE = (0.0, 0.5)
+#: Largest |u| [V] and |y| [rad] of a log: the fit squares and sums them (a residual of 1e300 overflows),
+#: and no servo's input or position comes near it.
+VALUE_LIMIT = 1e9
 
 
 class FitError(ValueError):
@@ -190,8 +193,16 @@ class _Problem:
 
 def _fit(problem: _Problem, z0, lo, hi):
     z0 = np.clip(np.asarray(z0, float), lo, hi)
-    return least_squares(problem.residuals, z0, bounds=(lo, hi), x_scale=np.maximum(np.abs(z0), 1e-6), method="trf",
-                         max_nfev=MAX_EVALUATIONS, xtol=1e-12, ftol=1e-12, gtol=1e-10)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trial is refused below, not warned
+            return least_squares(problem.residuals, z0, bounds=(lo, hi), x_scale=np.maximum(np.abs(z0), 1e-6),
+                                 method="trf", max_nfev=MAX_EVALUATIONS, xtol=1e-12, ftol=1e-12, gtol=1e-10)
+    except (ValueError, np.linalg.LinAlgError):
+        # the solver's own message ("Residuals are not finite", "array must not contain infs") says nothing
+        # about the log: name the fit and what to change
+        raise FitError(f"the least-squares fit of {', '.join(problem.znames)} overflowed or met a non-finite residual "
+                       f"(start {', '.join(f'{v:.4g}' for v in z0)}): the log's scale or excitation is outside "
+                       "what the model can fit (check its units: rad and V, and that u moves the servo)") from None
 
 
 def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: bool = False,
@@ -207,6 +218,11 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
         raise ValueError(f"--max-delay: {max_delay!r} is out of range; allowed: integer 0 .. {MAX_DELAY_SAMPLES} "
                          "samples")
     h, u, y = data.period, data.u[:, joint], data.y[:, joint]
+    for col, unit, v in ((f"u{joint + 1}", "V", u), (f"y{joint + 1}", "rad", y)):
+        k = int(np.argmax(np.abs(v)))
+        if not abs(v[k]) <= VALUE_LIMIT:
+            raise DataError(f"data: {data.source}: column {col} reaches {v[k]:.4g} {unit} at row {k + 1}; allowed: "
+                            f"|{col[0]}| <= {VALUE_LIMIT:g} {unit} (positions in rad, inputs in V: rescale the log)")
     n = y.size
     n_fit = int(round(n * (1.0 - validation)))
     if n_fit < 50 or (validation > 0 and n - n_fit < 20):
@@ -229,7 +245,8 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
         p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h)
         cost = lambda lt: float(np.sum(p.residuals([math.exp(lt)]) ** 2))  # noqa: E731
         lt_lo, lt_hi = math.log(max(lo_T, T_free / 4)), math.log(min(hi_T, T_free * 4))
-        m = minimize_scalar(cost, bounds=(lt_lo, lt_hi), method="bounded", options={"xatol": 1e-5, "maxiter": 100})
+        with np.errstate(over="ignore", invalid="ignore"):
+            m = minimize_scalar(cost, bounds=(lt_lo, lt_hi), method="bounded", options={"xatol": 1e-5, "maxiter": 100})
         grid.append({"samples": d, "rss": float(m.fun)})
         if best is None or m.fun < best[0]:
             best = (float(m.fun), d, math.exp(float(m.x)))
