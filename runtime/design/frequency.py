@@ -877,9 +877,33 @@ def design(plant: DesignPlant, family_name: str, spec: Spec, prefer: str = "flat
     raise Infeasible(
         f"infeasible: for {fam.text} these conditions cannot hold together: {names} (no gains met them: "
         f"{stats.get('grid_points', 0)} start points, {stats.get('local_searches', 0)} local searches of at most "
-        f"{MAX_ITER} iterations, {stats.get('roots', 0)} roots, orders in ({ORDER_RANGE[0]}, {ORDER_RANGE[1]}))",
+        f"{MAX_ITER} iterations, {stats.get('roots', 0)} roots, orders in ({ORDER_RANGE[0]}, {ORDER_RANGE[1]}))"
+        + _phase_reason(fam, spec, math.degrees(pb.theta)),
         conflict, None if best is None else {"controller": best[0].to_dict(), "conditions": best[1]["conditions"]},
         stats)
+
+
+def phase_range(fam: Family) -> tuple[float, float]:
+    """The phases [deg] a controller of ``fam`` with positive gains can have at any frequency: its terms'
+    phases are 0 (k_p), -lambda 90 (k_i s^-lambda) and +alpha 90 (k_d s^alpha), and a sum of them lies
+    between the extremes (orders up to ORDER_RANGE[1] when fractional, 1 when integer)."""
+    top = 90.0 * (ORDER_RANGE[1] if fam.fractional else 1.0)
+    return (-top if fam.integral else 0.0), (top if fam.derivative else 0.0)
+
+
+def _phase_reason(fam: Family, spec: Spec, theta_deg: float) -> str:
+    """A sentence when the phase the crossover and margin ask for is out of the family's reach (else '')."""
+    lo, hi = phase_range(fam)
+    if lo < theta_deg < hi:
+        return ""
+    if theta_deg >= hi:
+        change = (f"lower --pm below {spec.pm_deg - (theta_deg - hi):.4g} deg, choose a --wc where the plant lags "
+                  "less, or a family with a derivative term (PD, PID, PDa, PIlDa)")
+    else:
+        change = (f"raise --pm above {spec.pm_deg + (lo - theta_deg):.4g} deg, choose a --wc where the plant lags "
+                  "more, or a family with an integral term (PI, PID, PIl, PIlDa)")
+    return (f". Why: a {fam.text} with positive gains has a phase between {lo:g} and {hi:g} deg at every "
+            f"frequency, and the spec asks for {theta_deg:.2f} deg at w_c = {spec.wc:g} rad/s; {change}")
 
 
 def _failed(ev) -> list[str]:

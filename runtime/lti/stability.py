@@ -165,9 +165,13 @@ def _matignon(G: FOTF, q: float) -> Stability:
     for (a, _), c in den.items():
         coef[n - deg[a]] += c
     # the lowest power is w^0 (normal form); roots of the polynomial in w, highest power first
-    roots = np.roots(coef) if n > 0 else np.zeros(0, complex)
-    if roots.size:
-        roots = _polish(coef, roots)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        roots = np.roots(coef) if n > 0 else np.zeros(0, complex)
+        if roots.size:
+            roots = _polish(coef, roots)  # a Newton step that overflows is not kept (its residual is inf)
+    if not np.all(np.isfinite(roots)):
+        raise ValueError(f"den: the roots of the polynomial in s^{q:g} overflow (its coefficients span "
+                         f"{np.max(np.abs(coef[coef != 0])) / np.min(np.abs(coef[coef != 0])):.3g}); rescale the time unit")
     ang = np.abs(np.angle(roots))
     if roots.size and np.any(np.abs(roots) == 0):
         ang = np.where(np.abs(roots) == 0, 0.0, ang)
