@@ -610,6 +610,8 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
     best first) and its statistics."""
     from scipy import optimize  # here: `fopid` starts without scipy.optimize
 
+    from ..lti.freq import solve_bracket
+
     t0 = time.perf_counter()
     names = pb.variables()
     stats = {"variables": names, "grid_points": 0, "local_searches": 0, "iterations": 0, "roots": 0}
@@ -625,7 +627,7 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
         stats["grid_points"] = ROOT_SCAN
         f = lambda v: pb.solve(*pb.unpack([v])[:2], None)[3]  # noqa: E731
         for i in np.nonzero(np.isfinite(res[:-1]) & np.isfinite(res[1:]) & (np.sign(res[:-1]) != np.sign(res[1:])))[0]:
-            root = optimize.brentq(f, grid[i], grid[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps)
+            root = solve_bracket(f, grid[i], grid[i + 1], xtol=1e-14)
             points.append(_point(pb, [root]))
             stats["roots"] += 1
     elif not names:

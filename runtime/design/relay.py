@@ -212,12 +212,13 @@ def design_from_point(P: complex, sigma: float, wc: float, pm_deg: float, family
     solve = lambda lm, al: _Problem.solve(pb, lm, al, None)  # noqa: E731
     cands = []
     if family == "PIl":
-        from scipy.optimize import brentq
+        from ..lti.freq import solve_bracket
 
         grid = np.linspace(*ORDER_RANGE, ROOT_SCAN)
         res = np.array([solve(v, 1.0)[3] for v in grid])
-        for i in np.nonzero(np.sign(res[:-1]) != np.sign(res[1:]))[0]:
-            root = brentq(lambda v: solve(v, 1.0)[3], grid[i], grid[i + 1], xtol=1e-14)
+        ok = np.isfinite(res[:-1]) & np.isfinite(res[1:])  # a non-finite residual brackets nothing
+        for i in np.nonzero(ok & (np.sign(res[:-1]) != np.sign(res[1:])))[0]:
+            root = solve_bracket(lambda v: solve(v, 1.0)[3], grid[i], grid[i + 1], xtol=1e-14)
             cands.append(_Problem.gains(pb, root, 1.0, solve(root, 1.0)))
     elif family == "PIlDa":
         sol = solve(lam, alpha)

@@ -105,7 +105,7 @@ def _samples(tau: float, h: float, what: str) -> int:
     k = round(d)
     if abs(d - k) > 1e-7 * max(1.0, d):
         raise ValueError(f"{what}: {tau:g} s is not a multiple of the step h = {h:g} s; allowed: delays of whole "
-                         f"steps (e.g. h = {tau / max(k, 1):g} s or {tau / (k + 1):g} s)")
+                         f"steps (e.g. h = {tau / max(k, 1):g} s or {tau / (max(k, 1) + 1):g} s)")
     return int(k)
 
 
