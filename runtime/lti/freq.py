@@ -13,6 +13,13 @@ beyond the corner frequencies of the terms (where two terms of N or D are equal 
 magnitude), the unity crossings of the low- and high-frequency asymptotes, and 1/tau of
 the delays. A delay makes the phase fall without bound, so there are infinitely many
 phase crossovers; those inside ``w_range`` are returned.
+
+**Delays.** A log grid aliases e^{-j w tau} (a step of 2 pi k plus a little looks small), so
+with a delay the grid is first sized by it (evenly spaced points 45 degrees of its phase apart)
+and then refined; more than :data:`MANY_BRACKETS` crossings are solved together by a
+vectorized bisection. That work grows with tau w_hi, which is limited to
+:data:`MAX_DELAY_PHASE` (refused past it, naming the delay allowed), so every analysis ends
+within seconds.
 """
 from __future__ import annotations
 
