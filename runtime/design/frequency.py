@@ -303,6 +303,13 @@ class DesignPlant:
     def nyquist(self) -> float | None:
         return math.pi / self.period if self.period else None
 
+    @property
+    def max_delay(self) -> float:
+        """The largest delay in :meth:`response` [s]: the plant's, and a sampled loop's I/O delay and hold
+        (whose phase is that of half a sample)."""
+        tau = max((t for _, t in (*self.G._num, *self.G._den)), default=0.0)
+        return tau + (self.period * (self.delay_samples + 0.5) if self.period else 0.0)
+
     def response(self, w) -> np.ndarray:
         w = np.asarray(w, dtype=float)
         from ..lti.fotf import eval_jw
@@ -424,6 +431,13 @@ class _Problem:
         self.sigma = float(wc * np.imag(plant.log_derivative(np.array([wc]))[0]))  # w d arg P/d w
         lo, hi = plant.analysis_range(wc)
         self.lo, self.hi = lo, hi
+        from ..lti.freq import check_delay_phase
+
+        try:
+            check_delay_phase(plant.max_delay, hi, f"{plant.label}: delay",
+                              f"the design's range ({DECADES} decades either side of --wc {wc:g} rad/s)")
+        except ValueError as exc:
+            raise DesignError(f"{exc}; or choose a lower --wc") from None
         for name, w in (("--wt", spec.wt), ("--ws", spec.ws)):
             if w is not None and not lo < w < hi:
                 raise DesignError(f"{name}: {w:g} rad/s is outside the analysis range [{lo:.4g}, {hi:.4g}] rad/s "
@@ -596,6 +610,8 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
     best first) and its statistics."""
     from scipy import optimize  # here: `fopid` starts without scipy.optimize
 
+    from ..lti.freq import solve_bracket
+
     t0 = time.perf_counter()
     names = pb.variables()
     stats = {"variables": names, "grid_points": 0, "local_searches": 0, "iterations": 0, "roots": 0}
@@ -611,7 +627,7 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
         stats["grid_points"] = ROOT_SCAN
         f = lambda v: pb.solve(*pb.unpack([v])[:2], None)[3]  # noqa: E731
         for i in np.nonzero(np.isfinite(res[:-1]) & np.isfinite(res[1:]) & (np.sign(res[:-1]) != np.sign(res[1:])))[0]:
-            root = optimize.brentq(f, grid[i], grid[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps)
+            root = solve_bracket(f, grid[i], grid[i + 1], xtol=1e-14)
             points.append(_point(pb, [root]))
             stats["roots"] += 1
     elif not names:
@@ -718,7 +734,7 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
         s_db = 20 * math.log10(smax)
         conds.append(_judge("S_bound", spec.s_db, s_db, "dB", Criterion("max |S| over w <= w_s", "<=", spec.s_db, "dB"),
                             at_rad_s=ws_at, range_rad_s=[lo, spec.ws]))
-    m = margins_of_response(resp, lo, hi)
+    m = margins_of_response(resp, lo, hi, plant.max_delay)
     conds.append(_judge("worst_phase_margin", spec.pm_deg, m.phase_margin_deg, "deg",
                         Criterion("|worst PM - phi_m|", "<=", TOLERANCES["phase_deg"], "deg"),
                         abs(m.phase_margin_deg - spec.pm_deg) if math.isfinite(m.phase_margin_deg) else None,
@@ -738,7 +754,7 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
                   "achieved": "; ".join(bad) or "all within", "error": None, "unit": "",
                   "criterion": "holds if K_p > 0, 0 < T_i <= 1e6 s, 0 <= T_d <= 100 s, K_p <= 1e4 V/rad",
                   "verdict": "does not hold" if bad else "holds"})
-    pk = peaks_of_response(resp, lo, hi, (C * plant.G).dcgain(), math.nan)
+    pk = peaks_of_response(resp, lo, hi, (C * plant.G).dcgain(), math.nan, plant.max_delay)
     slope_info = {"slope_rad_per_rad_s": slope, "slope_deg_per_decade": slope_dec}
     return {"conditions": conds, "margins": m.to_dict(), "peaks": pk.to_dict(), "stable": stable,
             "phase_slope": slope_info, "meets": all(c["verdict"] == "holds" for c in conds),
@@ -863,9 +879,33 @@ def design(plant: DesignPlant, family_name: str, spec: Spec, prefer: str = "flat
     raise Infeasible(
         f"infeasible: for {fam.text} these conditions cannot hold together: {names} (no gains met them: "
         f"{stats.get('grid_points', 0)} start points, {stats.get('local_searches', 0)} local searches of at most "
-        f"{MAX_ITER} iterations, {stats.get('roots', 0)} roots, orders in ({ORDER_RANGE[0]}, {ORDER_RANGE[1]}))",
+        f"{MAX_ITER} iterations, {stats.get('roots', 0)} roots, orders in ({ORDER_RANGE[0]}, {ORDER_RANGE[1]}))"
+        + _phase_reason(fam, spec, math.degrees(pb.theta)),
         conflict, None if best is None else {"controller": best[0].to_dict(), "conditions": best[1]["conditions"]},
         stats)
+
+
+def phase_range(fam: Family) -> tuple[float, float]:
+    """The phases [deg] a controller of ``fam`` with positive gains can have at any frequency: its terms'
+    phases are 0 (k_p), -lambda 90 (k_i s^-lambda) and +alpha 90 (k_d s^alpha), and a sum of them lies
+    between the extremes (orders up to ORDER_RANGE[1] when fractional, 1 when integer)."""
+    top = 90.0 * (ORDER_RANGE[1] if fam.fractional else 1.0)
+    return (-top if fam.integral else 0.0), (top if fam.derivative else 0.0)
+
+
+def _phase_reason(fam: Family, spec: Spec, theta_deg: float) -> str:
+    """A sentence when the phase the crossover and margin ask for is out of the family's reach (else '')."""
+    lo, hi = phase_range(fam)
+    if lo < theta_deg < hi:
+        return ""
+    if theta_deg >= hi:
+        change = (f"lower --pm below {spec.pm_deg - (theta_deg - hi):.4g} deg, choose a --wc where the plant lags "
+                  "less, or a family with a derivative term (PD, PID, PDa, PIlDa)")
+    else:
+        change = (f"raise --pm above {spec.pm_deg + (lo - theta_deg):.4g} deg, choose a --wc where the plant lags "
+                  "more, or a family with an integral term (PI, PID, PIl, PIlDa)")
+    return (f". Why: a {fam.text} with positive gains has a phase between {lo:g} and {hi:g} deg at every "
+            f"frequency, and the spec asks for {theta_deg:.2f} deg at w_c = {spec.wc:g} rad/s; {change}")
 
 
 def _failed(ev) -> list[str]:
