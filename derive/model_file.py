@@ -31,6 +31,8 @@ from typing import Annotated, Literal, Union
 import sympy as sp
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from fopid.runtime.sim.readfile import LIMITS as LIMITS_OF_FILES, read_text
+
 from . import physical
 from .codegen import LIMITS
 from .expressions import RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
@@ -46,7 +48,7 @@ RESERVED_PARAMETERS = ("pi", "sqrt", "sin", "cos", "tan", "exp")
 MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")
 MAX_JOINTS = LIMITS["max_joints"]
 MAX_PARAMETERS = 500
-MAX_FILE_BYTES = 1_000_000      # a model file (TOML)
+MAX_FILE_BYTES = LIMITS_OF_FILES["model"]  # bytes of a model file (TOML), the bounded reader's limit
 MAX_UNIT, MAX_TEXT = 100, 2000  # characters of a unit; of a description or source
 
 
@@ -290,20 +292,11 @@ def _schema_error(exc: ValidationError) -> ModelError:
 
 
 def read_toml(path: Path) -> dict:
+    """The TOML document of the model file ``path``, read by fopid's bounded reader (at most
+    :data:`MAX_FILE_BYTES`; no device, FIFO or folder); a ModelError otherwise."""
+    text = read_text(path, "model", ModelError, "model")
     try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise ModelError(f"model: {path} does not exist") from None
-    except (IsADirectoryError, PermissionError, OSError) as exc:
-        raise ModelError(f"model: {path} cannot be read as a TOML text file ({type(exc).__name__})") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise ModelError(f"model: {path} is larger than {MAX_FILE_BYTES} bytes; allowed: a model file of at most "
-                         f"{MAX_FILE_BYTES} bytes")
-    try:
-        return tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ModelError(f"model: {path} cannot be read as a TOML text file (not UTF-8)") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"model: {path} is not valid TOML: {exc}") from None
     except ValueError as exc:  # an integer of more than 4300 digits

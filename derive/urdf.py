@@ -23,13 +23,15 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from fopid.runtime.sim.readfile import LIMITS, read_bytes
+
 from . import physical
 from .expressions import MIN_MAGNITUDE, RANGE, ExpressionError, brief, cut, exact_number, in_range, key_text
 from .model_file import (MAX_JOINTS, ChainDescription, Joint, Link, ModelError, ModelFile, Values, check_name,
                          finish, merge_fixed, parameters_of, physical_check)
 
 SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
-MAX_URDF_BYTES = 4_000_000
+MAX_URDF_BYTES = LIMITS["urdf"]  # the bounded reader's limit
 #: Joints of a URDF, at most (fixed ones included; links at most one more).
 MAX_URDF_JOINTS = 256
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -57,11 +59,7 @@ def prevalidate(path: Path) -> None:
     """Read the URDF strictly before the parser does; a ModelError naming the element otherwise."""
     from lxml import etree
 
-    with open(path, "rb") as fh:
-        data = fh.read(MAX_URDF_BYTES + 1)
-    if len(data) > MAX_URDF_BYTES:
-        raise ModelError(f"{path.name}: larger than {MAX_URDF_BYTES} bytes; allowed: a URDF of at most "
-                         f"{MAX_URDF_BYTES} bytes")
+    data = read_bytes(path, "urdf", ModelError, "model.urdf")
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
                              remove_comments=True, remove_pis=True)
     try:
@@ -147,8 +145,6 @@ def chain_from_urdf(path: Path, mf: ModelFile, model_path: Path) -> ChainDescrip
     except ImportError:
         raise ModelError("urdf: reading URDF needs the 'urdf' extra: pip install 'fopid[urdf]'") from None
     path = Path(path)
-    if not path.is_file():
-        raise ModelError(f"model.urdf: {path} does not exist")
     prevalidate(path)
     try:
         robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,

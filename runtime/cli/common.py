@@ -1,8 +1,11 @@
 """What several command groups share: the default config, option parsing helpers."""
 from __future__ import annotations
 
+import argparse
+import math
 from pathlib import Path
 
+from ..sim.bounds import Bounds, echo
 from ..sim.shipped import DEFAULT_CONFIG, shipped_config
 
 #: How the default config is named in help texts.
@@ -20,6 +23,43 @@ def floats(text: str, option: str) -> list[float]:
         return [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise ValueError(f"{option}: {text!r} is not a comma-separated list of numbers") from None
+
+
+def ranged(kind, lo=None, hi=None, *, lo_open: bool = False, hi_open: bool = False, unit: str = ""):
+    """An argparse ``type``: ``kind`` (int or float) of the option's text, within ``lo .. hi``
+    (``lo_open``/``hi_open`` make an end strict; None: unbounded), finite for a float. Out of
+    range, argparse prints one error naming the option: ``argument --seed: -1 is out of range;
+    allowed: integer 0 .. 4294967295`` (a float's range in the words of
+    :class:`fopid.runtime.sim.bounds.Bounds`, as the config's)."""
+    bounds = Bounds(lo, hi, lo_open, hi_open, unit)
+    if lo is None and hi is None:
+        allowed = "a finite number" + (f" [{unit}]" if unit else "")
+    elif kind is int:
+        lo_i = None if lo is None else lo + lo_open
+        hi_i = None if hi is None else hi - hi_open
+        allowed = (f"integer {lo_i} .. {hi_i}" if lo_i is not None and hi_i is not None
+                   else f"integer >= {lo_i}" if hi_i is None else f"integer <= {hi_i}")
+    else:
+        allowed = bounds.text()
+    noun = "an integer" if kind is int else "a number"
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{echo(text)} is not {noun}; allowed: {allowed}") from None
+        if (kind is float and not math.isfinite(v)) or not bounds.contains(v):
+            raise argparse.ArgumentTypeError(f"{echo(v)} is out of range; allowed: {allowed}")
+        return v
+
+    parse.__name__ = kind.__name__  # argparse names the type in its own messages
+    return parse
+
+
+#: ``--seed``: what NumPy's generators take.
+SEED = ranged(int, 0, 2**32 - 1)
+#: ``--noise`` of an encoder [rad]: the config's ``io.noise_std_rad`` range.
+NOISE = ranged(float, 0, 1.0, unit="rad")
 
 
 class Choices:

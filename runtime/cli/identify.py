@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from ..sim.outputs import writable_folder
-from .common import floats
+from .common import SEED, floats, ranged
 
 
 def _progress(msg: str) -> None:
@@ -37,7 +37,7 @@ def _servo(args) -> int:
     out = writable_folder(Path(args.out))
     if data.n_joints > 1 and args.joint is None:
         raise ValueError(f"--joint: {args.data} has {data.n_joints} joints; say which one to fit (1 .. {data.n_joints})")
-    joint = (args.joint or 1) - 1
+    joint = (1 if args.joint is None else args.joint) - 1  # (--joint 0 was once taken as joint 1)
     fit = identify_servo(data, joint, fractional=args.fractional, delay=args.delay, validation=args.validation,
                          max_delay=args.max_delay)
     res = servo_outputs(fit, data, joint, out)
@@ -172,12 +172,12 @@ def register(sub) -> None:
     e.add_argument("--params", default=None, help="parameters to excite (default: every regressor column)")
     e.add_argument("--f0", type=float, default=0.125, help="base frequency [Hz] (0.001 .. 10)")
     e.add_argument("--harmonics", type=int, default=5, help="harmonics per joint (2 .. 20)")
-    e.add_argument("--periods", type=int, default=1, help="periods of the trajectory in the run")
+    e.add_argument("--periods", type=ranged(int, 1), default=1, help="periods of the trajectory in the run")
     e.add_argument("--q0", default=None, help="start pose, comma-separated [rad] (default 0)")
     e.add_argument("--range", type=float, default=1.0, help="largest |q - q0| [rad]")
     e.add_argument("--v-max", type=float, default=2.0, help="largest |qd| [rad/s]")
     e.add_argument("--u-max", type=float, default=8.0, help="largest feed-forward |u| [V]")
-    e.add_argument("--seed", type=int, default=1, help="seed of the optimizer's start (and of the rig's noise)")
+    e.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer's start (and of the rig's noise)")
     e.add_argument("--iterations", type=int, default=100, help="optimizer iterations, at most (1 .. 1000)")
     e.add_argument("--period", type=float, default=1e-3, help="sampling period of the run [s]")
     e.add_argument("--kp", type=float, default=10.0, help="PD gain on the tracking error [V/rad]")

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..sim.outputs import writable_folder, write_json
 from ..sim.units import common, position_units
-from .common import DEFAULT_CONFIG_HELP, config_or_default
+from .common import DEFAULT_CONFIG_HELP, config_or_default, ranged
 
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     """Run one experiment and write trajectory.csv, metrics.json and the plots into ``out``."""
@@ -167,10 +167,10 @@ def register(sub) -> None:
     s.add_argument("--open-loop", action="store_true", help="no controller: constant voltages (see --voltage)")
     s.add_argument("--model", default=None, help="open loop only: the model (a shipped name, a model file or a "
                    "derived folder; default: rojas3dof)")
-    s.add_argument("--q0", type=float, nargs="+", default=None, metavar="Q",
+    s.add_argument("--q0", type=ranged(float), nargs="+", default=None, metavar="Q",
                    help="open loop only: start pose, one per joint or one for all [rad, m for prismatic joints] "
                         "(default: 0 0.3 -0.3 on rojas3dof, else 0)")
-    s.add_argument("--voltage", type=float, nargs="+", default=None, metavar="V",
+    s.add_argument("--voltage", type=ranged(float), nargs="+", default=None, metavar="V",
                    help="open loop only: constant input, one per joint or one for all [V; N m without motors] "
                         "(default: 1)")
     s.add_argument("--duration", type=float, default=2.0, help="open loop only: duration [s]")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from ..sim.outputs import strict_json
 from ..sim.spec import CLAUSES, Specification
-from .common import DEFAULT_CONFIG_HELP, Choices, config_or_default, floats
+from ..sweep.cluster import MAX_CONNECT_TIMEOUT_S
+from .common import DEFAULT_CONFIG_HELP, NOISE, SEED, Choices, config_or_default, floats, ranged
 
 
 def _tune_spec(args) -> int:
@@ -131,11 +132,12 @@ def register(sub) -> None:
     ts.add_argument("--budget", type=int, default=1500,
                     help="candidates to evaluate, at most (whole generations: 5 per tuned variable, 10 .. 60)")
     ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
-    ts.add_argument("--seed", type=int, default=1, help="seed of the optimizer (same seed, same result)")
+    ts.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (same seed, same result)")
     ts.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core; 1: in this process)")
     ts.add_argument("--scheduler", default=None,
                     help="address of an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")
-    ts.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+    ts.add_argument("--connect-timeout", type=ranged(float, 0, MAX_CONNECT_TIMEOUT_S, lo_open=True, unit="s"),
+                    default=10.0, metavar="S",
                     help="seconds to wait for --scheduler to answer")
     for key, c in CLAUSES.items():
         default = getattr(Specification(), key)
@@ -154,10 +156,10 @@ def register(sub) -> None:
     tc.add_argument("--families", default="PD,PDa,PID,PIlDa", help="the families, comma-separated")
     tc.add_argument("--robust", default=None, help="sweep file: robustness pass rate of each tuned family (default: none)")
     tc.add_argument("--robust-samples", type=int, default=0, help="variants of --robust used in the search")
-    tc.add_argument("--noise", type=float, default=1e-4, help="encoder noise std for the noise sensitivity [rad]")
+    tc.add_argument("--noise", type=NOISE, default=1e-4, help="encoder noise std for the noise sensitivity [rad]")
     tc.add_argument("--budget", type=int, default=3000, help="candidates per family")
     tc.add_argument("--time-limit", type=float, default=600.0, help="wall time of each family's search, at most [s]")
-    tc.add_argument("--seed", type=int, default=1, help="seed of the optimizer (the same for every family)")
+    tc.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (the same for every family)")
     tc.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core)")
     tc.add_argument("--quiet", action="store_true", help="no progress bar")
     tc.add_argument("--ship", default=None, help="also copy each tuned config into this folder, e.g. configs (default: no copy)")

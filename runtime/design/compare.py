@@ -15,12 +15,13 @@ FO objective is lower (ratio FO/IO < 1); the report says so either way.
 from __future__ import annotations
 
 import shutil
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from ..sim.config import parse_experiment
+from ..sim.tomlfile import load_toml
+from . import DesignError
 from ..design.report import tune_spec
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
@@ -34,7 +35,7 @@ DEFAULT_FAMILIES = ("PD", "PDa", "PID", "PIlDa")
 
 def noise_sensitivity(tuned_toml: Path, noise_std_rad: float, window_s: float = 1.0) -> float:
     """Std of the command [V] over the last ``window_s`` of the config's own step with encoder noise, worst joint."""
-    data = tomllib.loads(Path(tuned_toml).read_text())
+    data = load_toml(Path(tuned_toml), "config", DesignError)
     data.setdefault("io", {})["noise_std_rad"] = noise_std_rad
     ex = parse_experiment(data, "noise", Path(tuned_toml).parent)
     run = run_python(ex)

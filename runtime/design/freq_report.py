@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from dataclasses import asdict
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import numpy as np
 from . import DesignError
 from .frequency import (FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design, evaluate, lti_plant)
 from . import isodamping as iso
+from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
 
 #: Largest phase error [deg] of the implemented controller against the design over [w_c/100, 100 w_c].
@@ -325,7 +325,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
 
     config = Path(config)
     ex = load_experiment(config)
-    data = tomllib.loads(config.read_text())
+    data = load_toml(config, "config", DesignError)
     out = writable_folder(Path(out))
     n = ex.n_joints
     if len(specs) != n:

@@ -57,7 +57,6 @@ C.A. Monje, B.M. Vinagre, V. Feliu, Y.Q. Chen, Tuning and auto-tuning of fractio
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -65,6 +64,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import DesignError
+from ..sim.tomlfile import load_toml
 from .frequency import FAMILIES, ORDER_RANGE, ROOT_SCAN, Gains, Spec, _Problem
 
 #: Seconds the configured controller holds the joint before the relay starts (the bias is measured then).
@@ -314,7 +314,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
             raise DesignError(f"{name}: {v!r} is out of range; allowed: 0 < value < 1")
     config = Path(config)
     ex = load_experiment(config)
-    data = tomllib.loads(config.read_text())
+    data = load_toml(config, "config", DesignError)
     n = ex.n_joints
     sat = ex.joints[0].u_max
     d = amplitude_v if amplitude_v is not None else min(0.1 * sat if math.isfinite(sat) else 1.0, 1.0)

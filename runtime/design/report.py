@@ -29,6 +29,7 @@ from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.outputs import writable_folder, write_json
 from ..sim.spec import Specification
+from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
 from ..sim.units import common
 from ..sim.verdicts import md_cell
@@ -224,7 +225,7 @@ def _summary(config, d: Design, spec, tuned_c, verification, robust_result, prob
     gains = {key: tuned_c[key] for key in TUNED[d.family]}  # fixed ones included, as run
     if d.space.tune_operator:
         gains["operator"] = tuned_c["operator"]
-    return {"config": str(config), "config_sha256": hashlib.sha256(Path(config).read_bytes()).hexdigest(),
+    return {"config": str(config), "config_sha256": hashlib.sha256(read_bytes(config, "config", DesignError)).hexdigest(),
             "family": d.family, "mode": tuned_c["mode"], "objective": problem.objective,
             "objective_value": d.best["objective"], "start_objective_value": d.start["objective"],
             "start_feasible": d.start["feasible"],

@@ -165,16 +165,16 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
     """The whole ``fopid export controller`` job. Every request is checked before anything is
     written; the folder is written at once (built in a temporary folder beside it)."""
     import tempfile
-    import tomllib
 
     from ..export.controller import (ExportError, _env, _context, check_out, check_request, describe, load, record_reference,
                          render_reference, render_sources, write_folder)
+    from ..sim.tomlfile import load_toml
 
     config, out = Path(config), Path(out)
     check_request(precision, prefix)
     check_out(out, force)
     ex = load(config)
-    if "controller" not in tomllib.loads(config.read_text()):
+    if "controller" not in load_toml(config, "config", ExportError):
         raise ExportError(f"config: {config} has no [controller] table; nothing to export")
     d = describe(ex, precision, prefix, runtime_params, config)
     sources = render_sources(d)

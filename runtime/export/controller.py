@@ -41,11 +41,12 @@ import numpy as np
 from fopid.generated import controller as gc
 
 from ..sim.config import ConfigError, Experiment, load_experiment
+from ..sim.readfile import read_bytes
 from ..sim.controllers import FRACTIONAL, HAS_D, HAS_I, config_vector
 from ..sim.units import common, position_units
 
 PRECISIONS = tuple(gc.EXPORT_PRECISIONS)
-PREFIX_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,30}$")
+PREFIX_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,30}$")
 MAX_REFERENCE_SAMPLES = 1500
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: The strict flags every exported file compiles under (README, Makefile, tests).
@@ -79,8 +80,15 @@ def literal(v: float, precision: str) -> str:
 def check_request(precision: str, prefix: str) -> None:
     if precision not in PRECISIONS:
         raise ExportError(f"--precision: {precision!r} is not one of {', '.join(PRECISIONS)}")
+    if prefix.startswith("_"):
+        # C reserves _ + capital and __ everywhere, and every _ name at file scope, where all the exported
+        # functions, types and (upper-cased prefix) macros are
+        raise ExportError(f"--prefix: {prefix!r} begins with an underscore, and C reserves such names for the "
+                          "compiler and its library (_ and a capital letter or a second _ anywhere, any _ name at "
+                          "file scope, where the exported functions, types and macros are); allowed: a letter, then "
+                          "up to 30 letters, digits or _ (e.g. arm_)")
     if not PREFIX_RE.match(prefix) or prefix.rstrip("_").lower() in _C_KEYWORDS:
-        raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter or _, then up to "
+        raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter, then up to "
                           "30 letters, digits or _ (e.g. arm_)")
 
 
@@ -124,7 +132,7 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
     d = {"prefix": prefix, "precision": precision, "runtime_params": runtime_params, "family": fam,
          "law": LAWS[fam], "n": ex.n_joints, "period": ex.period, "has_i": fam in HAS_I, "has_d": fam in HAS_D,
          "fractional": fractional, "config": str(config), "config_name": Path(config).name,
-         "config_sha": hashlib.sha256(Path(config).read_bytes()).hexdigest(), "operator": None,
+         "config_sha": hashlib.sha256(read_bytes(config, "config", ExportError)).hexdigest(), "operator": None,
          "saturated": all(math.isfinite(j.u_max) and math.isfinite(j.u_min) for j in joints),
          "values": {}, "max_pole_radius": {},
          # rad for revolute joints, m for prismatic ones (the model's joint kinds)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import re
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +28,9 @@ import numpy as np
 
 from fopid.generated import _clib
 from fopid.generated import controller as gc
+
+from ..sim.bounds import echo
+from ..sim.readfile import text_lines
 
 #: Rows of a log, at most: the samples of one simulated run (the generated kernel's limit).
 MAX_ROWS = _clib.MAX_SAMPLES
@@ -77,39 +81,15 @@ def _numbered(header: list[str], prefix: str) -> list[int]:
     return sorted(int(m.group(1)) for h in header if (m := re.fullmatch(rf"{prefix}(\d+)", h)))
 
 
-def read_csv(path, min_samples: int = MIN_SAMPLES) -> Data:
-    """Read and check a log (either layout); a :class:`DataError` names what is wrong."""
-    path = Path(path)
-    where = str(path)
-    try:
-        fh = open(path, newline="")
-    except FileNotFoundError:
-        raise DataError(f"data: {where} does not exist") from None
-    except IsADirectoryError:
-        raise DataError(f"data: {where} is a folder, not a CSV file") from None
-    except OSError as exc:
-        raise DataError(f"data: {where} cannot be read ({exc.strerror})") from None
-    with fh:
-        try:
-            reader = csv.reader(fh)
-            header = next(reader, None)
-            if header is None:
-                raise DataError(f"data: {where} is empty; expected a header t, u1..un, y1..yn")
-            header = [h.strip() for h in header]
-            rows = []
-            for k, row in enumerate(reader):
-                if k >= MAX_ROWS:
-                    raise DataError(f"data: {where} has more than {MAX_ROWS} rows; allowed: at most {MAX_ROWS}")
-                rows.append(row)
-        except UnicodeDecodeError as exc:
-            raise DataError(f"data: {where} is not UTF-8 text ({exc.reason})") from None
-        except csv.Error as exc:
-            raise DataError(f"data: {where} is not a CSV file ({exc})") from None
+def _columns(header: list[str], where: str) -> tuple[list[str], list[int], int, bool]:
+    """The used columns of a log's header (t, inputs, positions), their indices, the joint count and
+    whether it is fopid's trajectory.csv; a DataError naming the column otherwise."""
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
-        raise DataError(f"data: {where}: column {dup[0]!r} appears twice in the header")
+        raise DataError(f"data: {where}: column {echo(dup[0])} appears twice in the header")
     if "t" not in header:
-        raise DataError(f"data: {where}: no column 't' [s] in the header {header[:8]}; expected t, u1..un, y1..yn")
+        raise DataError(f"data: {where}: no column 't' [s] in the header {echo(header[:8])}; expected t, u1..un, "
+                        "y1..yn")
     trajectory = "ua1" in header
     u_name = "ua" if trajectory else "u"
     ui, yi = _numbered(header, u_name), _numbered(header, "y")
@@ -117,25 +97,54 @@ def read_csv(path, min_samples: int = MIN_SAMPLES) -> Data:
         raise DataError(f"data: {where}: no input column {u_name}1 in the header; expected t, u1..un, y1..yn "
                         "(or fopid's trajectory.csv with ua1..uan)")
     n = max(ui + yi)
+    if n > MAX_JOINTS:
+        raise DataError(f"data: {where}: {n} joints; allowed: at most {MAX_JOINTS}")
     for name, have in ((u_name, ui), ("y", yi)):
         missing = [j for j in range(1, n + 1) if j not in have]
         if missing:
             given = f"{u_name}1..{u_name}{max(ui)}" if ui else "none"
             raise DataError(f"data: {where}: column {name}{missing[0]} is missing ({given} and "
                             f"{'y1..y%d' % max(yi) if yi else 'no y'} given; every joint needs {u_name}j and yj)")
-    if n > MAX_JOINTS:
-        raise DataError(f"data: {where}: {n} joints; allowed: at most {MAX_JOINTS}")
     cols = ["t"] + [f"{u_name}{j}" for j in range(1, n + 1)] + [f"y{j}" for j in range(1, n + 1)]
-    index = [header.index(c) for c in cols]
-    data = np.empty((len(rows), len(cols)))
-    for k, row in enumerate(rows):
-        if len(row) != len(header):
-            raise DataError(f"data: {where}: row {k + 1} has {len(row)} cells; the header has {len(header)}")
-        for c, i in enumerate(index):
-            try:
-                data[k, c] = float(row[i])
-            except ValueError:
-                raise DataError(f"data: {where}: row {k + 1}, column {cols[c]}: {row[i]!r} is not a number") from None
+    return cols, [header.index(c) for c in cols], n, trajectory
+
+
+def read_csv(path, min_samples: int = MIN_SAMPLES) -> Data:
+    """Read and check a log (either layout); a :class:`DataError` names what is wrong.
+
+    The file comes through fopid's bounded reader (:mod:`fopid.runtime.sim.readfile`: at most
+    its ``csv`` limit, lines of at most ``MAX_LINE_CHARS``, no device, FIFO or folder; a
+    UTF-8 byte-order mark is dropped); the rows are converted as they are read, so that a log
+    at the row limit takes its doubles, not Python's lists of strings."""
+    path = Path(path)
+    where = str(path)
+    lines = text_lines(path, "csv", DataError, "data")
+    try:
+        reader = csv.reader(lines)
+        header = next(reader, None)
+        if header is None:
+            raise DataError(f"data: {where} is empty; expected a header t, u1..un, y1..yn")
+        header = [h.strip() for h in header]
+        cols, index, n, trajectory = _columns(header, where)
+        values = array("d")
+        rows = 0
+        for row in reader:
+            if rows >= MAX_ROWS:
+                raise DataError(f"data: {where} has more than {MAX_ROWS} rows; allowed: at most {MAX_ROWS}")
+            rows += 1
+            if len(row) != len(header):
+                raise DataError(f"data: {where}: row {rows} has {len(row)} cells; the header has {len(header)}")
+            for c, i in enumerate(index):
+                try:
+                    values.append(float(row[i]))
+                except ValueError:
+                    raise DataError(f"data: {where}: row {rows}, column {cols[c]}: {echo(row[i])} is not a "
+                                    "number") from None
+    except csv.Error as exc:
+        raise DataError(f"data: {where} is not a CSV file ({exc})") from None
+    finally:
+        lines.close()
+    data = np.frombuffer(values, dtype=float).reshape(rows, len(cols))
     bad = ~np.isfinite(data)
     if bad.any():
         k, c = map(int, np.argwhere(bad)[0])

@@ -35,7 +35,6 @@ the log in the identification format.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -364,14 +363,10 @@ class ExcitationRun:
 def read_excitation(path: Path) -> tuple[dict, object, Fourier]:
     """(document, validated Experiment, trajectory) of an excitation.toml."""
     from ..sim.config import ConfigError, parse_experiment
+    from ..sim.tomlfile import load_toml
 
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"--run: {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"--run: {path} is not valid TOML: {exc}") from None
+    doc = load_toml(path, "--run", ValueError, kind="excitation")
     if "excitation" not in doc or not isinstance(doc["excitation"], dict):
         raise ValueError(f"--run: {path} has no [excitation] table (write one with fopid excite MODEL --out DIR)")
     exc = doc["excitation"]

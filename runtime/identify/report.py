@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.outputs import strict_json
+from ..sim.tomlfile import load_toml
 
 
 def write_json(path: Path, obj) -> Path:
@@ -163,9 +164,8 @@ def model_source(spec: str) -> Path | None:
 def identified_model_file(source: Path, out: Path, values: dict, note: str) -> Path:
     """A copy of the model file ``source`` in ``out`` with the identified ``values`` (and its URDF)."""
     import shutil
-    import tomllib
 
-    doc = tomllib.loads(source.read_text())
+    doc = load_toml(source, "model", ValueError, kind="model")
     model = doc.setdefault("model", {})
     model["name"] = _now_free_name(str(model.get("name", "model")))
     model["description"] = (str(model.get("description", "")) + f" -- identified ({note})").strip(" -")
@@ -189,9 +189,7 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
 
 def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict, drop: tuple = ()) -> Path:
     """config.toml for ``fopid tune spec``: ``base`` (a config) or the defaults, on ``model_ref``."""
-    import tomllib
-
-    doc = tomllib.loads(base.read_text()) if base is not None else {}
+    doc = load_toml(base, "--config", ValueError) if base is not None else {}
     exp = doc.setdefault("experiment", {})
     exp["model"] = model_ref
     exp["name"] = str(exp.get("name", "identified"))[:52] + "_identified"
@@ -208,16 +206,14 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
 
 def shipped_config_for(model_name: str) -> Path | None:
     """The first shipped config (by name) whose experiment runs ``model_name``."""
-    import tomllib
-
     from ..sim.config import DEFAULT_MODEL
     from ..sim.shipped import shipped_configs
 
     for p in shipped_configs():
         try:
-            if tomllib.loads(p.read_text()).get("experiment", {}).get("model", DEFAULT_MODEL) == model_name:
+            if load_toml(p, "config", ValueError).get("experiment", {}).get("model", DEFAULT_MODEL) == model_name:
                 return p
-        except (OSError, tomllib.TOMLDecodeError):
+        except ValueError:
             continue
     return None
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 
 import numpy as np
 
@@ -23,6 +22,7 @@ from ..design.loop_shaping import analyse, design_piv
 from ..lti.fotf import s as S
 from ..sim.config import parse_experiment
 from ..sim.shipped import shipped_config
+from ..sim.tomlfile import load_toml
 from ..sim.verdicts import Criterion, judge
 
 
@@ -46,7 +46,7 @@ def rule_and_monje(nu: float = 0.5, u_B: float = 0.07, eps: float = 0.01) -> dic
     ev_rule = evaluate(rule_g, plant, spec)
     t = iso.step_grid(wc, None)
     cfg = shipped_config("lino_servo_piv")
-    data = tomllib.loads(cfg.read_text())
+    data = load_toml(cfg, "config")
     out = {"nu": nu, "wc_rad_s": wc, "pm_design_deg": pm, "rig_parameter": "K_E", "gains": list(iso.GAINS)}
     for key, g, ev in (("rule", rule_g, ev_rule), ("monje", monje.gains, monje.evaluation)):
         c = {x["condition"]: x for x in ev["conditions"]}

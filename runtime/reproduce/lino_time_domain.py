@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ..sim.config import parse_experiment
+from ..sim.config import ConfigError, parse_experiment
+from ..sim.tomlfile import load_toml
 from ..design.search import SearchSpace, design, make_problem
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
@@ -60,7 +60,7 @@ def phase_margin_deg(kp: float, tc: float, nu: float, K_E: float, T_E: float) ->
 
 def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1) -> dict:
     """The rule's gains (the config) and time-domain-tuned gains, measured alike."""
-    data = tomllib.loads(Path(config).read_text())
+    data = load_toml(Path(config), "config", ConfigError)
     ex = parse_experiment(data, "rule", Path(config).parent)
     jc = ex.joints[0]
     nu = jc.lam

@@ -171,12 +171,12 @@ def rojas_claims(m: dict) -> list[dict]:
 
 def _tuned_check(name: str) -> dict:
     """A shipped tuned config on every default design step (batch kernel, bit-identical to run_python)."""
-    import tomllib
+    from ..sim.tomlfile import load_toml
 
     from ..design.search import DEFAULT_STEPS, make_problem, run_candidate, step_text
 
     path = _config(name)
-    data = tomllib.loads(path.read_text())
+    data = load_toml(path, "config")
     problem = make_problem(data, path.parent, steps=DEFAULT_STEPS)  # and the config's own step
     r = run_candidate(problem, data["controller"], detail=True)
     met = sum(run["stopped"] is None and all(j["specification"]["meets_specification"] for j in run["joints"])

@@ -25,6 +25,7 @@ from pathlib import Path
 from fopid.generated import _clib
 
 from .bounds import echo
+from .readfile import read_bytes, read_text
 
 #: Models shipped with fopid (``models/*.toml``, derived into ``fopid.generated``).
 SHIPPED = tuple(json.loads((_clib.HERE / "manifest.json").read_text()).get("models", ()))
@@ -61,8 +62,12 @@ def _from_folder(folder: Path):
     if not mf.is_file():
         raise ModelNotFound(f"model: {folder} has no manifest.json; derive it with `fopid derive --model FILE "
                             f"--out {folder}`")
-    manifest = json.loads(mf.read_text())
-    module = manifest.get("module")
+    try:
+        manifest = json.loads(read_text(mf, "manifest", ModelNotFound, "model"))
+    except json.JSONDecodeError as exc:
+        raise ModelNotFound(f"model: {echo(str(mf))} is not valid JSON ({exc.msg}, line {exc.lineno}); derive the "
+                            f"folder again with `fopid derive --model FILE --out {folder}`") from None
+    module = manifest.get("module") if isinstance(manifest, dict) else None
     api = folder / f"{module}.py"
     if not module or not api.is_file():
         raise ModelNotFound(f"model: {folder} is not a derived model folder (no module in its manifest)")
@@ -87,7 +92,8 @@ def import_from_folder(path: Path, kind: str):
 def derive_cached(model_file: Path) -> Path:
     """Derive a model file into the cache (once per content) and return the folder."""
     model_file = model_file.resolve()
-    h = hashlib.sha256(model_file.read_bytes())
+    kind = "urdf" if model_file.suffix.lower() == ".urdf" else "model"
+    h = hashlib.sha256(read_bytes(model_file, kind, ModelNotFound, "model"))
     h.update((_clib.HERE / "manifest.json").read_bytes())  # a new fopid derives again
     folder = _clib.cache_dir() / "models" / h.hexdigest()[:16]
     if (folder / "manifest.json").is_file():

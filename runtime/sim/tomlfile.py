@@ -1,5 +1,8 @@
 """Reading TOML files (configs, sweep files) with errors that name the file, the line and the key.
 
+The bytes come from the bounded reader (:mod:`fopid.runtime.sim.readfile`: a size limit per kind
+of file, no device or FIFO).
+
 ``tomllib`` itself fails without naming a key on two inputs: arrays or inline tables nested
 thousands deep (``RecursionError``) and integers of more than 4,300 digits (Python's
 int-to-string limit, a ``ValueError``). Both are found again here by a small scanner of the text,
@@ -13,6 +16,7 @@ import tomllib
 from pathlib import Path
 
 from .bounds import echo
+from .readfile import read_text
 
 #: Nesting of tables and lists, at most (a config's deepest key, ``io.joint_limits_rad[j][k]``, is 4 deep).
 MAX_DEPTH = 16
@@ -90,27 +94,16 @@ def _locate_long_int(text: str):
     return _scan(text, lambda i, d: _LONG_INT.match(text, i) is not None)
 
 
-def load_toml(path: Path, what: str, error=ValueError) -> dict:
-    """The TOML document at ``path``; ``error(message)`` naming ``what`` (the file's role, e.g.
-    ``config``) and the key otherwise."""
+def load_toml(path: Path, what: str, error=ValueError, kind: str = "config") -> dict:
+    """The TOML document at ``path``, a file of ``kind`` (its size limit:
+    :data:`fopid.runtime.sim.readfile.LIMITS`); ``error(message)`` naming ``what`` (the file's
+    role, e.g. ``config``) and the key otherwise. A document without a key (an empty file, or
+    only comments) is refused: it would silently stand for every default."""
     path = Path(path)
     shown = echo(str(path))
+    text = read_text(path, kind, error, what)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise error(f"{what}: {shown} does not exist") from None
-    except IsADirectoryError:
-        raise error(f"{what}: {shown} is a directory, not a TOML file") from None
-    except PermissionError:
-        raise error(f"{what}: {shown} is not readable") from None
-    except OSError as exc:
-        raise error(f"{what}: {shown} cannot be read: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise error(f"{what}: {shown} is not valid UTF-8 ({exc.reason} at byte {exc.start})") from None
-    try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{what}: {shown} is not valid TOML: {exc}") from None
     except RecursionError:
@@ -119,12 +112,16 @@ def load_toml(path: Path, what: str, error=ValueError) -> dict:
         raise error(f"{at}: nested deeper than {MAX_DEPTH} levels of lists and tables; allowed: at most "
                     f"{MAX_DEPTH} (in {what} {shown})") from None
     except ValueError as exc:  # an integer of more than 4,300 digits
-        if "integer string conversion" not in str(exc):
-            raise
+        if "integer string conversion" not in str(exc):  # e.g. a date past its month's days
+            raise error(f"{what}: {shown} is not valid TOML: {exc}") from None
         where = _locate_long_int(text)
         at = f"{where[1]} (line {where[0]})" if where else "an integer"
         raise error(f"{at}: an integer of more than {MAX_DIGITS} digits; allowed: numbers within the key's "
                     f"range (in {what} {shown})") from None
+    if not doc:
+        raise error(f"{what}: {shown} has no keys (empty, or only comments and blank lines); allowed: a {kind} "
+                    "file with at least one key")
+    return doc
 
 
 def too_deep(v, path: str = "", depth: int = 0) -> str | None:

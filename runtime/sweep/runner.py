@@ -56,6 +56,7 @@ from ..sim.bounds import echo
 from ..sim.outputs import to_python
 from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds, with_controller
 from ..sim.controllers import FRACTIONAL, GAIN_BOUNDS, tuned_gains
+from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
 from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
@@ -144,7 +145,7 @@ class Sweep:
 
     def __init__(self, path):
         self.path = Path(path)
-        raw = load_toml(self.path, "sweep", SweepError)
+        raw = load_toml(self.path, "sweep", SweepError, kind="sweep")
         try:
             spec = SweepFile.model_validate(raw).sweep
         except ValidationError as exc:
@@ -318,8 +319,8 @@ class Sweep:
                                      "(sweep models of other joint counts separately)")
 
     def digest(self) -> str:
-        h = hashlib.sha256(self.path.read_bytes())
-        h.update(self.base_path.read_bytes())
+        h = hashlib.sha256(read_bytes(self.path, "sweep", SweepError, "sweep"))
+        h.update(read_bytes(self.base_path, "config", SweepError, "sweep.base"))
         return h.hexdigest()[:16]
 
 

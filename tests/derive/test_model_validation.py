@@ -322,9 +322,9 @@ def test_errors_never_echo_a_whole_bad_value(edit, pattern, tmp_path):
 @pytest.mark.parametrize("text, pattern", [
     ("x = " + "9" * 5000, r"is not valid TOML: Exceeds the limit"),
     ("x = " + "[" * 3000 + "]" * 3000, r"is not valid TOML: arrays or tables nested too deeply"),
-    ("x = 1\n" * 200_000, r"is larger than 1000000 bytes"),
+    ("x = 1\n" * 200_000, r"is larger than 1048576 bytes"),
     ("x = '\x00'", r"is not valid TOML"),
-    ("\xff\xfe", r"cannot be read as a TOML text file"),
+    ("\xff\xfe", r"is not valid UTF-8"),
 ])
 def test_unreadable_model_files_are_model_errors(text, pattern, tmp_path):
     f = tmp_path / "m.toml"

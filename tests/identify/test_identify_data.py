@@ -86,7 +86,7 @@ def test_too_short_too_slow_empty_and_missing_files(tmp_path):
         read_csv(_log(tmp_path, ""))
     with pytest.raises(DataError, match="does not exist"):
         read_csv(tmp_path / "nope.csv")
-    with pytest.raises(DataError, match="is a folder"):
+    with pytest.raises(DataError, match="is a directory"):
         read_csv(tmp_path)
 
 

@@ -1,0 +1,171 @@
+"""The one reader of the files a user gives fopid, with a size limit per kind of file.
+
+Every file fopid reads on a user's behalf (a config, a sweep file, a model file, a URDF, an
+excitation file, a CSV log, a derived folder's manifest) is opened here, so that every kind has
+a stated limit and the same clear errors: a missing file, a folder, something that is not a
+regular file (``/dev/zero``, a FIFO, a socket: refused from ``fstat`` before a byte is read, the
+open itself non-blocking, so that a FIFO without a writer does not hang), a file past its
+kind's limit (refused from its size, and again while reading, for a file that grows), text that
+is not UTF-8. A UTF-8 byte-order mark at the start of a text file is dropped (editors on Windows
+write one). Each error is one line naming the file and, for a size, the limit.
+
+The limits (:data:`LIMITS`, bytes) are documented in docs/configs.md ("Limits"). The CSV limit
+goes with the row limit of a log (``fopid.runtime.identify.data.MAX_ROWS``, 10^6 rows): 512 bytes
+a row on average, four times a three-joint trajectory.csv printed at full precision.
+"""
+from __future__ import annotations
+
+import codecs
+import os
+import stat
+from pathlib import Path
+from typing import Iterator
+
+from .bounds import echo
+
+MiB = 1 << 20
+
+#: Bytes of a file of each kind, at most.
+LIMITS = {
+    "config": 1 * MiB,        # an experiment (TOML)
+    "sweep": 1 * MiB,         # a sweep file or a --robust file (TOML)
+    "model": 1 * MiB,         # a model file (TOML)
+    "excitation": 1 * MiB,    # an excitation.toml (fopid excite --run)
+    "manifest": 1 * MiB,      # a derived folder's manifest.json
+    "urdf": 16 * MiB,         # a URDF (XML; meshes are separate files, not read)
+    "csv": 512 * MiB,         # a CSV log (identify servo/model)
+}
+#: Characters of one line of a CSV log, at most (a row of 12 joints at full precision has ~ 600).
+MAX_LINE_CHARS = 64 * 1024
+#: Bytes read at once while streaming a log.
+_CHUNK = 1 * MiB
+
+
+class FileError(ValueError):
+    """A file that cannot be read: the message names the file and what is allowed."""
+
+
+def limit_text(kind: str) -> str:
+    """``"1 MiB (1048576 bytes)"``: the limit of ``kind`` as the errors and docs print it."""
+    n = LIMITS[kind]
+    return f"{n // MiB} MiB ({n} bytes)"
+
+
+def _open(path: Path, kind: str, what: str, error) -> tuple[int, str]:
+    """A file descriptor of the regular file ``path`` of at most the kind's limit, and how it is shown."""
+    shown = echo(str(path))
+    try:
+        # non-blocking: a FIFO without a writer would otherwise block the open
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise error(f"{what}: {shown} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{what}: {shown} is a directory, not a file") from None
+    except PermissionError:
+        raise error(f"{what}: {shown} is not readable (permission denied)") from None
+    except OSError as exc:
+        raise error(f"{what}: {shown} cannot be opened ({exc.strerror or type(exc).__name__})") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise error(f"{what}: {shown} is a directory, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"{what}: {shown} is not a regular file (a device, FIFO or socket); allowed: a {kind} "
+                        "file on disk")
+        if st.st_size > LIMITS[kind]:
+            raise error(_too_large(shown, kind, what))
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd, shown
+
+
+def _too_long(shown: str, what: str, line_no: int) -> str:
+    return (f"{what}: {shown} line {line_no} is longer than {MAX_LINE_CHARS} characters; allowed: lines of at "
+            f"most {MAX_LINE_CHARS}")
+
+
+def _too_large(shown: str, kind: str, what: str) -> str:
+    return f"{what}: {shown} is larger than {LIMITS[kind]} bytes; allowed: a {kind} file of at most {limit_text(kind)}"
+
+
+def read_bytes(path, kind: str, error=FileError, what: str | None = None) -> bytes:
+    """The contents of ``path``, a file of ``kind`` (a key of :data:`LIMITS`); ``error(message)``
+    naming the file as ``what`` (default: the kind) when it cannot be read or is too large."""
+    what = what or kind
+    fd, shown = _open(Path(path), kind, what, error)
+    limit = LIMITS[kind]
+    parts, size = [], 0
+    try:
+        while size <= limit:  # the size from fstat may be stale (a growing file): count what is read
+            try:
+                b = os.read(fd, min(_CHUNK, limit + 1 - size))
+            except OSError as exc:
+                raise error(f"{what}: {shown} cannot be read ({exc.strerror or type(exc).__name__})") from None
+            if not b:
+                break
+            parts.append(b)
+            size += len(b)
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise error(_too_large(shown, kind, what))
+    return b"".join(parts)
+
+
+def _utf8(data: bytes, shown: str, what: str, error) -> str:
+    try:
+        return data.decode("utf-8-sig")  # a leading byte-order mark is dropped
+    except UnicodeDecodeError as exc:
+        raise error(f"{what}: {shown} is not valid UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+def read_text(path, kind: str, error=FileError, what: str | None = None) -> str:
+    """The UTF-8 text of ``path`` (see :func:`read_bytes`), without a leading byte-order mark."""
+    what = what or kind
+    return _utf8(read_bytes(path, kind, error, what), echo(str(path)), what, error)
+
+
+def text_lines(path, kind: str, error=FileError, what: str | None = None) -> Iterator[str]:
+    """The lines of the UTF-8 text file ``path``, streamed (with their line ends, as
+    :func:`csv.reader` wants them), each at most :data:`MAX_LINE_CHARS` characters, the whole
+    at most the kind's limit; a leading byte-order mark is dropped."""
+    what = what or kind
+    fd, shown = _open(Path(path), kind, what, error)
+    limit = LIMITS[kind]
+    decoder = codecs.getincrementaldecoder("utf-8-sig")()
+    size, line_no, offset = 0, 1, 0
+    pending = ""
+    try:
+        while True:
+            try:
+                b = os.read(fd, _CHUNK)
+            except OSError as exc:
+                raise error(f"{what}: {shown} cannot be read ({exc.strerror or type(exc).__name__})") from None
+            size += len(b)
+            if size > limit:
+                raise error(_too_large(shown, kind, what))
+            try:
+                pending += decoder.decode(b, final=not b)
+            except UnicodeDecodeError as exc:
+                at = line_no + b[:exc.start].count(b"\n")
+                raise error(f"{what}: {shown} is not valid UTF-8 text ({exc.reason} at byte {offset + exc.start}, "
+                            f"line {at})") from None
+            offset += len(b)
+            # split at \n only (csv.reader sees \r\n and a lone \r itself)
+            *lines, pending = pending.split("\n")
+            for line in lines:
+                if len(line) > MAX_LINE_CHARS:
+                    raise error(_too_long(shown, what, line_no))
+                line_no += 1
+                yield line + "\n"
+            if len(pending) > MAX_LINE_CHARS:
+                raise error(_too_long(shown, what, line_no))
+            if not b:
+                if pending:
+                    yield pending
+                return
+    finally:
+        os.close(fd)
