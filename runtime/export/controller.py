@@ -268,5 +268,6 @@ def load(config: Path) -> Experiment:
     try:
         return load_experiment(config)
     except ConfigError as exc:
-        raise ExportError(f"config: {exc}") from None
+        msg = str(exc)  # a file's error names the config already
+        raise ExportError(msg if msg.startswith("config: ") else f"config: {msg}") from None
 

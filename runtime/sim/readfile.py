@@ -35,6 +35,9 @@ LIMITS = {
     "urdf": 16 * MiB,         # a URDF (XML; meshes are separate files, not read)
     "csv": 512 * MiB,         # a CSV log (identify servo/model)
 }
+#: How an error names a file of each kind it allows.
+NOUNS = {"config": "a config file", "sweep": "a sweep file", "model": "a model file", "excitation": "an excitation file",
+         "manifest": "a manifest.json", "urdf": "a URDF", "csv": "a CSV log"}
 #: Characters of one line of a CSV log, at most (a row of 12 joints at full precision has ~ 600).
 MAX_LINE_CHARS = 64 * 1024
 #: Bytes read at once while streaming a log.
@@ -70,8 +73,8 @@ def _open(path: Path, kind: str, what: str, error) -> tuple[int, str]:
         if stat.S_ISDIR(st.st_mode):
             raise error(f"{what}: {shown} is a directory, not a file")
         if not stat.S_ISREG(st.st_mode):
-            raise error(f"{what}: {shown} is not a regular file (a device, FIFO or socket); allowed: a {kind} "
-                        "file on disk")
+            raise error(f"{what}: {shown} is not a regular file (a device, FIFO or socket); allowed: {NOUNS[kind]} "
+                        "on disk")
         if st.st_size > LIMITS[kind]:
             raise error(_too_large(shown, kind, what))
         if hasattr(os, "set_blocking"):
@@ -88,7 +91,7 @@ def _too_long(shown: str, what: str, line_no: int) -> str:
 
 
 def _too_large(shown: str, kind: str, what: str) -> str:
-    return f"{what}: {shown} is larger than {LIMITS[kind]} bytes; allowed: a {kind} file of at most {limit_text(kind)}"
+    return f"{what}: {shown} is larger than {LIMITS[kind]} bytes; allowed: {NOUNS[kind]} of at most {limit_text(kind)}"
 
 
 def read_bytes(path, kind: str, error=FileError, what: str | None = None) -> bytes:

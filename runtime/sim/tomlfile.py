@@ -16,7 +16,7 @@ import tomllib
 from pathlib import Path
 
 from .bounds import echo
-from .readfile import read_text
+from .readfile import NOUNS, read_text
 
 #: Nesting of tables and lists, at most (a config's deepest key, ``io.joint_limits_rad[j][k]``, is 4 deep).
 MAX_DEPTH = 16
@@ -119,8 +119,8 @@ def load_toml(path: Path, what: str, error=ValueError, kind: str = "config") -> 
         raise error(f"{at}: an integer of more than {MAX_DIGITS} digits; allowed: numbers within the key's "
                     f"range (in {what} {shown})") from None
     if not doc:
-        raise error(f"{what}: {shown} has no keys (empty, or only comments and blank lines); allowed: a {kind} "
-                    "file with at least one key")
+        raise error(f"{what}: {shown} has no keys (empty, or only comments and blank lines); allowed: "
+                    f"{NOUNS[kind]} with at least one key")
     return doc
 
 
