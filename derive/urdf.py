@@ -65,7 +65,7 @@ def prevalidate(path: Path) -> None:
     try:
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as exc:
-        raise ModelError(f"{path.name}: not well-formed XML: {cut(str(exc), 200)}") from None
+        raise ModelError(f"{path.name}: not well-formed XML: {cut(' '.join(str(exc).split()), 200)}") from None
     info = root.getroottree().docinfo
     if info.doctype or info.internalDTD is not None or info.externalDTD is not None:
         raise ModelError(f"{path.name}: a DOCTYPE is not allowed in a URDF (entities could read other files)")
@@ -150,7 +150,7 @@ def chain_from_urdf(path: Path, mf: ModelFile, model_path: Path) -> ChainDescrip
         robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
                                    build_collision_scene_graph=False, load_collision_meshes=False).robot
     except Exception as exc:  # noqa: BLE001 - the parser's own errors, reported with the file
-        raise ModelError(f"model.urdf: {path.name} could not be parsed: {cut(str(exc), 200)}") from None
+        raise ModelError(f"model.urdf: {path.name} could not be parsed: {cut(' '.join(str(exc).split()), 200)}") from None
     links = {ln.name: ln for ln in robot.links}
     by_child: dict[str, list] = {}
     children: dict[str, list] = {name: [] for name in links}

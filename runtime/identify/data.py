@@ -77,8 +77,13 @@ class Data:
                 "duration_s": float(self.t[-1] - self.t[0]), "joints": int(self.n_joints)}
 
 
-def _numbered(header: list[str], prefix: str) -> list[int]:
-    return sorted(int(m.group(1)) for h in header if (m := re.fullmatch(rf"{prefix}(\d+)", h)))
+def _numbered(header: list[str], prefix: str, where: str) -> list[int]:
+    found = [(h, m.group(1)) for h in header if (m := re.fullmatch(rf"{prefix}(\d+)", h))]
+    for h, digits in found:
+        if len(digits) > 6:  # (and past Python's int-from-text limit of 4300 digits)
+            raise DataError(f"data: {where}: column {echo(h)}: a joint number of {len(digits)} digits; allowed: "
+                            f"joints 1 .. {MAX_JOINTS}")
+    return sorted(int(d) for _, d in found)
 
 
 def _columns(header: list[str], where: str) -> tuple[list[str], list[int], int, bool]:
@@ -92,7 +97,7 @@ def _columns(header: list[str], where: str) -> tuple[list[str], list[int], int, 
                         "y1..yn")
     trajectory = "ua1" in header
     u_name = "ua" if trajectory else "u"
-    ui, yi = _numbered(header, u_name), _numbered(header, "y")
+    ui, yi = _numbered(header, u_name, where), _numbered(header, "y", where)
     if not ui:
         raise DataError(f"data: {where}: no input column {u_name}1 in the header; expected t, u1..un, y1..yn "
                         "(or fopid's trajectory.csv with ua1..uan)")

@@ -124,6 +124,9 @@ def set_path(data: dict, path: str, value, n_joints: int) -> None:
     if index is None:
         cur[leaf] = value
         return
+    if len(index) > 6:  # (and past Python's int-from-text limit of 4300 digits)
+        raise SweepError(f"{echo(path)}: an index of {len(index)} digits is out of range; allowed: 0 .. the "
+                         "config's joints - 1")
     i = int(index)
     old = cur.get(leaf)
     if not isinstance(old, list):  # a scalar (or the default) means the same value on every joint
