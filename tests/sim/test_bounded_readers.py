@@ -12,6 +12,7 @@ prefixes, and the numeric options that had no range check.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -23,7 +24,7 @@ import pytest
 
 from fopid.runtime.cli import main
 from fopid.runtime.sim.config import ConfigError, load_experiment
-from fopid.runtime.sim.readfile import LIMITS
+from fopid.runtime.sim.readfile import LIMITS, MAX_LINE_CHARS
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "rojas_fopd.toml"
@@ -270,3 +271,14 @@ def test_numeric_options_out_of_range_are_refused_by_the_parser(argv, message, t
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_documented_limits_are_the_readers():
+    """docs/configs.md's table states each kind's limit; it is the reader's, not a copy that drifts."""
+    text = (ROOT / "docs" / "configs.md").read_text()
+    rows = dict(re.findall(r"^\| (config|sweep file|model file|excitation file|derived folder's `manifest.json`|URDF|"
+                           r"CSV log) \(?.*?\| .*? \| (\d+) MiB", text, re.M))
+    names = {"config": "config", "sweep file": "sweep", "model file": "model", "excitation file": "excitation",
+             "derived folder's `manifest.json`": "manifest", "URDF": "urdf", "CSV log": "csv"}
+    assert {names[k]: int(v) << 20 for k, v in rows.items()} == LIMITS
+    assert f"lines of at most {MAX_LINE_CHARS:,} characters" in text
