@@ -10,8 +10,10 @@ is not UTF-8. A UTF-8 byte-order mark at the start of a text file is dropped (ed
 write one). Each error is one line naming the file and, for a size, the limit.
 
 The limits (:data:`LIMITS`, bytes) are documented in docs/configs.md ("Limits"). The CSV limit
-goes with the row limit of a log (``fopid.runtime.identify.data.MAX_ROWS``, 10^6 rows): 512 bytes
-a row on average, four times a three-joint trajectory.csv printed at full precision.
+goes with the row limit of a log (``fopid.runtime.identify.data.MAX_ROWS``, 10^6 rows): a log of
+t, u1..u12, y1..y12 at the row limit fits even with every cell the widest double fopid prints
+(24 characters: about 626 bytes a row, 0.6 GiB), and so does a trajectory.csv of up to 8 joints.
+The log is streamed (its doubles are kept, not its text), so the limit bounds time, not memory.
 """
 from __future__ import annotations
 
@@ -33,12 +35,12 @@ LIMITS = {
     "excitation": 1 * MiB,    # an excitation.toml (fopid excite --run)
     "manifest": 1 * MiB,      # a derived folder's manifest.json
     "urdf": 16 * MiB,         # a URDF (XML; meshes are separate files, not read)
-    "csv": 512 * MiB,         # a CSV log (identify servo/model)
+    "csv": 1024 * MiB,        # a CSV log (identify servo/model)
 }
 #: How an error names a file of each kind it allows.
 NOUNS = {"config": "a config file", "sweep": "a sweep file", "model": "a model file", "excitation": "an excitation file",
          "manifest": "a manifest.json", "urdf": "a URDF", "csv": "a CSV log"}
-#: Characters of one line of a CSV log, at most (a row of 12 joints at full precision has ~ 600).
+#: Characters of one line of a CSV log, at most (a row of 12 joints at full precision has ~ 490).
 MAX_LINE_CHARS = 64 * 1024
 #: Bytes read at once while streaming a log.
 _CHUNK = 1 * MiB

@@ -42,11 +42,17 @@ def test_crlf_line_ends_and_a_last_line_without_one_read_the_same(tmp_path):
 
 def test_a_header_of_huge_joint_numbers_is_refused_at_once(tmp_path):
     f = tmp_path / "wide.csv"
-    f.write_text("t,u1,y99999999999\n0,0,0\n")
+    f.write_text("t,u1,y99999999999\n0,0,0\n")  # once a walk over 10^11 missing columns
     start = time.perf_counter()
-    with pytest.raises(DataError, match="99999999999 joints; allowed: at most"):
+    with pytest.raises(DataError, match="column 'y99999999999': a joint number of 11 digits; allowed: joints 1 .. 12"):
         read_csv(f)
-    assert time.perf_counter() - start < 1.0  # not a walk over the missing columns
+    assert time.perf_counter() - start < 1.0
+    f.write_text("t,u1,y" + "9" * 5000 + "\n0,0,0\n")  # past Python's int-from-text limit
+    with pytest.raises(DataError, match="a joint number of 5000 digits"):
+        read_csv(f)
+    f.write_text("t,u1,y13\n0,0,0\n")
+    with pytest.raises(DataError, match="13 joints; allowed: at most 12"):
+        read_csv(f)
 
 
 def test_a_line_past_the_line_limit_is_refused_naming_it(tmp_path):

@@ -142,7 +142,7 @@ def test_every_reader_has_its_documented_size_limit(kind, tmp_path):
     refused(kind, big, f"larger than {limit} bytes", "MiB")
     # the documented values (docs/configs.md, "Limits")
     assert LIMITS == {"config": 1 << 20, "sweep": 1 << 20, "model": 1 << 20, "excitation": 1 << 20,
-                      "manifest": 1 << 20, "urdf": 16 << 20, "csv": 512 << 20}
+                      "manifest": 1 << 20, "urdf": 16 << 20, "csv": 1 << 30}
 
 
 @pytest.mark.parametrize("kind", ["config", "sweep", "model", "csv", "excitation"])
@@ -282,3 +282,17 @@ def test_the_documented_limits_are_the_readers():
              "derived folder's `manifest.json`": "manifest", "URDF": "urdf", "CSV log": "csv"}
     assert {names[k]: int(v) << 20 for k, v in rows.items()} == LIMITS
     assert f"lines of at most {MAX_LINE_CHARS:,} characters" in text
+
+
+def test_a_log_at_the_row_limit_fits_the_csv_limit_whatever_its_digits():
+    """The byte limit never refuses a log the row limit accepts: 12 joints (t, u1..u12, y1..y12),
+    every cell the longest repr of a double, CR LF ends, at MAX_ROWS rows."""
+    from fopid.runtime.identify.data import MAX_JOINTS, MAX_ROWS
+
+    widest = max((repr(v) for v in (-2.2250738585072014e-308, -1.7976931348623157e308, -4.9406564584124654e-324,
+                                    -0.00012345678901234567)), key=len)
+    cells = 1 + 2 * MAX_JOINTS
+    row = len(",".join([widest] * cells)) + 2
+    header = len(",".join(["t"] + [f"u{j}" for j in range(1, 13)] + [f"y{j}" for j in range(1, 13)])) + 2
+    assert len(widest) == 24 and header + MAX_ROWS * row <= LIMITS["csv"]
+    assert row <= MAX_LINE_CHARS
