@@ -5,7 +5,7 @@ import argparse
 import math
 from pathlib import Path
 
-from ..sim.bounds import Bounds, echo
+from ..sim.bounds import NOISE_STD, Bounds, echo
 from ..sim.shipped import DEFAULT_CONFIG, shipped_config
 
 #: How the default config is named in help texts.
@@ -59,7 +59,7 @@ def ranged(kind, lo=None, hi=None, *, lo_open: bool = False, hi_open: bool = Fal
 #: ``--seed``: what NumPy's generators take.
 SEED = ranged(int, 0, 2**32 - 1)
 #: ``--noise`` of an encoder [rad]: the config's ``io.noise_std_rad`` range.
-NOISE = ranged(float, 0, 1.0, unit="rad")
+NOISE = ranged(float, NOISE_STD.lo, NOISE_STD.hi, unit=NOISE_STD.unit)
 
 
 class Choices:

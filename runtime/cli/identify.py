@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from ..sim.outputs import writable_folder
-from .common import SEED, floats, ranged
+from .common import NOISE, SEED, floats, ranged
 
 
 def _progress(msg: str) -> None:
@@ -183,7 +183,7 @@ def register(sub) -> None:
     e.add_argument("--kp", type=float, default=10.0, help="PD gain on the tracking error [V/rad]")
     e.add_argument("--td", type=float, default=0.02, help="PD derivative time [s]")
     e.add_argument("--saturation", type=float, default=10.0, help="input limit [V]")
-    e.add_argument("--noise", type=float, default=0.0, help="encoder noise of the simulated rig [rad]")
+    e.add_argument("--noise", type=NOISE, default=0.0, help="encoder noise of the simulated rig [rad]")
     e.add_argument("--plant", default=None, help="the simulated rig's parameters, NAME=VALUE,... (default: the model's)")
     e.add_argument("--no-run", action="store_true", help="design only; do not run on the simulated rig")
     e.set_defaults(func=_excite)

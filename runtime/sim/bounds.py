@@ -51,3 +51,7 @@ def echo(v, limit: int = ECHO_LIMIT) -> str:
         return f"{repr(v[:3] if not isinstance(v, dict) else dict(list(v.items())[:3]))[:limit]}… (a {kind} of {len(v)} items)"
     text = repr(v)
     return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+
+
+#: Standard deviation of the encoder noise [rad]: the config's ``io.noise_std_rad`` and ``--noise``.
+NOISE_STD = Bounds(0.0, 1.0, unit="rad")

@@ -35,7 +35,7 @@ from fopid.generated import _clib, fo
 from fopid.generated import controller as gc
 from fopid.generated import servoio
 
-from ..sim.bounds import Bounds, echo
+from ..sim.bounds import NOISE_STD, Bounds, echo
 from ..sim.tomlfile import MAX_DEPTH, load_toml, too_deep
 from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector,
                                configuration as controller_configuration)
@@ -208,7 +208,7 @@ class IOSection(_Section):
     amplifier_limit_v: Num(0, 1e4, lo_open=True, unit="V") | None = None  # None: no amplifier limit (inf)
     encoder_counts_per_rev: Int(0, 1 << 30) = IOSettings.encoder_counts_per_rev
     delay: bool = IOSettings.delay
-    noise_std_rad: Num(0, 1.0, unit="rad") = IOSettings.noise_std_rad
+    noise_std_rad: Num(NOISE_STD.lo, NOISE_STD.hi, unit=NOISE_STD.unit) = IOSettings.noise_std_rad
     seed: Int(0, (1 << 63) - 1) = IOSettings.seed
     joint_limits_rad: Annotated[list[JointLimit], Field(min_length=1, max_length=MAX_JOINTS)] | None = None
 
