@@ -37,7 +37,7 @@ def _servo(args) -> int:
     out = writable_folder(Path(args.out))
     if data.n_joints > 1 and args.joint is None:
         raise ValueError(f"--joint: {args.data} has {data.n_joints} joints; say which one to fit (1 .. {data.n_joints})")
-    joint = (1 if args.joint is None else args.joint) - 1  # (--joint 0 was once taken as joint 1)
+    joint = (1 if args.joint is None else args.joint) - 1  # --joint 0 meets identify_servo's range check
     fit = identify_servo(data, joint, fractional=args.fractional, delay=args.delay, validation=args.validation,
                          max_delay=args.max_delay)
     res = servo_outputs(fit, data, joint, out)
