@@ -46,6 +46,7 @@ import numpy as np
 from fopid.generated import controller as gc
 
 from ..sim.config import ConfigError, Experiment, load_experiment
+from ..sim.readfile import read_bytes
 from ..sim.controllers import FRACTIONAL, HAS_D, HAS_I, config_vector
 from ..sim.units import common, position_units
 
@@ -55,7 +56,7 @@ ON_BAD_SAMPLE = tuple(gc.BAD_SAMPLE_RULES)
 #: The status codes the exported step returns (<PREFIX>name in <prefix>controller.h): the generated C's.
 EXPORT_STATUS = {"OK": "done", "ENONFINITE": "an output is NaN or infinite: every u is the safe value; reset",
                  "EBADSAMPLE": "a bad sample (t, r or y): state untouched, every u the safe value"}
-PREFIX_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,30}$")
+PREFIX_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,30}$")
 MAX_REFERENCE_SAMPLES = 1500
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: The strict flags every exported file compiles under (README, Makefile, tests).
@@ -92,8 +93,15 @@ def check_request(precision: str, prefix: str, on_bad_sample: str = "zero") -> N
     if on_bad_sample not in ON_BAD_SAMPLE:
         raise ExportError(f"--on-bad-sample: {on_bad_sample!r} is not one of {', '.join(ON_BAD_SAMPLE)} (zero: 0 V; "
                           "hold: the last good sample's command)")
+    if prefix.startswith("_"):
+        # C reserves _ + capital and __ everywhere, and every _ name at file scope, where all the exported
+        # functions, types and (upper-cased prefix) macros are
+        raise ExportError(f"--prefix: {prefix!r} begins with an underscore, and C reserves such names for the "
+                          "compiler and its library (_ and a capital letter or a second _ anywhere, any _ name at "
+                          "file scope, where the exported functions, types and macros are); allowed: a letter, then "
+                          "up to 30 letters, digits or _ (e.g. arm_)")
     if not PREFIX_RE.match(prefix) or prefix.rstrip("_").lower() in _C_KEYWORDS:
-        raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter or _, then up to "
+        raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter, then up to "
                           "30 letters, digits or _ (e.g. arm_)")
 
 
@@ -139,7 +147,7 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
     d = {"prefix": prefix, "precision": precision, "runtime_params": runtime_params, "family": fam,
          "law": LAWS[fam], "n": ex.n_joints, "period": ex.period, "has_i": fam in HAS_I, "has_d": fam in HAS_D,
          "fractional": fractional, "config": str(config), "config_name": Path(config).name,
-         "config_sha": hashlib.sha256(Path(config).read_bytes()).hexdigest(), "operator": None,
+         "config_sha": hashlib.sha256(read_bytes(config, "config", ExportError)).hexdigest(), "operator": None,
          "saturated": all(math.isfinite(j.u_max) and math.isfinite(j.u_min) for j in joints),
          "values": {}, "max_pole_radius": {}, "on_bad_sample": on_bad_sample, "input_limit": gc.INPUT_LIMIT,
          # rad for revolute joints, m for prismatic ones (the model's joint kinds)
@@ -279,5 +287,6 @@ def load(config: Path) -> Experiment:
     try:
         return load_experiment(config)
     except ConfigError as exc:
-        raise ExportError(f"config: {exc}") from None
+        msg = str(exc)  # a file's error names the config already
+        raise ExportError(msg if msg.startswith("config: ") else f"config: {msg}") from None
 
