@@ -1,0 +1,317 @@
+"""The one rule for the folders that fopid writes (docs/output-folders.md).
+
+- The folder is resolved before any work; ``/``, the home folder, ``""``, the current folder and its
+  ancestors are refused as the output of a command that writes several files (:func:`resolve`).
+- fopid leaves a marker (:data:`MARKER`, JSON: the command, whether the run completed, the files it
+  wrote) in every folder it writes; ``--force`` replaces only a folder with that marker, never through a
+  link, never the current folder or its ancestors (:meth:`OutFolder.clear`).
+- Every file is written to a temporary name in its folder (opened ``O_EXCL | O_NOFOLLOW``) and renamed
+  into place: a symlink planted at the file's name is replaced, not written through, and a reader never
+  sees half a file (:func:`write_text`, :func:`write_bytes`, :func:`open_atomic`, :func:`savefig`).
+- One command at a time per folder: a non-blocking ``flock`` on :data:`LOCK` inside it.
+- A run that fails before it wrote anything leaves no folder behind (the folders it created are removed);
+  one that fails after leaves its marker saying ``"complete": false``.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from .bounds import echo
+
+#: fopid's marker in every folder it writes (JSON).
+MARKER = ".fopid-output"
+#: The lock file of a folder (flock'ed while a command writes there; kept, empty, afterwards).
+LOCK = ".fopid-lock"
+#: Files of the rule itself, not outputs (never listed as written, never cleared).
+OWN = (MARKER, LOCK)
+
+
+class OutFolderError(ValueError):
+    """A refused output folder (one line naming the option and what is allowed)."""
+
+
+def _is_ancestor_or_same(a: Path, b: Path) -> bool:
+    return a == b or a in b.parents
+
+
+def resolve(out, option: str = "--out", several: bool = True) -> Path:
+    """``out`` as an absolute path (links not followed), checked before any work.
+
+    ``several``: the command writes several files into the folder; then ``/``, the home folder, the
+    current folder and its ancestors are refused (the same after following links)."""
+    text = os.fspath(out)
+    if not str(text).strip():
+        raise OutFolderError(f"{option}: an empty path is not an output folder; name a new or fopid-written folder")
+    path = Path(os.path.abspath(text))
+    if several:
+        cwd, home = Path.cwd().resolve(), Path(os.path.expanduser("~")).resolve()
+        for p in {path, path.resolve()}:
+            what = ("the filesystem root" if p == Path(p.anchor) else "your home folder" if p == home
+                    else "the current folder" if p == cwd else "an ancestor of the current folder"
+                    if _is_ancestor_or_same(p, cwd) else None)
+            if what:
+                raise OutFolderError(f"{option}: {echo(str(text))} is {what}; fopid writes several files there, so "
+                                     "name a new folder or one that fopid wrote (e.g. out/run1)")
+    if path.exists() and not path.is_dir():
+        raise OutFolderError(f"{option}: {echo(str(text))} exists and is not a folder")
+    return path
+
+
+def read_marker(folder: Path) -> dict | None:
+    """The marker of ``folder`` (None: none, or not fopid's)."""
+    try:
+        fd = os.open(Path(folder) / MARKER, os.O_RDONLY | os.O_NOFOLLOW)
+        with os.fdopen(fd, "rb") as fh:
+            data = json.loads(fh.read(1 << 20))
+        return data if isinstance(data, dict) and data.get("generator") == "fopid" else None
+    except (OSError, ValueError):
+        return None
+
+
+# --- atomic files ----------------------------------------------------------------------------------
+
+_ACTIVE: list["OutFolder"] = []  # the folders being written (innermost last): writes are noted there
+
+
+def _folder_of(path: Path) -> "OutFolder | None":
+    return next((f for f in reversed(_ACTIVE) if f.path in path.parents), None)
+
+
+def _note(path: Path) -> None:
+    f = _folder_of(path)
+    if f is not None and path.name not in OWN:
+        f.written.add(path.relative_to(f.path).as_posix())
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp")
+
+
+def _parent(path: Path) -> None:
+    """Create ``path``'s folder; inside an active folder, a link at a subfolder's name is replaced and
+    the folder's marker says incomplete from the first output file on."""
+    f = _folder_of(path)
+    if f is None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return
+    f._create()
+    if path.name not in OWN:
+        f._mark(False)
+    sub = f.path
+    for part in path.relative_to(f.path).parts[:-1]:
+        sub = sub / part
+        if sub.is_symlink():
+            sub.unlink()
+        if not sub.is_dir():
+            sub.mkdir()
+
+
+@contextlib.contextmanager
+def open_atomic(path, mode: str = "w", **kw):
+    """A file object for streaming writers (csv): written under a temporary name, renamed into place
+    when the block ends without an error (removed otherwise)."""
+    path = Path(os.path.abspath(path))
+    _parent(path)
+    tmp = _tmp_name(path)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
+    try:
+        with os.fdopen(fd, mode, **kw) as fh:
+            yield fh
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _note(path)
+
+
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (never through a link at ``path``)."""
+    with open_atomic(path, "wb") as fh:
+        fh.write(data)
+    return Path(path)
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (never through a link at ``path``)."""
+    return write_bytes(path, text.encode())
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path in ``path``'s folder for a writer that takes a file name (matplotlib's
+    savefig): renamed to ``path`` when the block ends without an error."""
+    path = Path(os.path.abspath(path))
+    _parent(path)
+    tmp = _tmp_name(path)
+    tmp = tmp.with_name(tmp.name[:-4] + path.suffix)  # the writer may choose its format by the suffix
+    try:
+        yield tmp
+        if tmp.is_symlink():
+            raise OSError(f"{tmp} became a link while being written")
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _note(path)
+
+
+def savefig(fig, path, **kw) -> Path:
+    """``fig.savefig`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, **kw)
+    return Path(path)
+
+
+# --- the folder -----------------------------------------------------------------------------------
+
+class OutFolder:
+    """An output folder for one command run: ``with OutFolder(out, "simulate") as out: ...``.
+
+    Resolved and checked when made (before the work); created, locked and probed on ``with``; marked
+    complete when the block ends normally. ``force``: the folder may hold another run's files, which
+    :meth:`clear` removes (only in a folder with fopid's marker). Without ``force`` any folder is
+    written into (files of the same names replaced), as the commands always did."""
+
+    def __init__(self, out, command: str, option: str = "--out", several: bool = True, force: bool = False):
+        self.given, self.command, self.option, self.force = out, command, option, force
+        self.path = resolve(out, option, several)
+        self.written: set[str] = set()
+        self.created: list[Path] = []  # the folders this run made, outermost first
+        self._fh = None
+        self._marked = None
+        self._previous = None
+
+    def _text(self) -> str:
+        return echo(str(self.given))
+
+    # creation and the lock
+    def _create(self) -> None:
+        if self._fh is not None:
+            return
+        missing = [p for p in [self.path, *self.path.parents] if not p.exists()]
+        try:
+            for p in reversed(missing):
+                p.mkdir()
+                self.created.append(p)
+            fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+        except OSError as exc:  # also a path too long for the system, or a link planted at LOCK
+            self._remove_created()
+            raise OutFolderError(f"{self.option}: {self._text()} is not a writable folder ({exc.strerror})") from None
+        import fcntl
+
+        self._fh = os.fdopen(fd, "r+")
+        try:
+            fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = self._fh.read(200).split()
+            self._fh.close()
+            self._fh = None
+            who = f"fopid {holder[0]} (pid {holder[1]})" if len(holder) == 2 else "fopid command"
+            raise OutFolderError(f"{self.option}: {self._text()} is being written by another {who}; wait for it to "
+                                 "finish or use another folder") from None
+        self._fh.seek(0)
+        self._fh.truncate()
+        self._fh.write(f"{self.command} {os.getpid()}\n")
+        self._fh.flush()
+        self._previous = read_marker(self.path)
+
+    def _release(self) -> None:
+        if self._fh is not None:
+            with contextlib.suppress(OSError):
+                self._fh.seek(0)
+                self._fh.truncate()  # empty while no command holds it (kept: a removed lock file races)
+            self._fh.close()
+            self._fh = None
+
+    def _remove_created(self) -> None:
+        for p in reversed(self.created):
+            with contextlib.suppress(OSError):
+                (p / LOCK).unlink(missing_ok=True)
+                p.rmdir()
+        self.created = []
+
+    def _mark(self, complete: bool) -> None:
+        if self._marked is complete:
+            return
+        self._marked = complete
+        # the files of a previous run that are still there stay listed (a later --force removes them)
+        before = {n for n in (self._previous or {}).get("files", []) if isinstance(n, str)
+                  and (self.path / n).exists()}
+        files = sorted(self.written | before)
+        doc = {"generator": "fopid", "command": self.command, "complete": complete, "files": files}
+        write_bytes(self.path / MARKER, (json.dumps(doc, indent=2) + "\n").encode())
+
+    # the context
+    def __enter__(self) -> Path:
+        _ACTIVE.append(self)
+        try:
+            self._create()
+            if self.force:
+                self.clear()
+        except BaseException:
+            self.__exit__(*sys.exc_info())
+            raise
+        return self.path
+
+    def __exit__(self, kind, exc, tb) -> None:
+        _ACTIVE.remove(self)
+        try:
+            if kind is None and self._fh is not None:
+                self._mark(True)
+            elif not self.written:  # nothing written: the folder as it was, and none that this run made
+                if self._marked is not None:
+                    if self._previous is not None:
+                        write_bytes(self.path / MARKER, (json.dumps(self._previous, indent=2) + "\n").encode())
+                    else:
+                        (self.path / MARKER).unlink(missing_ok=True)
+                self._remove_created()
+            # else: the marker, set at the first write, says "complete": false
+        finally:
+            self._release()
+
+    def clear(self) -> None:
+        """Remove the previous run's files (``--force``): only in a folder that fopid marked, not a link,
+        not the current folder or its ancestors (:func:`resolve`). Files the marker does not list are kept."""
+        if self.path.is_symlink():
+            raise OutFolderError(f"{self.option}: {self._text()} is a link; --force replaces only a real folder "
+                                 "(give the folder it points to)")
+        names = [p.name for p in self.path.iterdir() if p.name not in OWN]
+        if not names:
+            return
+        marker = self._previous
+        if marker is None:
+            raise OutFolderError(f"{self.option}: {self._text()} was not written by fopid (no {MARKER} in it); "
+                                 "--force replaces only a folder that fopid wrote: remove it yourself or use another")
+        remove_listed(self.path, marker.get("files", []))
+
+
+def remove_listed(folder: Path, names) -> list[str]:
+    """Remove the files ``names`` (relative to ``folder``) and the subfolders they leave empty; never
+    outside ``folder`` and never through a link (a link is removed itself). Returns the names removed."""
+    folder = Path(folder)
+    removed = []
+    for name in names:
+        rel = Path(name)
+        if rel.is_absolute() or ".." in rel.parts or not rel.parts or rel.name in OWN:
+            continue
+        # no link on the way: a listed name under a linked subfolder is not fopid's to remove
+        if any((folder / Path(*rel.parts[:i])).is_symlink() for i in range(1, len(rel.parts))):
+            continue
+        p = folder / rel
+        if p.is_symlink() or p.is_file():
+            p.unlink()
+            removed.append(rel.as_posix())
+        elif p.is_dir():
+            shutil.rmtree(p)
+            removed.append(rel.as_posix())
+        for parent in list(rel.parents)[:-1]:
+            with contextlib.suppress(OSError):
+                (folder / parent).rmdir()  # only when empty
+    return removed
