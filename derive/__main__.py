@@ -3,6 +3,7 @@ fopid derive --model FILE --out DIR [--check]: derive a user's model (a TOML mod
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -12,6 +13,16 @@ from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, writ
 
 
 def main(argv=None) -> int:
+    try:
+        with contextlib.ExitStack() as stack:
+            return _main(argv, stack)
+    except KeyboardInterrupt:  # Ctrl-C: one line, exit 130 (the files written so far are whole: each renamed into place)
+        print("fopid derive: interrupted (Ctrl-C); the output folder may be partly updated (derive again)",
+              file=sys.stderr)
+        return 130
+
+
+def _main(argv, stack) -> int:
     ap = argparse.ArgumentParser(prog="fopid derive", description=__doc__)
     ap.add_argument("--check", action="store_true",
                     help="do not write; exit 1 if the checked-in files differ from a fresh derivation")
@@ -53,6 +64,14 @@ def main(argv=None) -> int:
             print(f"fopid derive: error: --out: {args.out} holds fopid's own generated modules; derive a model into "
                   "a folder of its own", file=sys.stderr)
             return 2
+        if not args.check:  # a user's folder: the rule of every output folder (docs/output-folders.md), before the work
+            from fopid.runtime.sim.outfolder import OutFolder, OutFolderError
+
+            try:
+                args.out = stack.enter_context(OutFolder(args.out, "derive"))
+            except OutFolderError as exc:
+                print(f"fopid derive: error: {exc}", file=sys.stderr)
+                return 2
         try:
             files = derive_model(args.model)
         except (ModelError, ExpressionError) as exc:
@@ -78,6 +97,7 @@ def main(argv=None) -> int:
             return 1
         print(f"{args.out} matches a fresh derivation ({len(files)} files, {time.perf_counter() - t0:.1f} s)")
         return 0
+    # generated/ (no --model) is fopid's own: no marker there, its files are the manifest's byte for byte
     changed = write(files, args.out, None if args.model is None else json.loads(files['manifest.json'])['module'])
     print(f"derived {len(files)} files into {args.out} in {time.perf_counter() - t0:.1f} s; "
           f"{len(changed)} changed" + (f": {', '.join(changed)}" if changed else ""))

@@ -138,16 +138,30 @@ def _existing(out: Path, prune: str | None) -> list[str]:
     return names
 
 
+def previous_files(out: Path) -> list[str]:
+    """The files that the manifest of a user's model folder ``out`` lists (another model's, or an older
+    derivation's): cleared before a derivation into it, so that its manifest lists exactly what is there."""
+    from fopid.runtime.sim.outfolder import read_json_nofollow
+
+    manifest = read_json_nofollow(Path(out) / "manifest.json")
+    listed = manifest.get("files") if isinstance(manifest, dict) else None
+    return [n for n in listed if isinstance(n, str)] if isinstance(listed, dict) else []
+
+
 def write(files: dict[str, bytes], out: Path = GENERATED_DIR, prune: str | None = None) -> list[str]:
     """Write files, remove stale generated ones; return the names that changed. ``prune``: in a
-    user's folder, only files named ``<prune>_*`` or ``<prune>.py`` count as generated."""
-    out.mkdir(parents=True, exist_ok=True)
+    user's folder, only files named ``<prune>_*`` or ``<prune>.py`` count as generated, and the files
+    its previous manifest listed that ``files`` has not are removed. Each file is written atomically
+    (a temporary name renamed into place: never through a link planted at its name)."""
+    from fopid.runtime.sim.outfolder import remove_listed, write_bytes
+
     changed = []
+    if prune is not None:
+        changed += remove_listed(out, [n for n in previous_files(out) if n not in files])
     for name, data in files.items():
         path = out / name
-        if not path.exists() or path.read_bytes() != data:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data)
+        if path.is_symlink() or not path.exists() or path.read_bytes() != data:
+            write_bytes(path, data)
             changed.append(name)
     for name in _existing(out, prune):
         if name not in files:

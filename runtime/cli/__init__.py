@@ -7,6 +7,7 @@ handler that takes the parsed arguments and returns the exit code. Nothing impor
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 
@@ -47,7 +48,18 @@ def parser() -> argparse.ArgumentParser:
 
 def _derive(argv) -> int:
     # A separate process: the runtime never imports the derive stage.
-    return subprocess.call([sys.executable, "-m", "fopid.derive", *argv])
+    proc = subprocess.Popen([sys.executable, "-m", "fopid.derive", *argv])
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        # a terminal's Ctrl-C reaches both processes: the child prints the one line; a SIGINT sent to this
+        # process alone is passed on
+        try:
+            return proc.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)
+            proc.wait()
+            return 130
 
 
 def main(argv=None) -> int:
@@ -56,12 +68,22 @@ def main(argv=None) -> int:
         return _derive(argv[1:])
     args = parser().parse_args(argv)
     args.argv = argv
+    from ..sim.outfolder import command_scope
+    from .common import interrupted_line
+
+    name = " ".join([args.command] + [v for k, v in vars(args).items() if k.endswith("_command") and v])
+    folders = []
     try:
-        return args.func(args)
+        # the output folders the command claims are locked while it runs, marked when it ends (docs/output-folders.md)
+        with command_scope(name) as folders:
+            return args.func(args)
     except (ValueError, RuntimeError, ArithmeticError, OSError) as exc:
         # bad input and failed builds: one line naming the cause, no traceback
         print(f"fopid: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:  # Ctrl-C in any command: one line, exit 130 (128 + SIGINT), as the shell's
+        print(interrupted_line(exc, folders), file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -9,6 +9,23 @@ from ..sim.shipped import DEFAULT_CONFIG, shipped_config
 DEFAULT_CONFIG_HELP = f"configs/{DEFAULT_CONFIG}.toml"
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with the line to print (a command that says what it kept, e.g. the sweep's chunks)."""
+
+
+def interrupted_line(exc: KeyboardInterrupt, folders) -> str:
+    """The one line a command stopped by Ctrl-C prints (exit 130): what is left of its output."""
+    if isinstance(exc, Interrupted) and exc.args:
+        return f"fopid: {exc.args[0]}"
+    from ..sim.outfolder import MARKER
+
+    written = [str(f.path) for f in folders if f.written]
+    if written:
+        return (f"fopid: interrupted (Ctrl-C); {', '.join(written)} left incomplete (its {MARKER} says "
+                "\"complete\": false); run the command again")
+    return "fopid: interrupted (Ctrl-C); nothing written"
+
+
 def config_or_default(config: str | None) -> Path:
     """The CONFIG argument, or the shipped default (paper 000's FOPD) when none is given."""
     return Path(config) if config else shipped_config(DEFAULT_CONFIG)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..sim.outputs import writable_folder
+from ..sim.outfolder import claim
 from .common import floats
 
 
@@ -34,7 +34,7 @@ def _servo(args) -> int:
     from ..identify.servo import identify_servo
 
     data = read_csv(args.data)
-    out = writable_folder(Path(args.out))
+    out = claim(args.out)
     if data.n_joints > 1 and args.joint is None:
         raise ValueError(f"--joint: {args.data} has {data.n_joints} joints; say which one to fit (1 .. {data.n_joints})")
     joint = (args.joint or 1) - 1
@@ -62,7 +62,7 @@ def _model(args) -> int:
 
     model = load_model(args.model)
     data = read_csv(args.data)
-    out = writable_folder(Path(args.out))
+    out = claim(args.out)
     config = load_experiment(args.config) if args.config else None
     names = [k.strip() for k in args.params.split(",") if k.strip()]
     res = identify_model(model, data, names, values=_assignments(args.hold, "--hold"), config=config,
@@ -95,7 +95,7 @@ def _excite(args) -> int:
     from ..sim.config import parse_experiment
     from ..sim.models import load_model
 
-    out = writable_folder(Path(args.out))
+    out = claim(args.out)
     if args.run:
         if args.model:
             raise ValueError("--run: takes no MODEL (the excitation file names its model)")

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.outputs import finite_or_none, strict_json, writable_folder
+from ..sim.outfolder import claim, open_atomic, write_text
+from ..sim.outputs import finite_or_none, strict_json
 
 
 def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
@@ -28,7 +29,7 @@ def run_lti(args) -> int:
     if args.h is not None and args.step is None:
         raise ValueError("--h: only with --step (the time step of the step response)")
     G = fotf(args.expr)
-    out_dir = writable_folder(Path(args.out)) if args.out else None
+    out_dir = claim(args.out) if args.out is not None else None
     result = {"system": str(G), "dc_gain": G.dcgain(), "relative_degree": G.relative_degree, "delay_s": G.delay}
     lines = [f"G(s) = {G}", f"  DC gain {_fmt(G.dcgain())}, relative degree {_fmt(G.relative_degree, 'g')}"
              + (f", delay {G.delay:g} s" if G.delay else "")]
@@ -100,14 +101,14 @@ def run_lti(args) -> int:
         if out_dir is not None:
             from ..lti.plots import step_png
 
-            with open(out_dir / "step.csv", "w", newline="") as fh:
+            with open_atomic(out_dir / "step.csv", newline="") as fh:
                 wr = csv.writer(fh)
                 wr.writerow(["t", "y"])
                 wr.writerows([f"{a:.9g}", f"{b:.15g}"] for a, b in zip(t, y))
             step_png(t, y, out_dir / "step.png", title=f"step response of {str(G)[:70]}")
     result = finite_or_none(result)
     if out_dir is not None:
-        (out_dir / "lti.json").write_text(strict_json(result) + "\n")
+        write_text(out_dir / "lti.json", strict_json(result) + "\n")
     if args.json:
         print(strict_json(result))
     else:
@@ -120,7 +121,7 @@ def run_lti(args) -> int:
 def run_analyze(args) -> int:
     from ..lti.loops import analyze
 
-    out = writable_folder(Path(args.out))  # before the work: a bad --out loses nothing
+    out = claim(args.out)  # before the work: a bad --out loses nothing
     res = analyze(args.config, out, others=args.others, run=not args.no_run, plots=not args.no_plots)
     pngs = sorted(p.name for p in out.glob("*.png")) if not args.no_plots else []
     print(f"{res['experiment']} ({res['model']}, h = {res['period_s']:g} s, I/O delay {res['delay_samples']} "

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.outputs import writable_folder, write_json
+from ..sim.outfolder import claim, open_atomic
+from ..sim.outputs import write_json
 from ..sim.units import common, position_units
 from .common import DEFAULT_CONFIG_HELP, config_or_default
 
@@ -20,7 +21,7 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     from ..sim.plots import plot_run
 
     ex = load_experiment(config)
-    writable_folder(out)  # before the run: a bad --out loses no computed result
+    out = claim(out)  # before the run: a bad --out loses no computed result
     if runtime == "c":
         from ..sim.c_runtime import run_c
 
@@ -137,10 +138,10 @@ def _open_loop(args) -> int:
     # the paper's arm starts from its Fig. pose; any other model from q = 0
     q0 = _per_joint(args.q0, n, [0.0, 0.3, -0.3] if model == "rojas3dof" else [0.0] * n, "--q0")
     volts = _per_joint(args.voltage, n, [1.0] * n, "--voltage")
-    out = writable_folder(Path(args.out))
+    out = claim(args.out)
     x0 = np.r_[q0, np.zeros(n)]
     traj = simulate_open_loop(x0, volts, args.duration, args.period, args.substeps, model=plant)
-    with open(out / "trajectory.csv", "w", newline="") as fh:
+    with open_atomic(out / "trajectory.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["t", *[f"q{j + 1}" for j in range(n)], *[f"qd{j + 1}" for j in range(n)],
                     *[f"u{j + 1}" for j in range(n)]])

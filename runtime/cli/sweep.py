@@ -7,6 +7,7 @@ import sys
 def run(args) -> int:
     from ..sweep.cluster import CONNECT_TIMEOUT_S
     from ..sweep.runner import SweepError, SweepInterrupted, run_sweep, write_run_config
+    from .common import Interrupted
 
     try:
         if args.run is not None:
@@ -21,9 +22,8 @@ def run(args) -> int:
                             trajectories=args.trajectories, progress=not args.quiet,
                             connect_timeout_s=args.connect_timeout if args.connect_timeout is not None
                             else CONNECT_TIMEOUT_S)
-    except SweepInterrupted as exc:
-        print(f"fopid: {exc}", file=sys.stderr)
-        return 130
+    except SweepInterrupted as exc:  # one line and exit 130, as every command (fopid's main)
+        raise Interrupted(str(exc)) from None
     except SweepError as exc:
         print(f"fopid: error: {exc}", file=sys.stderr)
         return 2

@@ -14,12 +14,12 @@ FO objective is lower (ratio FO/IO < 1); the report says so either way.
 """
 from __future__ import annotations
 
-import shutil
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from ..sim.outfolder import claim, write_bytes, write_text
 from ..sim.config import parse_experiment
 from ..design.report import tune_spec
 from ..sim.loop import run_python
@@ -50,16 +50,16 @@ def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: f
             **tune_kw) -> dict:
     """Tune each family alike, measure each alike, judge each FO/IO pair; ``ship``: also copy each
     tuned config there as ``<name>.toml`` (how configs/rojas_*_tuned.toml are made)."""
-    out = Path(out)
     rows = {}
     for fam in families:
         if fam not in SHORT:
             raise ValueError(f"--families: {fam!r} is not one of {', '.join(SHORT)}")
+    out = claim(out)
     for fam in families:
         code, res = tune_spec(config, out / fam, family=fam, name=tuned_name(config, fam), **tune_kw)
         if ship is not None:
-            Path(ship).mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(out / fam / "tuned.toml", Path(ship) / f"{tuned_name(config, fam)}.toml")
+            # one file each into a folder of the user's (configs/): written atomically, no folder rule
+            write_bytes(Path(ship) / f"{tuned_name(config, fam)}.toml", (out / fam / "tuned.toml").read_bytes())
         rb = res["robustness"]
         rows[fam] = {"meets_specification": res["meets_specification"], "objective": res["objective"],
                      "objective_value": res["objective_value"], "worst_margin": res["worst_margin"],
@@ -93,7 +93,7 @@ def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: f
                                 Criterion("noise sensitivity ratio FO / IO", "<", 1.0), note))
     result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims}
     write_json(out / "compare.json", result)
-    (out / "compare.md").write_text("\n".join(_report(result)) + "\n")
+    write_text(out / "compare.md", "\n".join(_report(result)) + "\n")
     return result
 
 

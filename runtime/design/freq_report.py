@@ -148,16 +148,17 @@ def _infeasible_result(exc: Infeasible, where: str) -> dict:
 def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str = "flatness",
                     progress: bool = True) -> tuple[int, dict]:
     """``fopid tune freq --plant EXPR``: (exit code, the content of design.json)."""
-    from ..sim.outputs import finite_or_none, strict_json, writable_folder
+    from ..sim.outfolder import claim, write_text
+    from ..sim.outputs import finite_or_none, strict_json
 
     plant = lti_plant(expr)
-    out = writable_folder(Path(out))
+    out = claim(out)
     try:
         d = design(plant, family, spec, prefer)
     except Infeasible as exc:
         result = finite_or_none({"plant": expr, "family": family, "spec": asdict(spec), **_infeasible_result(exc, expr)})
-        (out / "design.json").write_text(strict_json(result) + "\n")
-        (out / "report.md").write_text(f"# fopid tune freq: infeasible\n\nPlant `{expr}`, family {family}.\n\n"
+        write_text(out / "design.json", strict_json(result) + "\n")
+        write_text(out / "report.md", f"# fopid tune freq: infeasible\n\nPlant `{expr}`, family {family}.\n\n"
                                        f"{exc}\n")
         return 3, result
     pid, pid_reason = (None, "the design is the PID") if family == "PID" else comparison_pid(plant, spec, prefer)
@@ -187,8 +188,8 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
         "comparison_pid_reason": pid_reason, "pid_flat": _flat_pid_note(plant, spec) if family != "PID" else None,
         "step": infos, "isodamping": {"gains": list(iso.GAINS), "overshoot_pct": over, "criterion_spread_pp": iso.SPREAD_PP},
         "verdicts": verdicts})
-    (out / "design.json").write_text(strict_json(result) + "\n")
-    (out / "report.md").write_text("\n".join(_plant_report(expr, d, pid, result)) + "\n")
+    write_text(out / "design.json", strict_json(result) + "\n")
+    write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
     return (0 if d.evaluation["meets"] else 3), result
 
 
@@ -320,13 +321,14 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     from ..sim.config import load_experiment, parse_experiment
     from ..sim.loop import run_python
     from ..sim.metrics import run_metrics
-    from ..sim.outputs import finite_or_none, strict_json, writable_folder
+    from ..sim.outfolder import claim, write_text
+    from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import table
 
     config = Path(config)
     ex = load_experiment(config)
     data = tomllib.loads(config.read_text())
-    out = writable_folder(Path(out))
+    out = claim(out)
     n = ex.n_joints
     if len(specs) != n:
         raise DesignError(f"specs: {len(specs)} for {n} joints")
@@ -345,8 +347,8 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         result = finite_or_none({"feasible": False, "config": str(config), "family": family,
                                  "joints": failures,
                                  "designed": [None if d is None else d.to_dict() for d in designs]})
-        (out / "design.json").write_text(strict_json(result) + "\n")
-        (out / "report.md").write_text("# fopid tune freq: infeasible\n\n" + "\n".join(
+        write_text(out / "design.json", strict_json(result) + "\n")
+        write_text(out / "report.md", "# fopid tune freq: infeasible\n\n" + "\n".join(
             f"- joint {f['joint']}: {f['message']}" for f in failures) + "\n")
         return 3, result
     for pl, sp in zip(plants, specs):
@@ -364,14 +366,14 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     header = (f"# {fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
               f"{'sampled loop: hold and I/O delay as exact factors' if sampled else 'continuous plant'}).\n"
               f"# Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).\n")
-    (out / "tuned.toml").write_text(header + tomli_w.dumps(tuned))
+    write_text(out / "tuned.toml", header + tomli_w.dumps(tuned))
     ex_t = parse_experiment(tuned, tuned["experiment"]["name"], config.parent)
     pid_ok = all(p[0] is not None for p in pids) and family != "PID"
     ex_p = None
     if pid_ok:
         tp = _tuned_data(data, [p[0].gains for p in pids], None, f"{ex.name}_freq_pid"[:64],
                          f"integer PID at the same w_c and phi_m as {fam.text} (fopid tune freq) from {config.name}")
-        (out / "tuned_pid.toml").write_text("# The integer PID of the comparison (fopid tune freq).\n" + tomli_w.dumps(tp))
+        write_text(out / "tuned_pid.toml", "# The integer PID of the comparison (fopid tune freq).\n" + tomli_w.dumps(tp))
         ex_p = parse_experiment(tp, tp["experiment"]["name"], config.parent)
     # the rig: the tuned config and the PID in the Python runtime; iso-damping over the batch kernel
     run_t = run_python(ex_t)
@@ -468,8 +470,8 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                                                    "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
         "joints": joints, "verdicts": verdicts, "rig": {"stopped": run_t.stopped, "isodamping_stopped": rig["stopped"]},
         "outputs": ["tuned.toml"] + (["tuned_pid.toml"] if ex_p is not None else [])})
-    (out / "design.json").write_text(strict_json(result) + "\n")
-    (out / "report.md").write_text("\n".join(_config_report(config, ex, family, specs, result, table)) + "\n")
+    write_text(out / "design.json", strict_json(result) + "\n")
+    write_text(out / "report.md", "\n".join(_config_report(config, ex, family, specs, result, table)) + "\n")
     return (0 if meets else 3), result
 
 

@@ -300,7 +300,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     from ..sim.config import load_experiment, parse_experiment
     from ..sim.loop import run_python
     from ..sim.metrics import run_metrics
-    from ..sim.outputs import finite_or_none, strict_json, writable_folder
+    from ..sim.outfolder import claim, write_text
+    from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import Criterion, judge, table
     from .freq_report import _tuned_data, choose_operator, per_joint
     from .frequency import Infeasible, config_plants, design, evaluate
@@ -335,7 +336,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     for v in pms:
         if not (math.isfinite(v) and 0 < v < 180):
             raise DesignError(f"--pm: {v!r} deg is out of range; allowed: 0 < phi_m < 180")
-    out = writable_folder(Path(out))
+    out = claim(out)
     plants = config_plants(ex, True)
     joints, model_designs, relay_gains = [], [], []
     for j in tqdm(range(n), desc="relay tests", disable=not progress, leave=False):
@@ -385,7 +386,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
         tuned = _tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
-        (out / "tuned.toml").write_text("# Relay auto-tuned (model-free) by `fopid tune relay`.\n" + tomli_w.dumps(tuned))
+        write_text(out / "tuned.toml", "# Relay auto-tuned (model-free) by `fopid tune relay`.\n" + tomli_w.dumps(tuned))
         met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
         result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
         met_m = None
@@ -393,7 +394,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
             tm = _tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
                                                                                      ex.period),
                              f"{ex.name}_relay_model"[:64], f"model-based {FAMILIES[family].text} at the relay's w_c")
-            (out / "tuned_model.toml").write_text("# Model-based design at the same w_c, phi_m (fopid tune relay).\n"
+            write_text(out / "tuned_model.toml", "# Model-based design at the same w_c, phi_m (fopid tune relay).\n"
                                                   + tomli_w.dumps(tm))
             met_m = run_metrics(run_python(parse_experiment(tm, tm["experiment"]["name"], config.parent)))
         for j, jj in enumerate(joints):
@@ -409,8 +410,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
                                   abs(pmv["achieved"] - jj["pm_deg"]), Criterion("|PM - phi_m|", "<=", 3.0, "deg")))
     result["verdicts"] = verdicts
     result = finite_or_none(result)
-    (out / "design.json").write_text(strict_json(result) + "\n")
-    (out / "report.md").write_text("\n".join(_report(config, result, table)) + "\n")
+    write_text(out / "design.json", strict_json(result) + "\n")
+    write_text(out / "report.md", "\n".join(_report(config, result, table)) + "\n")
     return (0 if ok else 3), result
 
 

@@ -22,12 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.outfolder import claim, savefig, write_text
 from ..sim.config import ConfigError, parse_experiment
 from ..design.search import (Design, DesignError, Problem, SearchSpace, TUNED, design, make_problem, population,
                              run_candidate, step_text)
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
-from ..sim.outputs import writable_folder, write_json
+from ..sim.outputs import write_json
 from ..sim.spec import Specification
 from ..sim.tomlfile import load_toml
 from ..sim.units import common
@@ -105,7 +106,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     population(space, budget)  # a bad --budget is refused before anything starts
     variants, every = ([{}], [{}]) if robust is None else robust_variants(Path(robust), robust_samples)
     problem = make_problem(data, config.parent, steps, variants, spec, objective)
-    writable_folder(out)  # before the search: a bad --out loses nothing
+    out = claim(out)  # before the search: a bad --out loses nothing
 
     client = cluster = None
     from ..sweep.cluster import check_workers, connect, local_cluster
@@ -255,7 +256,7 @@ def _write_tuned(path: Path, tuned: dict, result: dict | None, problem: Problem 
                   f"{result['objective']}, spec {spec.text()}.\n# Meets the specification on every design step "
                   f"({', '.join(step_text(s) for s in problem.steps)}) and as `fopid simulate` runs this file: "
                   f"{'yes' if result['meets_specification'] else 'NO'} (measured, report.md).\n")
-    path.write_text(header + tomli_w.dumps(tuned))
+    write_text(path, header + tomli_w.dumps(tuned))
 
 
 def joint_units(problem: Problem) -> list[str]:
@@ -268,7 +269,7 @@ def joint_units(problem: Problem) -> list[str]:
 def _write(out: Path, result: dict, d: Design, verification, problem: Problem, spec) -> None:
     write_json(out / "tuning.json", result)
     _plots(out, verification, d, problem)
-    (out / "report.md").write_text("\n".join(_report(result, verification, d, problem, spec)) + "\n")
+    write_text(out / "report.md", "\n".join(_report(result, verification, d, problem, spec)) + "\n")
 
 
 def _units_text(result) -> str:
@@ -390,7 +391,7 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         fixed_margins(fig, left=0.95, top=0.3, wgap=0.55, hgap=0.2)
-        fig.savefig(out / fname, dpi=90)
+        savefig(fig, out / fname, dpi=90)
         plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ev = [h["evaluations"] for h in d.history]
@@ -405,5 +406,5 @@ def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
     ax2.set_ylabel("total relative violation", color="C3")
     ax.legend(loc="upper right", fontsize=7)
     fixed_margins(fig, left=1.15, right=0.8)  # a log axis within a decade labels its minor ticks (5.95e-3)
-    fig.savefig(out / "convergence.png", dpi=90)
+    savefig(fig, out / "convergence.png", dpi=90)
     plt.close(fig)

@@ -179,8 +179,8 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
     d = describe(ex, precision, prefix, runtime_params, config)
     sources = render_sources(d)
     ref = record_reference(ex)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f".{out.name}.build.", dir=out.parent) as tmp:
+    # built and tested in a private folder: --out is written only at the end (write_folder)
+    with tempfile.TemporaryDirectory(prefix="fopid-export-") as tmp:
         tmp = Path(tmp)
         for name, text in sources.items():
             (tmp / name).write_text(text)

@@ -32,8 +32,6 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -230,30 +228,25 @@ def render_reference(d: dict, ref: dict, tolerance: float, tolerance_text: str) 
 
 
 def check_out(out: Path, force: bool) -> None:
-    """An export folder must be new, empty, or replaced with ``force``; checked before any work."""
-    if out.exists() and not out.is_dir():
-        raise ExportError(f"--out: {out} exists and is not a folder")
-    if out.exists() and any(out.iterdir()) and not force:
-        raise ExportError(f"--out: {out} exists and is not empty; give --force to replace its contents")
+    """An export folder must be new, empty, or one that fopid wrote replaced with ``force``
+    (docs/output-folders.md); checked before any work."""
+    from ..sim.outfolder import OutFolderError, check_new_or_forced
+
+    try:
+        check_new_or_forced(out, force)
+    except OutFolderError as exc:
+        raise ExportError(str(exc)) from None
 
 
 def write_folder(files: dict[str, str], out: Path, force: bool) -> None:
-    """Write all files at once: into a temporary folder beside ``out``, then moved into place."""
-    out = Path(out)
+    """Write the files into ``out`` (each atomically, under the folder's lock); with ``force`` the files
+    of fopid's previous run there are removed first, other files are kept."""
+    from ..sim.outfolder import OutFolder, write_text
+
     check_out(out, force)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with OutFolder(out, "export", force=force) as folder:
         for name, text in files.items():
-            path = tmp / name
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+            write_text(folder / name, text)
 
 
 def load(config: Path) -> Experiment:

@@ -180,7 +180,9 @@ def write_csv(path, t, u, y) -> Path:
     if u.shape[0] != t.size:
         u, y = u.T, y.T
     n = u.shape[1]
-    with open(path, "w", newline="") as fh:
+    from ..sim.outfolder import open_atomic
+
+    with open_atomic(path, newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["t"] + [f"u{j}" for j in range(1, n + 1)] + [f"y{j}" for j in range(1, n + 1)])
         for row in np.column_stack([t, u, y]):

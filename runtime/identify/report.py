@@ -6,12 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.outfolder import open_atomic, savefig, write_text
 from ..sim.outputs import strict_json
 
 
 def write_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
-    path.write_text(strict_json(obj) + "\n")
+    write_text(path, strict_json(obj) + "\n")
     return path
 
 
@@ -111,7 +112,7 @@ def plot_fit(path: Path, t, y, yhat, n_fit: int, title: str, ylabel: str, labels
             a.legend(loc="best", fontsize=8)
     fig.suptitle(title + ("  (dotted: start of the held-back part)" if n_fit < len(t) else ""), fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -127,7 +128,7 @@ def plot_series(path: Path, t, series: dict, title: str, ylabel: str) -> Path:
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -182,7 +183,7 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
         else:
             params[k] = {"value": text}
     path = out / "model.toml"
-    path.write_text(toml_text(doc, f"fopid identify: {source.name} with identified values ({note}).\n"
+    write_text(path, toml_text(doc, f"fopid identify: {source.name} with identified values ({note}).\n"
                                    "Derive: fopid derive --model model.toml --out DIR; or name it in a config."))
     return path
 
@@ -201,7 +202,7 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     if not pl:
         doc.pop("plant")
     path = out / "config.toml"
-    path.write_text(toml_text(doc, "fopid identify: the experiment on the identified model (fopid simulate / "
+    write_text(path, toml_text(doc, "fopid identify: the experiment on the identified model (fopid simulate / "
                                    "fopid tune spec config.toml)"))
     return path
 
@@ -245,7 +246,7 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
                        "spec": f"fopid tune spec {out / 'config.toml'} --out DIR"}
     res["files"] = files + ["report.md"]
     write_json(out / "identified.json", res)
-    (out / "report.md").write_text(servo_markdown(res))
+    write_text(out / "report.md", servo_markdown(res))
     return res
 
 
@@ -344,7 +345,7 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
     files += ["config.toml", "report.md"]
     out_json["files"] = files
     write_json(out / "identified.json", out_json)
-    (out / "report.md").write_text(model_markdown(out_json))
+    write_text(out / "report.md", model_markdown(out_json))
     return out_json
 
 
@@ -407,7 +408,7 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
 
     f = design.fourier
     n = model.n_joints
-    (out / "excitation.toml").write_text(toml_text(cfg_doc, "fopid excite: the excitation experiment. Run it on "
+    write_text(out / "excitation.toml", toml_text(cfg_doc, "fopid excite: the excitation experiment. Run it on "
                                                             "the simulated rig: fopid excite --run excitation.toml "
                                                             "--out DIR"))
     ex_period = cfg_doc["experiment"]["period"]
@@ -418,7 +419,7 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
     reg = load_regressor(model)
     p = model.parameters()
     uff = reg.regressor_rows(q, qd, qdd, p) @ reg.monomials(p)   # the model's inverse dynamics, u = Y phi
-    with open(out / "excitation.csv", "w", newline="") as fh:
+    with open_atomic(out / "excitation.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["t"] + [f"{g}{j}" for g in ("r", "qd_ref", "qdd_ref", "u_ff") for j in range(1, n + 1)])
         for row in np.column_stack([t, q, qd, qdd, uff]):

@@ -598,13 +598,14 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     dict
         The content of ``analysis.json`` (infinities as None).
     """
-    from ..sim.outputs import finite_or_none, strict_json, writable_folder
+    from ..sim.outfolder import claim, write_text
+    from ..sim.outputs import finite_or_none, strict_json
 
     ex = _experiment(config)
     if others not in ("held", "free"):
         raise ValueError(f"others: {others!r}; allowed: 'held', 'free'")
     if out is not None:
-        out = writable_folder(Path(out))
+        out = claim(out)
     nonlinear = None
     if run:
         from ..sim.loop import run_python
@@ -635,7 +636,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     }
     result = finite_or_none(result)
     if out is not None:
-        (out / "analysis.json").write_text(strict_json(result) + "\n")
+        write_text(out / "analysis.json", strict_json(result) + "\n")
     return result
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.outfolder import savefig
 from .freq import _system, bode, frequency_range, freqresp
 
 
@@ -46,7 +47,7 @@ def _save(fig, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     # fixed margins: tight_layout measures every tick label of the log axes (most of the plot's cost)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.93, hspace=0.12)
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     return path
 
 

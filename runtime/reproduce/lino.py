@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from ..sim.outfolder import claim, savefig, write_text
 from ..sim.config import parse_experiment  # noqa: E402
 from ..sim.shipped import shipped_config  # noqa: E402
 from ..sim.loop import run_python  # noqa: E402
@@ -34,7 +35,7 @@ GAINS = (0.5, 0.71, 1.0, 1.41, 2.0)
 
 def _save(fig, path):
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -125,7 +126,7 @@ def _fmt(v, f) -> str:
 
 
 def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -> int:
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim(out)
     designs = {nu: design_piv(nu, u_B, eps) for nu in NUS}
     analyses = {nu: analyse(designs[nu], order) for nu in NUS}
     w = np.logspace(-2, 3, 600)
@@ -220,7 +221,6 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     })
     mrun = run_python(ex)
     mdir = out / "manipulator"
-    mdir.mkdir(exist_ok=True)
     write_trajectory(mrun, mdir / "trajectory.csv")
     mm = run_metrics(mrun)
     write_json(mdir / "metrics.json", mm)
@@ -290,7 +290,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
                      f"{'n/a' if m['settling_time_s'] is None else format(m['settling_time_s'], '.3f')} |")
     lines += ["", "Why the margin differs from eq. 20: see `docs/tuning.md`.", ""]
     lines += [f"![{p.stem}]({p.name})" for p in figs] + ["", "![manipulator](manipulator/positions_voltages.png)", ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "report.md", "\n".join(lines) + "\n")
     summary = {"measurements": {k: ({str(a): b for a, b in v.items()} if isinstance(v, dict) else v)
                                 for k, v in measured.items()},
                "designs": {str(nu): {**designs[nu].__dict__, **analyses[nu].__dict__, **metrics[nu]} for nu in NUS},

@@ -16,6 +16,7 @@ from tqdm import tqdm
 from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 
+from ..sim.outfolder import claim, write_text
 from ..sim.config import load_experiment
 from ..sim.shipped import shipped_config as _config, shipped_sweep
 from ..sim.loop import run_python
@@ -206,13 +207,12 @@ def _paper_term_share(run) -> dict:
 
 
 def reproduce(out: Path) -> int:
-    out.mkdir(parents=True, exist_ok=True)
+    out = claim(out)
     runs, metrics = {}, {}
     for name in tqdm(EXPERIMENTS, desc="rojas experiments"):
         ex = load_experiment(_config(name))
         run = run_python(ex)
         folder = out / name
-        folder.mkdir(exist_ok=True)
         write_trajectory(run, folder / "trajectory.csv")
         m = run_metrics(run)
         write_json(folder / "metrics.json", m)
@@ -268,7 +268,7 @@ def reproduce(out: Path) -> int:
         if runs[name].stopped:
             lines.append(f"\nStopped early: {runs[name].stopped}")
         lines += ["", f"![{name}]({name}/positions_voltages.png)", ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "report.md", "\n".join(lines) + "\n")
     write_json(out / "summary.json", {"claims": claims, "c_runtime_max_abs_dq_rad": agreement, "metrics": metrics})
     print(f"wrote {out / 'report.md'} and {out / 'summary.json'}")
     for c in claims:

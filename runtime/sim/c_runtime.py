@@ -9,6 +9,7 @@ chunk by chunk, so its memory does not grow with the run.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -106,9 +107,12 @@ def _write_config(exe: Path, config: str) -> Path:
 
 def run_c(ex: Experiment, csv_path: Path | None = None) -> Run:
     """Build (once) and run the C program; read its trajectory back."""
+    from .outfolder import atomic_path
+
     exe = build(ex)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(csv_path) if csv_path else Path(tmp) / "trajectory.csv"
+    with tempfile.TemporaryDirectory() as tmp, \
+            (atomic_path(csv_path) if csv_path else contextlib.nullcontext(Path(tmp) / "trajectory.csv")) as path:
+        # the program writes a temporary name, renamed into place after it (never through a link at csv_path)
         t0 = time.perf_counter()
         proc = subprocess.run([str(exe), str(path)], capture_output=True, text=True)
         wall = time.perf_counter() - t0

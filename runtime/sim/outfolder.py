@@ -18,6 +18,7 @@ import contextlib
 import json
 import os
 import shutil
+import stat
 import sys
 from pathlib import Path
 
@@ -62,15 +63,41 @@ def resolve(out, option: str = "--out", several: bool = True) -> Path:
     return path
 
 
-def read_marker(folder: Path) -> dict | None:
-    """The marker of ``folder`` (None: none, or not fopid's)."""
+def check_new_or_forced(out, force: bool, option: str = "--out") -> Path:
+    """For a command whose output must be a new or empty folder, or one it replaces with ``--force``
+    (export): :func:`resolve`, then refuse a non-empty folder without ``force``, and with it a link or a
+    folder without fopid's marker. Before any work; returns the resolved path."""
+    path = resolve(out, option)
+    if not path.exists() or not any(p.name not in OWN for p in path.iterdir()):
+        return path
+    if not force:
+        raise OutFolderError(f"{option}: {echo(str(out))} exists and is not empty; give --force to replace the files "
+                             "of fopid's previous run there, or use a new folder")
+    if path.is_symlink():
+        raise OutFolderError(f"{option}: {echo(str(out))} is a link; --force replaces only a real folder "
+                             "(give the folder it points to)")
+    if read_marker(path) is None:
+        raise OutFolderError(f"{option}: {echo(str(out))} was not written by fopid (no {MARKER} in it); --force "
+                             "replaces only a folder that fopid wrote: empty it yourself or use a new folder")
+    return path
+
+
+def read_json_nofollow(path: Path, limit: int = 1 << 22):
+    """The JSON in ``path`` (at most ``limit`` bytes), not through a link; None when absent or not JSON."""
     try:
-        fd = os.open(Path(folder) / MARKER, os.O_RDONLY | os.O_NOFOLLOW)
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
         with os.fdopen(fd, "rb") as fh:
-            data = json.loads(fh.read(1 << 20))
-        return data if isinstance(data, dict) and data.get("generator") == "fopid" else None
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # a FIFO or device is no JSON file
+                return None
+            return json.loads(fh.read(limit))
     except (OSError, ValueError):
         return None
+
+
+def read_marker(folder: Path) -> dict | None:
+    """The marker of ``folder`` (None: none, or not fopid's)."""
+    data = read_json_nofollow(Path(folder) / MARKER)
+    return data if isinstance(data, dict) and data.get("generator") == "fopid" else None
 
 
 # --- atomic files ----------------------------------------------------------------------------------
@@ -175,7 +202,8 @@ class OutFolder:
     """An output folder for one command run: ``with OutFolder(out, "simulate") as out: ...``.
 
     Resolved and checked when made (before the work); created, locked and probed on ``with``; marked
-    complete when the block ends normally. ``force``: the folder may hold another run's files, which
+    complete when the block ends normally; a run that wrote nothing leaves the folder as it was (and
+    removes the folders it made). ``force``: the folder may hold another run's files, which
     :meth:`clear` removes (only in a folder with fopid's marker). Without ``force`` any folder is
     written into (files of the same names replaced), as the commands always did."""
 
@@ -263,15 +291,15 @@ class OutFolder:
     def __exit__(self, kind, exc, tb) -> None:
         _ACTIVE.remove(self)
         try:
-            if kind is None and self._fh is not None:
-                self._mark(True)
-            elif not self.written:  # nothing written: the folder as it was, and none that this run made
+            if not self.written:  # nothing written (a refused run): the folder as it was, none that this run made
                 if self._marked is not None:
                     if self._previous is not None:
                         write_bytes(self.path / MARKER, (json.dumps(self._previous, indent=2) + "\n").encode())
                     else:
                         (self.path / MARKER).unlink(missing_ok=True)
                 self._remove_created()
+            elif kind is None:
+                self._mark(True)
             # else: the marker, set at the first write, says "complete": false
         finally:
             self._release()
@@ -279,17 +307,9 @@ class OutFolder:
     def clear(self) -> None:
         """Remove the previous run's files (``--force``): only in a folder that fopid marked, not a link,
         not the current folder or its ancestors (:func:`resolve`). Files the marker does not list are kept."""
-        if self.path.is_symlink():
-            raise OutFolderError(f"{self.option}: {self._text()} is a link; --force replaces only a real folder "
-                                 "(give the folder it points to)")
-        names = [p.name for p in self.path.iterdir() if p.name not in OWN]
-        if not names:
-            return
-        marker = self._previous
-        if marker is None:
-            raise OutFolderError(f"{self.option}: {self._text()} was not written by fopid (no {MARKER} in it); "
-                                 "--force replaces only a folder that fopid wrote: remove it yourself or use another")
-        remove_listed(self.path, marker.get("files", []))
+        check_new_or_forced(self.given, True, self.option)
+        if self._previous is not None:
+            remove_listed(self.path, self._previous.get("files", []))
 
 
 def remove_listed(folder: Path, names) -> list[str]:
@@ -315,3 +335,44 @@ def remove_listed(folder: Path, names) -> list[str]:
             with contextlib.suppress(OSError):
                 (folder / parent).rmdir()  # only when empty
     return removed
+
+
+# --- one command's folders -------------------------------------------------------------------------
+
+_SCOPES: list[tuple[str, contextlib.ExitStack, list]] = []
+
+
+@contextlib.contextmanager
+def command_scope(command: str):
+    """The run of one command (``fopid``'s main holds it): the folders :func:`claim`\\ ed during it are
+    locked until it ends, then marked complete, or (on an error or Ctrl-C) removed when this run made them
+    and wrote nothing, else left marked incomplete."""
+    claimed: list[OutFolder] = []
+    with contextlib.ExitStack() as stack:
+        _SCOPES.append((command, stack, claimed))
+        try:
+            yield claimed
+        finally:
+            _SCOPES.remove((command, stack, claimed))
+
+
+def claim(out, option: str = "--out", several: bool = True, force: bool = False) -> Path:
+    """The checked output folder ``out`` of the running command, created and locked (before the work:
+    a bad folder loses no computed result). Outside :func:`command_scope` (a library call) the folder is
+    checked and created only."""
+    if not _SCOPES:
+        path = resolve(out, option, several)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutFolderError(f"{option}: {echo(str(out))} is not a writable folder ({exc.strerror})") from None
+        return path
+    command, stack, claimed = _SCOPES[-1]
+    path = resolve(out, option, several)
+    held = next((f for f in _ACTIVE if f.path == path), None)
+    if held is not None:  # claimed twice by one command (a capability and its caller)
+        return held.path
+    folder = OutFolder(out, command, option, several, force)
+    stack.enter_context(folder)
+    claimed.append(folder)
+    return folder.path

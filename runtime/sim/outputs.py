@@ -1,28 +1,11 @@
-"""Output folders and files that scripts read: checked before a run, strict JSON after it."""
+"""Files that scripts read: strict JSON (the folders they are written into: :mod:`.outfolder`)."""
 from __future__ import annotations
 
 import json
 import math
 from pathlib import Path
 
-from .bounds import echo
-
-
-def writable_folder(out: Path, option: str = "--out") -> Path:
-    """Create ``out`` (if needed) and check that files can be written there; a clear error otherwise.
-
-    Called before a run, so that a bad output folder loses no computed result."""
-    out = Path(out)
-    try:
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"{option}: {echo(str(out))} exists and is not a folder")
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".fopid-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:  # also a path too long for the system
-        raise ValueError(f"{option}: {echo(str(out))} is not a writable folder ({exc.strerror})") from None
-    return out
+from .outfolder import write_text
 
 
 def _first_non_finite(v, path: str):
@@ -83,5 +66,5 @@ def json_text(out, indent: int | None = 2) -> str:
 
 def write_json(path: Path, out, indent: int | None = 2) -> Path:
     """Write :func:`json_text` of ``out`` (with a final newline) to ``path``."""
-    Path(path).write_text(json_text(out, indent) + "\n")
+    write_text(path, json_text(out, indent) + "\n")  # atomic, never through a link
     return Path(path)

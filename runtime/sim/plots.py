@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .outfolder import savefig  # noqa: E402
 from .units import common, position_units  # noqa: E402
 
 
@@ -48,8 +49,7 @@ def plot_positions_and_voltages(t, q, u, path: Path, title: str, r=None, labels=
     ax2.legend(loc="best")
     fig.suptitle(title)
     fixed_margins(fig, top=0.5, hgap=0.25)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    savefig(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -79,7 +79,7 @@ def plot_run(run, out_dir: Path) -> list[Path]:
         fig.suptitle(f"{run.experiment.name}: {_joint_label(run, j)}")
         fixed_margins(fig, top=0.5, hgap=0.25)
         p = out_dir / f"joint{j + 1}.png"
-        fig.savefig(p, dpi=110)
+        savefig(fig, p, dpi=110)
         plt.close(fig)
         paths.append(p)
     return paths

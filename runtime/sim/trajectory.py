@@ -22,7 +22,9 @@ __all__ = ["GROUPS", "csv_columns", "read_trajectory", "write_trajectory"]
 def write_trajectory(run: Run, path: Path) -> Path:
     """Write the samples of ``run`` to ``path``: every number in ``CSV_NUMBER`` format (read back
     exactly; the C runtime prints the same bytes for the same run)."""
-    with open(path, "w", newline="") as fh:
+    from .outfolder import open_atomic
+
+    with open_atomic(path, newline="") as fh:
         fh.write(",".join(csv_columns(run.q.shape[1])) + "\n")
         data = np.column_stack([run.t] + [getattr(run, g) for g in GROUPS])
         np.savetxt(fh, data, fmt=CSV_NUMBER, delimiter=",")

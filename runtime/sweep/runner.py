@@ -42,6 +42,7 @@ import os
 import re
 import shutil
 import signal
+import sys
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -52,6 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fopid.generated._clib import MAX_BATCH_RUNS
 
+from ..sim.outfolder import OutFolder, OutFolderError, atomic_path, savefig, write_text
 from ..sim.bounds import echo
 from ..sim.outputs import to_python
 from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds, with_controller
@@ -477,10 +479,9 @@ def _write_part(rows: list[dict], path: Path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
     table = pa.Table.from_pylist(rows)
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
     return table
 
 
@@ -501,21 +502,13 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
     sw = Sweep(sweep_file)
     if trajectories and n_workers is not None:
         check_trajectory_memory(sw, n_workers)
-    out = Path(out)
-    parts = out / "parts"
-    try:
-        parts.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SweepError(f"--out: {echo(str(out))} is not a writable folder ({exc.strerror})") from None
-    with out_lock(out):
-        tdir = out / "trajectories"
-        if trajectories:
-            tdir.mkdir(exist_ok=True)
+    with out_lock(out) as out:
+        parts, tdir = out / "parts", out / "trajectories"
         stamp = out / "sweep-manifest.json"
         digest = sw.digest()
         if stamp.exists() and json.loads(stamp.read_text()).get("digest") != digest:
             raise SweepError(f"--out: {out} holds the parts of another sweep (or an edited one); use another folder")
-        stamp.write_text(json.dumps({"digest": digest, "runs": sw.n_runs, "chunk": sw.spec.chunk}) + "\n")
+        write_text(stamp, json.dumps({"digest": digest, "runs": sw.n_runs, "chunk": sw.spec.chunk}) + "\n")
         chunks = [list(range(i, min(i + sw.spec.chunk, sw.n_runs))) for i in range(0, sw.n_runs, sw.spec.chunk)]
         todo = [(k, c) for k, c in enumerate(chunks) if not (parts / f"chunk-{k:06d}.parquet").exists()
                 or (trajectories and not (tdir / f"chunk-{k:06d}.parquet").exists())]
@@ -566,9 +559,8 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
                         import pyarrow as pa
                         import pyarrow.parquet as pq
 
-                        tmp = tdir / f"chunk-{k:06d}.parquet.{os.getpid()}.tmp"
-                        pq.write_table(pa.table(traj), tmp)
-                        os.replace(tmp, tdir / f"chunk-{k:06d}.parquet")
+                        with atomic_path(tdir / f"chunk-{k:06d}.parquet") as tmp:
+                            pq.write_table(pa.table(traj), tmp)
                     written[k] = _write_part(rows, parts / f"chunk-{k:06d}.parquet")
                     bar.update(len(rows))
                     if not warmed and len(futures) < n_slots:
@@ -593,30 +585,21 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
 
 
 @contextlib.contextmanager
-def out_lock(out: Path):
-    """Hold ``out/.lock`` (``flock``) while a sweep writes into ``out``: a second sweep into the same
-    folder is refused at once instead of computing every chunk again."""
-    import fcntl
-
-    fh = open(out / ".lock", "a+")
+def out_lock(out):
+    """``out`` as a sweep's output folder (the rule of every command, :mod:`..sim.outfolder`): checked,
+    created and locked while the sweep writes there (a second sweep into the same folder is refused at
+    once instead of computing every chunk again); yields its absolute path."""
     try:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            raise SweepError(f"--out: {out} is being written by another fopid sweep ({holder}); wait for it to "
-                             "finish (the same command then resumes, or finds the sweep done) or use another "
-                             "folder") from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"pid {os.getpid()}\n")
-        fh.flush()
-        yield
-        fh.seek(0)
-        fh.truncate()  # empty while no sweep holds it (kept, not removed: a removed lock file races)
-    finally:
-        fh.close()  # releases the lock
+        folder = OutFolder(out, "sweep")
+        ctx = folder.__enter__()
+    except OutFolderError as exc:
+        raise SweepError(str(exc)) from None
+    try:
+        yield ctx
+    except BaseException:
+        folder.__exit__(*sys.exc_info())
+        raise
+    folder.__exit__(None, None, None)
 
 
 class _CtrlC:
@@ -715,7 +698,7 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
     axes[0].legend(fontsize=7)
     fixed_margins(fig, top=0.15, bottom=0.5, hgap=0.55)
     paths.append(out / "histograms.png")
-    fig.savefig(paths[-1], dpi=90)
+    savefig(fig, paths[-1], dpi=90)
     plt.close(fig)
     ok = np.array(cols["meets_specification"], dtype=float)
     for p in sw.paths:
@@ -740,7 +723,7 @@ def plot_sweep(sw: Sweep, table, out: Path) -> list[Path]:
         ax.grid(True, alpha=0.3)
         fixed_margins(fig, top=0.15)
         paths.append(out / f"pass_rate_{re.sub(r'[^A-Za-z0-9_]', '_', p)}.png")
-        fig.savefig(paths[-1], dpi=90)
+        savefig(fig, paths[-1], dpi=90)
         plt.close(fig)
     return paths
 
@@ -791,5 +774,5 @@ def write_run_config(sweep_file, run: int, out) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "config.toml"
-    path.write_text(f"# run {run} of {sw.path}\n" + tomli_w.dumps(data))
+    write_text(path, f"# run {run} of {sw.path}\n" + tomli_w.dumps(data))
     return path
