@@ -238,15 +238,15 @@ class OutFolder:
         try:
             fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            holder = self._fh.read(200).split()
+            pid, _, command = self._fh.read(200).strip().partition(" ")
             self._fh.close()
             self._fh = None
-            who = f"fopid {holder[0]} (pid {holder[1]})" if len(holder) == 2 else "fopid command"
+            who = f"fopid {command} (pid {pid})" if pid.isdigit() and command else "fopid command"
             raise OutFolderError(f"{self.option}: {self._text()} is being written by another {who}; wait for it to "
                                  "finish or use another folder") from None
         self._fh.seek(0)
         self._fh.truncate()
-        self._fh.write(f"{self.command} {os.getpid()}\n")
+        self._fh.write(f"{os.getpid()} {self.command}\n")  # the holder, named to a second command
         self._fh.flush()
         self._previous = read_marker(self.path)
 
@@ -300,7 +300,9 @@ class OutFolder:
                 self._remove_created()
             elif kind is None:
                 self._mark(True)
-            # else: the marker, set at the first write, says "complete": false
+            else:  # the marker says "complete": false, with the files written so far (for a later --force)
+                self._marked = None
+                self._mark(False)
         finally:
             self._release()
 
@@ -369,7 +371,7 @@ def claim(out, option: str = "--out", several: bool = True, force: bool = False)
         return path
     command, stack, claimed = _SCOPES[-1]
     path = resolve(out, option, several)
-    held = next((f for f in _ACTIVE if f.path == path), None)
+    held = next((f for f in claimed if f.path == path), None)
     if held is not None:  # claimed twice by one command (a capability and its caller)
         return held.path
     folder = OutFolder(out, command, option, several, force)
