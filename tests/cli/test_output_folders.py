@@ -228,7 +228,11 @@ def test_ctrl_c_in_process_leaves_the_folder_marked_incomplete(tmp_path, monkeyp
 
     monkeypatch.setattr(plots, "plot_run", interrupted)  # after trajectory.csv and metrics.json
     out = tmp_path / "o"
-    assert main(["simulate", str(short_config(tmp_path)), "--out", str(out)]) == 130
+    try:
+        code = main(["simulate", str(short_config(tmp_path)), "--out", str(out)])
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C left fopid's main as a KeyboardInterrupt (a traceback at the terminal)")
+    assert code == 130
     err = capsys.readouterr().err
     assert err.startswith("fopid: interrupted (Ctrl-C)") and err.count("\n") == 1 and "Traceback" not in err
     marker = json.loads((out / outfolder.MARKER).read_text())
@@ -242,7 +246,7 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     # a terminal's Ctrl-C assumes the default disposition (a background job may inherit it ignored)
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 60
+    deadline = time.time() + 30
     while time.time() < deadline and not ((out / outfolder.LOCK).exists() and (out / outfolder.LOCK).read_text()):
         time.sleep(0.05)
     time.sleep(1.0)  # into the search
