@@ -44,7 +44,6 @@ def _grid(items, w):
 
 def _save(fig, path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     # fixed margins: tight_layout measures every tick label of the log axes (most of the plot's cost)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.93, hspace=0.12)
     savefig(fig, path, dpi=110)

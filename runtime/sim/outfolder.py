@@ -105,14 +105,15 @@ def read_marker(folder: Path) -> dict | None:
 _ACTIVE: list["OutFolder"] = []  # the folders being written (innermost last): writes are noted there
 
 
-def _folder_of(path: Path) -> "OutFolder | None":
-    return next((f for f in reversed(_ACTIVE) if f.path in path.parents), None)
+def _folders_of(path: Path) -> list["OutFolder"]:
+    """The active folders that hold ``path``, innermost first (a tune compare holds one per family)."""
+    return [f for f in reversed(_ACTIVE) if f.path in path.parents]
 
 
 def _note(path: Path) -> None:
-    f = _folder_of(path)
-    if f is not None and path.name not in OWN:
-        f.written.add(path.relative_to(f.path).as_posix())
+    if path.name not in OWN:
+        for f in _folders_of(path):
+            f.written.add(path.relative_to(f.path).as_posix())
 
 
 def _tmp_name(path: Path) -> Path:
@@ -122,13 +123,15 @@ def _tmp_name(path: Path) -> Path:
 def _parent(path: Path) -> None:
     """Create ``path``'s folder; inside an active folder, a link at a subfolder's name is replaced and
     the folder's marker says incomplete from the first output file on."""
-    f = _folder_of(path)
-    if f is None:
+    folders = _folders_of(path)
+    if not folders:
         path.parent.mkdir(parents=True, exist_ok=True)
         return
-    f._create()
-    if path.name not in OWN:
-        f._mark(False)
+    for f in reversed(folders):
+        f._create()
+        if path.name not in OWN:
+            f._mark(False)
+    f = folders[0]
     sub = f.path
     for part in path.relative_to(f.path).parts[:-1]:
         sub = sub / part

@@ -257,3 +257,17 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     assert stderr.startswith("fopid: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
     assert not (out / "tuning.json").exists() and not (out / "report.md").exists()
     assert not out.exists() or json.loads((out / outfolder.MARKER).read_text())["complete"] is False
+
+
+def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
+    # the whole derivation (4-8 s): the terminal's Ctrl-C reaches fopid and its derive process alike
+    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime.cli", "derive", "--out", str(tmp_path / "g")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(2.0)
+    assert p.poll() is None
+    os.killpg(p.pid, signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == 130, stderr
+    assert stderr.startswith("fopid derive: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
+    assert "derived" not in stdout  # no summary of a finished derivation
