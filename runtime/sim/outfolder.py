@@ -49,6 +49,14 @@ def resolve(out, option: str = "--out", several: bool = True) -> Path:
     if not str(text).strip():
         raise OutFolderError(f"{option}: an empty path is not an output folder; name a new or fopid-written folder")
     path = Path(os.path.abspath(text))
+    try:
+        _refuse(path, text, option, several)
+    except OSError as exc:  # also a path too long for the system
+        raise OutFolderError(f"{option}: {echo(str(text))} is not a writable folder ({exc.strerror})") from None
+    return path
+
+
+def _refuse(path: Path, text, option: str, several: bool) -> None:
     if several:
         cwd, home = Path.cwd().resolve(), Path(os.path.expanduser("~")).resolve()
         for p in {path, path.resolve()}:
@@ -58,9 +66,8 @@ def resolve(out, option: str = "--out", several: bool = True) -> Path:
             if what:
                 raise OutFolderError(f"{option}: {echo(str(text))} is {what}; fopid writes several files there, so "
                                      "name a new folder or one that fopid wrote (e.g. out/run1)")
-    if path.exists() and not path.is_dir():
+    if os.path.lexists(path) and not path.is_dir():
         raise OutFolderError(f"{option}: {echo(str(text))} exists and is not a folder")
-    return path
 
 
 def check_new_or_forced(out, force: bool, option: str = "--out") -> Path:
@@ -180,6 +187,7 @@ def atomic_path(path):
     _parent(path)
     tmp = _tmp_name(path)
     tmp = tmp.with_name(tmp.name[:-4] + path.suffix)  # the writer may choose its format by the suffix
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666))  # the name is ours
     try:
         yield tmp
         if tmp.is_symlink():
@@ -226,11 +234,15 @@ class OutFolder:
     def _create(self) -> None:
         if self._fh is not None:
             return
-        missing = [p for p in [self.path, *self.path.parents] if not p.exists()]
         try:
+            missing = [p for p in [self.path, *self.path.parents] if not os.path.lexists(p)]
             for p in reversed(missing):
-                p.mkdir()
-                self.created.append(p)
+                try:
+                    p.mkdir()
+                    self.created.append(p)
+                except FileExistsError:  # made by another process meanwhile: not this run's to remove
+                    if not p.is_dir():
+                        raise
             fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
         except OSError as exc:  # also a path too long for the system, or a link planted at LOCK
             self._remove_created()
@@ -273,7 +285,8 @@ class OutFolder:
             return
         self._marked = complete
         # the files of a previous run that are still there stay listed (a later --force removes them)
-        before = {n for n in (self._previous or {}).get("files", []) if isinstance(n, str)
+        listed = (self._previous or {}).get("files")
+        before = {n for n in (listed if isinstance(listed, list) else []) if isinstance(n, str)
                   and (self.path / n).exists()}
         files = sorted(self.written | before)
         doc = {"generator": "fopid", "command": self.command, "complete": complete, "files": files}
@@ -313,8 +326,8 @@ class OutFolder:
         """Remove the previous run's files (``--force``): only in a folder that fopid marked, not a link,
         not the current folder or its ancestors (:func:`resolve`). Files the marker does not list are kept."""
         check_new_or_forced(self.given, True, self.option)
-        if self._previous is not None:
-            remove_listed(self.path, self._previous.get("files", []))
+        listed = (self._previous or {}).get("files")
+        remove_listed(self.path, listed if isinstance(listed, list) else [])
 
 
 def remove_listed(folder: Path, names) -> list[str]:
