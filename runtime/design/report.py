@@ -109,7 +109,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     out = claim(out)  # before the search: a bad --out loses nothing
 
     client = cluster = None
-    from ..sweep.cluster import check_workers, connect, local_cluster
+    from ..sweep.cluster import _quiet_dask, check_workers, connect, local_cluster
 
     _import_in_background("scipy.optimize")  # the optimizer's library (1-1.5 s) loads while the cluster starts
     try:
@@ -130,10 +130,11 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
         if robust is not None:
             robust_result = _robustness(problem, tuned_c, every, client)
     finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        with _quiet_dask():  # closing while tasks run (Ctrl-C) logs their cancellation: not the user's business
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
 
     tuned = _tuned_config(data, tuned_c, spec, name or f"{ex0.name}_tuned", config, out)
     tuned_path = out / "tuned.toml"
