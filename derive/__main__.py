@@ -68,7 +68,7 @@ def _main(argv, stack) -> int:
             from fopid.runtime.sim.outfolder import OutFolder, OutFolderError
 
             try:
-                args.out = stack.enter_context(OutFolder(args.out, "derive"))
+                stack.enter_context(OutFolder(args.out, "derive"))
             except OutFolderError as exc:
                 print(f"fopid derive: error: {exc}", file=sys.stderr)
                 return 2

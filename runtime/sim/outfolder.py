@@ -377,20 +377,17 @@ def command_scope(command: str):
 def claim(out, option: str = "--out", several: bool = True, force: bool = False) -> Path:
     """The checked output folder ``out`` of the running command, created and locked (before the work:
     a bad folder loses no computed result). Outside :func:`command_scope` (a library call) the folder is
-    checked and created only."""
+    checked and created only. Returns ``out`` as a Path, as given."""
+    path = resolve(out, option, several)
     if not _SCOPES:
-        path = resolve(out, option, several)
         try:
             path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OutFolderError(f"{option}: {echo(str(out))} is not a writable folder ({exc.strerror})") from None
-        return path
+        return Path(out)
     command, stack, claimed = _SCOPES[-1]
-    path = resolve(out, option, several)
-    held = next((f for f in claimed if f.path == path), None)
-    if held is not None:  # claimed twice by one command (a capability and its caller)
-        return held.path
-    folder = OutFolder(out, command, option, several, force)
-    stack.enter_context(folder)
-    claimed.append(folder)
-    return folder.path
+    if not any(f.path == path for f in claimed):  # once per command (a capability and its caller may both ask)
+        folder = OutFolder(out, command, option, several, force)
+        stack.enter_context(folder)
+        claimed.append(folder)
+    return Path(out)  # as given: the command prints its paths as the user wrote them
