@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.outputs import finite_or_none, strict_json, writable_folder
+from ..sim.outfolder import claim, open_atomic, write_text
+from ..sim.outputs import finite_or_none, strict_json
 
 
 def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
@@ -31,7 +32,7 @@ def run_lti(args) -> int:
     if G.is_zero and (args.margins or args.bode):
         raise ValueError(f"EXPR: {args.expr!r} is G = 0 (|G| = -inf dB, no phase): --margins and --bode need a "
                          "nonzero transfer function")
-    out_dir = writable_folder(Path(args.out)) if args.out else None
+    out_dir = claim(args.out) if args.out is not None else None
     try:
         return _analyse(args, G, out_dir)
     except ValueError as exc:
@@ -118,14 +119,14 @@ def _analyse(args, G, out_dir) -> int:
         if out_dir is not None:
             from ..lti.plots import step_png
 
-            with open(out_dir / "step.csv", "w", newline="") as fh:
+            with open_atomic(out_dir / "step.csv", newline="") as fh:
                 wr = csv.writer(fh)
                 wr.writerow(["t", "y"])
                 wr.writerows([f"{a:.9g}", f"{b:.15g}"] for a, b in zip(t, y))
             step_png(t, y, out_dir / "step.png", title=f"step response of {str(G)[:70]}")
     result = finite_or_none(result)
     if out_dir is not None:
-        (out_dir / "lti.json").write_text(strict_json(result) + "\n")
+        write_text(out_dir / "lti.json", strict_json(result) + "\n")
     if args.json:
         print(strict_json(result))
     else:
@@ -138,7 +139,7 @@ def _analyse(args, G, out_dir) -> int:
 def run_analyze(args) -> int:
     from ..lti.loops import analyze
 
-    out = writable_folder(Path(args.out))  # before the work: a bad --out loses nothing
+    out = claim(args.out)  # before the work: a bad --out loses nothing
     res = analyze(args.config, out, others=args.others, run=not args.no_run, plots=not args.no_plots)
     pngs = sorted(p.name for p in out.glob("*.png")) if not args.no_plots else []
     print(f"{res['experiment']} ({res['model']}, h = {res['period_s']:g} s, I/O delay {res['delay_samples']} "
