@@ -149,6 +149,19 @@ def _parent(path: Path) -> None:
 
 
 @contextlib.contextmanager
+def _into_place(tmp: Path, path: Path):
+    """Rename ``tmp`` to ``path`` when the block ends without an error; remove ``tmp`` otherwise."""
+    try:
+        yield
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _note(path)
+
+
+@contextlib.contextmanager
 def open_atomic(path, mode: str = "w", **kw):
     """A file object for streaming writers (csv): written under a temporary name, renamed into place
     when the block ends without an error (removed otherwise)."""
@@ -156,15 +169,8 @@ def open_atomic(path, mode: str = "w", **kw):
     _parent(path)
     tmp = _tmp_name(path)
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
-    try:
-        with os.fdopen(fd, mode, **kw) as fh:
-            yield fh
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _note(path)
+    with _into_place(tmp, path), os.fdopen(fd, mode, **kw) as fh:
+        yield fh
 
 
 def write_bytes(path, data: bytes) -> Path:
@@ -188,16 +194,10 @@ def atomic_path(path):
     tmp = _tmp_name(path)
     tmp = tmp.with_name(tmp.name[:-4] + path.suffix)  # the writer may choose its format by the suffix
     os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666))  # the name is ours
-    try:
+    with _into_place(tmp, path):
         yield tmp
         if tmp.is_symlink():
             raise OSError(f"{tmp} became a link while being written")
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _note(path)
 
 
 def savefig(fig, path, **kw) -> Path:

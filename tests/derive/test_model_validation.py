@@ -4,7 +4,6 @@ allowed range, raised quickly, never a traceback from deep inside."""
 from __future__ import annotations
 
 import contextlib
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -19,23 +18,11 @@ from fopid.derive.pipeline import GENERATED_DIR, MODULES, derive_model, write
 
 sys.path.insert(0, str(Path(__file__).parent))
 from model_builders import joint_xml, link_xml, pendulum, two_link_urdf, write as write_model  # noqa: E402
+from timeouts import time_limit  # noqa: E402
 
 RANGE = r"allowed: 0 or a magnitude within \[1e-150, 1e\+150\]"
 
 
-@contextlib.contextmanager
-def time_limit(seconds: float):
-    """Fail (instead of hanging the suite) if the block runs longer than ``seconds``."""
-    def expired(*_):
-        raise TimeoutError(f"took longer than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def refused(path: Path, pattern: str, seconds: float = 10.0) -> str:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import re
 import resource
-import signal
 import subprocess
 import sys
 from contextlib import contextmanager
@@ -25,24 +24,12 @@ import pytest
 from fopid.runtime.cli import main
 from fopid.runtime.sim.config import ConfigError, load_experiment
 from fopid.runtime.sim.readfile import LIMITS, MAX_LINE_CHARS
+from timeouts import time_limit as deadline  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "rojas_fopd.toml"
 
 
-@contextmanager
-def deadline(seconds: float):
-    """Fail instead of hanging (a FIFO opened blocking waits for a writer for ever)."""
-    def ring(*_):
-        raise TimeoutError(f"no answer within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, ring)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @contextmanager

@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import math
 import random
-import signal
 import tomllib
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,6 +22,7 @@ import pytest
 from fopid.runtime.sim.c_runtime import run_c
 from fopid.runtime.sim.config import ConfigError, parse_experiment
 from fopid.runtime.sim.loop import run_python
+from timeouts import time_limit as deadline  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = {p.stem: tomllib.loads(p.read_text()) for p in sorted((ROOT / "configs").glob("*.toml"))}
@@ -82,17 +82,6 @@ def mutants(n: int, seed: int = 20261214):
 CASES = mutants(400)
 
 
-@contextmanager
-def deadline(seconds: int):
-    def fail(*_):
-        raise TimeoutError(f"no answer within {seconds} s (a hang)")
-    old = signal.signal(signal.SIGALRM, fail)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def dotted(path) -> str:
