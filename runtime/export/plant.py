@@ -129,9 +129,12 @@ def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: b
         f"`make test` replays {REFERENCE_STEPS} plant steps recorded from fopid's generated plant step (seeded random "
         f"states and inputs; period {ex.period} s, {ex.substeps} substeps) to {tol:g} relative.\n"
         "Parameters: " + ", ".join(f"{n} = {v!r}" for n, v in zip(ex.model.PARAMETER_NAMES, params)) + "\n")
-    write_folder(files, out, force)
-    proc = subprocess.run(["make", "-s", "-C", str(out), "test"], capture_output=True, text=True)
+    # tested in a private folder: --out is written only once the harness passed (as export controller)
+    with tempfile.TemporaryDirectory(prefix="fopid-plant-test-") as tmp:
+        for name, text in files.items():
+            (Path(tmp) / name).write_text(text)
+        proc = subprocess.run(["make", "-s", "-C", tmp, "test"], capture_output=True, text=True)
     if proc.returncode:
         raise ExportError(f"the exported plant's harness failed:\n{proc.stdout}\n{proc.stderr}")
-    subprocess.run(["make", "-s", "-C", str(out), "clean"], capture_output=True)
+    write_folder(files, out, force)
     return {"model": ex.model.MODEL_NAME, "files": sorted(files), "test": proc.stdout.strip(), "bake": bake_params}

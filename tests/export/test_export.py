@@ -235,6 +235,18 @@ def test_plant_export_replays_fopid_plant_steps(tmp_path, bake):
     assert sig.count("hil_plant_cs_forward_dynamics") >= 1
 
 
+
+def test_a_plant_export_whose_harness_fails_writes_no_folder(tmp_path, monkeypatch):
+    # issue 31: the harness ran in --out after it was written, so a failing test left a folder marked
+    # complete; now it runs in a private folder and --out is written only when it passed
+    import fopid.runtime.export.plant as plant
+
+    monkeypatch.setattr(plant, "_harness", lambda prefix, ref, tol: {
+        "Makefile": "test:\n\t@echo the replay differs; false\nclean:\n\t@true\n"})
+    with pytest.raises(ExportError, match="(?s)harness failed.*the replay differs"):
+        export_plant(ROOT / "configs" / "rojas_fopd.toml", tmp_path / "plant")
+    assert not (tmp_path / "plant").exists()
+
 # --- on an emulated Cortex-M4F ------------------------------------------------------------------
 
 @pytest.mark.skipif(not HAS_CM4, reason=CM4_REASON)
