@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all venv run derive check test bench reproduce tune clean
+.PHONY: all venv run derive check test docs bench reproduce tune clean
 all: run
 
 venv: $(STAMP)
@@ -39,6 +39,18 @@ reproduce: venv
 tune: venv
 	$(BIN)/fopid tune compare configs/rojas_fopd.toml --robust sweeps/rojas_robustness.toml --out out/compare \
 		--ship configs
+
+# the documentation site -> build/site (warnings are errors): the docs/ pages, the API reference from the
+# docstrings, the main job's figures and the executed notebooks (docs/site.md); installs the `docs` extra
+DOCS_STAMP := $(VENV)/.docs-stamp
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/pip install -q -e '.[all,docs]'
+	touch $@
+
+docs: $(DOCS_STAMP)
+	$(BIN)/fopid simulate configs/rojas_fopd.toml --out build/docs-artifacts/main > /dev/null
+	$(BIN)/python scripts/docs_artifacts.py build/docs-artifacts/notebooks
+	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/python -m mkdocs build --strict --quiet
 
 bench: venv
 	$(BIN)/python tests/benchmarks/run.py --out build/bench.json
