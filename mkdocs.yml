@@ -28,6 +28,8 @@ validation:
 markdown_extensions:
   - toc:
       permalink: true
+      # headings' anchors as GitHub makes them (unicode kept), so that one link works on both
+      slugify: !!python/object/apply:pymdownx.slugs.slugify {kwds: {case: lower}}
   - tables
   - admonition
   - attr_list

@@ -1,6 +1,6 @@
 """Help texts (issue 16, item 13): every option of every command has help that shows its default,
-no reST markup or internal options reach --help, and the README's synopsis names exactly the
-options that --help lists."""
+no reST markup or internal options reach --help, and the synopsis of docs/cli.md (the site's command
+line page; the README links it) names exactly the options that --help lists."""
 from __future__ import annotations
 
 import argparse
@@ -57,9 +57,9 @@ def test_every_option_has_help_showing_its_default():
     assert not RST.search(text) and "--export-plant" not in text and "--bake" not in text  # internal options
 
 
-def readme_synopsis() -> dict[str, set[str]]:
-    readme = (ROOT / "README.md").read_text()
-    block = readme.split("## Command line", 1)[1].split("```sh\n", 1)[1].split("```", 1)[0]
+def synopsis_of_docs() -> dict[str, set[str]]:
+    page = (ROOT / "docs" / "cli.md").read_text()
+    block = page.split("# Command line", 1)[1].split("```sh\n", 1)[1].split("```", 1)[0]
     out: dict[str, set[str]] = {}
     current = None
     for line in block.splitlines():
@@ -73,10 +73,10 @@ def readme_synopsis() -> dict[str, set[str]]:
     return out
 
 
-def test_the_readme_synopsis_matches_help():
-    synopsis = readme_synopsis()
+def test_the_synopsis_matches_help():
+    synopsis = synopsis_of_docs()
     for name, p in commands():
-        assert name in synopsis, f"{name} is not in the README's synopsis"
+        assert name in synopsis, f"{name} is not in docs/cli.md's synopsis"
         assert synopsis[name] == options(p), (name, synopsis[name] ^ options(p))
     derive = set(re.findall(r"--[a-z][a-z0-9-]*", derive_help())) - {"--help"}
     assert synopsis["fopid derive"] == derive, synopsis["fopid derive"] ^ derive
