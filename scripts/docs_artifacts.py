@@ -1,4 +1,5 @@
-"""Execute the notebooks of examples/ for the documentation site (``make docs``; docs/site.md).
+"""Prepare the documentation site's build (``make docs``; docs/site.md): link the source folders as the
+packages they install as (build/docs-src, mkdocstrings' search path), and execute the notebooks.
 
 Each notebook runs from top to bottom in a fresh kernel in a temporary folder (so nothing it writes
 lands in the repository), and is written with its outputs to build/docs-artifacts/notebooks/, recording
@@ -10,13 +11,35 @@ Usage: ``python scripts/docs_artifacts.py [OUT]`` (default build/docs-artifacts/
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "build" / "docs-src"
+DOCUMENTED = ("fopid.derive", "fopid.runtime", "fopid.generated")  # the three stages
 TIMEOUT_S = 300  # per cell; each notebook runs in well under a minute
+
+
+def package_dirs() -> dict[str, Path]:
+    """The documented packages and their source folders, from pyproject.toml's package-dir table."""
+    table = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-dir"]
+    return {pkg: ROOT / folder for pkg, folder in table.items() if pkg in DOCUMENTED}
+
+
+def link_sources(dirs: dict[str, Path]) -> None:
+    """build/docs-src/fopid/<name> -> the package's folder (replaced when it points elsewhere)."""
+    for pkg, folder in dirs.items():
+        link = SRC.joinpath(*pkg.split("."))
+        link.parent.mkdir(parents=True, exist_ok=True)
+        if link.is_symlink() and Path(os.readlink(link)) == folder:
+            continue
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        link.symlink_to(folder, target_is_directory=True)
 
 
 def source_hash(path: Path) -> str:
@@ -50,6 +73,7 @@ def execute(path: Path, out: Path) -> float:
 
 
 def main(argv: list[str]) -> int:
+    link_sources(package_dirs())
     out_dir = Path(argv[0]) if argv else ROOT / "build" / "docs-artifacts" / "notebooks"
     out_dir.mkdir(parents=True, exist_ok=True)
     for path in sorted((ROOT / "examples").glob("*.ipynb")):

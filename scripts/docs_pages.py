@@ -9,47 +9,26 @@
   (build/docs-artifacts/notebooks, scripts/docs_artifacts.py), rendered by mkdocs-jupyter.
 
 mkdocstrings reads the source statically (griffe): nothing is imported or compiled. Its search path is
-build/docs-src, a folder of links fopid/derive -> derive/ and so on, since the source folders are not
-named as the packages they install as.
+build/docs-src, a folder of links fopid/derive -> derive/ and so on (scripts/docs_artifacts.py makes it
+before the build, since mkdocstrings takes only a search path that exists when the build starts).
 """
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tomllib
 from pathlib import Path
 
 import mkdocs_gen_files
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from docs_artifacts import recorded_hash, source_hash  # noqa: E402 - the executed notebooks' one rule
+from docs_artifacts import SRC, package_dirs, recorded_hash, source_hash  # noqa: E402 - one rule each
+
 ARTIFACTS = ROOT / "build" / "docs-artifacts"
-SRC = ROOT / "build" / "docs-src"
-DOCUMENTED = ("fopid.derive", "fopid.runtime", "fopid.generated")  # the three stages
 
 
 class MissingArtifact(SystemExit):
     """An input that ``make docs`` makes is missing (the build stops with this line)."""
-
-
-def package_dirs() -> dict[str, Path]:
-    """The documented packages and their source folders, from pyproject.toml's package-dir table."""
-    table = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-dir"]
-    return {pkg: ROOT / folder for pkg, folder in table.items() if pkg in DOCUMENTED}
-
-
-def link_sources(dirs: dict[str, Path]) -> None:
-    """build/docs-src/fopid/<name> -> the package's folder (replaced when it points elsewhere)."""
-    for pkg, folder in dirs.items():
-        link = SRC.joinpath(*pkg.split("."))
-        link.parent.mkdir(parents=True, exist_ok=True)
-        if link.is_symlink() and Path(os.readlink(link)) == folder:
-            continue
-        if link.is_symlink() or link.exists():
-            link.unlink()
-        link.symlink_to(folder, target_is_directory=True)
 
 
 def modules(pkg: str, folder: Path):
@@ -133,7 +112,8 @@ def write_notebooks() -> None:
 
 
 dirs = package_dirs()
-link_sources(dirs)
+for _pkg in dirs:  # mkdocstrings' search path, made before the build (see the docstring)
+    need(SRC.joinpath(*_pkg.split(".")))
 write_reference(dirs)
 write_main_job()
 write_notebooks()
