@@ -90,9 +90,12 @@ def write_main_job() -> None:
         lines.append(f"| {i} | {fmt(j['overshoot_pct'], ' %')} | {fmt(j['rise_time_s'], ' s')} | "
                      f"{fmt(j['settling_time_s'], ' s')} | {fmt(j['steady_state_error_rad'], ' rad')} | "
                      f"{fmt(j['peak_command_v'], ' V')} | {'yes' if j['specification']['meets_specification'] else 'no'} |")
-    lines += ["", "The paper's gains do not meet the paper's specification on this rig (16-bit DAC, ±10 V "
-              "saturation, encoders); `configs/rojas_fopd_tuned.toml` has gains that do (see "
-              "[Design to a specification](tuning.md)).", ""]
+    failing = [i for i, j in enumerate(metrics["joints"], 1) if not j["specification"]["meets_specification"]]
+    verdict = (f"do not meet the paper's specification on joint(s) {', '.join(map(str, failing))}" if failing
+               else "meet the paper's specification on every joint")
+    lines += ["", f"On this rig (16-bit DAC, ±10 V saturation, encoders) the paper's gains {verdict}; "
+              "`configs/rojas_fopd_tuned.toml` has gains tuned for it "
+              "([Design to a specification](tuning.md#design-to-a-specification-fopid-tune-spec)).", ""]
     for png in pngs:
         with mkdocs_gen_files.open(f"main-job/{png}", "wb") as fd:
             fd.write((folder / png).read_bytes())
