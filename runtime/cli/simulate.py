@@ -31,7 +31,7 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
         write_trajectory(run, out / "trajectory.csv")
     metrics = run_metrics(run)
     metrics["runtime"] = runtime
-    write_json(out / "metrics.json", metrics)  # inf/NaN -> null (README: strict JSON)
+    write_json(out / "metrics.json", metrics)  # inf/NaN -> null (docs/simulate.md: strict JSON)
     pngs = plot_run(run, out)
     law = ex.joints[0]
     print(f"{ex.name} ({runtime} runtime, {law.family} {law.mode} law): {run.t.size} samples -> {out}/trajectory.csv, "

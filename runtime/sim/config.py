@@ -7,7 +7,7 @@ full-memory GL history) follow it. Every error is a :class:`ConfigError` whose
 message starts with the key's full path (``controller.operator.band[1]``) and
 says what is allowed.
 
-Limits of one run (documented in the README):
+Limits of one run (documented in docs/simulate.md, "Limits of one run"):
 
 - at most :data:`MAX_SAMPLES` samples (``duration / period``), so a run's memory
   and its CSV stay bounded (1e6 samples: 120 MB in the Python runtime, ~400 MB

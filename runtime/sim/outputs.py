@@ -60,7 +60,7 @@ def to_python(v):
 def json_text(out, indent: int | None = 2) -> str:
     """Strict JSON of a result: numpy values as numbers, every NaN or infinity as null (never the
     bare ``NaN``/``Infinity`` that Python writes by default and other languages refuse). The keys
-    that may be null, and why, are listed in the README ("Outputs are strict JSON")."""
+    that may be null, and why, are listed in docs/simulate.md ("Strict JSON")."""
     return strict_json(finite_or_none(to_python(out)), indent)
 
 

@@ -8,7 +8,7 @@ one process at nearly the speed of as many processes, without spawning them (2.8
 sending results between them; past it, more processes, since the Python parts would queue on one GIL.
 One process is this one (no worker processes at all).
 
-Limits (README, "Sweeps and Monte Carlo"): 1 to :func:`max_workers` local workers (4 per core, at
+Limits (docs/sweeps.md, "Workers, limits, memory"): 1 to :func:`max_workers` local workers (4 per core, at
 most 64: past that the machine runs out of file descriptors long before it runs faster); a scheduler
 must answer within ``--connect-timeout`` seconds (default :data:`CONNECT_TIMEOUT_S`).
 """

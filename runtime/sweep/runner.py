@@ -437,7 +437,7 @@ def _run_with_trajectories(valid: list, n: int) -> dict:
 
 
 #: Memory that a sweep's trajectories may take at once [bytes], in the workers and in this process
-#: together (README: with the processes themselves, about 2 GB on a local cluster of 2 workers).
+#: together (docs/sweeps.md: with the processes themselves, about 2 GB on a local cluster of 2 workers).
 TRAJECTORY_MEMORY_LIMIT = 1 << 30
 
 

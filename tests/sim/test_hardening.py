@@ -241,7 +241,7 @@ def test_all_generated_modules_link_into_one_program(tmp_path):
         assert names and all(n.startswith(f"fopid_{module}_") for n in names), (module, names[:5])
 
 
-# The documented ranges (README, docs/configs.md): K_p in [0, 1e4] V/rad, T_d in [0, 100] s, the orders
+# The documented ranges (docs/configs.md): K_p in [0, 1e4] V/rad, T_d in [0, 100] s, the orders
 # strictly between 0 and 1 ([R]: 0 < alpha, lambda < 1), T_i in (0, 1e6] s (T_i = inf: no integral).
 @pytest.mark.parametrize("key, field, value, allowed", [
     ("Kp", "kp", 1.5e4, "0 <= value <= 10000 V/rad"), ("Td", "td", 101.0, "0 <= value <= 100 s"),
