@@ -72,18 +72,18 @@ plugins:
 nav:
   - Getting started:
       - index.md
-      - getting-started.md
+      - Set-up, stages, Python API: getting-started.md
   - Models: models.md
   - Simulate:
-      - simulate.md
-      - configs.md
+      - Closed-loop experiments: simulate.md
+      - Config files: configs.md
       - The main job: main-job.md
   - Design:
-      - tuning.md
-      - frequency_design.md
+      - PI^ν rule, design to a specification: tuning.md
+      - Frequency-domain design, relay tuning: frequency_design.md
   - Analysis (LTI):
-      - lti.md
-      - fractional.md
+      - FO transfer functions: lti.md
+      - Operators and approximations: fractional.md
   - Identification: identify.md
   - Sweeps: sweeps.md
   - Export: export.md
@@ -94,8 +94,8 @@ nav:
       - examples/02_own_plant.ipynb
       - examples/03_sweep.ipynb
   - Reference:
-      - cli.md
-      - testing.md
-      - benchmarks.md
-      - site.md
+      - Command line: cli.md
+      - Tests: testing.md
+      - Benchmarks: benchmarks.md
+      - This site: site.md
       - API: reference/

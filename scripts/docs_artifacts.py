@@ -20,14 +20,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "build" / "docs-src"
-DOCUMENTED = ("fopid.derive", "fopid.runtime", "fopid.generated")  # the three stages
+DOCUMENTED = ("fopid.runtime", "fopid.generated", "fopid.derive")  # the three stages, as a user meets them
 TIMEOUT_S = 300  # per cell; each notebook runs in well under a minute
 
 
 def package_dirs() -> dict[str, Path]:
     """The documented packages and their source folders, from pyproject.toml's package-dir table."""
     table = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-dir"]
-    return {pkg: ROOT / folder for pkg, folder in table.items() if pkg in DOCUMENTED}
+    return {pkg: ROOT / table[pkg] for pkg in DOCUMENTED}
 
 
 def link_sources(dirs: dict[str, Path]) -> None:
