@@ -7,6 +7,7 @@ handler that takes the parsed arguments and returns the exit code. Nothing impor
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import subprocess
 import sys
@@ -50,20 +51,57 @@ def _derive(argv) -> int:
     # A separate process: the runtime never imports the derive stage.
     proc = subprocess.Popen([sys.executable, "-m", "fopid.derive", *argv])
     try:
-        return proc.wait()
+        rc = proc.wait()
     except KeyboardInterrupt:
         # a terminal's Ctrl-C reaches both processes: the child prints the one line; a SIGINT sent to this
         # process alone is passed on
         try:
-            return proc.wait(timeout=1.0)
+            rc = proc.wait(timeout=5.0)
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGINT)
-            proc.wait()
-            return 130
+            rc = proc.wait()
+    if rc == -signal.SIGINT:  # the Ctrl-C met the child before Python's own handler was in place
+        print("fopid derive: interrupted (Ctrl-C) while starting; nothing written", file=sys.stderr)
+    return 130 if rc in (-signal.SIGINT, 130) else rc
+
+
+class _PipeSafe:
+    """stdout that a closed pipe (``fopid ... | head -1``) silences instead of failing the command:
+    the run goes on and finishes its files; what it would print goes to the null device."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def _silence(self) -> None:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, self._stream.fileno())
+        os.close(fd)
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._silence()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._silence()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv is None and not isinstance(sys.stdout, _PipeSafe):  # the console command, not a caller's main([...])
+        sys.stdout = _PipeSafe(sys.stdout)
+        try:
+            return main(sys.argv[1:])
+        finally:
+            sys.stdout.flush()
+    argv = list(argv)
     if argv and argv[0] == "derive":
         return _derive(argv[1:])
     args = parser().parse_args(argv)

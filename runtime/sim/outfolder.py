@@ -153,7 +153,16 @@ def _into_place(tmp: Path, path: Path):
     """Rename ``tmp`` to ``path`` when the block ends without an error; remove ``tmp`` otherwise."""
     try:
         yield
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except IsADirectoryError:  # a folder at the file's name: keep what was computed beside it
+            kept = path.with_name(path.name + ".fopid-new")
+            if not os.path.lexists(kept):
+                os.replace(tmp, kept)
+                _note(kept)
+            raise OutFolderError(f"{path} is a folder, and fopid writes a file of that name: remove or rename "
+                                 f"the folder" + (f" (this run's file is kept as {kept.name})" if
+                                                  os.path.lexists(kept) else "")) from None
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -243,8 +252,18 @@ class OutFolder:
                 except FileExistsError:  # made by another process meanwhile: not this run's to remove
                     if not p.is_dir():
                         raise
+            for own in (LOCK, MARKER):  # fopid's own files: a folder or a link there is not fopid's
+                p = self.path / own
+                if os.path.lexists(p) and (p.is_symlink() or not p.is_file()):
+                    kind = "a link" if p.is_symlink() else "a folder" if p.is_dir() else "not a regular file"
+                    raise OutFolderError(f"{self.option}: {echo(str(Path(self.given) / own))} is {kind}; fopid keeps its own "
+                                         f"{'lock' if own == LOCK else 'marker'} file there: remove it, or use "
+                                         "another folder")
             fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
-        except OSError as exc:  # also a path too long for the system, or a link planted at LOCK
+        except OutFolderError:
+            self._remove_created()
+            raise
+        except OSError as exc:  # also a path too long for the system
             self._remove_created()
             raise OutFolderError(f"{self.option}: {self._text()} is not a writable folder ({exc.strerror})") from None
         import fcntl

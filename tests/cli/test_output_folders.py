@@ -271,3 +271,32 @@ def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
     assert p.returncode == 130, stderr
     assert stderr.startswith("fopid derive: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
     assert "derived" not in stdout  # no summary of a finished derivation
+
+
+@pytest.mark.parametrize("own, plant", [(".fopid-lock", "folder"), (".fopid-lock", "link"), (".fopid-output", "folder")])
+def test_a_folder_or_link_at_fopids_own_file_names_is_refused_in_words(tmp_path, monkeypatch, capsys, own, plant):
+    # the fresh-clone trial: these printed errno text ("Too many levels of symbolic links", "[Errno 21] Is a
+    # directory"); now one line naming the file and what to do, and nothing written
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "o"
+    out.mkdir()
+    if plant == "folder":
+        (out / own).mkdir()
+    else:
+        (out / own).symlink_to(tmp_path / "elsewhere")
+    assert main(["simulate", str(short_config(tmp_path)), "--out", "o"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"fopid: error: --out: 'o/{own}' is a {plant if plant == 'folder' else 'link'}; fopid keeps its "
+                   f"own {'lock' if own == '.fopid-lock' else 'marker'} file there: remove it, or use another folder")
+    assert sorted(p.name for p in out.iterdir()) == [own] and not (tmp_path / "elsewhere").exists()
+
+
+def test_a_folder_at_an_output_files_name_keeps_the_computed_file_beside_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "o"
+    (out / "metrics.json").mkdir(parents=True)
+    assert main(["simulate", str(short_config(tmp_path)), "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert "Errno" not in err and "metrics.json is a folder" in err and "kept as metrics.json.fopid-new" in err
+    kept = json.loads((out / "metrics.json.fopid-new").read_text())
+    assert kept["joints"] and (out / "metrics.json").is_dir()
