@@ -36,8 +36,8 @@ def _main(argv, stack) -> int:
     args = ap.parse_args(argv)
     if args.export_plant is not None:
         from .export_plant import plant_files
-        from .expressions import ExpressionError
-        from .model_file import ModelError
+        from .sources.expressions import ExpressionError
+        from .sources.model_file import ModelError
 
         if args.out is None or args.params is None:
             print("fopid derive: error: --export-plant needs --out and --params", file=sys.stderr)
@@ -54,8 +54,8 @@ def _main(argv, stack) -> int:
         return 0
     t0 = time.perf_counter()
     if args.model is not None:
-        from .expressions import ExpressionError
-        from .model_file import ModelError
+        from .sources.expressions import ExpressionError
+        from .sources.model_file import ModelError
 
         if args.out is None:
             print("fopid derive: error: --out: required with --model (the model's generated folder)", file=sys.stderr)
@@ -81,7 +81,7 @@ def _main(argv, stack) -> int:
             print(f"fopid derive: error: model: {args.model} is nested too deeply to derive", file=sys.stderr)
             return 2
     else:
-        from .model_file import ModelError
+        from .sources.model_file import ModelError
 
         try:
             files = derive_all()

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import casadi as ca
 
-from .codegen import _silence_unused, cprefix, render
+from .codegen import silence_unused, cprefix, render
 
 
 def plant_files(model_path: Path, params: list[float], prefix: str, bake: bool) -> dict[str, bytes]:
-    from .chain import ChainModel
-    from .chain_kernels import ChainKernels, parameter_table
+    from .symbolic.chain import ChainModel
+    from .generators.chain import ChainKernels, parameter_table
     from .model_reader import load
 
     model = ChainModel(load(model_path))
@@ -60,6 +60,6 @@ def plant_files(model_path: Path, params: list[float], prefix: str, bake: bool) 
     ctx = dict(P=prefix, PU=prefix.upper(), n=n, nx=2 * n, npar=npar, bake=bake, model=model.desc.name,
                params=[float(v) for v in params], names=[r["name"] for r in parameter_table(model)],
                work=work, casadi_version=ca.__version__)
-    return {f"{prefix}plant_casadi.c": _silence_unused(c_src).encode(), f"{prefix}plant_casadi.h": h_src.encode(),
-            f"{prefix}plant.h": render("export_plant.h.j2", **ctx), f"{prefix}plant.c": render("export_plant.c.j2", **ctx)}
+    return {f"{prefix}plant_casadi.c": silence_unused(c_src).encode(), f"{prefix}plant_casadi.h": h_src.encode(),
+            f"{prefix}plant.h": render("export_plant/export_plant.h.j2", **ctx), f"{prefix}plant.c": render("export_plant/export_plant.c.j2", **ctx)}
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from .model_file import (NAME, RESERVED_NAMES, ChainDescription, ModelError, ModelFile, _schema_error,
+from .sources.model_file import (NAME, RESERVED_NAMES, ChainDescription, ModelError, ModelFile, _schema_error,
                          check_model_name, describe, read_toml)
-from .urdf import chain_from_urdf
+from .sources.urdf import chain_from_urdf
 
 
 def load(path) -> ChainDescription:

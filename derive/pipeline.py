@@ -14,8 +14,9 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import (controller_kernels, fo_kernels, loop_kernels, manipulator_kernels, metrics_kernels, servo_kernels,
-               servoio_kernels, tuning_kernels)
+from .generators import controller as controller_kernels, fo as fo_kernels, loop as loop_kernels
+from .generators import manipulator as manipulator_kernels, metrics as metrics_kernels, servo as servo_kernels
+from .generators import servoio as servoio_kernels, tuning as tuning_kernels
 from .codegen import CFLAGS, LIMITS, STATUS_CODES, render
 
 DERIVE_DIR = Path(__file__).resolve().parent
@@ -42,10 +43,10 @@ def shipped_models() -> dict[str, Path]:
 def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
     """Generated files of one model file (TOML or URDF): its module and its identification regressor
     (``regressor_<module>``, :mod:`fopid.derive.regressor_kernels`)."""
-    from .chain import ChainModel
-    from .chain_kernels import files
+    from .symbolic.chain import ChainModel
+    from .generators.chain import files
     from .model_reader import load
-    from . import regressor_kernels
+    from .generators import regressor as regressor_kernels
 
     model = ChainModel(load(path))
     return {**files(model, module), **regressor_kernels.files(model, "regressor_" + (module or model.desc.name))}
@@ -81,10 +82,10 @@ def derive_all(modules=None) -> dict[str, bytes]:
     depends = {**DEPENDS, **{m: CHAIN_DEPENDS for m in shipped_models()}} if modules is None else DEPENDS
     ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=depends,
                limits=LIMITS, status_codes=STATUS_CODES, stop_codes=loop_kernels.STOP_CODES, status_size=len(loop_kernels.STATUS_FIELDS))
-    files["fopid_status.h"] = render("fopid_status.h.j2", **ctx)
-    files["fopid_pybind.h"] = render("fopid_pybind.h.j2", **ctx)
-    files["_clib.py"] = render("_clib.py.j2", **ctx)
-    files["__init__.py"] = render("__init__.py.j2", **ctx)
+    files["fopid_status.h"] = render("package/fopid_status.h.j2", **ctx)
+    files["fopid_pybind.h"] = render("package/fopid_pybind.h.j2", **ctx)
+    files["_clib.py"] = render("package/_clib.py.j2", **ctx)
+    files["__init__.py"] = render("package/__init__.py.j2", **ctx)
     manifest = {
         "generator": "fopid.derive",
         "inputs_sha256": inputs_hash(),
@@ -107,7 +108,7 @@ def derive_model(path: Path) -> dict[str, bytes]:
     name = load(path).name
     files = model_files(path, name)
     sources = [path]
-    from .model_file import read_toml
+    from .sources.model_file import read_toml
     if path.suffix.lower() != ".urdf":
         urdf = read_toml(path).get("model", {}).get("urdf")
         if urdf:

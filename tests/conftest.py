@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fopid.derive import manipulator as sym
+from fopid.derive.symbolic import manipulator as sym
 from fopid.generated import manipulator as gen
 
 mpmath.mp.dps = 40

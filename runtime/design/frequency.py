@@ -1,6 +1,6 @@
 """Frequency-domain design of fractional-order PID controllers to Monje-Vinagre specifications.
 
-The controller is fopid's own law (``derive/controller_kernels.py``, :func:`fopid.runtime.lti.controller_tf`)
+The controller is fopid's own law (``derive/generators/controller.py``, :func:`fopid.runtime.lti.controller_tf`)
 
     C(s) = K_p (1 + 1/(T_i s^lambda) + T_d s^alpha) = k_p + k_i s^-lambda + k_d s^alpha,
 

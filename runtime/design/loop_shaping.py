@@ -1,6 +1,6 @@
 """PI^nu loop-shaping design for DC servos (Lino & Maione [L]) and its exact analysis.
 
-:func:`design_piv` applies eqs. 19-22 (formulas generated from ``fopid.derive.tuning``).
+:func:`design_piv` applies eqs. 19-22 (formulas generated from ``fopid.derive.symbolic.tuning``).
 :func:`analyse` then measures the design on the exact fractional loop
 G(j w) = K_I (1 + T_C (j w)^nu)/(j w)^nu * K_E/(j w (1 + j w T_E)): gain crossover and
 phase margin by root-finding (Brent's method on log|G|, bracketed by a coarse scan),

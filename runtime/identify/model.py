@@ -2,7 +2,7 @@
 
 1. **Regressor.** The derive stage wrote ``regressor_<model>``: u = Y(q, qd, qdd) phi(p) exactly
    ([R] eq. 48 for the chain), phi_k = prod_i p_i^e_ik monomials of the model's parameters
-   (:mod:`fopid.derive.regressor`). For the requested names S, every column's monomial
+   (:mod:`fopid.derive.symbolic.regressor`). For the requested names S, every column's monomial
    splits into its S part and the rest; the rest is a number at the held values (the model's,
    or a config's [plant]), and columns with the same S part add up. The columns whose S part
    is empty are known: u - Y_0 = A phi_S(theta), A = the grouped columns, phi_S the distinct

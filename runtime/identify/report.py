@@ -288,8 +288,8 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
         "kind": "model",
         "model": m.MODEL_NAME,
         "model_spec": spec,
-        "reference": "Rojas-Moreno & Jara-Sandoval [R] eq. 48 for the chain (fopid.derive.chain), regressor "
-                     "u = Y(q, qd, qdd) phi (fopid.derive.regressor)",
+        "reference": "Rojas-Moreno & Jara-Sandoval [R] eq. 48 for the chain (fopid.derive.symbolic.chain), regressor "
+                     "u = Y(q, qd, qdd) phi (fopid.derive.symbolic.regressor)",
         "parameters": res.parameters(),
         "std": res.std(),
         "units": units,

@@ -11,7 +11,7 @@
   held at u* (the diagonal entry of the full multivariable transfer matrix: coupling
   included, and a free arm under gravity may be unstable).
 - :func:`controller_tf`: the exact FO transfer function of the law the generated C runs
-  (``derive/controller_kernels.py``): u = K_p e + K_i I + K_d D, K_i = K_p/T_i, K_d = K_p T_d,
+  (``derive/generators/controller.py``): u = K_p e + K_i I + K_d D, K_i = K_p/T_i, K_d = K_p T_d,
   with I = s^-1 e, D = s e (P, PD, PID) or I = s^-lambda e, D = s^alpha e (PD^alpha,
   PI^lambda, PI^lambda D^alpha, mode ``feedback``). Mode ``paper``: the fractional terms are
   the printed closed forms in r and t -- feedforward (docs/errata.md) -- so the loop sees

@@ -13,7 +13,7 @@ from fopid.generated import metrics as gm
 
 from ..sim.spec import Specification, check
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
-#: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.metrics_kernels`).
+#: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.generators.metrics`).
 METRICS = gm.METRICS
 SETTLING_BAND = gm.SETTLING_BAND
 

@@ -1,7 +1,7 @@
 """Simulated servo I/O of the paper's rig ([R] Section VI): DAC, PWM amplifier, encoders.
 
 The model itself is generated C (``fopid.generated.servoio``, rules and their order in
-``fopid.derive.servoio_kernels``): the Python runtime calls it through its binding and
+``fopid.derive.generators.servoio``): the Python runtime calls it through its binding and
 the standalone C program calls the same functions, so each rule lives in one place.
 This module holds the settings (:class:`IOSettings`, :class:`Fault`) and renders them
 into the C configuration array (:meth:`ServoIO.config`).

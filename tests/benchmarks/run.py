@@ -31,7 +31,7 @@ def _median_ns(fn, number: int, repeat: int = 5) -> float:
 def bench_manipulator() -> dict:
     import sympy as sp
 
-    from fopid.derive import manipulator as sym
+    from fopid.derive.symbolic import manipulator as sym
     from fopid.generated import _clib
     from fopid.generated import manipulator as gen
 
@@ -158,7 +158,7 @@ def bench_closed_loop() -> dict:
     sys.path.insert(0, str(ROOT / "tests" / "sim"))  # the independent controller of the tests
     from reference_controller import ReferenceController
 
-    from fopid.derive import manipulator as sym
+    from fopid.derive.symbolic import manipulator as sym
     from fopid.generated import manipulator as plant
     from fopid.runtime.sim.c_runtime import build
     from fopid.runtime.sim.config import load_experiment

@@ -1,13 +1,13 @@
 """Every claim of docs/errata.md about Rojas-Moreno & Jara-Sandoval's Section III,
-checked symbolically: derivation (fopid.derive.manipulator) versus the printed
-equations (fopid.derive.printed)."""
+checked symbolically: derivation (fopid.derive.symbolic.manipulator) versus the printed
+equations (fopid.derive.symbolic.printed)."""
 from __future__ import annotations
 
 import pytest
 import sympy as sp
 
-from fopid.derive import manipulator as sym
-from fopid.derive import printed as pr
+from fopid.derive.symbolic import manipulator as sym
+from fopid.derive.symbolic import printed as pr
 
 P = sym.P
 k = P["R_a"] / (P["n"] * P["K_m"] * P["K_A"])

@@ -1,4 +1,4 @@
-"""Exact fractional operators (fopid.derive.fractional) against mpmath quadrature of
+"""Exact fractional operators (fopid.derive.symbolic.fractional) against mpmath quadrature of
 their defining integrals, the Laplace rule of Lino & Maione eq. 2, and the closed
 forms behind Rojas-Moreno & Jara-Sandoval's Section IV programs."""
 from __future__ import annotations
@@ -7,7 +7,7 @@ import mpmath
 import pytest
 import sympy as sp
 
-from fopid.derive import fractional as fr
+from fopid.derive.symbolic import fractional as fr
 
 t = fr.t
 

@@ -12,8 +12,8 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fopid.derive import manipulator as sym
-from fopid.derive.manipulator_kernels import rk4
+from fopid.derive.symbolic import manipulator as sym
+from fopid.derive.generators.manipulator import rk4
 from fopid.generated import manipulator as gen
 
 from conftest import PARAM_SYMBOLS, model, mp_eval, mp_function, rel_err

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 from sympy.physics.mechanics import LagrangesMethod, dynamicsymbols
 
-from fopid.derive import manipulator as sym
+from fopid.derive.symbolic import manipulator as sym
 from fopid.generated import manipulator as gen
 
 RNG = np.random.default_rng(20261213)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from fopid.derive.model_file import ModelError
+from fopid.derive.sources.model_file import ModelError
 from fopid.derive.model_reader import load
 
 GOOD = (Path(__file__).resolve().parents[2] / "models" / "planar2.toml").read_text()

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
-from fopid.derive.model_file import ChainDescription, ModelError
+from fopid.derive.sources.model_file import ChainDescription, ModelError
 from fopid.derive.model_reader import load
 from fopid.derive.pipeline import MODELS_DIR, derive_model
 

@@ -25,7 +25,7 @@ import pytest
 from jinja2 import nodes
 
 from fopid.derive import codegen
-from fopid.derive.model_file import MAX_TEXT, MAX_UNIT, ModelError
+from fopid.derive.sources.model_file import MAX_TEXT, MAX_UNIT, ModelError
 from fopid.derive.model_reader import load
 from fopid.derive.pipeline import GENERATED_DIR, derive_model, write
 
@@ -251,13 +251,13 @@ def _tainted_outputs(tree) -> list:
 def test_every_template_output_of_model_data_passes_an_escaping_filter():
     env = codegen.environment()
     unfiltered = []
-    templates = sorted(codegen.TEMPLATES.glob("*.j2"))
+    templates = sorted(codegen.TEMPLATES.rglob("*.j2"))
     assert len(templates) > 20
     for path in templates:
         tree = env.parse(path.read_text())
         for expr in _tainted_outputs(tree):
             if not (isinstance(expr, nodes.Filter) and expr.name in SAFE):
-                unfiltered.append(f"{path.name}:{expr.lineno}: {type(expr).__name__} "
+                unfiltered.append(f"{path.relative_to(codegen.TEMPLATES)}:{expr.lineno}: {type(expr).__name__} "
                                   f"{getattr(expr, 'name', '')}")
     assert not unfiltered, "\n".join(unfiltered)
 
@@ -273,7 +273,7 @@ def test_the_site_check_finds_an_unfiltered_site():
 
 def test_templates_render_no_model_string_from_a_template_string():
     """Jinja only ever renders fopid's own template files: no model text is compiled as a template."""
-    src = "\n".join(p.read_text() for p in sorted(Path(codegen.__file__).parent.glob("*.py")))
+    src = "\n".join(p.read_text() for p in sorted(Path(codegen.__file__).parents[1].rglob("*.py")))
     assert not re.search(r"from_string|jinja2\.Template\(", src)
     with pytest.raises(jinja2.TemplateNotFound):
-        codegen.environment().get_template("../model_file.py")
+        codegen.environment().get_template("../sources/model_file.py")

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fopid.derive.model_file import RESERVED_NAMES, ModelError
+from fopid.derive.sources.model_file import RESERVED_NAMES, ModelError
 from fopid.derive.model_reader import load
-from fopid.derive.physical import MOTOR_RULES
+from fopid.derive.sources.physical import MOTOR_RULES
 from fopid.derive.pipeline import GENERATED_DIR, MODULES, derive_model, write
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -1,6 +1,6 @@
 """Models as inputs: model files and URDFs derived for any serial chain.
 
-References: the paper-specific derivation of fopid.derive.manipulator (regression of the
+References: the paper-specific derivation of fopid.derive.symbolic.manipulator (regression of the
 3-DOF model), SymPy expressions of the generic chain evaluated with mpmath at 30 digits,
 physical laws (M symmetric positive definite, dM/dt - 2C skew-symmetric, energy
 conservation of the lossless plant step, dissipation with damping), and Pinocchio (an
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fopid.derive.chain import ChainModel
-from fopid.derive.model_file import ModelError
+from fopid.derive.symbolic.chain import ChainModel
+from fopid.derive.sources.model_file import ModelError
 from fopid.derive.model_reader import load
 from fopid.generated import manipulator
 from fopid.runtime import load_model
@@ -274,7 +274,7 @@ def test_urdf_rotations_of_quarter_turns_are_exact_and_small_angles_kept(tmp_pat
 def test_forward_dynamics_takes_one_sine_and_cosine_per_joint_angle():
     import casadi as ca
 
-    from fopid.derive.chain_kernels import ChainKernels
+    from fopid.derive.generators.chain import ChainKernels
 
     ck = ChainKernels(ChainModel(load(MODELS / "arm6.toml")))
     f = ca.Function("fd", [ck.Q, ck.QD, ck.U, ck.p], [ck.forward(ck.gain * ck.U)])
@@ -286,7 +286,7 @@ def test_forward_dynamics_takes_one_sine_and_cosine_per_joint_angle():
 def test_general_and_negative_axes_and_a_prismatic_joint_against_pinocchio(tmp_path):
     import casadi as ca
 
-    from fopid.derive.chain_kernels import ChainKernels
+    from fopid.derive.generators.chain import ChainKernels
 
     text = _urdf_joints([("revolute", "0 0 0.1", "0 0 0", "0 0 -1"), ("revolute", "0.1 0 0.2", "0.4 -0.2 0.1", "0 0.6 0.8"),
                          ("prismatic", "0 0.05 0.2", "0 0.3 0", "1 0 0"), ("revolute", "0 0 0.15", "0 0 0", "-1 0 0")])
@@ -412,7 +412,7 @@ def test_load_model_from_a_model_file_derives_into_the_cache(tmp_path, monkeypat
 def test_ldlt_solve_of_either_pivot_order_against_numpy(tip_first):
     import casadi as ca
 
-    from fopid.derive.chain_kernels import ldlt_solve
+    from fopid.derive.generators.chain import ldlt_solve
 
     Ms, bs = ca.SX.sym("M", 6, 6), ca.SX.sym("b", 6)
     f = ca.Function("solve", [Ms, bs], [ldlt_solve(Ms, bs, tip_first)])

@@ -27,7 +27,7 @@ from fopid.runtime.sim.metrics import run_metrics, step_metrics
 from fopid.runtime.sim.spec import Specification, check, violation
 
 ROOT = Path(__file__).resolve().parents[2]
-K_E, T_E = 0.9779, 0.0798  # paper 002, eq. 10 (derive/parameters.toml)
+K_E, T_E = 0.9779, 0.0798  # paper 002, eq. 10 (derive/sources/parameters.toml)
 
 
 # --- the spec checker ----------------------------------------------------------------------------

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fopid.derive import servo_kernels
-from fopid.derive import tuning as tu
+from fopid.derive.generators import servo as servo_kernels
+from fopid.derive.symbolic import tuning as tu
 from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 from fopid.generated import tuning as tg
@@ -191,7 +191,7 @@ def test_servo_loop_step_response_settles_on_the_reference():
 
 def test_joint_linearization_against_the_symbolic_model():
     """K_E = 1/P_jj, T_E = M_jj/P_jj and k_g = dd_j/dq_j at rest, from the SymPy model with Table I."""
-    from fopid.derive import manipulator as sym
+    from fopid.derive.symbolic import manipulator as sym
 
     m = sym.ManipulatorModel()
     q = [sp.Rational(1, 5), sp.Rational(1, 2), sp.Rational(2, 5)]

@@ -65,7 +65,7 @@ def test_every_config_key_is_documented():
 
 
 def test_every_inertia_key_of_a_model_file_is_documented():
-    from fopid.derive.model_file import Inertia
+    from fopid.derive.sources.model_file import Inertia
 
     text = (ROOT / "docs" / "models.md").read_text()
     assert all(f"`{k}`" in text or f"{k} =" in text for k in Inertia.model_fields), list(Inertia.model_fields)

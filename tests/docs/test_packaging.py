@@ -49,13 +49,17 @@ def test_the_wheel_holds_the_data_files(wheel_env):
     names = set(zipfile.ZipFile(whl).namelist())
     for f in ("fopid/configs/rojas_fopd.toml", "fopid/configs/rojas_fopd_tuned.toml", "fopid/sweeps/rojas_robustness.toml",
               "fopid/models/rojas3dof.toml", "fopid/models/arm6.toml", "fopid/models/arm6.urdf",
-              "fopid/generated/rojas3dof_casadi.c", "fopid/generated/manifest.json", "fopid/derive/parameters.toml",
+              "fopid/generated/rojas3dof_casadi.c", "fopid/generated/manifest.json", "fopid/derive/sources/parameters.toml",
+              "fopid/derive/templates/control_law.j2", "fopid/derive/templates/module/api.c.j2",
               "fopid/runtime/sim/sim_config.h.j2", "fopid/generated/sim/sim_main.c", "fopid/runtime/export/templates/cm4/startup.c"):
         assert f in names, f
     # every package of the source tree (a capability left out of pyproject's list would be missing)
     for folder in ("derive", "generated", "runtime"):
         for init in sorted((ROOT / folder).rglob("__init__.py")):
             assert f"fopid/{init.relative_to(ROOT).as_posix()}" in names, init
+    # every template of the derive stage, in whichever group folder (``fopid derive --model`` renders them)
+    for template in sorted((ROOT / "derive" / "templates").rglob("*.j2")):
+        assert f"fopid/{template.relative_to(ROOT).as_posix()}" in names, template
     shipped = {p.name for p in (ROOT / "configs").glob("*.toml")}
     assert shipped == {Path(n).name for n in names if n.startswith("fopid/configs/") and n.endswith(".toml")}
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fopid.derive import approximations as ap
+from fopid.derive.symbolic import approximations as ap
 from fopid.generated import fo
 from fopid.runtime.fo import approx as fa
 

@@ -2,7 +2,7 @@
 
 References, independent of the regressor's own construction (Newton-Euler in standard parameters,
 CasADi): the model's generated inverse dynamics (Newton-Euler in the model's parameters), the
-SymPy Lagrangian of ``fopid.derive.chain`` evaluated with mpmath at 40 digits, and a
+SymPy Lagrangian of ``fopid.derive.symbolic.chain`` evaluated with mpmath at 40 digits, and a
 finite-difference Jacobian of the inverse dynamics with respect to the parameters (its rank is
 what the data can identify, computed without the regressor's monomials).
 """
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fopid.derive.chain import ChainModel
+from fopid.derive.symbolic.chain import ChainModel
 from fopid.derive.model_reader import load
-from fopid.derive.regressor import Regressor, laurent_terms, NotLaurent
+from fopid.derive.symbolic.regressor import Regressor, laurent_terms, NotLaurent
 from fopid.runtime import load_model
 from fopid.runtime.identify.model import IdentificationError, linear_fit, load_regressor, select, Signals
 

@@ -101,7 +101,7 @@ def finite_difference_A(m, x, u, p, eps=1e-6):
 
 def test_the_servo_plant_is_paper_002s():
     G = lti.plant_tf(shipped_config("lino_servo_piv"), 0)
-    K, T = 0.9779, 0.0798  # derive/parameters.toml, lino_servo: K_E/(s (1 + T_E s)), eq. 10
+    K, T = 0.9779, 0.0798  # derive/sources/parameters.toml, lino_servo: K_E/(s (1 + T_E s)), eq. 10
     np.testing.assert_allclose(G.freqresp(W), K / (1j * W * (1 + T * 1j * W)), rtol=1e-12)
 
 

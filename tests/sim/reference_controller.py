@@ -24,7 +24,7 @@ import sympy as sp
 from scipy import signal
 from scipy.special import binom
 
-from fopid.derive import approximations as ap
+from fopid.derive.symbolic import approximations as ap
 
 #: [R] Section III: which terms each family has, and whether they are fractional.
 TERMS = {"P": (False, False, False), "PD": (False, True, False), "PID": (True, True, False),

@@ -57,13 +57,13 @@ def _sweep(p):
 
 
 def _model(p):
-    from fopid.derive.model_file import read_toml
+    from fopid.derive.sources.model_file import read_toml
 
     return read_toml(Path(p))
 
 
 def _urdf(p):
-    from fopid.derive.urdf import prevalidate
+    from fopid.derive.sources.urdf import prevalidate
 
     return prevalidate(Path(p))
 
@@ -81,7 +81,7 @@ def _excitation(p):
 
 
 def _error(kind):
-    from fopid.derive.model_file import ModelError
+    from fopid.derive.sources.model_file import ModelError
     from fopid.runtime.identify.data import DataError
     from fopid.runtime.sweep.runner import SweepError
 

@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from fopid.derive import manipulator as sym
+from fopid.derive.symbolic import manipulator as sym
 from fopid.generated import manipulator as plant
 from fopid.runtime.sim.c_runtime import run_c
 from fopid.runtime.sim.config import ConfigError, load_experiment, parse_experiment

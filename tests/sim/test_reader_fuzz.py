@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from fopid.derive.model_file import ModelError
+from fopid.derive.sources.model_file import ModelError
 from fopid.runtime.identify.data import DataError, read_csv, write_csv
 from fopid.runtime.sim.config import ConfigError, load_experiment
 from fopid.runtime.sim.readfile import LIMITS, MAX_LINE_CHARS
@@ -37,7 +37,7 @@ def _model(p: Path):
 
 
 def _urdf(p: Path):
-    from fopid.derive.urdf import prevalidate
+    from fopid.derive.sources.urdf import prevalidate
 
     return prevalidate(p)
 

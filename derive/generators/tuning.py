@@ -5,9 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from . import tuning as tu
-from .codegen import render
-from .fo_kernels import pyexpr
+from ..symbolic import tuning as tu
+from ..codegen import render
+from .fo import pyexpr
 
 
 def formulas() -> dict[str, str]:
@@ -27,4 +27,4 @@ def formulas() -> dict[str, str]:
 
 
 def files() -> dict[str, bytes]:
-    return {"tuning.py": render("tuning.py.j2", formulas=formulas(), casadi_version=ca.__version__)}
+    return {"tuning.py": render("tuning/tuning.py.j2", formulas=formulas(), casadi_version=ca.__version__)}

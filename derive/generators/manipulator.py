@@ -10,10 +10,10 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .codegen import Binding, Kernel, module_sources, render, scalar
-from .manipulator import N_JOINTS, PARAMETER_NAMES, P, ManipulatorModel, i_a, q, qd, qdd, u
-from .parameters import load_table
-from .sym2casadi import SympyToCasadi
+from ..codegen import Binding, Kernel, module_sources, render, scalar
+from ..symbolic.manipulator import N_JOINTS, PARAMETER_NAMES, P, ManipulatorModel, i_a, q, qd, qdd, u
+from ..sources.parameters import load_table
+from ..codegen.sym2casadi import SympyToCasadi
 
 #: Physical lower bounds (value, excluded?) of each parameter; checked by the generated API.
 BOUNDS = {
@@ -93,8 +93,8 @@ def parameter_table() -> list[dict]:
 
 def scalar_formulas(model: ManipulatorModel | None = None) -> dict[str, str]:
     """Scalar formulas of the derivation printed as Python over the mapping ``p`` of parameters."""
-    from .fo_kernels import pyexpr
-    from .printed import printed_coriolis_matrix
+    from .fo import pyexpr
+    from ..symbolic.printed import printed_coriolis_matrix
 
     model = model or ManipulatorModel()
     # the qd2 coefficient of row 1 of (printed P - derived P) qd: the spurious back-EMF term of P12
@@ -107,7 +107,7 @@ def scalar_formulas(model: ManipulatorModel | None = None) -> dict[str, str]:
 def files() -> dict[str, bytes]:
     ks = kernels()
     plant_c = "".join(
-        render("manipulator_plant.c.j2", module="manipulator", nx=nx, suffix=sfx).decode()
+        render("module/plant_step.c.j2", module="manipulator", nx=nx, suffix=sfx).decode()
         for nx, sfx in ((6, ""), (9, "_inductance"))
     )
     plant_h = "".join(

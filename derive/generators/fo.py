@@ -8,8 +8,8 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from . import approximations as ap
-from .codegen import Binding, module_sources, render, scalar
+from ..symbolic import approximations as ap
+from ..codegen import Binding, module_sources, render, scalar
 
 SOS_MAX_SECTIONS = 64
 GL_CAPACITY = 16384
@@ -67,6 +67,6 @@ def files() -> dict[str, bytes]:
                refined_d=int(ap.REFINED_D))
     return module_sources(
         "fo", [], HEADER_DOC,
-        extra_c=render("fo_kernels.c.j2", **ctx).decode(), extra_h=render("fo_kernels.h.j2", **ctx).decode(),
+        extra_c=render("fo/fo_kernels.c.j2", **ctx).decode(), extra_h=render("fo/fo_kernels.h.j2", **ctx).decode(),
         extra_bindings=bindings, formulas=formulas(), **ctx,
     )

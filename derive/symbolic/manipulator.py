@@ -23,7 +23,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .parameters import load_table
+from ..sources.parameters import load_table
 
 #: Table I entries used by the model, in the order of the generated parameter vector.
 PARAMETER_NAMES = (

@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from fopid.runtime.sim.readfile import LIMITS as LIMITS_OF_FILES, read_text
 
 from . import physical
-from .codegen import LIMITS
+from ..codegen.limits import LIMITS
 from .expressions import RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
 from .parameters import load_table
 

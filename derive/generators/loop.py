@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .codegen import render
+from ..codegen import render
 
 #: (name, printf format of the message, the values the format takes), index = stop code.
 #: Values: t [s] (the sample's time), joint (1-based), lo and hi (its limits), q, and the joint's
@@ -75,4 +75,4 @@ def files() -> dict[str, bytes]:
               "c_values": [STOP_VALUES_C[x] for x in v]} for i, (n, m, v) in enumerate(STOP_REASONS)]
     ctx = dict(stops=stops, row_groups=ROW_GROUPS, status_size=len(STATUS_FIELDS), csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,
                casadi_version=ca.__version__)
-    return {"loop.py": render("loop.py.j2", **ctx), "sim/sim_main.c": render("sim_main.c.j2", **ctx)}
+    return {"loop.py": render("loop/loop.py.j2", **ctx), "sim/sim_main.c": render("loop/sim_main.c.j2", **ctx)}

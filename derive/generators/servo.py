@@ -6,11 +6,11 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .codegen import Binding, Kernel, module_sources, render, scalar
-from .manipulator_kernels import rk4
-from .parameters import load_table
-from .sym2casadi import SympyToCasadi
-from . import tuning
+from ..codegen import Binding, Kernel, module_sources, render, scalar
+from .manipulator import rk4
+from ..sources.parameters import load_table
+from ..codegen.sym2casadi import SympyToCasadi
+from ..symbolic import tuning
 
 PARAMETER_NAMES = ("K_E", "T_E")
 HEADER_DOC = """DC servo of Lino & Maione (eq. 10): G_P = K_E/(s (1 + T_E s)); x = (theta [rad],
@@ -42,7 +42,7 @@ def files() -> dict[str, bytes]:
                    doc="State after one period by RK4 substeps.")
     return module_sources(
         "servo", ks, HEADER_DOC,
-        extra_c=render("manipulator_plant.c.j2", module="servo", nx=2, suffix="").decode(),
+        extra_c=render("module/plant_step.c.j2", module="servo", nx=2, suffix="").decode(),
         extra_h="int fopid_servo_plant_step(const double *x, const double *u, const double *p,\n"
                 "        double period, int substeps, double *x_next);\n",
         extra_bindings=[step], defaults={k: float(table[k].value) for k in PARAMETER_NAMES},

@@ -19,7 +19,7 @@ sample makes every maximum and sum it enters NaN (as numpy's max and sum would).
 """
 from __future__ import annotations
 
-from .codegen import LIMITS, Binding, module_sources, render, scalar
+from ..codegen import LIMITS, Binding, module_sources, render, scalar
 
 #: The figures per joint, in the order of the C output (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
@@ -50,5 +50,5 @@ def files() -> dict[str, bytes]:
                 "Figures of merit per joint of the rows (t, rec) of a run: rec is rows x width, q, u, ua of joint j in "
                 "columns q_col + j, u_col + j, ua_col + j."),
     ]
-    return module_sources("metrics", [], HEADER_DOC, extra_c=render("metrics.c.j2", **ctx).decode(),
-                          extra_h=render("metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+    return module_sources("metrics", [], HEADER_DOC, extra_c=render("metrics/metrics.c.j2", **ctx).decode(),
+                          extra_h=render("metrics/metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)

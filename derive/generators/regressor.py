@@ -20,11 +20,11 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .chain import ChainModel
-from .chain_kernels import joint_motions
-from .codegen import Binding, Kernel, ident, module_sources, scalar
-from .regressor import STANDARD, INERTIA_ENTRIES, Regressor
-from .sym2casadi import SympyToCasadi
+from ..symbolic.chain import ChainModel
+from .chain import joint_motions
+from ..codegen import Binding, Kernel, ident, module_sources, scalar
+from ..symbolic.regressor import STANDARD, INERTIA_ENTRIES, Regressor
+from ..codegen.sym2casadi import SympyToCasadi
 
 
 def _rnea_standard(model: ChainModel, conv, Q, QD, QDD, pi: list[ca.SX], gravity: ca.SX) -> ca.SX:
@@ -137,7 +137,7 @@ def files(model: ChainModel, module: str, reg: Regressor | None = None) -> dict[
                      [{"name": "Y", "size": f"(Py_ssize_t)n_rows * {n * nc}"}],
                      [scalar("n_rows", "long long", 0, 10_000_000)], doc="Y at many states, one C loop.")
     return module_sources(module, ks, header, extra_c=rows_c, extra_h=rows_h, extra_bindings=[rows_b],
-                          py_template="regressor.py.j2", model_name=d.name, n_joints=n,
+                          py_template="regressor/regressor.py.j2", model_name=d.name, n_joints=n,
                           n_columns=len(rk.kept), columns=columns, input_unit=unit,
                           parameter_names=reg.parameter_names, linear=reg.linear, kinematic=reg.kinematic,
                           nonlinear=reg.nonlinear, absent=reg.absent, zero_columns=[c.label for c in rk.zero])

@@ -26,7 +26,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .model_file import ChainDescription
+from ..sources.model_file import ChainDescription
 
 
 class ChainModel:

@@ -19,7 +19,7 @@ readings, pending commands) are caller-owned arrays: no globals, no allocation.
 """
 from __future__ import annotations
 
-from .codegen import LIMITS, Binding, module_sources, render, scalar
+from ..codegen import LIMITS, Binding, module_sources, render, scalar
 
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
@@ -47,5 +47,5 @@ def files() -> dict[str, bytes]:
                 [{"name": "joint", "size": 1}], [scalar("n", "int", 1, "FOPID_SERVOIO_MAX_CHANNELS")],
                 "The loop's joint-limit stop rule: first joint outside its limits, or -1."),
     ]
-    return module_sources("servoio", [], HEADER_DOC, extra_c=render("servoio.c.j2", **ctx).decode(),
-                          extra_h=render("servoio.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+    return module_sources("servoio", [], HEADER_DOC, extra_c=render("servoio/servoio.c.j2", **ctx).decode(),
+                          extra_h=render("servoio/servoio.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)

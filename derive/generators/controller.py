@@ -25,10 +25,10 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from . import fractional as fr
-from .codegen import LIMITS, STATUS_CODES, Binding, Kernel, module_sources, render, scalar
-from .fo_kernels import GL_CAPACITY, SOS_MAX_SECTIONS, pyexpr
-from .sym2casadi import SympyToCasadi
+from ..symbolic import fractional as fr
+from ..codegen import LIMITS, STATUS_CODES, Binding, Kernel, module_sources, render, scalar
+from .fo import GL_CAPACITY, SOS_MAX_SECTIONS, pyexpr
+from ..codegen.sym2casadi import SympyToCasadi
 
 #: Controller families (index = cfg[family]) and the terms each has: the C step and the runtime
 #: read these tables (FOPID_CTRL_* in controller_api.h, fopid.generated.controller).
@@ -159,13 +159,13 @@ def files() -> dict[str, bytes]:
     ]
     files = module_sources(
         "controller", ks, HEADER_DOC,
-        extra_c=render("controller.c.j2", **ctx).decode(), extra_h=render("controller.h.j2", **ctx).decode(),
+        extra_c=render("controller/controller.c.j2", **ctx).decode(), extra_h=render("controller/controller.h.j2", **ctx).decode(),
         extra_bindings=bindings, paper_constants=consts, config_layout=CONFIG_LAYOUT, state_layout=STATE_LAYOUT,
         export_precisions=EXPORT_PRECISIONS, export_switches=[n for n, _ in EXPORT_SWITCHES],
         status_docs=STATUS_CODES, **ctx,
     )
     # the same law for `fopid export controller`, one file per precision (copied at export time)
     for real in EXPORT_PRECISIONS:
-        files[f"export/controller_{real}.c"] = render("export_controller.c.j2", real=real, switches=EXPORT_SWITCHES,
+        files[f"export/controller_{real}.c"] = render("controller/export_controller.c.j2", real=real, switches=EXPORT_SWITCHES,
                                                        casadi_version=ca.__version__, bad_sample_rules=BAD_SAMPLE_RULES)
     return files

@@ -1,0 +1,98 @@
+"""Escaping: every value a template emits from a model passes through one of these filters.
+
+Names used in code are identifiers (``ident``, ``cprefix``); text goes into a Python
+string literal (``pyrepr``), a Python docstring or comment (``pydoc``, ``oneline``), a
+C comment (``ccomment``) or a C string literal (``cstr``); numbers through ``cfloat``.
+tests/derive/test_model_injection.py checks that no template emits model data otherwise.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+__all__ = ["C_PREFIX", "FILTERS", "IDENTIFIER", "ccomment", "cfloat", "cprefix", "cstr", "ident", "oneline",
+           "pydoc", "pyrepr"]
+
+IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+C_PREFIX = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z|\Z")
+_LITERAL_TYPES = (str, int, float, bool, type(None))
+
+
+def ident(value) -> str:
+    """A name used in code: ``[A-Za-z][A-Za-z0-9_]*`` without ``__`` (else a ValueError)."""
+    if not isinstance(value, str) or not IDENTIFIER.match(value) or "__" in value:
+        raise ValueError(f"generated code: {value!r:.80} is not an identifier")
+    return value
+
+
+def cprefix(value) -> str:
+    """The prefix of C names (``fopid_``; may be empty or start with _)."""
+    if not isinstance(value, str) or not C_PREFIX.match(value):
+        raise ValueError(f"generated code: {value!r:.80} is not a C identifier prefix")
+    return value
+
+
+def _literal(x) -> bool:
+    if isinstance(x, float):
+        return math.isfinite(x)
+    if isinstance(x, _LITERAL_TYPES):
+        return True
+    if isinstance(x, (list, tuple)):
+        return all(_literal(v) for v in x)
+    if isinstance(x, dict):
+        return all(_literal(k) and _literal(v) for k, v in x.items())
+    return False
+
+
+def pyrepr(x) -> str:
+    """A Python literal of a string, number, bool, None or a list/tuple/dict of them."""
+    if not _literal(x):
+        raise ValueError(f"generated code: {type(x).__name__} is not a Python literal")
+    return repr(x)
+
+
+def oneline(text) -> str:
+    """One line of printable text (each other character, newlines and U+2028 included, becomes a space)."""
+    return "".join(ch if ch.isprintable() else " " for ch in str(text))
+
+
+def pydoc(text) -> str:
+    """Text inside a ``\"\"\"`` docstring: one printable line, backslashes and quotes escaped
+    (the docstring's value is the text)."""
+    return oneline(text).replace("\\", "\\\\").replace('"', '\\"')
+
+
+def ccomment(text) -> str:
+    """Text inside a C ``/* */`` comment: printable ASCII only (others become ``?``), no ``/*``,
+    ``*/`` or trigraph ``??``."""
+    out = "".join(ch if " " <= ch <= "~" else "?" for ch in str(text))
+    while "*/" in out or "/*" in out or "??" in out:
+        out = out.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+    return out
+
+
+def cstr(text) -> str:
+    """A C string literal of the text (quotes included): printable ASCII as itself except ``\\``,
+    ``"`` and ``?`` (escaped), everything else as octal escapes of its UTF-8 bytes."""
+    out = []
+    for byte in str(text).encode("utf-8"):
+        ch = chr(byte)
+        if ch in '\\"?':
+            out.append("\\" + ch)
+        elif " " <= ch <= "~":
+            out.append(ch)
+        else:
+            out.append(f"\\{byte:03o}")
+    return '"' + "".join(out) + '"'
+
+
+def cfloat(x) -> str:
+    """A finite number as a Python/C double literal."""
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"generated code: {v!r} is not a finite number")
+    return repr(v)
+
+
+FILTERS = {"ident": ident, "cprefix": cprefix, "pyrepr": pyrepr, "oneline": oneline, "pydoc": pydoc,
+           "ccomment": ccomment, "cstr": cstr, "cfloat": cfloat}

@@ -1,0 +1,1 @@
+"""fopid.derive.generators: one generator per generated module of ``generated/``."""
