@@ -35,15 +35,17 @@ def _main(argv, stack) -> int:
     ap.add_argument("--bake", action="store_true", help=argparse.SUPPRESS)  # internal, with --export-plant
     args = ap.parse_args(argv)
     if args.export_plant is not None:
-        from .export_plant import plant_files
+        from .generators.export_plant import plant_files
+        from .model_reader import load
         from .sources.expressions import ExpressionError
         from .sources.model_file import ModelError
+        from .symbolic.chain import ChainModel
 
         if args.out is None or args.params is None:
             print("fopid derive: error: --export-plant needs --out and --params", file=sys.stderr)
             return 2
         try:
-            files = plant_files(args.export_plant, json.loads(args.params), args.prefix, args.bake)
+            files = plant_files(ChainModel(load(args.export_plant)), json.loads(args.params), args.prefix, args.bake)
         except (ModelError, ExpressionError, ValueError, TypeError) as exc:
             print(f"fopid derive: error: {exc}", file=sys.stderr)
             return 2

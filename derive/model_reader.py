@@ -1,8 +1,10 @@
-"""Reading a model from its file: a TOML model file (:mod:`fopid.derive.model_file`) or a URDF
-(:mod:`fopid.derive.urdf`, with the TOML motor table of ``model.urdf`` or none for a bare URDF).
+"""Reading a model from its file: a TOML model file (:mod:`fopid.derive.sources.model_file`) or a URDF
+(:mod:`fopid.derive.sources.urdf`, with the TOML motor table of ``model.urdf`` or none for a bare URDF).
 
 The one entry point of the derive stage for a model on disk; the two formats import the shared
-description from ``model_file`` and nothing imports back (no circle).
+description from ``model_file`` and nothing imports back (no circle). It sits above the
+subpackages: a model may not take a name of ``generated/`` that a generator's description claims
+(:data:`fopid.derive.generators.RESERVED_NAMES`).
 """
 from __future__ import annotations
 
@@ -12,9 +14,24 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from .sources.model_file import (NAME, RESERVED_NAMES, ChainDescription, ModelError, ModelFile, _schema_error,
-                         check_model_name, describe, read_toml)
+from .generators import RESERVED_NAMES
+from .sources.model_file import (NAME, NAME_RULE, ChainDescription, ModelError, ModelFile, check_name, describe,
+                                 read_toml, schema_error)
 from .sources.urdf import chain_from_urdf
+
+__all__ = ["RESERVED_NAMES", "check_model_name", "load", "name_from"]
+
+
+def check_model_name(value, where: str = "model.name") -> str:
+    """A model's name: a name (:func:`~fopid.derive.sources.model_file.check_name`), none of
+    :data:`RESERVED_NAMES`, no Python keyword; a ModelError otherwise."""
+    check_name(value, where)
+    if value in RESERVED_NAMES:
+        raise ModelError(f"{where}: {value!r} is the name of one of fopid's own generated modules; allowed: any "
+                         f"other name ({NAME_RULE}; not {', '.join(RESERVED_NAMES)} or a Python keyword)")
+    if keyword.iskeyword(value) or keyword.issoftkeyword(value):
+        raise ModelError(f"{where}: {value!r} is a Python keyword; allowed: any other name ({NAME_RULE})")
+    return value
 
 
 def load(path) -> ChainDescription:
@@ -26,7 +43,7 @@ def load(path) -> ChainDescription:
     try:
         mf = ModelFile.model_validate(data)
     except ValidationError as exc:
-        raise _schema_error(exc) from None
+        raise schema_error(exc) from None
     check_model_name(mf.model.name)
     if mf.model.urdf is not None:
         if mf.joints:

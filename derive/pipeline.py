@@ -1,7 +1,12 @@
 """``make derive``: write every generated file, or check the checked-in ones.
 
+The pipeline reads the generators' descriptions (:mod:`fopid.derive.generators`): it derives the
+fixed modules (:data:`~fopid.derive.generators.MODULES`) in order, each shipped model's module and
+regressor (:data:`~fopid.derive.generators.CHAIN`, :data:`~fopid.derive.generators.REGRESSOR`),
+then the package files (:data:`~fopid.derive.generators.PACKAGE`) with the modules' dependencies.
+
 The output is a pure function of the inputs (``derive/`` sources, templates and
-``parameters.toml``) and of the pinned SymPy and CasADi versions, all recorded
+``sources/parameters.toml``) and of the pinned SymPy and CasADi versions, all recorded
 in ``generated/manifest.json``.
 """
 from __future__ import annotations
@@ -14,27 +19,24 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from .generators import controller as controller_kernels, fo as fo_kernels, loop as loop_kernels
-from .generators import manipulator as manipulator_kernels, metrics as metrics_kernels, servo as servo_kernels
-from .generators import servoio as servoio_kernels, tuning as tuning_kernels
-from .codegen import CFLAGS, LIMITS, STATUS_CODES, render
+from .codegen import CFLAGS
+from .generators import CHAIN, DEPENDS, MODULES as DESCRIPTIONS, PACKAGE, REGRESSOR
+from .model_reader import load
+from .sources.model_file import read_toml
+from .symbolic.chain import ChainModel
+
+__all__ = ["DERIVE_DIR", "GENERATED_DIR", "MODELS_DIR", "MODULES", "SUBFOLDERS", "derive_all", "derive_model",
+           "differences", "inputs_hash", "model_files", "previous_files", "shipped_models", "write"]
 
 DERIVE_DIR = Path(__file__).resolve().parent
 GENERATED_DIR = DERIVE_DIR.parent / "generated"
 #: The shipped model files (``fopid.models``): each is derived into generated/ as a module.
 MODELS_DIR = Path(importlib.import_module("fopid.models").__file__).resolve().parent
 
-#: One entry per generated module: name -> function returning its files.
-MODULES = {
-    "manipulator": manipulator_kernels.files,
-    "fo": fo_kernels.files,
-    "controller": controller_kernels.files,
-    "servo": servo_kernels.files,
-    "servoio": servoio_kernels.files,
-    "metrics": metrics_kernels.files,
-    "tuning": tuning_kernels.files,
-    "loop": loop_kernels.files,  # no C module: loop.py and the standalone program sim/sim_main.c
-}
+#: The fixed generated modules by name (their descriptions, :data:`fopid.derive.generators.MODULES`).
+MODULES = {m.name: m for m in DESCRIPTIONS}
+
+
 def shipped_models() -> dict[str, Path]:
     """Module name -> model file of every shipped model (``models/*.toml``)."""
     return {p.stem: p for p in sorted(MODELS_DIR.glob("*.toml"))}
@@ -42,20 +44,11 @@ def shipped_models() -> dict[str, Path]:
 
 def model_files(path: Path, module: str | None = None) -> dict[str, bytes]:
     """Generated files of one model file (TOML or URDF): its module and its identification regressor
-    (``regressor_<module>``, :mod:`fopid.derive.regressor_kernels`)."""
-    from .symbolic.chain import ChainModel
-    from .generators.chain import files
-    from .model_reader import load
-    from .generators import regressor as regressor_kernels
-
+    (``regressor_<module>``, :mod:`fopid.derive.generators.regressor`)."""
     model = ChainModel(load(path))
-    return {**files(model, module), **regressor_kernels.files(model, "regressor_" + (module or model.desc.name))}
-
-
-#: Modules whose C calls another module's C.
-DEPENDS = {"controller": ["fo"]}
-#: What every chain model's C calls (its closed-loop kernel).
-CHAIN_DEPENDS = ["controller", "servoio", "metrics"]
+    module = module or model.desc.name
+    return {**CHAIN.files(model, module, model=module),
+            **REGRESSOR.files(model, REGRESSOR.module_name(module), model=module)}
 
 
 def inputs_hash(extra: list[Path] = ()) -> str:
@@ -70,22 +63,18 @@ def inputs_hash(extra: list[Path] = ()) -> str:
 
 
 def derive_all(modules=None) -> dict[str, bytes]:
-    """All generated files as ``{name: bytes}``, manifest included."""
+    """All generated files as ``{name: bytes}``, manifest included (``modules``: only these fixed modules
+    by name, without the shipped models)."""
     names = list(modules or MODULES)
     files: dict[str, bytes] = {}
     for name in names:
-        files.update(MODULES[name]())
+        files.update(MODULES[name].files())
     if modules is None:
         for name, path in shipped_models().items():
             files.update(model_files(path, name))
         names += list(shipped_models())
-    depends = {**DEPENDS, **{m: CHAIN_DEPENDS for m in shipped_models()}} if modules is None else DEPENDS
-    ctx = dict(casadi_version=ca.__version__, sympy_version=sp.__version__, modules=names, cflags=CFLAGS, depends=depends,
-               limits=LIMITS, status_codes=STATUS_CODES, stop_codes=loop_kernels.STOP_CODES, status_size=len(loop_kernels.STATUS_FIELDS))
-    files["fopid_status.h"] = render("package/fopid_status.h.j2", **ctx)
-    files["fopid_pybind.h"] = render("package/fopid_pybind.h.j2", **ctx)
-    files["_clib.py"] = render("package/_clib.py.j2", **ctx)
-    files["__init__.py"] = render("package/__init__.py.j2", **ctx)
+    depends = {**DEPENDS, **{m: list(CHAIN.depends) for m in shipped_models()}} if modules is None else DEPENDS
+    files.update(PACKAGE.files(names, depends))
     manifest = {
         "generator": "fopid.derive",
         "inputs_sha256": inputs_hash(),
@@ -102,19 +91,16 @@ def derive_all(modules=None) -> dict[str, bytes]:
 def derive_model(path: Path) -> dict[str, bytes]:
     """The generated folder of a user's model: the same kinds of files as generated/ (CasADi C,
     plain C API, binding, Python API) and a manifest with the model file's hash."""
-    from .model_reader import load
-
     path = Path(path)
     name = load(path).name
     files = model_files(path, name)
     sources = [path]
-    from .sources.model_file import read_toml
     if path.suffix.lower() != ".urdf":
         urdf = read_toml(path).get("model", {}).get("urdf")
         if urdf:
             sources.append(path.parent / urdf)
     manifest = {
-        "generator": "fopid.derive", "model": name, "module": name, "depends": CHAIN_DEPENDS,
+        "generator": "fopid.derive", "model": name, "module": name, "depends": list(CHAIN.depends),
         "model_files": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sources},
         "inputs_sha256": inputs_hash(sources), "sympy_version": sp.__version__, "casadi_version": ca.__version__,
         "cflags": list(CFLAGS), "files": {k: hashlib.sha256(v).hexdigest() for k, v in sorted(files.items())},

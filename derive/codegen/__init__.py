@@ -11,11 +11,11 @@ May import: nothing of fopid.derive (the bottom layer; see ``DERIVE_LAYERS`` in 
 from __future__ import annotations
 
 from .escaping import FILTERS, ccomment, cfloat, cprefix, cstr, ident, oneline, pydoc, pyrepr
-from .kernel import Binding, Kernel, binding, casadi_sources, module_sources, scalar, silence_unused
+from .kernel import MODULE_TEMPLATES, Binding, Kernel, binding, casadi_sources, module_sources, scalar, silence_unused
 from .limits import CFLAGS, LIMITS, STATUS_CODES
 from .render import TEMPLATES, environment, render
 from .sym2casadi import SympyToCasadi
 
-__all__ = ["Binding", "CFLAGS", "FILTERS", "Kernel", "LIMITS", "STATUS_CODES", "SympyToCasadi", "TEMPLATES",
+__all__ = ["Binding", "CFLAGS", "FILTERS", "Kernel", "LIMITS", "MODULE_TEMPLATES", "STATUS_CODES", "SympyToCasadi", "TEMPLATES",
            "binding", "casadi_sources", "ccomment", "cfloat", "cprefix", "cstr", "environment", "ident",
            "module_sources", "oneline", "pydoc", "pyrepr", "render", "scalar", "silence_unused"]

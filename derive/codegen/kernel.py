@@ -26,7 +26,13 @@ import casadi as ca
 from .escaping import ident
 from .render import render
 
-__all__ = ["Binding", "Kernel", "binding", "casadi_sources", "module_sources", "scalar", "silence_unused"]
+__all__ = ["Binding", "Kernel", "MODULE_TEMPLATES", "binding", "casadi_sources", "module_sources", "scalar",
+           "silence_unused"]
+
+#: The templates :func:`module_sources` renders for every module: its C API and its Python binding
+#: (``{module}`` stands for the module's name); each generator's description lists them.
+MODULE_TEMPLATES = {"module/api.h.j2": "{module}_api.h", "module/api.c.j2": "{module}_api.c",
+                    "module/pyext.c.j2": "{module}_pyext.c"}
 
 
 @dataclass
@@ -143,7 +149,7 @@ def binding(k: Kernel) -> Binding:
 
 
 def module_sources(module: str, kernels: list[Kernel], header_doc: str,
-                   extra_c: str = "", extra_h: str = "", extra_bindings=(), py_template: str | None = None,
+                   extra_c: str = "", extra_h: str = "", extra_bindings=(), py_template: str = "",
                    **py_ctx) -> dict[str, bytes]:
     """All files of one module: CasADi C, the C API, its Python binding and the Python wrapper."""
     ident(module)  # names files and C symbols
@@ -151,9 +157,9 @@ def module_sources(module: str, kernels: list[Kernel], header_doc: str,
     files = casadi_sources(module, kernels) if kernels else {}
     ctx = dict(module=module, kernels=kernels, header_doc=header_doc,
                casadi_version=ca.__version__, extra_c=extra_c, extra_h=extra_h)
-    files[f"{module}_api.h"] = render("module/api.h.j2", **ctx)
-    files[f"{module}_api.c"] = render("module/api.c.j2", **ctx)
     functions = [binding(k) for k in kernels] + list(extra_bindings)
-    files[f"{module}_pyext.c"] = render("module/pyext.c.j2", functions=functions, **ctx)
-    files[f"{module}.py"] = render(py_template or f"{module}/{module}.py.j2", functions=functions, **ctx, **py_ctx)
+    for template, out in MODULE_TEMPLATES.items():
+        extra = {"functions": functions} if template == "module/pyext.c.j2" else {}
+        files[out.replace("{module}", module)] = render(template, **ctx, **extra)
+    files[f"{module}.py"] = render(py_template, functions=functions, **ctx, **py_ctx)
     return files

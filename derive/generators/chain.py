@@ -26,11 +26,12 @@ import casadi as ca
 import sympy as sp
 
 from ..symbolic.chain import ChainModel
-from ..codegen import Binding, Kernel, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
 from .loop import ROW_GROUPS, STOP_CODES
 from .manipulator import rk4
 from ..sources.model_file import ModelError
 from ..codegen.sym2casadi import SympyToCasadi
+from .description import MODEL, Module
 
 
 def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:
@@ -359,8 +360,8 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     ks = ck.kernels()
     n = model.n
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
-    plant_c = "".join(render("module/plant_step.c.j2", module=module, nx=nx, suffix=sfx).decode()
-                      + render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
+    plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, suffix=sfx).decode()
+                      + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
                                row_groups=ROW_GROUPS, n_params=len(ck.params)).decode()
                       for nx, sfx in variants)
     plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
@@ -428,8 +429,16 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
               f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
               "M(q) qdd + P(q, qd) qd + d(q) = u; p = parameter vector (PARAMETER_NAMES of the Python API).")
-    return module_sources(module, ks, header, extra_c=plant_c, extra_h=plant_h, extra_bindings=steps + loops,
-                          py_template="chain/chain.py.j2", parameters=parameter_table(model),
+    return MODULE.sources(module, ks, header, extra_c=plant_c, extra_h=plant_h, extra_bindings=steps + loops,
+                          parameters=parameter_table(model),
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
                           description=d.description, source=d.source, stop_codes=STOP_CODES)
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name=MODEL,
+                summary='A serial-chain model (a model file or a URDF): its dynamics kernels, RK4 plant step and closed-loop batch kernel.',
+                templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c", "chain/closed_loop.c.j2": "{module}_api.c", "chain/chain.py.j2": "{module}.py"},
+                build=files,
+                depends=("controller", "servoio", "metrics"))

@@ -26,9 +26,10 @@ import casadi as ca
 import sympy as sp
 
 from ..symbolic import fractional as fr
-from ..codegen import LIMITS, STATUS_CODES, Binding, Kernel, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, LIMITS, STATUS_CODES, Binding, Kernel, scalar
 from .fo import GL_CAPACITY, SOS_MAX_SECTIONS, pyexpr
 from ..codegen.sym2casadi import SympyToCasadi
+from .description import Module
 
 #: Controller families (index = cfg[family]) and the terms each has: the C step and the runtime
 #: read these tables (FOPID_CTRL_* in controller_api.h, fopid.generated.controller).
@@ -157,15 +158,23 @@ def files() -> dict[str, bytes]:
                 [scalar("n", "int", 1, "FOPID_CTRL_MAX_JOINTS")],
                 "n joint controllers back to their initial state."),
     ]
-    files = module_sources(
+    files = MODULE.sources(
         "controller", ks, HEADER_DOC,
-        extra_c=render("controller/controller.c.j2", **ctx).decode(), extra_h=render("controller/controller.h.j2", **ctx).decode(),
+        extra_c=MODULE.render("controller/controller.c.j2", **ctx).decode(), extra_h=MODULE.render("controller/controller.h.j2", **ctx).decode(),
         extra_bindings=bindings, paper_constants=consts, config_layout=CONFIG_LAYOUT, state_layout=STATE_LAYOUT,
         export_precisions=EXPORT_PRECISIONS, export_switches=[n for n, _ in EXPORT_SWITCHES],
         status_docs=STATUS_CODES, **ctx,
     )
     # the same law for `fopid export controller`, one file per precision (copied at export time)
     for real in EXPORT_PRECISIONS:
-        files[f"export/controller_{real}.c"] = render("controller/export_controller.c.j2", real=real, switches=EXPORT_SWITCHES,
+        files[f"export/controller_{real}.c"] = MODULE.render("controller/export_controller.c.j2", real=real, switches=EXPORT_SWITCHES,
                                                        casadi_version=ca.__version__, bad_sample_rules=BAD_SAMPLE_RULES)
     return files
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="controller",
+                summary="The joint position controllers of [R] (P, PD, PID, PD^alpha, PI^lambda, PI^lambda D^alpha) as one C step function, and the export's law kernels.",
+                templates={**MODULE_TEMPLATES, "controller/controller.c.j2": "{module}_api.c", "controller/controller.h.j2": "{module}_api.h", "controller/controller.py.j2": "{module}.py", "controller/export_controller.c.j2": ("export/controller_double.c", "export/controller_float.c")},
+                build=files,
+                depends=("fo",))

@@ -9,7 +9,8 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..symbolic import approximations as ap
-from ..codegen import Binding, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, Binding, scalar
+from .description import Module
 
 SOS_MAX_SECTIONS = 64
 GL_CAPACITY = 16384
@@ -65,8 +66,16 @@ def files() -> dict[str, bytes]:
     ]
     ctx = dict(sos_max=SOS_MAX_SECTIONS, gl_capacity=GL_CAPACITY, refined_b=int(ap.REFINED_B),
                refined_d=int(ap.REFINED_D))
-    return module_sources(
+    return MODULE.sources(
         "fo", [], HEADER_DOC,
-        extra_c=render("fo/fo_kernels.c.j2", **ctx).decode(), extra_h=render("fo/fo_kernels.h.j2", **ctx).decode(),
+        extra_c=MODULE.render("fo/fo_kernels.c.j2", **ctx).decode(), extra_h=MODULE.render("fo/fo_kernels.h.j2", **ctx).decode(),
         extra_bindings=bindings, formulas=formulas(), **ctx,
     )
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="fo",
+                summary='The fractional-operator formulas as numeric Python and the C kernels of the discrete operators (second-order sections, Grunwald-Letnikov).',
+                templates={**MODULE_TEMPLATES, "fo/fo_kernels.c.j2": "{module}_api.c", "fo/fo_kernels.h.j2": "{module}_api.h", "fo/fo.py.j2": "{module}.py"},
+                build=files,
+                casadi=False)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..codegen import render
+from .description import Module
 
 #: (name, printf format of the message, the values the format takes), index = stop code.
 #: Values: t [s] (the sample's time), joint (1-based), lo and hi (its limits), q, and the joint's
@@ -75,4 +75,12 @@ def files() -> dict[str, bytes]:
               "c_values": [STOP_VALUES_C[x] for x in v]} for i, (n, m, v) in enumerate(STOP_REASONS)]
     ctx = dict(stops=stops, row_groups=ROW_GROUPS, status_size=len(STATUS_FIELDS), csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,
                casadi_version=ca.__version__)
-    return {"loop.py": render("loop/loop.py.j2", **ctx), "sim/sim_main.c": render("loop/sim_main.c.j2", **ctx)}
+    return {"loop.py": MODULE.render("loop/loop.py.j2", **ctx), "sim/sim_main.c": MODULE.render("loop/sim_main.c.j2", **ctx)}
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="loop",
+                summary="The closed loop's shared tables (stop reasons, trajectory rows, CSV columns) and the standalone C program.",
+                templates={"loop/loop.py.j2": "{module}.py", "loop/sim_main.c.j2": "sim/sim_main.c"},
+                build=files,
+                casadi=False)

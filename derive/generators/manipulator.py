@@ -10,10 +10,11 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..codegen import Binding, Kernel, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
 from ..symbolic.manipulator import N_JOINTS, PARAMETER_NAMES, P, ManipulatorModel, i_a, q, qd, qdd, u
 from ..sources.parameters import load_table
 from ..codegen.sym2casadi import SympyToCasadi
+from .description import Module
 
 #: Physical lower bounds (value, excluded?) of each parameter; checked by the generated API.
 BOUNDS = {
@@ -107,7 +108,7 @@ def scalar_formulas(model: ManipulatorModel | None = None) -> dict[str, str]:
 def files() -> dict[str, bytes]:
     ks = kernels()
     plant_c = "".join(
-        render("module/plant_step.c.j2", module="manipulator", nx=nx, suffix=sfx).decode()
+        MODULE.render("module/plant_step.c.j2", module="manipulator", nx=nx, suffix=sfx).decode()
         for nx, sfx in ((6, ""), (9, "_inductance"))
     )
     plant_h = "".join(
@@ -123,6 +124,13 @@ def files() -> dict[str, bytes]:
                 doc=f"State after one period by RK4 substeps ({nx} states).")
         for nx, sfx in ((6, ""), (9, "_inductance"))
     ]
-    return module_sources("manipulator", ks, HEADER_DOC, extra_c=plant_c, extra_h=plant_h,
+    return MODULE.sources("manipulator", ks, HEADER_DOC, extra_c=plant_c, extra_h=plant_h,
                           extra_bindings=steps, parameters=parameter_table(),
                           scalars=scalar_formulas())
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="manipulator",
+                summary="The paper's three-joint manipulator (Rojas-Moreno & Jara-Sandoval [R] eq. 48): its dynamics kernels and the RK4 plant step.",
+                templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c", "manipulator/manipulator.py.j2": "{module}.py"},
+                build=files)

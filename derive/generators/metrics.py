@@ -19,7 +19,8 @@ sample makes every maximum and sum it enters NaN (as numpy's max and sum would).
 """
 from __future__ import annotations
 
-from ..codegen import LIMITS, Binding, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
+from .description import Module
 
 #: The figures per joint, in the order of the C output (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
@@ -50,5 +51,13 @@ def files() -> dict[str, bytes]:
                 "Figures of merit per joint of the rows (t, rec) of a run: rec is rows x width, q, u, ua of joint j in "
                 "columns q_col + j, u_col + j, ua_col + j."),
     ]
-    return module_sources("metrics", [], HEADER_DOC, extra_c=render("metrics/metrics.c.j2", **ctx).decode(),
-                          extra_h=render("metrics/metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+    return MODULE.sources("metrics", [], HEADER_DOC, extra_c=MODULE.render("metrics/metrics.c.j2", **ctx).decode(),
+                          extra_h=MODULE.render("metrics/metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="metrics",
+                summary='The step-response figures of merit of a run, one C implementation for both runtimes and every sweep.',
+                templates={**MODULE_TEMPLATES, "metrics/metrics.c.j2": "{module}_api.c", "metrics/metrics.h.j2": "{module}_api.h", "metrics/metrics.py.j2": "{module}.py"},
+                build=files,
+                casadi=False)

@@ -22,9 +22,10 @@ import sympy as sp
 
 from ..symbolic.chain import ChainModel
 from .chain import joint_motions
-from ..codegen import Binding, Kernel, ident, module_sources, scalar
+from ..codegen import MODULE_TEMPLATES, Binding, Kernel, ident, scalar
 from ..symbolic.regressor import STANDARD, INERTIA_ENTRIES, Regressor
 from ..codegen.sym2casadi import SympyToCasadi
+from .description import MODEL, Module
 
 
 def _rnea_standard(model: ChainModel, conv, Q, QD, QDD, pi: list[ca.SX], gravity: ca.SX) -> ca.SX:
@@ -136,8 +137,15 @@ def files(model: ChainModel, module: str, reg: Regressor | None = None) -> dict[
                      + [{"name": "p", "size": len(d.parameters)}],
                      [{"name": "Y", "size": f"(Py_ssize_t)n_rows * {n * nc}"}],
                      [scalar("n_rows", "long long", 0, 10_000_000)], doc="Y at many states, one C loop.")
-    return module_sources(module, ks, header, extra_c=rows_c, extra_h=rows_h, extra_bindings=[rows_b],
-                          py_template="regressor/regressor.py.j2", model_name=d.name, n_joints=n,
+    return MODULE.sources(module, ks, header, extra_c=rows_c, extra_h=rows_h, extra_bindings=[rows_b],
+                          model_name=d.name, n_joints=n,
                           n_columns=len(rk.kept), columns=columns, input_unit=unit,
                           parameter_names=reg.parameter_names, linear=reg.linear, kinematic=reg.kinematic,
                           nonlinear=reg.nonlinear, absent=reg.absent, zero_columns=[c.label for c in rk.zero])
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="regressor_" + MODEL,
+                summary='The identification regressor of a chain model: u = Y(q, qd, qdd) phi(p), exact.',
+                templates={**MODULE_TEMPLATES, "regressor/regressor.py.j2": "{module}.py"},
+                build=files)

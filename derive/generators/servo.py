@@ -6,11 +6,12 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..codegen import Binding, Kernel, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
 from .manipulator import rk4
 from ..sources.parameters import load_table
 from ..codegen.sym2casadi import SympyToCasadi
 from ..symbolic import tuning
+from .description import Module
 
 PARAMETER_NAMES = ("K_E", "T_E")
 HEADER_DOC = """DC servo of Lino & Maione (eq. 10): G_P = K_E/(s (1 + T_E s)); x = (theta [rad],
@@ -40,11 +41,18 @@ def files() -> dict[str, bytes]:
     step = Binding("plant_step", [{"name": "x", "size": 2}, {"name": "u", "size": 1}, {"name": "p", "size": 2}],
                    [{"name": "x_next", "size": 2}], [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                    doc="State after one period by RK4 substeps.")
-    return module_sources(
+    return MODULE.sources(
         "servo", ks, HEADER_DOC,
-        extra_c=render("module/plant_step.c.j2", module="servo", nx=2, suffix="").decode(),
+        extra_c=MODULE.render("module/plant_step.c.j2", module="servo", nx=2, suffix="").decode(),
         extra_h="int fopid_servo_plant_step(const double *x, const double *u, const double *p,\n"
                 "        double period, int substeps, double *x_next);\n",
         extra_bindings=[step], defaults={k: float(table[k].value) for k in PARAMETER_NAMES},
         units={k: table[k].unit for k in PARAMETER_NAMES},
     )
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="servo",
+                summary='The DC servo of Lino & Maione [L] eq. 10 as a state-space model with the RK4 plant step.',
+                templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c", "servo/servo.py.j2": "{module}.py"},
+                build=files)

@@ -19,7 +19,8 @@ readings, pending commands) are caller-owned arrays: no globals, no allocation.
 """
 from __future__ import annotations
 
-from ..codegen import LIMITS, Binding, module_sources, render, scalar
+from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
+from .description import Module
 
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
@@ -47,5 +48,13 @@ def files() -> dict[str, bytes]:
                 [{"name": "joint", "size": 1}], [scalar("n", "int", 1, "FOPID_SERVOIO_MAX_CHANNELS")],
                 "The loop's joint-limit stop rule: first joint outside its limits, or -1."),
     ]
-    return module_sources("servoio", [], HEADER_DOC, extra_c=render("servoio/servoio.c.j2", **ctx).decode(),
-                          extra_h=render("servoio/servoio.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+    return MODULE.sources("servoio", [], HEADER_DOC, extra_c=MODULE.render("servoio/servoio.c.j2", **ctx).decode(),
+                          extra_h=MODULE.render("servoio/servoio.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="servoio",
+                summary='The simulated servo I/O of the rig (encoders, DAC, delay, amplifier, faults, noise), one C implementation for both runtimes.',
+                templates={**MODULE_TEMPLATES, "servoio/servoio.c.j2": "{module}_api.c", "servoio/servoio.h.j2": "{module}_api.h", "servoio/servoio.py.j2": "{module}.py"},
+                build=files,
+                casadi=False)

@@ -6,8 +6,8 @@ import casadi as ca
 import sympy as sp
 
 from ..symbolic import tuning as tu
-from ..codegen import render
 from .fo import pyexpr
+from .description import Module
 
 
 def formulas() -> dict[str, str]:
@@ -27,4 +27,12 @@ def formulas() -> dict[str, str]:
 
 
 def files() -> dict[str, bytes]:
-    return {"tuning.py": render("tuning/tuning.py.j2", formulas=formulas(), casadi_version=ca.__version__)}
+    return {"tuning.py": MODULE.render("tuning/tuning.py.j2", formulas=formulas(), casadi_version=ca.__version__)}
+
+
+#: The description of the module (:class:`~fopid.derive.generators.description.Module`).
+MODULE = Module(name="tuning",
+                summary='The tuning formulas of Lino & Maione (eqs. 9-22) as numeric Python (no C).',
+                templates={"tuning/tuning.py.j2": "{module}.py"},
+                build=files,
+                casadi=False)

@@ -1,9 +1,9 @@
 """Model files: a serial chain of joints with links and optional geared DC motors.
 
-A model is a TOML file (format in ``docs/models.md``) or a URDF (:mod:`fopid.derive.urdf`)
+A model is a TOML file (format in ``docs/models.md``) or a URDF (:mod:`fopid.derive.sources.urdf`)
 plus a TOML motor table; :func:`fopid.derive.model_reader.load` reads either. Loading checks the structure with a strict schema (unknown keys,
 wrong types and missing fields are errors naming their path), parses every numeric entry
-with the restricted grammar of :mod:`fopid.derive.expressions`, and returns a
+with the restricted grammar of :mod:`fopid.derive.sources.expressions`, and returns a
 :class:`ChainDescription` of SymPy expressions in the declared parameter symbols.
 
 Kinematics (URDF conventions): joint j's frame is its parent's frame moved by the
@@ -14,9 +14,10 @@ centre of mass, in the joint frame. Fixed joints merge their link into the paren
 
 Names (model, joints, parameters) are identifiers: a letter, then up to 39 letters, digits
 or ``_``, without ``__``; a model is not named like one of fopid's own generated modules
-(:data:`RESERVED_NAMES`) or a Python keyword. Free text (units, descriptions, sources)
+(:data:`fopid.derive.generators.RESERVED_NAMES`, checked by :mod:`fopid.derive.model_reader`) or a
+Python keyword. Free text (units, descriptions, sources)
 is bounded in length and escaped where it reaches generated code. Links, joints and motors
-are checked for physical validity at the parameter values (:mod:`fopid.derive.physical`).
+are checked for physical validity at the parameter values (:mod:`fopid.derive.sources.physical`).
 """
 from __future__ import annotations
 
@@ -35,16 +36,14 @@ from fopid.runtime.sim.readfile import LIMITS as LIMITS_OF_FILES, read_text
 
 from . import physical
 from ..codegen.limits import LIMITS
-from .expressions import RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
+from .expressions import CONSTANTS, FUNCTIONS, RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
 from .parameters import load_table
 
 Value = Union[float, int, str]
 NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
 NAME_RULE = "a letter, then up to 39 letters, digits or _ (no '__')"
-#: Module names of fopid's own generated code: no model may take them.
-RESERVED_NAMES = ("manipulator", "fo", "controller", "servo", "servoio", "metrics", "tuning", "loop", "sim", "export", "fopid")
-#: Names a parameter may not take: the expression grammar's functions and constant.
-RESERVED_PARAMETERS = ("pi", "sqrt", "sin", "cos", "tan", "exp")
+#: Names a parameter may not take: the expression grammar's constant and functions.
+RESERVED_PARAMETERS = (*CONSTANTS, *FUNCTIONS)
 MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")
 MAX_JOINTS = LIMITS["max_joints"]
 MAX_PARAMETERS = 500
@@ -60,16 +59,6 @@ def check_name(value, where: str) -> str:
     """An identifier (model, joint and parameter names): NAME without '__'; a ModelError otherwise."""
     if not isinstance(value, str) or not re.match(NAME, value) or "__" in value:
         raise ModelError(f"{where}: {brief(value)} is not a valid name; allowed: {NAME_RULE}")
-    return value
-
-
-def check_model_name(value, where: str = "model.name") -> str:
-    check_name(value, where)
-    if value in RESERVED_NAMES:
-        raise ModelError(f"{where}: {value!r} is the name of one of fopid's own generated modules; allowed: any "
-                         f"other name ({NAME_RULE}; not {', '.join(RESERVED_NAMES)} or a Python keyword)")
-    if keyword.iskeyword(value) or keyword.issoftkeyword(value):
-        raise ModelError(f"{where}: {value!r} is a Python keyword; allowed: any other name ({NAME_RULE})")
     return value
 
 
@@ -279,7 +268,7 @@ def _allowed(root: str, loc) -> str | None:
     return ", ".join(cls.model_fields) if cls is not None else None
 
 
-def _schema_error(exc: ValidationError) -> ModelError:
+def schema_error(exc: ValidationError) -> ModelError:
     e = exc.errors(include_url=False)[0]
     path = _error_path(e["loc"]) or "model file"
     if e["type"] == "extra_forbidden":
@@ -338,7 +327,7 @@ def parameters_of(mf: ModelFile) -> list[Parameter]:
         try:
             e = ParameterEntry.model_validate(raw)
         except ValidationError as exc:
-            err = _schema_error(exc)
+            err = schema_error(exc)
             raise ModelError(f"{where}.{err}" if not str(err).startswith("model file") else f"{where}: {err}") from None
         base = entries.get(k, {"unit": "1", "description": "", "lower": 0.0, "strict": False})
         merged = {**base, **{f: getattr(e, f) for f in e.model_fields_set}}

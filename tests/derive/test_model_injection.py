@@ -223,8 +223,8 @@ def test_float_filter_refuses_non_finite_numbers():
 # --- every template site that can carry model data is filtered -------------------------------------
 
 #: Context names that carry text from a model file, a URDF, parameters.toml or a command line:
-#: read off the render() calls of chain_kernels.files, codegen.module_sources, export_plant,
-#: manipulator_kernels, servo_kernels and pipeline.derive_all.
+#: read off the render() calls of the generators (fopid.derive.generators: chain, export_plant,
+#: manipulator, servo, package) and codegen.module_sources.
 MODEL_DATA = {"module", "description", "source", "joints", "parameters", "header_doc", "model", "names", "P", "PU",
               "params", "modules", "depends", "units", "defaults"}
 SAFE = {"ident", "cprefix", "pyrepr", "pydoc", "oneline", "ccomment", "cstr", "cfloat"}

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fopid.derive.sources.model_file import RESERVED_NAMES, ModelError
+from fopid.derive.generators import RESERVED_NAMES
+from fopid.derive.sources.model_file import ModelError
 from fopid.derive.model_reader import load
 from fopid.derive.sources.physical import MOTOR_RULES
 from fopid.derive.pipeline import GENERATED_DIR, MODULES, derive_model, write

@@ -46,7 +46,7 @@ def test_the_law_is_written_once_in_control_law_j2():
     gen = ROOT / "generated"
     fopid_c = (gen / "controller_api.c").read_text() + (gen / "fo_api.c").read_text()
     export_c = (gen / "export" / "controller_double.c").read_text()
-    others = [p for p in (ROOT / "derive" / "templates").glob("*.j2") if p.name != "control_law.j2"]
+    others = [p for p in (ROOT / "derive" / "templates").rglob("*.j2") if p.name != "control_law.j2"]
     others += list((ROOT / "runtime").rglob("*.j2"))
     for what, (written, rendered) in LAW.items():
         assert len(re.findall(written, home)) == 1, what
@@ -54,7 +54,7 @@ def test_the_law_is_written_once_in_control_law_j2():
         assert what == "state space" or re.search(rendered, fopid_c), what  # float's realization: export only
         for p in others:
             assert not re.search(rendered, p.read_text()), (what, p.name)
-    for name in ("controller.c.j2", "fo_kernels.c.j2", "export_controller.c.j2"):
+    for name in ("controller/controller.c.j2", "fo/fo_kernels.c.j2", "controller/export_controller.c.j2"):
         assert '{% import "control_law.j2" as law %}' in (ROOT / "derive" / "templates" / name).read_text()
 
 

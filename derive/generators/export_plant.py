@@ -1,7 +1,7 @@
 """The plant of a model as self-contained C for a hardware-in-the-loop rig (``fopid export plant``).
 
 CasADi C for the forward dynamics and one RK4 substep of the model (the same SX graphs
-as the model's generated folder, :mod:`fopid.derive.chain_kernels`) and a small wrapper,
+as the model's generated folder, :mod:`fopid.derive.generators.chain`) and a small wrapper,
 ``<prefix>plant_step(x, u, period, substeps, x_next)``. The parameters are either a
 constant vector passed to the CasADi functions, or, with ``bake``, substituted into the
 graphs before code generation: CasADi folds every constant sub-expression, so the baked
@@ -18,15 +18,21 @@ from pathlib import Path
 
 import casadi as ca
 
-from .codegen import silence_unused, cprefix, render
+from ..codegen import cprefix, silence_unused
+from ..symbolic.chain import ChainModel
+from .chain import ChainKernels, parameter_table
+from .description import Module
+
+__all__ = ["MODULE", "plant_files"]
 
 
-def plant_files(model_path: Path, params: list[float], prefix: str, bake: bool) -> dict[str, bytes]:
-    from .symbolic.chain import ChainModel
-    from .generators.chain import ChainKernels, parameter_table
-    from .model_reader import load
+def plant_files(model: ChainModel, params: list[float], prefix: str, bake: bool) -> dict[str, bytes]:
+    """The plant's files, named ``<prefix>plant*`` (see the module's docstring); a ValueError names
+    a bad ``params`` entry or ``prefix``."""
+    return MODULE.files(model, params, prefix, bake, model=prefix)
 
-    model = ChainModel(load(model_path))
+
+def _files(model: ChainModel, params: list[float], prefix: str, bake: bool) -> dict[str, bytes]:
     ck = ChainKernels(model)
     n, npar = model.n, int(ck.p.numel())
     if not isinstance(params, list) or len(params) != npar:
@@ -61,5 +67,14 @@ def plant_files(model_path: Path, params: list[float], prefix: str, bake: bool) 
                params=[float(v) for v in params], names=[r["name"] for r in parameter_table(model)],
                work=work, casadi_version=ca.__version__)
     return {f"{prefix}plant_casadi.c": silence_unused(c_src).encode(), f"{prefix}plant_casadi.h": h_src.encode(),
-            f"{prefix}plant.h": render("export_plant/export_plant.h.j2", **ctx), f"{prefix}plant.c": render("export_plant/export_plant.c.j2", **ctx)}
+            f"{prefix}plant.h": MODULE.render("export_plant/export_plant.h.j2", **ctx),
+            f"{prefix}plant.c": MODULE.render("export_plant/export_plant.c.j2", **ctx)}
+
+
+#: The description of the export's plant (not a module of ``generated/``: written into the export's
+#: folder, its names prefixed by the export's C prefix).
+MODULE = Module(name="{prefix}plant",
+                summary="The plant of a model as self-contained C for a hardware-in-the-loop rig (fopid export plant).",
+                templates={"export_plant/export_plant.h.j2": "{module}.h", "export_plant/export_plant.c.j2": "{module}.c"},
+                build=_files)
 
