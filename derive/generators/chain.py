@@ -31,6 +31,7 @@ from .loop import ROW_GROUPS, STOP_CODES
 from .manipulator import rk4
 from ..sources.model_file import ModelError
 from ..codegen.sym2casadi import SympyToCasadi
+from ..symbolic.newton_euler import backward_pass, joint_motions, link_frames, skew
 from .description import MODEL, Module
 
 
@@ -113,12 +114,12 @@ class ChainKernels:
         comp = []
         for jt in d.joints:
             m, com, Ic = c(jt.link.mass), c(jt.link.com), c(jt.link.inertia)
-            comp.append([m, m * com, _symmetric(Ic - m * ca.mtimes(_skew(com), _skew(com)))])  # about the joint origin
+            comp.append([m, m * com, _symmetric(Ic - m * ca.mtimes(skew(com), skew(com)))])  # about the joint origin
         for i in reversed(range(1, n)):  # composite bodies, tip to base, each in its joint's frame
             m, h, Io = comp[i]
             R, p, _ = frames[i]
             hR = ca.mtimes(R, h)
-            P, H = _skew(p), _skew(hR)
+            P, H = skew(p), skew(hR)
             PH = ca.mtimes(P, H)  # H P = (P H)^T for skew P, H
             I_parent = _symmetric(ca.mtimes(ca.mtimes(R, Io), R.T) - PH - PH.T - m * ca.mtimes(P, P))
             pm, ph, pI = comp[i - 1]
@@ -160,17 +161,7 @@ class ChainKernels:
             ps.append(p)
             cs.append(com)
             axes.append(ax)
-        tau = [None] * n
-        f, nn = ca.SX.zeros(3), ca.SX.zeros(3)
-        for i in reversed(range(n)):
-            if i + 1 < n:
-                fc = ca.mtimes(Rs[i + 1], f)
-                nn = Ns[i] + ca.mtimes(Rs[i + 1], nn) + ca.cross(cs[i], Fs[i]) + ca.cross(ps[i + 1], fc)
-                f = fc + Fs[i]
-            else:
-                f, nn = Fs[i], Ns[i] + ca.cross(cs[i], Fs[i])
-            tau[i] = ca.dot(axes[i], nn if d.joints[i].kind == "revolute" else f)
-        return ca.mtimes(T.T, ca.vertcat(*tau))
+        return backward_pass(d, T, Rs, ps, Fs, Ns, axes, coms=cs)
 
     def coriolis_link(self) -> ca.SX:
         """Christoffel C(q, qd) = (1/2) d(C qd)/d(qd) (rotor inertia is constant: the same C)."""
@@ -253,37 +244,6 @@ class ChainKernels:
         return out
 
 
-def link_frames(desc, conv, th):
-    """Per joint (R, p, axis): the rotation and origin of frame i in frame i-1 after the joint motion
-    theta_i (URDF convention: origin transform, then the motion about or along the axis)."""
-    for i, jt in enumerate(desc.joints):
-        ax, R0 = conv(jt.axis), conv(jt.rotation)
-        R = ca.mtimes(R0, _rot(jt.axis, ax, th[i])) if jt.kind == "revolute" else R0
-        p = conv(jt.xyz) + (ca.mtimes(R0, ax) * th[i] if jt.kind == "prismatic" else 0)
-        yield R, p, ax
-
-
-def joint_motions(desc, conv, th, thd, thdd, a0, frames=None):
-    """The forward pass of Newton-Euler in joint frames: per joint (joint, R, p, axis, w, dw, a), R and
-    p the rotation and origin of frame i in frame i-1 after the motion, w, dw, a the angular velocity,
-    angular acceleration and origin acceleration of frame i in its own coordinates, from the base's
-    acceleration ``a0`` (-g carries gravity) and the joint motions theta, theta', theta'' (``frames``:
-    the :func:`link_frames` of theta when already built)."""
-    w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), a0
-    frames = frames if frames is not None else link_frames(desc, conv, th)
-    for i, (jt, (R, p, ax)) in enumerate(zip(desc.joints, frames)):
-        Rt = R.T
-        a = ca.mtimes(Rt, a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
-        if jt.kind == "revolute":
-            w_new = ca.mtimes(Rt, w) + ax * thd[i]
-            dw = ca.mtimes(Rt, dw) + ax * thdd[i] + ca.cross(w_new, ax * thd[i])
-            w = w_new
-        else:
-            w, dw = ca.mtimes(Rt, w), ca.mtimes(Rt, dw)
-            a = a + ax * thdd[i] + 2 * ca.cross(w, ax * thd[i])
-        yield jt, R, p, ax, w, dw, a
-
-
 def _symmetric(A: ca.SX) -> ca.SX:
     """A symmetric matrix from its upper triangle: the lower entries' nodes go unused, so the
     generated code computes each pair once (SX does not see that two products are equal)."""
@@ -294,31 +254,6 @@ def _symmetric(A: ca.SX) -> ca.SX:
             out[i, j] = A[i, j]
             out[j, i] = A[i, j]
     return out
-
-
-def _skew(v: ca.SX) -> ca.SX:
-    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
-
-
-def _rot(axis_exact: sp.Matrix, axis: ca.SX, th: ca.SX) -> ca.SX:
-    """Rotation by th about a unit axis, as SX: c I + s [a]x + (1 - c) a a^T (Rodrigues); about a
-    coordinate axis +-e_k written entry by entry (c, +-s, 1), which the general form's constant
-    folding would not reach (1 - (1 - c) stays two operations)."""
-    c, s = ca.cos(th), ca.sin(th)
-    a = list(axis_exact)
-    if all(v.is_Integer for v in a) and sorted(abs(int(v)) for v in a) == [0, 0, 1]:
-        k = next(i for i, v in enumerate(a) if v != 0)
-        sign = int(a[k])
-        i, j = (k + 1) % 3, (k + 2) % 3
-        R = ca.SX(3, 3)
-        R[k, k] = 1
-        R[i, i] = c
-        R[j, j] = c
-        R[j, i] = sign * s
-        R[i, j] = -sign * s
-        return R
-    K = _skew(axis)
-    return c * ca.SX.eye(3) + s * K + (1 - c) * ca.mtimes(axis, axis.T)
 
 
 def parameter_table(model: ChainModel) -> list[dict]:

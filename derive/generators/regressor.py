@@ -21,10 +21,10 @@ import casadi as ca
 import sympy as sp
 
 from ..symbolic.chain import ChainModel
-from .chain import joint_motions
 from ..codegen import MODULE_TEMPLATES, Binding, Kernel, ident, scalar
 from ..symbolic.regressor import STANDARD, INERTIA_ENTRIES, Regressor
 from ..codegen.sym2casadi import SympyToCasadi
+from ..symbolic.newton_euler import backward_pass, joint_motions
 from .description import MODEL, Module
 
 
@@ -48,17 +48,7 @@ def _rnea_standard(model: ChainModel, conv, Q, QD, QDD, pi: list[ca.SX], gravity
         Rs.append(R)
         ps.append(p)
         axes.append(ax)
-    tau = [None] * n
-    f, nn = ca.SX.zeros(3), ca.SX.zeros(3)
-    for i in reversed(range(n)):
-        if i + 1 < n:
-            fc = ca.mtimes(Rs[i + 1], f)
-            nn = Ns[i] + ca.mtimes(Rs[i + 1], nn) + ca.cross(ps[i + 1], fc)
-            f = fc + Fs[i]
-        else:
-            f, nn = Fs[i], Ns[i]
-        tau[i] = ca.dot(axes[i], nn if d.joints[i].kind == "revolute" else f)
-    return ca.mtimes(T.T, ca.vertcat(*tau))
+    return backward_pass(d, T, Rs, ps, Fs, Ns, axes)
 
 
 class RegressorKernels:
