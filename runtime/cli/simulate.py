@@ -127,8 +127,8 @@ def _per_joint(values, n: int, default: list[float], option: str) -> list[float]
 
 
 def _open_loop(args) -> int:
-    from ..sim.models import load_model
-    from ..sim.openloop import DEFAULT_MODEL, simulate_open_loop
+    from ..sim.models import DEFAULT_MODEL, load_model
+    from ..sim.openloop import simulate_open_loop
     from ..sim.plots import plot_positions_and_voltages
     from ..sim.units import common, position_units
 

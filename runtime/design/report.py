@@ -28,6 +28,7 @@ from ..design.search import (Design, DesignError, Problem, SearchSpace, TUNED, d
                              run_candidate, step_text)
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
+from ..sim.models import DEFAULT_MODEL
 from ..sim.outputs import write_json
 from ..sim.spec import Specification
 from ..sim.readfile import read_bytes
@@ -202,7 +203,7 @@ def _verify(problem: Problem, original: dict, tuned: dict, base_dir: Path, tuned
             cfg = p.config(data.get("controller", {}), step, {})
             cfg["spec"] = problem.spec
             # the tuned config's model path is relative to tuned.toml: the problem's base has it absolute
-            cfg.setdefault("experiment", {})["model"] = problem.base.get("experiment", {}).get("model", "rojas3dof")
+            cfg.setdefault("experiment", {})["model"] = problem.base.get("experiment", {}).get("model", DEFAULT_MODEL)
             ex = parse_experiment(cfg, f"{label}_{step_text(step)}", base_dir)
             run = run_python(ex)
             m = run_metrics(run)

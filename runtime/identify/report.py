@@ -207,7 +207,7 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
 
 def shipped_config_for(model_name: str) -> Path | None:
     """The first shipped config (by name) whose experiment runs ``model_name``."""
-    from ..sim.config import DEFAULT_MODEL
+    from ..sim.models import DEFAULT_MODEL
     from ..sim.shipped import shipped_configs
 
     for p in shipped_configs():

@@ -29,6 +29,9 @@ from .readfile import read_bytes, read_text
 
 #: Models shipped with fopid (``models/*.toml``, derived into ``fopid.generated``).
 SHIPPED = tuple(json.loads((_clib.HERE / "manifest.json").read_text()).get("models", ()))
+#: The model run, linearized and simulated open-loop when none is given: paper 000's manipulator
+#: (models/rojas3dof.toml); the one place it is named (config, openloop and linearize import it).
+DEFAULT_MODEL = "rojas3dof"
 
 
 class ModelNotFound(ValueError):

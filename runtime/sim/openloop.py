@@ -7,10 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .models import load_model
-
-#: The model of the open loop when none is given.
-DEFAULT_MODEL = "rojas3dof"
+from .models import DEFAULT_MODEL, load_model
 
 
 @dataclass
