@@ -11,6 +11,8 @@ from pathlib import Path
 
 from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, write
 
+__all__ = ["main"]
+
 
 def main(argv=None) -> int:
     try:

@@ -6,7 +6,8 @@ status codes of every generated call (:mod:`.limits`), the SymPy -> CasADi trans
 (:mod:`.sym2casadi`), the escaping filters of every template value (:mod:`.escaping`) and the one
 Jinja2 environment (:mod:`.render`).
 
-May import: nothing of fopid.derive (the bottom layer; see ``DERIVE_LAYERS`` in :mod:`fopid.derive`).
+May import: nothing of fopid.derive (the bottom layer; see the table ``DERIVE_LAYERS`` quoted in
+:mod:`fopid.derive`).
 """
 from __future__ import annotations
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+__all__ = ["SympyToCasadi"]
+
 _FUNCS = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
     sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh, sp.atan: ca.atan,

@@ -24,7 +24,7 @@ generator               generated module
 ======================  ==========================================================================
 
 May import: :mod:`fopid.derive.codegen`, :mod:`fopid.derive.symbolic`, :mod:`fopid.derive.sources`
-(and each other); see ``DERIVE_LAYERS`` in :mod:`fopid.derive`.
+(and each other); see the table ``DERIVE_LAYERS`` quoted in :mod:`fopid.derive`.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """CasADi kernels of a chain model: what a model's generated folder contains.
 
-The symbolic model (:class:`~fopid.derive.chain.ChainModel`) gives the link data, U(q) and
+The symbolic model (:class:`~fopid.derive.symbolic.chain.ChainModel`) gives the link data, U(q) and
 the motor terms in SymPy; they are translated to CasADi (shared sub-expressions become one
 node each) and the dynamics are built there, sized for real arms:
 
@@ -25,14 +25,16 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..symbolic.chain import ChainModel
 from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
-from .loop import ROW_GROUPS, STOP_CODES
-from .manipulator import rk4
-from ..sources.model_file import ModelError
 from ..codegen.sym2casadi import SympyToCasadi
+from ..sources.model_file import ModelError
+from ..symbolic.chain import ChainModel
 from ..symbolic.newton_euler import backward_pass, joint_motions, link_frames, skew
 from .description import MODEL, Module
+from .loop import ROW_GROUPS, STOP_CODES
+from .manipulator import rk4
+
+__all__ = ["ChainKernels", "MODULE", "check_positive_definite", "files", "ldlt_solve", "parameter_table"]
 
 
 def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:
@@ -147,7 +149,7 @@ class ChainKernels:
         """Generalized forces of the links (no rotors, no damping) for (q, qd, qdd) [N m], by
         the recursive Newton-Euler algorithm in joint frames; coordinates q map to the relative
         joint motions theta = T q (absolute joints), and forces back by T^T."""
-        d, c, n = self.model.desc, self.conv, self.n
+        d, c = self.model.desc, self.conv
         T, frames = self.frames
         thd, thdd = ca.mtimes(T, qd), ca.mtimes(T, qdd)
         g = c(d.gravity) if gravity else ca.SX.zeros(3)

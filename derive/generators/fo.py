@@ -1,5 +1,5 @@
 """What ``generated/fo*`` contains: the fractional-operator formulas as numeric
-Python (printed by SymPy from :mod:`fopid.derive.approximations`) and C kernels that
+Python (printed by SymPy from :mod:`fopid.derive.symbolic.approximations`) and C kernels that
 step the discrete operators (second-order sections, Grunwald-Letnikov), with a
 Python binding.
 """
@@ -8,9 +8,11 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..symbolic import approximations as ap
 from ..codegen import MODULE_TEMPLATES, Binding, scalar
+from ..symbolic import approximations as ap
 from .description import Module
+
+__all__ = ["GL_CAPACITY", "HEADER_DOC", "MODULE", "SOS_MAX_SECTIONS", "files", "formulas", "pyexpr"]
 
 SOS_MAX_SECTIONS = 64
 GL_CAPACITY = 16384

@@ -22,6 +22,9 @@ import casadi as ca
 
 from .description import Module
 
+__all__ = ["CSV_GROUPS", "CSV_NUMBER", "MODULE", "ROW_GROUPS", "SIM_CHUNK", "STATUS_FIELDS", "STOP_CODES",
+           "STOP_REASONS", "STOP_VALUES_C", "c_string", "files"]
+
 #: (name, printf format of the message, the values the format takes), index = stop code.
 #: Values: t [s] (the sample's time), joint (1-based), lo and hi (its limits), q, and the joint's
 #: position unit (rad, or m for a prismatic joint).

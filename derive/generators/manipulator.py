@@ -1,8 +1,8 @@
 """CasADi kernels of the manipulator model (what ``generated/manipulator*`` contains).
 
-Each kernel is a SymPy expression of :class:`~fopid.derive.manipulator.ManipulatorModel`
+Each kernel is a SymPy expression of :class:`~fopid.derive.symbolic.manipulator.ManipulatorModel`
 translated to CasADi, with the parameter vector ``p`` (order
-:data:`~fopid.derive.manipulator.PARAMETER_NAMES`) as an input so that parameters
+:data:`~fopid.derive.symbolic.manipulator.PARAMETER_NAMES`) as an input so that parameters
 can be changed without re-deriving.
 """
 from __future__ import annotations
@@ -11,10 +11,12 @@ import casadi as ca
 import sympy as sp
 
 from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
-from ..symbolic.manipulator import N_JOINTS, PARAMETER_NAMES, P, ManipulatorModel, i_a, q, qd, qdd, u
-from ..sources.parameters import load_table
 from ..codegen.sym2casadi import SympyToCasadi
+from ..sources.parameters import load_table
+from ..symbolic.manipulator import N_JOINTS, PARAMETER_NAMES, P, ManipulatorModel, i_a, q, qd, qdd, u
 from .description import Module
+
+__all__ = ["BOUNDS", "HEADER_DOC", "MODULE", "files", "kernels", "parameter_table", "rk4", "scalar_formulas"]
 
 #: Physical lower bounds (value, excluded?) of each parameter; checked by the generated API.
 BOUNDS = {

@@ -22,6 +22,8 @@ from __future__ import annotations
 from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
 from .description import Module
 
+__all__ = ["HEADER_DOC", "METRICS", "MODULE", "RISE", "SETTLING_BAND", "TAIL_FRACTION", "files"]
+
 #: The figures per joint, in the order of the C output (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
            "peak_applied_v", "peak_voltage_v", "peak_rate_v_per_s", "iae", "itae", "control_energy_v2s")

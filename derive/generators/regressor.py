@@ -1,6 +1,6 @@
 """CasADi kernels of a chain model's identification regressor: ``generated/regressor_<model>*``.
 
-The columns are those of :class:`fopid.derive.regressor.Regressor` (monomials of the model's
+The columns are those of :class:`fopid.derive.symbolic.regressor.Regressor` (monomials of the model's
 parameters). Their state-dependent parts (slot columns) come from a recursive Newton-Euler
 pass written in the ten standard inertial parameters of each link (Khalil & Dombre, ch. 9 and
 12): with those parameters as CasADi symbols, the generalized forces are linear in them, so
@@ -20,12 +20,14 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..symbolic.chain import ChainModel
 from ..codegen import MODULE_TEMPLATES, Binding, Kernel, ident, scalar
-from ..symbolic.regressor import STANDARD, INERTIA_ENTRIES, Regressor
 from ..codegen.sym2casadi import SympyToCasadi
+from ..symbolic.chain import ChainModel
 from ..symbolic.newton_euler import backward_pass, joint_motions
+from ..symbolic.regressor import STANDARD, INERTIA_ENTRIES, Regressor
 from .description import MODEL, Module
+
+__all__ = ["MODULE", "RegressorKernels", "files"]
 
 
 def _rnea_standard(model: ChainModel, conv, Q, QD, QDD, pi: list[ca.SX], gravity: ca.SX) -> ca.SX:
@@ -33,7 +35,7 @@ def _rnea_standard(model: ChainModel, conv, Q, QD, QDD, pi: list[ca.SX], gravity
     I^O (6) about the joint origin in the joint frame) and base gravity ``gravity``: Newton-Euler
     in joint frames, F = m a + dw x h + w x (w x h), N = I^O dw + w x (I^O w) + h x a (moments
     about the joint origin); coordinates q map to joint motions theta = T q, forces back by T^T."""
-    d, n = model.desc, model.n
+    d = model.desc
     T = ca.DM(sp.matrix2numpy(model.coordinate_map, dtype=float))
     th, thd, thdd = ca.mtimes(T, Q), ca.mtimes(T, QD), ca.mtimes(T, QDD)
     Rs, ps, Fs, Ns, axes = [], [], [], [], []

@@ -7,11 +7,13 @@ import casadi as ca
 import sympy as sp
 
 from ..codegen import MODULE_TEMPLATES, Binding, Kernel, scalar
-from .manipulator import rk4
-from ..sources.parameters import load_table
 from ..codegen.sym2casadi import SympyToCasadi
+from ..sources.parameters import load_table
 from ..symbolic import tuning
 from .description import Module
+from .manipulator import rk4
+
+__all__ = ["HEADER_DOC", "MODULE", "PARAMETER_NAMES", "files", "state_space"]
 
 PARAMETER_NAMES = ("K_E", "T_E")
 HEADER_DOC = """DC servo of Lino & Maione (eq. 10): G_P = K_E/(s (1 + T_E s)); x = (theta [rad],

@@ -22,6 +22,8 @@ from __future__ import annotations
 from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
 from .description import Module
 
+__all__ = ["CONFIG_FIELDS", "FAULT_KINDS", "HEADER_DOC", "MAX_FAULTS", "MODULE", "files"]
+
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
                  "dac_levels", "amp_limit", "n_faults")

@@ -1,13 +1,15 @@
 """What ``generated/tuning.py`` contains: eqs. 9-22 of Lino & Maione as numeric Python,
-printed by SymPy from :mod:`fopid.derive.tuning` (no C: these run once per design)."""
+printed by SymPy from :mod:`fopid.derive.symbolic.tuning` (no C: these run once per design)."""
 from __future__ import annotations
 
 import casadi as ca
 import sympy as sp
 
 from ..symbolic import tuning as tu
-from .fo import pyexpr
 from .description import Module
+from .fo import pyexpr
+
+__all__ = ["MODULE", "files", "formulas"]
 
 
 def formulas() -> dict[str, str]:

@@ -4,6 +4,7 @@ expression grammar of parameter values (:mod:`.expressions`) and the physical ch
 link data (:mod:`.physical`).
 
 May import: :mod:`fopid.derive.codegen.limits` only (a model has at most ``max_joints`` joints, the
-generated C's limit), and ``fopid.runtime.sim.readfile`` (the bounded file readers); see
-``DERIVE_LAYERS`` in :mod:`fopid.derive`.
+generated C's limit), and ``fopid.runtime.sim.readfile`` (the bounded file readers); see the
+table ``DERIVE_LAYERS`` quoted in :mod:`fopid.derive`.
 """
+__all__ = ["expressions", "model_file", "parameters", "physical", "urdf"]

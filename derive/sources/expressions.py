@@ -32,6 +32,10 @@ import re
 
 import sympy as sp
 
+__all__ = ["ALLOWED", "CONSTANTS", "ExpressionError", "FUNCTIONS", "MAX_BITS", "MAX_EXPONENT", "MAX_LENGTH",
+           "MAX_MAGNITUDE", "MAX_ROOT_BITS", "MIN_MAGNITUDE", "RANGE", "brief", "cut", "evaluate", "exact_number",
+           "in_range", "key_text", "parse"]
+
 FUNCTIONS = {"sqrt": sp.sqrt, "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "exp": sp.exp}
 CONSTANTS = {"pi": sp.pi}
 MAX_LENGTH = 500

@@ -34,10 +34,17 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fopid.runtime.sim.readfile import LIMITS as LIMITS_OF_FILES, read_text
 
-from . import physical
 from ..codegen.limits import LIMITS
+from . import physical
 from .expressions import CONSTANTS, FUNCTIONS, RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
 from .parameters import load_table
+
+__all__ = ["ChainDescription", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
+           "MAX_FILE_BYTES", "MAX_JOINTS", "MAX_PARAMETERS", "MAX_TEXT", "MAX_UNIT", "MOTOR_KEYS", "ModelError",
+           "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "Parameter",
+           "ParameterEntry", "ParametersSection", "RESERVED_PARAMETERS", "Text", "Unit", "Value", "Values",
+           "check_absolute", "check_name", "describe", "finish", "merge_fixed", "parameters_of", "physical_check",
+           "read_toml", "rpy_matrix", "schema_error"]
 
 Value = Union[float, int, str]
 NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
@@ -355,7 +362,7 @@ def parameters_of(mf: ModelFile) -> list[Parameter]:
 
 class Values:
     """Expressions of a model file in its parameters, with their double values at the parameters'
-    values (the bounds of :mod:`fopid.derive.expressions` and the physical checks use them)."""
+    values (the bounds of :mod:`fopid.derive.sources.expressions` and the physical checks use them)."""
 
     def __init__(self, params: list[Parameter]):
         self.symbols = {p.name: p.symbol for p in params}

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import sympy as sp
 
+__all__ = ["DATA_FILE", "Parameter", "load_table"]
+
 DATA_FILE = Path(__file__).with_name("parameters.toml")
 
 

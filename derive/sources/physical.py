@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["MOTOR_RULES", "TOLERANCE", "check_damping", "check_link", "check_motor"]
+
 #: Motor constants: (meaning and unit, strictly positive?).
 MOTOR_RULES = {
     "n": ("gear ratio", True),

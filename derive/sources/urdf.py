@@ -12,7 +12,7 @@ Before ``yourdfpy`` sees it, the file is read strictly (:func:`prevalidate`): at
 DOCTYPE (no entities: nothing outside the file is read), moving joints named by identifiers
 (they name the coordinates in the generated code; fixed joints are merged and may be named
 anyhow), and every numeric attribute with its number of
-components, finite and within the range of :mod:`fopid.derive.expressions`. Each error
+components, finite and within the range of :mod:`fopid.derive.sources.expressions`. Each error
 names the element (joint or link, tag and attribute) and the allowed range.
 """
 from __future__ import annotations
@@ -29,6 +29,9 @@ from . import physical
 from .expressions import MIN_MAGNITUDE, RANGE, ExpressionError, brief, cut, exact_number, in_range, key_text
 from .model_file import (MAX_JOINTS, ChainDescription, Joint, Link, ModelError, ModelFile, Values, check_name,
                          finish, merge_fixed, parameters_of, physical_check)
+
+__all__ = ["MAX_URDF_BYTES", "MAX_URDF_JOINTS", "NUMERIC", "ROTATION_SNAP", "SUPPORTED", "chain_from_urdf",
+           "prevalidate"]
 
 SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
 MAX_URDF_BYTES = LIMITS["urdf"]  # the bounded reader's limit

@@ -21,6 +21,10 @@ from __future__ import annotations
 
 import sympy as sp
 
+__all__ = ["GL_WEIGHT_RATIO", "MAIONE_ALPHA", "N_sym", "OUSTALOUP_GAIN", "OUSTALOUP_POLE", "OUSTALOUP_ZERO",
+           "REFINED_B", "REFINED_D", "REFINED_FACTOR", "gl_weights", "j_sym", "k_sym", "maione",
+           "maione_coefficients", "nu", "oustaloup", "refined_oustaloup", "s", "w_0", "w_b", "w_h"]
+
 nu = sp.Symbol("nu", real=True)
 s = sp.Symbol("s")
 N_sym, j_sym, k_sym = sp.symbols("N j k", integer=True)

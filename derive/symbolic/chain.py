@@ -18,7 +18,7 @@ A joint marked ``absolute`` is measured from the previous joint's reference (the
 q3 from the upward vertical): its link turns by q_j - q_(j-1) relative to its parent.
 
 Fast numeric forms (the bias vector by differentiation, the Cholesky solve) are built in
-:mod:`fopid.derive.chain_kernels`; this module keeps the symbolic model the tests check.
+:mod:`fopid.derive.generators.chain`; this module keeps the symbolic model the tests check.
 """
 from __future__ import annotations
 
@@ -27,6 +27,8 @@ from functools import cached_property
 import sympy as sp
 
 from ..sources.model_file import ChainDescription
+
+__all__ = ["ChainModel"]
 
 
 class ChainModel:

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import sympy as sp
 
+__all__ = ["T", "caputo_derivative", "laplace_rule", "r_ref", "rl_derivative", "rl_derivative_m", "rl_integral",
+           "rojas_Rd", "rojas_Rd_printed", "rojas_Ri", "rojas_Ri_printed", "rojas_exact_constants", "t", "tau"]
+
 t = sp.Symbol("t", positive=True)
 tau = sp.Symbol("tau", positive=True)
 

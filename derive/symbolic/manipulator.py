@@ -9,7 +9,7 @@ converts torques into armature voltages, giving eq. 48,
 
 with P = C + D: C the Coriolis/centrifugal matrix built from Christoffel symbols
 (so that dM/dt - 2C is skew-symmetric) and D the diagonal viscous + back-EMF
-damping. The printed matrices of eq. 48 are in :mod:`fopid.derive.printed` and
+damping. The printed matrices of eq. 48 are in :mod:`fopid.derive.symbolic.printed` and
 their differences from this derivation in ``docs/errata.md``.
 
 Angles (rad): q1 base about the vertical axis; q2 arm and q3 forearm measured
@@ -24,6 +24,10 @@ from functools import cached_property
 import sympy as sp
 
 from ..sources.parameters import load_table
+
+__all__ = ["Actuator", "ManipulatorModel", "N_JOINTS", "P", "PARAMETER_NAMES", "actuator", "christoffel_coriolis",
+           "i_a", "lagrange_residual", "lagrangian", "link_energies", "link_positions", "q", "qd", "qdd",
+           "table1_values", "u"]
 
 #: Table I entries used by the model, in the order of the generated parameter vector.
 PARAMETER_NAMES = (

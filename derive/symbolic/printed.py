@@ -1,7 +1,7 @@
 """The manipulator model exactly as Rojas-Moreno & Jara-Sandoval print it.
 
 Typed from eqs. 35, 36 and 48 term by term (same symbols as
-:mod:`fopid.derive.manipulator`), so that the derivation can be compared with
+:mod:`fopid.derive.symbolic.manipulator`), so that the derivation can be compared with
 the paper entry by entry. ``docs/errata.md`` lists every difference.
 
 Two readings are needed to make the printed text an expression at all:
@@ -17,6 +17,9 @@ from __future__ import annotations
 import sympy as sp
 
 from .manipulator import P, q, qd
+
+__all__ = ["K_a_printed", "evident_reading", "printed_V2", "printed_V3", "printed_coriolis_matrix",
+           "printed_gravity_vector", "printed_mass_matrix"]
 
 K_a_printed = sp.Symbol("K_a", positive=True)
 

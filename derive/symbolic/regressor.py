@@ -1,6 +1,6 @@
 """The identification regressor of a chain model: u = Y(q, qd, qdd) phi(p), exactly.
 
-Row j of the model ([R] eq. 48 for any chain, :mod:`fopid.derive.chain`) is
+Row j of the model ([R] eq. 48 for any chain, :mod:`fopid.derive.symbolic.chain`) is
 
     u_j = s_j tau_j,   s_j = R_a/(n K_m K_A) (1 without motors),
     tau  = sum_i Y_i(q, qd, qdd) pi_i                      (links, standard parameters)
@@ -29,7 +29,7 @@ as a power factor of the expanded products. Not linear:
 Parameters that appear nowhere in eq. 48 (e.g. ``L_arm`` without inductance, ``r_d``)
 are listed as *absent*. The state-dependent slot columns are built in CasADi by
 differentiating a Newton-Euler pass written in the standard parameters
-(:mod:`fopid.derive.regressor_kernels`); :meth:`Regressor.symbolic_slot_columns` gives the same
+(:mod:`fopid.derive.generators.regressor`); :meth:`Regressor.symbolic_slot_columns` gives the same
 columns from the Lagrangian in SymPy (the tests hold the two to each other and
 Y phi to :meth:`ChainModel.inverse_dynamics_expr`).
 """
@@ -41,6 +41,9 @@ from functools import cached_property
 import sympy as sp
 
 from .chain import ChainModel
+
+__all__ = ["Column", "INERTIA_ENTRIES", "NotLaurent", "Regressor", "STANDARD", "Slot", "laurent_terms",
+           "monomial_label", "standard_parameters"]
 
 #: The standard inertial parameters of one link, in this order.
 STANDARD = ("m", "hx", "hy", "hz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")

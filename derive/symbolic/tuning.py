@@ -20,6 +20,11 @@ from __future__ import annotations
 
 import sympy as sp
 
+__all__ = ["A", "B", "CONTROLLER", "K_E", "K_I", "OPEN_LOOP", "PLANT", "T_C", "T_C0", "T_E", "UC_RATIO", "a",
+           "derived_K_I", "derived_a", "eps", "formula_phase_margin", "inverse_loop_gain_squared", "margin_at",
+           "nu", "open_loop_jw", "phi1", "phi3", "printed_K_I", "printed_a", "s", "theta", "u", "u_B", "u_C",
+           "vartheta", "w", "x_of"]
+
 nu = sp.Symbol("nu", positive=True)
 u, u_B, u_C = sp.symbols("u u_B u_C", positive=True)
 w = sp.Symbol("w", positive=True)  # rad/s

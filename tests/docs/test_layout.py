@@ -7,6 +7,9 @@ function-local ones included (a circle hidden behind a local import is still a c
 - No two modules import each other through any path, except inside ``lti``, where the FOTF
   class's convenience methods (``G.bode()``, ``G.step()``, as python-control's transfer functions
   have) call the function modules that take an FOTF.
+- ``derive`` (issue 32): at most 8 modules at its top level; its subpackages import one way, by
+  :data:`DERIVE_LAYERS`, the table ``fopid.derive``'s docstring quotes and each subpackage's "May
+  import" line names; every derive module with public names has an ``__all__`` of names it defines.
 """
 from __future__ import annotations
 
@@ -16,6 +19,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 STAGES = {"derive": "fopid.derive", "generated": "fopid.generated", "runtime": "fopid.runtime"}
+#: What each layer of ``fopid.derive`` may import of fopid.derive (a module, or a package and
+#: everything in it), top to bottom; a layer's modules may also import each other. ``""``: the
+#: top-level modules (pipeline, model_reader, __main__), which nothing below imports.
+DERIVE_LAYERS = {
+    "": ("generators", "symbolic", "sources", "codegen"),
+    "generators": ("codegen", "symbolic", "sources"),
+    "symbolic": ("sources",),
+    "sources": ("codegen.limits",),
+    "codegen": (),
+}
+MAX_DERIVE_TOP_LEVEL = 8
 
 
 def _modules() -> dict[str, Path]:
@@ -130,3 +144,109 @@ def test_the_stages_and_capabilities_import_one_way():
         assert bad == [], f"{cap} imports {bad}"
     caps = {a for a, _ in edges} | {b for _, b in edges}
     assert cycles({c: {b for a, b in edges if a == c} for c in caps}) == []
+
+
+# --- derive/ (issue 32) ----------------------------------------------------------------------------
+
+def derive_layer(mod: str) -> str:
+    """The layer of a module of fopid.derive: its subpackage, or "" at the top level."""
+    rest = mod.split(".")[2:]
+    return rest[0] if rest and (ROOT / "derive" / rest[0]).is_dir() else ""
+
+
+def derive_violations(graph: dict[str, set[str]]) -> list[str]:
+    out = []
+    for mod, targets in graph.items():
+        if not mod.startswith("fopid.derive"):
+            continue
+        layer = derive_layer(mod)
+        for t in sorted(targets):
+            if not t.startswith("fopid.derive") or derive_layer(t) == layer and layer != "":
+                continue
+            rel = t[len("fopid.derive."):]
+            if layer == "" and derive_layer(t) == "":
+                continue  # the top-level modules import each other (pipeline -> model_reader)
+            if not any(rel == a or rel.startswith(a + ".") for a in DERIVE_LAYERS[layer]):
+                out.append(f"{mod} imports {t}")
+    return out
+
+
+def test_the_derive_layer_check_finds_an_import_up_or_across():
+    graph = {"fopid.derive.codegen.render": {"fopid.derive.sources.model_file"},
+             "fopid.derive.sources.urdf": {"fopid.derive.codegen.limits", "fopid.derive.codegen.kernel"},
+             "fopid.derive.symbolic.chain": {"fopid.derive.pipeline", "fopid.derive.symbolic.manipulator"},
+             "fopid.derive.generators.fo": {"fopid.derive.symbolic.approximations", "fopid.derive.generators.loop"}}
+    assert derive_violations(graph) == ["fopid.derive.codegen.render imports fopid.derive.sources.model_file",
+                                        "fopid.derive.sources.urdf imports fopid.derive.codegen.kernel",
+                                        "fopid.derive.symbolic.chain imports fopid.derive.pipeline"]
+
+
+def test_derive_imports_one_way_by_its_layers():
+    graph = import_graph()
+    layers = {derive_layer(m) for m in graph if m.startswith("fopid.derive")}
+    assert layers == set(DERIVE_LAYERS), "a derive subpackage without a row in DERIVE_LAYERS (or a row of none)"
+    assert derive_violations(graph) == []
+    derive = {m: {t for t in ts if t.startswith("fopid.derive")} for m, ts in graph.items() if m.startswith("fopid.derive")}
+    assert cycles(derive) == []
+
+
+def test_derive_has_at_most_8_top_level_modules():
+    top = sorted(p.name for p in (ROOT / "derive").glob("*.py"))
+    assert len(top) <= MAX_DERIVE_TOP_LEVEL, top
+
+
+def _may_import(package: str) -> set[str]:
+    """The fopid.derive names of a subpackage docstring's "May import" paragraph."""
+    import re
+
+    doc = ast.get_docstring(ast.parse((ROOT / "derive" / package / "__init__.py").read_text())) or ""
+    assert "May import:" in doc, f"derive/{package}/__init__.py: no 'May import:' line"
+    paragraph = doc[doc.index("May import:"):].split("\n\n")[0]
+    return set(re.findall(r"fopid\.derive\.(\w[\w.]*\w)", paragraph))
+
+
+def test_each_derive_subpackage_docstring_names_what_it_may_import():
+    for package, allowed in DERIVE_LAYERS.items():
+        if package:
+            assert _may_import(package) == set(allowed), package
+
+
+def test_the_derive_docstring_quotes_the_layers_table():
+    import re
+
+    doc = ast.get_docstring(ast.parse((ROOT / "derive" / "__init__.py").read_text()))
+    rows = {}
+    for line in doc.split("\n"):
+        m = re.match(r"\s+(\(top level\)|[a-z]+)\s{2,}(.+)$", line)
+        if m and m.group(1) != "package":
+            rows["" if m.group(1) == "(top level)" else m.group(1)] = (
+                () if m.group(2).strip() == "(nothing)" else tuple(x.strip() for x in m.group(2).split(",")))
+    assert rows == DERIVE_LAYERS
+
+
+def test_every_derive_module_with_public_names_has_all():
+    """``__all__`` lists names the module defines or imports, and every public function and class
+    it defines (a package's may list its submodules)."""
+    missing = []
+    for f in sorted((ROOT / "derive").rglob("*.py")):
+        tree = ast.parse(f.read_text())
+        defined = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+        assigned = {e.id for n in tree.body if isinstance(n, ast.Assign) for t in n.targets
+                    for e in (t.elts if isinstance(t, ast.Tuple) else [t]) if isinstance(e, ast.Name)}
+        assigned |= {n.target.id for n in tree.body if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)}
+        imported = {(a.asname or a.name).split(".")[0] for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))
+                    for a in n.names}
+        public = {x for x in defined | assigned if not x.startswith("_")}
+        alls = [n.value for n in tree.body if isinstance(n, ast.Assign)
+                and any(isinstance(t, ast.Name) and t.id == "__all__" for t in n.targets)]
+        rel = f.relative_to(ROOT).as_posix()
+        if not alls:
+            if public or f.name == "__init__.py":
+                missing.append(f"{rel}: no __all__")
+            continue
+        names = set(ast.literal_eval(alls[0]))
+        submodules = {p.stem for p in f.parent.glob("*.py")} | {p.name for p in f.parent.iterdir() if p.is_dir()}
+        known = defined | assigned | imported | (submodules if f.name == "__init__.py" else set())
+        missing += [f"{rel}: __all__ names {x}, not defined there" for x in sorted(names - known)]
+        missing += [f"{rel}: {x} not in __all__" for x in sorted({x for x in defined if not x.startswith("_")} - names)]
+    assert missing == []
