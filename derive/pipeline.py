@@ -82,6 +82,8 @@ def derive_all(modules=None) -> dict[str, bytes]:
         "casadi_version": ca.__version__,
         "cflags": list(CFLAGS),
         "models": list(shipped_models()) if modules is None else [],
+        # from the generators' descriptions: each module derived, and the modules its C calls
+        "modules": {name: depends.get(name, []) for name in names},
         "files": {k: hashlib.sha256(v).hexdigest() for k, v in sorted(files.items())},
     }
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()

@@ -3,6 +3,7 @@ what is on disk: the checked-in generated/ folder, the templates folder and the 
 lines are the independent references; nothing here is derived (fast)."""
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -47,6 +48,8 @@ def test_depends_are_the_modules_whose_headers_the_c_includes(module):
     """The C of a module includes the API header of exactly the modules its description depends on."""
     depends = set(CHAIN.depends) if module in SHIPPED else set(DEPENDS.get(module, ()))
     assert _included_modules(module) == depends
+    # the manifest records them (read from the descriptions) for every module it lists
+    assert set(json.loads((GENERATED / "manifest.json").read_text())["modules"][module]) == depends
 
 
 def test_every_name_of_generated_is_reserved():

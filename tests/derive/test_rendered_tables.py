@@ -145,7 +145,7 @@ def test_no_runtime_module_retypes_a_generated_table():
                 bad.append(f"{path.relative_to(ROOT)}:{node.lineno} the sample limit as a literal")
     assert bad == []
     # in the derive stage the limit is written once, in LIMITS
-    hits = [p.name for p in (ROOT / "derive").rglob("*.py")
+    hits = [p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").rglob("*.py")
             if re.search(r"\b1_?000_?000\b.*sample|sample.*\b1_?000_?000\b", p.read_text(), re.I)]
-    assert hits == ["codegen.py"]
+    assert hits == ["derive/codegen/limits.py"]
     assert kernel.ROW_GROUPS is loop.ROW_GROUPS and controllers.HAS_I is gc.HAS_I
