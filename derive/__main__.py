@@ -11,6 +11,8 @@ from pathlib import Path
 
 from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, write
 
+__all__ = ["main"]
+
 
 def main(argv=None) -> int:
     try:
@@ -35,15 +37,17 @@ def _main(argv, stack) -> int:
     ap.add_argument("--bake", action="store_true", help=argparse.SUPPRESS)  # internal, with --export-plant
     args = ap.parse_args(argv)
     if args.export_plant is not None:
-        from .export_plant import plant_files
-        from .expressions import ExpressionError
-        from .model_file import ModelError
+        from .generators.export_plant import plant_files
+        from .model_reader import load
+        from .sources.expressions import ExpressionError
+        from .sources.model_file import ModelError
+        from .symbolic.chain import ChainModel
 
         if args.out is None or args.params is None:
             print("fopid derive: error: --export-plant needs --out and --params", file=sys.stderr)
             return 2
         try:
-            files = plant_files(args.export_plant, json.loads(args.params), args.prefix, args.bake)
+            files = plant_files(ChainModel(load(args.export_plant)), json.loads(args.params), args.prefix, args.bake)
         except (ModelError, ExpressionError, ValueError, TypeError) as exc:
             print(f"fopid derive: error: {exc}", file=sys.stderr)
             return 2
@@ -54,8 +58,8 @@ def _main(argv, stack) -> int:
         return 0
     t0 = time.perf_counter()
     if args.model is not None:
-        from .expressions import ExpressionError
-        from .model_file import ModelError
+        from .sources.expressions import ExpressionError
+        from .sources.model_file import ModelError
 
         if args.out is None:
             print("fopid derive: error: --out: required with --model (the model's generated folder)", file=sys.stderr)
@@ -81,7 +85,7 @@ def _main(argv, stack) -> int:
             print(f"fopid derive: error: model: {args.model} is nested too deeply to derive", file=sys.stderr)
             return 2
     else:
-        from .model_file import ModelError
+        from .sources.model_file import ModelError
 
         try:
             files = derive_all()

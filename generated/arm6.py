@@ -2,7 +2,7 @@
 
 Source: fopid example (models/arm6.urdf).
 Serial chain of 6 joints (pan, lift, elbow, wrist_1, wrist_2, wrist_3), derived by
-``fopid.derive.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
+``fopid.derive.symbolic.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
 
     M(q) q'' + P(q, q') q' + d(q) = u
 

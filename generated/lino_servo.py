@@ -2,7 +2,7 @@
 
 Source: Lino & Maione, Section IV, eq. 10.
 Serial chain of 1 joints (shaft), derived by
-``fopid.derive.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
+``fopid.derive.symbolic.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
 
     M(q) q'' + P(q, q') q' + d(q) = u
 

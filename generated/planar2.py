@@ -2,7 +2,7 @@
 
 Source: fopid example (lab-scale values).
 Serial chain of 2 joints (shoulder, elbow), derived by
-``fopid.derive.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
+``fopid.derive.symbolic.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
 
     M(q) q'' + P(q, q') q' + d(q) = u
 

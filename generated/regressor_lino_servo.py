@@ -2,7 +2,7 @@
 
 u = Y(q, qd, qdd) phi(p) exactly ([R] eq. 48 for this chain, in V): column k of Y
 multiplies the monomial phi_k = prod p_i^e_ik of :data:`COLUMNS` (derived by
-``fopid.derive.regressor``). The parameter vector p is the model's (its
+``fopid.derive.symbolic.regressor``). The parameter vector p is the model's (its
 ``PARAMETER_NAMES`` order; pass a vector from the model's ``parameters()``): the columns
 depend on the kinematic and non-linear parameters, never on the linear ones. CasADi
 3.8.2; the C is compiled from this folder on first use.

@@ -2,7 +2,7 @@
 
 Source: Rojas-Moreno & Jara-Sandoval, Section III, Table I.
 Serial chain of 3 joints (base, arm, forearm), derived by
-``fopid.derive.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
+``fopid.derive.symbolic.chain`` (the generalization of Rojas-Moreno & Jara-Sandoval's eq. 48)::
 
     M(q) q'' + P(q, q') q' + d(q) = u
 

@@ -207,7 +207,7 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
 
 def shipped_config_for(model_name: str) -> Path | None:
     """The first shipped config (by name) whose experiment runs ``model_name``."""
-    from ..sim.config import DEFAULT_MODEL
+    from ..sim.models import DEFAULT_MODEL
     from ..sim.shipped import shipped_configs
 
     for p in shipped_configs():
@@ -288,8 +288,8 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
         "kind": "model",
         "model": m.MODEL_NAME,
         "model_spec": spec,
-        "reference": "Rojas-Moreno & Jara-Sandoval [R] eq. 48 for the chain (fopid.derive.chain), regressor "
-                     "u = Y(q, qd, qdd) phi (fopid.derive.regressor)",
+        "reference": "Rojas-Moreno & Jara-Sandoval [R] eq. 48 for the chain (fopid.derive.symbolic.chain), regressor "
+                     "u = Y(q, qd, qdd) phi (fopid.derive.symbolic.regressor)",
         "parameters": res.parameters(),
         "std": res.std(),
         "units": units,

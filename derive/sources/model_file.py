@@ -1,0 +1,485 @@
+"""Model files: a serial chain of joints with links and optional geared DC motors.
+
+A model is a TOML file (format in ``docs/models.md``) or a URDF (:mod:`fopid.derive.sources.urdf`)
+plus a TOML motor table; :func:`fopid.derive.model_reader.load` reads either. Loading checks the structure with a strict schema (unknown keys,
+wrong types and missing fields are errors naming their path), parses every numeric entry
+with the restricted grammar of :mod:`fopid.derive.sources.expressions`, and returns a
+:class:`ChainDescription` of SymPy expressions in the declared parameter symbols.
+
+Kinematics (URDF conventions): joint j's frame is its parent's frame moved by the
+origin (``xyz`` [m], then ``rpy`` [rad], R = Rz(yaw) Ry(pitch) Rx(roll)) and then by
+the joint motion about/along ``axis`` (a unit vector in the joint frame). The link of
+joint j moves with it: ``mass`` [kg], ``com`` [m] and ``inertia`` [kg m^2] about the
+centre of mass, in the joint frame. Fixed joints merge their link into the parent's.
+
+Names (model, joints, parameters) are identifiers: a letter, then up to 39 letters, digits
+or ``_``, without ``__``; a model is not named like one of fopid's own generated modules
+(:data:`fopid.derive.generators.RESERVED_NAMES`, checked by :mod:`fopid.derive.model_reader`) or a
+Python keyword. Free text (units, descriptions, sources)
+is bounded in length and escaped where it reaches generated code. Links, joints and motors
+are checked for physical validity at the parameter values (:mod:`fopid.derive.sources.physical`).
+"""
+from __future__ import annotations
+
+import keyword
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import sympy as sp
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from fopid.runtime.sim.readfile import LIMITS as LIMITS_OF_FILES, read_text
+
+from ..codegen.limits import LIMITS
+from . import physical
+from .expressions import CONSTANTS, FUNCTIONS, RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
+from .parameters import load_table
+
+__all__ = ["ChainDescription", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
+           "MAX_FILE_BYTES", "MAX_JOINTS", "MAX_PARAMETERS", "MAX_TEXT", "MAX_UNIT", "MOTOR_KEYS", "ModelError",
+           "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "Parameter",
+           "ParameterEntry", "ParametersSection", "RESERVED_PARAMETERS", "Text", "Unit", "Value", "Values",
+           "check_absolute", "check_name", "describe", "finish", "merge_fixed", "parameters_of", "physical_check",
+           "read_toml", "rpy_matrix", "schema_error"]
+
+Value = Union[float, int, str]
+NAME = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
+NAME_RULE = "a letter, then up to 39 letters, digits or _ (no '__')"
+#: Names a parameter may not take: the expression grammar's constant and functions.
+RESERVED_PARAMETERS = (*CONSTANTS, *FUNCTIONS)
+MOTOR_KEYS = ("n", "R_a", "K_m", "K_b", "K_A", "J_m", "B_m", "J_g", "B_g")
+MAX_JOINTS = LIMITS["max_joints"]
+MAX_PARAMETERS = 500
+MAX_FILE_BYTES = LIMITS_OF_FILES["model"]  # bytes of a model file (TOML), the bounded reader's limit
+MAX_UNIT, MAX_TEXT = 100, 2000  # characters of a unit; of a description or source
+
+
+class ModelError(ValueError):
+    """A model file is malformed; the message names the key (and the line where TOML says it)."""
+
+
+def check_name(value, where: str) -> str:
+    """An identifier (model, joint and parameter names): NAME without '__'; a ModelError otherwise."""
+    if not isinstance(value, str) or not re.match(NAME, value) or "__" in value:
+        raise ModelError(f"{where}: {brief(value)} is not a valid name; allowed: {NAME_RULE}")
+    return value
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+Unit = Annotated[str, Field(max_length=MAX_UNIT)]
+Text = Annotated[str, Field(max_length=MAX_TEXT)]
+
+
+class ParameterEntry(_Strict):
+    value: Value | None = None
+    unit: Unit = "1"
+    description: Text = ""
+    lower: float | None = None       # bound checked by the generated API
+    strict: bool = False             # lower bound excluded
+
+
+class ParametersSection(_Strict):
+    model_config = ConfigDict(extra="allow", strict=True, frozen=True)
+    include: Annotated[str, Field(max_length=100)] | None = None  # a table of parameters.toml, e.g. "rojas_table1"
+    include_only: Annotated[list[Annotated[str, Field(max_length=100)]], Field(max_length=MAX_PARAMETERS)] | None = None
+
+
+class Origin(_Strict):
+    xyz: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+    rpy: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+
+
+class Inertia(_Strict):
+    ixx: Value = 0
+    iyy: Value = 0
+    izz: Value = 0
+    ixy: Value = 0
+    ixz: Value = 0
+    iyz: Value = 0
+    idealized: bool = False          # only positive semi-definite: a paper's moments about the joint axes
+
+
+class LinkEntry(_Strict):
+    mass: Value = 0
+    com: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, 0]
+    inertia: Inertia = Inertia()
+
+
+class MotorEntry(_Strict):
+    n: Value
+    R_a: Value
+    K_m: Value
+    K_b: Value
+    K_A: Value = 1
+    J_m: Value = 0
+    B_m: Value = 0
+    J_g: Value = 0
+    B_g: Value = 0
+    L_arm: Value | None = None       # armature inductance [H]; all motors or none
+
+
+class JointEntry(_Strict):
+    name: Annotated[str, Field(max_length=100)]
+    type: Literal["revolute", "continuous", "prismatic", "fixed"] = "revolute"
+    axis: Annotated[list[float | int], Field(min_length=3, max_length=3)] = [0, 0, 1]
+    origin: Origin = Origin()
+    absolute: bool = False           # q measured from the previous joint's reference (parallel axes)
+    damping: Value = 0               # viscous friction at the joint [N m s/rad]
+    link: LinkEntry = LinkEntry()
+    motor: MotorEntry | None = None
+
+
+class ModelSection(_Strict):
+    name: Annotated[str, Field(max_length=100)]
+    description: Text = ""
+    source: Text = ""
+    gravity: Annotated[list[Value], Field(min_length=3, max_length=3)] = [0, 0, -9.81]
+    urdf: Annotated[str, Field(max_length=1000)] | None = None  # a URDF file, relative to the model file
+
+
+class ModelFile(_Strict):
+    model: ModelSection
+    parameters: ParametersSection = ParametersSection()
+    joints: Annotated[list[JointEntry], Field(max_length=4 * MAX_JOINTS)] = []
+    motors: Annotated[dict[str, MotorEntry], Field(max_length=4 * MAX_JOINTS)] = {}  # URDF models: per joint name
+
+
+# --- the description the derivation works on --------------------------------------------------
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    value: sp.Rational
+    unit: str
+    description: str
+    lower: float
+    strict: bool
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name, positive=self.strict and self.lower >= 0)
+
+
+@dataclass
+class Link:
+    mass: sp.Expr
+    com: sp.Matrix        # 3x1, joint frame [m]
+    inertia: sp.Matrix    # 3x3 about the COM, joint frame [kg m^2]
+
+
+@dataclass
+class Motor:
+    n: sp.Expr
+    R_a: sp.Expr
+    K_m: sp.Expr
+    K_b: sp.Expr
+    K_A: sp.Expr
+    J_m: sp.Expr
+    B_m: sp.Expr
+    J_g: sp.Expr
+    B_g: sp.Expr
+    L_arm: sp.Expr | None = None
+
+
+@dataclass
+class Joint:
+    name: str
+    kind: str                 # "revolute" or "prismatic"
+    axis: sp.Matrix           # unit 3x1 in the joint frame
+    rotation: sp.Matrix       # origin rotation (3x3) from the parent frame
+    xyz: sp.Matrix            # origin translation (3x1) [m]
+    absolute: bool
+    damping: sp.Expr
+    link: Link
+    motor: Motor | None
+
+
+@dataclass
+class ChainDescription:
+    name: str
+    description: str
+    source: str
+    gravity: sp.Matrix
+    parameters: list[Parameter]
+    joints: list[Joint]
+    origin_file: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def symbols(self) -> dict[str, sp.Symbol]:
+        return {p.name: p.symbol for p in self.parameters}
+
+    @property
+    def has_motors(self) -> bool:
+        return bool(self.joints) and self.joints[0].motor is not None
+
+    @property
+    def has_inductance(self) -> bool:
+        return self.has_motors and all(j.motor.L_arm is not None for j in self.joints)
+
+
+def rpy_matrix(r, p, y) -> sp.Matrix:
+    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
+    cr, sr, cp, spp, cy, sy = sp.cos(r), sp.sin(r), sp.cos(p), sp.sin(p), sp.cos(y), sp.sin(y)
+    Rx = sp.Matrix([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = sp.Matrix([[cp, 0, spp], [0, 1, 0], [-spp, 0, cp]])
+    Rz = sp.Matrix([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz * Ry * Rx
+
+
+def _unit_axis(axis, where) -> sp.Matrix:
+    try:
+        a = [exact_number(v) for v in axis]
+    except ExpressionError as exc:
+        raise ModelError(f"{where}.axis: {exc}") from None
+    norm2 = sum(v * v for v in a)
+    if norm2 == 0:
+        raise ModelError(f"{where}.axis: {list(axis)} is the zero vector; allowed: a non-zero direction")
+    return sp.Matrix(a) / sp.sqrt(norm2)
+
+
+def _error_path(loc) -> str:
+    out = ""
+    for p in loc:
+        out += f"[{p}]" if isinstance(p, int) else ("." if out else "") + (str(p) if len(str(p)) <= 40 else brief(p, 40))
+    return out
+
+
+def _tables(tp):
+    """The schema classes a field's annotation holds (through Optional, list, dict, Annotated)."""
+    import typing
+
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return [tp]
+    return [c for a in typing.get_args(tp) for c in _tables(a)]
+
+
+def _allowed(root: str, loc) -> str | None:
+    """The keys allowed beside an unknown key at ``loc``, walking the schema from class ``root``."""
+    cls = next((c for c in globals().values() if isinstance(c, type) and issubclass(c, BaseModel)
+                and c.__name__ == root), None)
+    for part in loc[:-1]:
+        if cls is None:
+            return None
+        if isinstance(part, int) or part not in cls.model_fields:
+            continue  # a list index or a dict key (a joint name): the same class
+        found = _tables(cls.model_fields[part].annotation)
+        cls = found[0] if found else None
+    return ", ".join(cls.model_fields) if cls is not None else None
+
+
+def schema_error(exc: ValidationError) -> ModelError:
+    e = exc.errors(include_url=False)[0]
+    path = _error_path(e["loc"]) or "model file"
+    if e["type"] == "extra_forbidden":
+        allowed = _allowed(exc.title, e["loc"])
+        # the same words as a config's unknown key
+        return ModelError(f"{path}: unknown key" + (f"; allowed: {allowed}" if allowed else ""))
+    if e["type"] == "missing":
+        return ModelError(f"{path}: missing")
+    return ModelError(f"{path}: {e['msg'][0].lower() + e['msg'][1:]}, got {brief(e.get('input'))}")
+
+
+def read_toml(path: Path) -> dict:
+    """The TOML document of the model file ``path``, read by fopid's bounded reader (at most
+    :data:`MAX_FILE_BYTES`; no device, FIFO or folder); a ModelError otherwise."""
+    text = read_text(path, "model", ModelError, "model")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"model: {path} is not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise ModelError(f"model: {path} is not valid TOML: {cut(str(exc))}") from None
+    except RecursionError:
+        raise ModelError(f"model: {path} is not valid TOML: arrays or tables nested too deeply") from None
+
+
+def parameters_of(mf: ModelFile) -> list[Parameter]:
+    entries: dict[str, dict] = {}
+    if mf.parameters.include is not None:
+        try:
+            table = load_table(mf.parameters.include)
+        except KeyError:
+            raise ModelError(f"parameters.include: {brief(mf.parameters.include)} is not a table of fopid's "
+                             "parameters.toml; allowed: rojas_table1, lino_servo") from None
+        only = mf.parameters.include_only
+        missing = sorted(set(only or ()) - set(table))
+        if missing:
+            raise ModelError(f"parameters.include_only: {brief(missing[0])} is not in table "
+                             f"{mf.parameters.include!r}")
+        for k, p in table.items():
+            if only is not None and k not in only:
+                continue
+            entries[k] = {"value": p.value, "unit": p.unit, "description": p.description, "lower": 0.0,
+                          "strict": False}
+    extra = mf.parameters.model_extra or {}
+    if len(extra) > MAX_PARAMETERS:
+        raise ModelError(f"parameters: {len(extra)} entries; allowed: at most {MAX_PARAMETERS}")
+    for k, raw in extra.items():
+        where = f"parameters.{key_text(k)}"
+        check_name(k, where)
+        if k in RESERVED_PARAMETERS or k.startswith("q") or k.startswith("model_") or keyword.iskeyword(k):
+            raise ModelError(f"{where}: invalid parameter name; allowed: {NAME_RULE}, not "
+                             f"{', '.join(RESERVED_PARAMETERS)}, not a Python keyword, not starting with q (q1.. "
+                             "are the joint coordinates) or model_ (the config schema's namespace)")
+        if isinstance(raw, (int, float, str)) and not isinstance(raw, bool):
+            raw = {"value": raw}
+        try:
+            e = ParameterEntry.model_validate(raw)
+        except ValidationError as exc:
+            err = schema_error(exc)
+            raise ModelError(f"{where}.{err}" if not str(err).startswith("model file") else f"{where}: {err}") from None
+        base = entries.get(k, {"unit": "1", "description": "", "lower": 0.0, "strict": False})
+        merged = {**base, **{f: getattr(e, f) for f in e.model_fields_set}}
+        if merged.get("value") is None:
+            raise ModelError(f"{where}.value: missing")
+        try:
+            merged["value"] = exact_number(merged["value"])
+        except ExpressionError as exc:
+            raise ModelError(f"{where}.value: {exc}") from None
+        if merged["lower"] is not None and not in_range(float(merged["lower"])):
+            raise ModelError(f"{where}.lower: {brief(merged['lower'])} is not an allowed bound; allowed: {RANGE}")
+        entries[k] = merged
+    out = []
+    for k, e in entries.items():
+        lower = float(e["lower"]) if e["lower"] is not None else -math.inf
+        v = e["value"]
+        fv = float(v)  # as the generated API checks it
+        if fv < lower or (e["strict"] and fv == lower):
+            unit = "" if e["unit"] in ("1", "") else f" {cut(str(e['unit']))}"
+            raise ModelError(f"parameters.{k}: {fv:.6g}{unit} is out of range; allowed: "
+                             f"{'>' if e['strict'] else '>='} {lower:g}{unit}")
+        out.append(Parameter(k, v, e["unit"], e["description"], lower, bool(e["strict"])))
+    return out
+
+
+class Values:
+    """Expressions of a model file in its parameters, with their double values at the parameters'
+    values (the bounds of :mod:`fopid.derive.sources.expressions` and the physical checks use them)."""
+
+    def __init__(self, params: list[Parameter]):
+        self.symbols = {p.name: p.symbol for p in params}
+        self.values = {p.name: float(p.value) for p in params}
+
+    def expr(self, v, where) -> sp.Expr:
+        return self.pair(v, where)[0]
+
+    def pair(self, v, where) -> tuple[sp.Expr, float]:
+        try:
+            return evaluate(v, self.symbols, where, self.values)
+        except ExpressionError as exc:
+            raise ModelError(str(exc)) from None
+
+    def motor(self, me: MotorEntry, where: str, joint: str = "") -> Motor:
+        pairs = {k: self.pair(getattr(me, k), f"{where}.{k}") for k in MOTOR_KEYS}
+        if me.L_arm is not None:
+            pairs["L_arm"] = self.pair(me.L_arm, f"{where}.L_arm")
+        physical_check(physical.check_motor, {k: v for k, (_, v) in pairs.items()}, where, joint)
+        return Motor(*[pairs[k][0] for k in MOTOR_KEYS], pairs["L_arm"][0] if "L_arm" in pairs else None)
+
+
+def physical_check(check, *args, **kw) -> None:
+    try:
+        check(*args, **kw)
+    except ValueError as exc:
+        raise ModelError(str(exc)) from None
+
+
+IDEALIZED_HINT = (", or inertia.idealized = true for a model that gives only the moments that matter (a paper's "
+                  "moment about the joint axis)")
+
+
+def describe(mf: ModelFile, origin_file: str = "") -> ChainDescription:
+    """The validated description of a TOML model with [[joints]]."""
+    params = parameters_of(mf)
+    vals = Values(params)
+    ex = vals.expr
+
+    gravity = sp.Matrix([ex(v, f"model.gravity[{i}]") for i, v in enumerate(mf.model.gravity)])
+    joints: list[Joint] = []
+    pending_R, pending_x = sp.eye(3), sp.zeros(3, 1)   # fixed joints before the first moving one
+    names = set()
+    for i, je in enumerate(mf.joints):
+        where = f"joints[{i}]"
+        check_name(je.name, f"{where}.name")
+        if je.name in names:
+            raise ModelError(f"{where}.name: {je.name!r} is used twice")
+        names.add(je.name)
+        R = rpy_matrix(*[ex(v, f"{where}.origin.rpy[{k}]") for k, v in enumerate(je.origin.rpy)])
+        x = sp.Matrix([ex(v, f"{where}.origin.xyz[{k}]") for k, v in enumerate(je.origin.xyz)])
+        I = je.link.inertia
+        keys = [["ixx", "ixy", "ixz"], ["ixy", "iyy", "iyz"], ["ixz", "iyz", "izz"]]
+        pairs = {k: vals.pair(getattr(I, k), f"{where}.link.inertia.{k}") for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        inertia = sp.Matrix([[pairs[k][0] for k in row] for row in keys])
+        mass, mass_value = vals.pair(je.link.mass, f"{where}.link.mass")
+        physical_check(physical.check_link, mass_value, [[pairs[k][1] for k in row] for row in keys],
+                       f"{where}.link (joint {je.name!r})", I.idealized, IDEALIZED_HINT)
+        link = Link(mass, sp.Matrix([ex(v, f"{where}.link.com[{k}]") for k, v in enumerate(je.link.com)]), inertia)
+        if je.type == "fixed":
+            if je.motor is not None or je.absolute:
+                raise ModelError(f"{where}: a fixed joint has no motor and no coordinate")
+            if joints:
+                merge_fixed(joints[-1], R, x, link)
+            else:  # in front of the first moving joint: only its transform matters (a static base)
+                pending_x, pending_R = pending_x + pending_R * x, pending_R * R
+            continue
+        if len(joints) >= MAX_JOINTS:
+            raise ModelError(f"{where}: more than {MAX_JOINTS} moving joints; allowed: at most {MAX_JOINTS}")
+        motor = None if je.motor is None else vals.motor(je.motor, f"{where}.motor", je.name)
+        damping, damping_value = vals.pair(je.damping, f"{where}.damping")
+        physical_check(physical.check_damping, damping_value, f"{where}.damping (joint {je.name!r})")
+        j = Joint(je.name, "prismatic" if je.type == "prismatic" else "revolute", _unit_axis(je.axis, where),
+                  pending_R * R, pending_x + pending_R * x, je.absolute, damping, link, motor)
+        pending_R, pending_x = sp.eye(3), sp.zeros(3, 1)
+        if je.absolute:
+            check_absolute(joints, j, where)
+        joints.append(j)
+    return finish(ChainDescription(mf.model.name, mf.model.description, mf.model.source, gravity, params, joints,
+                                   origin_file))
+
+
+def check_absolute(previous: list[Joint], j: Joint, where: str) -> None:
+    if not previous:
+        raise ModelError(f"{where}.absolute: the first joint has no previous joint to be measured against")
+    p = previous[-1]
+    if j.kind != "revolute" or p.kind != "revolute":
+        raise ModelError(f"{where}.absolute: only for a revolute joint after a revolute joint")
+    if j.rotation != sp.eye(3) or (j.axis - p.axis).applyfunc(sp.simplify) != sp.zeros(3, 1):
+        raise ModelError(f"{where}.absolute: needs the previous joint's axis and no origin rotation "
+                         "(the angles of parallel axes add)")
+
+
+def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
+    """Merge a link attached by a fixed joint (origin R, x in the parent's frame) into the parent's link."""
+    a, m2 = parent.link, link.mass
+    c2 = x + R * link.com
+    I2 = R * link.inertia * R.T
+    m = a.mass + m2
+    if m == 0:
+        return
+    c = (a.mass * a.com + m2 * c2) / m
+
+    def shifted(I, mass, d):
+        return I + mass * ((d.T * d)[0] * sp.eye(3) - d * d.T)
+
+    parent.link = Link(m, c, shifted(a.inertia, a.mass, a.com - c) + shifted(I2, m2, c2 - c))
+
+
+def finish(d: ChainDescription) -> ChainDescription:
+    if not d.joints:
+        raise ModelError("joints: the model has no moving joint")
+    motors = [j.motor is not None for j in d.joints]
+    if any(motors) and not all(motors):
+        missing = [j.name for j in d.joints if j.motor is None]
+        raise ModelError(f"joints: {', '.join(missing)} without a motor; give every joint a motor or none "
+                         "(the input is volts with motors, N m without)")
+    if d.has_motors and any(j.motor.L_arm is not None for j in d.joints) and not d.has_inductance:
+        raise ModelError("motor.L_arm: give every motor an armature inductance or none")
+    return d
