@@ -70,13 +70,13 @@ def _w_grid(spec: Spec, plant) -> np.ndarray:
 
 
 def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | None, t, steps: dict, isod: dict):
-    from ..lti.plots import _figure, _save, step_png
+    from ..lti.plots import new_figure, save_figure, step_png
 
     w = _w_grid(d.spec, d.plant)
     curves = [(d.response(w), f"{FAMILIES[d.gains.family].text} (design)")]
     if pid is not None:
         curves.append((pid.response(w), "integer PID, same w_c and phi_m"))
-    fig, (a1, a2) = _figure(2, (7, 6))
+    fig, (a1, a2) = new_figure(2, (7, 6))
     ic = int(np.argmin(np.abs(np.log(w / d.spec.wc))))
     for v, lab in curves:
         ph = np.degrees(np.unwrap(np.angle(v)))
@@ -94,8 +94,8 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
     a1.legend(fontsize=8)
     a2.legend(fontsize=8)
     a1.set_title(f"{title}: open loops (exact{', hold and delay' if d.plant.sampled else ''})")
-    _save(fig, out / f"bode{suffix}.png")
-    fig, ax = _figure(1, (6, 6))
+    save_figure(fig, out / f"bode{suffix}.png")
+    fig, ax = new_figure(1, (6, 6))
     for v, lab in curves:
         line, = ax.plot(v.real, v.imag, label=lab)
     th = np.linspace(0, 2 * np.pi, 361)
@@ -107,10 +107,10 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: Nyquist")
-    _save(fig, out / f"nyquist{suffix}.png")
+    save_figure(fig, out / f"nyquist{suffix}.png")
     step_png(t, list(steps.values()), out / f"step{suffix}.png",
              labels=list(steps.keys()), title=f"{title}: step responses", ylabel="output")
-    fig, ax = _figure(1, (7, 4))
+    fig, ax = new_figure(1, (7, 4))
     for lab, vals in isod.items():
         ks = [k for k, v in zip(iso.GAINS, vals) if v is not None]
         ax.semilogx(ks, [v for v in vals if v is not None], "o-", label=lab)
@@ -119,7 +119,7 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: iso-damping (overshoot against plant gain)")
-    _save(fig, out / f"isodamping{suffix}.png")
+    save_figure(fig, out / f"isodamping{suffix}.png")
 
 
 # --- an LTI plant ---------------------------------------------------------------------------------
@@ -162,7 +162,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                        f"{exc}\n")
         return 3, result
     pid, pid_reason = (None, "the design is the PID") if family == "PID" else comparison_pid(plant, spec, prefer)
-    t = iso.step_grid(spec.wc, None, delays=[tt for _, tt in (*plant.G._num, *plant.G._den)], name="--plant delay")
+    t = iso.step_grid(spec.wc, None, delays=[tt for _, tt in (*plant.G.num_poly, *plant.G.den_poly)], name="--plant delay")
     from ..lti.fotf import feedback
     from ..lti.timeresp import step, step_info
 

@@ -81,6 +81,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..lti.fotf import FOTF, exp_delay, s as S_VAR
+from ..lti.freq import freqresp, hold_log_derivative, hold_response, log_derivative, sup_magnitude
 from ..sim.controllers import GAIN_BOUNDS
 from ..sim.verdicts import Criterion
 from . import DesignError
@@ -234,52 +235,6 @@ CONDITION_TEXT = {
 
 # --- exact responses and their log-derivatives ----------------------------------------------------
 
-def _poly_and_derivative(p: dict, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sum c (j w)^a e^{-j w tau} and its derivative d/dw = sum c (j w)^a e^{-j w tau} (a/w - j tau)."""
-    from ..lti.fotf import unit_phase
-
-    v = np.zeros(w.shape, dtype=complex)
-    dv = np.zeros(w.shape, dtype=complex)
-    for (a, t), c in p.items():
-        term = c * np.power(w, a) * unit_phase(a) if a else np.full(w.shape, complex(c))
-        if t:
-            term = term * np.exp(-1j * w * t)
-        v += term
-        dv += term * (a / w - 1j * t)
-    return v, dv
-
-
-def log_derivative(G: FOTF, w) -> np.ndarray:
-    """d/dw log G(j w) = N'/N - D'/D at w > 0 [1/(rad/s)], exact for every term c s^a e^{-tau s}:
-    d/dw [c (j w)^a e^{-j w tau}] = c (j w)^a e^{-j w tau} (a/w - j tau). Its imaginary part is
-    d arg G/d w [rad/(rad/s)], its real part d ln|G|/d w."""
-    w = np.asarray(w, dtype=float)
-    if np.any(w <= 0) or not np.all(np.isfinite(w)):
-        raise ValueError("w: frequencies must be positive and finite [rad/s]")
-    n, dn = _poly_and_derivative(G._num, w)
-    d, dd = _poly_and_derivative(G._den, w)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return dn / n - dd / d
-
-
-def hold_response(w, h: float) -> np.ndarray:
-    """The zero-order hold of period h [s] seen in continuous time, (1 - e^{-j w h})/(j w h) (exact;
-    1 at w = 0)."""
-    x = np.asarray(w, dtype=float) * h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v = -np.expm1(-1j * x) / (1j * x)
-    return np.where(x == 0, 1.0 + 0j, v)
-
-
-def hold_log_derivative(w, h: float) -> np.ndarray:
-    """d/dw log of :func:`hold_response`: j h/(e^{j w h} - 1) - 1/w (-> -j h/2 as w -> 0)."""
-    w = np.asarray(w, dtype=float)
-    x = w * h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v = h * (1j / np.expm1(1j * x) - 1.0 / x)
-    return np.where(x < 1e-4, -0.5j * h - h * x / 12.0, v)  # series below 1e-4: j/(e^{jx}-1) - 1/x = -j/2 - x/12 + ...
-
-
 @dataclass(frozen=True)
 class DesignPlant:
     """What the controller sees: the plant ``G`` (an FOTF, u -> y), and for a sampled loop its period
@@ -307,15 +262,12 @@ class DesignPlant:
     def max_delay(self) -> float:
         """The largest delay in :meth:`response` [s]: the plant's, and a sampled loop's I/O delay and hold
         (whose phase is that of half a sample)."""
-        tau = max((t for _, t in (*self.G._num, *self.G._den)), default=0.0)
+        tau = self.G.max_delay
         return tau + (self.period * (self.delay_samples + 0.5) if self.period else 0.0)
 
     def response(self, w) -> np.ndarray:
         w = np.asarray(w, dtype=float)
-        from ..lti.fotf import eval_jw
-
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v = eval_jw(self.G._num, w) / eval_jw(self.G._den, w)
+        v = freqresp(self.G, w)
         if self.period:
             v = v * hold_response(w, self.period) * np.exp(-1j * w * self.period * self.delay_samples)
         return v
@@ -668,24 +620,6 @@ def _search(pb: _Problem) -> tuple[list[_Point], dict]:
 
 # --- exact evaluation of a design -----------------------------------------------------------------
 
-def _sup(fun, lo: float, hi: float, per_decade: int = 200) -> tuple[float, float]:
-    """max |fun(w)| over [lo, hi] [rad/s]: a log grid, then a bounded search around its largest point."""
-    from scipy import optimize  # here: `fopid` starts without scipy.optimize
-
-    n = max(int(math.ceil(math.log10(hi / lo) * per_decade)) + 1, 3)
-    w = np.logspace(math.log10(lo), math.log10(hi), n)
-    m = np.abs(fun(w))
-    i = int(np.nanargmax(m))
-    best, wb = float(m[i]), float(w[i])
-    a, b = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, n - 1)])
-    if b > a:
-        r = optimize.minimize_scalar(lambda u: -float(np.abs(fun(np.array([math.exp(u)])))[0]), bounds=(a, b),
-                                     method="bounded", options={"xatol": 1e-12})
-        if -r.fun > best:
-            best, wb = float(-r.fun), math.exp(r.x)
-    return best, wb
-
-
 def _judge(key: str, target, achieved, unit: str, criterion: Criterion, error=None, **extra) -> dict:
     ok = criterion.holds(error if error is not None else achieved)
     return {"condition": key, "text": CONDITION_TEXT.get(key, key), "target": target, "achieved": achieved,
@@ -725,12 +659,12 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
                             slope_rad_per_rad_s=slope))
     lo, hi = plant.analysis_range(wc)
     if spec.t_db is not None:
-        tmax, wt_at = _sup(lambda w: (lambda v: v / (1 + v))(resp(w)), spec.wt, hi)
+        tmax, wt_at = sup_magnitude(lambda w: (lambda v: v / (1 + v))(resp(w)), spec.wt, hi)
         t_db = 20 * math.log10(tmax)
         conds.append(_judge("T_bound", spec.t_db, t_db, "dB", Criterion("max |T| over w >= w_t", "<=", spec.t_db, "dB"),
                             at_rad_s=wt_at, range_rad_s=[spec.wt, hi]))
     if spec.s_db is not None:
-        smax, ws_at = _sup(lambda w: 1 / (1 + resp(w)), lo, spec.ws)
+        smax, ws_at = sup_magnitude(lambda w: 1 / (1 + resp(w)), lo, spec.ws)
         s_db = 20 * math.log10(smax)
         conds.append(_judge("S_bound", spec.s_db, s_db, "dB", Criterion("max |S| over w <= w_s", "<=", spec.s_db, "dB"),
                             at_rad_s=ws_at, range_rad_s=[lo, spec.ws]))

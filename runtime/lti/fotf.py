@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Iterable
+from types import MappingProxyType
+from typing import Iterable, Mapping
 
 import numpy as np
 
@@ -54,12 +55,12 @@ _EPS = np.finfo(float).eps
 # A quasi-polynomial is a dict {(exponent, delay): coefficient}.
 
 
-def _key(a: float, tau: float) -> tuple[float, float]:
+def term_key(a: float, tau: float) -> tuple[float, float]:
     a, tau = round(float(a), DIGITS) + 0.0, round(float(tau), DIGITS) + 0.0  # + 0.0: no -0.0 keys
     return a, tau
 
 
-def _combine(pairs: Iterable[tuple[tuple[float, float], float]]) -> dict:
+def combine_terms(pairs: Iterable[tuple[tuple[float, float], float]]) -> dict:
     """Sum coefficients of like terms; drop sums that cancel to rounding level."""
     acc: dict = {}
     mag: dict = {}
@@ -70,18 +71,18 @@ def _combine(pairs: Iterable[tuple[tuple[float, float], float]]) -> dict:
 
 
 def _padd(p: dict, q: dict, sign: float = 1.0) -> dict:
-    return _combine([*p.items(), *((k, sign * c) for k, c in q.items())])
+    return combine_terms([*p.items(), *((k, sign * c) for k, c in q.items())])
 
 
-def _pmul(p: dict, q: dict) -> dict:
-    return _combine(((_key(a1 + a2, t1 + t2), c1 * c2) for (a1, t1), c1 in p.items() for (a2, t2), c2 in q.items()))
+def poly_mul(p: dict, q: dict) -> dict:
+    return combine_terms(((term_key(a1 + a2, t1 + t2), c1 * c2) for (a1, t1), c1 in p.items() for (a2, t2), c2 in q.items()))
 
 
 def _pscale(p: dict, c: float) -> dict:
     return {k: v * c for k, v in p.items()} if c != 0 else {}
 
 
-def _const(c: float) -> dict:
+def constant_poly(c: float) -> dict:
     return {(0.0, 0.0): float(c)} if c != 0 else {}
 
 
@@ -127,12 +128,12 @@ def _normalize(num: dict, den: dict, where: str = "den") -> tuple[dict, dict]:
         raise ValueError(f"{where}: the denominator is zero (no nonzero term); allowed: at least one nonzero "
                          "coefficient")
     if not num:
-        return {}, _const(1.0)
+        return {}, constant_poly(1.0)
     m = min(a for a, _ in (*num, *den))
     t0 = min(t for _, t in den)
     if m != 0.0 or t0 != 0.0:
-        num = {_key(a - m, t - t0): c for (a, t), c in num.items()}
-        den = {_key(a - m, t - t0): c for (a, t), c in den.items()}
+        num = {term_key(a - m, t - t0): c for (a, t), c in num.items()}
+        den = {term_key(a - m, t - t0): c for (a, t), c in den.items()}
     late = min(t for _, t in num)
     if late < 0:
         raise ValueError(f"{where}: the system is not causal (a prediction by {-late:g} s: the denominator's "
@@ -152,7 +153,7 @@ def _normalize(num: dict, den: dict, where: str = "den") -> tuple[dict, dict]:
     return num, den
 
 
-def _sorted(p: dict) -> list:
+def sorted_terms(p: dict) -> list:
     return sorted(p.items(), key=lambda kv: (-kv[0][0], kv[0][1]))
 
 
@@ -236,12 +237,29 @@ class FOTF:
     @property
     def num_terms(self) -> tuple:
         """Numerator terms (coefficient, exponent, delay [s]), highest exponent first."""
-        return tuple((c, a, t) for (a, t), c in _sorted(self._num))
+        return tuple((c, a, t) for (a, t), c in sorted_terms(self._num))
 
     @property
     def den_terms(self) -> tuple:
         """Denominator terms (coefficient, exponent, delay [s]), highest exponent first."""
-        return tuple((c, a, t) for (a, t), c in _sorted(self._den))
+        return tuple((c, a, t) for (a, t), c in sorted_terms(self._den))
+
+    @property
+    def num_poly(self) -> Mapping[tuple[float, float], float]:
+        """The numerator as a read-only quasi-polynomial {(exponent, delay [s]): coefficient}, the form
+        :func:`eval_jw` and :func:`eval_s` evaluate."""
+        return MappingProxyType(self._num)
+
+    @property
+    def den_poly(self) -> Mapping[tuple[float, float], float]:
+        """The denominator as a read-only quasi-polynomial {(exponent, delay [s]): coefficient}."""
+        return MappingProxyType(self._den)
+
+    @property
+    def max_delay(self) -> float:
+        """The largest delay of any term of N or D [s] (0 without delays): what the phase of
+        G(j w) turns by per rad/s at most, which sizes frequency grids."""
+        return max((t for _, t in (*self._num, *self._den)), default=0.0)
 
     @property
     def delay(self) -> float:
@@ -257,7 +275,7 @@ class FOTF:
     def _pairs(self, p: dict, which: str) -> tuple:
         if self.has_internal_delay:
             raise ValueError(f"{which}: this system has delays inside its terms; use {which}_terms")
-        return tuple((c, a) for (a, _), c in _sorted(p))  # every term has the same delay here
+        return tuple((c, a) for (a, _), c in sorted_terms(p))  # every term has the same delay here
 
     @property
     def num(self) -> tuple:
@@ -416,7 +434,7 @@ class FOTF:
             return NotImplemented
         if self._den == o._den:
             return FOTF._make(_padd(self._num, o._num), self._den)
-        return FOTF._make(_padd(_pmul(self._num, o._den), _pmul(o._num, self._den)), _pmul(self._den, o._den))
+        return FOTF._make(_padd(poly_mul(self._num, o._den), poly_mul(o._num, self._den)), poly_mul(self._den, o._den))
 
     __radd__ = __add__
 
@@ -438,7 +456,7 @@ class FOTF:
         o = _coerce(other)
         if o is None:
             return NotImplemented
-        return FOTF._make(_pmul(self._num, o._num), _pmul(self._den, o._den))
+        return FOTF._make(poly_mul(self._num, o._num), poly_mul(self._den, o._den))
 
     __rmul__ = __mul__
 
@@ -448,7 +466,7 @@ class FOTF:
             return NotImplemented
         if o.is_zero:
             raise ZeroDivisionError("division by a zero transfer function")
-        return FOTF._make(_pmul(self._num, o._den), _pmul(self._den, o._num), "divisor")
+        return FOTF._make(poly_mul(self._num, o._den), poly_mul(self._den, o._num), "divisor")
 
     def __rtruediv__(self, other):
         o = _coerce(other)
@@ -465,7 +483,7 @@ class FOTF:
             if top > MAX_EXPONENT:
                 raise ValueError(f"power: exponent {top:g} is out of range; allowed: |a| <= {MAX_EXPONENT:g}")
             base = self if k >= 0 else 1 / self
-            out, b, k = FOTF._make(_const(1.0), _const(1.0)), base, abs(k)
+            out, b, k = FOTF._make(constant_poly(1.0), constant_poly(1.0)), base, abs(k)
             while k:
                 if k & 1:
                     out = out * b
@@ -477,7 +495,7 @@ class FOTF:
                              "real power, e.g. s**0.5")
         c, a = mono
         check_order("power", a * float(n))
-        return FOTF._make({_key(a * n, 0.0): _check_coef("power", c ** float(n))}, _const(1.0))
+        return FOTF._make({term_key(a * n, 0.0): _check_coef("power", c ** float(n))}, constant_poly(1.0))
 
     def _monomial(self):
         if len(self._num) == 1 and len(self._den) == 1:
@@ -533,7 +551,7 @@ def _coerce(x) -> FOTF | None:
         return x
     if isinstance(x, numbers.Real) and not isinstance(x, bool):
         c = _check_coef("operand", x)
-        return FOTF._make(_const(c), _const(1.0))
+        return FOTF._make(constant_poly(c), constant_poly(1.0))
     return None
 
 
@@ -546,7 +564,7 @@ def _poly_from(x, name: str) -> FOTF:
 
         return parse(x, name)
     if isinstance(x, numbers.Real) and not isinstance(x, bool):
-        return FOTF._make(_const(_check_coef(name, x)), _const(1.0))
+        return FOTF._make(constant_poly(_check_coef(name, x)), constant_poly(1.0))
     if type(x).__module__.startswith("control"):
         from .interop import from_control
 
@@ -566,13 +584,13 @@ def _poly_from(x, name: str) -> FOTF:
             raise ValueError(f"{name}[{i}]: expected a (coefficient, exponent) pair, got {it!r}")
         c = _check_coef(f"{name}[{i}]", pair[0].item() if isinstance(pair[0], np.generic) else pair[0])
         a = _check_exponent(f"{name}[{i}]", pair[1].item() if isinstance(pair[1], np.generic) else pair[1])
-        terms.append((_key(a, 0.0), c))
+        terms.append((term_key(a, 0.0), c))
     # negative exponents are allowed here and cleared by the normal form
-    p = _combine(terms)
+    p = combine_terms(terms)
     m = min((a for a, _ in p), default=0.0)
     if m < 0:
-        return FOTF._make({_key(a - m, 0.0): c for (a, _), c in p.items()}, {_key(-m, 0.0): 1.0}, name)
-    return FOTF._make(p, _const(1.0), name)
+        return FOTF._make({term_key(a - m, 0.0): c for (a, _), c in p.items()}, {term_key(-m, 0.0): 1.0}, name)
+    return FOTF._make(p, constant_poly(1.0), name)
 
 
 def fotf(num=1.0, den=1.0, delay: float = 0.0) -> FOTF:
@@ -606,18 +624,18 @@ def fotf(num=1.0, den=1.0, delay: float = 0.0) -> FOTF:
         raise ValueError("den: the denominator is zero (no nonzero term); allowed: at least one nonzero coefficient")
     g = n / d
     if delay:
-        g = g * FOTF._make({(0.0, _key(0.0, delay)[1]): 1.0}, _const(1.0))
+        g = g * FOTF._make({(0.0, term_key(0.0, delay)[1]): 1.0}, constant_poly(1.0))
     return g
 
 
 #: The Laplace variable s [1/s]: ``1/(0.8*s**2.2 + 0.5*s**0.9 + 1)``.
-s = FOTF._make({(1.0, 0.0): 1.0}, _const(1.0))
+s = FOTF._make({(1.0, 0.0): 1.0}, constant_poly(1.0))
 
 
 def exp_delay(tau: float) -> FOTF:
     """e^{-tau s}, a pure delay of tau [s]."""
     tau = check_delay("delay", tau)
-    return FOTF._make({_key(0.0, tau): 1.0}, _const(1.0))
+    return FOTF._make({term_key(0.0, tau): 1.0}, constant_poly(1.0))
 
 
 def feedback(G, H=1.0, sign: int = -1) -> FOTF:
@@ -627,8 +645,8 @@ def feedback(G, H=1.0, sign: int = -1) -> FOTF:
     e^{-tau s} terms into the denominator)."""
     if sign not in (-1, 1):
         raise ValueError(f"sign: {sign!r}; allowed: -1 (negative feedback) or +1 (positive feedback)")
-    g, h = _as_system(G, "G"), _as_system(H, "H")
-    return FOTF._make(_pmul(g._num, h._den), _padd(_pmul(g._den, h._den), _pmul(g._num, h._num), -float(sign)),
+    g, h = as_system(G, "G"), as_system(H, "H")
+    return FOTF._make(poly_mul(g._num, h._den), _padd(poly_mul(g._den, h._den), poly_mul(g._num, h._num), -float(sign)),
                       "feedback")
 
 
@@ -636,9 +654,9 @@ def series(*systems) -> FOTF:
     """The product G1 G2 ... (systems in series)."""
     if not systems:
         raise ValueError("series: no systems given")
-    out = _as_system(systems[0], "systems[0]")
+    out = as_system(systems[0], "systems[0]")
     for i, g in enumerate(systems[1:], 1):
-        out = out * _as_system(g, f"systems[{i}]")
+        out = out * as_system(g, f"systems[{i}]")
     return out
 
 
@@ -646,13 +664,15 @@ def parallel(*systems) -> FOTF:
     """The sum G1 + G2 + ... (systems in parallel)."""
     if not systems:
         raise ValueError("parallel: no systems given")
-    out = _as_system(systems[0], "systems[0]")
+    out = as_system(systems[0], "systems[0]")
     for i, g in enumerate(systems[1:], 1):
-        out = out + _as_system(g, f"systems[{i}]")
+        out = out + as_system(g, f"systems[{i}]")
     return out
 
 
-def _as_system(x, name: str) -> FOTF:
+def as_system(x, name: str = "G") -> FOTF:
+    """``x`` as an FOTF: an FOTF itself, a number, an expression string or a python-control TF;
+    anything else is refused naming ``name``."""
     if isinstance(x, FOTF):
         return x
     if isinstance(x, str) or (isinstance(x, numbers.Real) and not isinstance(x, bool)) \

@@ -28,9 +28,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from scipy import optimize
 
-from .fotf import FOTF, eval_jw
+from .fotf import FOTF, as_system, eval_jw, unit_phase
 
 #: Points per decade of the search grid (before refinement).
 PER_DECADE = 100
@@ -45,14 +44,6 @@ MAX_DELAY_PHASE = 1e5
 #: Local maxima of the grid refined by the peak search (the largest ones): a delay makes |S| ripple with
 #: a maximum per turn of phase; the supremum is at one of the largest grid maxima.
 MAX_PEAK_CANDIDATES = 50
-
-
-def _system(G) -> FOTF:
-    if isinstance(G, FOTF):
-        return G
-    from .fotf import _as_system
-
-    return _as_system(G, "G")
 
 
 def _check_w(w, name: str = "w", positive: bool = False) -> np.ndarray:
@@ -86,7 +77,7 @@ def freqresp(G, w) -> np.ndarray:
         N(j w)/D(j w), with (j w)^a = |w|^a exp(i sign(w) a pi/2) (principal branch) and
         e^{-j w tau} exact; an exact integer power is exact (j^2 = -1, not -1 + 1e-16 j).
     """
-    G = _system(G)
+    G = as_system(G)
     w = _check_w(w)
     with np.errstate(divide="ignore", invalid="ignore"):
         return eval_jw(G._num, w) / eval_jw(G._den, w)
@@ -122,7 +113,7 @@ def _edge(p: dict, lowest: bool) -> tuple[float, float]:
 def frequency_range(G) -> tuple[float, float]:
     """Default analysis range [rad/s]: two decades beyond every corner frequency, asymptote
     unity crossing and 1/delay of G, within [1e-8, 1e8] rad/s ([1e-2, 1e2] if G has none)."""
-    G = _system(G)
+    G = as_system(G)
     pts = _corners(G._num) + _corners(G._den)
     if G._num:
         for lowest in (True, False):
@@ -150,10 +141,6 @@ def check_delay_phase(tau: float, w_hi: float, name: str = "delay", what: str = 
                          f"delay <= {MAX_DELAY_PHASE / w_hi:.4g} s here (a longer delay needs minutes of analysis)")
 
 
-def _max_delay(G: FOTF) -> float:
-    return max((t for _, t in (*G._num, *G._den)), default=0.0)
-
-
 def _nonzero(G: FOTF, what: str) -> None:
     if G.is_zero:
         raise ValueError(f"G: the transfer function is 0 (|G| = -inf dB, no phase): {what} needs a nonzero G")
@@ -169,7 +156,7 @@ def _check_range(w_range, G) -> tuple[float, float]:
             raise ValueError(f"w_range: {w_range!r} is not a pair (w_lo, w_hi) in rad/s") from None
         if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
             raise ValueError(f"w_range: ({lo}, {hi}) rad/s; allowed: 0 < w_lo < w_hi, finite")
-    check_delay_phase(_max_delay(G), hi)
+    check_delay_phase(G.max_delay, hi)
     return lo, hi
 
 
@@ -184,7 +171,7 @@ def _delay_points(w: np.ndarray, delay: float, max_phase: float) -> np.ndarray:
     return np.linspace(w[0], w[-1], n)[1:-1]
 
 
-def _refine(fun, w: np.ndarray, max_phase: float = np.pi / 4, max_log_mag: float = 0.115, delay: float = 0.0):
+def refine_grid(fun, w: np.ndarray, max_phase: float = np.pi / 4, max_log_mag: float = 0.115, delay: float = 0.0):
     """Insert log-midpoints where the wrapped phase of fun turns by more than max_phase [rad] or
     ln|fun| changes by more than max_log_mag (1 dB) between neighbours. Returns (w, fun(w), orig)
     with ``orig`` marking the points of the input grid. ``delay`` [s]: the largest delay in fun, whose
@@ -216,9 +203,9 @@ def _refine(fun, w: np.ndarray, max_phase: float = np.pi / 4, max_log_mag: float
 
 def analysis_grid(G, w_range=None, per_decade: int = PER_DECADE):
     """The refined search grid of ``G`` over w_range: (w [rad/s], G(j w))."""
-    G = _system(G)
+    G = as_system(G)
     lo, hi = _check_range(w_range, G)
-    w, v, _ = _refine(lambda x: freqresp(G, x), _log_grid(lo, hi, per_decade), delay=_max_delay(G))
+    w, v, _ = refine_grid(lambda x: freqresp(G, x), _log_grid(lo, hi, per_decade), delay=G.max_delay)
     return w, v
 
 
@@ -244,13 +231,13 @@ def _anchor_frequency(G: FOTF) -> float:
 def continuous_phase(G, w) -> np.ndarray:
     """Unwrapped phase [rad] of G(j w) at increasing positive w, anchored at w -> 0+ to the
     low-frequency asymptote (so that 1/s^3 has -270 deg, not +90 deg)."""
-    G = _system(G)
+    G = as_system(G)
     _nonzero(G, "a phase")
     w = _check_w(w, positive=True)
     wa = min(_anchor_frequency(G), w[0])
     prefix = np.logspace(np.log10(wa), np.log10(w[0]), max(int(np.log10(w[0] / wa) * 20), 2))[:-1] \
         if wa < w[0] else np.zeros(0)
-    ww, v, orig = _refine(lambda x: freqresp(G, x), np.concatenate([prefix, w]), delay=_max_delay(G))
+    ww, v, orig = refine_grid(lambda x: freqresp(G, x), np.concatenate([prefix, w]), delay=G.max_delay)
     with np.errstate(all="ignore"):
         d = np.angle(v[1:] / v[:-1])
     d = np.where(np.isfinite(d), d, 0.0)
@@ -284,13 +271,13 @@ def bode(G, w=None) -> Bode:
         steps below 45 degrees) and anchored to the low-frequency asymptote
         (a_n - a_d) 90 deg (+180 deg for a negative gain).
     """
-    G = _system(G)
+    G = as_system(G)
     _nonzero(G, "a Bode plot")
     if w is None:
         lo, hi = frequency_range(G)
         w = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * PER_DECADE) + 1)
     w = _check_w(w, positive=True)
-    check_delay_phase(_max_delay(G), float(w[-1]))
+    check_delay_phase(G.max_delay, float(w[-1]))
     with np.errstate(divide="ignore"):
         mag = 20 * np.log10(np.abs(freqresp(G, w)))
     return Bode(w, mag, np.degrees(continuous_phase(G, w)))
@@ -356,6 +343,8 @@ def solve_bracket(f, a: float, b: float, xtol: float = 1e-15) -> float:
         return float(b)
     if (fa < 0) == (fb < 0):
         return float(a if abs(fa) <= abs(fb) else b)
+    from scipy import optimize  # here: importing lti stays cheap
+
     return float(optimize.brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
@@ -413,9 +402,9 @@ def margins(L, w_range=None) -> Margins:
     w_range : (float, float), optional
         Search range [rad/s]; default :func:`frequency_range`.
     """
-    L = _system(L)
+    L = as_system(L)
     lo, hi = _check_range(w_range, L)
-    return margins_of_response(lambda x: freqresp(L, x), lo, hi, _max_delay(L))
+    return margins_of_response(lambda x: freqresp(L, x), lo, hi, L.max_delay)
 
 
 def _log_grid(lo: float, hi: float, per_decade: int = PER_DECADE) -> np.ndarray:
@@ -434,7 +423,7 @@ def margins_of_response(resp, lo: float, hi: float, delay: float = 0.0) -> Margi
 
 
 def _margins(resp, lo: float, hi: float, delay: float) -> Margins:
-    w, v, _ = _refine(resp, _log_grid(lo, hi), delay=delay)
+    w, v, _ = refine_grid(resp, _log_grid(lo, hi), delay=delay)
     u = np.log(w)
     r = lambda uu: resp(np.array([math.exp(uu)]))[0]  # noqa: E731
     mag = np.log(np.abs(v))
@@ -491,9 +480,11 @@ def _db(x: float) -> float:
     return -math.inf if x == 0 else math.inf if math.isinf(x) else 20 * math.log10(x)
 
 
-def _peak(fun, w: np.ndarray, limits: tuple[float, float]) -> tuple[float, float]:
+def peak_magnitude(fun, w: np.ndarray, limits: tuple[float, float]) -> tuple[float, float]:
     """max |fun(j w)| over w > 0: bounded maximization (in log w) around each grid maximum,
     compared with the limits at w -> 0 and w -> inf."""
+    from scipy import optimize  # here: importing lti stays cheap
+
     u = np.log(w)
     m = np.abs(fun(w))
     best, wbest = -math.inf, math.nan
@@ -518,11 +509,11 @@ def sensitivity_peaks(L, w_range=None) -> Peaks:
 
     Maximized by a bounded search (Brent, in log w, to 1e-12) around every local maximum of
     the refined grid, and compared with the exact limits at w -> 0 and w -> inf."""
-    L = _system(L)
+    L = as_system(L)
     lo, hi = _check_range(w_range, L)
     l0 = L.dcgain()
     linf = math.nan if L.delay or L.has_internal_delay else L.limit_at_infinity()  # no limit with a delay
-    return peaks_of_response(lambda x: freqresp(L, x), lo, hi, l0, linf, _max_delay(L))
+    return peaks_of_response(lambda x: freqresp(L, x), lo, hi, l0, linf, L.max_delay)
 
 
 def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: float = math.nan,
@@ -531,7 +522,7 @@ def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: fl
     ``linf``: its limits at w -> 0 and w -> inf when known (nan: not used); ``delay`` [s] as in
     :func:`margins_of_response`."""
     check_delay_phase(delay, hi)
-    w, _, _ = _refine(resp, _log_grid(lo, hi), delay=delay)
+    w, _, _ = refine_grid(resp, _log_grid(lo, hi), delay=delay)
 
     def limits(f):
         # |f(L)| as w -> 0 and w -> inf; an infinite L gives f's limit at infinity; L -> -1 gives inf
@@ -548,8 +539,8 @@ def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: fl
             v = resp(x)
             return v / (1.0 + v)
 
-    ms, wms = _peak(S, w, limits(lambda x: 1.0 / (1.0 + x)))
-    mt, wmt = _peak(T, w, limits(lambda x: x / (1.0 + x)))
+    ms, wms = peak_magnitude(S, w, limits(lambda x: 1.0 / (1.0 + x)))
+    mt, wmt = peak_magnitude(T, w, limits(lambda x: x / (1.0 + x)))
     return Peaks(ms, wms, mt, wmt)
 
 
@@ -559,7 +550,7 @@ def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
     magnitude. None when G(0) is 0 or infinite (no reference level); inf when the gain stays
     above the level over ``w_range``. For a loop L, the closed-loop bandwidth is
     ``bandwidth(feedback(L))``."""
-    G = _system(G)
+    G = as_system(G)
     drop_db = float(drop_db)
     if not (np.isfinite(drop_db) and drop_db < 0):
         raise ValueError(f"drop_db: {drop_db!r} dB; allowed: a finite negative number")
@@ -579,3 +570,67 @@ def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
         return float(w[0])
     fun = lambda uu: float(20 * np.log10(np.abs(freqresp(G, math.exp(uu)))) - level)  # noqa: E731
     return math.exp(solve_bracket(fun, math.log(w[i - 1]), math.log(w[i])))
+
+
+# --- the sampled hold, log-derivatives and suprema over a band (used by the frequency design) --------
+
+def _poly_and_derivative(p: dict, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """sum c (j w)^a e^{-j w tau} and its derivative d/dw = sum c (j w)^a e^{-j w tau} (a/w - j tau)."""
+    v = np.zeros(w.shape, dtype=complex)
+    dv = np.zeros(w.shape, dtype=complex)
+    for (a, t), c in p.items():
+        term = c * np.power(w, a) * unit_phase(a) if a else np.full(w.shape, complex(c))
+        if t:
+            term = term * np.exp(-1j * w * t)
+        v += term
+        dv += term * (a / w - 1j * t)
+    return v, dv
+
+
+def log_derivative(G: FOTF, w) -> np.ndarray:
+    """d/dw log G(j w) = N'/N - D'/D at w > 0 [1/(rad/s)], exact for every term c s^a e^{-tau s}:
+    d/dw [c (j w)^a e^{-j w tau}] = c (j w)^a e^{-j w tau} (a/w - j tau). Its imaginary part is
+    d arg G/d w [rad/(rad/s)], its real part d ln|G|/d w."""
+    w = np.asarray(w, dtype=float)
+    if np.any(w <= 0) or not np.all(np.isfinite(w)):
+        raise ValueError("w: frequencies must be positive and finite [rad/s]")
+    n, dn = _poly_and_derivative(G.num_poly, w)
+    d, dd = _poly_and_derivative(G.den_poly, w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return dn / n - dd / d
+
+
+def hold_response(w, h: float) -> np.ndarray:
+    """The zero-order hold of period h [s] seen in continuous time, (1 - e^{-j w h})/(j w h) (exact;
+    1 at w = 0)."""
+    x = np.asarray(w, dtype=float) * h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = -np.expm1(-1j * x) / (1j * x)
+    return np.where(x == 0, 1.0 + 0j, v)
+
+
+def hold_log_derivative(w, h: float) -> np.ndarray:
+    """d/dw log of :func:`hold_response`: j h/(e^{j w h} - 1) - 1/w (-> -j h/2 as w -> 0)."""
+    w = np.asarray(w, dtype=float)
+    x = w * h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = h * (1j / np.expm1(1j * x) - 1.0 / x)
+    return np.where(x < 1e-4, -0.5j * h - h * x / 12.0, v)  # series below 1e-4: j/(e^{jx}-1) - 1/x = -j/2 - x/12 + ...
+
+
+def sup_magnitude(fun, lo: float, hi: float, per_decade: int = 200) -> tuple[float, float]:
+    """max |fun(w)| over [lo, hi] [rad/s]: a log grid, then a bounded search around its largest point."""
+    from scipy import optimize  # here: importing lti stays cheap
+
+    n = max(int(math.ceil(math.log10(hi / lo) * per_decade)) + 1, 3)
+    w = np.logspace(math.log10(lo), math.log10(hi), n)
+    m = np.abs(fun(w))
+    i = int(np.nanargmax(m))
+    best, wb = float(m[i]), float(w[i])
+    a, b = math.log(w[max(i - 1, 0)]), math.log(w[min(i + 1, n - 1)])
+    if b > a:
+        r = optimize.minimize_scalar(lambda u: -float(np.abs(fun(np.array([math.exp(u)])))[0]), bounds=(a, b),
+                                     method="bounded", options={"xatol": 1e-12})
+        if -r.fun > best:
+            best, wb = float(-r.fun), math.exp(r.x)
+    return best, wb

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .fotf import FOTF, _combine, _const, _key
+from .fotf import FOTF, as_system, combine_terms, constant_poly, term_key
 
 def _fo_approx():
     from ..fo import approx  # fopid's approximations of s^nu
@@ -95,9 +95,9 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
     """
     import control
 
-    from .freq import _system, freqresp
+    from .freq import freqresp
 
-    G = _system(G)
+    G = as_system(G)
     fo = _fo_approx()
     if method not in fo.METHODS:
         raise ValueError(f"method: {method!r} is not one of {', '.join(fo.METHODS)}")
@@ -149,8 +149,8 @@ def from_control(sys) -> FOTF:
     for name, c in (("num", num), ("den", den)):
         if not np.all(np.isfinite(c)):
             raise ValueError(f"sys.{name}: coefficients must be finite")
-    poly = lambda c: _combine([(_key(len(c) - 1 - i, 0.0), float(x)) for i, x in enumerate(c) if x])  # noqa: E731
+    poly = lambda c: combine_terms([(term_key(len(c) - 1 - i, 0.0), float(x)) for i, x in enumerate(c) if x])  # noqa: E731
     d = poly(den)
     if not d:
         raise ValueError("sys.den: the denominator is zero")
-    return FOTF._make(poly(num), d) if np.any(num) else FOTF._make({}, _const(1.0))
+    return FOTF._make(poly(num), d) if np.any(num) else FOTF._make({}, constant_poly(1.0))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import re
 
-from .fotf import DIGITS, FOTF, _const, _key, _sorted, exp_delay
+from .fotf import DIGITS, FOTF, constant_poly, term_key, sorted_terms, exp_delay
 
 #: Longest expression accepted [characters], and deepest nesting of parentheses.
 MAX_LENGTH = 10_000
@@ -173,10 +173,10 @@ class _Parser:
     def atom(self) -> tuple[FOTF, bool]:
         kind, v, pos = self.take()
         if kind == "num":
-            return FOTF._make(_const(self.number(v, pos)), _const(1.0)), False
+            return FOTF._make(constant_poly(self.number(v, pos)), constant_poly(1.0)), False
         if kind == "name":
             if v == "s":
-                return FOTF._make({(1.0, 0.0): 1.0}, _const(1.0)), True
+                return FOTF._make({(1.0, 0.0): 1.0}, constant_poly(1.0)), True
             if v == "exp":
                 k2, v2, p2 = self.peek()
                 if not (k2 == "op" and v2 == "("):
@@ -199,7 +199,7 @@ class _Parser:
     def delay(self, g: FOTF, pos: int) -> FOTF:
         c = _constant(g)
         if c == 0.0:
-            return FOTF._make(_const(1.0), _const(1.0))
+            return FOTF._make(constant_poly(1.0), constant_poly(1.0))
         mono = None if g.is_zero or len(g._num) != 1 or len(g._den) != 1 else (g.num_terms[0], g.den_terms[0])
         if mono and mono[0][1] - mono[1][1] == 1.0 and mono[0][2] == mono[1][2] == 0.0:
             T = -mono[0][0] / mono[1][0]
@@ -296,7 +296,7 @@ def format_poly(p: dict, exact: bool = False, latex: bool = False) -> str:
     if not p:
         return "0"
     out = ""
-    for i, ((a, t), c) in enumerate(_sorted(p)):
+    for i, ((a, t), c) in enumerate(sorted_terms(p)):
         text, neg = _term_text(c, a, t, exact, latex)
         if i == 0:
             out = ("-" if neg else "") + text
@@ -309,17 +309,17 @@ def _split_delay(g: FOTF) -> tuple[dict, dict, float]:
     if g.has_internal_delay:
         return g._num, g._den, 0.0
     d = g.delay
-    return {_key(a, t - d): c for (a, t), c in g._num.items()}, g._den, d
+    return {term_key(a, t - d): c for (a, t), c in g._num.items()}, g._den, d
 
 
 def format_fotf(g: FOTF) -> str:
     """``str(G)``: ``1 / (0.8s^2.2 + 0.5s^0.9 + 1)``, ``(s + 1) / s^1.5 * exp(-0.1s)``; parseable by :func:`parse`."""
     num, den, d = _split_delay(g)
     n = format_poly(num)
-    if len(num) > 1 and (den != _const(1.0) or d):
+    if len(num) > 1 and (den != constant_poly(1.0) or d):
         n = f"({n})"
     out = n
-    if den != _const(1.0):
+    if den != constant_poly(1.0):
         dt = format_poly(den)
         out += f" / ({dt})" if len(den) > 1 or dt.startswith("-") or "*" in dt else f" / {dt}"
     if d:
@@ -331,6 +331,6 @@ def latex_fotf(g: FOTF) -> str:
     num, den, d = _split_delay(g)
     n = format_poly(num, latex=True)
     tail = f" e^{{-{_num_text(d, False)}s}}" if d else ""
-    if den == _const(1.0):
+    if den == constant_poly(1.0):
         return (f"\\left({n}\\right)" if tail and len(num) > 1 else n) + tail
     return f"\\frac{{{n}}}{{{format_poly(den, latex=True)}}}{tail}"

@@ -11,10 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.outfolder import savefig
-from .freq import _system, bode, frequency_range, freqresp
+from .fotf import as_system
+from .freq import bode, frequency_range, freqresp
 
 
-def _figure(rows: int = 1, size=(7, 5)):
+def new_figure(rows: int = 1, size=(7, 5)):
+    """A matplotlib Figure on the Agg canvas (no display needed) with ``rows`` axes stacked, sharing x;
+    ``size``: (width, height) [inch]. Returns (figure, axes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -26,7 +29,7 @@ def _figure(rows: int = 1, size=(7, 5)):
 
 def _systems(systems, labels):
     items = systems if isinstance(systems, (list, tuple)) else [systems]
-    items = [_system(g) for g in items]
+    items = [as_system(g) for g in items]
     if labels is None:
         labels = [str(g) if len(str(g)) <= 60 else f"G{i + 1}" for i, g in enumerate(items)]
     if len(labels) != len(items):
@@ -42,7 +45,9 @@ def _grid(items, w):
     return np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 100) + 1)
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path) -> Path:
+    """Write ``fig`` as a PNG at ``path`` (atomically, at 110 dpi, with the margins of every lti plot);
+    returns the path."""
     path = Path(path)
     # fixed margins: tight_layout measures every tick label of the log axes (most of the plot's cost)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.93, hspace=0.12)
@@ -57,7 +62,7 @@ def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks
     sampled loop."""
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, (a1, a2) = _figure(2, (7, 6))
+    fig, (a1, a2) = new_figure(2, (7, 6))
     for g, lab in zip(items, labels):
         b = bode(g, w)
         a1.semilogx(b.w, b.mag_db, label=lab)
@@ -79,7 +84,7 @@ def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks
     a1.legend(loc="best", fontsize=8)
     if title:
         a1.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zoom: float | None = 5.0,
@@ -89,7 +94,7 @@ def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zo
     curves as (complex response, label)."""
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, ax = _figure(1, (6, 6))
+    fig, ax = new_figure(1, (6, 6))
     curves = [(freqresp(g, w), lab) for g, lab in zip(items, labels)] + list(extra)
     for v, lab in curves:
         line, = ax.plot(v.real, v.imag, label=lab)
@@ -107,14 +112,14 @@ def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zo
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def nichols_png(systems, path, w=None, labels=None, title: str | None = None) -> Path:
     """Nichols chart: magnitude [dB] against unwrapped phase [deg], with the critical point (-180 deg, 0 dB)."""
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, ax = _figure(1, (7, 5))
+    fig, ax = new_figure(1, (7, 5))
     for g, lab in zip(items, labels):
         b = bode(g, w)
         ax.plot(b.phase_deg, b.mag_db, label=lab)
@@ -125,14 +130,14 @@ def nichols_png(systems, path, w=None, labels=None, title: str | None = None) ->
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def step_png(t, ys, path, labels=None, title: str | None = None, ylabel: str = "output") -> Path:
     """Time responses ys (one array or a list) against t [s]."""
     ys = ys if isinstance(ys, (list, tuple)) else [ys]
     labels = labels or [None] * len(ys)
-    fig, ax = _figure(1, (7, 4))
+    fig, ax = new_figure(1, (7, 4))
     for y, lab in zip(ys, labels):
         ax.plot(t if np.ndim(t) == 1 and len(t) == len(y) else t[:len(y)], y, label=lab)
     ax.set_xlabel("time [s]")
@@ -142,4 +147,4 @@ def step_png(t, ys, path, labels=None, title: str | None = None, ylabel: str = "
         ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

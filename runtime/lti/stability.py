@@ -35,7 +35,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .fotf import FOTF, eval_jw
+from .fotf import FOTF, as_system, eval_jw
 
 #: Smallest commensurate order accepted.
 Q_MIN = 0.01
@@ -46,12 +46,6 @@ TOL = 1e-9
 MAX_DEGREE = 1000
 #: The argument principle sweeps w within 10^-SWEEP_DECADES .. 10^SWEEP_DECADES rad/s.
 SWEEP_DECADES = 100
-
-
-def _system(G) -> FOTF:
-    from .freq import _system as sysf
-
-    return sysf(G)
 
 
 def _fraction(a: float, tol: float, max_den: int) -> Fraction | None:
@@ -78,7 +72,7 @@ def commensurate_order(G, which: str = "all", tol: float = TOL, max_denominator:
         When the exponents are not commensurate within these limits (the message names the
         exponent).
     """
-    G = _system(G)
+    G = as_system(G)
     if which not in ("all", "den", "num"):
         raise ValueError(f"which: {which!r}; allowed: 'all', 'den', 'num'")
     fr = []
@@ -206,7 +200,7 @@ def winding_count(G) -> int:
     """Zeros of the denominator D of G in the closed right half-plane Re s >= 0, by the argument
     principle along the imaginary axis (see the module docstring). Raises ``ValueError`` for a
     neutral-type delayed D."""
-    G = _system(G)
+    G = as_system(G)
     den = G._den
     amax = max(a for a, _ in den)
     if any(t > 0 for (a, t) in den if a == amax):
@@ -215,7 +209,7 @@ def winding_count(G) -> int:
     d0 = sum(c for (a, _), c in den.items() if a == 0.0)
     if d0 == 0.0:
         return 1  # a zero at s = 0 (marginal): not asymptotically stable
-    from .freq import _refine
+    from .freq import refine_grid
 
     # from where D(j w) ~ D(0) (every other term below 5 % of |D(0)|) to where the top term outweighs the rest;
     # in logs: exponents close together (s^1.0001 against s) put these ends at 10^(+-thousands) rad/s
@@ -232,7 +226,7 @@ def winding_count(G) -> int:
                          f"1e{SWEEP_DECADES} rad/s (exponents at least 0.01 apart usually are)")
     w = np.logspace(log_lo, log_hi, max(int((log_hi - log_lo) * 50), 50))
     with np.errstate(over="ignore", invalid="ignore"):
-        ww, v, _ = _refine(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf,
+        ww, v, _ = refine_grid(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf,
                            delay=max(t for _, t in den))
         scale = sum(abs(c) * ww ** a for (a, _), c in den.items())
     if not (np.all(np.isfinite(v)) and np.all(np.isfinite(scale))):
@@ -276,7 +270,7 @@ def is_stable(G, method: str = "auto", **kw) -> Stability:
     Stability
         ``bool()`` is the verdict.
     """
-    G = _system(G)
+    G = as_system(G)
     if method not in ("auto", "matignon", "argument"):
         raise ValueError(f"method: {method!r}; allowed: 'auto', 'matignon', 'argument'")
     key = ("stability", method, tuple(sorted(kw.items())))

@@ -62,7 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .fotf import FOTF, _combine, _const, _key, _pmul
+from .fotf import FOTF, as_system, combine_terms, constant_poly, poly_mul, term_key
 
 #: Most samples of one response (2^20: a config's longest run, 10^6 periods, fits).
 MAX_POINTS = 2 ** 20
@@ -299,12 +299,6 @@ def _step_values(num: dict, den: dict, h: float, N: int, k0: float, growth: floa
 
 # --- public responses -----------------------------------------------------------------------------
 
-def _system(G) -> FOTF:
-    from .freq import _system as sysf
-
-    return sysf(G)
-
-
 def growth_rate(G: FOTF) -> float:
     """Largest Re s [1/s] of the poles of G in Re s >= 0 (0 when stable), for the quadrature's radius."""
     from .stability import is_stable
@@ -324,7 +318,7 @@ def growth_rate(G: FOTF) -> float:
 def _undelayed(G: FOTF, h: float) -> tuple[dict, dict, int]:
     """(num, den) with the output delay taken out, and that delay in samples."""
     d = G.delay
-    num = {_key(a, t - d): c for (a, t), c in G._num.items()} if d else G._num
+    num = {term_key(a, t - d): c for (a, t), c in G._num.items()} if d else G._num
     return num, G._den, _samples(d, h, "delay") if d else 0
 
 
@@ -374,7 +368,7 @@ def step(G, t) -> np.ndarray:
     ----------
     Lubich, Ostermann 1993; Lubich 1988 (FFT of the weights). Accuracy in the module docstring.
     """
-    G = _system(G)
+    G = as_system(G)
     t, h, N = check_grid(t)
     if G.is_zero:
         return np.zeros(N)
@@ -394,7 +388,7 @@ def impulse(G, t) -> np.ndarray:
     g(t) of G - D is returned (a ``RuntimeWarning`` says so); relative degree < 0 is refused.
     g[0] is lim_{t->0+} g(t) (0, finite, or inf when g is singular at 0, e.g. t^(a-1), a < 1).
     """
-    G = _system(G)
+    G = as_system(G)
     t, h, N = check_grid(t)
     if G.is_zero:
         return np.zeros(N)
@@ -410,10 +404,10 @@ def impulse(G, t) -> np.ndarray:
         Dinf = g.limit_at_infinity()
         warnings.warn(f"G is biproper: its impulse response has a Dirac term {Dinf:g} delta(t), not included",
                       RuntimeWarning, stacklevel=2)
-        g = FOTF._make(_combine([*g._num.items(), *((k, -Dinf * c) for k, c in g._den.items())]), g._den)
+        g = FOTF._make(combine_terms([*g._num.items(), *((k, -Dinf * c) for k, c in g._den.items())]), g._den)
         if g.is_zero:
             return np.zeros(N)
-    sg = FOTF._make(_pmul(g._num, {(1.0, 0.0): 1.0}), g._den)
+    sg = FOTF._make(poly_mul(g._num, {(1.0, 0.0): 1.0}), g._den)
     y0 = sg.limit_at_infinity()
     y = _response(sg._num, sg._den, h, N, growth_rate(G), y0)
     return _shift(y, d)
@@ -437,7 +431,7 @@ def lsim(G, u, t) -> np.ndarray:
         y(t) = u_0 S(t) + sum_j (u_{j+1} - u_j)/h (R(t - t_j) - R(t - t_{j+1})), S the step and R
         the ramp response (module docstring); O(N log N) by FFT convolution.
     """
-    G = _system(G)
+    G = as_system(G)
     t, h, N = check_grid(t)
     try:
         u = np.asarray(u, dtype=float)
@@ -459,7 +453,7 @@ def lsim(G, u, t) -> np.ndarray:
         y += u[0] * _response(num, den, h, N, growth, g.limit_at_infinity())
     du = np.diff(u)
     if np.any(du):
-        ramp = FOTF._make(num, _pmul(den, {(1.0, 0.0): 1.0}))
+        ramp = FOTF._make(num, poly_mul(den, {(1.0, 0.0): 1.0}))
         # increments R_{m+1} - R_m of the ramp response, m = 0 .. N-2, straight from the quadrature
         R = _response(ramp._num, ramp._den, h, N, growth, 0.0)
         dR = np.diff(R)

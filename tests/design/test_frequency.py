@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from fopid.runtime.cli import main
-from fopid.runtime.design.frequency import (DesignPlant, Infeasible, Spec, design, hold_log_derivative,
-                                            hold_response, log_derivative)
+from fopid.runtime.design.frequency import DesignPlant, Infeasible, Spec, design
 from fopid.runtime.lti import fotf
+from fopid.runtime.lti.freq import hold_log_derivative, hold_response, log_derivative
 from fopid.runtime.sim.shipped import shipped_config
 
 K_E, T_E = 0.9779, 0.0798  # paper 002, eq. 10
