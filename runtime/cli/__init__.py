@@ -1,8 +1,9 @@
 """The ``fopid`` command line: one module per command group, each thin (parse, call, print).
 
 Each group module has ``register(subparsers)``, which adds its parser and sets ``func``, the
-handler that takes the parsed arguments and returns the exit code. Nothing imports this package
-(imports go cli -> capabilities -> sim/fo/lti).
+handler that takes the parsed arguments and returns the exit code. Nothing imports this package.
+
+May import: ``reproduce``, ``design``, ``export``, ``identify``, ``sweep``, ``lti``, ``sim``, ``fo``, ``fopid.generated``.
 """
 from __future__ import annotations
 

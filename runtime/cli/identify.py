@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..identify import DEFAULT_CUTOFF_HZ, DEFAULT_MAX_DELAY, DEFAULT_VALIDATION
 from ..sim.outfolder import claim
 from .common import NOISE, SEED, floats, ranged
 
@@ -148,9 +149,9 @@ def register(sub) -> None:
     sv.add_argument("--out", required=True, help="output folder")
     sv.add_argument("--fractional", action="store_true", help="fit K/(s (T s^alpha + 1)), alpha in [0.05, 1.95]")
     sv.add_argument("--delay", action="store_true", help="estimate an input delay (whole samples, then refined)")
-    sv.add_argument("--max-delay", type=int, default=50, help="largest delay of the grid [samples] (0 .. 1000)")
+    sv.add_argument("--max-delay", type=int, default=DEFAULT_MAX_DELAY, help="largest delay of the grid [samples] (0 .. 1000)")
     sv.add_argument("--joint", type=int, default=None, help="joint of a multi-joint log (1-based; default: the only joint)")
-    sv.add_argument("--validation", type=float, default=0.25, help="held-back final fraction (0 .. 0.5)")
+    sv.add_argument("--validation", type=float, default=DEFAULT_VALIDATION, help="held-back final fraction (0 .. 0.5)")
     sv.set_defaults(func=_servo)
     md = s.add_parser("model", help="named physical parameters of a model (regressor least squares, output error)")
     md.add_argument("model", help="shipped name, model file (.toml/.urdf) or derived folder")
@@ -161,8 +162,8 @@ def register(sub) -> None:
                     help="the closed-loop experiment that recorded DATA: enables the output-error refinement "
                          "(default: none, least squares only)")
     md.add_argument("--hold", default=None, help="values of held parameters, NAME=VALUE,... (default: the model's)")
-    md.add_argument("--cutoff", type=float, default=5.0, help="zero-phase filter cutoff [Hz] (5-10x the motion's)")
-    md.add_argument("--validation", type=float, default=0.25, help="held-back final fraction (0 .. 0.5)")
+    md.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, help="zero-phase filter cutoff [Hz] (5-10x the motion's)")
+    md.add_argument("--validation", type=float, default=DEFAULT_VALIDATION, help="held-back final fraction (0 .. 0.5)")
     md.set_defaults(func=_model)
     e = sub.add_parser("excite", help="an optimized excitation trajectory for identification, and its run")
     e.add_argument("model", nargs="?", default=None, help="shipped name, model file or derived folder (not with --run)")

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..sim.outfolder import claim, open_atomic, write_text
 from ..sim.outputs import finite_or_none, strict_json
+from .common import Choices
 
 
 def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
@@ -194,7 +195,7 @@ def register(sub) -> None:
                        "run, Bode/Nyquist/step PNGs and analysis.json (infinite values are null).")
     a.add_argument("config", help="experiment config (TOML)")
     a.add_argument("--out", required=True, help="output folder for analysis.json and the PNGs")
-    a.add_argument("--others", choices=["held", "free"], default="held",
+    a.add_argument("--others", choices=Choices("fopid.runtime.lti.loops", "OTHERS"), default="held",
                    help="the other joints held at the pose by their loops (default) or free")
     a.add_argument("--no-run", action="store_true", help="skip the nonlinear run (no comparison of metrics)")
     a.add_argument("--no-plots", action="store_true", help="write analysis.json only (no PNGs)")

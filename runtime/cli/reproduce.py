@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .common import Choices
+
 
 def run(args) -> int:
     args.out = args.out or f"out/reproduce-{args.paper}"
@@ -17,6 +19,6 @@ def run(args) -> int:
 
 def register(sub) -> None:
     rp = sub.add_parser("reproduce", help="run a paper's experiments and write a report")
-    rp.add_argument("paper", choices=["rojas", "lino"], help="rojas: paper 000 (Rojas-Moreno & Jara-Sandoval); lino: paper 002 (Lino & Maione)")
+    rp.add_argument("paper", choices=Choices("fopid.runtime.reproduce", "PAPERS"), help="rojas: paper 000 (Rojas-Moreno & Jara-Sandoval); lino: paper 002 (Lino & Maione)")
     rp.add_argument("--out", default=None, help="output folder (default: out/reproduce-PAPER)")
     rp.set_defaults(func=run)

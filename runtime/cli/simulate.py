@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim import openloop
 from ..sim.outfolder import claim, open_atomic
 from ..sim.outputs import write_json
+from ..sim.shipped import DEFAULT_MODEL
 from ..sim.units import common, position_units
-from .common import DEFAULT_CONFIG_HELP, config_or_default, ranged
+from .common import DEFAULT_CONFIG_HELP, Choices, config_or_default, ranged
 
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     """Run one experiment and write trajectory.csv, metrics.json and the plots into ``out``."""
@@ -128,7 +130,7 @@ def _per_joint(values, n: int, default: list[float], option: str) -> list[float]
 
 def _open_loop(args) -> int:
     from ..sim.models import load_model
-    from ..sim.openloop import DEFAULT_MODEL, simulate_open_loop
+    from ..sim.openloop import simulate_open_loop
     from ..sim.plots import plot_positions_and_voltages
     from ..sim.units import common, position_units
 
@@ -139,7 +141,7 @@ def _open_loop(args) -> int:
         raise ValueError(f"--model: {exc}".replace("--model: model: ", "--model: ")) from None
     n = plant.n_joints
     # the paper's arm starts from its Fig. pose; any other model from q = 0
-    q0 = _per_joint(args.q0, n, [0.0, 0.3, -0.3] if model == "rojas3dof" else [0.0] * n, "--q0")
+    q0 = _per_joint(args.q0, n, [0.0, 0.3, -0.3] if model == DEFAULT_MODEL else [0.0] * n, "--q0")
     volts = _per_joint(args.voltage, n, [1.0] * n, "--voltage")
     out = claim(args.out)
     x0 = np.r_[q0, np.zeros(n)]
@@ -166,20 +168,20 @@ def register(sub) -> None:
     s = sub.add_parser("simulate", help="run a closed-loop experiment (TOML config) and write CSV, JSON and PNG")
     s.add_argument("config", nargs="?", default=None, help=f"experiment TOML (default: {DEFAULT_CONFIG_HELP})")
     s.add_argument("--out", default="out/simulate", help="output folder")
-    s.add_argument("--runtime", choices=["python", "c"], default="python",
+    s.add_argument("--runtime", choices=Choices("fopid.runtime.sim", "RUNTIMES"), default="python",
                    help="python loop over the generated C, or the standalone C program")
     s.add_argument("--open-loop", action="store_true", help="no controller: constant voltages (see --voltage)")
     s.add_argument("--model", default=None, help="open loop only: the model (a shipped name, a model file or a "
-                   "derived folder; default: rojas3dof)")
+                   f"derived folder; default: {DEFAULT_MODEL})")
     s.add_argument("--q0", type=ranged(float), nargs="+", default=None, metavar="Q",
                    help="open loop only: start pose, one per joint or one for all [rad, m for prismatic joints] "
-                        "(default: 0 0.3 -0.3 on rojas3dof, else 0)")
+                        f"(default: 0 0.3 -0.3 on {DEFAULT_MODEL}, else 0)")
     s.add_argument("--voltage", type=ranged(float), nargs="+", default=None, metavar="V",
                    help="open loop only: constant input, one per joint or one for all [V; N m without motors] "
                         "(default: 1)")
-    s.add_argument("--duration", type=float, default=2.0, help="open loop only: duration [s]")
-    s.add_argument("--period", type=float, default=1e-3, help="open loop only: period [s]")
-    s.add_argument("--substeps", type=int, default=10, help="open loop only: RK4 substeps per period")
+    s.add_argument("--duration", type=float, default=openloop.DURATION_S, help="open loop only: duration [s]")
+    s.add_argument("--period", type=float, default=openloop.PERIOD_S, help="open loop only: period [s]")
+    s.add_argument("--substeps", type=int, default=openloop.SUBSTEPS, help="open loop only: RK4 substeps per period")
     s.set_defaults(func=run)
 
 

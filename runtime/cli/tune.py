@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..design import DEFAULT_FAMILIES, NOISE_STD_RAD
 from ..sim.outputs import strict_json
 from ..sim.spec import CLAUSES, Specification
 from ..sweep.cluster import MAX_CONNECT_TIMEOUT_S
@@ -153,10 +154,10 @@ def register(sub) -> None:
     tc = tsub.add_parser("compare", help="tune FO and integer-order families alike and compare them")
     tc.add_argument("config", nargs="?", default=None, help=f"config (TOML; default: {DEFAULT_CONFIG_HELP})")
     tc.add_argument("--out", default="out/compare", help="output folder")
-    tc.add_argument("--families", default="PD,PDa,PID,PIlDa", help="the families, comma-separated")
+    tc.add_argument("--families", default=",".join(DEFAULT_FAMILIES), help="the families, comma-separated")
     tc.add_argument("--robust", default=None, help="sweep file: robustness pass rate of each tuned family (default: none)")
     tc.add_argument("--robust-samples", type=int, default=0, help="variants of --robust used in the search")
-    tc.add_argument("--noise", type=NOISE, default=1e-4, help="encoder noise std for the noise sensitivity [rad]")
+    tc.add_argument("--noise", type=NOISE, default=NOISE_STD_RAD, help="encoder noise std for the noise sensitivity [rad]")
     tc.add_argument("--budget", type=int, default=3000, help="candidates per family")
     tc.add_argument("--time-limit", type=float, default=600.0, help="wall time of each family's search, at most [s]")
     tc.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (the same for every family)")

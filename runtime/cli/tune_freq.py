@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import floats
+from .common import Choices, floats
 
 
 def _values(text, flag: str, required: bool = False):
@@ -117,7 +117,7 @@ def register(tsub) -> None:
                          "|T| and |S| bounds (Monje-Vinagre)")
     tf.add_argument("config", nargs="?", default=None, help="config (TOML): design each joint's linearized plant")
     tf.add_argument("--plant", default=None, help="an LTI plant in s instead of a config, e.g. '0.9779/(s*(0.0798*s+1))' (default: none, give a CONFIG)")
-    tf.add_argument("--family", default="PIlDa", choices=Choices("fopid.runtime.design.frequency", "FAMILIES"),
+    tf.add_argument("--family", default="PIlDa", choices=Choices("fopid.runtime.design.frequency", "DESIGN_FAMILIES"),
                     help="PIl, PDa, PIlDa (default), or integer PI, PD, PID (PI runs as PID with Td = 0)")
     tf.add_argument("--wc", default=None, help="gain crossover w_c [rad/s]; per joint: 20,25,30 (no default: required)")
     tf.add_argument("--pm", dest="pm_deg", metavar="DEG", default=None, help="phase margin phi_m [deg], 0 < phi_m < 180; per joint: 60,55,60 (no default: required)")
@@ -135,14 +135,14 @@ def register(tsub) -> None:
     sg.add_argument("--sampled", dest="sampled", action="store_true", default=None,
                     help="a config's hold and I/O delay as exact factors of the plant (default for a config)")
     sg.add_argument("--no-sampled", dest="sampled", action="store_false", help="the continuous plant only")
-    tf.add_argument("--others", default="held", choices=("held", "free"), help="other joints held (default) or free")
+    tf.add_argument("--others", default="held", choices=Choices("fopid.runtime.lti.loops", "OTHERS"), help="other joints held (default) or free")
     tf.add_argument("--out", default="out/tune-freq", help="output folder (default out/tune-freq)")
     tf.add_argument("--quiet", action="store_true", help="no progress bar")
     tf.set_defaults(func=_freq)
     tr = tsub.add_parser("relay", help="model-free relay auto-tuning of a flat-phase PI^lambda per joint on the "
                          "simulated rig, against the model-based design")
     tr.add_argument("config", help="config (TOML)")
-    tr.add_argument("--family", default="PIl", choices=("PIl", "PIlDa"),
+    tr.add_argument("--family", default="PIl", choices=Choices("fopid.runtime.design.relay", "RELAY_FAMILIES"),
                     help="PIl (default: K_p, T_i, lambda from the three conditions) or PIlDa with --lam, --alpha fixed")
     tr.add_argument("--wc", default=None, help="design crossover [rad/s] per joint (default: found from the relay "
                     "tests, see docs/frequency_design.md)")

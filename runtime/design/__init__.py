@@ -3,10 +3,15 @@ report and ``compare``, FO against integer order), Lino & Maione's PI^nu loop-sh
 (``loop_shaping``), and in the frequency domain: Monje-Vinagre specifications (``frequency``, its
 outputs ``freq_report``), iso-damping measured (``isodamping``) and relay auto-tuning (``relay``).
 
-May import: ``sim``, ``fo``, ``sweep``, ``lti``.
+May import: ``sweep``, ``lti``, ``sim``, ``fo``, ``fopid.generated``.
 """
 
 from .._lazy import lazy_names
+
+#: The families ``fopid tune compare`` tunes without ``--families`` (two FO/IO pairs).
+DEFAULT_FAMILIES = ("PD", "PDa", "PID", "PIlDa")
+#: Encoder noise std of ``fopid tune compare``'s noise sensitivity [rad].
+NOISE_STD_RAD = 1e-4
 
 #: What ``fopid tune spec`` can minimize among feasible gains (runtime/design/search.py).
 OBJECTIVES = ("itae", "iae", "energy", "settling")
@@ -16,5 +21,5 @@ class DesignError(ValueError):
     """A design request is malformed or has no solution (a bound, a step, a family, an order of the
     PI^nu rule); the message names the option or the equation."""
 
-__getattr__ = lazy_names(__name__, {'design': 'search', 'tune_spec': 'report', 'compare': 'compare', 'design_piv': 'loop_shaping'})
-__all__ = ['design', 'tune_spec', 'compare', 'design_piv']
+__getattr__ = lazy_names(__name__, {'design_spec': 'search', 'tune_spec': 'report', 'compare': 'compare', 'design_piv': 'loop_shaping'})
+__all__ = ['design_spec', 'tune_spec', 'compare', 'design_piv']

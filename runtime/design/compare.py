@@ -21,7 +21,7 @@ import numpy as np
 from ..sim.outfolder import claim, write_bytes, write_text
 from ..sim.config import parse_experiment
 from ..sim.tomlfile import load_toml
-from . import DesignError
+from . import DEFAULT_FAMILIES, NOISE_STD_RAD, DesignError
 from ..design.report import tune_spec
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
@@ -30,7 +30,6 @@ from ..sim.outputs import write_json
 PAIRS = (("PDa", "PD"), ("PIlDa", "PID"))
 #: Short names of the tuned configs: ``<config stem's first word>_<short>_tuned``.
 SHORT = {"P": "p", "PD": "pd", "PID": "pid", "PDa": "fopd", "PIl": "fopi", "PIlDa": "fopid"}
-DEFAULT_FAMILIES = ("PD", "PDa", "PID", "PIlDa")
 
 
 def noise_sensitivity(tuned_toml: Path, noise_std_rad: float, window_s: float = 1.0) -> float:
@@ -47,7 +46,7 @@ def tuned_name(config: Path, family: str) -> str:
     return f"{Path(config).stem.split('_')[0]}_{SHORT[family]}_tuned"
 
 
-def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: float = 1e-4, ship: Path | None = None,
+def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: float = NOISE_STD_RAD, ship: Path | None = None,
             **tune_kw) -> dict:
     """Tune each family alike, measure each alike, judge each FO/IO pair; ``ship``: also copy each
     tuned config there as ``<name>.toml`` (how configs/rojas_*_tuned.toml are made)."""

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import DesignError
-from .frequency import (FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design, evaluate, lti_plant)
+from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
@@ -48,14 +48,14 @@ def comparison_pid(plant, spec: Spec, prefer: str = "flatness"):
     crossover, the margin and the flatness, a PID generally needs a negative gain; see design.json's
     ``pid_flat``), chosen by the same criterion. (FreqDesign or None, reason)."""
     try:
-        return design(plant, "PID", Spec(spec.wc, spec.pm_deg, flat=False), prefer), None
+        return design_freq(plant, "PID", Spec(spec.wc, spec.pm_deg, flat=False), prefer), None
     except Infeasible as exc:
         return None, str(exc)
 
 
 def _flat_pid_note(plant, spec) -> dict:
     try:
-        d = design(plant, "PID", Spec(spec.wc, spec.pm_deg, flat=True))
+        d = design_freq(plant, "PID", Spec(spec.wc, spec.pm_deg, flat=True))
         return {"feasible": True, "controller": d.gains.to_dict()}
     except Infeasible as exc:
         return {"feasible": False, "message": str(exc), "conflict": exc.conflict}
@@ -73,7 +73,7 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
     from ..lti.plots import new_figure, save_figure, step_png
 
     w = _w_grid(d.spec, d.plant)
-    curves = [(d.response(w), f"{FAMILIES[d.gains.family].text} (design)")]
+    curves = [(d.response(w), f"{DESIGN_FAMILIES[d.gains.family].text} (design)")]
     if pid is not None:
         curves.append((pid.response(w), "integer PID, same w_c and phi_m"))
     fig, (a1, a2) = new_figure(2, (7, 6))
@@ -154,7 +154,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
     plant = lti_plant(expr)
     out = claim(out)
     try:
-        d = design(plant, family, spec, prefer)
+        d = design_freq(plant, family, spec, prefer)
     except Infeasible as exc:
         result = finite_or_none({"plant": expr, "family": family, "spec": asdict(spec), **_infeasible_result(exc, expr)})
         write_text(out / "design.json", strict_json(result) + "\n")
@@ -176,7 +176,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
     over = {"design": iso.lti_overshoots(d.loop(), t)}
     if pid is not None:
         over["PID"] = iso.lti_overshoots(pid.loop(), t)
-    verdicts = [iso.verdict(FAMILIES[family].text + " design", over["design"], over.get("PID"), "exact FO loop")]
+    verdicts = [iso.verdict(DESIGN_FAMILIES[family].text + " design", over["design"], over.get("PID"), "exact FO loop")]
     _plots(out, "", f"{family} on {expr}", d, pid, t, steps,
            {"design (exact)": over["design"], **({"PID (exact)": over["PID"]} if pid is not None else {})})
     result = finite_or_none({
@@ -198,7 +198,7 @@ def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
 
     s = d.spec
     m, pk = d.evaluation["margins"], d.evaluation["peaks"]
-    lines = [f"# fopid tune freq: {FAMILIES[d.gains.family].text} on G(s) = {expr}", "",
+    lines = [f"# fopid tune freq: {DESIGN_FAMILIES[d.gains.family].text} on G(s) = {expr}", "",
              f"Specification: w_c = {s.wc:g} rad/s, phi_m = {s.pm_deg:g} deg, flat phase {'yes' if s.flat else 'no'}"
              + (f", |T| <= {s.t_db:g} dB for w >= {s.wt:g} rad/s" if s.t_db is not None else "")
              + (f", |S| <= {s.s_db:g} dB for w <= {s.ws:g} rad/s" if s.s_db is not None else "")
@@ -266,11 +266,11 @@ def choose_operator(designs: list[FreqDesign], method: str, period: float):
                     errs = []
                     for g, w, exact in checks:
                         C = np.full(w.shape, complex(g.kp))
-                        if FAMILIES[g.family].integral:
+                        if DESIGN_FAMILIES[g.family].integral:
                             ap = approximate(m, -g.lam, order, band)
                             ap.discretize(period)
                             C = C + g.ki * ap.response(w)
-                        if FAMILIES[g.family].derivative:
+                        if DESIGN_FAMILIES[g.family].derivative:
                             ap = approximate(m, g.alpha, order, band)
                             ap.discretize(period)
                             C = C + g.kd * ap.response(w)
@@ -287,12 +287,15 @@ def choose_operator(designs: list[FreqDesign], method: str, period: float):
     return best
 
 
-def _tuned_data(data: dict, gains: list, operator, name: str, description: str) -> dict:
+def tuned_data(data: dict, gains: list, operator, name: str, description: str) -> dict:
+    """The config ``data`` with the designed gains: one Gains per joint in ``gains``, the family's config
+    keys as per-joint lists, ``operator`` (method, order, band [rad/s]) or None to keep the config's, and
+    the experiment's ``name`` and ``description`` (at most 2000 characters)."""
     tuned = copy.deepcopy(data)
     c = tuned.setdefault("controller", {})
     for k in ("Kp", "Ti", "Td", "alpha", "lam"):
         c.pop(k, None)
-    fam = FAMILIES[gains[0].family]
+    fam = DESIGN_FAMILIES[gains[0].family]
     c["family"], c["mode"] = fam.config, "feedback"
     keys = [g.config_keys() for g in gains]
     for k in keys[0]:
@@ -312,7 +315,6 @@ def _tuned_data(data: dict, gains: list, operator, name: str, description: str) 
 def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled: bool = True,
                      prefer: str = "flatness", others: str = "held", progress: bool = True) -> tuple[int, dict]:
     """``fopid tune freq CONFIG``: (exit code, the content of design.json); ``specs`` one per joint."""
-    import tomli_w
     from tqdm import tqdm
 
     from ..lti.fotf import feedback
@@ -321,6 +323,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     from ..sim.config import load_experiment, parse_experiment
     from ..sim.loop import run_python
     from ..sim.metrics import run_metrics
+    from ..sim.config_writer import write_config
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import table
@@ -337,7 +340,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     designs, pids, failures = [], [], []
     for j, (pl, sp) in enumerate(zip(plants, specs)):
         try:
-            designs.append(design(pl, family, sp, prefer))
+            designs.append(design_freq(pl, family, sp, prefer))
         except Infeasible as exc:
             designs.append(None)
             failures.append({"joint": j + 1, **_infeasible_result(exc, pl.label)})
@@ -354,7 +357,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     for pl, sp in zip(plants, specs):
         pids.append(comparison_pid(pl, sp, prefer) if family != "PID" else (None, "the design is the PID"))
         bar.update()
-    fam = FAMILIES[family]
+    fam = DESIGN_FAMILIES[family]
     operator = None
     if fam.fractional:
         base_method = ex.joints[0].operator.method
@@ -362,18 +365,18 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     desc = (f"{fam.text} by fopid tune freq (Monje-Vinagre: w_c = {', '.join(f'{s.wc:g}' for s in specs)} rad/s, "
             f"phi_m = {', '.join(f'{s.pm_deg:g}' for s in specs)} deg, flat {'yes' if specs[0].flat else 'no'}"
             f"{', sampled loop' if sampled else ''}) from {config.name}")
-    tuned = _tuned_data(data, [d.gains for d in designs], operator, f"{ex.name}_freq"[:64], desc)
-    header = (f"# {fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
+    tuned = tuned_data(data, [d.gains for d in designs], operator, f"{ex.name}_freq"[:64], desc)
+    header = (f"{fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
               f"{'sampled loop: hold and I/O delay as exact factors' if sampled else 'continuous plant'}).\n"
-              f"# Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).\n")
-    write_text(out / "tuned.toml", header + tomli_w.dumps(tuned))
+              f"Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).")
+    write_config(out / "tuned.toml", tuned, header)
     ex_t = parse_experiment(tuned, tuned["experiment"]["name"], config.parent)
     pid_ok = all(p[0] is not None for p in pids) and family != "PID"
     ex_p = None
     if pid_ok:
-        tp = _tuned_data(data, [p[0].gains for p in pids], None, f"{ex.name}_freq_pid"[:64],
+        tp = tuned_data(data, [p[0].gains for p in pids], None, f"{ex.name}_freq_pid"[:64],
                          f"integer PID at the same w_c and phi_m as {fam.text} (fopid tune freq) from {config.name}")
-        write_text(out / "tuned_pid.toml", "# The integer PID of the comparison (fopid tune freq).\n" + tomli_w.dumps(tp))
+        write_config(out / "tuned_pid.toml", tp, "The integer PID of the comparison (fopid tune freq).")
         ex_p = parse_experiment(tp, tp["experiment"]["name"], config.parent)
     # the rig: the tuned config and the PID in the Python runtime; iso-damping over the batch kernel
     run_t = run_python(ex_t)
@@ -476,7 +479,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
 
 
 def _config_report(config, ex, family, specs, result, table) -> list[str]:
-    fam = FAMILIES[family]
+    fam = DESIGN_FAMILIES[family]
     s0 = specs[0]
     lines = [f"# fopid tune freq: {fam.text} on {config.name}", "",
              f"Each joint's plant linearized at the reference pose (other joints {result['others']}), "

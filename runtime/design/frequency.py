@@ -4,7 +4,7 @@ The controller is fopid's own law (``derive/controller_kernels.py``, :func:`fopi
 
     C(s) = K_p (1 + 1/(T_i s^lambda) + T_d s^alpha) = k_p + k_i s^-lambda + k_d s^alpha,
 
-k_i = K_p/T_i, k_d = K_p T_d, with the terms of the family (:data:`FAMILIES`: PI^lambda, PD^alpha,
+k_i = K_p/T_i, k_d = K_p T_d, with the terms of the family (:data:`DESIGN_FAMILIES`: PI^lambda, PD^alpha,
 PI^lambda D^alpha, and integer PI, PD, PID, where lambda = alpha = 1). With the open loop
 L = C P (P the plant, for a rig with the sampled loop's hold and delay, :class:`DesignPlant`), the
 specification (:class:`Spec`; Monje, Vinagre, Feliu & Chen 2008, Sec. 3) is
@@ -112,7 +112,7 @@ class Family:
 
 #: Design families. PI has no config family of its own: it runs as ``PID`` with T_d = 0 (the generated
 #: law's integer families are P, PD, PID); lambda = alpha = 1 in the integer families.
-FAMILIES = {
+DESIGN_FAMILIES = {
     "PIl": Family("PIl", True, False, True, "PIl", "PI^lambda"),
     "PDa": Family("PDa", False, True, True, "PDa", "PD^alpha"),
     "PIlDa": Family("PIlDa", True, True, True, "PIlDa", "PI^lambda D^alpha"),
@@ -155,9 +155,9 @@ GAIN_RANGE = tuple(float(k) for k in np.geomspace(0.5, 2.0, 9))
 
 
 def family(name: str) -> Family:
-    if name not in FAMILIES:
-        raise DesignError(f"--family: {name!r}; allowed: {', '.join(FAMILIES)}")
-    return FAMILIES[name]
+    if name not in DESIGN_FAMILIES:
+        raise DesignError(f"--family: {name!r}; allowed: {', '.join(DESIGN_FAMILIES)}")
+    return DESIGN_FAMILIES[name]
 
 
 # --- the specification ----------------------------------------------------------------------------
@@ -323,7 +323,7 @@ class Gains:
 
     def fotf(self) -> FOTF:
         """C(s) = k_p + k_i s^-lambda + k_d s^alpha as an FOTF (integer families: 1/s, s)."""
-        fam = FAMILIES[self.family]
+        fam = DESIGN_FAMILIES[self.family]
         C = self.kp + 0 * S_VAR
         if fam.integral:
             C = C + self.ki * (S_VAR ** (-self.lam) if fam.fractional else 1 / S_VAR)
@@ -333,7 +333,7 @@ class Gains:
 
     def config_keys(self) -> dict:
         """The controller's keys in a config (one joint): Kp, Ti, Td, lam, alpha as its config family has them."""
-        fam = FAMILIES[self.family]
+        fam = DESIGN_FAMILIES[self.family]
         out = {"Kp": self.kp}
         if fam.integral:
             out["Ti"] = self.Ti
@@ -346,16 +346,16 @@ class Gains:
         return out
 
     def to_dict(self) -> dict:
-        fam = FAMILIES[self.family]
+        fam = DESIGN_FAMILIES[self.family]
         return {"family": self.family, "config_family": fam.config, "Kp": self.kp,
                 "Ti": self.Ti if fam.integral else None, "Td": self.Td if fam.derivative else (0.0 if fam.config == "PID" else None),
                 "lam": self.lam if fam.integral else None, "alpha": self.alpha if fam.derivative else None,
                 "ki": self.ki, "kd": self.kd}
 
 
-def _gain_violations(g: Gains) -> list[str]:
+def gain_violations(g: Gains) -> list[str]:
     """Gains outside the config schema's ranges (GAIN_BOUNDS), as messages."""
-    fam = FAMILIES[g.family]
+    fam = DESIGN_FAMILIES[g.family]
     out = []
     if not GAIN_BOUNDS["Kp"].contains(g.kp) or g.kp <= 0:
         out.append(f"Kp = {g.kp:.6g} ({GAIN_BOUNDS['Kp'].text()}, > 0)")
@@ -367,6 +367,88 @@ def _gain_violations(g: Gains) -> list[str]:
 
 
 # --- the search -----------------------------------------------------------------------------------
+
+def solve_equalities(fam: Family, theta: float, sigma: float, lam: float, alpha: float, xd: float | None = None,
+                     flat: bool = True):
+    """The equalities of the module docstring (crossover, phase margin and, with ``flat``, flat phase)
+    solved exactly for the relative gains at fixed orders.
+
+    Parameters
+    ----------
+    fam : Family
+        The controller family (:data:`DESIGN_FAMILIES`).
+    theta : float
+        arg Z [rad], Z = e^{j(-pi + phi_m)}/P(j w_c): the controller's phase the specification asks for.
+    sigma : float
+        w_c d arg P/d w at w_c [rad per unit ln w]: the plant's phase slope.
+    lam, alpha : float
+        The orders of the integral and derivative terms (1 for integer ones).
+    xd : float or None
+        x_d when the equalities leave it free (a PI^lambda D^alpha not flat, a PID not flat), else unused.
+    flat : bool
+        Whether the flat-phase equation is part of the system.
+
+    Returns
+    -------
+    tuple or None
+        (x_p, x_i, x_d, residual), the gains relative to |Z| (module docstring), ``residual`` the
+        flatness equation's error when it is over-determined (PI^lambda, PD^alpha flat), else 0; None
+        when the system is singular.
+    """
+    n_eq, n_gain = 2 + flat, len(fam.gains)
+    free_gain, overdetermined = n_gain > n_eq, n_gain < n_eq
+    th, sg = theta, sigma
+    hp = math.pi / 2
+    ci, si = math.cos(lam * hp), math.sin(lam * hp)
+    cd, sd = math.cos(alpha * hp), math.sin(alpha * hp)
+    # rows (x_p, x_i, x_d | rhs): Re, Im, flat
+    r1 = (1.0, ci, cd, math.cos(th))
+    r2 = (0.0, -si, sd, math.sin(th))
+    r3 = (0.0, lam * math.sin(lam * hp + th), alpha * math.sin(alpha * hp - th), -sg)
+    if fam.integral and fam.derivative and not free_gain:
+        # 3 x 3, the x_p column is (1, 0, 0): solve rows 2-3 for (x_i, x_d), then row 1 for x_p
+        det = r2[1] * r3[2] - r2[2] * r3[1]
+        if abs(det) < 1e-12:
+            return None
+        xi = (r2[3] * r3[2] - r2[2] * r3[3]) / det
+        xd = (r2[1] * r3[3] - r2[3] * r3[1]) / det
+    else:
+        xd = xd if free_gain else 0.0
+        if fam.integral:   # row 2 gives x_i (x_d fixed or absent)
+            xi = (r2[3] - r2[2] * xd) / r2[1]
+        else:              # PD, PD^alpha: row 2 gives x_d
+            xi, xd = 0.0, r2[3] / r2[2]
+    xp = r1[3] - r1[1] * xi - r1[2] * xd
+    residual = r3[1] * xi + r3[2] * xd - r3[3] if overdetermined else 0.0
+    return xp, xi, xd, residual
+
+
+def gains_of_solution(fam: Family, wc: float, R: float, lam: float, alpha: float, sol) -> Gains:
+    """The controller's gains from a solution of :func:`solve_equalities`.
+
+    Parameters
+    ----------
+    fam : Family
+        The controller family.
+    wc : float
+        The gain crossover frequency w_c [rad/s].
+    R : float
+        |Z| = 1/|P(j w_c)|, the controller's magnitude at w_c the specification asks for.
+    lam, alpha : float
+        The orders used in :func:`solve_equalities`.
+    sol : tuple
+        Its (x_p, x_i, x_d, residual).
+
+    Returns
+    -------
+    Gains
+        k_p = x_p R, k_i = x_i R w_c^lambda, k_d = x_d R w_c^-alpha (zero for the terms the family lacks).
+    """
+    xp, xi, xd, _ = sol
+    return Gains(fam.name, xp * R, xi * R * wc ** lam if fam.integral else 0.0,
+                 xd * R * wc ** -alpha if fam.derivative else 0.0,
+                 lam if fam.integral else 1.0, alpha if fam.derivative else 1.0)
+
 
 class _Problem:
     """One design problem: the plant's data at w_c and on the search grid, and the search variables."""
@@ -421,40 +503,11 @@ class _Problem:
         return d.get("lam", 1.0), d.get("alpha", 1.0), d.get("xd")
 
     def solve(self, lam: float, alpha: float, xd: float | None):
-        """(x_p, x_i, x_d, residual) of the linear equalities for these orders (module docstring), or
-        None when singular. ``residual``: the flatness equation's error when it is over-determined."""
-        th, sg = self.theta, self.sigma
-        hp = math.pi / 2
-        ci, si = math.cos(lam * hp), math.sin(lam * hp)
-        cd, sd = math.cos(alpha * hp), math.sin(alpha * hp)
-        # rows (x_p, x_i, x_d | rhs): Re, Im, flat
-        r1 = (1.0, ci, cd, math.cos(th))
-        r2 = (0.0, -si, sd, math.sin(th))
-        r3 = (0.0, lam * math.sin(lam * hp + th), alpha * math.sin(alpha * hp - th), -sg)
-        fam = self.fam
-        if fam.integral and fam.derivative and not self.free_gain:
-            # 3 x 3, the x_p column is (1, 0, 0): solve rows 2-3 for (x_i, x_d), then row 1 for x_p
-            det = r2[1] * r3[2] - r2[2] * r3[1]
-            if abs(det) < 1e-12:
-                return None
-            xi = (r2[3] * r3[2] - r2[2] * r3[3]) / det
-            xd = (r2[1] * r3[3] - r2[3] * r3[1]) / det
-        else:
-            xd = xd if self.free_gain else 0.0
-            if fam.integral:   # row 2 gives x_i (x_d fixed or absent)
-                xi = (r2[3] - r2[2] * xd) / r2[1]
-            else:              # PD, PD^alpha: row 2 gives x_d
-                xi, xd = 0.0, r2[3] / r2[2]
-        xp = r1[3] - r1[1] * xi - r1[2] * xd
-        residual = r3[1] * xi + r3[2] * xd - r3[3] if self.overdetermined else 0.0
-        return xp, xi, xd, residual
+        """:func:`solve_equalities` of this problem."""
+        return solve_equalities(self.fam, self.theta, self.sigma, lam, alpha, xd, self.spec.flat)
 
     def gains(self, lam, alpha, sol) -> Gains:
-        xp, xi, xd, _ = sol
-        wc, R = self.spec.wc, self.R
-        return Gains(self.fam.name, xp * R, xi * R * wc ** lam if self.fam.integral else 0.0,
-                     xd * R * wc ** -alpha if self.fam.derivative else 0.0,
-                     lam if self.fam.integral else 1.0, alpha if self.fam.derivative else 1.0)
+        return gains_of_solution(self.fam, self.spec.wc, self.R, lam, alpha, sol)
 
     def loop_on_grid(self, g: Gains) -> np.ndarray:
         C = np.full(self.W.shape, complex(g.kp))
@@ -683,7 +736,7 @@ def evaluate(gains: Gains, plant: DesignPlant, spec: Spec) -> dict:
                   "error": None, "unit": "", "criterion": "holds if the closed loop C P/(1 + C P) has no poles in "
                   "Re s >= 0 (argument principle" + (", hold as a half-sample delay)" if plant.sampled else ")"),
                   "verdict": "holds" if stable else "does not hold", "reason": reason})
-    bad = _gain_violations(gains)
+    bad = gain_violations(gains)
     conds.append({"condition": "gain_ranges", "text": CONDITION_TEXT["gain_ranges"], "target": None,
                   "achieved": "; ".join(bad) or "all within", "error": None, "unit": "",
                   "criterion": "holds if K_p > 0, 0 < T_i <= 1e6 s, 0 <= T_d <= 100 s, K_p <= 1e4 V/rad",
@@ -771,14 +824,14 @@ def _attempt(plant: DesignPlant, fam: Family, spec: Spec, prefer: str):
     return None, best_eval, stats
 
 
-def design(plant: DesignPlant, family_name: str, spec: Spec, prefer: str = "flatness") -> FreqDesign:
+def design_freq(plant: DesignPlant, family_name: str, spec: Spec, prefer: str = "flatness") -> FreqDesign:
     """Design a controller of ``family_name`` for ``plant`` to ``spec`` (module docstring).
 
     Parameters
     ----------
     plant : DesignPlant
     family_name : str
-        A key of :data:`FAMILIES`.
+        A key of :data:`DESIGN_FAMILIES`.
     spec : Spec
     prefer : {"flatness", "ms", "gm"}
         Among the points meeting every condition: the smallest deviation of the phase margin from

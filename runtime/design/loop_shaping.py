@@ -147,7 +147,7 @@ def analyse(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0
                     center, maxre)
 
 
-def bode(d: PIvDesign, w, order: int = 5, center: float = 1.0) -> dict:
+def piv_bode(d: PIvDesign, w, order: int = 5, center: float = 1.0) -> dict:
     """Open- and closed-loop magnitude [dB] and phase [deg], exact and approximated, at w [rad/s]."""
     w = np.asarray(w, dtype=float)
     G = d.open_loop(w)

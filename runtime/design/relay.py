@@ -40,7 +40,7 @@ need only P(j w_c) and the slope (:mod:`.frequency`, linear in the gains for giv
 has K_p, T_i, lambda for them (lambda from the flatness residual, Brent's method); PI^lambda D^alpha
 with lambda and alpha given has K_p, T_i, T_d.
 
-**Side by side**, per joint: the relay design and the model-based design (:func:`.frequency.design` on
+**Side by side**, per joint: the relay design and the model-based design (:func:`.frequency.design_freq` on
 the linearized sampled plant) at the same w_c and phi_m: the gains, the conditions of each evaluated
 on the model (how far the model-free estimate lands from the specification), margins, and the step
 metrics of both on the rig (``tuned.toml``: relay; ``tuned_model.toml``: model-based).
@@ -65,8 +65,11 @@ import numpy as np
 
 from . import DesignError
 from ..sim.tomlfile import load_toml
-from .frequency import FAMILIES, ORDER_RANGE, ROOT_SCAN, Gains, Spec, _Problem
+from .frequency import (DESIGN_FAMILIES, ORDER_RANGE, ROOT_SCAN, Gains, Spec, gain_violations, gains_of_solution,
+                        solve_equalities)
 
+#: The design families relay auto-tuning supports (the flat-phase equations fix their gains).
+RELAY_FAMILIES = ("PIl", "PIlDa")
 #: Seconds the configured controller holds the joint before the relay starts (the bias is measured then).
 HOLD_S = 0.6
 #: Relay periods simulated after the hold, and the last ones analysed.
@@ -206,10 +209,9 @@ def design_from_point(P: complex, sigma: float, wc: float, pm_deg: float, family
                       alpha: float = 0.5) -> Gains:
     """The flat-phase controller from P(j w_c) and sigma = w_c d arg P/d w alone (module docstring).
     Raises DesignError when no gains within the schema's ranges satisfy the three equalities."""
-    pb = SimpleNamespace(theta=float(np.angle(np.exp(1j * (math.radians(pm_deg) - math.pi)) / P)), sigma=sigma,
-                         fam=FAMILIES[family], R=1.0 / abs(P), spec=SimpleNamespace(wc=wc), free_gain=False,
-                         overdetermined=family == "PIl")
-    solve = lambda lm, al: _Problem.solve(pb, lm, al, None)  # noqa: E731
+    theta = float(np.angle(np.exp(1j * (math.radians(pm_deg) - math.pi)) / P))
+    fam, R = DESIGN_FAMILIES[family], 1.0 / abs(P)
+    solve = lambda lm, al: solve_equalities(fam, theta, sigma, lm, al)  # noqa: E731
     cands = []
     if family == "PIl":
         from ..lti.freq import solve_bracket
@@ -219,21 +221,19 @@ def design_from_point(P: complex, sigma: float, wc: float, pm_deg: float, family
         ok = np.isfinite(res[:-1]) & np.isfinite(res[1:])  # a non-finite residual brackets nothing
         for i in np.nonzero(ok & (np.sign(res[:-1]) != np.sign(res[1:])))[0]:
             root = solve_bracket(lambda v: solve(v, 1.0)[3], grid[i], grid[i + 1], xtol=1e-14)
-            cands.append(_Problem.gains(pb, root, 1.0, solve(root, 1.0)))
+            cands.append(gains_of_solution(fam, wc, R, root, 1.0, solve(root, 1.0)))
     elif family == "PIlDa":
         sol = solve(lam, alpha)
         if sol is not None:
-            cands.append(_Problem.gains(pb, lam, alpha, sol))
+            cands.append(gains_of_solution(fam, wc, R, lam, alpha, sol))
     else:
-        raise DesignError(f"--family: {family!r}; allowed for relay tuning: PIl, PIlDa")
-    from .frequency import _gain_violations
-
-    ok = [g for g in cands if not _gain_violations(g)]
+        raise DesignError(f"--family: {family!r}; allowed for relay tuning: {', '.join(RELAY_FAMILIES)}")
+    ok = [g for g in cands if not gain_violations(g)]
     if not ok:
         why = ("the flatness residual has no root for 0 < lambda < 1" if family == "PIl" and not cands else
-               "; ".join(", ".join(_gain_violations(g)) for g in cands) or "singular equations")
-        raise DesignError(f"no flat-phase {FAMILIES[family].text} at w_c = {wc:.4g} rad/s, phi_m = {pm_deg:g} deg: "
-                          f"{why} (the controller would need {math.degrees(pb.theta):.1f} deg at a plant phase slope of "
+               "; ".join(", ".join(gain_violations(g)) for g in cands) or "singular equations")
+        raise DesignError(f"no flat-phase {DESIGN_FAMILIES[family].text} at w_c = {wc:.4g} rad/s, phi_m = {pm_deg:g} deg: "
+                          f"{why} (the controller would need {math.degrees(theta):.1f} deg at a plant phase slope of "
                           f"{sigma:.3g} rad per unit ln w)")
     return max(ok, key=lambda g: g.lam)  # several roots: the largest order (the least integral lag per decade)
 
@@ -295,20 +295,20 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
                hysteresis_rad=None, lam: float = 0.5, alpha: float = 0.5, estimate: str = "fourier",
                progress: bool = True) -> tuple[int, dict]:
     """``fopid tune relay``: (exit code, the content of design.json)."""
-    import tomli_w
     from tqdm import tqdm
 
     from ..sim.config import load_experiment, parse_experiment
     from ..sim.loop import run_python
     from ..sim.metrics import run_metrics
+    from ..sim.config_writer import write_config
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import Criterion, judge, table
-    from .freq_report import _tuned_data, choose_operator, per_joint
-    from .frequency import Infeasible, config_plants, design, evaluate
+    from .freq_report import tuned_data, choose_operator, per_joint
+    from .frequency import Infeasible, config_plants, design_freq, evaluate
 
     if family not in ("PIl", "PIlDa"):
-        raise DesignError(f"--family: {family!r}; allowed for relay tuning: PIl, PIlDa")
+        raise DesignError(f"--family: {family!r}; allowed for relay tuning: {', '.join(RELAY_FAMILIES)}")
     if estimate not in ESTIMATES:
         raise DesignError(f"estimate: {estimate!r}; allowed: {', '.join(ESTIMATES)}")
     for name, v in (("--lam", lam), ("--alpha", alpha)):
@@ -368,9 +368,9 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
             g = None
         relay_gains.append(g)
         try:
-            md = design(plants[j], family, spec) if family == "PIl" else None
+            md = design_freq(plants[j], family, spec) if family == "PIl" else None
             if family == "PIlDa":  # the model-based design with the same fixed orders is the relay's equation set
-                md = design(plants[j], "PIlDa", spec)
+                md = design_freq(plants[j], "PIlDa", spec)
         except Infeasible as exc:
             md = None
             entry["model_error"] = str(exc)
@@ -385,18 +385,17 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         ns = lambda gs, wcs_: [SimpleNamespace(gains=g, spec=SimpleNamespace(wc=w)) for g, w in zip(gs, wcs_)]  # noqa: E731
         wcs_used = [jj["wc_rad_s"] for jj in joints]
         op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
-        tuned = _tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
-                            f"{FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
-        write_text(out / "tuned.toml", "# Relay auto-tuned (model-free) by `fopid tune relay`.\n" + tomli_w.dumps(tuned))
+        tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
+                            f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
+        write_config(out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`.")
         met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
         result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
         met_m = None
         if all(m is not None for m in model_designs):
-            tm = _tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
+            tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
                                                                                      ex.period),
-                             f"{ex.name}_relay_model"[:64], f"model-based {FAMILIES[family].text} at the relay's w_c")
-            write_text(out / "tuned_model.toml", "# Model-based design at the same w_c, phi_m (fopid tune relay).\n"
-                                                  + tomli_w.dumps(tm))
+                             f"{ex.name}_relay_model"[:64], f"model-based {DESIGN_FAMILIES[family].text} at the relay's w_c")
+            write_config(out / "tuned_model.toml", tm, "Model-based design at the same w_c, phi_m (fopid tune relay).")
             met_m = run_metrics(run_python(parse_experiment(tm, tm["experiment"]["name"], config.parent)))
         for j, jj in enumerate(joints):
             jj["rig"] = {k: v for k, v in met["joints"][j].items() if k != "specification"}
@@ -418,7 +417,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
 
 def _report(config, res, table) -> list[str]:
     fmt = lambda v, f=".4g": "n/a" if v is None else format(v, f)  # noqa: E731
-    lines = [f"# fopid tune relay: {FAMILIES[res['family']].text} on {config.name}", "",
+    lines = [f"# fopid tune relay: {DESIGN_FAMILIES[res['family']].text} on {config.name}", "",
              "Model-free: relay tests with hysteresis on the simulated rig (DAC, encoder, I/O delay), the plant's "
              f"gain and phase from the {'describing function' if res['estimate'] == 'df' else 'first harmonics'}, the "
              "phase slope from relay tests with added delays; then the flat-phase equalities at w_c. Side by side: "

@@ -22,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.config_writer import write_config
 from ..sim.outfolder import claim, savefig, write_text
 from ..sim.config import ConfigError, parse_experiment
-from ..design.search import (Design, DesignError, Problem, SearchSpace, TUNED, design, make_problem, population,
+from ..design.search import (SpecDesign, DesignError, Problem, SearchSpace, TUNED, design_spec, make_problem, population,
                              run_candidate, step_text)
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
@@ -110,7 +111,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     out = claim(out)  # before the search: a bad --out loses nothing
 
     client = cluster = None
-    from ..sweep.cluster import _quiet_dask, check_workers, connect, local_cluster
+    from ..sweep.cluster import quiet_dask, check_workers, connect, local_cluster
 
     _import_in_background("scipy.optimize")  # the optimizer's library (1-1.5 s) loads while the cluster starts
     try:
@@ -124,14 +125,14 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     # the plots' library loads while the search runs (its runs hold no GIL): not after it, on the clock
     _import_in_background("fopid.runtime.sim.plots")
     try:
-        d = design(problem, space, base_c, budget=budget, time_limit_s=time_limit_s, seed=seed, client=client,
+        d = design_spec(problem, space, base_c, budget=budget, time_limit_s=time_limit_s, seed=seed, client=client,
                    progress=progress)
         tuned_c = space.controller(d.best_z, base_c)
         robust_result = None
         if robust is not None:
             robust_result = _robustness(problem, tuned_c, every, client)
     finally:
-        with _quiet_dask():  # closing while tasks run (Ctrl-C) logs their cancellation: not the user's business
+        with quiet_dask():  # closing while tasks run (Ctrl-C) logs their cancellation: not the user's business
             if client is not None:
                 client.close()
             if cluster is not None:
@@ -213,7 +214,7 @@ def _verify(problem: Problem, original: dict, tuned: dict, base_dir: Path, tuned
     return out
 
 
-def _summary(config, d: Design, spec, tuned_c, verification, robust_result, problem, meets, seed, budget) -> dict:
+def _summary(config, d: SpecDesign, spec, tuned_c, verification, robust_result, problem, meets, seed, budget) -> dict:
     clauses = spec.clauses()
     per_step = []
     for row in verification["after"]:
@@ -249,16 +250,14 @@ def _summary(config, d: Design, spec, tuned_c, verification, robust_result, prob
 
 def _write_tuned(path: Path, tuned: dict, result: dict | None, problem: Problem | None = None, spec=None) -> None:
     """tuned.toml; its header states the verdict once the verification has measured it."""
-    import tomli_w
-
     if result is None:
-        header = "# tuned by `fopid tune spec`: being verified\n"
+        header = "tuned by `fopid tune spec`: being verified"
     else:
-        header = (f"# {result['family']} tuned by `fopid tune spec {Path(result['config']).name}`: objective "
-                  f"{result['objective']}, spec {spec.text()}.\n# Meets the specification on every design step "
+        header = (f"{result['family']} tuned by `fopid tune spec {Path(result['config']).name}`: objective "
+                  f"{result['objective']}, spec {spec.text()}.\nMeets the specification on every design step "
                   f"({', '.join(step_text(s) for s in problem.steps)}) and as `fopid simulate` runs this file: "
-                  f"{'yes' if result['meets_specification'] else 'NO'} (measured, report.md).\n")
-    write_text(path, header + tomli_w.dumps(tuned))
+                  f"{'yes' if result['meets_specification'] else 'NO'} (measured, report.md).")
+    write_config(path, tuned, header)
 
 
 def joint_units(problem: Problem) -> list[str]:
@@ -268,7 +267,7 @@ def joint_units(problem: Problem) -> list[str]:
     return position_units(parse_experiment(problem.base, "units", Path(problem.base_dir)).model)
 
 
-def _write(out: Path, result: dict, d: Design, verification, problem: Problem, spec) -> None:
+def _write(out: Path, result: dict, d: SpecDesign, verification, problem: Problem, spec) -> None:
     write_json(out / "tuning.json", result)
     _plots(out, verification, d, problem)
     write_text(out / "report.md", "\n".join(_report(result, verification, d, problem, spec)) + "\n")
@@ -279,7 +278,7 @@ def _units_text(result) -> str:
     return u[0] if len(set(u)) == 1 else ", ".join(f"joint {j + 1} {x}" for j, x in enumerate(u))
 
 
-def _report(result, verification, d: Design, problem: Problem, spec: Specification) -> list[str]:
+def _report(result, verification, d: SpecDesign, problem: Problem, spec: Specification) -> list[str]:
     clauses = spec.clauses()
     pos = common(result["joint_units"])  # rad, m, or "rad or m": the position clauses' unit (as simulate's)
     lines = [f"# fopid tune spec: {result['family']} on {Path(result['config']).name}", ""]
@@ -298,7 +297,7 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
     lines += ["", f"Objective: {result['objective']} = {result['objective_value']:.6g} (start: "
               f"{result['start_objective_value']:.6g}{start_note}). Mode: {result['mode']}"
               + (f" (the config's: {result['config_mode']}; `--mode {result['config_mode']}` keeps it)"
-                 if result.get("config_mode", result["mode"]) != result["mode"] else "") + ". Design steps: "
+                 if result.get("config_mode", result["mode"]) != result["mode"] else "") + ". SpecDesign steps: "
               f"{', '.join(step_text(s) for s in problem.steps)} ({_units_text(result)}) from the start pose, all "
               "joints at once (the config's own step among them).", ""]
     lines += ["## Gains", "", "| quantity | " + " | ".join(f"joint {j + 1}" for j in range(problem.n_joints)) + " |",
@@ -363,7 +362,7 @@ def _report(result, verification, d: Design, problem: Problem, spec: Specificati
     return lines
 
 
-def _plots(out: Path, verification, d: Design, problem: Problem) -> None:
+def _plots(out: Path, verification, d: SpecDesign, problem: Problem) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

@@ -364,7 +364,7 @@ def run_candidates(problem: Problem, controllers: list[dict], detail: bool = Fal
 # --- the search ----------------------------------------------------------------------------------
 
 @dataclass
-class Design:
+class SpecDesign:
     """The outcome of a search: the best point, its evaluation and the history."""
 
     family: str
@@ -465,9 +465,9 @@ def population(space: SearchSpace, budget: int, popsize: int | None = None) -> t
     return mult, members
 
 
-def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
+def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
            time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
-           progress: bool = True, strategy: str = "best1bin") -> Design:
+           progress: bool = True, strategy: str = "best1bin") -> SpecDesign:
     """Search the gains (differential evolution, the spec as constraints); return the best point."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
     from tqdm import tqdm
@@ -516,7 +516,7 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
     key = min(ev.cache, key=lambda k: (not ev.cache[k]["feasible"], sum(ev.cache[k]["violation"].values()),
                                        ev.cache[k]["objective"]))
     best_z = np.frombuffer(key, dtype=float).copy()
-    return Design(space.family, space, best_z, ev.cache[key], start, ev.evaluations, ev.evaluations * nruns,
+    return SpecDesign(space.family, space, best_z, ev.cache[key], start, ev.evaluations, ev.evaluations * nruns,
                   time.perf_counter() - t0, history, stopped_by[0], ev.kernel_s)
 
 

@@ -1,7 +1,7 @@
 """Export: a config's controllers as self-contained C99 for a servo drive, and its plant as C for
 hardware-in-the-loop rigs, with test harnesses.
 
-May import: ``sim``, ``fo``.
+May import: ``sim``, ``fo``, ``fopid.generated``.
 """
 
 from .._lazy import lazy_names

@@ -171,8 +171,8 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
     what a bad sample commands, ``zero`` (0 V) or ``hold`` (the last good command)."""
     import tempfile
 
-    from ..export.controller import (ExportError, _env, _context, check_out, check_request, describe, load, record_reference,
-                         render_reference, render_sources, write_folder)
+    from ..export.controller import (ExportError, check_out, check_request, describe, load, record_reference,
+                                     render_reference, render_sources, template_context, template_env, write_folder)
     from ..sim.tomlfile import load_toml
 
     config, out = Path(config), Path(out)
@@ -223,8 +223,8 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
                     "tolerance_text": text, "ref_samples": int(ref["t"].size), "closed_loop": effect,
                     "target": tgt, "host_test": proc.stdout.strip(), "state_bytes": int(ctypes.sizeof(host.state)),
                     "duration": ex.duration, "target_mhz": TARGET_MHZ}
-        ctx = {**_context(d), **measured, "values": d["values"], "version": _fopid_version()}
-        files["README.md"] = _env().get_template("README.md.j2").render(ctx)
+        ctx = {**template_context(d), **measured, "values": d["values"], "version": _fopid_version()}
+        files["README.md"] = template_env().get_template("README.md.j2").render(ctx)
         files["export.json"] = json_text({**d, "measured": measured}) + "\n"
     write_folder(files, out, force)
     return {**d, "measured": measured}

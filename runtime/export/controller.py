@@ -180,7 +180,7 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
     return d
 
 
-def _context(d: dict) -> dict:
+def template_context(d: dict) -> dict:
     """Template variables: the description with every number as a C literal."""
     prec = d["precision"]
     lit = lambda v: literal(v, prec)  # noqa: E731
@@ -214,7 +214,8 @@ def switches(d: dict) -> dict[str, bool]:
     return {k: bool(on[k]) for k in gc.EXPORT_SWITCHES}
 
 
-def _env():
+def template_env():
+    """The Jinja2 environment of runtime/export/templates (strict: an undefined variable is an error)."""
     import jinja2
 
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
@@ -223,7 +224,7 @@ def _env():
 
 def render_sources(d: dict) -> dict[str, str]:
     """The controller's own files (no reference data): {file name: text}. The law is the generated kernel."""
-    env, ctx, p = _env(), _context(d), d["prefix"]
+    env, ctx, p = template_env(), template_context(d), d["prefix"]
     return {f"{p}controller.h": env.get_template("controller.h.j2").render(ctx),
             f"{p}controller_config.h": env.get_template("controller_config.h.j2").render(ctx),
             f"{p}controller.c": env.get_template("controller.c.j2").render(ctx, law=gc.export_law(d["precision"]))}
@@ -240,7 +241,7 @@ def record_reference(ex: Experiment, samples: int = MAX_REFERENCE_SAMPLES) -> di
 
 
 def render_reference(d: dict, ref: dict, tolerance: float, tolerance_text: str) -> dict[str, str]:
-    env, ctx, p = _env(), _context(d), d["prefix"]
+    env, ctx, p = template_env(), template_context(d), d["prefix"]
     lit = lambda v: literal(v, d["precision"])  # noqa: E731
     ctx.update(ref_samples=int(ref["t"].size), tolerance=repr(float(tolerance)), tolerance_text=tolerance_text,
                ref_t=[lit(x) for x in ref["t"]], ref_r=[[lit(x) for x in row] for row in ref["r"]],

@@ -2,7 +2,7 @@
 refined Oustaloup), their Tustin discretization, and the discrete operators (rational, Grunwald-Letnikov)
 stepped by the generated C kernels.
 
-May import: ``fopid.generated`` only.
+May import: ``fopid.generated``.
 """
 
 from .._lazy import lazy_names

@@ -69,7 +69,8 @@ def _check_band(band) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_positive(name: str, value: float, unit: str) -> float:
+def check_positive(name: str, value: float, unit: str) -> float:
+    """``value`` as a float when finite and > 0, else ValueError naming ``name`` and its ``unit``."""
     value = float(value)
     if not (np.isfinite(value) and value > 0):
         raise ValueError(f"{name}: {value!r} {unit} is out of range; allowed: > 0")
@@ -116,10 +117,10 @@ class Approximation:
 
     def discretize(self, period: float = 1e-3, prewarp: float | None = None) -> "DiscreteFilter":
         """Tustin's rule s = c (z - 1)/(z + 1), c = 2/T, or w_p / tan(w_p T/2) with prewarping at w_p [rad/s]."""
-        period = _check_positive("period", period, "s")
+        period = check_positive("period", period, "s")
         c = 2.0 / period
         if prewarp is not None:
-            prewarp = _check_positive("prewarp", prewarp, "rad/s")
+            prewarp = check_positive("prewarp", prewarp, "rad/s")
             if prewarp * period / 2 >= np.pi / 2:
                 raise ValueError(f"prewarp: {prewarp} rad/s is at or above the Nyquist frequency {np.pi / period:.6g} rad/s")
             c = prewarp / np.tan(prewarp * period / 2)
@@ -209,7 +210,7 @@ def maione(nu: float, order: int = 5, center: float = 1.0, band=None) -> Approxi
     s^nu ~ center^nu alpha_N(nu, s/center)/beta_N(nu, s/center).
     """
     nu, N = check_nu(nu, "maione"), _check_order(order)
-    center = _check_positive("center", center, "rad/s")
+    center = check_positive("center", center, "rad/s")
     band = _check_band(band) if band is not None else (center / 100, center * 100)
     a, b = fo.maione_coefficients(N, nu)
     scale = center ** -np.arange(N, -1, -1.0)  # x = s/center

@@ -11,7 +11,7 @@ import numpy as np
 
 from fopid.generated import fo
 
-from ..fo.approx import DiscreteFilter, _check_positive, check_nu
+from ..fo.approx import DiscreteFilter, check_positive, check_nu
 
 
 class GrunwaldLetnikov:
@@ -26,7 +26,7 @@ class GrunwaldLetnikov:
 
     def __init__(self, nu: float, period: float = 1e-3, memory: int | None = None, samples: int | None = None):
         nu = check_nu(nu, "Grunwald-Letnikov")
-        self.nu, self.period = nu, _check_positive("period", period, "s")
+        self.nu, self.period = nu, check_positive("period", period, "s")
         if memory is None:
             n = fo.GL_CAPACITY
             if samples is not None and not 0 <= samples <= fo.GL_CAPACITY:

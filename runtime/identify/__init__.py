@@ -10,11 +10,19 @@
 - ``excite``: ``fopid excite``, an optimized Fourier excitation and its run on the simulated rig;
 - ``report``: identified.json, model files, configs, report.md and PNG plots.
 
-Imports: ``fopid.generated`` (the models and their ``regressor_<model>`` modules) and ``sim``
-(models, config schema, servo I/O, controllers, the batch kernel); never ``fopid.derive``
-(no SymPy at run time), ``cli`` or the other capabilities.
+May import: ``sim``, ``fo``, ``fopid.generated``. (``fopid.generated``: the models and their
+``regressor_<model>`` modules; ``sim``: models, config schema, servo I/O, controllers, the batch kernel;
+never ``fopid.derive``: no SymPy at run time.)
 """
 from .._lazy import lazy_names
+
+# The defaults of the identification, one home each (the functions' and ``fopid identify``'s).
+#: Cutoff of the zero-phase filter [Hz] (8x the top harmonic of the default excitation).
+DEFAULT_CUTOFF_HZ = 5.0
+#: Largest delay of the servo fit's grid [samples].
+DEFAULT_MAX_DELAY = 50
+#: Final fraction of a log held back for validation.
+DEFAULT_VALIDATION = 0.25
 
 __all__ = ["read_csv", "identify_servo", "identify_model", "design_excitation", "run_excitation", "load_regressor"]
 

@@ -91,7 +91,7 @@ class Fourier:
 
 
 @dataclass
-class Design:
+class ExcitationDesign:
     fourier: Fourier
     names: list[str]
     columns: list[str]
@@ -123,7 +123,7 @@ def _structural_columns(reg, sel, p, n, rng) -> tuple[list[int], list[str]]:
 
 def design_excitation(model, names: list[str] | None = None, f0: float = 0.125, harmonics: int = 5,
                       q_start=None, q_range=1.0, v_max=2.0, u_max=8.0, seed: int = 1,
-                      max_iterations: int = 100, joint_limits=None, progress=None) -> Design:
+                      max_iterations: int = 100, joint_limits=None, progress=None) -> ExcitationDesign:
     """The optimized trajectory of the module docstring for ``names`` (default: every column);
     ``joint_limits``: [(low, high)] per joint (default +-pi, the config's), which q0 +- range must respect."""
     n = model.n_joints
@@ -291,7 +291,7 @@ def design_excitation(model, names: list[str] | None = None, f0: float = 0.125, 
     uf = u_ff(x)
     peaks = {"q_dev_rad": np.abs(q - q_start).max(axis=0).tolist(), "qd_rad_s": np.abs(qd).max(axis=0).tolist(),
              "u_ff_v": np.abs(uf).max(axis=0).tolist()}
-    return Design(four, lin, [sel.labels[g] for g in cols], dep, cond_of(x), c_start, int(res.nit), str(res.message),
+    return ExcitationDesign(four, lin, [sel.labels[g] for g in cols], dep, cond_of(x), c_start, int(res.nit), str(res.message),
                   {"range_rad": q_range.tolist(), "v_max_rad_s": v_max.tolist(), "u_max_v": u_max.tolist()}, peaks)
 
 
@@ -323,7 +323,7 @@ def trajectory_rows(four: Fourier, model, duration: float, period: float) -> dic
     return {"t": t, "q": q, "qd": qd, "qdd": qdd}
 
 
-def excitation_config(model_spec: str, design: Design, periods: int, period: float, io: dict, gains: dict,
+def excitation_config(model_spec: str, design: ExcitationDesign, periods: int, period: float, io: dict, gains: dict,
                       saturation: float, plant: dict | None = None) -> dict:
     """The excitation.toml document: a fopid config plus [excitation]."""
     f = design.fourier

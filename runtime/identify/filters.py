@@ -74,7 +74,7 @@ class ZeroPhase:
                 "cutoff_hz": self.cutoff_hz, "edge_samples_dropped": self.edge}
 
 
-def design(cutoff_hz: float, period: float, option: str = "--cutoff") -> ZeroPhase:
+def design_filter(cutoff_hz: float, period: float, option: str = "--cutoff") -> ZeroPhase:
     """The filter of ``cutoff_hz``: 0 < cutoff < a quarter of the sampling rate."""
     fs = 1.0 / period
     if not (isinstance(cutoff_hz, (int, float)) and math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.25 * fs):

@@ -52,7 +52,7 @@ from fopid.generated import _clib
 
 from ..sim.models import import_from_folder
 
-from . import filters
+from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, filters
 from .data import Data, DataError, check_joints
 from .stats import ar1_factor, nrmse
 
@@ -65,8 +65,6 @@ MAX_EVALUATIONS = 500
 MAX_OE_EVALUATIONS = 200
 #: The least-squares estimates start the output error only if each one's relative std is below this.
 LS_START_RTOL = 0.05
-#: Default cutoff of the zero-phase filter [Hz] (8x the top harmonic of the default excitation).
-DEFAULT_CUTOFF_HZ = 5.0
 VALIDATION_RANGE = (0.0, 0.5)
 #: Rows of the least-squares problem, at most (after decimation).
 MAX_ROWS = 2_000_000
@@ -174,7 +172,7 @@ class Signals:
 
 def prepare(data: Data, cutoff_hz: float, validation: float) -> Signals:
     """Section 2 of the module docstring."""
-    zf = filters.design(cutoff_hz, data.period)
+    zf = filters.design_filter(cutoff_hz, data.period)
     n = data.samples
     if n < zf.min_samples:
         raise DataError(f"data: {data.source} has {n} samples; at --cutoff {cutoff_hz:g} Hz the filter drops "
@@ -499,7 +497,7 @@ def classify(model, reg, names: list[str]) -> tuple[list[str], list[str]]:
 
 
 def identify_model(model, data: Data, names: list[str], values: dict | None = None, config=None,
-                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, validation: float = 0.25, progress=None) -> ModelIdentification:
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, validation: float = DEFAULT_VALIDATION, progress=None) -> ModelIdentification:
     """Identify ``names`` of ``model`` from ``data`` (module docstring); ``values``: the held values
     (default the model's); ``config``: the Experiment that recorded the data (output error)."""
     if not (VALIDATION_RANGE[0] <= validation <= VALIDATION_RANGE[1]):

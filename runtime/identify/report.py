@@ -1,11 +1,11 @@
 """Outputs of an identification: strict JSON, PNG plots (matplotlib Agg), report.md, TOML files."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
+from ..sim.config_writer import write_config
 from ..sim.outfolder import open_atomic, savefig, write_text
 from ..sim.outputs import strict_json
 from ..sim.tomlfile import load_toml
@@ -15,65 +15,6 @@ def write_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
     write_text(path, strict_json(obj) + "\n")
     return path
-
-
-# --- TOML (the subset model files and configs use) ------------------------------------------
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"TOML: {v!r} is not a finite number")
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"TOML: cannot write {type(v).__name__}")
-
-
-def _key(k: str) -> str:
-    return k if k.replace("_", "").replace("-", "").isalnum() else _value(k)
-
-
-def _is_table_array(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def toml_text(doc: dict, header: str = "") -> str:
-    """A TOML document in the style of fopid's files: top-level tables as [table] (a table inside a
-    table as [table.sub]), arrays of tables as [[name]], everything deeper as inline values."""
-    out = ["# " + header.rstrip("\n").replace("\n", "\n# ") + "\n"] if header else []
-    top = {k: v for k, v in doc.items() if not isinstance(v, dict) and not _is_table_array(v)}
-    out += [f"{_key(k)} = {_value(v)}\n" for k, v in top.items()]
-
-    def table(name: str, t: dict, array: bool = False):
-        out.append(("\n" if out else "") + (f"[[{name}]]\n" if array else f"[{name}]\n"))
-        subs = {}
-        for k, v in t.items():
-            if k in SUBTABLES and isinstance(v, dict) and not array:
-                subs[k] = v
-            else:
-                out.append(f"{_key(k)} = {_value(v)}\n")
-        for k, v in subs.items():
-            table(f"{name}.{_key(k)}", v)
-
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            table(_key(k), v)
-        elif _is_table_array(v):
-            for item in v:
-                table(_key(k), item, array=True)
-    return "".join(out)
-
-
-#: Tables written as [parent.name] sections rather than inline (the configs' style).
-SUBTABLES = ("operator",)
 
 
 # --- plots ------------------------------------------------------------------------------------
@@ -183,8 +124,8 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
         else:
             params[k] = {"value": text}
     path = out / "model.toml"
-    write_text(path, toml_text(doc, f"fopid identify: {source.name} with identified values ({note}).\n"
-                                   "Derive: fopid derive --model model.toml --out DIR; or name it in a config."))
+    write_config(path, doc, f"fopid identify: {source.name} with identified values ({note}).\n"
+                            "Derive: fopid derive --model model.toml --out DIR; or name it in a config.")
     return path
 
 
@@ -200,14 +141,14 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     if not pl:
         doc.pop("plant")
     path = out / "config.toml"
-    write_text(path, toml_text(doc, "fopid identify: the experiment on the identified model (fopid simulate / "
-                                   "fopid tune spec config.toml)"))
+    write_config(path, doc, "fopid identify: the experiment on the identified model (fopid simulate / "
+                            "fopid tune spec config.toml)")
     return path
 
 
 def shipped_config_for(model_name: str) -> Path | None:
     """The first shipped config (by name) whose experiment runs ``model_name``."""
-    from ..sim.config import DEFAULT_MODEL
+    from ..sim.shipped import DEFAULT_MODEL
     from ..sim.shipped import shipped_configs
 
     for p in shipped_configs():
@@ -404,9 +345,8 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
 
     f = design.fourier
     n = model.n_joints
-    write_text(out / "excitation.toml", toml_text(cfg_doc, "fopid excite: the excitation experiment. Run it on "
-                                                            "the simulated rig: fopid excite --run excitation.toml "
-                                                            "--out DIR"))
+    write_config(out / "excitation.toml", cfg_doc, "fopid excite: the excitation experiment. Run it on the simulated "
+                                                  "rig: fopid excite --run excitation.toml --out DIR")
     ex_period = cfg_doc["experiment"]["period"]
     t = np.arange(int(round(cfg_doc["experiment"]["duration"] / ex_period)) + 1) * ex_period
     q, qd, qdd = f.evaluate(t)

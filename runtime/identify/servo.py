@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from . import filters
+from . import DEFAULT_MAX_DELAY, DEFAULT_VALIDATION, filters
 from .data import Data, DataError
 from .simulate import simulate_fractional, simulate_integer
 from .stats import ar1_factor, nrmse
@@ -41,7 +41,6 @@ K_RANGE = (1e-9, 1e9)
 T_RANGE_PERIODS = (1e-2, 1e7)       # T within [0.01 h, 1e7 h]
 ALPHA_RANGE = (0.05, 1.95)
 MAX_DELAY_SAMPLES = 1000
-DEFAULT_MAX_DELAY = 50
 VALIDATION_RANGE = (0.0, 0.5)
 #: Largest |u| [V] and |y| [rad] of a log: the fit squares and sums them (a residual of 1e300 overflows),
 #: and no servo's input or position comes near it.
@@ -113,7 +112,7 @@ def _starting_values(u: np.ndarray, y: np.ndarray, h: float) -> tuple[float, flo
     n = y.size
     cutoff = min(20.0, 0.1 / h)
     for _ in range(8):  # a short log needs a higher cutoff (a shorter start-up)
-        zf = filters.design(cutoff, h)
+        zf = filters.design_filter(cutoff, h)
         if zf.min_samples <= n:
             break
         cutoff = min(2.0 * cutoff, 0.2 / h)
@@ -206,7 +205,7 @@ def _fit(problem: _Problem, z0, lo, hi):
 
 
 def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: bool = False,
-                   validation: float = 0.25, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
+                   validation: float = DEFAULT_VALIDATION, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
     """Fit the servo model to joint ``joint`` (0-based) of a log; see the module for the method."""
     if not 0 <= joint < data.n_joints:
         raise DataError(f"--joint: {joint + 1} is out of range; allowed: 1 .. {data.n_joints} (the joints of "

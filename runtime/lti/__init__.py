@@ -10,10 +10,10 @@ interoperability with fopid's rational approximations (:mod:`.interop`), PNG plo
 (:mod:`.plots`), and the loops fopid itself runs (:mod:`.loops`: a config's controller
 exact and as implemented, the plant linearized from the generated Jacobians).
 
-May import: numpy, scipy, python-control, matplotlib (plots only), ``fopid.runtime.fo``
-(the approximations of s^nu), ``fopid.runtime.sim`` (configs, models, controllers: in
-:mod:`.loops` only) and ``fopid.generated`` -- never SymPy or ``fopid.derive`` (runtime
-stage). Imported by ``fopid.runtime.cli`` only. Submodules load on first use.
+May import: ``sim``, ``fo``, ``fopid.generated``. (``fo``: the approximations of s^nu; ``sim``:
+configs, models, controllers, in :mod:`.loops`, and the atomic writes of the plots), besides numpy, scipy,
+python-control and matplotlib (plots only); never SymPy or ``fopid.derive`` (runtime stage). Imported by
+``design``, ``reproduce`` and ``cli``. Submodules load on first use.
 
 References
 ----------

@@ -20,7 +20,7 @@
   by the approximation object the runtime builds (``fopid.runtime.fo.approx.approximate``
   with the config's method, order and band; integer terms exact); for Grunwald-Letnikov
   operators there is no continuous rational form (None). Discrete form: the coefficients the
-  runtime puts into the C controller's configuration (``_operator_coefficients``: Tustin
+  runtime puts into the C controller's configuration (``operator_coefficients``: Tustin
   sections, or GL weights h^-nu w_j), the backward-Euler integral h/(1 - z^-1) and the
   backward difference (1 - z^-1)/h of the integer terms, times z^-d for the config's
   one-sample I/O delay (``io.delay`` on non-ideal I/O). :meth:`Implemented.loop` closes it with
@@ -117,6 +117,10 @@ def _operating_point(ex):
     return x, u, p
 
 
+#: How the other joints of a model are treated in one joint's loop: held at the pose by their loops, or free.
+OTHERS = ("held", "free")
+
+
 def linear_plant(config, joint: int, others: str = "held") -> LinearPlant:
     """Joint ``joint`` (0-based) of a config's model, linearized at the reference pose (module docstring).
 
@@ -135,7 +139,7 @@ def linear_plant(config, joint: int, others: str = "held") -> LinearPlant:
     """
     ex = _experiment(config)
     j = _joint_index(ex, joint)
-    if others not in ("held", "free"):
+    if others not in OTHERS:
         raise ValueError(f"others: {others!r}; allowed: 'held', 'free'")
     x, u, p = _operating_point(ex)
     A, B = ex.model.state_jacobians(x, u, p, inductance=ex.inductance)
@@ -357,7 +361,7 @@ def implemented_tf(config, joint: int) -> Implemented:
 def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
     from ..fo.approx import METHODS as approx_methods
     from ..fo.approx import approximate
-    from ..sim.controllers import _operator_coefficients  # the coefficients the C controller is given
+    from ..sim.controllers import operator_coefficients  # the coefficients the C controller is given
     from fopid.generated import controller as gc
 
     c = _families()
@@ -375,7 +379,7 @@ def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
             terms.append(_Term(gain, "int" if nu < 0 else "diff"))
             cont = cont + gain * (1 / S_VAR if nu < 0 else S_VAR)
             continue
-        kind, n, scale, coef = _operator_coefficients(op, nu, h)
+        kind, n, scale, coef = operator_coefficients(op, nu, h)
         if gc.OPERATOR_KINDS[kind] == "sos":
             ap = approximate(op.method, nu, op.order, op.band)
             filt = ap.discretize(h, op.prewarp)
@@ -602,7 +606,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     from ..sim.outputs import finite_or_none, strict_json
 
     ex = _experiment(config)
-    if others not in ("held", "free"):
+    if others not in OTHERS:
         raise ValueError(f"others: {others!r}; allowed: 'held', 'free'")
     if out is not None:
         out = claim(out)

@@ -23,7 +23,7 @@ from ..sim.linearize import joint_servos  # noqa: E402
 from ..sim.metrics import run_metrics  # noqa: E402
 from ..sim.plots import plot_run  # noqa: E402
 from ..reproduce.lino_servo import run_servo  # noqa: E402
-from ..design.loop_shaping import analyse, bode, design_piv  # noqa: E402
+from ..design.loop_shaping import analyse, design_piv, piv_bode  # noqa: E402
 from ..reproduce.lino_time_domain import compare_rule_and_time_domain  # noqa: E402
 from ..reproduce.lino_frequency import frequency_claims, rule_and_monje  # noqa: E402
 from fopid.generated import tuning as tg  # noqa: E402
@@ -135,7 +135,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(8, 7))
     fig2, b1 = plt.subplots(figsize=(8, 4.5))
     for nu in NUS:
-        b = bode(designs[nu], w, order)
+        b = piv_bode(designs[nu], w, order)
         line, = a1.semilogx(b["u"], b["G_db"], label=f"nu = {nu}")
         a1.semilogx(b["u"], b["Ga_db"], "--", color=line.get_color(), lw=0.8)
         a2.semilogx(b["u"], b["G_deg"], color=line.get_color())

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from ..design import isodamping as iso
-from ..design.frequency import DesignPlant, Gains, Spec, design, evaluate
+from ..design.frequency import DesignPlant, Gains, Spec, design_freq, evaluate
 from ..design.loop_shaping import analyse, design_piv
 from ..lti.fotf import s as S
 from ..sim.config import parse_experiment
@@ -41,7 +41,7 @@ def rule_and_monje(nu: float = 0.5, u_B: float = 0.07, eps: float = 0.01) -> dic
     G = rule.K_E / (S * (rule.T_E * S + 1))
     plant = DesignPlant(G, None, 0, "K_E/(s (1 + T_E s))")
     spec = Spec(wc, pm, flat=True)
-    monje = design(plant, "PIl", spec)
+    monje = design_freq(plant, "PIl", spec)
     rule_g = Gains("PIl", rule.K_P, rule.K_I, 0.0, nu, 1.0)
     ev_rule = evaluate(rule_g, plant, spec)
     t = iso.step_grid(wc, None)

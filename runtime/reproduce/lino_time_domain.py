@@ -25,7 +25,7 @@ import numpy as np
 
 from ..sim.config import ConfigError, parse_experiment
 from ..sim.tomlfile import load_toml
-from ..design.search import SearchSpace, design, make_problem
+from ..design.search import SearchSpace, design_spec, make_problem
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.spec import Specification
@@ -78,7 +78,7 @@ def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1)
                              peak_voltage_v=peak)
         problem = make_problem(data, Path(config).parent, steps=(step,), spec=spec)
         space = SearchSpace("PIl", 1, bounds={"Kp": (0.05, 20.0), "Ti": (0.005, 10.0)}, fixed=("lam",))
-        d = design(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
+        d = design_spec(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
         tuned_c = space.controller(d.best_z, data["controller"])
         tuned_data = copy.deepcopy(data)
         tuned_data["controller"] = tuned_c

@@ -42,10 +42,9 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
+from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
 
-#: The model a config without ``experiment.model`` runs (paper 000's manipulator).
-DEFAULT_MODEL = "rojas3dof"
 #: Joints of a model, at most (the generated controller's limit).
 MAX_JOINTS = gc.MAX_JOINTS
 #: A path in a config (``experiment.model``), at most: characters in all and per folder or file name.

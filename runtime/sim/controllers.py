@@ -99,7 +99,7 @@ class JointController:
 
 
 @lru_cache(maxsize=256)
-def _operator_coefficients(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
+def operator_coefficients(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
     """(kind, len, scale, coefficients) of D^nu (nu > 0) or I^|nu| (nu < 0) for the C controller.
     Cached (sweeps build the same operator for thousands of variants); the array is read-only."""
     kind, n, scale, coef = _build_operator(spec, nu, period)
@@ -137,7 +137,7 @@ def config_vector(c: JointController, period: float, out: np.ndarray | None = No
         for term, nu, on in (("d", c.alpha, c.family in HAS_D), ("i", -c.lam, c.family in HAS_I)):
             if not on:
                 continue
-            kind, n, scale, coef = _operator_coefficients(c.operator, nu, period)
+            kind, n, scale, coef = operator_coefficients(c.operator, nu, period)
             cfg[o[f"{term}_kind"]], cfg[o[f"{term}_len"]], cfg[o[f"{term}_scale"]] = kind, n, scale
             cfg[o[f"{term}_coef"]:o[f"{term}_coef"] + coef.size] = coef
     return cfg

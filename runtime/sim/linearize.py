@@ -16,9 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .models import load_model
-
-#: The model linearized when none is given: the paper's manipulator (models/rojas3dof.toml).
-DEFAULT_MODEL = "rojas3dof"
+from .shipped import DEFAULT_MODEL
 
 
 @dataclass(frozen=True)

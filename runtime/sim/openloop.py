@@ -8,9 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .models import load_model
+from .shipped import DEFAULT_MODEL
 
-#: The model of the open loop when none is given.
-DEFAULT_MODEL = "rojas3dof"
+#: The open loop's run when none is given: duration [s], period [s], RK4 substeps per period.
+DURATION_S, PERIOD_S, SUBSTEPS = 2.0, 1e-3, 10
 
 
 @dataclass
@@ -35,7 +36,7 @@ class OpenLoopRun:
         return self.x[:, self.n_joints:2 * self.n_joints]
 
 
-def simulate_open_loop(x0, voltages, duration: float = 2.0, period: float = 1e-3, substeps: int = 10,
+def simulate_open_loop(x0, voltages, duration: float = DURATION_S, period: float = PERIOD_S, substeps: int = SUBSTEPS,
                        params=None, model=None) -> OpenLoopRun:
     """Apply constant inputs ``voltages`` [V, or N m without motors] from state ``x0`` (q, qd) for
     ``duration`` [s] to ``model`` (a name or path; default rojas3dof).

@@ -9,8 +9,14 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+__all__ = ["DEFAULT_CONFIG", "DEFAULT_MODEL", "shipped_config", "shipped_sweep", "shipped_configs"]
+
+# The defaults of the runtime, one home each (a config, the CLI and the open loop read them here).
 #: The config that ``fopid simulate`` (and ``make run``) runs without one: paper 000's FOPD.
 DEFAULT_CONFIG = "rojas_fopd"
+#: The model a config without ``experiment.model`` runs, and the open loop's and the linearization's
+#: without ``--model`` (paper 000's manipulator).
+DEFAULT_MODEL = "rojas3dof"
 
 
 def _folder(package: str) -> Path:

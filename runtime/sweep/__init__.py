@@ -1,7 +1,7 @@
 """Sweeps: thousands of closed-loop runs of one base config with values varied, on Dask
 (a LocalCluster or a scheduler address), chunked Parquet with resume.
 
-May import: ``sim``.
+May import: ``sim``, ``fo``, ``fopid.generated``.
 """
 
 from .._lazy import lazy_names

@@ -65,7 +65,7 @@ def check_timeout(seconds, option: str = "--connect-timeout") -> float:
 
 
 @contextlib.contextmanager
-def _quiet_dask():
+def quiet_dask():
     """distributed logs a connection failure with a traceback of its own; the error we raise says it."""
     loggers = [logging.getLogger(n) for n in ("distributed", "distributed.comm", "distributed.client",
                                                "distributed.core", "tornado", "asyncio")]
@@ -125,7 +125,7 @@ def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S, option: str = 
 
     timeout_s = check_timeout(timeout_s)
     _probe(scheduler, timeout_s, option)
-    with _quiet_dask():
+    with quiet_dask():
         try:
             return Client(scheduler, timeout=timeout_s)
         except (OSError, TimeoutError) as exc:

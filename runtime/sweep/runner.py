@@ -60,7 +60,7 @@ from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds
 from ..sim.controllers import FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
-from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
+from .cluster import (CONNECT_TIMEOUT_S, quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
 from ..sim.metrics import METRICS, figures, run_metrics
 from ..sim.outputs import write_json
@@ -581,7 +581,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             finally:
                 ctrl_c.restore()
                 bar.close()
-                with _quiet_dask():  # closing while tasks run logs cancellations
+                with quiet_dask():  # closing while tasks run logs cancellations
                     client.close()
                     if cluster is not None:
                         cluster.close()
@@ -764,7 +764,7 @@ def pass_rate_curve(x: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def write_run_config(sweep_file, run: int, out) -> Path:
     """The config of one row, as TOML that ``fopid simulate`` runs as is (model path made absolute)."""
-    import tomli_w
+    from ..sim.config_writer import write_config
 
     sw = Sweep(sweep_file)
     if not 0 <= run < sw.n_runs:
@@ -778,5 +778,5 @@ def write_run_config(sweep_file, run: int, out) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "config.toml"
-    write_text(path, f"# run {run} of {sw.path}\n" + tomli_w.dumps(data))
+    write_config(path, data, f"run {run} of {sw.path}")
     return path

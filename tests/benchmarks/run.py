@@ -829,19 +829,19 @@ def bench_freq() -> dict:
     PI^lambda D^alpha, flat phase, the design and its exact verification, no plots) and `fopid tune relay`
     (relay tests and the model-free design of the three joints of rojas_fopid_feedback, with the
     model-based designs and the rig runs of both). Goals: a design < 1 s, a three-joint relay tuning < 30 s."""
-    from fopid.runtime.design.frequency import Spec, design, lti_plant
+    from fopid.runtime.design.frequency import Spec, design_freq, lti_plant
     from fopid.runtime.design.relay import tune_relay
     from fopid.runtime.sim.shipped import shipped_config
 
     plant = lti_plant("0.9779/(s*(0.0798*s+1))")
     spec = Spec(4.11, 45.0, flat=True)
-    design(plant, "PIl", spec)  # imports loaded
+    design_freq(plant, "PIl", spec)  # imports loaded
     res = {}
     for fam in ("PIl", "PIlDa"):
         runs = []
         for _ in range(5):
             t0 = time.perf_counter()
-            design(plant, fam, spec)
+            design_freq(plant, fam, spec)
             runs.append(time.perf_counter() - t0)
         res[f"tune_freq_{fam}_ms"] = statistics.median(runs) * 1e3
     res["tune_freq_ms"] = res["tune_freq_PIlDa_ms"]

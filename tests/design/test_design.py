@@ -19,7 +19,7 @@ import pytest
 
 from fopid.runtime.cli import main
 from fopid.runtime.sim.config import ConfigError, load_experiment, parse_experiment
-from fopid.runtime.design.search import (DEFAULT_STEPS, STOPPED_VIOLATION, DesignError, SearchSpace, design, make_problem,
+from fopid.runtime.design.search import (DEFAULT_STEPS, STOPPED_VIOLATION, DesignError, SearchSpace, design_spec, make_problem,
                                   run_candidate, run_candidates)
 from fopid.runtime.sim.loop import run_python
 from fopid.runtime.sim.kernel import run_kernel
@@ -96,7 +96,7 @@ def test_best_p_gain_of_the_linear_servo_is_the_closed_form_and_the_grid_optimum
     data = servo_config()
     problem = make_problem(data, ROOT / "configs", steps=(1.0,))
     space = SearchSpace("P", 1, bounds={"Kp": (1.0, 20.0)})
-    d = design(problem, space, data["controller"], budget=120, seed=3, progress=False)
+    d = design_spec(problem, space, data["controller"], budget=120, seed=3, progress=False)
     kp = space.describe(d.best_z)["Kp[0]"]
     assert d.feasible
     # a brute-force grid of the same sampled loop
@@ -117,10 +117,10 @@ def test_same_seed_same_design_and_workers_do_not_change_it():
     data = servo_config()
     problem = make_problem(data, ROOT / "configs", steps=(1.0, -0.5))
     space = SearchSpace("PD", 1)
-    a = design(problem, space, data["controller"], budget=40, seed=5, progress=False)
-    b = design(problem, space, data["controller"], budget=40, seed=5, progress=False)
+    a = design_spec(problem, space, data["controller"], budget=40, seed=5, progress=False)
+    b = design_spec(problem, space, data["controller"], budget=40, seed=5, progress=False)
     assert np.array_equal(a.best_z, b.best_z) and a.best == b.best
-    c = design(problem, space, data["controller"], budget=40, seed=6, progress=False)
+    c = design_spec(problem, space, data["controller"], budget=40, seed=6, progress=False)
     assert not np.array_equal(a.best_z, c.best_z)
 
 
@@ -167,7 +167,7 @@ def test_a_search_evaluates_at_most_its_budget(family, budget):
     data = servo_config()
     problem = make_problem(data, ROOT / "configs", steps=(1.0,))
     space = SearchSpace(family, 1)
-    d = design(problem, space, data["controller"], budget=budget, seed=1, progress=False)
+    d = design_spec(problem, space, data["controller"], budget=budget, seed=1, progress=False)
     members = max(5, math.ceil(min(60, max(10, 5 * len(space.variables))) / len(space.variables))
                   * len(space.variables))
     assert d.evaluations <= budget
@@ -184,10 +184,10 @@ def test_a_budget_below_one_generation_is_refused_with_the_lowest_allowed(family
     space = SearchSpace(family, 1)
     for budget in (lowest - 1, 0, -5):
         with pytest.raises(DesignError, match=rf"^--budget: {budget} .*allowed: {lowest} \.\. 100000 candidates"):
-            design(problem, space, data["controller"], budget=budget, progress=False)
+            design_spec(problem, space, data["controller"], budget=budget, progress=False)
     with pytest.raises(DesignError, match=rf"^--budget: 100001 is out of range; allowed: {lowest} \.\. 100000"):
-        design(problem, space, data["controller"], budget=100_001, progress=False)
-    assert design(problem, space, data["controller"], budget=lowest, progress=False).evaluations <= lowest
+        design_spec(problem, space, data["controller"], budget=100_001, progress=False)
+    assert design_spec(problem, space, data["controller"], budget=lowest, progress=False).evaluations <= lowest
 
 
 def test_bad_design_requests_name_the_option():
@@ -321,7 +321,7 @@ def test_tune_operator_varies_order_and_band_within_their_bounds(tmp_path):
     problem = make_problem(data, ROOT / "configs", steps=(1.0,))
     space = SearchSpace("PIl", 1, bounds={"order": (2, 6), "band_high": (100.0, 500.0)}, tune_operator=True)
     assert [v.name for v in space.variables][-3:] == ["order", "band_low", "band_high"]
-    d = design(problem, space, data["controller"], budget=40, seed=2, progress=False)
+    d = design_spec(problem, space, data["controller"], budget=40, seed=2, progress=False)
     c = space.controller(d.best_z, data["controller"])
     op = c["operator"]
     assert isinstance(op["order"], int) and 2 <= op["order"] <= 6

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from fopid.runtime.cli import main
-from fopid.runtime.design.frequency import DesignPlant, Infeasible, Spec, design
+from fopid.runtime.design.frequency import DesignPlant, Infeasible, Spec, design_freq
 from fopid.runtime.lti import fotf
 from fopid.runtime.lti.freq import hold_log_derivative, hold_response, log_derivative
 from fopid.runtime.sim.shipped import shipped_config
@@ -117,7 +117,7 @@ def test_plant_design_meets_every_condition_evaluated_without_the_solver(family,
 def test_integer_designs_against_python_control_margin():
     plant = DesignPlant(fotf(PLANT))
     for fam, wc, pm in (("PI", 3.0, 50.0), ("PID", 8.0, 60.0)):
-        d = design(plant, fam, Spec(wc, pm, flat=False))
+        d = design_freq(plant, fam, Spec(wc, pm, flat=False))
         g = d.gains
         num = [g.kd, g.kp, g.ki] if fam == "PID" else [g.kp, g.ki]
         C = control.tf(num, [1, 0])
@@ -131,9 +131,9 @@ def test_integer_designs_against_python_control_margin():
 def test_an_integer_pid_cannot_also_be_flat_here_and_the_fractional_one_is():
     plant = DesignPlant(fotf(PLANT))
     with pytest.raises(Infeasible) as e:
-        design(plant, "PID", Spec(4.11, 45.0, flat=True))
+        design_freq(plant, "PID", Spec(4.11, 45.0, flat=True))
     assert "flat_phase" in e.value.conflict
-    d = design(plant, "PIl", Spec(4.11, 45.0, flat=True))
+    d = design_freq(plant, "PIl", Spec(4.11, 45.0, flat=True))
     L = lambda w: C_formula(d.gains.to_dict(), w) * servo(w)  # noqa: E731
     check_equalities(L, 4.11, 45.0)
 

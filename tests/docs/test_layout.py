@@ -7,6 +7,9 @@ function-local ones included (a circle hidden behind a local import is still a c
 - No two modules import each other through any path, except inside ``lti``, where the FOTF
   class's convenience methods (``G.bode()``, ``G.step()``, as python-control's transfer functions
   have) call the function modules that take an FOTF.
+- What each capability of ``runtime`` may import is one table, :data:`RUNTIME_LAYERS`; each
+  capability's docstring quotes its row ("May import: ..."), checked here.
+- No module imports another package's private name (``from x import _y``).
 """
 from __future__ import annotations
 
@@ -17,12 +20,32 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 STAGES = {"derive": "fopid.derive", "generated": "fopid.generated", "runtime": "fopid.runtime"}
 
+#: The capabilities of ``fopid.runtime`` and what each may import (besides ``fopid.runtime``'s own
+#: top-level helpers): ``cli`` on top, nothing imports it; ``fo`` at the bottom on the generated code.
+#: ``generated`` is the stage ``fopid.generated``; ``derive`` is in no row (runtime needs no SymPy).
+RUNTIME_LAYERS = {
+    "cli": ("reproduce", "design", "export", "identify", "sweep", "lti", "sim", "fo", "generated"),
+    "reproduce": ("design", "sweep", "lti", "sim", "fo", "generated"),
+    "design": ("sweep", "lti", "sim", "fo", "generated"),
+    "export": ("sim", "fo", "generated"),
+    "identify": ("sim", "fo", "generated"),
+    "sweep": ("sim", "fo", "generated"),
+    "lti": ("sim", "fo", "generated"),
+    "sim": ("fo", "generated"),
+    "fo": ("generated",),
+}
+#: Private modules of another package that may still be imported, with the reason.
+PRIVATE_MODULES = {
+    # the generated stage's build-and-load module: its name is written by derive's templates
+    "fopid.generated._clib": "the generated stage's C build and loader",
+}
 
-def _modules() -> dict[str, Path]:
+
+def _modules(root: Path = ROOT) -> dict[str, Path]:
     mods = {}
     for folder, package in STAGES.items():
-        for f in (ROOT / folder).rglob("*.py"):
-            parts = list(f.relative_to(ROOT / folder).with_suffix("").parts)
+        for f in (root / folder).rglob("*.py"):
+            parts = list(f.relative_to(root / folder).with_suffix("").parts)
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             mods[".".join([package, *parts])] = f
@@ -124,9 +147,80 @@ def test_the_stages_and_capabilities_import_one_way():
     assert all(b != "derive" for a, b in edges if a != "derive"), "runtime or generated imports derive"
     assert [b for a, b in edges if a == "generated"] == [], "generated code imports another stage"
     assert not [e for e in edges if e[1] == "cli"], "a capability imports the CLI"
-    low = {"fo": {"generated"}, "sim": {"generated", "fo"}}
-    for cap, allowed in low.items():
-        bad = sorted(b for a, b in edges if a == cap and b not in allowed | {"runtime"})
-        assert bad == [], f"{cap} imports {bad}"
+    for cap, allowed in RUNTIME_LAYERS.items():
+        bad = sorted(b for a, b in edges if a == cap and b not in set(allowed) | {"runtime"})
+        assert bad == [], f"{cap} imports {bad}; RUNTIME_LAYERS allows {allowed}"
+    runtime_caps = {capability(m) for m in import_graph() if m.startswith("fopid.runtime.")} - {"runtime"}
+    assert runtime_caps == set(RUNTIME_LAYERS), "a capability of runtime without a row in RUNTIME_LAYERS (or a row too many)"
     caps = {a for a, _ in edges} | {b for _, b in edges}
     assert cycles({c: {b for a, b in edges if a == c} for c in caps}) == []
+
+
+def test_the_layer_table_goes_one_way():
+    # a row names only capabilities further down: no two capabilities may import each other
+    order = list(RUNTIME_LAYERS)
+    for cap, allowed in RUNTIME_LAYERS.items():
+        assert cap not in allowed and "derive" not in allowed
+        assert all(b == "generated" or order.index(b) > order.index(cap) for b in allowed), cap
+
+
+def may_import_line(cap: str) -> str:
+    """The sentence a capability's docstring quotes: ``May import: ``a``, ``b``.``"""
+    names = [("fopid.generated" if b == "generated" else b) for b in RUNTIME_LAYERS[cap]]
+    return "May import: " + ", ".join(f"``{b}``" for b in names) + "."
+
+
+def test_each_capability_docstring_quotes_its_row_of_the_table():
+    for cap in RUNTIME_LAYERS:
+        doc = ast.get_docstring(ast.parse((ROOT / "runtime" / cap / "__init__.py").read_text())) or ""
+        assert may_import_line(cap) in " ".join(doc.split()), f"runtime/{cap}/__init__.py: quote {may_import_line(cap)!r}"
+
+
+def private_imports(stages=("runtime", "generated"), root: Path = ROOT) -> list[str]:
+    """Every ``from M import _x`` (or ``import M._x``) that reaches into a private name of a package
+    other than the importing module's own, except :data:`PRIVATE_MODULES`."""
+    mods = _modules(root)
+    found = []
+    for mod, f in mods.items():
+        if mod.split(".")[1] not in stages:
+            continue
+        own = mod if f.name == "__init__.py" else mod.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = own
+                for _ in range(max(0, node.level - 1)):
+                    base = base.rsplit(".", 1)[0]
+                target = (f"{base}.{node.module}" if node.module else base) if node.level else (node.module or "")
+                names = [f"{target}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for full in names:
+                parts = full.split(".")
+                for i, p in enumerate(parts):
+                    if p.startswith("_") and not p.startswith("__"):
+                        owner, where = ".".join(parts[:i]), ".".join(parts[:i + 1])
+                        # the owner's package: a private name is for the modules inside it
+                        pkg = owner if owner in mods and mods[owner].name == "__init__.py" else owner.rsplit(".", 1)[0]
+                        if where not in PRIVATE_MODULES and not (own == pkg or own.startswith(pkg + ".")):
+                            found.append(f"{f.relative_to(root)}:{node.lineno}: {full}")
+                        break
+    return found
+
+
+def test_the_private_import_finder_sees_a_reach_into_another_package(tmp_path):
+    # the finder itself, on two small packages: a private name across packages is found, one inside
+    # its own package (a helper shared by sibling modules) is not
+    (tmp_path / "runtime" / "a").mkdir(parents=True)
+    (tmp_path / "runtime" / "b").mkdir()
+    for p in ("runtime/__init__.py", "runtime/a/__init__.py", "runtime/b/__init__.py"):
+        (tmp_path / p).write_text("")
+    (tmp_path / "runtime" / "a" / "x.py").write_text("def _helper():\n    pass\n")
+    (tmp_path / "runtime" / "a" / "y.py").write_text("from .x import _helper\n")
+    (tmp_path / "runtime" / "b" / "z.py").write_text("from ..a.x import _helper\nfrom ..a import x\n")
+    assert private_imports(("runtime",), tmp_path) == ["runtime/b/z.py:1: fopid.runtime.a.x._helper"]
+
+
+def test_no_module_imports_a_private_name_of_another_package():
+    assert private_imports() == []

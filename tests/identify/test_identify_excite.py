@@ -100,7 +100,7 @@ def test_excitation_file_is_a_config_plus_a_table(tmp_path, capsys):
     assert header[:3] == ["t", "r1", "r2"] and "u_ff2" in header
     bad = dict(doc)
     bad["excitation"] = {**doc["excitation"], "a": [[1.0, 2.0]]}
-    from fopid.runtime.identify.report import toml_text
+    from fopid.runtime.sim.config_writer import toml_text
 
     (tmp_path / "bad.toml").write_text(toml_text(bad))
     with pytest.raises(ValueError, match="excitation.a, .b, .q_start: expected 2 rows"):
