@@ -8,6 +8,9 @@ from pathlib import Path
 from ..sim.bounds import NOISE_STD, Bounds, echo
 from ..sim.shipped import DEFAULT_CONFIG, shipped_config
 
+__all__ = ["DEFAULT_CONFIG_HELP", "Interrupted", "interrupted_line", "config_or_default", "floats",
+           "ranged", "SEED", "NOISE", "Choices"]
+
 #: How the default config is named in help texts.
 DEFAULT_CONFIG_HELP = f"configs/{DEFAULT_CONFIG}.toml"
 

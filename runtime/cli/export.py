@@ -4,6 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 
 
+__all__ = ["run", "register"]
+
 def run(args) -> int:
     if args.export_command == "plant":
         from ..export.plant import export_plant

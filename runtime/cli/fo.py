@@ -7,6 +7,8 @@ from ..sim.outputs import strict_json
 from .common import Choices
 
 
+__all__ = ["run", "register"]
+
 def run(args) -> int:
     from ..fo.approx import approximate
 

@@ -9,6 +9,8 @@ from ..sim.outfolder import claim
 from .common import NOISE, SEED, floats, ranged
 
 
+__all__ = ["register"]
+
 def _progress(msg: str) -> None:
     print(f"  ... {msg}", file=sys.stderr, flush=True)
 

@@ -16,6 +16,8 @@ from ..sim.outputs import finite_or_none, strict_json
 from .common import Choices
 
 
+__all__ = ["run_lti", "run_analyze", "register"]
+
 def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
     if v is None:
         return none

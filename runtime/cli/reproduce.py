@@ -6,6 +6,8 @@ from pathlib import Path
 from .common import Choices
 
 
+__all__ = ["run", "register"]
+
 def run(args) -> int:
     args.out = args.out or f"out/reproduce-{args.paper}"
     if args.paper == "lino":

@@ -14,6 +14,8 @@ from ..sim.shipped import DEFAULT_MODEL
 from ..sim.units import common, position_units
 from .common import DEFAULT_CONFIG_HELP, Choices, config_or_default, ranged
 
+__all__ = ["simulate_to", "spec_note", "OPEN_LOOP_ONLY", "register", "run"]
+
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     """Run one experiment and write trajectory.csv, metrics.json and the plots into ``out``."""
     from ..sim.config import load_experiment

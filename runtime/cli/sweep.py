@@ -4,6 +4,8 @@ from __future__ import annotations
 import sys
 
 
+__all__ = ["run", "register"]
+
 def run(args) -> int:
     from ..sweep.cluster import CONNECT_TIMEOUT_S
     from ..sweep.runner import SweepError, SweepInterrupted, run_sweep, write_run_config

@@ -11,6 +11,8 @@ from ..sweep.cluster import MAX_CONNECT_TIMEOUT_S
 from .common import DEFAULT_CONFIG_HELP, NOISE, SEED, Choices, config_or_default, floats, ranged
 
 
+__all__ = ["parse_steps", "register"]
+
 def _tune_spec(args) -> int:
     from ..design.report import tune_spec
 

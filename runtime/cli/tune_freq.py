@@ -12,6 +12,8 @@ from pathlib import Path
 from .common import Choices, floats
 
 
+__all__ = ["register"]
+
 def _values(text, flag: str, required: bool = False):
     if text is None:
         if required:

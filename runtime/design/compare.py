@@ -27,6 +27,8 @@ from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
 
+__all__ = ["PAIRS", "SHORT", "noise_sensitivity", "tuned_name", "compare"]
+
 PAIRS = (("PDa", "PD"), ("PIlDa", "PID"))
 #: Short names of the tuned configs: ``<config stem's first word>_<short>_tuned``.
 SHORT = {"P": "p", "PD": "pd", "PID": "pid", "PDa": "fopd", "PIl": "fopi", "PIlDa": "fopid"}

@@ -37,6 +37,9 @@ from . import isodamping as iso
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
 
+__all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "per_joint",
+           "choose_operator", "tuned_data", "tune_freq_config"]
+
 #: Largest phase error [deg] of the implemented controller against the design over [w_c/100, 100 w_c].
 PHASE_TOL_DEG = 0.5
 #: Decades either side of w_c over which the implementation is checked.

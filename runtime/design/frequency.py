@@ -89,6 +89,13 @@ from . import DesignError
 
 # --- families -------------------------------------------------------------------------------------
 
+__all__ = ["Family", "DESIGN_FAMILIES", "ORDER_RANGE", "ORDER_GRID", "ORDER_GRID_3D",
+           "FREE_GAIN_GRID", "FREE_GAIN_MAX", "MAX_STARTS", "MAX_ITER", "ROOT_SCAN", "MAX_VERIFY",
+           "SEARCH_PER_DECADE", "DECADES", "BOUND_MARGIN_DB", "TOLERANCES", "PREFER", "GAIN_RANGE",
+           "family", "Spec", "CONDITION_TEXT", "DesignPlant", "Gains", "gain_violations",
+           "solve_equalities", "gains_of_solution", "evaluate", "Infeasible", "FreqDesign",
+           "design_freq", "phase_range", "lti_plant", "config_plants"]
+
 @dataclass(frozen=True)
 class Family:
     """A controller family of the design: which terms it has, whether their orders are free, and the

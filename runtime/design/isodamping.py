@@ -26,6 +26,9 @@ import numpy as np
 
 from ..sim.verdicts import Criterion, all_of
 
+__all__ = ["GAINS", "SPREAD_PP", "GAIN_PARAMETERS", "step_grid", "lti_overshoots", "gain_parameter",
+           "rig_overshoots", "spread", "verdict"]
+
 #: Plant gain factors of the measurement (x0.5 ... x2, nine, log-spaced).
 GAINS = tuple(float(k) for k in np.round(np.geomspace(0.5, 2.0, 9), 6))
 #: The criterion's largest overshoot spread over GAINS [percentage points].

@@ -30,6 +30,8 @@ from ..fo.approx import maione
 from . import DesignError
 
 
+__all__ = ["PIvDesign", "design_piv", "Analysis", "rational_loop", "analyse", "piv_bode"]
+
 @dataclass(frozen=True)
 class PIvDesign:
     """G_C = K_P + K_I/s^nu with T_C = K_P/K_I (eq. 9); plant K_E/(s (1 + T_E s)) (eq. 10)."""

@@ -68,6 +68,10 @@ from ..sim.tomlfile import load_toml
 from .frequency import (DESIGN_FAMILIES, ORDER_RANGE, ROOT_SCAN, Gains, Spec, gain_violations, gains_of_solution,
                         solve_equalities)
 
+__all__ = ["RELAY_FAMILIES", "HOLD_S", "PERIODS", "ANALYSED", "MAX_TESTS", "NEAR",
+           "DEFAULT_FRACTION", "MAX_HALVINGS", "DEFAULT_PM", "ESTIMATES", "RelayTest", "relay_test",
+           "point_estimate", "design_from_point", "relay_joint", "tune_relay"]
+
 #: The design families relay auto-tuning supports (the flat-phase equations fix their gains).
 RELAY_FAMILIES = ("PIl", "PIlDa")
 #: Seconds the configured controller holds the joint before the relay starts (the bias is measured then).

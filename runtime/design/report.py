@@ -36,6 +36,8 @@ from ..sim.tomlfile import load_toml
 from ..sim.units import common
 from ..sim.verdicts import md_cell
 
+__all__ = ["NO_FEASIBLE", "load_config", "robust_variants", "SPEC_FLAGS", "tune_spec", "joint_units"]
+
 #: Exit code of a design that found no feasible gains.
 NO_FEASIBLE = 3
 

@@ -51,6 +51,13 @@ from ..sim.spec import Specification, clause_value, violation
 from . import OBJECTIVES, DesignError
 from ..sim.units import common, joint_kinds, position_units
 
+__all__ = ["TUNED", "SEARCH", "OPERATOR_SEARCH", "DEFAULT_STEPS", "PRISMATIC_STEPS",
+           "PRISMATIC_STEP_FRACTION", "MAX_STEPS", "STOPPED_VIOLATION", "STOPPED_OBJECTIVE",
+           "MAX_EVALUATIONS", "MAX_RUNS_PER_CANDIDATE", "CHUNKS_PER_SLOT", "Variable",
+           "SearchSpace", "Problem", "run_candidate", "run_candidates", "SpecDesign", "population",
+           "design_spec", "step_text", "default_steps", "design_cases", "make_problem",
+           "default_workers"]
+
 #: The gains each family tunes, per joint (config keys).
 TUNED = {f: tuned_gains(f) for f in FAMILIES}
 #: Default search range of each gain: (low, high, scale). Log scales for the gains and times.

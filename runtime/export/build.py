@@ -24,6 +24,9 @@ from fopid.generated import controller as gc
 from ..export.controller import WARN_FLAGS
 from ..sim.outputs import json_text
 
+__all__ = ["INSTRUCTIONS_PER_TICK", "FLOAT_TOLERANCE", "TARGET_MHZ", "ExportedController",
+           "closed_loop_effect", "cross_tools", "target_report", "export_controller"]
+
 #: Qemu's MPS2 SysTick runs at 25 MHz; with ``-icount shift=0`` one instruction takes 1 ns.
 INSTRUCTIONS_PER_TICK = 40
 #: The float export's replay tolerance, relative to max(1 V, |u|): fixed (docs/export.md). float32

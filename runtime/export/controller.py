@@ -48,6 +48,11 @@ from ..sim.readfile import read_bytes
 from ..sim.controllers import FRACTIONAL, HAS_D, HAS_I, config_vector
 from ..sim.units import common, position_units
 
+__all__ = ["PRECISIONS", "ON_BAD_SAMPLE", "EXPORT_STATUS", "PREFIX_RE", "MAX_REFERENCE_SAMPLES",
+           "TEMPLATES", "WARN_FLAGS", "LAWS", "ExportError", "literal", "check_request", "describe",
+           "template_context", "switches", "template_env", "render_sources", "record_reference",
+           "render_reference", "check_out", "write_folder", "load"]
+
 PRECISIONS = tuple(gc.EXPORT_PRECISIONS)
 #: What a bad sample commands (``--on-bad-sample``): 0 V (the default), or the last good command.
 ON_BAD_SAMPLE = tuple(gc.BAD_SAMPLE_RULES)

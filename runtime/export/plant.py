@@ -20,6 +20,8 @@ import numpy as np
 from ..export.controller import ExportError, check_out, check_request, load, write_folder
 from ..sim.models import SHIPPED
 
+__all__ = ["REFERENCE_STEPS", "export_plant"]
+
 #: States of the reference steps in the harness.
 REFERENCE_STEPS = 20
 

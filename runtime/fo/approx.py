@@ -23,6 +23,10 @@ import numpy as np
 
 from fopid.generated import fo
 
+__all__ = ["DEFAULT_BAND", "MAX_ORDER", "BAND_LIMITS", "REFINED_GAINS", "NU_RANGE", "check_nu",
+           "check_positive", "Approximation", "DiscreteFilter", "maione", "oustaloup",
+           "oustaloup_refined", "tustin_zpk", "real_root_sos", "METHODS", "approximate"]
+
 #: The default band [rad/s] of every approximation (and of a config's ``controller.operator.band``):
 #: four decades around the 1-100 rad/s crossovers of the papers' servos.
 DEFAULT_BAND = (0.1, 1000.0)

@@ -14,6 +14,8 @@ from fopid.generated import fo
 from ..fo.approx import DiscreteFilter, check_positive, check_nu
 
 
+__all__ = ["GrunwaldLetnikov", "RationalOperator"]
+
 class GrunwaldLetnikov:
     """D^nu u(t_k) ~ h^-nu sum_{j=0}^{min(k, L)} w_j u_(k-j), w_j = (-1)^j binomial(nu, j).
 

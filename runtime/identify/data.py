@@ -32,6 +32,9 @@ from fopid.generated import controller as gc
 from ..sim.bounds import echo
 from ..sim.readfile import text_lines
 
+__all__ = ["MAX_ROWS", "MIN_SAMPLES", "MAX_JOINTS", "UNIFORM_RTOL", "PERIOD_RANGE", "DataError",
+           "Data", "read_csv", "check_joints", "write_csv"]
+
 #: Rows of a log, at most: the samples of one simulated run (the generated kernel's limit).
 MAX_ROWS = _clib.MAX_SAMPLES
 #: Rows of a log, at least (any fit needs a few filter windows and a held-back part).

@@ -44,6 +44,11 @@ from scipy.optimize import minimize
 
 from .model import classify, load_regressor, select
 
+__all__ = ["MAX_HARMONICS", "GRID_POINTS", "MAX_ITERATIONS", "MIN_MOTION", "STRUCTURAL_RTOL",
+           "Fourier", "ExcitationDesign", "design_excitation", "trajectory_rows",
+           "excitation_config", "EXCITATION_KEYS", "ExcitationRun", "read_excitation", "PREROLL_S",
+           "run_excitation"]
+
 #: Limits of a design: harmonics, grid points per period, iterations.
 MAX_HARMONICS = 20
 GRID_POINTS = 200

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
+__all__ = ["ORDER", "ZeroPhase", "design_filter"]
+
 #: Order of the Butterworth filter (run twice: zero phase, effective order 8).
 ORDER = 4
 

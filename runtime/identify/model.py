@@ -56,6 +56,12 @@ from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, filters
 from .data import Data, DataError, check_joints
 from .stats import ar1_factor, nrmse
 
+__all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
+           "LS_START_RTOL", "VALIDATION_RANGE", "MAX_ROWS", "IdentificationError", "load_regressor",
+           "Selection", "select", "Signals", "prepare", "LinearFit", "base_combinations",
+           "linear_fit", "OutputErrorFit", "check_config", "output_error_fit",
+           "ModelIdentification", "classify", "identify_model"]
+
 #: Singular values below this fraction of the largest (column-normalized A) count as zero.
 RANK_RTOL = 1e-6
 #: A parameter whose standard deviation exceeds this fraction of its value is not identified: refused.

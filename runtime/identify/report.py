@@ -11,6 +11,10 @@ from ..sim.outputs import strict_json
 from ..sim.tomlfile import load_toml
 
 
+__all__ = ["write_json", "plot_fit", "plot_series", "fmt", "table", "model_source",
+           "identified_model_file", "identified_config", "shipped_config_for", "servo_outputs",
+           "servo_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
+
 def write_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
     write_text(path, strict_json(obj) + "\n")

@@ -34,6 +34,9 @@ from .data import Data, DataError
 from .simulate import simulate_fractional, simulate_integer
 from .stats import ar1_factor, nrmse
 
+__all__ = ["MAX_EVALUATIONS", "K_RANGE", "T_RANGE_PERIODS", "ALPHA_RANGE", "MAX_DELAY_SAMPLES",
+           "VALIDATION_RANGE", "VALUE_LIMIT", "FitError", "ServoFit", "identify_servo"]
+
 #: Function evaluations of one least-squares fit, at most.
 MAX_EVALUATIONS = 400
 #: Allowed ranges: K [rad/(V s)], T [s^alpha], alpha, delay [samples].

@@ -35,6 +35,9 @@ import math
 import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
+__all__ = ["TALBOT_NODES", "expm_integer", "zoh_matrices", "simulate_integer", "fo_step_remainder",
+           "fo_pulse_response", "simulate_fractional", "integer_pulse_response"]
+
 #: Nodes of the fixed-Talbot inversion (accuracy ~1e-11 relative in double precision).
 TALBOT_NODES = 24
 

@@ -17,6 +17,8 @@ import math
 import numpy as np
 
 
+__all__ = ["nrmse", "ar1_factor"]
+
 def nrmse(y: np.ndarray, yhat: np.ndarray) -> dict:
     """NRMSE and fit [%] of a prediction; ``rms`` [units of y]; None where y does not vary."""
     den = float(np.linalg.norm(y - y.mean()))

@@ -34,6 +34,11 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
+__all__ = ["MAX_EXPONENT", "MAX_DELAY", "MAX_TERMS", "MIN_ORDER", "COEF_RANGE", "DIGITS",
+           "term_key", "combine_terms", "poly_mul", "constant_poly", "check_order", "check_delay",
+           "sorted_terms", "unit_phase", "eval_jw", "eval_s", "FOTF", "fotf", "s", "exp_delay",
+           "feedback", "series", "parallel", "as_system"]
+
 #: Largest |exponent| of a term (s^100 at 10 rad/s is already 1e100).
 MAX_EXPONENT = 100.0
 #: Largest delay [s].

@@ -31,6 +31,13 @@ import numpy as np
 
 from .fotf import FOTF, as_system, eval_jw, unit_phase
 
+__all__ = ["PER_DECADE", "MAX_GRID", "RANGE_LIMITS", "MAX_DELAY_PHASE", "MAX_PEAK_CANDIDATES",
+           "freqresp", "frequency_range", "check_delay_phase", "refine_grid", "analysis_grid",
+           "continuous_phase", "Bode", "bode", "Margins", "solve_bracket", "MANY_BRACKETS",
+           "margins", "margins_of_response", "Peaks", "peak_magnitude", "sensitivity_peaks",
+           "peaks_of_response", "bandwidth", "log_derivative", "hold_response",
+           "hold_log_derivative", "sup_magnitude"]
+
 #: Points per decade of the search grid (before refinement).
 PER_DECADE = 100
 #: Largest number of grid points after refinement.

@@ -19,6 +19,8 @@ import numpy as np
 
 from .fotf import FOTF, as_system, combine_terms, constant_poly, term_key
 
+__all__ = ["to_control", "from_control"]
+
 def _fo_approx():
     from ..fo import approx  # fopid's approximations of s^nu
 

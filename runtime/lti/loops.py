@@ -42,6 +42,9 @@ import numpy as np
 from .fotf import FOTF, s as S_VAR
 from .freq import frequency_range, margins_of_response, peaks_of_response
 
+__all__ = ["MAX_FIR_STATES", "LinearPlant", "OTHERS", "linear_plant", "plant_tf", "controller_tf",
+           "Implemented", "implemented_tf", "SampledLoop", "analyze"]
+
 #: GL operators with more weights than this get no closed-loop eigenvalues (a dense FIR state).
 MAX_FIR_STATES = 2000
 

@@ -25,6 +25,9 @@ import re
 
 from .fotf import DIGITS, FOTF, constant_poly, term_key, sorted_terms, exp_delay
 
+__all__ = ["MAX_LENGTH", "MAX_DEPTH", "ExpressionError", "parse", "format_poly", "format_fotf",
+           "latex_fotf"]
+
 #: Longest expression accepted [characters], and deepest nesting of parentheses.
 MAX_LENGTH = 10_000
 MAX_DEPTH = 100

@@ -15,6 +15,8 @@ from .fotf import as_system
 from .freq import bode, frequency_range, freqresp
 
 
+__all__ = ["new_figure", "save_figure", "bode_png", "nyquist_png", "nichols_png", "step_png"]
+
 def new_figure(rows: int = 1, size=(7, 5)):
     """A matplotlib Figure on the Agg canvas (no display needed) with ``rows`` axes stacked, sharing x;
     ``size``: (width, height) [inch]. Returns (figure, axes)."""

@@ -37,6 +37,9 @@ import numpy as np
 
 from .fotf import FOTF, as_system, eval_jw
 
+__all__ = ["Q_MIN", "MAX_DENOMINATOR", "TOL", "MAX_DEGREE", "SWEEP_DECADES", "commensurate_order",
+           "Stability", "winding_count", "is_stable"]
+
 #: Smallest commensurate order accepted.
 Q_MIN = 0.01
 #: Largest denominator of an exponent written as a fraction, and the tolerance of that fraction.

@@ -64,6 +64,10 @@ from scipy import fft as sfft
 
 from .fotf import FOTF, as_system, combine_terms, constant_poly, poly_mul, term_key
 
+__all__ = ["MAX_POINTS", "MIN_FFT", "check_grid", "CONTOUR_CACHE", "CACHE_POINTS", "REFINE_SAMPLES",
+           "REFINE_FACTOR", "REFINE_LEVELS", "REFINE_TOL", "growth_rate", "step", "impulse", "lsim",
+           "StepInfo", "step_info"]
+
 #: Most samples of one response (2^20: a config's longest run, 10^6 periods, fits).
 MAX_POINTS = 2 ** 20
 #: Fewest FFT points (keeps the circle's radius away from the double roots of R(z) = 1/zeta at |zeta| = 0.069).

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import matplotlib
 
+__all__ = ["NUS", "GAINS", "lino_claims", "reproduce"]
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402

@@ -26,6 +26,8 @@ from ..sim.tomlfile import load_toml
 from ..sim.verdicts import Criterion, judge
 
 
+__all__ = ["rule_and_monje", "frequency_claims"]
+
 def _rig(data: dict, kp: float, ti: float, lam: float, base) -> dict:
     d = copy.deepcopy(data)
     d["controller"].update({"Kp": float(kp), "Ti": float(ti), "lam": float(lam)})

@@ -15,6 +15,8 @@ from ..sim.loop import Run, run_python
 from ..sim.servo_io import IOSettings
 from ..design.loop_shaping import PIvDesign
 
+__all__ = ["LINO_IO", "controller_for", "run_servo"]
+
 LINO_IO = IOSettings(dac_bits=16, dac_range_v=10.0, encoder_counts_per_rev=4096, delay=False)
 
 

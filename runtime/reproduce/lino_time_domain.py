@@ -32,6 +32,8 @@ from ..sim.spec import Specification
 from ..design.loop_shaping import PIvDesign, analyse
 
 
+__all__ = ["ideal_loop_overshoot", "phase_margin_deg", "compare_rule_and_time_domain"]
+
 def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
     """Overshoot [%] of the unit step response of 1/(1 + s^(1+nu)) (w_c = 1 rad/s; the overshoot does
     not depend on w_c), by Talbot inversion of 1/(s (1 + s^(1+nu))): the highest of ``n`` grid points

@@ -28,6 +28,8 @@ from ..sim.plots import plot_run
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
 
+__all__ = ["EXPERIMENTS", "TUNED_CONFIGS", "rojas_claims", "reproduce"]
+
 EXPERIMENTS = ["rojas_fopd", "rojas_fopid", "rojas_fopd_ideal",
                "rojas_fopd_feedback", "rojas_fopid_feedback", "rojas_fopd_ideal_feedback",
                "rojas_fopd_tuned", "rojas_fopid_tuned"]

@@ -33,6 +33,8 @@ from ..sim.loop import make_io
 from ..sim.metrics import figures, measured
 
 
+__all__ = ["BatchResult", "KEEP_BYTES", "controllers_per_call", "groups", "run_batch"]
+
 @dataclass
 class BatchResult:
     """The runs of :func:`run_batch`, in the order given: ``status`` (runs x STATUS_SIZE, as the kernel's),

@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 
 
+__all__ = ["Bounds", "ECHO_LIMIT", "echo", "NOISE_STD"]
+
 @dataclass(frozen=True)
 class Bounds:
     """lo <= value <= hi (``lo_open``/``hi_open`` make an end strict; None: unbounded), in ``unit``."""

@@ -30,6 +30,8 @@ from ..sim.loop import Run, make_io
 from ..sim.trajectory import read_trajectory
 from ..sim.units import position_units
 
+__all__ = ["TEMPLATES", "PROGRAM", "render", "build", "run_c"]
+
 TEMPLATES = Path(__file__).parent
 #: The generated program (derive/templates/sim_main.c.j2).
 PROGRAM = _clib.HERE / "sim" / "sim_main.c"

@@ -45,6 +45,13 @@ from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
 
+__all__ = ["MAX_JOINTS", "MAX_PATH", "MAX_NAME", "MAX_SAMPLES", "MAX_PLANT_SUBSTEPS",
+           "DEFAULT_SUBSTEPS", "MAX_SUBSTEPS", "ConfigError", "Num", "Gain", "Int", "SATURATION",
+           "PerJoint", "NAME_PATTERN", "Name", "per_joint", "ExperimentSection", "ReferenceSection",
+           "Band", "OperatorSection", "ControllerSection", "JointLimit", "IOSection",
+           "FaultSection", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
+           "parse_experiment", "with_controller", "load_experiment"]
+
 #: Joints of a model, at most (the generated controller's limit).
 MAX_JOINTS = gc.MAX_JOINTS
 #: A path in a config (``experiment.model``), at most: characters in all and per folder or file name.

@@ -21,6 +21,10 @@ from fopid.generated import fo
 from ..sim.bounds import Bounds
 from ..fo.approx import DEFAULT_BAND, METHODS, approximate
 
+__all__ = ["FAMILIES", "OPERATORS", "HAS_I", "HAS_D", "FRACTIONAL", "tuned_gains", "GAIN_BOUNDS",
+           "OperatorSpec", "JointController", "operator_coefficients", "config_vector",
+           "configuration", "write_configuration", "Controllers"]
+
 FAMILIES = tuple(gc.FAMILIES)  # P, PD, PID, PDa, PIl, PIlDa
 #: Realisations of a feedback-mode fractional term: Grunwald-Letnikov (full or short memory) or a
 #: rational approximation of :data:`fopid.runtime.fo.approx.METHODS`, discretized by Tustin.

@@ -17,6 +17,8 @@ from ..sim.controllers import Controllers
 from ..sim.loop import Run, make_io
 from ..sim.units import position_units
 
+__all__ = ["KernelRun", "stop_reason", "run_kernel"]
+
 class KernelRun:
     """The kernel's inputs for one experiment, built once (:meth:`call` may be timed alone).
     ``buffers``: a finished KernelRun whose output buffers this one reuses when their sizes agree (a

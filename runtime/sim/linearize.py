@@ -19,6 +19,8 @@ from .models import load_model
 from .shipped import DEFAULT_MODEL
 
 
+__all__ = ["JointServo", "joint_servos"]
+
 @dataclass(frozen=True)
 class JointServo:
     joint: int                # 0-based

@@ -12,6 +12,10 @@ import numpy as np
 from fopid.generated import metrics as gm
 
 from ..sim.spec import Specification, check
+
+__all__ = ["METRICS", "SETTLING_BAND", "step_metrics", "joint_step_metrics", "figures",
+           "specification", "run_metrics", "measured"]
+
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
 #: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.metrics_kernels`).
 METRICS = gm.METRICS

@@ -27,6 +27,8 @@ from fopid.generated import _clib
 from .bounds import echo
 from .readfile import read_bytes, read_text
 
+__all__ = ["SHIPPED", "ModelNotFound", "load_model", "import_from_folder", "derive_cached"]
+
 #: Models shipped with fopid (``models/*.toml``, derived into ``fopid.generated``).
 SHIPPED = tuple(json.loads((_clib.HERE / "manifest.json").read_text()).get("models", ()))
 

@@ -10,6 +10,8 @@ import numpy as np
 from .models import load_model
 from .shipped import DEFAULT_MODEL
 
+__all__ = ["DURATION_S", "PERIOD_S", "SUBSTEPS", "OpenLoopRun", "simulate_open_loop"]
+
 #: The open loop's run when none is given: duration [s], period [s], RK4 substeps per period.
 DURATION_S, PERIOD_S, SUBSTEPS = 2.0, 1e-3, 10
 

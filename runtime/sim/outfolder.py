@@ -24,6 +24,10 @@ from pathlib import Path
 
 from .bounds import echo
 
+__all__ = ["MARKER", "LOCK", "OWN", "OutFolderError", "resolve", "check_new_or_forced",
+           "read_json_nofollow", "read_marker", "open_atomic", "write_bytes", "write_text",
+           "atomic_path", "savefig", "OutFolder", "remove_listed", "command_scope", "claim"]
+
 #: fopid's marker in every folder it writes (JSON).
 MARKER = ".fopid-output"
 #: The lock file of a folder (flock'ed while a command writes there; kept, empty, afterwards).

@@ -8,6 +8,8 @@ from pathlib import Path
 from .outfolder import write_text
 
 
+__all__ = ["strict_json", "finite_or_none", "to_python", "json_text", "write_json"]
+
 def _first_non_finite(v, path: str):
     if isinstance(v, float) and not math.isfinite(v):
         return path or "(top level)"

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import matplotlib
 
+__all__ = ["fixed_margins", "plot_positions_and_voltages", "plot_run"]
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 

@@ -25,6 +25,9 @@ from typing import Iterator
 
 from .bounds import echo
 
+__all__ = ["MiB", "LIMITS", "NOUNS", "MAX_LINE_CHARS", "FileError", "limit_text", "read_bytes",
+           "read_text", "text_lines"]
+
 MiB = 1 << 20
 
 #: Bytes of a file of each kind, at most.

@@ -19,6 +19,8 @@ import numpy as np
 
 from fopid.generated import servoio
 
+__all__ = ["FAULT_KINDS", "Fault", "IOSettings", "ServoIO"]
+
 FAULT_KINDS = servoio.FAULT_KINDS
 
 @dataclass(frozen=True)

@@ -18,6 +18,9 @@ from typing import NamedTuple
 
 from ..sim.verdicts import Criterion
 
+__all__ = ["PAPER_SPEC", "Clause", "CLAUSES", "Specification", "clause_value", "check",
+           "meets_each", "violation"]
+
 #: Paper 000's specification (Sections V and VIII).
 PAPER_SPEC = {"overshoot_pct": 2.0, "settling_time_s": 1.0, "steady_state_error_rad": 1e-3}
 

@@ -18,6 +18,8 @@ from pathlib import Path
 from .bounds import echo
 from .readfile import NOUNS, read_text
 
+__all__ = ["MAX_DEPTH", "MAX_DIGITS", "load_toml", "too_deep"]
+
 #: Nesting of tables and lists, at most (a config's deepest key, ``io.joint_limits_rad[j][k]``, is 4 deep).
 MAX_DEPTH = 16
 #: Digits of a TOML integer, at most (Python's default int-to-string limit).

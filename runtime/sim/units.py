@@ -4,6 +4,8 @@ joint's in m (its velocity m/s, its gain V/m, its limits m). Config keys keep th
 from __future__ import annotations
 
 
+__all__ = ["joint_kinds", "position_units", "velocity_units", "common"]
+
 def joint_kinds(model) -> tuple:
     """``revolute`` or ``prismatic`` per joint (older generated folders have no kinds: revolute)."""
     return tuple(getattr(model, "joint_kinds", None) or ("revolute",) * model.n_joints)

@@ -12,6 +12,8 @@ import math
 import operator
 from dataclasses import asdict, dataclass
 
+__all__ = ["Criterion", "Claim", "judge", "all_of", "md_cell", "table"]
+
 _OPS = {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt}
 
 

@@ -23,6 +23,10 @@ import warnings
 
 from ..sim.bounds import echo
 
+__all__ = ["CONNECT_TIMEOUT_S", "MAX_CONNECT_TIMEOUT_S", "WORKER_CAP", "THREADS_PER_PROCESS",
+           "layout", "max_workers", "check_workers", "check_timeout", "quiet_dask", "connect",
+           "slots", "local_cluster"]
+
 #: Seconds to wait for a scheduler at ``--scheduler`` (a dead address fails after this).
 CONNECT_TIMEOUT_S = 10.0
 #: Longest ``--connect-timeout`` accepted [s].

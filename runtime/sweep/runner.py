@@ -65,6 +65,12 @@ from .cluster import (CONNECT_TIMEOUT_S, quiet_dask, check_timeout, check_worker
 from ..sim.metrics import METRICS, figures, run_metrics
 from ..sim.outputs import write_json
 
+__all__ = ["MAX_RUNS", "SweepError", "Vary", "SweepSection", "SweepFile", "set_path", "Sweep",
+           "run_chunk", "TRAJECTORY_MEMORY_LIMIT", "trajectory_bytes_per_sample",
+           "trajectory_memory", "check_trajectory_memory", "run_sweep", "out_lock",
+           "SweepInterrupted", "finish", "summarize", "plot_sweep", "HISTOGRAM_BINS",
+           "PASS_RATE_LEVELS", "bin_edges", "pass_rate_curve", "write_run_config"]
+
 MAX_RUNS = 1_000_000
 
 
