@@ -64,6 +64,26 @@ def _derive(argv) -> int:
 
 
 def main(argv=None) -> int:
+    """Run the ``fopid`` command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``fopid`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code: 0 done, 2 bad input or a failed build (one line ``fopid: error: ...`` on
+        stderr, no traceback), 3 a run or design that did not meet its target, 130 interrupted
+        (Ctrl-C).
+
+    Examples
+    --------
+    >>> from fopid.runtime.cli import main
+    >>> main(["fo", "--help"])  # doctest: +SKIP
+    0
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "derive":
         return _derive(argv[1:])

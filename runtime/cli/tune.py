@@ -62,11 +62,11 @@ def parse_steps(text: str) -> list:
 
 
 def _tune_compare(args) -> int:
-    from ..design.compare import compare
+    from ..design.compare import compare_families
 
     config = config_or_default(args.config)
     fams = [f.strip() for f in args.families.split(",") if f.strip()]
-    result = compare(config, Path(args.out), fams, noise_std_rad=args.noise, robust=args.robust,
+    result = compare_families(config, Path(args.out), fams, noise_std_rad=args.noise, robust=args.robust,
                      robust_samples=args.robust_samples, budget=args.budget, time_limit_s=args.time_limit,
                      seed=args.seed, workers=args.workers, progress=not args.quiet,
                      ship=Path(args.ship) if args.ship else None)

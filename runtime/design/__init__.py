@@ -21,5 +21,7 @@ class DesignError(ValueError):
     """A design request is malformed or has no solution (a bound, a step, a family, an order of the
     PI^nu rule); the message names the option or the equation."""
 
-__getattr__ = lazy_names(__name__, {'design_spec': 'search', 'tune_spec': 'report', 'compare': 'compare', 'design_piv': 'loop_shaping'})
-__all__ = ['design_spec', 'tune_spec', 'compare', 'design_piv']
+__getattr__ = lazy_names(__name__, {'design_spec': 'search', 'tune_spec': 'report', 'compare_families': 'compare',
+                                    'design_piv': 'loop_shaping', 'design_freq': 'frequency'})
+__all__ = ['DesignError', 'OBJECTIVES', 'DEFAULT_FAMILIES', 'NOISE_STD_RAD', 'design_spec', 'tune_spec',
+           'compare_families', 'design_piv', 'design_freq']

@@ -27,7 +27,7 @@ from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
 
-__all__ = ["PAIRS", "SHORT", "noise_sensitivity", "tuned_name", "compare"]
+__all__ = ["PAIRS", "SHORT", "noise_sensitivity", "tuned_name", "compare_families"]
 
 PAIRS = (("PDa", "PD"), ("PIlDa", "PID"))
 #: Short names of the tuned configs: ``<config stem's first word>_<short>_tuned``.
@@ -48,10 +48,37 @@ def tuned_name(config: Path, family: str) -> str:
     return f"{Path(config).stem.split('_')[0]}_{SHORT[family]}_tuned"
 
 
-def compare(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: float = NOISE_STD_RAD, ship: Path | None = None,
+def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_std_rad: float = NOISE_STD_RAD, ship: Path | None = None,
             **tune_kw) -> dict:
-    """Tune each family alike, measure each alike, judge each FO/IO pair; ``ship``: also copy each
-    tuned config there as ``<name>.toml`` (how configs/rojas_*_tuned.toml are made)."""
+    """Tune each family alike, measure each alike, judge each FO/IO pair (``fopid tune compare``).
+
+    Parameters
+    ----------
+    config : str or Path
+        The config every family is tuned on.
+    out : str or Path
+        The output folder: one :func:`~fopid.runtime.design.report.tune_spec` folder per family,
+        compare.json, compare.md.
+    families : tuple of str
+        The families (default :data:`~fopid.runtime.design.DEFAULT_FAMILIES`).
+    noise_std_rad : float
+        Encoder noise std of the noise sensitivity [rad].
+    ship : Path, optional
+        Also copy each tuned config there as ``<name>.toml`` (how configs/rojas_*_tuned.toml are made).
+    **tune_kw
+        Options of :func:`~fopid.runtime.design.report.tune_spec` (budget, seed, ...), the same for
+        every family.
+
+    Returns
+    -------
+    dict
+        The content of compare.json: per family its figures, and the verdicts of each FO/IO pair.
+
+    Raises
+    ------
+    ValueError
+        A family that is not one of :data:`SHORT`.
+    """
     rows = {}
     for fam in families:
         if fam not in SHORT:

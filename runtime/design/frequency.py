@@ -837,9 +837,11 @@ def design_freq(plant: DesignPlant, family_name: str, spec: Spec, prefer: str = 
     Parameters
     ----------
     plant : DesignPlant
+        The plant as the controller sees it (for a rig with the sampled loop's hold and delay).
     family_name : str
         A key of :data:`DESIGN_FAMILIES`.
     spec : Spec
+        The Monje-Vinagre specification: w_c [rad/s], phi_m [deg], flat phase, the |T| and |S| bounds.
     prefer : {"flatness", "ms", "gm"}
         Among the points meeting every condition: the smallest deviation of the phase margin from
         phi_m over the plant gains :data:`GAIN_RANGE` (default), the smallest Ms, or the largest

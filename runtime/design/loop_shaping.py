@@ -63,7 +63,31 @@ class PIvDesign:
 
 def design_piv(nu: float, u_B: float = 0.07, eps: float = 0.01, K_E: float | None = None,
                T_E: float | None = None) -> PIvDesign:
-    """Eqs. 19-22 of [L]; raises :class:`DesignError` naming the cause of an impossible design."""
+    """Lino & Maione's PI^nu rule, eqs. 19-22 of [L].
+
+    Parameters
+    ----------
+    nu : float
+        The integral's order, 0 < nu < 1.
+    u_B : float
+        u_B = w_B T_E, the normalized bandwidth.
+    eps : float
+        A(u_B) B(u_B) = eps, the rule's tolerance.
+    K_E : float, optional
+        The plant's gain [rad/(V s)] (default the paper's servo).
+    T_E : float, optional
+        The plant's time constant [s] (default the paper's servo).
+
+    Returns
+    -------
+    PIvDesign
+        K_P, K_I, T_C = K_P/K_I [s^nu] for G_C = K_P + K_I/s^nu.
+
+    Raises
+    ------
+    DesignError
+        An impossible design, naming the cause.
+    """
     K_E = servo.DEFAULTS["K_E"] if K_E is None else float(K_E)
     T_E = servo.DEFAULTS["T_E"] if T_E is None else float(T_E)
     if not (math.isfinite(nu) and 0 < nu < 1):

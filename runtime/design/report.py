@@ -89,7 +89,63 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
               time_limit_s: float = 600.0, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
               spec_overrides: dict | None = None, bounds: dict | None = None, tune_operator: bool = False, fixed=(),
               progress: bool = True, name: str | None = None, connect_timeout_s: float = 10.0) -> tuple[int, dict]:
-    """The whole ``fopid tune spec`` job; returns (exit code, tuning.json contents)."""
+    """The whole ``fopid tune spec`` job: search, verify, write tuned.toml, tuning.json, report.md
+    and the plots into ``out`` (docs/tuning.md).
+
+    Parameters
+    ----------
+    config : str or Path
+        The config to tune.
+    out : str or Path
+        The output folder.
+    family : str, optional
+        The controller family (default the config's).
+    objective : {"itae", "iae", "energy", "settling"}
+        What is minimized among feasible gains.
+    mode : {"feedback", "paper"}
+        The controller's mode in the tuned config.
+    steps : list, optional
+        The design steps [rad, m for a prismatic joint]: one list for all joints or one per joint.
+    robust : Path, optional
+        A sweep file whose variants the tuned gains are checked on (and searched on, ``robust_samples``).
+    robust_samples : int
+        Variants of ``robust`` used in the search.
+    budget : int
+        Candidates, at most.
+    time_limit_s : float
+        Wall time of the search, at most [s].
+    seed : int
+        The optimizer's seed.
+    workers : int, optional
+        Dask workers of a LocalCluster.
+    scheduler : str, optional
+        The address of a running Dask scheduler.
+    spec_overrides : dict, optional
+        Clauses of the specification replacing the config's.
+    bounds : dict, optional
+        {quantity: (low, high)} search ranges replacing the defaults.
+    tune_operator : bool
+        Also tune the fractional operator's order and band.
+    fixed : tuple of str
+        Gains kept at the config's values.
+    progress : bool
+        Show a progress bar.
+    name : str, optional
+        The tuned experiment's name.
+    connect_timeout_s : float
+        How long to wait for ``scheduler`` [s].
+
+    Returns
+    -------
+    tuple of (int, dict)
+        The exit code (0 when the verified gains meet the specification, 3 otherwise) and the
+        content of tuning.json.
+
+    Raises
+    ------
+    DesignError
+        A malformed request, naming the option.
+    """
 
     config = Path(config)
     if robust_samples < 0:  # refused with or without --robust

@@ -475,7 +475,44 @@ def population(space: SearchSpace, budget: int, popsize: int | None = None) -> t
 def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
            time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
            progress: bool = True, strategy: str = "best1bin") -> SpecDesign:
-    """Search the gains (differential evolution, the spec as constraints); return the best point."""
+    """Search the gains of one family to a step-response specification: scipy's differential
+    evolution with the specification's clauses as constraints (feasibility rules), every candidate run
+    on the realistic loop through the batch kernel.
+
+    Parameters
+    ----------
+    problem : Problem
+        The config, the design steps, the robustness variants, the specification and the objective
+        (:func:`make_problem`).
+    space : SearchSpace
+        The tuned quantities and their ranges.
+    base_controller : dict
+        The config's ``[controller]`` table: the values that are not tuned.
+    budget : int
+        Candidates evaluated, at most (every one is a closed-loop run per step and variant).
+    time_limit_s : float
+        Wall time of the search, at most [s].
+    seed : int
+        The optimizer's seed (the same seed gives the same result).
+    popsize : int, optional
+        Members per generation (default 5 per variable, 10 .. 60, fewer within a small budget).
+    client : dask.distributed.Client, optional
+        Evaluate the generations on these workers (default: in this process).
+    progress : bool
+        Show a progress bar.
+    strategy : str
+        scipy's mutation strategy.
+
+    Returns
+    -------
+    SpecDesign
+        The best point (feasible before infeasible, then by objective), its evaluation, the history.
+
+    Raises
+    ------
+    DesignError
+        A budget out of range (naming ``--budget``).
+    """
     from scipy.optimize import NonlinearConstraint, differential_evolution
     from tqdm import tqdm
 

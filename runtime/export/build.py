@@ -169,9 +169,40 @@ def _fopid_version() -> str:
 def export_controller(config: Path, out: Path, precision: str = "double", prefix: str = "fopid_",
                       runtime_params: bool = False, force: bool = False, target: bool = True,
                       on_bad_sample: str = "zero") -> dict:
-    """The whole ``fopid export controller`` job. Every request is checked before anything is
-    written; the folder is written at once (built in a temporary folder beside it). ``on_bad_sample``:
-    what a bad sample commands, ``zero`` (0 V) or ``hold`` (the last good command)."""
+    """The whole ``fopid export controller`` job (docs/export.md).
+
+    Every request is checked before anything is written; the folder is written at once (built in a
+    temporary folder beside it).
+
+    Parameters
+    ----------
+    config : str or Path
+        The config whose controllers are exported.
+    out : str or Path
+        The output folder (C sources, header, test harness, README.md, reference data).
+    precision : {"double", "float"}
+        The arithmetic of the exported step.
+    prefix : str
+        The prefix of every C name.
+    runtime_params : bool
+        Gains and operator coefficients in a struct set at run time, instead of compile-time constants.
+    force : bool
+        Replace a folder fopid wrote before.
+    target : bool
+        Compile and run the test harness against the reference data.
+    on_bad_sample : {"zero", "hold"}
+        What a bad sample commands: 0 V, or the last good command.
+
+    Returns
+    -------
+    dict
+        The description of what was written, with the harness's measured agreement.
+
+    Raises
+    ------
+    ExportError
+        A ValueError of one line naming the refused option.
+    """
     import tempfile
 
     from ..export.controller import (ExportError, check_out, check_request, describe, load, record_reference,

@@ -102,6 +102,32 @@ clean:
 
 def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: bool = False,
                  force: bool = False) -> dict:
+    """The whole ``fopid export plant`` job: a config's plant as C for a hardware-in-the-loop rig.
+
+    Parameters
+    ----------
+    config : str or Path
+        The config whose plant (model, parameters, I/O) is exported.
+    out : str or Path
+        The output folder.
+    prefix : str
+        The prefix of every C name.
+    bake_params : bool
+        The model's parameters as compile-time constants instead of a struct set at run time.
+    force : bool
+        Replace a folder fopid wrote before.
+
+    Returns
+    -------
+    dict
+        The description of what was written.
+
+    Raises
+    ------
+    ExportError
+        A ValueError of one line naming the refused option (a model with armature inductance, a bad
+        prefix, a refused folder).
+    """
     check_request("double", prefix)
     out = Path(out)
     check_out(out, force)

@@ -370,8 +370,38 @@ METHODS = {
 
 
 def approximate(method: str, nu: float, order: int, band=None, center: float | None = None) -> Approximation:
-    """The approximation of s^nu by ``method`` (a key of :data:`METHODS`) on ``band`` [rad/s]
-    (default :data:`DEFAULT_BAND`); Maione is centred on the band's geometric mean unless ``center`` is given."""
+    """The approximation of s^nu by ``method``.
+
+    Parameters
+    ----------
+    method : str
+        A key of :data:`METHODS` (``"maione"``, ``"oustaloup"``, ``"oustaloup-refined"``).
+    nu : float
+        The order of s^nu (non-integer).
+    order : int
+        The approximation order N (1 .. :data:`MAX_ORDER`).
+    band : (float, float), optional
+        The approximation band [rad/s]; default :data:`DEFAULT_BAND`.
+    center : float, optional
+        Maione's centre frequency [rad/s]; default the band's geometric mean.
+
+    Returns
+    -------
+    Approximation
+        Its zeros, poles and gain; ``errors()`` against the exact s^nu, ``discretize(period)``.
+
+    Raises
+    ------
+    ValueError
+        An unknown method, or an order, band or centre out of range (named).
+
+    Examples
+    --------
+    >>> from fopid.runtime.fo import approximate
+    >>> a = approximate("oustaloup", 0.5, 4, (1e-2, 1e2))
+    >>> a.errors((0.1, 10))["max_mag_error_db"] < 0.05  # a decade inside the band
+    True
+    """
     if method not in METHODS:
         raise ValueError(f"method: {method!r} is not one of {', '.join(METHODS)}")
     band = _check_band(band) if band is not None else DEFAULT_BAND

@@ -19,11 +19,19 @@ __all__ = ["GrunwaldLetnikov", "RationalOperator"]
 class GrunwaldLetnikov:
     """D^nu u(t_k) ~ h^-nu sum_{j=0}^{min(k, L)} w_j u_(k-j), w_j = (-1)^j binomial(nu, j).
 
-    nu > 0 differentiates, nu < 0 integrates (order |nu|). ``memory`` L [samples]:
-    None for full memory (the whole run, up to ``fo.GL_CAPACITY`` samples) or the
-    short-memory length. ``samples``: the run's length, checked against the full
-    memory's capacity at construction (a full memory never silently becomes short:
-    past ``GL_CAPACITY`` samples ``step`` raises ``ValueError``).
+    Parameters
+    ----------
+    nu : float
+        The order: > 0 differentiates, < 0 integrates (order |nu|).
+    period : float
+        The sampling period h [s].
+    memory : int, optional
+        The short-memory length L [samples]; None for full memory (the whole run, up to
+        ``fo.GL_CAPACITY`` samples).
+    samples : int, optional
+        The run's length [samples], checked against the full memory's capacity at construction (a
+        full memory never silently becomes short: past ``GL_CAPACITY`` samples ``step`` raises
+        ``ValueError``).
     """
 
     def __init__(self, nu: float, period: float = 1e-3, memory: int | None = None, samples: int | None = None):
@@ -73,7 +81,13 @@ def _full_message(samples: int) -> str:
 
 
 class RationalOperator:
-    """A discretized rational approximation of s^nu, stepped as second-order sections."""
+    """A discretized rational approximation of s^nu, stepped as second-order sections.
+
+    Parameters
+    ----------
+    filt : DiscreteFilter
+        The Tustin discretization of an approximation (``approximate(...).discretize(period)``).
+    """
 
     def __init__(self, filt: DiscreteFilter):
         self.filter_design = filt

@@ -118,12 +118,30 @@ def _columns(header: list[str], where: str) -> tuple[list[str], list[int], int, 
 
 
 def read_csv(path, min_samples: int = MIN_SAMPLES) -> Data:
-    """Read and check a log (either layout); a :class:`DataError` names what is wrong.
+    """Read and check a log (either layout: t, u1..un, y1..yn, or fopid's trajectory.csv).
 
     The file comes through fopid's bounded reader (:mod:`fopid.runtime.sim.readfile`: at most
     its ``csv`` limit, lines of at most ``MAX_LINE_CHARS``, no device, FIFO or folder; a
     UTF-8 byte-order mark is dropped); the rows are converted as they are read, so that a log
-    at the row limit takes its doubles, not Python's lists of strings."""
+    at the row limit takes its doubles, not Python's lists of strings.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    min_samples : int
+        Fewest rows accepted.
+
+    Returns
+    -------
+    Data
+        t [s], u (inputs [V]), y (positions [rad]), period [s].
+
+    Raises
+    ------
+    DataError
+        A ValueError naming the file, the column or row, and what is allowed.
+    """
     path = Path(path)
     where = str(path)
     lines = text_lines(path, "csv", DataError, "data")

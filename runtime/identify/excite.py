@@ -129,8 +129,45 @@ def _structural_columns(reg, sel, p, n, rng) -> tuple[list[int], list[str]]:
 def design_excitation(model, names: list[str] | None = None, f0: float = 0.125, harmonics: int = 5,
                       q_start=None, q_range=1.0, v_max=2.0, u_max=8.0, seed: int = 1,
                       max_iterations: int = 100, joint_limits=None, progress=None) -> ExcitationDesign:
-    """The optimized trajectory of the module docstring for ``names`` (default: every column);
-    ``joint_limits``: [(low, high)] per joint (default +-pi, the config's), which q0 +- range must respect."""
+    """The optimized Fourier excitation of the module docstring for ``names``.
+
+    Parameters
+    ----------
+    model : str, Path or module
+        The model (:func:`~fopid.runtime.sim.models.load_model`).
+    names : list of str, optional
+        The parameters to excite (default: every column of the regressor).
+    f0 : float
+        The base frequency [Hz].
+    harmonics : int
+        Harmonics per joint.
+    q_start : array_like, optional
+        The start pose q0 [rad] (default 0).
+    q_range : float or array_like
+        Largest |q - q0| [rad], one or one per joint.
+    v_max : float or array_like
+        Largest |qd| [rad/s].
+    u_max : float or array_like
+        Largest feed-forward |u| [V].
+    seed : int
+        The seed of the optimizer's start.
+    max_iterations : int
+        Optimizer iterations, at most.
+    joint_limits : list of (float, float), optional
+        (low, high) per joint [rad] (default +-pi, the config's), which q0 +- range must respect.
+    progress : callable, optional
+        Called with progress messages.
+
+    Returns
+    -------
+    ExcitationDesign
+        The Fourier coefficients, the identifiable columns and the condition number.
+
+    Raises
+    ------
+    ValueError
+        An option out of range, named.
+    """
     n = model.n_joints
     reg = load_regressor(model)
     if not (isinstance(harmonics, int) and 2 <= harmonics <= MAX_HARMONICS):
@@ -401,8 +438,25 @@ PREROLL_S = 0.5
 
 
 def run_excitation(ex, four: Fourier, progress=None, preroll_s: float = PREROLL_S) -> ExcitationRun:
-    """The excitation on the simulated rig of ``ex`` (see the module docstring), after ``preroll_s``
-    of holding the start pose (not logged: the log starts from a settled hold, as on a real rig)."""
+    """The excitation on the simulated rig of ``ex`` (module docstring).
+
+    Parameters
+    ----------
+    ex : Experiment
+        The excitation experiment (:func:`excitation_config`, validated).
+    four : Fourier
+        The trajectory.
+    progress : callable, optional
+        Called with progress messages.
+    preroll_s : float
+        How long the start pose is held before the excitation [s] (not logged: the log starts from
+        a settled hold, as on a real rig).
+
+    Returns
+    -------
+    ExcitationRun
+        t [s], the reference r and position q [rad], the measured y and the input u [V].
+    """
     from ..sim.controllers import Controllers
     from ..sim.loop import make_io
     from fopid.generated import servoio

@@ -81,7 +81,23 @@ class IdentificationError(ValueError):
 
 
 def load_regressor(model):
-    """The generated regressor module of a model (``regressor_<module>`` beside the model's module)."""
+    """The generated regressor module of a model (``regressor_<module>`` beside the model's module).
+
+    Parameters
+    ----------
+    model : str, Path or module
+        The model (:func:`~fopid.runtime.sim.models.load_model`).
+
+    Returns
+    -------
+    module
+        The generated regressor u = Y(q, qd, qdd) phi and its parameter names.
+
+    Raises
+    ------
+    ValueError
+        A model without a generated regressor (derive it again), named.
+    """
     module = Path(model.__file__).stem
     folder = Path(model.HERE)
     name = f"regressor_{module}"
@@ -504,8 +520,38 @@ def classify(model, reg, names: list[str]) -> tuple[list[str], list[str]]:
 
 def identify_model(model, data: Data, names: list[str], values: dict | None = None, config=None,
                    cutoff_hz: float = DEFAULT_CUTOFF_HZ, validation: float = DEFAULT_VALIDATION, progress=None) -> ModelIdentification:
-    """Identify ``names`` of ``model`` from ``data`` (module docstring); ``values``: the held values
-    (default the model's); ``config``: the Experiment that recorded the data (output error)."""
+    """Identify named parameters of a chain model from a log: least squares on the generated
+    regressor, then output error through the batch kernel when ``config`` is given (module docstring).
+
+    Parameters
+    ----------
+    model : str, Path or module
+        The model (:func:`~fopid.runtime.sim.models.load_model`).
+    data : Data
+        The log.
+    names : list of str
+        The parameters identified.
+    values : dict, optional
+        The held values of the other parameters (default the model's).
+    config : Experiment, optional
+        The experiment that recorded the data (for the output-error stage).
+    cutoff_hz : float
+        The zero-phase filter's cutoff [Hz] for the derivatives of the positions.
+    validation : float
+        The final fraction of the log held back for validation (0 .. 0.5).
+    progress : callable, optional
+        Called with progress messages.
+
+    Returns
+    -------
+    ModelIdentification
+        The values, their standard deviations, the fit and validation errors.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, an unidentifiable set (naming the dependent columns), or an option out of range.
+    """
     if not (VALIDATION_RANGE[0] <= validation <= VALIDATION_RANGE[1]):
         raise ValueError(f"--validation: {validation!r} is out of range; allowed: {VALIDATION_RANGE[0]} .. "
                          f"{VALIDATION_RANGE[1]}")

@@ -209,7 +209,34 @@ def _fit(problem: _Problem, z0, lo, hi):
 
 def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: bool = False,
                    validation: float = DEFAULT_VALIDATION, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
-    """Fit the servo model to joint ``joint`` (0-based) of a log; see the module for the method."""
+    """Fit the servo model K/(s (T s + 1)), or K/(s (T s^alpha + 1)), to one joint of a log by
+    output error (module docstring).
+
+    Parameters
+    ----------
+    data : Data
+        The log (:func:`~fopid.runtime.identify.data.read_csv`).
+    joint : int
+        The joint, 0-based.
+    fractional : bool
+        Fit the fractional model (alpha free).
+    delay : bool
+        Also fit an input delay [samples], on a grid up to ``max_delay``.
+    validation : float
+        The final fraction of the log held back for validation (0 .. 0.5).
+    max_delay : int
+        Largest delay of the grid [samples].
+
+    Returns
+    -------
+    ServoFit
+        K [rad/(V s)], T [s] (and alpha, delay), their standard deviations, the fit and validation errors.
+
+    Raises
+    ------
+    ValueError
+        An option out of range or a log that cannot be fitted, named.
+    """
     if not 0 <= joint < data.n_joints:
         raise DataError(f"--joint: {joint + 1} is out of range; allowed: 1 .. {data.n_joints} (the joints of "
                         f"{data.source})")

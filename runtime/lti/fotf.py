@@ -221,6 +221,20 @@ class FOTF:
     :meth:`commensurate_order`, :meth:`is_stable`, :meth:`step`, :meth:`impulse`,
     :meth:`lsim`, :meth:`to_control`, and the PNG plots :meth:`bode_png`,
     :meth:`nyquist_png`, :meth:`nichols_png`.
+
+    Parameters
+    ----------
+    num, den : float, str, or sequence of (coefficient, exponent)
+        Numerator and denominator, as :func:`fotf` takes them.
+    delay : float
+        The input-output delay [s].
+
+    Examples
+    --------
+    >>> from fopid.runtime.lti import FOTF
+    >>> G = FOTF("1", "0.8s^2.2+0.5s^0.9+1")
+    >>> G.dcgain()
+    1.0
     """
 
     __slots__ = ("_num", "_den", "_memo")
@@ -638,16 +652,46 @@ s = FOTF._make({(1.0, 0.0): 1.0}, constant_poly(1.0))
 
 
 def exp_delay(tau: float) -> FOTF:
-    """e^{-tau s}, a pure delay of tau [s]."""
+    """e^{-tau s}, a pure delay.
+
+    Parameters
+    ----------
+    tau : float
+        The delay [s], 0 .. :data:`MAX_DELAY`.
+
+    Returns
+    -------
+    FOTF
+    """
     tau = check_delay("delay", tau)
     return FOTF._make({term_key(0.0, tau): 1.0}, constant_poly(1.0))
 
 
 def feedback(G, H=1.0, sign: int = -1) -> FOTF:
-    """Closed loop G/(1 - sign G H): negative feedback (sign = -1, default) or positive (+1).
+    """Closed loop G/(1 - sign G H).
 
     Exact: N_G D_H / (D_G D_H - sign N_G N_H), delays included (a delay in the loop puts
-    e^{-tau s} terms into the denominator)."""
+    e^{-tau s} terms into the denominator).
+
+    Parameters
+    ----------
+    G : FOTF
+        The forward path (or anything :func:`as_system` takes).
+    H : FOTF
+        The feedback path (default 1: unity feedback).
+    sign : {-1, 1}
+        Negative feedback (-1, default) or positive (+1).
+
+    Returns
+    -------
+    FOTF
+
+    Examples
+    --------
+    >>> from fopid.runtime.lti import feedback, fotf
+    >>> print(feedback(fotf("1", "s")))
+    1 / (s + 1)
+    """
     if sign not in (-1, 1):
         raise ValueError(f"sign: {sign!r}; allowed: -1 (negative feedback) or +1 (positive feedback)")
     g, h = as_system(G, "G"), as_system(H, "H")
@@ -656,7 +700,17 @@ def feedback(G, H=1.0, sign: int = -1) -> FOTF:
 
 
 def series(*systems) -> FOTF:
-    """The product G1 G2 ... (systems in series)."""
+    """The product G1 G2 ... (systems in series).
+
+    Parameters
+    ----------
+    *systems : FOTF
+        One or more systems (or anything :func:`as_system` takes).
+
+    Returns
+    -------
+    FOTF
+    """
     if not systems:
         raise ValueError("series: no systems given")
     out = as_system(systems[0], "systems[0]")
@@ -666,7 +720,17 @@ def series(*systems) -> FOTF:
 
 
 def parallel(*systems) -> FOTF:
-    """The sum G1 + G2 + ... (systems in parallel)."""
+    """The sum G1 + G2 + ... (systems in parallel).
+
+    Parameters
+    ----------
+    *systems : FOTF
+        One or more systems (or anything :func:`as_system` takes).
+
+    Returns
+    -------
+    FOTF
+    """
     if not systems:
         raise ValueError("parallel: no systems given")
     out = as_system(systems[0], "systems[0]")

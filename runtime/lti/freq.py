@@ -74,6 +74,8 @@ def freqresp(G, w) -> np.ndarray:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     w : array_like
         Frequencies [rad/s], any shape, finite; negative w give the conjugate (the mirror
         branch of a Nyquist plot).
@@ -267,6 +269,8 @@ def bode(G, w=None) -> Bode:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     w : array_like, optional
         Increasing positive frequencies [rad/s]; default: :data:`PER_DECADE` points per
         decade over :func:`frequency_range`.
@@ -318,6 +322,8 @@ class Margins:
         Smallest PM [rad] / w_gc over the gain crossovers [s] (0 if a PM <= 0; inf if none).
     gain_margins_db, phase_crossovers, phase_margins_deg, gain_crossovers : tuple of float
         Every crossing found in ``w_range`` [rad/s], increasing frequency.
+    w_range : tuple of float
+        The search range (w_lo, w_hi) [rad/s].
     """
 
     gain_margin_db: float
@@ -408,6 +414,11 @@ def margins(L, w_range=None) -> Margins:
         The open loop (e.g. ``C * G``).
     w_range : (float, float), optional
         Search range [rad/s]; default :func:`frequency_range`.
+
+    Returns
+    -------
+    Margins
+        The worst gain and phase margins, their crossovers, the delay margin, every crossing.
     """
     L = as_system(L)
     lo, hi = _check_range(w_range, L)
@@ -462,8 +473,17 @@ def _margins(resp, lo: float, hi: float, delay: float) -> Margins:
 class Peaks:
     """Peaks of the sensitivity S = 1/(1 + L) and complementary sensitivity T = L/(1 + L).
 
-    ``ms``, ``mt`` are absolute values (not dB); ``ms_frequency``, ``mt_frequency`` [rad/s]
-    where they occur (0 or inf when the supremum is a limit at w -> 0 or w -> inf)."""
+    Attributes
+    ----------
+    ms : float
+        max |S(j w)| (absolute, not dB; :attr:`ms_db` in dB).
+    ms_frequency : float
+        Where it occurs [rad/s] (0 or inf when the supremum is a limit at w -> 0 or w -> inf).
+    mt : float
+        max |T(j w)| (absolute; :attr:`mt_db` in dB).
+    mt_frequency : float
+        Where it occurs [rad/s].
+    """
 
     ms: float
     ms_frequency: float
@@ -515,7 +535,19 @@ def sensitivity_peaks(L, w_range=None) -> Peaks:
     """Ms = max |1/(1 + L(j w))| and Mt = max |L/(1 + L)| of the unity-feedback loop around L.
 
     Maximized by a bounded search (Brent, in log w, to 1e-12) around every local maximum of
-    the refined grid, and compared with the exact limits at w -> 0 and w -> inf."""
+    the refined grid, and compared with the exact limits at w -> 0 and w -> inf.
+
+    Parameters
+    ----------
+    L : FOTF
+        The open loop (e.g. ``C * G``).
+    w_range : (float, float), optional
+        Search range [rad/s]; default :func:`frequency_range`.
+
+    Returns
+    -------
+    Peaks
+    """
     L = as_system(L)
     lo, hi = _check_range(w_range, L)
     l0 = L.dcgain()
@@ -552,11 +584,31 @@ def peaks_of_response(resp, lo: float, hi: float, l0: float = math.nan, linf: fl
 
 
 def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
-    """Bandwidth [rad/s]: the first frequency at which |G(j w)| falls ``drop_db`` (default
-    -3 dB) below the DC gain |G(0)| (MATLAB's definition), found by Brent's method on the exact
-    magnitude. None when G(0) is 0 or infinite (no reference level); inf when the gain stays
-    above the level over ``w_range``. For a loop L, the closed-loop bandwidth is
-    ``bandwidth(feedback(L))``."""
+    """Bandwidth [rad/s]: the first frequency at which |G(j w)| falls ``drop_db`` below the DC gain
+    |G(0)| (MATLAB's definition), found by Brent's method on the exact magnitude. For a loop L, the
+    closed-loop bandwidth is ``bandwidth(feedback(L))``.
+
+    Parameters
+    ----------
+    G : FOTF
+        The system.
+    drop_db : float
+        The drop below |G(0)| [dB], negative.
+    w_range : (float, float), optional
+        Search range [rad/s]; default :func:`frequency_range`.
+
+    Returns
+    -------
+    float or None
+        The bandwidth [rad/s]; None when G(0) is 0 or infinite (no reference level); inf when the gain
+        stays above the level over ``w_range``.
+
+    Examples
+    --------
+    >>> from fopid.runtime.lti import bandwidth, fotf
+    >>> round(bandwidth(fotf("1", "s+1")), 6)  # |1/(j w + 1)|^2 = 10^-0.3: w = sqrt(10^0.3 - 1)
+    0.997628
+    """
     G = as_system(G)
     drop_db = float(drop_db)
     if not (np.isfinite(drop_db) and drop_db < 0):

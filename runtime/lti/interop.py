@@ -76,6 +76,8 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     method : str
         The approximation of s^nu, 0 < nu < 1: a name of ``fopid.runtime.fo.approx.METHODS``
         (``"maione"``, ``"oustaloup"``, ``"oustaloup-refined"``). Default ``"oustaloup"`` (FOMCON's
@@ -135,7 +137,22 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
 
 
 def from_control(sys) -> FOTF:
-    """An FOTF from a continuous-time SISO python-control ``TransferFunction`` or ``StateSpace``."""
+    """An FOTF from a continuous-time SISO python-control system.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        Continuous time, one input and one output.
+
+    Returns
+    -------
+    FOTF
+
+    Raises
+    ------
+    ValueError
+        A discrete-time or MIMO system.
+    """
     import control
 
     if isinstance(sys, control.StateSpace):

@@ -130,6 +130,7 @@ def linear_plant(config, joint: int, others: str = "held") -> LinearPlant:
     Parameters
     ----------
     config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
     joint : int
         0-based joint index.
     others : {"held", "free"}
@@ -188,18 +189,43 @@ def _ss_to_fotf(A, B, C) -> FOTF:
 
 
 def plant_tf(config, joint: int, others: str = "held") -> FOTF:
-    """The FOTF of :func:`linear_plant` (u_j -> q_j)."""
+    """The FOTF of :func:`linear_plant` (u_j -> q_j).
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+    others : {"held", "free"}
+        The other joints held at the operating point by their loops (default), or free.
+
+    Returns
+    -------
+    FOTF
+    """
     return linear_plant(config, joint, others).tf
 
 
 # --- the controller --------------------------------------------------------------------------------
 
 def controller_tf(config, joint: int) -> FOTF:
-    """The exact FO transfer function E -> U of a config's controller on joint ``joint`` (0-based).
+    """The exact FO transfer function E -> U of a config's controller on one joint.
 
     C(s) = K_p + K_i s^-lambda + K_d s^alpha (fractional families, mode ``feedback``), K_p + K_i/s +
     K_d s (P, PD, PID), terms present per family; K_i = K_p/T_i, K_d = K_p T_d. Mode ``paper``
     with a fractional family: K_p (its fractional terms are feedforward; ``UserWarning``).
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+
+    Returns
+    -------
+    FOTF
     """
     ex = _experiment(config)
     jc = ex.joints[_joint_index(ex, joint)]
@@ -348,14 +374,26 @@ class Implemented:
 
 
 def implemented_tf(config, joint: int) -> Implemented:
-    """A config's controller on joint ``joint`` (0-based) as the generated C implements it (module
-    docstring): the continuous rational form (``.continuous``), the discrete law with the period and
-    the I/O delay (``.discrete_ss()``, a python-control StateSpace; ``.discrete_response(w)``;
-    ``.state_space()``), and ``.loop(plant)`` for the sampled loop with the zero-order hold.
+    """A config's controller on one joint as the generated C implements it (module docstring).
 
-    There is deliberately no TransferFunction in z: at h = 1 ms an approximation's poles crowd near
-    z = 1, and the polynomial coefficients of their product cannot carry them (its roots come out
-    outside the unit circle); the sections (state space) can."""
+    The continuous rational form (``.continuous``), the discrete law with the period and the I/O delay
+    (``.discrete_ss()``, a python-control StateSpace; ``.discrete_response(w)``; ``.state_space()``),
+    and ``.loop(plant)`` for the sampled loop with the zero-order hold. There is deliberately no
+    TransferFunction in z: at h = 1 ms an approximation's poles crowd near z = 1, and the polynomial
+    coefficients of their product cannot carry them (its roots come out outside the unit circle); the
+    sections (state space) can.
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+
+    Returns
+    -------
+    Implemented
+    """
     ex = _experiment(config)
     j = _joint_index(ex, joint)
     return _implemented(ex.joints[j], ex.period, 1 if ex.io.delayed else 0, j)
@@ -590,6 +628,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     Parameters
     ----------
     config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
     out : str or Path, optional
         Folder for ``analysis.json`` and per joint ``bode_jointK.png``, ``nyquist_jointK.png``,
         ``step_jointK.png``.

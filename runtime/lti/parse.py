@@ -37,7 +37,19 @@ _TOKEN = re.compile(r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<na
 
 
 class ExpressionError(ValueError):
-    """A malformed FOTF expression; ``position`` is the 1-based character index."""
+    """A malformed FOTF expression; ``position`` is the 1-based character index.
+
+    Parameters
+    ----------
+    argname : str
+        The argument's name in the message.
+    text : str
+        The expression.
+    pos : int
+        The 0-based index of the problem in ``text``.
+    what : str
+        What is wrong there.
+    """
 
     def __init__(self, argname: str, text: str, pos: int, what: str):
         self.position = pos + 1
@@ -238,6 +250,10 @@ def parse(text: str, argname: str = "expression") -> FOTF:
         E.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``, ``"-2s^0.63-4"``, ``"(s+1)^2/(s^1.5+1)*exp(-0.1s)"``.
     argname : str
         The name used in error messages.
+
+    Returns
+    -------
+    FOTF
 
     Raises
     ------

@@ -59,9 +59,28 @@ def save_figure(fig, path) -> Path:
 
 def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks=None, extra=()) -> Path:
     """Bode diagram (magnitude [dB], phase [deg] against w [rad/s]) of one or more systems.
-    ``marks``: optional {label: frequency [rad/s]} drawn as vertical lines (e.g. crossovers);
-    ``extra``: further curves as (w, complex response, unwrapped phase [rad], label), e.g. a
-    sampled loop."""
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+    marks : dict, optional
+        {label: frequency [rad/s]} drawn as vertical lines (e.g. crossovers).
+    extra : sequence
+        Further curves as (w [rad/s], complex response, unwrapped phase [rad], label), e.g. a sampled loop.
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
     fig, (a1, a2) = new_figure(2, (7, 6))
@@ -91,9 +110,29 @@ def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks
 
 def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zoom: float | None = 5.0,
                 extra=()) -> Path:
-    """Nyquist plot of G(j w) for w > 0 (solid) and its mirror (dashed), the point -1 and the unit
-    circle. ``zoom``: axis half-width around the origin (None: the whole curve); ``extra``: further
-    curves as (complex response, label)."""
+    """Nyquist plot of G(j w) for w > 0 (solid) and its mirror (dashed), the point -1 and the unit circle.
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+    zoom : float, optional
+        Axis half-width around the origin (None: the whole curve).
+    extra : sequence
+        Further curves as (complex response, label).
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
     fig, ax = new_figure(1, (6, 6))
@@ -118,7 +157,25 @@ def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zo
 
 
 def nichols_png(systems, path, w=None, labels=None, title: str | None = None) -> Path:
-    """Nichols chart: magnitude [dB] against unwrapped phase [deg], with the critical point (-180 deg, 0 dB)."""
+    """Nichols chart: magnitude [dB] against unwrapped phase [deg], with the critical point (-180 deg, 0 dB).
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
     fig, ax = new_figure(1, (7, 5))

@@ -63,11 +63,18 @@ def commensurate_order(G, which: str = "all", tol: float = TOL, max_denominator:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     which : {"all", "den", "num"}
         Exponents of both N and D (default), or of one of them.
     tol, max_denominator, q_min : float, int, float
         Each exponent must be within ``tol`` of a fraction n/m with m <= ``max_denominator``,
         and q >= ``q_min``.
+
+    Returns
+    -------
+    float
+        q, 0 < q <= 1 (1 for integer exponents).
 
     Raises
     ------
@@ -111,6 +118,7 @@ class Stability:
     Attributes
     ----------
     stable : bool
+        The verdict: every pole in the open left half-plane (and no delay-induced instability).
     method : str
         ``"matignon"`` or ``"argument principle"``.
     q : float or None
@@ -263,6 +271,8 @@ def is_stable(G, method: str = "auto", **kw) -> Stability:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     method : {"auto", "matignon", "argument"}
         ``"matignon"`` raises ``ValueError`` when D is not commensurate (or has delays).
     **kw

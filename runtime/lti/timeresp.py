@@ -390,7 +390,18 @@ def impulse(G, t) -> np.ndarray:
 
     A biproper G has the impulse D delta(t) in its response, D = lim G(s): the regular part
     g(t) of G - D is returned (a ``RuntimeWarning`` says so); relative degree < 0 is refused.
-    g[0] is lim_{t->0+} g(t) (0, finite, or inf when g is singular at 0, e.g. t^(a-1), a < 1).
+
+    Parameters
+    ----------
+    G : FOTF
+        The system (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    t : array_like
+        Uniform grid from 0 [s], at most :data:`MAX_POINTS` samples.
+
+    Returns
+    -------
+    ndarray
+        g(t); g[0] is lim_{t->0+} g(t) (0, finite, or inf when g is singular at 0, e.g. t^(a-1), a < 1).
     """
     G = as_system(G)
     t, h, N = check_grid(t)
@@ -485,7 +496,22 @@ class StepInfo:
 
 
 def step_info(t, y, final_value: float | None = None) -> StepInfo:
-    """Figures of a step response y(t) (see :class:`StepInfo`); ``final_value`` defaults to y[-1]."""
+    """Figures of a step response y(t) (see :class:`StepInfo`).
+
+    Parameters
+    ----------
+    t : array_like
+        The times [s].
+    y : array_like
+        The response.
+    final_value : float, optional
+        The value y settles to (default y[-1]).
+
+    Returns
+    -------
+    StepInfo
+        Overshoot [%], 10-90 % rise time [s], 2 % settling time [s], peak and its time [s].
+    """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     yf = float(y[-1] if final_value is None or not np.isfinite(final_value) else final_value)
     i = int(np.argmax(y if yf >= 0 else -y))

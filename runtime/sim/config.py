@@ -391,7 +391,26 @@ def _resolve_model(data: dict, base: Path | None):
 
 def parse_experiment(data: dict, name: str = "experiment", base: Path | None = None) -> Experiment:
     """Validate a configuration mapping (the TOML document) into an :class:`Experiment`.
-    ``base``: the folder that relative model paths are taken from (the config file's)."""
+
+    Parameters
+    ----------
+    data : dict
+        The document, as ``tomllib`` reads a config.
+    name : str
+        What error messages call the document (the file's name).
+    base : Path, optional
+        The folder that relative model paths are taken from (the config file's); default the
+        current folder.
+
+    Returns
+    -------
+    Experiment
+
+    Raises
+    ------
+    ConfigError
+        A ValueError of one line naming the key and the allowed range.
+    """
     if not isinstance(data, dict):
         raise ConfigError(f"config: expected a table, got {type(data).__name__}")
     deep = too_deep(data)
@@ -515,7 +534,30 @@ def with_controller(ex: Experiment, controller: dict) -> Experiment:
 
 
 def load_experiment(path) -> Experiment:
-    """Read and validate a TOML configuration file."""
+    """Read and validate a TOML configuration file (docs/configs.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The config; a relative ``experiment.model`` path is taken from its folder.
+
+    Returns
+    -------
+    Experiment
+        The validated experiment: model, joints' controllers, reference, I/O, period [s], duration [s].
+
+    Raises
+    ------
+    ConfigError
+        A ValueError of one line naming the file, the key and the allowed range.
+
+    Examples
+    --------
+    >>> from fopid.runtime.sim import load_experiment
+    >>> from fopid.runtime.sim.shipped import shipped_config
+    >>> load_experiment(shipped_config("rojas_fopd")).n_joints
+    3
+    """
     path = Path(path)
     data = load_toml(path, "config", ConfigError)
     stem = path.stem if re.fullmatch(NAME_PATTERN, path.stem) else "experiment"

@@ -89,6 +89,7 @@ def toml_text(doc: dict, header: str = "") -> str:
 
     Examples
     --------
+    >>> from fopid.runtime.sim.config_writer import toml_text
     >>> print(toml_text({"experiment": {"name": "a", "period": 0.001},
     ...                  "controller": {"Kp": [1.0, 2.0], "operator": {"order": 5}}}, "made by hand"), end="")
     # made by hand

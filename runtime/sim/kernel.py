@@ -82,7 +82,18 @@ def stop_reason(ex: Experiment, status) -> str | None:
 
 
 def run_kernel(ex: Experiment) -> Run:
-    """Run an experiment in one call of the model's generated closed-loop kernel."""
+    """Run an experiment in one call of the model's generated closed-loop kernel.
+
+    Parameters
+    ----------
+    ex : Experiment
+        The validated config (:func:`~fopid.runtime.sim.config.load_experiment`).
+
+    Returns
+    -------
+    Run
+        The same samples as :func:`~fopid.runtime.sim.loop.run_python` gives (t [s], q, qd, u [V]).
+    """
     k = KernelRun(ex)
     k.call()
     return k.result(copy=False)

@@ -57,9 +57,22 @@ def make_io(ex: Experiment) -> ServoIO:
 
 def run_python(ex: Experiment, controller=None) -> Run:
     """Run an experiment in the Python runtime (one generated controller call and one
-    generated plant-step call per period). ``controller``: another object with the
-    :class:`~fopid.runtime.sim.controllers.Controllers` ``step(t, r, y, u)`` in place of the
-    config's (an exported controller, for its closed-loop check)."""
+    generated plant-step call per period).
+
+    Parameters
+    ----------
+    ex : Experiment
+        The validated config (:func:`load_experiment`).
+    controller : object, optional
+        Another object with the :class:`~fopid.runtime.sim.controllers.Controllers` ``step(t, r, y, u)``
+        in place of the config's (an exported controller, for its closed-loop check).
+
+    Returns
+    -------
+    Run
+        t [s], q [rad, m for a prismatic joint], qd, u [V], the commands before saturation, and
+        ``stopped`` (None, or why the run ended early).
+    """
     n, h, nj = ex.samples, ex.period, ex.n_joints
     plant = ex.model
     params = plant.parameters(**ex.params)

@@ -66,6 +66,21 @@ def specification(m: dict, spec: Specification | None = None) -> dict:
 
 
 def run_metrics(run) -> dict:
+    """A run's metrics.json: per joint the step figures of the generated C (overshoot [%], rise,
+    peak and settling times [s], steady-state error, IAE, ITAE, energy) and their verdicts against the
+    experiment's specification.
+
+    Parameters
+    ----------
+    run : Run
+        A closed-loop run (:func:`~fopid.runtime.sim.loop.run_python` or
+        :func:`~fopid.runtime.sim.kernel.run_kernel`).
+
+    Returns
+    -------
+    dict
+        ``experiment``, ``samples``, ``stopped``, ``specification`` and ``joints`` (see :func:`measured`).
+    """
     joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua)
     return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
 

@@ -38,7 +38,33 @@ class ModelNotFound(ValueError):
 
 
 def load_model(spec):
-    """The generated API of a model: a shipped name, a derived folder, or a model file / URDF."""
+    """The generated API of a model: a shipped name, a derived folder, or a model file / URDF.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A shipped model's name (``"rojas3dof"``, ``"lino_servo"``, ...), a folder written by
+        ``fopid derive --model FILE --out DIR``, or a model file (TOML) or URDF, derived on first use
+        into fopid's cache.
+
+    Returns
+    -------
+    module
+        The model's generated module: ``MODEL_NAME``, ``n_joints``, ``plant_step``, ``mass_matrix`` and
+        the rest of the generated API (docs/models.md).
+
+    Raises
+    ------
+    ValueError
+        ``ModelNotFound`` for an unknown name or path, or the derive stage's one-line error for a bad
+        model file, naming the key.
+
+    Examples
+    --------
+    >>> from fopid.runtime import load_model
+    >>> load_model("rojas3dof").n_joints
+    3
+    """
     return _load(str(spec))
 
 

@@ -152,7 +152,18 @@ def set_path(data: dict, path: str, value, n_joints: int) -> None:
 # --- the sweep ---------------------------------------------------------------------------------
 
 class Sweep:
-    """A validated sweep: the base config, the varied paths and every run's values."""
+    """A validated sweep: the base config, the varied paths and every run's values.
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file (TOML, docs/configs.md); its ``base`` config is taken from its folder.
+
+    Raises
+    ------
+    SweepError
+        A ValueError of one line naming the key of a malformed sweep.
+    """
 
     def __init__(self, path):
         self.path = Path(path)
@@ -498,9 +509,39 @@ def _write_part(rows: list[dict], path: Path):
 def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, trajectories: bool = False,
               connect_timeout_s: float = CONNECT_TIMEOUT_S) -> dict:
-    """Run (or resume) a sweep into ``out``; return the summary. ``trajectories``: also store every
-    run's samples, one Parquet file per chunk in ``out/trajectories/`` (off by default: 10,000 runs of
-    3 s are about 3.6 GB). One sweep at a time writes into ``out`` (a lock, ``out/.lock``)."""
+    """Run (or resume) a sweep into ``out``; return the summary.
+
+    One sweep at a time writes into ``out`` (a lock, ``out/.lock``); chunks already written are
+    kept when the same sweep runs again.
+
+    Parameters
+    ----------
+    sweep_file : str or Path
+        The sweep (:class:`Sweep`).
+    out : str or Path
+        The output folder: chunked Parquet results, summary.json, plots.
+    workers : int, optional
+        Dask workers of a LocalCluster (default one per core).
+    scheduler : str, optional
+        The address of a running Dask scheduler instead of a LocalCluster.
+    progress : bool
+        Show a progress bar.
+    trajectories : bool
+        Also store every run's samples, one Parquet file per chunk in ``out/trajectories/`` (off by
+        default: 10,000 runs of 3 s are about 3.6 GB).
+    connect_timeout_s : float
+        How long to wait for ``scheduler`` [s].
+
+    Returns
+    -------
+    dict
+        The summary: runs, pass rate, the figures' statistics.
+
+    Raises
+    ------
+    SweepError
+        A malformed sweep or refused options, naming the key or option.
+    """
     from tqdm import tqdm
 
     try:

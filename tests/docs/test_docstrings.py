@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ["fopid.runtime"] + [f"fopid.runtime.{p.name}" for p in sorted((ROOT / "runtime").iterdir())
                                 if (p / "__init__.py").exists() and not p.name.startswith("_")]
 #: Parameter names of physical quantities: their description states a unit in brackets ([s], [rad/s]).
-UNIT_NAME = re.compile(r"(^|_)(period|duration|wc|wt|ws|w|h|hz|s|rad|deg|db|v|cutoff|f0|band|center|noise)"
+UNIT_NAME = re.compile(r"(^|_)(period|duration|wc|wt|ws|w|t|tau|h|hz|s|rad|deg|db|v|cutoff|f0|band|center|noise)"
                        r"(_|$)|_std$")
 _HEADING = re.compile(r"^(\w[\w ]*)\n-{3,}\s*$", re.M)
 
@@ -52,9 +52,11 @@ def documented_parameters(body: str) -> list[tuple[str, str]]:
 
 
 def signature_parameters(obj) -> list[str]:
-    target = obj.__init__ if inspect.isclass(obj) else obj
+    if inspect.isclass(obj) and not any(("__init__" in c.__dict__ or "__new__" in c.__dict__)
+                                        and c.__module__.startswith("fopid") for c in obj.__mro__):
+        return []  # an exception class of fopid's with the constructor of ValueError
     try:
-        sig = inspect.signature(target)
+        sig = inspect.signature(obj)
     except (TypeError, ValueError):
         return []
     out = []
@@ -72,13 +74,13 @@ def problems(obj, name: str) -> list[str]:
         return [f"{name}: no docstring"]
     sec = sections(doc)
     params = signature_parameters(obj)
-    if inspect.isclass(obj) and obj.__init__ is object.__init__:
-        params = []
     out = []
     if params:
-        if "Parameters" not in sec:
+        # a class of results (a NamedTuple, a dataclass) may document its fields as Attributes
+        key = "Parameters" if "Parameters" in sec or not inspect.isclass(obj) else "Attributes"
+        if key not in sec:
             return [f"{name}: no Parameters section (parameters: {', '.join(params)})"]
-        documented = documented_parameters(sec["Parameters"])
+        documented = documented_parameters(sec[key])
         names = [n for n, _ in documented]
         if names != params:
             out.append(f"{name}: Parameters lists {names}, the signature has {params}")
@@ -186,3 +188,22 @@ def test_every_module_with_public_names_declares_all():
 def _imported(tree: ast.Module, name: str) -> bool:
     return any(isinstance(node, (ast.Import, ast.ImportFrom)) and any((a.asname or a.name) == name for a in node.names)
                for node in tree.body)
+
+
+def _examples():
+    import doctest
+
+    finder = doctest.DocTestFinder(recurse=False)
+    for name, obj in exported():
+        for t in finder.find(obj, name, globs={}):
+            if t.examples:
+                yield name, t
+
+
+@pytest.mark.parametrize("name, test", list(_examples()), ids=lambda x: x if isinstance(x, str) else "")
+def test_the_examples_of_the_exported_api_run(name, test):
+    import doctest
+
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    assert runner.summarize(verbose=False).failed == 0, name
