@@ -24,7 +24,8 @@ DEFAULT_MAX_DELAY = 50
 #: Final fraction of a log held back for validation.
 DEFAULT_VALIDATION = 0.25
 
-__all__ = ["read_csv", "identify_servo", "identify_model", "design_excitation", "run_excitation", "load_regressor"]
+__all__ = ["DEFAULT_CUTOFF_HZ", "DEFAULT_MAX_DELAY", "DEFAULT_VALIDATION", "read_csv", "identify_servo", "identify_model",
+           "design_excitation", "run_excitation", "load_regressor"]
 
 __getattr__ = lazy_names(__name__, {"read_csv": "data", "identify_servo": "servo", "identify_model": "model",
                                     "design_excitation": "excite", "run_excitation": "excite",

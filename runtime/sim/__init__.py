@@ -12,4 +12,4 @@ from .._lazy import lazy_names
 RUNTIMES = ("python", "c")
 
 __getattr__ = lazy_names(__name__, {'load_model': 'models', 'load_experiment': 'config', 'parse_experiment': 'config', 'run_python': 'loop', 'run_kernel': 'kernel', 'run_metrics': 'metrics'})
-__all__ = ['load_model', 'load_experiment', 'parse_experiment', 'run_python', 'run_kernel', 'run_metrics']
+__all__ = ['RUNTIMES', 'load_model', 'load_experiment', 'parse_experiment', 'run_python', 'run_kernel', 'run_metrics']

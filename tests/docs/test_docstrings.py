@@ -207,3 +207,10 @@ def test_the_examples_of_the_exported_api_run(name, test):
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
     runner.run(test)
     assert runner.summarize(verbose=False).failed == 0, name
+
+
+def test_docs_api_lists_every_exported_name():
+    # docs/api.md is where users read the exported surface: it names every entry of every __all__
+    text = (ROOT / "docs" / "api.md").read_text()
+    missing = [f"{pkg}.{n}" for pkg in PACKAGES for n in importlib.import_module(pkg).__all__ if f"`{n}`" not in text]
+    assert missing == []
