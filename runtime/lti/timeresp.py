@@ -62,7 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from .fotf import FOTF, as_system, combine_terms, constant_poly, poly_mul, term_key
+from .fotf import FOTF, as_system, combine_terms, poly_mul, term_key
 
 __all__ = ["MAX_POINTS", "MIN_FFT", "check_grid", "CONTOUR_CACHE", "CACHE_POINTS", "REFINE_SAMPLES",
            "REFINE_FACTOR", "REFINE_LEVELS", "REFINE_TOL", "growth_rate", "step", "impulse", "lsim",
