@@ -4,10 +4,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..design import DEFAULT_FAMILIES, NOISE_STD_RAD
+from ..design import DEFAULT_BUDGET, DEFAULT_COMPARE_BUDGET, DEFAULT_FAMILIES, DEFAULT_TIME_LIMIT_S, NOISE_STD_RAD
 from ..sim.outputs import strict_json
 from ..sim.spec import CLAUSES, Specification
-from ..sweep.cluster import MAX_CONNECT_TIMEOUT_S
+from ..sweep.cluster import CONNECT_TIMEOUT_S, MAX_CONNECT_TIMEOUT_S
 from .common import DEFAULT_CONFIG_HELP, NOISE, SEED, Choices, config_or_default, floats, ranged
 
 
@@ -132,15 +132,15 @@ def register(sub) -> None:
     ts.add_argument("--robust", default=None, help="sweep file whose variants must all meet the spec (default: the nominal plant only)")
     ts.add_argument("--robust-samples", type=int, default=8,
                     help="variants of --robust used in the search (0: verify on them only)")
-    ts.add_argument("--budget", type=int, default=1500,
+    ts.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
                     help="candidates to evaluate, at most (whole generations: 5 per tuned variable, 10 .. 60)")
-    ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
+    ts.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="wall time of the search, at most [s]")
     ts.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (same seed, same result)")
     ts.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core; 1: in this process)")
     ts.add_argument("--scheduler", default=None,
                     help="address of an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")
     ts.add_argument("--connect-timeout", type=ranged(float, 0, MAX_CONNECT_TIMEOUT_S, lo_open=True, unit="s"),
-                    default=10.0, metavar="S",
+                    default=CONNECT_TIMEOUT_S, metavar="S",
                     help="seconds to wait for --scheduler to answer")
     for key, c in CLAUSES.items():
         default = getattr(Specification(), key)
@@ -160,8 +160,8 @@ def register(sub) -> None:
     tc.add_argument("--robust", default=None, help="sweep file: robustness pass rate of each tuned family (default: none)")
     tc.add_argument("--robust-samples", type=int, default=0, help="variants of --robust used in the search")
     tc.add_argument("--noise", type=NOISE, default=NOISE_STD_RAD, help="encoder noise std for the noise sensitivity [rad]")
-    tc.add_argument("--budget", type=int, default=3000, help="candidates per family")
-    tc.add_argument("--time-limit", type=float, default=600.0, help="wall time of each family's search, at most [s]")
+    tc.add_argument("--budget", type=int, default=DEFAULT_COMPARE_BUDGET, help="candidates per family")
+    tc.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="wall time of each family's search, at most [s]")
     tc.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (the same for every family)")
     tc.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core)")
     tc.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -10,6 +10,10 @@ from .._lazy import lazy_names
 
 #: The families ``fopid tune compare`` tunes without ``--families`` (two FO/IO pairs).
 DEFAULT_FAMILIES = ("PD", "PDa", "PID", "PIlDa")
+#: Candidates ``fopid tune spec`` evaluates at most, and its wall time at most [s].
+DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S = 1500, 600.0
+#: Candidates per family of ``fopid tune compare``.
+DEFAULT_COMPARE_BUDGET = 3000
 #: Encoder noise std of ``fopid tune compare``'s noise sensitivity [rad].
 NOISE_STD_RAD = 1e-4
 
@@ -23,5 +27,6 @@ class DesignError(ValueError):
 
 __getattr__ = lazy_names(__name__, {'design_spec': 'search', 'tune_spec': 'report', 'compare_families': 'compare',
                                     'design_piv': 'loop_shaping', 'design_freq': 'frequency'})
-__all__ = ['DesignError', 'OBJECTIVES', 'DEFAULT_FAMILIES', 'NOISE_STD_RAD', 'design_spec', 'tune_spec',
+__all__ = ['DesignError', 'OBJECTIVES', 'DEFAULT_FAMILIES', 'NOISE_STD_RAD', 'DEFAULT_BUDGET', 'DEFAULT_TIME_LIMIT_S',
+           'DEFAULT_COMPARE_BUDGET', 'design_spec', 'tune_spec',
            'compare_families', 'design_piv', 'design_freq']

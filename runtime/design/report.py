@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..design import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S
 from ..sim.config_writer import write_config
+from ..sweep.cluster import CONNECT_TIMEOUT_S
 from ..sim.outfolder import claim, savefig, write_text
 from ..sim.config import ConfigError, parse_experiment
 from ..design.search import (SpecDesign, DesignError, Problem, SearchSpace, TUNED, design_spec, make_problem, population,
@@ -85,10 +87,10 @@ def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
 
 
 def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: str = "itae", mode: str = "feedback",
-              steps=None, robust: Path | None = None, robust_samples: int = 8, budget: int = 1500,
-              time_limit_s: float = 600.0, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
+              steps=None, robust: Path | None = None, robust_samples: int = 8, budget: int = DEFAULT_BUDGET,
+              time_limit_s: float = DEFAULT_TIME_LIMIT_S, seed: int = 1, workers: int | None = None, scheduler: str | None = None,
               spec_overrides: dict | None = None, bounds: dict | None = None, tune_operator: bool = False, fixed=(),
-              progress: bool = True, name: str | None = None, connect_timeout_s: float = 10.0) -> tuple[int, dict]:
+              progress: bool = True, name: str | None = None, connect_timeout_s: float = CONNECT_TIMEOUT_S) -> tuple[int, dict]:
     """The whole ``fopid tune spec`` job: search, verify, write tuned.toml, tuning.json, report.md
     and the plots into ``out`` (docs/tuning.md).
 

@@ -48,7 +48,7 @@ from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
 from ..sim.metrics import figures
 from ..sim.spec import Specification, clause_value, violation
-from . import OBJECTIVES, DesignError
+from . import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, OBJECTIVES, DesignError
 from ..sim.units import common, joint_kinds, position_units
 
 __all__ = ["TUNED", "SEARCH", "OPERATOR_SEARCH", "DEFAULT_STEPS", "PRISMATIC_STEPS",
@@ -472,8 +472,8 @@ def population(space: SearchSpace, budget: int, popsize: int | None = None) -> t
     return mult, members
 
 
-def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
-           time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
+def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = DEFAULT_BUDGET,
+                time_limit_s: float = DEFAULT_TIME_LIMIT_S, seed: int = 1, popsize: int | None = None, client=None,
            progress: bool = True, strategy: str = "best1bin") -> SpecDesign:
     """Search the gains of one family to a step-response specification: scipy's differential
     evolution with the specification's clauses as constraints (feasibility rules), every candidate run

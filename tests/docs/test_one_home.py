@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import inspect
 import pkgutil
 from pathlib import Path
 
@@ -39,13 +40,22 @@ def test_each_default_is_assigned_in_one_module():
 
 def test_the_defaults_are_the_ones_the_commands_use():
     from fopid.runtime.cli import parser
-    from fopid.runtime.design import DEFAULT_FAMILIES, NOISE_STD_RAD
+    from fopid.runtime.design import (DEFAULT_BUDGET, DEFAULT_COMPARE_BUDGET, DEFAULT_FAMILIES, DEFAULT_TIME_LIMIT_S,
+                                      NOISE_STD_RAD)
+    from fopid.runtime.design.report import tune_spec
+    from fopid.runtime.sweep.cluster import CONNECT_TIMEOUT_S
     from fopid.runtime.identify import DEFAULT_CUTOFF_HZ, DEFAULT_MAX_DELAY, DEFAULT_VALIDATION
     from fopid.runtime.sim import openloop
 
     p = parser()
     assert p.parse_args(["tune", "compare"]).families == ",".join(DEFAULT_FAMILIES)
     assert p.parse_args(["tune", "compare"]).noise == NOISE_STD_RAD
+    assert p.parse_args(["tune", "compare"]).budget == DEFAULT_COMPARE_BUDGET
+    spec = p.parse_args(["tune", "spec"])
+    assert (spec.budget, spec.time_limit, spec.connect_timeout) == (DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, CONNECT_TIMEOUT_S)
+    kw = inspect.signature(tune_spec).parameters
+    assert (kw["budget"].default, kw["time_limit_s"].default, kw["connect_timeout_s"].default) == \
+        (DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, CONNECT_TIMEOUT_S)
     model = p.parse_args(["identify", "model", "m", "log.csv", "--params", "a", "--out", "o"])
     assert (model.cutoff, model.validation) == (DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION)
     assert p.parse_args(["identify", "servo", "log.csv", "--out", "o"]).max_delay == DEFAULT_MAX_DELAY
