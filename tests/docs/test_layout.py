@@ -9,7 +9,7 @@ function-local ones included (a circle hidden behind a local import is still a c
   have) call the function modules that take an FOTF.
 - What each capability of ``runtime`` may import is one table, :data:`RUNTIME_LAYERS`; each
   capability's docstring quotes its row ("May import: ..."), checked here.
-- No module imports another package's private name (``from x import _y``).
+- No module imports another module's private name (``from x import _y``), a sibling's included.
 """
 from __future__ import annotations
 
@@ -177,8 +177,9 @@ def test_each_capability_docstring_quotes_its_row_of_the_table():
 
 
 def private_imports(stages=("runtime", "generated"), root: Path = ROOT) -> list[str]:
-    """Every ``from M import _x`` (or ``import M._x``) that reaches into a private name of a package
-    other than the importing module's own, except :data:`PRIVATE_MODULES`."""
+    """Every ``from M import _x`` (or ``import M._x``) that reaches into another module's private name
+    (a sibling's included), or into a private module of a package the importer is not inside, except
+    :data:`PRIVATE_MODULES`."""
     mods = _modules(root)
     found = []
     for mod, f in mods.items():
@@ -201,26 +202,29 @@ def private_imports(stages=("runtime", "generated"), root: Path = ROOT) -> list[
                 for i, p in enumerate(parts):
                     if p.startswith("_") and not p.startswith("__"):
                         owner, where = ".".join(parts[:i]), ".".join(parts[:i + 1])
-                        # the owner's package: a private name is for the modules inside it
-                        pkg = owner if owner in mods and mods[owner].name == "__init__.py" else owner.rsplit(".", 1)[0]
-                        if where not in PRIVATE_MODULES and not (own == pkg or own.startswith(pkg + ".")):
+                        # a private name of a package (its private module, e.g. runtime/_lazy.py) is for the
+                        # modules inside that package; a private name of a module is for that module alone
+                        inside = owner in mods and mods[owner].name == "__init__.py" and (own + ".").startswith(owner + ".")
+                        if where not in PRIVATE_MODULES and not inside:
                             found.append(f"{f.relative_to(root)}:{node.lineno}: {full}")
                         break
     return found
 
 
-def test_the_private_import_finder_sees_a_reach_into_another_package(tmp_path):
-    # the finder itself, on two small packages: a private name across packages is found, one inside
-    # its own package (a helper shared by sibling modules) is not
+def test_the_private_import_finder_sees_a_reach_into_another_module(tmp_path):
+    # the finder itself, on two small packages: a module's private name is found whether the importer is
+    # a sibling or in another package; a package's private module used inside that package is not found
     (tmp_path / "runtime" / "a").mkdir(parents=True)
     (tmp_path / "runtime" / "b").mkdir()
     for p in ("runtime/__init__.py", "runtime/a/__init__.py", "runtime/b/__init__.py"):
         (tmp_path / p).write_text("")
+    (tmp_path / "runtime" / "_util.py").write_text("def shared():\n    pass\n")
     (tmp_path / "runtime" / "a" / "x.py").write_text("def _helper():\n    pass\n")
-    (tmp_path / "runtime" / "a" / "y.py").write_text("from .x import _helper\n")
+    (tmp_path / "runtime" / "a" / "y.py").write_text("from .x import _helper\nfrom .._util import shared\n")
     (tmp_path / "runtime" / "b" / "z.py").write_text("from ..a.x import _helper\nfrom ..a import x\n")
-    assert private_imports(("runtime",), tmp_path) == ["runtime/b/z.py:1: fopid.runtime.a.x._helper"]
+    assert sorted(private_imports(("runtime",), tmp_path)) == ["runtime/a/y.py:1: fopid.runtime.a.x._helper",
+                                                               "runtime/b/z.py:1: fopid.runtime.a.x._helper"]
 
 
-def test_no_module_imports_a_private_name_of_another_package():
+def test_no_module_imports_a_private_name_of_another_module():
     assert private_imports() == []
