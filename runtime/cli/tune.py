@@ -84,10 +84,10 @@ def _tune(args) -> int:
         return _tune_spec(args)
     if args.tune_command == "compare":
         return _tune_compare(args)
-    from ..design.loop_shaping import analyse, design_piv
+    from ..design.loop_shaping import analyse_piv, design_piv
 
     d = design_piv(args.nu, args.ub, args.eps, args.ke, args.te)
-    a = analyse(d, args.order, args.center)
+    a = analyse_piv(d, args.order, args.center)
     out = {"nu": d.nu, "u_B": d.u_B, "eps": d.eps, "K_E": d.K_E, "T_E": d.T_E, "a": d.a, "T_C": d.T_C,
            "K_I": d.K_I, "K_P": d.K_P, "formula_pm_deg": d.formula_pm_deg, "crossover_rad_s": a.crossover_rad_s,
            "pm_exact_deg": a.pm_exact_deg, "pm_approx_deg": a.pm_approx_deg, "pm_python_control_deg": a.pm_control_deg,

@@ -1,7 +1,7 @@
 """PI^nu loop-shaping design for DC servos (Lino & Maione [L]) and its exact analysis.
 
 :func:`design_piv` applies eqs. 19-22 (formulas generated from ``fopid.derive.tuning``).
-:func:`analyse` then measures the design on the exact fractional loop
+:func:`analyse_piv` then measures the design on the exact fractional loop
 G(j w) = K_I (1 + T_C (j w)^nu)/(j w)^nu * K_E/(j w (1 + j w T_E)): gain crossover and
 phase margin by root-finding (Brent's method on log|G|, bracketed by a coarse scan),
 the closed-loop -3 dB bandwidth likewise, and the same quantities on the loop with
@@ -30,7 +30,7 @@ from ..fo.approx import maione
 from . import DesignError
 
 
-__all__ = ["PIvDesign", "design_piv", "Analysis", "rational_loop", "analyse", "piv_bode"]
+__all__ = ["PIvDesign", "design_piv", "Analysis", "rational_loop", "analyse_piv", "piv_bode"]
 
 @dataclass(frozen=True)
 class PIvDesign:
@@ -147,7 +147,7 @@ def rational_loop(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float
     return num, den
 
 
-def analyse(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0) -> Analysis:
+def analyse_piv(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0) -> Analysis:
     """Crossover, margins and bandwidth of the exact loop and of its rational approximation."""
     import control
 

@@ -25,7 +25,7 @@ from ..sim.linearize import joint_servos  # noqa: E402
 from ..sim.metrics import run_metrics  # noqa: E402
 from ..sim.plots import plot_run  # noqa: E402
 from ..reproduce.lino_servo import run_servo  # noqa: E402
-from ..design.loop_shaping import analyse, design_piv, piv_bode  # noqa: E402
+from ..design.loop_shaping import analyse_piv, design_piv, piv_bode  # noqa: E402
 from ..reproduce.lino_time_domain import compare_rule_and_time_domain  # noqa: E402
 from ..reproduce.lino_frequency import frequency_claims, rule_and_monje  # noqa: E402
 from fopid.generated import tuning as tg  # noqa: E402
@@ -130,7 +130,7 @@ def _fmt(v, f) -> str:
 def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -> int:
     out = claim(out)
     designs = {nu: design_piv(nu, u_B, eps) for nu in NUS}
-    analyses = {nu: analyse(designs[nu], order) for nu in NUS}
+    analyses = {nu: analyse_piv(designs[nu], order) for nu in NUS}
     w = np.logspace(-2, 3, 600)
 
     # Fig. 1-2: open- and closed-loop Bode plots against u = w T_E
@@ -191,7 +191,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     # robustness: phase margin and overshoot against the loop gain
     robust = {}
     for nu in tqdm(NUS, desc="gain sweep"):
-        robust[nu] = [{"gain": k, "pm_exact_deg": analyse(designs[nu], order, gain=k).pm_exact_deg,
+        robust[nu] = [{"gain": k, "pm_exact_deg": analyse_piv(designs[nu], order, gain=k).pm_exact_deg,
                        "overshoot_pct": run_metrics(run_servo(designs[nu], order=order, gain=k, duration=8.0))["joints"][0]["overshoot_pct"]}
                       for k in GAINS]
     fig, (r1, r2) = plt.subplots(1, 2, figsize=(10, 4))
@@ -211,7 +211,7 @@ def reproduce(out: Path, u_B: float = 0.07, eps: float = 0.01, order: int = 5) -
     nu_m = 0.5
     servos = joint_servos((0.0, 0.5, 0.5))
     jd = [design_piv(nu_m, u_B, eps, s.K_E, s.T_E) for s in servos]
-    ja = [analyse(d, order) for d in jd]
+    ja = [analyse_piv(d, order) for d in jd]
     ex = parse_experiment({
         "experiment": {"name": "lino_piv_on_rojas", "description": "PI^0.5 tuned per joint by [L] on the "
                        "linearized joints of [R]", "duration": 4.0},

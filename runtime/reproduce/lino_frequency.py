@@ -18,7 +18,7 @@ import numpy as np
 
 from ..design import isodamping as iso
 from ..design.frequency import DesignPlant, Gains, Spec, design_freq, evaluate
-from ..design.loop_shaping import analyse, design_piv
+from ..design.loop_shaping import analyse_piv, design_piv
 from ..lti.fotf import s as S
 from ..sim.config import parse_experiment
 from ..sim.shipped import shipped_config
@@ -38,7 +38,7 @@ def _rig(data: dict, kp: float, ti: float, lam: float, base) -> dict:
 def rule_and_monje(nu: float = 0.5, u_B: float = 0.07, eps: float = 0.01) -> dict:
     """The measurements of the side-by-side rows (plain floats and lists: JSON round-trips them)."""
     rule = design_piv(nu, u_B, eps)
-    wc = analyse(rule).crossover_rad_s
+    wc = analyse_piv(rule).crossover_rad_s
     pm = 90.0 * (1.0 - nu)  # eq. 20 [deg]
     G = rule.K_E / (S * (rule.T_E * S + 1))
     plant = DesignPlant(G, None, 0, "K_E/(s (1 + T_E s))")

@@ -29,7 +29,7 @@ from ..design.search import SearchSpace, design_spec, make_problem
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.spec import Specification
-from ..design.loop_shaping import PIvDesign, analyse
+from ..design.loop_shaping import PIvDesign, analyse_piv
 
 
 __all__ = ["ideal_loop_overshoot", "phase_margin_deg", "compare_rule_and_time_domain"]
@@ -57,7 +57,7 @@ def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
 def phase_margin_deg(kp: float, tc: float, nu: float, K_E: float, T_E: float) -> float:
     """Exact phase margin [deg] of K_P (1 + 1/(T_C s^nu)) K_E/(s (1 + T_E s)) (eqs. 9-10)."""
     d = PIvDesign(nu, math.nan, math.nan, K_E, T_E, math.nan, tc, kp / tc, kp)
-    return analyse(d).pm_exact_deg
+    return analyse_piv(d).pm_exact_deg
 
 
 def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1) -> dict:

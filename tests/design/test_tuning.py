@@ -20,7 +20,7 @@ from fopid.runtime.sim.controllers import config_vector
 from fopid.runtime.sim.linearize import joint_servos
 from fopid.runtime.sim.metrics import run_metrics
 from fopid.runtime.reproduce.lino_servo import controller_for, run_servo
-from fopid.runtime.design.loop_shaping import DesignError, analyse, design_piv
+from fopid.runtime.design.loop_shaping import DesignError, analyse_piv, design_piv
 
 RNG = np.random.default_rng(5)
 
@@ -92,7 +92,7 @@ def test_phase_formula_is_the_continuous_angle_of_the_exact_response():
 @pytest.mark.parametrize("nu", [0.2, 0.3, 0.4, 0.5, 0.6])
 def test_margins_by_root_finding_against_a_dense_evaluation(nu):
     d = design_piv(nu)
-    a = analyse(d)
+    a = analyse_piv(d)
     w = np.logspace(-1, 2, 400001)  # dense: relative step 1.7e-5
     mag = np.abs(d.open_loop(w))
     i = int(np.argmin(np.abs(np.log(mag))))
@@ -106,7 +106,7 @@ def test_margins_by_root_finding_against_a_dense_evaluation(nu):
 
 @pytest.mark.parametrize("nu", [0.2, 0.5])
 def test_python_control_agrees_on_the_rational_approximation(nu):
-    a = analyse(design_piv(nu))
+    a = analyse_piv(design_piv(nu))
     assert a.pm_control_deg == pytest.approx(a.pm_approx_deg, abs=1e-6)
     assert a.crossover_control_rad_s == pytest.approx(a.crossover_approx_rad_s, rel=1e-6)
     assert abs(a.pm_approx_deg - a.pm_exact_deg) < 0.5  # N = 5 centred at 1 rad/s
@@ -115,7 +115,7 @@ def test_python_control_agrees_on_the_rational_approximation(nu):
 def test_measured_margin_is_below_the_formula_for_the_papers_designs():
     for nu in (0.2, 0.3, 0.4, 0.5, 0.6):
         d = design_piv(nu)
-        a = analyse(d)
+        a = analyse_piv(d)
         assert a.pm_exact_deg < d.formula_pm_deg - 5
         assert a.crossover_rad_s * d.T_E > d.u_B  # the crossover lies above u_B, not at u_B/1.7
 
@@ -124,7 +124,7 @@ def test_discrete_controller_frequency_response_near_crossover():
     """Drive the generated discrete PI^nu (Maione N = 5, Tustin 1 ms) with e = sin(w t) at the
     crossover; its steady-state gain and phase match K_P + K_I (j w)^-nu of the design."""
     d = design_piv(0.5)
-    wc = analyse(d).crossover_rad_s
+    wc = analyse_piv(d).crossover_rad_s
     T = 1e-3
     c = controller_for(d, T, saturation_v=math.inf)
     cfg, state = config_vector(c, T), np.zeros(gc.STATE_SIZE)
@@ -157,12 +157,12 @@ def test_bad_designs_name_the_cause(kwargs, field):
 
 def test_unstable_loop_is_reported():
     with pytest.raises(DesignError, match="unstable"):
-        analyse(design_piv(0.5), gain=1e4)
+        analyse_piv(design_piv(0.5), gain=1e4)
 
 
 def test_phase_margin_falls_as_the_loop_gain_rises():
     d = design_piv(0.4)
-    pms = [analyse(d, gain=k).pm_exact_deg for k in (0.5, 1.0, 2.0)]
+    pms = [analyse_piv(d, gain=k).pm_exact_deg for k in (0.5, 1.0, 2.0)]
     assert pms[0] > pms[1] > pms[2]
 
 
