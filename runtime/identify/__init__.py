@@ -21,10 +21,11 @@ from .._lazy import lazy_names
 DEFAULT_CUTOFF_HZ = 5.0
 #: Largest delay of the servo fit's grid [samples].
 DEFAULT_MAX_DELAY = 50
-#: Final fraction of a log held back for validation.
-DEFAULT_VALIDATION = 0.25
+#: Final fraction of a log held back for validation, and its range.
+DEFAULT_VALIDATION, VALIDATION_RANGE = 0.25, (0.0, 0.5)
 
-__all__ = ["DEFAULT_CUTOFF_HZ", "DEFAULT_MAX_DELAY", "DEFAULT_VALIDATION", "read_csv", "identify_servo", "identify_model",
+__all__ = ["DEFAULT_CUTOFF_HZ", "DEFAULT_MAX_DELAY", "DEFAULT_VALIDATION", "VALIDATION_RANGE", "read_csv",
+           "identify_servo", "identify_model",
            "design_excitation", "run_excitation", "load_regressor"]
 
 __getattr__ = lazy_names(__name__, {"read_csv": "data", "identify_servo": "servo", "identify_model": "model",

@@ -52,12 +52,12 @@ from fopid.generated import _clib
 
 from ..sim.models import import_from_folder
 
-from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, filters
+from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
 from .stats import ar1_factor, nrmse
 
 __all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
-           "LS_START_RTOL", "VALIDATION_RANGE", "MAX_ROWS", "IdentificationError", "load_regressor",
+           "LS_START_RTOL", "MAX_LS_ROWS", "IdentificationError", "load_regressor",
            "Selection", "select", "Signals", "prepare", "LinearFit", "base_combinations",
            "linear_fit", "OutputErrorFit", "check_config", "output_error_fit",
            "ModelIdentification", "classify", "identify_model"]
@@ -71,9 +71,8 @@ MAX_EVALUATIONS = 500
 MAX_OE_EVALUATIONS = 200
 #: The least-squares estimates start the output error only if each one's relative std is below this.
 LS_START_RTOL = 0.05
-VALIDATION_RANGE = (0.0, 0.5)
 #: Rows of the least-squares problem, at most (after decimation).
-MAX_ROWS = 2_000_000
+MAX_LS_ROWS = 2_000_000
 
 
 class IdentificationError(ValueError):
@@ -582,8 +581,8 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
         if progress:
             progress("filtering and building the regressor")
         sig = prepare(data, cutoff_hz, validation)
-        if sig.q.shape[0] * model.n_joints > MAX_ROWS:
-            raise DataError(f"data: {sig.q.shape[0] * model.n_joints} regression rows; allowed: at most {MAX_ROWS}")
+        if sig.q.shape[0] * model.n_joints > MAX_LS_ROWS:
+            raise DataError(f"data: {sig.q.shape[0] * model.n_joints} regression rows; allowed: at most {MAX_LS_ROWS}")
         sel = select(reg, values, lin)
         p = model.parameters(**values)
         try:

@@ -11,11 +11,11 @@ from ..sim.outputs import strict_json
 from ..sim.tomlfile import load_toml
 
 
-__all__ = ["write_json", "plot_fit", "plot_series", "fmt", "table", "model_source",
+__all__ = ["write_strict_json", "plot_fit", "plot_series", "fmt", "markdown_table", "model_source",
            "identified_model_file", "identified_config", "shipped_config_for", "servo_outputs",
            "servo_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
 
-def write_json(path: Path, obj) -> Path:
+def write_strict_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
     write_text(path, strict_json(obj) + "\n")
     return path
@@ -83,7 +83,7 @@ def fmt(v, spec: str = ".6g") -> str:
     return "n/a" if v is None else format(v, spec)
 
 
-def table(rows: list[list], head: list[str]) -> str:
+def markdown_table(rows: list[list], head: list[str]) -> str:
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(out) + "\n"
@@ -186,7 +186,7 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
         res["tune"] = {"piv": f"fopid tune piv --nu 0.5 --ke {p['K']:.6g} --te {p['T']:.6g}",
                        "spec": f"fopid tune spec {out / 'config.toml'} --out DIR"}
     res["files"] = files + ["report.md"]
-    write_json(out / "identified.json", res)
+    write_strict_json(out / "identified.json", res)
     write_text(out / "report.md", servo_markdown(res))
     return res
 
@@ -206,11 +206,11 @@ def servo_markdown(r: dict) -> str:
             f"{r['data']['samples']} samples at {r['data']['period_s']:g} s.\n\n",
             "Output-error fit through the exact response to the logged ZOH input (`fopid.runtime.identify.servo`); "
             "standard deviations from the Jacobian, s^2 (J^T J)^-1, white residuals assumed.\n\n",
-            table(rows, ["parameter", "value", "std", "unit", "std [%]"]),
+            markdown_table(rows, ["parameter", "value", "std", "unit", "std [%]"]),
             f"\nCondition number of the (scaled) Jacobian: {r['condition_number']:.4g}; {r['evaluations']} evaluations "
             f"({r['status']}); residual std {r['residual_std_rad']:.3g} rad.\n",
             "\n## Fit\n\nfit % = 100 - NRMSE, NRMSE = 100 ||y - model|| / ||y - mean y|| (simulated from the start; "
-            "the validation part was not fitted).\n\n", table(fits, ["part", "fit %", "NRMSE %", "rms [rad]", "samples", "t [s]"]),
+            "the validation part was not fitted).\n\n", markdown_table(fits, ["part", "fit %", "NRMSE %", "rms [rad]", "samples", "t [s]"]),
             "\n![fit](fit.png)\n"]
     if "delay" in r:
         text.append("\n![delay](delay.png)\n")
@@ -285,7 +285,7 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
     identified_config(out, model_ref, base, plant, drop)
     files += ["config.toml", "report.md"]
     out_json["files"] = files
-    write_json(out / "identified.json", out_json)
+    write_strict_json(out / "identified.json", out_json)
     write_text(out / "report.md", model_markdown(out_json))
     return out_json
 
@@ -301,7 +301,7 @@ def model_markdown(r: dict) -> str:
                      fmt(mv), fmt(100 * (v - mv) / mv, "+.3g") if mv else "n/a"])
     text = [f"# Identification of {r['model']}\n\n{r['reference']}. Data: `{r['data']['file']}` "
             f"({r['data']['samples']} samples at {r['data']['period_s']:g} s).\n\n",
-            table(rows, ["parameter", "identified", "std", "unit", "std [%]", "model value", "change [%]"])]
+            markdown_table(rows, ["parameter", "identified", "std", "unit", "std [%]", "model value", "change [%]"])]
     ls = r.get("least_squares")
     if ls:
         f = ls["filter"]
@@ -310,7 +310,7 @@ def model_markdown(r: dict) -> str:
                     f"{f['decimation']} ({f['rows']} rows). Condition number {ls['condition_number']:.4g}, rank "
                     f"{ls['rank']} ({ls['rank_rtol']}).\n\nCombinations fitted (monomials in the requested "
                     "parameters; the others held):\n\n")
-        text.append(table([[lab, fmt(v), fmt(s, ".3g")] for lab, v, s in zip(ls["combinations"]["monomials"],
+        text.append(markdown_table([[lab, fmt(v), fmt(s, ".3g")] for lab, v, s in zip(ls["combinations"]["monomials"],
                                                                           ls["combinations"]["values"],
                                                                           ls["combinations"]["std"])],
                           ["combination", "value", "std"]))
@@ -386,5 +386,5 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
                  legend=("reference", "motion"))
         files += ["data.csv", "run.png"]
     res["files"] = files + ["excitation.json"]
-    write_json(out / "excitation.json", res)
+    write_strict_json(out / "excitation.json", res)
     return res

@@ -29,13 +29,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from . import DEFAULT_MAX_DELAY, DEFAULT_VALIDATION, filters
+from . import DEFAULT_MAX_DELAY, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError
 from .simulate import simulate_fractional, simulate_integer
 from .stats import ar1_factor, nrmse
 
 __all__ = ["MAX_EVALUATIONS", "K_RANGE", "T_RANGE_PERIODS", "ALPHA_RANGE", "MAX_DELAY_SAMPLES",
-           "VALIDATION_RANGE", "VALUE_LIMIT", "FitError", "ServoFit", "identify_servo"]
+           "VALUE_LIMIT", "FitError", "ServoFit", "identify_servo"]
 
 #: Function evaluations of one least-squares fit, at most.
 MAX_EVALUATIONS = 400
@@ -44,7 +44,6 @@ K_RANGE = (1e-9, 1e9)
 T_RANGE_PERIODS = (1e-2, 1e7)       # T within [0.01 h, 1e7 h]
 ALPHA_RANGE = (0.05, 1.95)
 MAX_DELAY_SAMPLES = 1000
-VALIDATION_RANGE = (0.0, 0.5)
 #: Largest |u| [V] and |y| [rad] of a log: the fit squares and sums them (a residual of 1e300 overflows),
 #: and no servo's input or position comes near it.
 VALUE_LIMIT = 1e9
