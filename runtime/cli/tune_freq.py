@@ -26,13 +26,13 @@ def _values(text, flag: str, required: bool = False):
 
 
 def _specs(args, n: int):
-    from ..design.freq_report import per_joint
+    from ..design.freq_report import flag_per_joint
     from ..design.frequency import Spec
 
     cols = {}
     for key, flag, req in (("wc", "--wc", True), ("pm_deg", "--pm", True), ("t_db", "--T-db", False),
                            ("wt", "--wt", False), ("s_db", "--S-db", False), ("ws", "--ws", False)):
-        cols[key] = per_joint(_values(getattr(args, key), flag, req), n, flag)
+        cols[key] = flag_per_joint(_values(getattr(args, key), flag, req), n, flag)
     return [Spec(**{k: v[j] for k, v in cols.items()}, flat=args.flat) for j in range(n)]
 
 

@@ -37,7 +37,7 @@ from . import isodamping as iso
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
 
-__all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "per_joint",
+__all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "flag_per_joint",
            "choose_operator", "tuned_data", "tune_freq_config"]
 
 #: Largest phase error [deg] of the implemented controller against the design over [w_c/100, 100 w_c].
@@ -231,7 +231,7 @@ def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
 
 # --- a config -------------------------------------------------------------------------------------
 
-def per_joint(values, n: int, flag: str) -> list:
+def flag_per_joint(values, n: int, flag: str) -> list:
     """A flag's value per joint: one value for all, or n values."""
     if values is None:
         return [None] * n

@@ -308,7 +308,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import Criterion, judge, table
-    from .freq_report import tuned_data, choose_operator, per_joint
+    from .freq_report import choose_operator, flag_per_joint, tuned_data
     from .frequency import Infeasible, config_plants, design_freq, evaluate
 
     if family not in ("PIl", "PIlDa"):
@@ -333,8 +333,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     for e in eps_list:
         if not (math.isfinite(e) and 0 < e < 1):
             raise DesignError(f"--hysteresis: {e!r} rad is out of range; allowed: 0 < eps < 1 rad")
-    wcs = per_joint(wc, n, "--wc")
-    pms = per_joint(pm_deg if pm_deg is not None else [DEFAULT_PM], n, "--pm")
+    wcs = flag_per_joint(wc, n, "--wc")
+    pms = flag_per_joint(pm_deg if pm_deg is not None else [DEFAULT_PM], n, "--pm")
     for v in wcs:
         if v is not None and not (math.isfinite(v) and v > 0):
             raise DesignError(f"--wc: {v!r} rad/s is out of range; allowed: > 0")
