@@ -13,7 +13,7 @@ import pytest
 from scipy.optimize import brentq
 
 from fopid.runtime import lti
-from fopid.runtime.design.loop_shaping import analyse, design_piv
+from fopid.runtime.design.loop_shaping import analyse_piv, design_piv
 from fopid.runtime.fo.approx import approximate
 from fopid.runtime.sim.config import parse_experiment
 from fopid.runtime.sim.controllers import Controllers
@@ -166,7 +166,7 @@ def test_the_sampled_loop_equals_python_controls_discretization():
 
 def test_exact_margins_of_lino_and_maiones_design_equal_the_tuning_modules():
     d = design_piv(0.5)
-    a = analyse(d)
+    a = analyse_piv(d)
     L = (d.K_P + d.K_I / lti.s ** d.nu) * d.K_E / (lti.s * (d.T_E * lti.s + 1))
     m = lti.margins(L)
     assert abs(m.gain_crossover - a.crossover_rad_s) < 1e-9 * a.crossover_rad_s
@@ -181,7 +181,7 @@ def test_analyze_a_servo_config(tmp_path):
     j = data["joints"][0]
     loops = j["loops"]
     # the design's margins (paper 002: the rule's PI^0.5), the approximation's and the sampled loop's
-    a = analyse(design_piv(0.5))
+    a = analyse_piv(design_piv(0.5))
     assert abs(loops["exact"]["margins"]["phase_margin_deg"] - a.pm_exact_deg) < 0.05  # config gains rounded
     for k in ("exact", "implemented_continuous"):
         assert loops[k]["stable"] is True
