@@ -98,4 +98,5 @@ nav:
       - Tests: testing.md
       - Benchmarks: benchmarks.md
       - This site: site.md
+      - The public API: api.md
       - API: reference/

@@ -1,8 +1,9 @@
 """The ``fopid`` command line: one module per command group, each thin (parse, call, print).
 
 Each group module has ``register(subparsers)``, which adds its parser and sets ``func``, the
-handler that takes the parsed arguments and returns the exit code. Nothing imports this package
-(imports go cli -> capabilities -> sim/fo/lti).
+handler that takes the parsed arguments and returns the exit code. Nothing imports this package.
+
+May import: ``reproduce``, ``design``, ``export``, ``identify``, ``sweep``, ``lti``, ``sim``, ``fo``, ``fopid.generated``.
 """
 from __future__ import annotations
 
@@ -95,6 +96,26 @@ class _PipeSafe:
 
 
 def main(argv=None) -> int:
+    """Run the ``fopid`` command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``fopid`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code: 0 done, 2 bad input or a failed build (one line ``fopid: error: ...`` on
+        stderr, no traceback), 3 a run or design that did not meet its target, 130 interrupted
+        (Ctrl-C).
+
+    Examples
+    --------
+    >>> from fopid.runtime.cli import main
+    >>> main(["fo", "--help"])  # doctest: +SKIP
+    0
+    """
     if argv is None and not isinstance(sys.stdout, _PipeSafe):  # the console command, not a caller's main([...])
         sys.stdout = _PipeSafe(sys.stdout)
         try:

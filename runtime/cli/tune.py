@@ -4,11 +4,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..design import DEFAULT_BUDGET, DEFAULT_COMPARE_BUDGET, DEFAULT_FAMILIES, DEFAULT_TIME_LIMIT_S, NOISE_STD_RAD
 from ..sim.outputs import strict_json
 from ..sim.spec import CLAUSES, Specification
-from ..sweep.cluster import MAX_CONNECT_TIMEOUT_S
+from ..sweep.cluster import CONNECT_TIMEOUT_S, MAX_CONNECT_TIMEOUT_S
 from .common import DEFAULT_CONFIG_HELP, NOISE, SEED, Choices, config_or_default, floats, ranged
 
+
+__all__ = ["parse_steps", "register"]
 
 def _tune_spec(args) -> int:
     from ..design.report import tune_spec
@@ -59,11 +62,11 @@ def parse_steps(text: str) -> list:
 
 
 def _tune_compare(args) -> int:
-    from ..design.compare import compare
+    from ..design.compare import compare_families
 
     config = config_or_default(args.config)
     fams = [f.strip() for f in args.families.split(",") if f.strip()]
-    result = compare(config, Path(args.out), fams, noise_std_rad=args.noise, robust=args.robust,
+    result = compare_families(config, Path(args.out), fams, noise_std_rad=args.noise, robust=args.robust,
                      robust_samples=args.robust_samples, budget=args.budget, time_limit_s=args.time_limit,
                      seed=args.seed, workers=args.workers, progress=not args.quiet,
                      ship=Path(args.ship) if args.ship else None)
@@ -81,10 +84,10 @@ def _tune(args) -> int:
         return _tune_spec(args)
     if args.tune_command == "compare":
         return _tune_compare(args)
-    from ..design.loop_shaping import analyse, design_piv
+    from ..design.loop_shaping import analyse_piv, design_piv
 
     d = design_piv(args.nu, args.ub, args.eps, args.ke, args.te)
-    a = analyse(d, args.order, args.center)
+    a = analyse_piv(d, args.order, args.center)
     out = {"nu": d.nu, "u_B": d.u_B, "eps": d.eps, "K_E": d.K_E, "T_E": d.T_E, "a": d.a, "T_C": d.T_C,
            "K_I": d.K_I, "K_P": d.K_P, "formula_pm_deg": d.formula_pm_deg, "crossover_rad_s": a.crossover_rad_s,
            "pm_exact_deg": a.pm_exact_deg, "pm_approx_deg": a.pm_approx_deg, "pm_python_control_deg": a.pm_control_deg,
@@ -129,15 +132,15 @@ def register(sub) -> None:
     ts.add_argument("--robust", default=None, help="sweep file whose variants must all meet the spec (default: the nominal plant only)")
     ts.add_argument("--robust-samples", type=int, default=8,
                     help="variants of --robust used in the search (0: verify on them only)")
-    ts.add_argument("--budget", type=int, default=1500,
+    ts.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
                     help="candidates to evaluate, at most (whole generations: 5 per tuned variable, 10 .. 60)")
-    ts.add_argument("--time-limit", type=float, default=600.0, help="wall time of the search, at most [s]")
+    ts.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="wall time of the search, at most [s]")
     ts.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (same seed, same result)")
     ts.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core; 1: in this process)")
     ts.add_argument("--scheduler", default=None,
                     help="address of an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")
     ts.add_argument("--connect-timeout", type=ranged(float, 0, MAX_CONNECT_TIMEOUT_S, lo_open=True, unit="s"),
-                    default=10.0, metavar="S",
+                    default=CONNECT_TIMEOUT_S, metavar="S",
                     help="seconds to wait for --scheduler to answer")
     for key, c in CLAUSES.items():
         default = getattr(Specification(), key)
@@ -153,12 +156,12 @@ def register(sub) -> None:
     tc = tsub.add_parser("compare", help="tune FO and integer-order families alike and compare them")
     tc.add_argument("config", nargs="?", default=None, help=f"config (TOML; default: {DEFAULT_CONFIG_HELP})")
     tc.add_argument("--out", default="out/compare", help="output folder")
-    tc.add_argument("--families", default="PD,PDa,PID,PIlDa", help="the families, comma-separated")
+    tc.add_argument("--families", default=",".join(DEFAULT_FAMILIES), help="the families, comma-separated")
     tc.add_argument("--robust", default=None, help="sweep file: robustness pass rate of each tuned family (default: none)")
     tc.add_argument("--robust-samples", type=int, default=0, help="variants of --robust used in the search")
-    tc.add_argument("--noise", type=NOISE, default=1e-4, help="encoder noise std for the noise sensitivity [rad]")
-    tc.add_argument("--budget", type=int, default=3000, help="candidates per family")
-    tc.add_argument("--time-limit", type=float, default=600.0, help="wall time of each family's search, at most [s]")
+    tc.add_argument("--noise", type=NOISE, default=NOISE_STD_RAD, help="encoder noise std for the noise sensitivity [rad]")
+    tc.add_argument("--budget", type=int, default=DEFAULT_COMPARE_BUDGET, help="candidates per family")
+    tc.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="wall time of each family's search, at most [s]")
     tc.add_argument("--seed", type=SEED, default=1, help="seed of the optimizer (the same for every family)")
     tc.add_argument("--workers", type=int, default=None, help="Dask workers, 1 .. 4 per core (default: one per core)")
     tc.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -1,7 +1,7 @@
 """PI^nu loop-shaping design for DC servos (Lino & Maione [L]) and its exact analysis.
 
 :func:`design_piv` applies eqs. 19-22 (formulas generated from ``fopid.derive.symbolic.tuning``).
-:func:`analyse` then measures the design on the exact fractional loop
+:func:`analyse_piv` then measures the design on the exact fractional loop
 G(j w) = K_I (1 + T_C (j w)^nu)/(j w)^nu * K_E/(j w (1 + j w T_E)): gain crossover and
 phase margin by root-finding (Brent's method on log|G|, bracketed by a coarse scan),
 the closed-loop -3 dB bandwidth likewise, and the same quantities on the loop with
@@ -29,6 +29,8 @@ from fopid.generated import tuning as tg
 from ..fo.approx import maione
 from . import DesignError
 
+
+__all__ = ["PIvDesign", "design_piv", "Analysis", "rational_loop", "analyse_piv", "piv_bode"]
 
 @dataclass(frozen=True)
 class PIvDesign:
@@ -61,7 +63,31 @@ class PIvDesign:
 
 def design_piv(nu: float, u_B: float = 0.07, eps: float = 0.01, K_E: float | None = None,
                T_E: float | None = None) -> PIvDesign:
-    """Eqs. 19-22 of [L]; raises :class:`DesignError` naming the cause of an impossible design."""
+    """Lino & Maione's PI^nu rule, eqs. 19-22 of [L].
+
+    Parameters
+    ----------
+    nu : float
+        The integral's order, 0 < nu < 1.
+    u_B : float
+        u_B = w_B T_E, the normalized bandwidth.
+    eps : float
+        A(u_B) B(u_B) = eps, the rule's tolerance.
+    K_E : float, optional
+        The plant's gain [rad/(V s)] (default the paper's servo).
+    T_E : float, optional
+        The plant's time constant [s] (default the paper's servo).
+
+    Returns
+    -------
+    PIvDesign
+        K_P, K_I, T_C = K_P/K_I [s^nu] for G_C = K_P + K_I/s^nu.
+
+    Raises
+    ------
+    DesignError
+        An impossible design, naming the cause.
+    """
     K_E = servo.DEFAULTS["K_E"] if K_E is None else float(K_E)
     T_E = servo.DEFAULTS["T_E"] if T_E is None else float(T_E)
     if not (math.isfinite(nu) and 0 < nu < 1):
@@ -121,7 +147,7 @@ def rational_loop(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float
     return num, den
 
 
-def analyse(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0) -> Analysis:
+def analyse_piv(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0) -> Analysis:
     """Crossover, margins and bandwidth of the exact loop and of its rational approximation."""
     import control
 
@@ -147,7 +173,7 @@ def analyse(d: PIvDesign, order: int = 5, center: float = 1.0, gain: float = 1.0
                     center, maxre)
 
 
-def bode(d: PIvDesign, w, order: int = 5, center: float = 1.0) -> dict:
+def piv_bode(d: PIvDesign, w, order: int = 5, center: float = 1.0) -> dict:
     """Open- and closed-loop magnitude [dB] and phase [deg], exact and approximated, at w [rad/s]."""
     w = np.asarray(w, dtype=float)
     G = d.open_loop(w)

@@ -48,8 +48,15 @@ from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
 from ..sim.metrics import figures
 from ..sim.spec import Specification, clause_value, violation
-from . import OBJECTIVES, DesignError
+from . import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, OBJECTIVES, DesignError
 from ..sim.units import common, joint_kinds, position_units
+
+__all__ = ["TUNED", "SEARCH", "OPERATOR_SEARCH", "DEFAULT_STEPS", "PRISMATIC_STEPS",
+           "PRISMATIC_STEP_FRACTION", "MAX_STEPS", "STOPPED_VIOLATION", "STOPPED_OBJECTIVE",
+           "MAX_EVALUATIONS", "MAX_RUNS_PER_CANDIDATE", "CHUNKS_PER_SLOT", "Variable",
+           "SearchSpace", "Problem", "run_candidate", "run_candidates", "SpecDesign", "population",
+           "design_spec", "step_text", "default_steps", "design_cases", "make_problem",
+           "default_workers"]
 
 #: The gains each family tunes, per joint (config keys).
 TUNED = {f: tuned_gains(f) for f in FAMILIES}
@@ -364,7 +371,7 @@ def run_candidates(problem: Problem, controllers: list[dict], detail: bool = Fal
 # --- the search ----------------------------------------------------------------------------------
 
 @dataclass
-class Design:
+class SpecDesign:
     """The outcome of a search: the best point, its evaluation and the history."""
 
     family: str
@@ -465,10 +472,47 @@ def population(space: SearchSpace, budget: int, popsize: int | None = None) -> t
     return mult, members
 
 
-def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = 1500,
-           time_limit_s: float = 600.0, seed: int = 1, popsize: int | None = None, client=None,
-           progress: bool = True, strategy: str = "best1bin") -> Design:
-    """Search the gains (differential evolution, the spec as constraints); return the best point."""
+def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, budget: int = DEFAULT_BUDGET,
+                time_limit_s: float = DEFAULT_TIME_LIMIT_S, seed: int = 1, popsize: int | None = None, client=None,
+           progress: bool = True, strategy: str = "best1bin") -> SpecDesign:
+    """Search the gains of one family to a step-response specification: scipy's differential
+    evolution with the specification's clauses as constraints (feasibility rules), every candidate run
+    on the realistic loop through the batch kernel.
+
+    Parameters
+    ----------
+    problem : Problem
+        The config, the design steps, the robustness variants, the specification and the objective
+        (:func:`make_problem`).
+    space : SearchSpace
+        The tuned quantities and their ranges.
+    base_controller : dict
+        The config's ``[controller]`` table: the values that are not tuned.
+    budget : int
+        Candidates evaluated, at most (every one is a closed-loop run per step and variant).
+    time_limit_s : float
+        Wall time of the search, at most [s].
+    seed : int
+        The optimizer's seed (the same seed gives the same result).
+    popsize : int, optional
+        Members per generation (default 5 per variable, 10 .. 60, fewer within a small budget).
+    client : dask.distributed.Client, optional
+        Evaluate the generations on these workers (default: in this process).
+    progress : bool
+        Show a progress bar.
+    strategy : str
+        scipy's mutation strategy.
+
+    Returns
+    -------
+    SpecDesign
+        The best point (feasible before infeasible, then by objective), its evaluation, the history.
+
+    Raises
+    ------
+    DesignError
+        A budget out of range (naming ``--budget``).
+    """
     from scipy.optimize import NonlinearConstraint, differential_evolution
     from tqdm import tqdm
 
@@ -516,7 +560,7 @@ def design(problem: Problem, space: SearchSpace, base_controller: dict, *, budge
     key = min(ev.cache, key=lambda k: (not ev.cache[k]["feasible"], sum(ev.cache[k]["violation"].values()),
                                        ev.cache[k]["objective"]))
     best_z = np.frombuffer(key, dtype=float).copy()
-    return Design(space.family, space, best_z, ev.cache[key], start, ev.evaluations, ev.evaluations * nruns,
+    return SpecDesign(space.family, space, best_z, ev.cache[key], start, ev.evaluations, ev.evaluations * nruns,
                   time.perf_counter() - t0, history, stopped_by[0], ev.kernel_s)
 
 

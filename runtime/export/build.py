@@ -24,6 +24,9 @@ from fopid.generated import controller as gc
 from ..export.controller import WARN_FLAGS
 from ..sim.outputs import json_text
 
+__all__ = ["INSTRUCTIONS_PER_TICK", "FLOAT_TOLERANCE", "TARGET_MHZ", "ExportedController",
+           "closed_loop_effect", "cross_tools", "target_report", "export_controller"]
+
 #: Qemu's MPS2 SysTick runs at 25 MHz; with ``-icount shift=0`` one instruction takes 1 ns.
 INSTRUCTIONS_PER_TICK = 40
 #: The float export's replay tolerance, relative to max(1 V, |u|): fixed (docs/export.md). float32
@@ -166,13 +169,44 @@ def _fopid_version() -> str:
 def export_controller(config: Path, out: Path, precision: str = "double", prefix: str = "fopid_",
                       runtime_params: bool = False, force: bool = False, target: bool = True,
                       on_bad_sample: str = "zero") -> dict:
-    """The whole ``fopid export controller`` job. Every request is checked before anything is
-    written; the folder is written at once (built in a temporary folder beside it). ``on_bad_sample``:
-    what a bad sample commands, ``zero`` (0 V) or ``hold`` (the last good command)."""
+    """The whole ``fopid export controller`` job (docs/export.md).
+
+    Every request is checked before anything is written; the folder is written at once (built in a
+    temporary folder beside it).
+
+    Parameters
+    ----------
+    config : str or Path
+        The config whose controllers are exported.
+    out : str or Path
+        The output folder (C sources, header, test harness, README.md, reference data).
+    precision : {"double", "float"}
+        The arithmetic of the exported step.
+    prefix : str
+        The prefix of every C name.
+    runtime_params : bool
+        Gains and operator coefficients in a struct set at run time, instead of compile-time constants.
+    force : bool
+        Replace a folder fopid wrote before.
+    target : bool
+        Compile and run the test harness against the reference data.
+    on_bad_sample : {"zero", "hold"}
+        What a bad sample commands: 0 V, or the last good command.
+
+    Returns
+    -------
+    dict
+        The description of what was written, with the harness's measured agreement.
+
+    Raises
+    ------
+    ExportError
+        A ValueError of one line naming the refused option.
+    """
     import tempfile
 
-    from ..export.controller import (ExportError, _env, _context, check_out, check_request, describe, load, record_reference,
-                         render_reference, render_sources, write_folder)
+    from ..export.controller import (ExportError, check_out, check_request, describe, load, record_reference,
+                                     render_reference, render_sources, template_context, template_env, write_folder)
     from ..sim.tomlfile import load_toml
 
     config, out = Path(config), Path(out)
@@ -223,8 +257,8 @@ def export_controller(config: Path, out: Path, precision: str = "double", prefix
                     "tolerance_text": text, "ref_samples": int(ref["t"].size), "closed_loop": effect,
                     "target": tgt, "host_test": proc.stdout.strip(), "state_bytes": int(ctypes.sizeof(host.state)),
                     "duration": ex.duration, "target_mhz": TARGET_MHZ}
-        ctx = {**_context(d), **measured, "values": d["values"], "version": _fopid_version()}
-        files["README.md"] = _env().get_template("README.md.j2").render(ctx)
+        ctx = {**template_context(d), **measured, "values": d["values"], "version": _fopid_version()}
+        files["README.md"] = template_env().get_template("README.md.j2").render(ctx)
         files["export.json"] = json_text({**d, "measured": measured}) + "\n"
     write_folder(files, out, force)
     return {**d, "measured": measured}

@@ -23,6 +23,10 @@ import numpy as np
 
 from fopid.generated import fo
 
+__all__ = ["DEFAULT_BAND", "MAX_ORDER", "BAND_LIMITS", "REFINED_GAINS", "NU_RANGE", "check_nu",
+           "check_positive", "Approximation", "DiscreteFilter", "maione", "oustaloup",
+           "oustaloup_refined", "tustin_zpk", "real_root_sos", "METHODS", "approximate"]
+
 #: The default band [rad/s] of every approximation (and of a config's ``controller.operator.band``):
 #: four decades around the 1-100 rad/s crossovers of the papers' servos.
 DEFAULT_BAND = (0.1, 1000.0)
@@ -69,7 +73,8 @@ def _check_band(band) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_positive(name: str, value: float, unit: str) -> float:
+def check_positive(name: str, value: float, unit: str) -> float:
+    """``value`` as a float when finite and > 0, else ValueError naming ``name`` and its ``unit``."""
     value = float(value)
     if not (np.isfinite(value) and value > 0):
         raise ValueError(f"{name}: {value!r} {unit} is out of range; allowed: > 0")
@@ -116,10 +121,10 @@ class Approximation:
 
     def discretize(self, period: float = 1e-3, prewarp: float | None = None) -> "DiscreteFilter":
         """Tustin's rule s = c (z - 1)/(z + 1), c = 2/T, or w_p / tan(w_p T/2) with prewarping at w_p [rad/s]."""
-        period = _check_positive("period", period, "s")
+        period = check_positive("period", period, "s")
         c = 2.0 / period
         if prewarp is not None:
-            prewarp = _check_positive("prewarp", prewarp, "rad/s")
+            prewarp = check_positive("prewarp", prewarp, "rad/s")
             if prewarp * period / 2 >= np.pi / 2:
                 raise ValueError(f"prewarp: {prewarp} rad/s is at or above the Nyquist frequency {np.pi / period:.6g} rad/s")
             c = prewarp / np.tan(prewarp * period / 2)
@@ -209,7 +214,7 @@ def maione(nu: float, order: int = 5, center: float = 1.0, band=None) -> Approxi
     s^nu ~ center^nu alpha_N(nu, s/center)/beta_N(nu, s/center).
     """
     nu, N = check_nu(nu, "maione"), _check_order(order)
-    center = _check_positive("center", center, "rad/s")
+    center = check_positive("center", center, "rad/s")
     band = _check_band(band) if band is not None else (center / 100, center * 100)
     a, b = fo.maione_coefficients(N, nu)
     scale = center ** -np.arange(N, -1, -1.0)  # x = s/center
@@ -365,8 +370,38 @@ METHODS = {
 
 
 def approximate(method: str, nu: float, order: int, band=None, center: float | None = None) -> Approximation:
-    """The approximation of s^nu by ``method`` (a key of :data:`METHODS`) on ``band`` [rad/s]
-    (default :data:`DEFAULT_BAND`); Maione is centred on the band's geometric mean unless ``center`` is given."""
+    """The approximation of s^nu by ``method``.
+
+    Parameters
+    ----------
+    method : str
+        A key of :data:`METHODS` (``"maione"``, ``"oustaloup"``, ``"oustaloup-refined"``).
+    nu : float
+        The order of s^nu (non-integer).
+    order : int
+        The approximation order N (1 .. :data:`MAX_ORDER`).
+    band : (float, float), optional
+        The approximation band [rad/s]; default :data:`DEFAULT_BAND`.
+    center : float, optional
+        Maione's centre frequency [rad/s]; default the band's geometric mean.
+
+    Returns
+    -------
+    Approximation
+        Its zeros, poles and gain; ``errors()`` against the exact s^nu, ``discretize(period)``.
+
+    Raises
+    ------
+    ValueError
+        An unknown method, or an order, band or centre out of range (named).
+
+    Examples
+    --------
+    >>> from fopid.runtime.fo import approximate
+    >>> a = approximate("oustaloup", 0.5, 4, (1e-2, 1e2))
+    >>> a.errors((0.1, 10))["max_mag_error_db"] < 0.05  # a decade inside the band
+    True
+    """
     if method not in METHODS:
         raise ValueError(f"method: {method!r} is not one of {', '.join(METHODS)}")
     band = _check_band(band) if band is not None else DEFAULT_BAND

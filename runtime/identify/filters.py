@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
+__all__ = ["ORDER", "ZeroPhase", "design_filter"]
+
 #: Order of the Butterworth filter (run twice: zero phase, effective order 8).
 ORDER = 4
 
@@ -74,7 +76,7 @@ class ZeroPhase:
                 "cutoff_hz": self.cutoff_hz, "edge_samples_dropped": self.edge}
 
 
-def design(cutoff_hz: float, period: float, option: str = "--cutoff") -> ZeroPhase:
+def design_filter(cutoff_hz: float, period: float, option: str = "--cutoff") -> ZeroPhase:
     """The filter of ``cutoff_hz``: 0 < cutoff < a quarter of the sampling rate."""
     fs = 1.0 / period
     if not (isinstance(cutoff_hz, (int, float)) and math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.25 * fs):

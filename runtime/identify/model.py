@@ -52,9 +52,15 @@ from fopid.generated import _clib
 
 from ..sim.models import import_from_folder
 
-from . import filters
+from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
 from .stats import ar1_factor, nrmse
+
+__all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
+           "LS_START_RTOL", "MAX_LS_ROWS", "IdentificationError", "load_regressor",
+           "Selection", "select", "Signals", "prepare", "LinearFit", "base_combinations",
+           "linear_fit", "OutputErrorFit", "check_config", "output_error_fit",
+           "ModelIdentification", "classify", "identify_model"]
 
 #: Singular values below this fraction of the largest (column-normalized A) count as zero.
 RANK_RTOL = 1e-6
@@ -65,11 +71,8 @@ MAX_EVALUATIONS = 500
 MAX_OE_EVALUATIONS = 200
 #: The least-squares estimates start the output error only if each one's relative std is below this.
 LS_START_RTOL = 0.05
-#: Default cutoff of the zero-phase filter [Hz] (8x the top harmonic of the default excitation).
-DEFAULT_CUTOFF_HZ = 5.0
-VALIDATION_RANGE = (0.0, 0.5)
 #: Rows of the least-squares problem, at most (after decimation).
-MAX_ROWS = 2_000_000
+MAX_LS_ROWS = 2_000_000
 
 
 class IdentificationError(ValueError):
@@ -77,7 +80,23 @@ class IdentificationError(ValueError):
 
 
 def load_regressor(model):
-    """The generated regressor module of a model (``regressor_<module>`` beside the model's module)."""
+    """The generated regressor module of a model (``regressor_<module>`` beside the model's module).
+
+    Parameters
+    ----------
+    model : str, Path or module
+        The model (:func:`~fopid.runtime.sim.models.load_model`).
+
+    Returns
+    -------
+    module
+        The generated regressor u = Y(q, qd, qdd) phi and its parameter names.
+
+    Raises
+    ------
+    ValueError
+        A model without a generated regressor (derive it again), named.
+    """
     module = Path(model.__file__).stem
     folder = Path(model.HERE)
     name = f"regressor_{module}"
@@ -174,7 +193,7 @@ class Signals:
 
 def prepare(data: Data, cutoff_hz: float, validation: float) -> Signals:
     """Section 2 of the module docstring."""
-    zf = filters.design(cutoff_hz, data.period)
+    zf = filters.design_filter(cutoff_hz, data.period)
     n = data.samples
     if n < zf.min_samples:
         raise DataError(f"data: {data.source} has {n} samples; at --cutoff {cutoff_hz:g} Hz the filter drops "
@@ -499,9 +518,39 @@ def classify(model, reg, names: list[str]) -> tuple[list[str], list[str]]:
 
 
 def identify_model(model, data: Data, names: list[str], values: dict | None = None, config=None,
-                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, validation: float = 0.25, progress=None) -> ModelIdentification:
-    """Identify ``names`` of ``model`` from ``data`` (module docstring); ``values``: the held values
-    (default the model's); ``config``: the Experiment that recorded the data (output error)."""
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, validation: float = DEFAULT_VALIDATION, progress=None) -> ModelIdentification:
+    """Identify named parameters of a chain model from a log: least squares on the generated
+    regressor, then output error through the batch kernel when ``config`` is given (module docstring).
+
+    Parameters
+    ----------
+    model : str, Path or module
+        The model (:func:`~fopid.runtime.sim.models.load_model`).
+    data : Data
+        The log.
+    names : list of str
+        The parameters identified.
+    values : dict, optional
+        The held values of the other parameters (default the model's).
+    config : Experiment, optional
+        The experiment that recorded the data (for the output-error stage).
+    cutoff_hz : float
+        The zero-phase filter's cutoff [Hz] for the derivatives of the positions.
+    validation : float
+        The final fraction of the log held back for validation (0 .. 0.5).
+    progress : callable, optional
+        Called with progress messages.
+
+    Returns
+    -------
+    ModelIdentification
+        The values, their standard deviations, the fit and validation errors.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, an unidentifiable set (naming the dependent columns), or an option out of range.
+    """
     if not (VALIDATION_RANGE[0] <= validation <= VALIDATION_RANGE[1]):
         raise ValueError(f"--validation: {validation!r} is out of range; allowed: {VALIDATION_RANGE[0]} .. "
                          f"{VALIDATION_RANGE[1]}")
@@ -532,8 +581,8 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
         if progress:
             progress("filtering and building the regressor")
         sig = prepare(data, cutoff_hz, validation)
-        if sig.q.shape[0] * model.n_joints > MAX_ROWS:
-            raise DataError(f"data: {sig.q.shape[0] * model.n_joints} regression rows; allowed: at most {MAX_ROWS}")
+        if sig.q.shape[0] * model.n_joints > MAX_LS_ROWS:
+            raise DataError(f"data: {sig.q.shape[0] * model.n_joints} regression rows; allowed: at most {MAX_LS_ROWS}")
         sel = select(reg, values, lin)
         p = model.parameters(**values)
         try:

@@ -1,79 +1,24 @@
 """Outputs of an identification: strict JSON, PNG plots (matplotlib Agg), report.md, TOML files."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
+from ..sim.config_writer import write_config
 from ..sim.outfolder import open_atomic, savefig, write_text
 from ..sim.outputs import strict_json
 from ..sim.tomlfile import load_toml
 
 
-def write_json(path: Path, obj) -> Path:
+__all__ = ["write_strict_json", "plot_fit", "plot_series", "fmt", "markdown_table", "model_source",
+           "identified_model_file", "identified_config", "shipped_config_for", "servo_outputs",
+           "servo_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
+
+def write_strict_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
     write_text(path, strict_json(obj) + "\n")
     return path
-
-
-# --- TOML (the subset model files and configs use) ------------------------------------------
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"TOML: {v!r} is not a finite number")
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"TOML: cannot write {type(v).__name__}")
-
-
-def _key(k: str) -> str:
-    return k if k.replace("_", "").replace("-", "").isalnum() else _value(k)
-
-
-def _is_table_array(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def toml_text(doc: dict, header: str = "") -> str:
-    """A TOML document in the style of fopid's files: top-level tables as [table] (a table inside a
-    table as [table.sub]), arrays of tables as [[name]], everything deeper as inline values."""
-    out = ["# " + header.rstrip("\n").replace("\n", "\n# ") + "\n"] if header else []
-    top = {k: v for k, v in doc.items() if not isinstance(v, dict) and not _is_table_array(v)}
-    out += [f"{_key(k)} = {_value(v)}\n" for k, v in top.items()]
-
-    def table(name: str, t: dict, array: bool = False):
-        out.append(("\n" if out else "") + (f"[[{name}]]\n" if array else f"[{name}]\n"))
-        subs = {}
-        for k, v in t.items():
-            if k in SUBTABLES and isinstance(v, dict) and not array:
-                subs[k] = v
-            else:
-                out.append(f"{_key(k)} = {_value(v)}\n")
-        for k, v in subs.items():
-            table(f"{name}.{_key(k)}", v)
-
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            table(_key(k), v)
-        elif _is_table_array(v):
-            for item in v:
-                table(_key(k), item, array=True)
-    return "".join(out)
-
-
-#: Tables written as [parent.name] sections rather than inline (the configs' style).
-SUBTABLES = ("operator",)
 
 
 # --- plots ------------------------------------------------------------------------------------
@@ -138,7 +83,7 @@ def fmt(v, spec: str = ".6g") -> str:
     return "n/a" if v is None else format(v, spec)
 
 
-def table(rows: list[list], head: list[str]) -> str:
+def markdown_table(rows: list[list], head: list[str]) -> str:
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(out) + "\n"
@@ -183,8 +128,8 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
         else:
             params[k] = {"value": text}
     path = out / "model.toml"
-    write_text(path, toml_text(doc, f"fopid identify: {source.name} with identified values ({note}).\n"
-                                   "Derive: fopid derive --model model.toml --out DIR; or name it in a config."))
+    write_config(path, doc, f"fopid identify: {source.name} with identified values ({note}).\n"
+                            "Derive: fopid derive --model model.toml --out DIR; or name it in a config.")
     return path
 
 
@@ -200,14 +145,14 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     if not pl:
         doc.pop("plant")
     path = out / "config.toml"
-    write_text(path, toml_text(doc, "fopid identify: the experiment on the identified model (fopid simulate / "
-                                   "fopid tune spec config.toml)"))
+    write_config(path, doc, "fopid identify: the experiment on the identified model (fopid simulate / "
+                            "fopid tune spec config.toml)")
     return path
 
 
 def shipped_config_for(model_name: str) -> Path | None:
     """The first shipped config (by name) whose experiment runs ``model_name``."""
-    from ..sim.models import DEFAULT_MODEL
+    from ..sim.shipped import DEFAULT_MODEL
     from ..sim.shipped import shipped_configs
 
     for p in shipped_configs():
@@ -241,7 +186,7 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
         res["tune"] = {"piv": f"fopid tune piv --nu 0.5 --ke {p['K']:.6g} --te {p['T']:.6g}",
                        "spec": f"fopid tune spec {out / 'config.toml'} --out DIR"}
     res["files"] = files + ["report.md"]
-    write_json(out / "identified.json", res)
+    write_strict_json(out / "identified.json", res)
     write_text(out / "report.md", servo_markdown(res))
     return res
 
@@ -261,11 +206,11 @@ def servo_markdown(r: dict) -> str:
             f"{r['data']['samples']} samples at {r['data']['period_s']:g} s.\n\n",
             "Output-error fit through the exact response to the logged ZOH input (`fopid.runtime.identify.servo`); "
             "standard deviations from the Jacobian, s^2 (J^T J)^-1, white residuals assumed.\n\n",
-            table(rows, ["parameter", "value", "std", "unit", "std [%]"]),
+            markdown_table(rows, ["parameter", "value", "std", "unit", "std [%]"]),
             f"\nCondition number of the (scaled) Jacobian: {r['condition_number']:.4g}; {r['evaluations']} evaluations "
             f"({r['status']}); residual std {r['residual_std_rad']:.3g} rad.\n",
             "\n## Fit\n\nfit % = 100 - NRMSE, NRMSE = 100 ||y - model|| / ||y - mean y|| (simulated from the start; "
-            "the validation part was not fitted).\n\n", table(fits, ["part", "fit %", "NRMSE %", "rms [rad]", "samples", "t [s]"]),
+            "the validation part was not fitted).\n\n", markdown_table(fits, ["part", "fit %", "NRMSE %", "rms [rad]", "samples", "t [s]"]),
             "\n![fit](fit.png)\n"]
     if "delay" in r:
         text.append("\n![delay](delay.png)\n")
@@ -340,7 +285,7 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
     identified_config(out, model_ref, base, plant, drop)
     files += ["config.toml", "report.md"]
     out_json["files"] = files
-    write_json(out / "identified.json", out_json)
+    write_strict_json(out / "identified.json", out_json)
     write_text(out / "report.md", model_markdown(out_json))
     return out_json
 
@@ -356,7 +301,7 @@ def model_markdown(r: dict) -> str:
                      fmt(mv), fmt(100 * (v - mv) / mv, "+.3g") if mv else "n/a"])
     text = [f"# Identification of {r['model']}\n\n{r['reference']}. Data: `{r['data']['file']}` "
             f"({r['data']['samples']} samples at {r['data']['period_s']:g} s).\n\n",
-            table(rows, ["parameter", "identified", "std", "unit", "std [%]", "model value", "change [%]"])]
+            markdown_table(rows, ["parameter", "identified", "std", "unit", "std [%]", "model value", "change [%]"])]
     ls = r.get("least_squares")
     if ls:
         f = ls["filter"]
@@ -365,7 +310,7 @@ def model_markdown(r: dict) -> str:
                     f"{f['decimation']} ({f['rows']} rows). Condition number {ls['condition_number']:.4g}, rank "
                     f"{ls['rank']} ({ls['rank_rtol']}).\n\nCombinations fitted (monomials in the requested "
                     "parameters; the others held):\n\n")
-        text.append(table([[lab, fmt(v), fmt(s, ".3g")] for lab, v, s in zip(ls["combinations"]["monomials"],
+        text.append(markdown_table([[lab, fmt(v), fmt(s, ".3g")] for lab, v, s in zip(ls["combinations"]["monomials"],
                                                                           ls["combinations"]["values"],
                                                                           ls["combinations"]["std"])],
                           ["combination", "value", "std"]))
@@ -404,9 +349,8 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
 
     f = design.fourier
     n = model.n_joints
-    write_text(out / "excitation.toml", toml_text(cfg_doc, "fopid excite: the excitation experiment. Run it on "
-                                                            "the simulated rig: fopid excite --run excitation.toml "
-                                                            "--out DIR"))
+    write_config(out / "excitation.toml", cfg_doc, "fopid excite: the excitation experiment. Run it on the simulated "
+                                                  "rig: fopid excite --run excitation.toml --out DIR")
     ex_period = cfg_doc["experiment"]["period"]
     t = np.arange(int(round(cfg_doc["experiment"]["duration"] / ex_period)) + 1) * ex_period
     q, qd, qdd = f.evaluate(t)
@@ -442,5 +386,5 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
                  legend=("reference", "motion"))
         files += ["data.csv", "run.png"]
     res["files"] = files + ["excitation.json"]
-    write_json(out / "excitation.json", res)
+    write_strict_json(out / "excitation.json", res)
     return res

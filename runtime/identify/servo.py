@@ -29,10 +29,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
-from . import filters
+from . import DEFAULT_MAX_DELAY, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError
 from .simulate import simulate_fractional, simulate_integer
 from .stats import ar1_factor, nrmse
+
+__all__ = ["MAX_EVALUATIONS", "K_RANGE", "T_RANGE_PERIODS", "ALPHA_RANGE", "MAX_DELAY_SAMPLES",
+           "VALUE_LIMIT", "FitError", "ServoFit", "identify_servo"]
 
 #: Function evaluations of one least-squares fit, at most.
 MAX_EVALUATIONS = 400
@@ -41,8 +44,6 @@ K_RANGE = (1e-9, 1e9)
 T_RANGE_PERIODS = (1e-2, 1e7)       # T within [0.01 h, 1e7 h]
 ALPHA_RANGE = (0.05, 1.95)
 MAX_DELAY_SAMPLES = 1000
-DEFAULT_MAX_DELAY = 50
-VALIDATION_RANGE = (0.0, 0.5)
 #: Largest |u| [V] and |y| [rad] of a log: the fit squares and sums them (a residual of 1e300 overflows),
 #: and no servo's input or position comes near it.
 VALUE_LIMIT = 1e9
@@ -113,7 +114,7 @@ def _starting_values(u: np.ndarray, y: np.ndarray, h: float) -> tuple[float, flo
     n = y.size
     cutoff = min(20.0, 0.1 / h)
     for _ in range(8):  # a short log needs a higher cutoff (a shorter start-up)
-        zf = filters.design(cutoff, h)
+        zf = filters.design_filter(cutoff, h)
         if zf.min_samples <= n:
             break
         cutoff = min(2.0 * cutoff, 0.2 / h)
@@ -206,8 +207,35 @@ def _fit(problem: _Problem, z0, lo, hi):
 
 
 def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: bool = False,
-                   validation: float = 0.25, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
-    """Fit the servo model to joint ``joint`` (0-based) of a log; see the module for the method."""
+                   validation: float = DEFAULT_VALIDATION, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
+    """Fit the servo model K/(s (T s + 1)), or K/(s (T s^alpha + 1)), to one joint of a log by
+    output error (module docstring).
+
+    Parameters
+    ----------
+    data : Data
+        The log (:func:`~fopid.runtime.identify.data.read_csv`).
+    joint : int
+        The joint, 0-based.
+    fractional : bool
+        Fit the fractional model (alpha free).
+    delay : bool
+        Also fit an input delay [samples], on a grid up to ``max_delay``.
+    validation : float
+        The final fraction of the log held back for validation (0 .. 0.5).
+    max_delay : int
+        Largest delay of the grid [samples].
+
+    Returns
+    -------
+    ServoFit
+        K [rad/(V s)], T [s] (and alpha, delay), their standard deviations, the fit and validation errors.
+
+    Raises
+    ------
+    ValueError
+        An option out of range or a log that cannot be fitted, named.
+    """
     if not 0 <= joint < data.n_joints:
         raise DataError(f"--joint: {joint + 1} is out of range; allowed: 1 .. {data.n_joints} (the joints of "
                         f"{data.source})")

@@ -17,7 +17,9 @@ import math
 
 import numpy as np
 
-from .fotf import FOTF, _combine, _const, _key
+from .fotf import FOTF, as_system, combine_terms, constant_poly, term_key
+
+__all__ = ["to_control", "from_control"]
 
 def _fo_approx():
     from ..fo import approx  # fopid's approximations of s^nu
@@ -74,6 +76,8 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     method : str
         The approximation of s^nu, 0 < nu < 1: a name of ``fopid.runtime.fo.approx.METHODS``
         (``"maione"``, ``"oustaloup"``, ``"oustaloup-refined"``). Default ``"oustaloup"`` (FOMCON's
@@ -95,9 +99,9 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
     """
     import control
 
-    from .freq import _system, freqresp
+    from .freq import freqresp
 
-    G = _system(G)
+    G = as_system(G)
     fo = _fo_approx()
     if method not in fo.METHODS:
         raise ValueError(f"method: {method!r} is not one of {', '.join(fo.METHODS)}")
@@ -133,7 +137,22 @@ def to_control(G, method: str = "oustaloup", order: int = 5, band=None, pade: in
 
 
 def from_control(sys) -> FOTF:
-    """An FOTF from a continuous-time SISO python-control ``TransferFunction`` or ``StateSpace``."""
+    """An FOTF from a continuous-time SISO python-control system.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction or control.StateSpace
+        Continuous time, one input and one output.
+
+    Returns
+    -------
+    FOTF
+
+    Raises
+    ------
+    ValueError
+        A discrete-time or MIMO system.
+    """
     import control
 
     if isinstance(sys, control.StateSpace):
@@ -149,8 +168,8 @@ def from_control(sys) -> FOTF:
     for name, c in (("num", num), ("den", den)):
         if not np.all(np.isfinite(c)):
             raise ValueError(f"sys.{name}: coefficients must be finite")
-    poly = lambda c: _combine([(_key(len(c) - 1 - i, 0.0), float(x)) for i, x in enumerate(c) if x])  # noqa: E731
+    poly = lambda c: combine_terms([(term_key(len(c) - 1 - i, 0.0), float(x)) for i, x in enumerate(c) if x])  # noqa: E731
     d = poly(den)
     if not d:
         raise ValueError("sys.den: the denominator is zero")
-    return FOTF._make(poly(num), d) if np.any(num) else FOTF._make({}, _const(1.0))
+    return FOTF._make(poly(num), d) if np.any(num) else FOTF._make({}, constant_poly(1.0))

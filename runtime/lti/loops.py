@@ -20,7 +20,7 @@
   by the approximation object the runtime builds (``fopid.runtime.fo.approx.approximate``
   with the config's method, order and band; integer terms exact); for Grunwald-Letnikov
   operators there is no continuous rational form (None). Discrete form: the coefficients the
-  runtime puts into the C controller's configuration (``_operator_coefficients``: Tustin
+  runtime puts into the C controller's configuration (``operator_coefficients``: Tustin
   sections, or GL weights h^-nu w_j), the backward-Euler integral h/(1 - z^-1) and the
   backward difference (1 - z^-1)/h of the integer terms, times z^-d for the config's
   one-sample I/O delay (``io.delay`` on non-ideal I/O). :meth:`Implemented.loop` closes it with
@@ -41,6 +41,9 @@ import numpy as np
 
 from .fotf import FOTF, s as S_VAR
 from .freq import frequency_range, margins_of_response, peaks_of_response
+
+__all__ = ["MAX_FIR_STATES", "LinearPlant", "OTHERS", "linear_plant", "plant_tf", "controller_tf",
+           "Implemented", "implemented_tf", "SampledLoop", "analyze"]
 
 #: GL operators with more weights than this get no closed-loop eigenvalues (a dense FIR state).
 MAX_FIR_STATES = 2000
@@ -117,12 +120,17 @@ def _operating_point(ex):
     return x, u, p
 
 
+#: How the other joints of a model are treated in one joint's loop: held at the pose by their loops, or free.
+OTHERS = ("held", "free")
+
+
 def linear_plant(config, joint: int, others: str = "held") -> LinearPlant:
     """Joint ``joint`` (0-based) of a config's model, linearized at the reference pose (module docstring).
 
     Parameters
     ----------
     config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
     joint : int
         0-based joint index.
     others : {"held", "free"}
@@ -135,7 +143,7 @@ def linear_plant(config, joint: int, others: str = "held") -> LinearPlant:
     """
     ex = _experiment(config)
     j = _joint_index(ex, joint)
-    if others not in ("held", "free"):
+    if others not in OTHERS:
         raise ValueError(f"others: {others!r}; allowed: 'held', 'free'")
     x, u, p = _operating_point(ex)
     A, B = ex.model.state_jacobians(x, u, p, inductance=ex.inductance)
@@ -181,18 +189,43 @@ def _ss_to_fotf(A, B, C) -> FOTF:
 
 
 def plant_tf(config, joint: int, others: str = "held") -> FOTF:
-    """The FOTF of :func:`linear_plant` (u_j -> q_j)."""
+    """The FOTF of :func:`linear_plant` (u_j -> q_j).
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+    others : {"held", "free"}
+        The other joints held at the operating point by their loops (default), or free.
+
+    Returns
+    -------
+    FOTF
+    """
     return linear_plant(config, joint, others).tf
 
 
 # --- the controller --------------------------------------------------------------------------------
 
 def controller_tf(config, joint: int) -> FOTF:
-    """The exact FO transfer function E -> U of a config's controller on joint ``joint`` (0-based).
+    """The exact FO transfer function E -> U of a config's controller on one joint.
 
     C(s) = K_p + K_i s^-lambda + K_d s^alpha (fractional families, mode ``feedback``), K_p + K_i/s +
     K_d s (P, PD, PID), terms present per family; K_i = K_p/T_i, K_d = K_p T_d. Mode ``paper``
     with a fractional family: K_p (its fractional terms are feedforward; ``UserWarning``).
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+
+    Returns
+    -------
+    FOTF
     """
     ex = _experiment(config)
     jc = ex.joints[_joint_index(ex, joint)]
@@ -341,14 +374,26 @@ class Implemented:
 
 
 def implemented_tf(config, joint: int) -> Implemented:
-    """A config's controller on joint ``joint`` (0-based) as the generated C implements it (module
-    docstring): the continuous rational form (``.continuous``), the discrete law with the period and
-    the I/O delay (``.discrete_ss()``, a python-control StateSpace; ``.discrete_response(w)``;
-    ``.state_space()``), and ``.loop(plant)`` for the sampled loop with the zero-order hold.
+    """A config's controller on one joint as the generated C implements it (module docstring).
 
-    There is deliberately no TransferFunction in z: at h = 1 ms an approximation's poles crowd near
-    z = 1, and the polynomial coefficients of their product cannot carry them (its roots come out
-    outside the unit circle); the sections (state space) can."""
+    The continuous rational form (``.continuous``), the discrete law with the period and the I/O delay
+    (``.discrete_ss()``, a python-control StateSpace; ``.discrete_response(w)``; ``.state_space()``),
+    and ``.loop(plant)`` for the sampled loop with the zero-order hold. There is deliberately no
+    TransferFunction in z: at h = 1 ms an approximation's poles crowd near z = 1, and the polynomial
+    coefficients of their product cannot carry them (its roots come out outside the unit circle); the
+    sections (state space) can.
+
+    Parameters
+    ----------
+    config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
+    joint : int
+        The joint, 0-based.
+
+    Returns
+    -------
+    Implemented
+    """
     ex = _experiment(config)
     j = _joint_index(ex, joint)
     return _implemented(ex.joints[j], ex.period, 1 if ex.io.delayed else 0, j)
@@ -357,7 +402,7 @@ def implemented_tf(config, joint: int) -> Implemented:
 def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
     from ..fo.approx import METHODS as approx_methods
     from ..fo.approx import approximate
-    from ..sim.controllers import _operator_coefficients  # the coefficients the C controller is given
+    from ..sim.controllers import operator_coefficients  # the coefficients the C controller is given
     from fopid.generated import controller as gc
 
     c = _families()
@@ -375,7 +420,7 @@ def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
             terms.append(_Term(gain, "int" if nu < 0 else "diff"))
             cont = cont + gain * (1 / S_VAR if nu < 0 else S_VAR)
             continue
-        kind, n, scale, coef = _operator_coefficients(op, nu, h)
+        kind, n, scale, coef = operator_coefficients(op, nu, h)
         if gc.OPERATOR_KINDS[kind] == "sos":
             ap = approximate(op.method, nu, op.order, op.band)
             filt = ap.discretize(h, op.prewarp)
@@ -583,6 +628,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     Parameters
     ----------
     config : str, Path or Experiment
+        The config (a file, or one validated by :func:`~fopid.runtime.sim.config.load_experiment`).
     out : str or Path, optional
         Folder for ``analysis.json`` and per joint ``bode_jointK.png``, ``nyquist_jointK.png``,
         ``step_jointK.png``.
@@ -602,7 +648,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
     from ..sim.outputs import finite_or_none, strict_json
 
     ex = _experiment(config)
-    if others not in ("held", "free"):
+    if others not in OTHERS:
         raise ValueError(f"others: {others!r}; allowed: 'held', 'free'")
     if out is not None:
         out = claim(out)

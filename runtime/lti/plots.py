@@ -11,10 +11,15 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.outfolder import savefig
-from .freq import _system, bode, frequency_range, freqresp
+from .fotf import as_system
+from .freq import bode, frequency_range, freqresp
 
 
-def _figure(rows: int = 1, size=(7, 5)):
+__all__ = ["new_figure", "save_figure", "bode_png", "nyquist_png", "nichols_png", "step_png"]
+
+def new_figure(rows: int = 1, size=(7, 5)):
+    """A matplotlib Figure on the Agg canvas (no display needed) with ``rows`` axes stacked, sharing x;
+    ``size``: (width, height) [inch]. Returns (figure, axes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -26,7 +31,7 @@ def _figure(rows: int = 1, size=(7, 5)):
 
 def _systems(systems, labels):
     items = systems if isinstance(systems, (list, tuple)) else [systems]
-    items = [_system(g) for g in items]
+    items = [as_system(g) for g in items]
     if labels is None:
         labels = [str(g) if len(str(g)) <= 60 else f"G{i + 1}" for i, g in enumerate(items)]
     if len(labels) != len(items):
@@ -42,7 +47,9 @@ def _grid(items, w):
     return np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 100) + 1)
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path) -> Path:
+    """Write ``fig`` as a PNG at ``path`` (atomically, at 110 dpi, with the margins of every lti plot);
+    returns the path."""
     path = Path(path)
     # fixed margins: tight_layout measures every tick label of the log axes (most of the plot's cost)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.93, hspace=0.12)
@@ -52,12 +59,31 @@ def _save(fig, path) -> Path:
 
 def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks=None, extra=()) -> Path:
     """Bode diagram (magnitude [dB], phase [deg] against w [rad/s]) of one or more systems.
-    ``marks``: optional {label: frequency [rad/s]} drawn as vertical lines (e.g. crossovers);
-    ``extra``: further curves as (w, complex response, unwrapped phase [rad], label), e.g. a
-    sampled loop."""
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+    marks : dict, optional
+        {label: frequency [rad/s]} drawn as vertical lines (e.g. crossovers).
+    extra : sequence
+        Further curves as (w [rad/s], complex response, unwrapped phase [rad], label), e.g. a sampled loop.
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, (a1, a2) = _figure(2, (7, 6))
+    fig, (a1, a2) = new_figure(2, (7, 6))
     for g, lab in zip(items, labels):
         b = bode(g, w)
         a1.semilogx(b.w, b.mag_db, label=lab)
@@ -79,17 +105,37 @@ def bode_png(systems, path, w=None, labels=None, title: str | None = None, marks
     a1.legend(loc="best", fontsize=8)
     if title:
         a1.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zoom: float | None = 5.0,
                 extra=()) -> Path:
-    """Nyquist plot of G(j w) for w > 0 (solid) and its mirror (dashed), the point -1 and the unit
-    circle. ``zoom``: axis half-width around the origin (None: the whole curve); ``extra``: further
-    curves as (complex response, label)."""
+    """Nyquist plot of G(j w) for w > 0 (solid) and its mirror (dashed), the point -1 and the unit circle.
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+    zoom : float, optional
+        Axis half-width around the origin (None: the whole curve).
+    extra : sequence
+        Further curves as (complex response, label).
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, ax = _figure(1, (6, 6))
+    fig, ax = new_figure(1, (6, 6))
     curves = [(freqresp(g, w), lab) for g, lab in zip(items, labels)] + list(extra)
     for v, lab in curves:
         line, = ax.plot(v.real, v.imag, label=lab)
@@ -107,14 +153,32 @@ def nyquist_png(systems, path, w=None, labels=None, title: str | None = None, zo
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def nichols_png(systems, path, w=None, labels=None, title: str | None = None) -> Path:
-    """Nichols chart: magnitude [dB] against unwrapped phase [deg], with the critical point (-180 deg, 0 dB)."""
+    """Nichols chart: magnitude [dB] against unwrapped phase [deg], with the critical point (-180 deg, 0 dB).
+
+    Parameters
+    ----------
+    systems : FOTF or list of FOTF
+        The systems drawn (or anything :func:`~fopid.runtime.lti.fotf.as_system` takes).
+    path : str or Path
+        The PNG written (atomically).
+    w : array_like, optional
+        Frequencies [rad/s]; default the systems' :func:`~fopid.runtime.lti.freq.frequency_range`.
+    labels : list of str, optional
+        One legend label per system.
+    title : str, optional
+        The plot's title.
+
+    Returns
+    -------
+    Path
+    """
     items, labels = _systems(systems, labels)
     w = _grid(items, w)
-    fig, ax = _figure(1, (7, 5))
+    fig, ax = new_figure(1, (7, 5))
     for g, lab in zip(items, labels):
         b = bode(g, w)
         ax.plot(b.phase_deg, b.mag_db, label=lab)
@@ -125,14 +189,14 @@ def nichols_png(systems, path, w=None, labels=None, title: str | None = None) ->
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def step_png(t, ys, path, labels=None, title: str | None = None, ylabel: str = "output") -> Path:
     """Time responses ys (one array or a list) against t [s]."""
     ys = ys if isinstance(ys, (list, tuple)) else [ys]
     labels = labels or [None] * len(ys)
-    fig, ax = _figure(1, (7, 4))
+    fig, ax = new_figure(1, (7, 4))
     for y, lab in zip(ys, labels):
         ax.plot(t if np.ndim(t) == 1 and len(t) == len(y) else t[:len(y)], y, label=lab)
     ax.set_xlabel("time [s]")
@@ -142,4 +206,4 @@ def step_png(t, ys, path, labels=None, title: str | None = None, ylabel: str = "
         ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -35,7 +35,10 @@ from fractions import Fraction
 
 import numpy as np
 
-from .fotf import FOTF, eval_jw
+from .fotf import FOTF, as_system, eval_jw
+
+__all__ = ["Q_MIN", "MAX_DENOMINATOR", "TOL", "MAX_DEGREE", "SWEEP_DECADES", "commensurate_order",
+           "Stability", "winding_count", "is_stable"]
 
 #: Smallest commensurate order accepted.
 Q_MIN = 0.01
@@ -46,12 +49,6 @@ TOL = 1e-9
 MAX_DEGREE = 1000
 #: The argument principle sweeps w within 10^-SWEEP_DECADES .. 10^SWEEP_DECADES rad/s.
 SWEEP_DECADES = 100
-
-
-def _system(G) -> FOTF:
-    from .freq import _system as sysf
-
-    return sysf(G)
 
 
 def _fraction(a: float, tol: float, max_den: int) -> Fraction | None:
@@ -66,11 +63,18 @@ def commensurate_order(G, which: str = "all", tol: float = TOL, max_denominator:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     which : {"all", "den", "num"}
         Exponents of both N and D (default), or of one of them.
     tol, max_denominator, q_min : float, int, float
         Each exponent must be within ``tol`` of a fraction n/m with m <= ``max_denominator``,
         and q >= ``q_min``.
+
+    Returns
+    -------
+    float
+        q, 0 < q <= 1 (1 for integer exponents).
 
     Raises
     ------
@@ -78,7 +82,7 @@ def commensurate_order(G, which: str = "all", tol: float = TOL, max_denominator:
         When the exponents are not commensurate within these limits (the message names the
         exponent).
     """
-    G = _system(G)
+    G = as_system(G)
     if which not in ("all", "den", "num"):
         raise ValueError(f"which: {which!r}; allowed: 'all', 'den', 'num'")
     fr = []
@@ -114,6 +118,7 @@ class Stability:
     Attributes
     ----------
     stable : bool
+        The verdict: every pole in the open left half-plane (and no delay-induced instability).
     method : str
         ``"matignon"`` or ``"argument principle"``.
     q : float or None
@@ -206,7 +211,7 @@ def winding_count(G) -> int:
     """Zeros of the denominator D of G in the closed right half-plane Re s >= 0, by the argument
     principle along the imaginary axis (see the module docstring). Raises ``ValueError`` for a
     neutral-type delayed D."""
-    G = _system(G)
+    G = as_system(G)
     den = G._den
     amax = max(a for a, _ in den)
     if any(t > 0 for (a, t) in den if a == amax):
@@ -215,7 +220,7 @@ def winding_count(G) -> int:
     d0 = sum(c for (a, _), c in den.items() if a == 0.0)
     if d0 == 0.0:
         return 1  # a zero at s = 0 (marginal): not asymptotically stable
-    from .freq import _refine
+    from .freq import refine_grid
 
     # from where D(j w) ~ D(0) (every other term below 5 % of |D(0)|) to where the top term outweighs the rest;
     # in logs: exponents close together (s^1.0001 against s) put these ends at 10^(+-thousands) rad/s
@@ -232,7 +237,7 @@ def winding_count(G) -> int:
                          f"1e{SWEEP_DECADES} rad/s (exponents at least 0.01 apart usually are)")
     w = np.logspace(log_lo, log_hi, max(int((log_hi - log_lo) * 50), 50))
     with np.errstate(over="ignore", invalid="ignore"):
-        ww, v, _ = _refine(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf,
+        ww, v, _ = refine_grid(lambda x: eval_jw(den, x), w, max_phase=np.pi / 8, max_log_mag=np.inf,
                            delay=max(t for _, t in den))
         scale = sum(abs(c) * ww ** a for (a, _), c in den.items())
     if not (np.all(np.isfinite(v)) and np.all(np.isfinite(scale))):
@@ -266,6 +271,8 @@ def is_stable(G, method: str = "auto", **kw) -> Stability:
     Parameters
     ----------
     G : FOTF
+        The system: an FOTF, or anything :func:`~fopid.runtime.lti.fotf.as_system` takes (a number, an
+        expression string, a python-control transfer function).
     method : {"auto", "matignon", "argument"}
         ``"matignon"`` raises ``ValueError`` when D is not commensurate (or has delays).
     **kw
@@ -276,7 +283,7 @@ def is_stable(G, method: str = "auto", **kw) -> Stability:
     Stability
         ``bool()`` is the verdict.
     """
-    G = _system(G)
+    G = as_system(G)
     if method not in ("auto", "matignon", "argument"):
         raise ValueError(f"method: {method!r}; allowed: 'auto', 'matignon', 'argument'")
     key = ("stability", method, tuple(sorted(kw.items())))

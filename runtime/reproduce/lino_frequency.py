@@ -17,14 +17,16 @@ import math
 import numpy as np
 
 from ..design import isodamping as iso
-from ..design.frequency import DesignPlant, Gains, Spec, design, evaluate
-from ..design.loop_shaping import analyse, design_piv
+from ..design.frequency import DesignPlant, Gains, Spec, design_freq, evaluate
+from ..design.loop_shaping import analyse_piv, design_piv
 from ..lti.fotf import s as S
 from ..sim.config import parse_experiment
 from ..sim.shipped import shipped_config
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import Criterion, judge
 
+
+__all__ = ["rule_and_monje", "frequency_claims"]
 
 def _rig(data: dict, kp: float, ti: float, lam: float, base) -> dict:
     d = copy.deepcopy(data)
@@ -36,12 +38,12 @@ def _rig(data: dict, kp: float, ti: float, lam: float, base) -> dict:
 def rule_and_monje(nu: float = 0.5, u_B: float = 0.07, eps: float = 0.01) -> dict:
     """The measurements of the side-by-side rows (plain floats and lists: JSON round-trips them)."""
     rule = design_piv(nu, u_B, eps)
-    wc = analyse(rule).crossover_rad_s
+    wc = analyse_piv(rule).crossover_rad_s
     pm = 90.0 * (1.0 - nu)  # eq. 20 [deg]
     G = rule.K_E / (S * (rule.T_E * S + 1))
     plant = DesignPlant(G, None, 0, "K_E/(s (1 + T_E s))")
     spec = Spec(wc, pm, flat=True)
-    monje = design(plant, "PIl", spec)
+    monje = design_freq(plant, "PIl", spec)
     rule_g = Gains("PIl", rule.K_P, rule.K_I, 0.0, nu, 1.0)
     ev_rule = evaluate(rule_g, plant, spec)
     t = iso.step_grid(wc, None)

@@ -25,12 +25,14 @@ import numpy as np
 
 from ..sim.config import ConfigError, parse_experiment
 from ..sim.tomlfile import load_toml
-from ..design.search import SearchSpace, design, make_problem
+from ..design.search import SearchSpace, design_spec, make_problem
 from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.spec import Specification
-from ..design.loop_shaping import PIvDesign, analyse
+from ..design.loop_shaping import PIvDesign, analyse_piv
 
+
+__all__ = ["ideal_loop_overshoot", "phase_margin_deg", "compare_rule_and_time_domain"]
 
 def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
     """Overshoot [%] of the unit step response of 1/(1 + s^(1+nu)) (w_c = 1 rad/s; the overshoot does
@@ -55,7 +57,7 @@ def ideal_loop_overshoot(nu: float, t_max: float = 15.0, n: int = 100) -> float:
 def phase_margin_deg(kp: float, tc: float, nu: float, K_E: float, T_E: float) -> float:
     """Exact phase margin [deg] of K_P (1 + 1/(T_C s^nu)) K_E/(s (1 + T_E s)) (eqs. 9-10)."""
     d = PIvDesign(nu, math.nan, math.nan, K_E, T_E, math.nan, tc, kp / tc, kp)
-    return analyse(d).pm_exact_deg
+    return analyse_piv(d).pm_exact_deg
 
 
 def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1) -> dict:
@@ -78,7 +80,7 @@ def compare_rule_and_time_domain(config: Path, budget: int = 150, seed: int = 1)
                              peak_voltage_v=peak)
         problem = make_problem(data, Path(config).parent, steps=(step,), spec=spec)
         space = SearchSpace("PIl", 1, bounds={"Kp": (0.05, 20.0), "Ti": (0.005, 10.0)}, fixed=("lam",))
-        d = design(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
+        d = design_spec(problem, space, data["controller"], budget=budget, seed=seed, progress=False)
         tuned_c = space.controller(d.best_z, data["controller"])
         tuned_data = copy.deepcopy(data)
         tuned_data["controller"] = tuned_c

@@ -40,9 +40,17 @@ from ..sim.tomlfile import MAX_DEPTH, load_toml, too_deep
 from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector,
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
-from ..sim.models import DEFAULT_MODEL, SHIPPED, ModelNotFound, load_model
+from ..sim.models import SHIPPED, ModelNotFound, load_model
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
+from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
+
+__all__ = ["MAX_JOINTS", "MAX_PATH", "MAX_NAME", "MAX_SAMPLES", "MAX_PLANT_SUBSTEPS",
+           "DEFAULT_SUBSTEPS", "MAX_SUBSTEPS", "ConfigError", "Num", "Gain", "Int", "SATURATION",
+           "PerJoint", "NAME_PATTERN", "Name", "per_joint", "ExperimentSection", "ReferenceSection",
+           "Band", "OperatorSection", "ControllerSection", "JointLimit", "IOSection",
+           "FaultSection", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
+           "parse_experiment", "with_controller", "load_experiment"]
 
 #: Joints of a model, at most (the generated controller's limit).
 MAX_JOINTS = gc.MAX_JOINTS
@@ -383,7 +391,26 @@ def _resolve_model(data: dict, base: Path | None):
 
 def parse_experiment(data: dict, name: str = "experiment", base: Path | None = None) -> Experiment:
     """Validate a configuration mapping (the TOML document) into an :class:`Experiment`.
-    ``base``: the folder that relative model paths are taken from (the config file's)."""
+
+    Parameters
+    ----------
+    data : dict
+        The document, as ``tomllib`` reads a config.
+    name : str
+        What error messages call the document (the file's name).
+    base : Path, optional
+        The folder that relative model paths are taken from (the config file's); default the
+        current folder.
+
+    Returns
+    -------
+    Experiment
+
+    Raises
+    ------
+    ConfigError
+        A ValueError of one line naming the key and the allowed range.
+    """
     if not isinstance(data, dict):
         raise ConfigError(f"config: expected a table, got {type(data).__name__}")
     deep = too_deep(data)
@@ -507,7 +534,30 @@ def with_controller(ex: Experiment, controller: dict) -> Experiment:
 
 
 def load_experiment(path) -> Experiment:
-    """Read and validate a TOML configuration file."""
+    """Read and validate a TOML configuration file (docs/configs.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The config; a relative ``experiment.model`` path is taken from its folder.
+
+    Returns
+    -------
+    Experiment
+        The validated experiment: model, joints' controllers, reference, I/O, period [s], duration [s].
+
+    Raises
+    ------
+    ConfigError
+        A ValueError of one line naming the file, the key and the allowed range.
+
+    Examples
+    --------
+    >>> from fopid.runtime.sim import load_experiment
+    >>> from fopid.runtime.sim.shipped import shipped_config
+    >>> load_experiment(shipped_config("rojas_fopd")).n_joints
+    3
+    """
     path = Path(path)
     data = load_toml(path, "config", ConfigError)
     stem = path.stem if re.fullmatch(NAME_PATTERN, path.stem) else "experiment"

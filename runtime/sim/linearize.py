@@ -15,8 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .models import DEFAULT_MODEL, load_model
+from .models import load_model
+from .shipped import DEFAULT_MODEL
 
+
+__all__ = ["JointServo", "joint_servos"]
 
 @dataclass(frozen=True)
 class JointServo:

@@ -27,11 +27,10 @@ from fopid.generated import _clib
 from .bounds import echo
 from .readfile import read_bytes, read_text
 
+__all__ = ["SHIPPED", "ModelNotFound", "load_model", "import_from_folder", "derive_cached"]
+
 #: Models shipped with fopid (``models/*.toml``, derived into ``fopid.generated``).
 SHIPPED = tuple(json.loads((_clib.HERE / "manifest.json").read_text()).get("models", ()))
-#: The model run, linearized and simulated open-loop when none is given: paper 000's manipulator
-#: (models/rojas3dof.toml); the one place it is named (config, openloop and linearize import it).
-DEFAULT_MODEL = "rojas3dof"
 
 
 class ModelNotFound(ValueError):
@@ -39,7 +38,33 @@ class ModelNotFound(ValueError):
 
 
 def load_model(spec):
-    """The generated API of a model: a shipped name, a derived folder, or a model file / URDF."""
+    """The generated API of a model: a shipped name, a derived folder, or a model file / URDF.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A shipped model's name (``"rojas3dof"``, ``"lino_servo"``, ...), a folder written by
+        ``fopid derive --model FILE --out DIR``, or a model file (TOML) or URDF, derived on first use
+        into fopid's cache.
+
+    Returns
+    -------
+    module
+        The model's generated module: ``MODEL_NAME``, ``n_joints``, ``plant_step``, ``mass_matrix`` and
+        the rest of the generated API (docs/models.md).
+
+    Raises
+    ------
+    ValueError
+        ``ModelNotFound`` for an unknown name or path, or the derive stage's one-line error for a bad
+        model file, naming the key.
+
+    Examples
+    --------
+    >>> from fopid.runtime import load_model
+    >>> load_model("rojas3dof").n_joints
+    3
+    """
     return _load(str(spec))
 
 

@@ -23,6 +23,10 @@ import warnings
 
 from ..sim.bounds import echo
 
+__all__ = ["CONNECT_TIMEOUT_S", "MAX_CONNECT_TIMEOUT_S", "WORKER_CAP", "THREADS_PER_PROCESS",
+           "layout", "max_workers", "check_workers", "check_timeout", "quiet_dask", "connect",
+           "slots", "local_cluster"]
+
 #: Seconds to wait for a scheduler at ``--scheduler`` (a dead address fails after this).
 CONNECT_TIMEOUT_S = 10.0
 #: Longest ``--connect-timeout`` accepted [s].
@@ -65,7 +69,7 @@ def check_timeout(seconds, option: str = "--connect-timeout") -> float:
 
 
 @contextlib.contextmanager
-def _quiet_dask():
+def quiet_dask():
     """distributed logs a connection failure with a traceback of its own; the error we raise says it."""
     loggers = [logging.getLogger(n) for n in ("distributed", "distributed.comm", "distributed.client",
                                                "distributed.core", "tornado", "asyncio")]
@@ -125,7 +129,7 @@ def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S, option: str = 
 
     timeout_s = check_timeout(timeout_s)
     _probe(scheduler, timeout_s, option)
-    with _quiet_dask():
+    with quiet_dask():
         try:
             return Client(scheduler, timeout=timeout_s)
         except (OSError, TimeoutError) as exc:

@@ -60,10 +60,16 @@ from ..sim.config import ConfigError, Experiment, parse_experiment, plant_bounds
 from ..sim.controllers import FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
-from .cluster import (CONNECT_TIMEOUT_S, _quiet_dask, check_timeout, check_workers, connect, local_cluster,
+from .cluster import (CONNECT_TIMEOUT_S, quiet_dask, check_timeout, check_workers, connect, local_cluster,
                       slots)
 from ..sim.metrics import METRICS, figures, run_metrics
 from ..sim.outputs import write_json
+
+__all__ = ["MAX_RUNS", "SweepError", "Vary", "SweepSection", "SweepFile", "set_path", "Sweep",
+           "run_chunk", "TRAJECTORY_MEMORY_LIMIT", "trajectory_bytes_per_sample",
+           "trajectory_memory", "check_trajectory_memory", "run_sweep", "out_lock",
+           "SweepInterrupted", "finish", "summarize", "plot_sweep", "HISTOGRAM_BINS",
+           "PASS_RATE_LEVELS", "bin_edges", "pass_rate_curve", "write_run_config"]
 
 MAX_RUNS = 1_000_000
 
@@ -146,7 +152,18 @@ def set_path(data: dict, path: str, value, n_joints: int) -> None:
 # --- the sweep ---------------------------------------------------------------------------------
 
 class Sweep:
-    """A validated sweep: the base config, the varied paths and every run's values."""
+    """A validated sweep: the base config, the varied paths and every run's values.
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file (TOML, docs/configs.md); its ``base`` config is taken from its folder.
+
+    Raises
+    ------
+    SweepError
+        A ValueError of one line naming the key of a malformed sweep.
+    """
 
     def __init__(self, path):
         self.path = Path(path)
@@ -492,9 +509,39 @@ def _write_part(rows: list[dict], path: Path):
 def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, trajectories: bool = False,
               connect_timeout_s: float = CONNECT_TIMEOUT_S) -> dict:
-    """Run (or resume) a sweep into ``out``; return the summary. ``trajectories``: also store every
-    run's samples, one Parquet file per chunk in ``out/trajectories/`` (off by default: 10,000 runs of
-    3 s are about 3.6 GB). One sweep at a time writes into ``out`` (a lock, ``out/.lock``)."""
+    """Run (or resume) a sweep into ``out``; return the summary.
+
+    One sweep at a time writes into ``out`` (a lock, ``out/.lock``); chunks already written are
+    kept when the same sweep runs again.
+
+    Parameters
+    ----------
+    sweep_file : str or Path
+        The sweep (:class:`Sweep`).
+    out : str or Path
+        The output folder: chunked Parquet results, summary.json, plots.
+    workers : int, optional
+        Dask workers of a LocalCluster (default one per core).
+    scheduler : str, optional
+        The address of a running Dask scheduler instead of a LocalCluster.
+    progress : bool
+        Show a progress bar.
+    trajectories : bool
+        Also store every run's samples, one Parquet file per chunk in ``out/trajectories/`` (off by
+        default: 10,000 runs of 3 s are about 3.6 GB).
+    connect_timeout_s : float
+        How long to wait for ``scheduler`` [s].
+
+    Returns
+    -------
+    dict
+        The summary: runs, pass rate, the figures' statistics.
+
+    Raises
+    ------
+    SweepError
+        A malformed sweep or refused options, naming the key or option.
+    """
     from tqdm import tqdm
 
     try:
@@ -581,7 +628,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             finally:
                 ctrl_c.restore()
                 bar.close()
-                with _quiet_dask():  # closing while tasks run logs cancellations
+                with quiet_dask():  # closing while tasks run logs cancellations
                     client.close()
                     if cluster is not None:
                         cluster.close()
@@ -764,7 +811,7 @@ def pass_rate_curve(x: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def write_run_config(sweep_file, run: int, out) -> Path:
     """The config of one row, as TOML that ``fopid simulate`` runs as is (model path made absolute)."""
-    import tomli_w
+    from ..sim.config_writer import write_config
 
     sw = Sweep(sweep_file)
     if not 0 <= run < sw.n_runs:
@@ -778,5 +825,5 @@ def write_run_config(sweep_file, run: int, out) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "config.toml"
-    write_text(path, f"# run {run} of {sw.path}\n" + tomli_w.dumps(data))
+    write_config(path, data, f"run {run} of {sw.path}")
     return path
