@@ -372,14 +372,16 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     header = (f"{fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
               f"{'sampled loop: hold and I/O delay as exact factors' if sampled else 'continuous plant'}).\n"
               f"Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).")
-    write_config(out / "tuned.toml", tuned, header)
+    # written last, after design.json and report.md, which their headers cite (a Ctrl-C meanwhile
+    # leaves no tuned config whose verdict has no report)
+    configs = [(out / "tuned.toml", tuned, header)]
     ex_t = parse_experiment(tuned, tuned["experiment"]["name"], config.parent)
     pid_ok = all(p[0] is not None for p in pids) and family != "PID"
     ex_p = None
     if pid_ok:
         tp = tuned_data(data, [p[0].gains for p in pids], None, f"{ex.name}_freq_pid"[:64],
                          f"integer PID at the same w_c and phi_m as {fam.text} (fopid tune freq) from {config.name}")
-        write_config(out / "tuned_pid.toml", tp, "The integer PID of the comparison (fopid tune freq).")
+        configs.append((out / "tuned_pid.toml", tp, "The integer PID of the comparison (fopid tune freq)."))
         ex_p = parse_experiment(tp, tp["experiment"]["name"], config.parent)
     # the rig: the tuned config and the PID in the Python runtime; iso-damping over the batch kernel
     run_t = run_python(ex_t)
@@ -478,6 +480,8 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         "outputs": ["tuned.toml"] + (["tuned_pid.toml"] if ex_p is not None else [])})
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_config_report(config, ex, family, specs, result, table)) + "\n")
+    for path, doc, text in configs:
+        write_config(path, doc, text, source_dir=config.parent)
     return (0 if meets else 3), result
 
 

@@ -384,14 +384,14 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         joints.append(entry)
     ok = all(g is not None for g in relay_gains)
     result = {"config": str(config), "family": family, "estimate": estimate, "joints": joints, "tuned": ok}
-    verdicts = []
+    verdicts, configs = [], []
     if ok:
         ns = lambda gs, wcs_: [SimpleNamespace(gains=g, spec=SimpleNamespace(wc=w)) for g, w in zip(gs, wcs_)]  # noqa: E731
         wcs_used = [jj["wc_rad_s"] for jj in joints]
         op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
         tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
-        write_config(out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`.")
+        configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
         met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
         result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
         met_m = None
@@ -399,7 +399,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
             tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
                                                                                      ex.period),
                              f"{ex.name}_relay_model"[:64], f"model-based {DESIGN_FAMILIES[family].text} at the relay's w_c")
-            write_config(out / "tuned_model.toml", tm, "Model-based design at the same w_c, phi_m (fopid tune relay).")
+            configs.append((out / "tuned_model.toml", tm,
+                            "Model-based design at the same w_c, phi_m (fopid tune relay)."))
             met_m = run_metrics(run_python(parse_experiment(tm, tm["experiment"]["name"], config.parent)))
         for j, jj in enumerate(joints):
             jj["rig"] = {k: v for k, v in met["joints"][j].items() if k != "specification"}
@@ -416,6 +417,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     result = finite_or_none(result)
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_report(config, result, table)) + "\n")
+    for path, doc, text in configs:  # last: after the report they belong to (as tune freq's)
+        write_config(path, doc, text, source_dir=config.parent)
     return (0 if ok else 3), result
 
 

@@ -12,7 +12,6 @@ every joint's every clause against the spec's criterion.
 from __future__ import annotations
 
 import copy
-import os
 from dataclasses import replace
 import hashlib
 import importlib
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..design import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S
-from ..sim.config_writer import write_config
+from ..sim.config_writer import rebased, write_config
 from ..sweep.cluster import CONNECT_TIMEOUT_S
 from ..sim.outfolder import claim, savefig, write_text
 from ..sim.config import ConfigError, parse_experiment
@@ -206,8 +205,10 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     meets = all(r["meets"] for r in verification["after"]) and verification["simulate"]["meets"]
     result = _summary(config, d, spec, tuned_c, verification, robust_result, problem, meets, seed, budget)
     result["config_mode"] = ex0.joints[0].mode  # the law the config ran (--mode may have changed it)
-    _write_tuned(tuned_path, tuned, result, problem, spec)
+    # the report before the verdict in tuned.toml's header: a Ctrl-C between them leaves the header that
+    # says "being verified", never one that cites a report.md that is not there
     _write(out, result, d, verification, problem, spec)
+    _write_tuned(tuned_path, tuned, result, problem, spec)
     return (0 if meets else NO_FEASIBLE), result
 
 
@@ -235,10 +236,8 @@ def _robustness(problem: Problem, controller: dict, every: list[dict], client) -
 def _tuned_config(data: dict, controller: dict, spec: Specification, name: str, config: Path, out: Path) -> dict:
     out_cfg = copy.deepcopy(data)
     out_cfg.setdefault("experiment", {})["name"] = name
-    model = out_cfg["experiment"].get("model")
-    if model and (config.parent / model).exists():
-        # relative to the written file, as a config's model path is read: the folder can move as a whole
-        out_cfg["experiment"]["model"] = os.path.relpath((config.parent / model).resolve(), Path(out).resolve())
+    # relative to the written file, as a config's model path is read: the folder can move as a whole
+    out_cfg = rebased(out_cfg, config.parent, out)
     out_cfg["experiment"]["description"] = (f"{controller['family']} tuned by fopid tune spec to {spec.text()} "
                                             f"(from {config.name})")
     out_cfg["controller"] = controller

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import re
 from pathlib import Path
 
 from .outfolder import write_text
 
-__all__ = ["SUBTABLES", "toml_text", "write_config"]
+__all__ = ["SUBTABLES", "rebased", "toml_text", "write_config"]
 
 #: Tables inside a table written as ``[parent.name]`` sections rather than inline (the configs' style).
 SUBTABLES = ("operator",)
@@ -128,7 +129,37 @@ def toml_text(doc: dict, header: str = "") -> str:
     return "".join(out)
 
 
-def write_config(path, doc: dict, header: str = "") -> Path:
+def rebased(doc: dict, source_dir, target_dir) -> dict:
+    """``doc`` with its model path (``experiment.model``) made relative to ``target_dir`` instead of
+    ``source_dir``: a config's relative path is read from the config's own folder, so a config
+    written elsewhere must point to the same model file. A shipped model's name, an absolute path
+    and a path that names no file are kept as written.
+
+    Parameters
+    ----------
+    doc : dict
+        A config document (not changed; a changed copy is returned).
+    source_dir, target_dir : str or Path
+        The folder of the config ``doc`` was read from, and that of the file it is written to.
+
+    Returns
+    -------
+    dict
+        ``doc``, or a copy with ``experiment.model`` re-based.
+    """
+    from .models import SHIPPED
+
+    ex = doc.get("experiment")
+    model = ex.get("model") if isinstance(ex, dict) else None
+    if not isinstance(model, str) or not model or model in SHIPPED or Path(model).is_absolute():
+        return doc
+    file = Path(source_dir) / model
+    if not file.exists():
+        return doc
+    return {**doc, "experiment": {**ex, "model": os.path.relpath(file.resolve(), Path(target_dir).resolve())}}
+
+
+def write_config(path, doc: dict, header: str = "", source_dir=None) -> Path:
     """Write :func:`toml_text` of ``doc`` at ``path`` atomically (a reader never sees half a file).
 
     Parameters
@@ -139,6 +170,9 @@ def write_config(path, doc: dict, header: str = "") -> Path:
         The document (:func:`toml_text`).
     header : str
         Text of the opening comment (:func:`toml_text`).
+    source_dir : str or Path, optional
+        The folder of the config ``doc`` came from: its relative model path is re-based to ``path``'s
+        folder (:func:`rebased`), so that the written file runs in ``fopid simulate`` from anywhere.
 
     Returns
     -------
@@ -150,4 +184,6 @@ def write_config(path, doc: dict, header: str = "") -> Path:
     ValueError
         A value TOML cannot hold (:func:`toml_text`).
     """
+    if source_dir is not None:
+        doc = rebased(doc, source_dir, Path(os.path.abspath(path)).parent)
     return write_text(Path(path), toml_text(doc, header))
