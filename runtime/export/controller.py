@@ -34,6 +34,7 @@ at most 31 characters.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import re
@@ -103,9 +104,46 @@ def check_request(precision: str, prefix: str, on_bad_sample: str = "zero") -> N
                           "compiler and its library (_ and a capital letter or a second _ anywhere, any _ name at "
                           "file scope, where the exported functions, types and macros are); allowed: a letter, then "
                           "up to 30 letters, digits or _ (e.g. arm_)")
-    if not PREFIX_RE.match(prefix) or prefix.rstrip("_").lower() in _C_KEYWORDS:
+    if not PREFIX_RE.match(prefix):
         raise ExportError(f"--prefix: {prefix!r} is not a C identifier prefix; allowed: a letter, then up to "
                           "30 letters, digits or _ (e.g. arm_)")
+    clash = next(((name, why) for name in exported_names(prefix) for pattern, why in C_RESERVED
+                  if re.fullmatch(pattern, name) or name in _C_KEYWORDS), None)
+    if clash:
+        why = clash[1] if clash[0] not in _C_KEYWORDS else "a C keyword"
+        raise ExportError(f"--prefix: {prefix!r} makes the exported name {clash[0]}, which C reserves ({why}); "
+                          "allowed: a prefix whose names are free, e.g. one ending in _ (arm_)")
+
+
+#: Names the C standard library reserves (C11 7.1.3, 7.31 future library directions), as
+#: (pattern, which header): an exported name matching one may clash with a compiler's library.
+C_RESERVED = (
+    (r"E[0-9A-Z]\w*", "<errno.h>: E and a digit or capital"),
+    (r"(is|to)[a-z]\w*", "<ctype.h>: is or to and a lowercase letter"),
+    (r"(str|mem|wcs)[a-z]\w*", "<string.h>, <stdlib.h>: str, mem or wcs and a lowercase letter"),
+    (r"(LC|FE|SIG|ATOMIC|TIME)_[A-Z]\w*|SIG[A-Z]\w*", "<locale.h>, <fenv.h>, <signal.h>, <stdatomic.h>, <time.h>"),
+    (r"(PRI|SCN)[a-zX]\w*", "<inttypes.h>: PRI or SCN and a lowercase letter or X"),
+    (r"(atomic|memory|cnd|mtx|thrd|tss)_[a-z]\w*", "<stdatomic.h>, <threads.h>"),
+    (r"u?int\w*_t|\w*_t", "a name ending in _t (the C and POSIX headers' types)"),
+    (r"(U?INT)\w*_(MAX|MIN|C|WIDTH)", "<stdint.h>: INT or UINT ... _MAX, _MIN, _C"),
+)
+
+
+@functools.cache
+def _suffixes() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The suffixes the export appends to the prefix (functions, types) and to the upper-cased prefix
+    (macros), read from the templates and the law kernels that use them."""
+    text = "".join(p.read_text() for p in TEMPLATES.glob("*.j2"))
+    law = "".join((Path(gc.__file__).parent / "export" / f"controller_{k}.c").read_text() for k in PRECISIONS)
+    lower = set(re.findall(r"\{\{ P \}\}(\w+)", text)) | set(re.findall(r"FX_NAME\((\w+)\)", law))
+    upper = set(re.findall(r"\{\{ PU \}\}(\w+)", text)) | set(re.findall(r"FX_CONST\((\w+)\)", law)) | set(EXPORT_STATUS)
+    return tuple(sorted(lower)), tuple(sorted(upper))
+
+
+def exported_names(prefix: str) -> list[str]:
+    """Every file-scope name an export with ``prefix`` declares (functions, types, macros)."""
+    lower, upper = _suffixes()
+    return [prefix + s for s in lower] + [prefix.upper() + s for s in upper]
 
 
 def _pole_radius(sos: np.ndarray, precision: str, where: str) -> float:

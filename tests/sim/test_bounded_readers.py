@@ -233,7 +233,23 @@ def test_c_reserved_prefixes_are_refused_saying_why(prefix, tmp_path, capsys):
 def test_prefixes_c_leaves_to_programs_are_accepted():
     from fopid.runtime.export.controller import check_request
 
-    for prefix in ("arm_", "Drive2_", "a", "x" * 31, "fopid__"):
+    for prefix in ("arm_", "Drive2_", "a", "x" * 31, "fopid__", "int_", "to_", "mem_", "e_"):
+        check_request("double", prefix)  # int_: a keyword's spelling, but int_step is an identifier
+
+
+@pytest.mark.parametrize("prefix, name, header", [
+    ("e", "EOK", "errno.h"), ("E2", "E2OK", "errno.h"), ("is", "isstep", "ctype.h"), ("to", "tostep", "ctype.h"),
+    ("str", "strstep", "string.h"), ("st", "streal", "string.h"), ("mem", "memstep", "string.h"),
+    ("wcsx_", "wcsx_step", "string.h"), ("SIG", "SIGOK", "signal.h"), ("LC_", "LC_OK", "locale.h"),
+    ("PRIx", "PRIxstep", "inttypes.h"), ("atomic_", "atomic_step", "stdatomic.h"), ("thrd_", "thrd_step", "threads.h")])
+def test_prefixes_whose_exported_names_the_c_library_reserves_are_refused(prefix, name, header):
+    # the trial: --prefix e made EOK and EEBADSAMPLE (<errno.h>'s E + capital), is made isstep (<ctype.h>);
+    # the name and the header come from C11 7.31, not from the check's table
+    from fopid.runtime.export.controller import ExportError, check_request, exported_names
+
+    assert name in exported_names(prefix)  # the export really declares it
+    with pytest.raises(ExportError, match=rf"^--prefix: '{prefix}' makes the exported name \w+, which C reserves "
+                                          rf"\(.*{re.escape(header)}"):
         check_request("double", prefix)
 
 
