@@ -133,7 +133,8 @@ static float fx_gl(const float *w, float scale, float *hist, unsigned int cap, u
 /* One sample of every joint: u = K_p e + K_i I + K_d D, saturated, with conditional integration.
  * A bad sample (t non-finite, or any joint's r or y non-finite or beyond FX_CONST(INPUT_LIMIT)) is found
  * before any joint is updated: no state is touched, every u is the safe value (FX_HOLD_ON_BAD_SAMPLE:
- * the last good sample's u; else 0) and the step returns FX_CONST(EBADSAMPLE). A non-finite output
+ * the last good sample's u; else 0) and the step returns FX_CONST(EBADSAMPLE); so do runtime limits with
+ * u_min > u_max or NaN (FX_CONST(EINVAL)). A non-finite output
  * (ENONFINITE) also sets every u safe; the state is then not defined (reset). */
 #if FX_RUNTIME_PARAMS
 int FX_NAME(step)(const fx_params *p, fx_state *s, float t, const float r[], const float y[], float u[])
@@ -149,6 +150,15 @@ int FX_NAME(step)(fx_state *s, float t, const float r[], const float y[], float 
 #endif
 #if FX_I_GL
     const unsigned int i_count = s->i_count < FX_CONST(I_WEIGHTS) ? s->i_count + 1u : FX_CONST(I_WEIGHTS);
+#endif
+#if FX_RUNTIME_PARAMS && FX_SATURATED
+    /* a caller's limits: u_min <= u_max on every joint (NaN fails), else nothing is touched */
+    for (j = 0; j < FX_CONST(N_JOINTS); ++j) {
+        if (!(p->u_min[j] <= p->u_max[j])) {
+            for (j = 0; j < FX_CONST(N_JOINTS); ++j) u[j] = FX_HOLD_ON_BAD_SAMPLE ? s->u_prev[j] : 0.0f;
+            return FX_CONST(EINVAL);
+        }
+    }
 #endif
     /* the feedback law does not read t otherwise: t only has to be finite */
     ok = isfinite(t);

@@ -59,7 +59,8 @@ PRECISIONS = tuple(gc.EXPORT_PRECISIONS)
 ON_BAD_SAMPLE = tuple(gc.BAD_SAMPLE_RULES)
 #: The status codes the exported step returns (<PREFIX>name in <prefix>controller.h): the generated C's.
 EXPORT_STATUS = {"OK": "done", "ENONFINITE": "an output is NaN or infinite: every u is the safe value; reset",
-                 "EBADSAMPLE": "a bad sample (t, r or y): state untouched, every u the safe value"}
+                 "EBADSAMPLE": "a bad sample (t, r or y): state untouched, every u the safe value",
+                 "EINVAL": "runtime limits with u_min > u_max or NaN: state untouched, every u the safe value"}
 PREFIX_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,30}$")
 MAX_REFERENCE_SAMPLES = 1500
 TEMPLATES = Path(__file__).resolve().parent / "templates"

@@ -163,3 +163,57 @@ def test_the_option_is_checked_and_recorded(tmp_path, capsys):
         header = files["k_controller.h"]
         assert "#define K_EBADSAMPLE 4 " in header and "#define K_INPUT_LIMIT 1000000.0\n" in header
     assert describe(ex, "double", "k_", False, cfg)["on_bad_sample"] == "zero"  # the default: 0 V
+
+
+LIMITS_PROGRAM = r"""
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "q_controller.h"
+#define N Q_N_JOINTS
+
+int main(void)
+{
+    q_params good, bad;
+    q_state s, copy;
+    q_real r[N], y[N], u[N];
+    int j, k, rc_nan, rc_order, rc_next, zero = 1, same;
+    q_default_params(&good);
+    q_init(&s);
+    for (j = 0; j < N; ++j) { r[j] = (q_real)0.5; y[j] = (q_real)0.1; }
+    for (k = 0; k < 5; ++k) (void)q_step(&good, &s, (q_real)(0.001 * k), r, y, u);
+    memcpy(&copy, &s, sizeof s);
+    bad = good; bad.u_max[0] = (q_real)NAN;          /* a NaN limit: u past it before */
+    rc_nan = q_step(&bad, &s, (q_real)0.005, r, y, u);
+    for (j = 0; j < N; ++j) if (u[j] != (q_real)0) zero = 0;
+    bad = good; bad.u_min[1] = (q_real)5; bad.u_max[1] = (q_real)-5;   /* crossed limits */
+    rc_order = q_step(&bad, &s, (q_real)0.005, r, y, u);
+    for (j = 0; j < N; ++j) if (u[j] != (q_real)0) zero = 0;
+    same = memcmp(&s, &copy, sizeof s) == 0;
+    rc_next = q_step(&good, &s, (q_real)0.005, r, y, u);
+    printf("{\"einval\": %d, \"rc_nan\": %d, \"rc_order\": %d, \"zero\": %d, \"same\": %d, \"rc_next\": %d, "
+           "\"u_next\": %.17g, \"u_max\": %.17g}\n", Q_EINVAL, rc_nan, rc_order, zero, same, rc_next, (double)u[0],
+           (double)good.u_max[0]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_runtime_limits_that_are_nan_or_crossed_are_refused_before_any_state(tmp_path, precision):
+    # the trial: with --runtime-params, u_max[0] = NAN gave rc 0 and u = 20.07 V past the +-10 V limit;
+    # u_min > u_max gave -5 V with rc 0
+    cfg = family_config(tmp_path, "rojas3dof", "PID", Kp=[80.0, 60.0, 90.0])
+    ex = load_experiment(cfg)
+    for name, text in render_sources(describe(ex, precision, "q_", True, cfg, "zero")).items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "limits.c").write_text(LIMITS_PROGRAM)
+    exe = tmp_path / "limits"
+    proc = subprocess.run(["cc", *WARN_FLAGS, "-O0", "-I", str(tmp_path), "-o", str(exe), str(tmp_path / "limits.c"),
+                           str(tmp_path / "q_controller.c"), "-lm"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
+    assert out["einval"] == gc.STATUS["EINVAL"] == 1
+    assert out["rc_nan"] == out["rc_order"] == 1 and out["zero"] == 1 and out["same"] == 1
+    # back to good limits: a normal sample, its command within them (e = 0.4 rad x K_p = 80 saturates)
+    assert out["rc_next"] == 0 and out["u_next"] == out["u_max"] == 10.0
