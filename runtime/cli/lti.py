@@ -55,6 +55,7 @@ def _analyse(args, G, out_dir) -> int:
     lines = [f"G(s) = {G}", f"  DC gain {_fmt(G.dcgain())}, relative degree {_fmt(G.relative_degree, 'g')}"
              + (f", delay {G.delay:g} s" if G.delay else "")]
     analyses = [k for k in ("step", "bode", "margins", "stability") if getattr(args, k) not in (None, False)]
+    written = []  # the files this run wrote into --out (the folder may hold others)
     if not analyses:
         analyses = ["stability"]
     if "stability" in analyses:
@@ -66,6 +67,7 @@ def _analyse(args, G, out_dir) -> int:
             lines.append("  poles on the principal sheet: " + ", ".join(f"{p.real:.5g}{p.imag:+.5g}j" for p in st.poles))
     if "margins" in analyses:
         from ..lti.fotf import feedback
+        from ..lti.freq import BANDWIDTH_FLOOR
 
         m = G.margins()
         pk = G.sensitivity_peaks()
@@ -82,7 +84,8 @@ def _analyse(args, G, out_dir) -> int:
                          f"all phase crossovers: {_listed(m.phase_crossovers)}")
         lines.append(f"  Ms {_fmt(pk.ms)} ({_fmt(pk.ms_db, '.3g')} dB) at {_fmt(pk.ms_frequency)} rad/s, Mt "
                      f"{_fmt(pk.mt)} ({_fmt(pk.mt_db, '.3g')} dB) at {_fmt(pk.mt_frequency)} rad/s, closed-loop "
-                     f"bandwidth {_fmt(bw, none='undefined')} rad/s")
+                     f"bandwidth " + (f"below {BANDWIDTH_FLOOR:g} rad/s" if bw == 0.0 else
+                                      f"{_fmt(bw, none='undefined')} rad/s"))
     if "bode" in analyses:
         from ..lti.freq import bode, frequency_range
 
@@ -95,6 +98,7 @@ def _analyse(args, G, out_dir) -> int:
         if out_dir is not None:
             from ..lti.plots import bode_png, nichols_png, nyquist_png
 
+            written += ["bode.png", "nyquist.png", "nichols.png"]
             bode_png(G, out_dir / "bode.png", title=str(G)[:80])
             nyquist_png(G, out_dir / "nyquist.png", title=str(G)[:80])
             nichols_png(G, out_dir / "nichols.png", title=str(G)[:80])
@@ -114,11 +118,25 @@ def _analyse(args, G, out_dir) -> int:
                              f"(use --h {t_end / (MAX_POINTS - 1):.3g} or larger)")
         t = np.linspace(0.0, (n - 1) * h, n)
         y = step(G, t)
-        info = step_info(t, y, G.dcgain())
-        result["step"] = {"h_s": h, "t_end_s": float(t[-1]), "samples": n, **info.to_dict()}
-        lines.append(f"step ({n} samples, h = {h:g} s): peak {_fmt(info.peak)} at {_fmt(info.peak_time)} s, final "
-                     f"value {_fmt(info.final_value)}, overshoot {_fmt(info.overshoot_pct, '.3g')} %, rise (10-90 %) "
-                     f"{_fmt(info.rise_time)} s, settling (2 %) {_fmt(info.settling_time, none='beyond the end')} s")
+        try:
+            stable = bool(G.is_stable())
+        except ValueError:  # undecidable (an order too small for the argument principle): figures as computed
+            stable = None
+        if stable is False:
+            # no final value: the DC gain is not what y tends to, so overshoot, rise and settling mean nothing
+            k = int(np.argmax(np.abs(y)))
+            result["step"] = {"h_s": h, "t_end_s": float(t[-1]), "samples": n, "stable": False,
+                              "y_end": float(y[-1]), "max_abs": float(abs(y[k])), "max_abs_time_s": float(t[k])}
+            lines.append(f"step ({n} samples, h = {h:g} s): G is not stable, so the step has no final value, "
+                         f"overshoot, rise or settling time; y({t[-1]:g} s) = {y[-1]:.6g}, max |y| {abs(y[k]):.6g} "
+                         f"at {t[k]:.4g} s (see --stability)")
+        else:
+            info = step_info(t, y, G.dcgain())
+            result["step"] = {"h_s": h, "t_end_s": float(t[-1]), "samples": n, "stable": stable, **info.to_dict()}
+            lines.append(f"step ({n} samples, h = {h:g} s): peak {_fmt(info.peak)} at {_fmt(info.peak_time)} s, final "
+                         f"value {_fmt(info.final_value)}, overshoot {_fmt(info.overshoot_pct, '.3g')} %, rise (10-90 %) "
+                         f"{_fmt(info.rise_time)} s, settling (2 %) {_fmt(info.settling_time, none='beyond the end')} s"
+                         + (" (stability not decided: the final value is the DC gain's)" if stable is None else ""))
         if out_dir is not None:
             from ..lti.plots import step_png
 
@@ -127,15 +145,17 @@ def _analyse(args, G, out_dir) -> int:
                 wr.writerow(["t", "y"])
                 wr.writerows([f"{a:.9g}", f"{b:.15g}"] for a, b in zip(t, y))
             step_png(t, y, out_dir / "step.png", title=f"step response of {str(G)[:70]}")
+            written += ["step.csv", "step.png"]
     result = finite_or_none(result)
     if out_dir is not None:
         write_text(out_dir / "lti.json", strict_json(result) + "\n")
+        written.append("lti.json")
     if args.json:
         print(strict_json(result))
     else:
         print("\n".join(lines))
         if out_dir is not None:
-            print(f"-> {out_dir}: " + ", ".join(sorted(p.name for p in out_dir.iterdir() if p.is_file())))
+            print(f"-> {out_dir}: " + ", ".join(sorted(written)))
     return 0
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from .fotf import FOTF, as_system, eval_jw, unit_phase
 
-__all__ = ["PER_DECADE", "MAX_GRID", "RANGE_LIMITS", "MAX_DELAY_PHASE", "MAX_PEAK_CANDIDATES",
+__all__ = ["PER_DECADE", "MAX_GRID", "RANGE_LIMITS", "MAX_DELAY_PHASE", "BANDWIDTH_FLOOR", "MAX_PEAK_CANDIDATES",
            "freqresp", "frequency_range", "check_delay_phase", "refine_grid", "analysis_grid",
            "continuous_phase", "Bode", "bode", "Margins", "solve_bracket", "MANY_BRACKETS",
            "margins", "margins_of_response", "Peaks", "peak_magnitude", "sensitivity_peaks",
@@ -48,6 +48,9 @@ RANGE_LIMITS = (1e-8, 1e8)
 #: refined grid needs about 4/pi points per radian of it (~130 000 points here, below MAX_GRID), and every
 #: turn is a phase crossover to solve; past it an analysis would take minutes (or under-resolve the grid).
 MAX_DELAY_PHASE = 1e5
+#: Lowest frequency [rad/s] a bandwidth is searched down to when the gain has dropped below the level at
+#: the bottom of the analysis range (a very low fractional order keeps |G| flat over many decades).
+BANDWIDTH_FLOOR = 1e-100
 #: Local maxima of the grid refined by the peak search (the largest ones): a delay makes |S| ripple with
 #: a maximum per turn of phase; the supremum is at one of the largest grid maxima.
 MAX_PEAK_CANDIDATES = 50
@@ -601,7 +604,8 @@ def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
     -------
     float or None
         The bandwidth [rad/s]; None when G(0) is 0 or infinite (no reference level); inf when the gain
-        stays above the level over ``w_range``.
+        stays above the level over ``w_range``; 0.0 when it is below the level already at
+        :data:`BANDWIDTH_FLOOR` (a crossing below any frequency analysed, as for 1/(s^0.0001 + 2)).
 
     Examples
     --------
@@ -625,9 +629,17 @@ def bandwidth(G, drop_db: float = -3.0, w_range=None) -> float | None:
     if below.size == 0:
         return math.inf
     i = int(below[0])
-    if i == 0:
-        return float(w[0])
     fun = lambda uu: float(20 * np.log10(np.abs(freqresp(G, math.exp(uu)))) - level)  # noqa: E731
+    if i == 0:
+        # already below the level at the range's bottom: the crossing is lower, found by decades down to
+        # BANDWIDTH_FLOOR (returning w[0] reported the range's edge as the bandwidth)
+        hi_u = math.log(w[0])
+        with np.errstate(all="ignore"):
+            for lo_w in 10.0 ** np.arange(math.floor(math.log10(w[0])) - 1, math.log10(BANDWIDTH_FLOOR) - 1, -1):
+                if fun(math.log(lo_w)) >= 0:
+                    return math.exp(solve_bracket(fun, math.log(lo_w), hi_u))
+                hi_u = math.log(lo_w)
+        return 0.0
     return math.exp(solve_bracket(fun, math.log(w[i - 1]), math.log(w[i])))
 
 

@@ -237,11 +237,13 @@ def _radius(N: int, L: int, growth: float, h: float) -> float:
     return rho
 
 
-def _evaluate(p: dict, ct: _Contour, h: float) -> np.ndarray:
-    """sum c s^a zeta^d at s = z/h: c h^-a z^a, delays tau = d h as exact shifts zeta^d."""
+def _evaluate(p: dict, ct: _Contour, h: float, top: float = 0.0) -> np.ndarray:
+    """sum c s^a zeta^d at s = z/h, times h^top: c h^(top - a) z^a, delays tau = d h as exact shifts
+    zeta^d. ``top``: the highest order of num and den, a common factor of both that cancels in K =
+    num/den and keeps h^-a from overflowing (s^100 at h = 1e-7 is 1e700; h^(top - a) <= 1)."""
     out = np.zeros(ct.z.shape, dtype=complex)
     for (a, tau), c in p.items():
-        v = c if a == 0.0 else (c * h ** -a) * ct.power(a)
+        v = c * h ** top if a == 0.0 else (c * h ** (top - a)) * ct.power(a)
         if tau:
             v = v * ct.shift(_samples(tau, h, "delay"))
         out += v
@@ -255,7 +257,8 @@ def _quadrature(num: dict, den: dict, h: float, N: int, k0: float, growth: float
     rho = _radius(N, L, growth, h)
     ct = _contour(L, rho)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        K = _evaluate(num, ct, h) / _evaluate(den, ct, h)
+        top = max(a for a, _ in (*num, *den))
+        K = _evaluate(num, ct, h, top) / _evaluate(den, ct, h, top)
         bK = ct.beta * K
         phi = bK[0] + bK[1] + bK[2]
     if not np.all(np.isfinite(phi)):

@@ -220,3 +220,55 @@ def test_identify_servo_refuses_values_near_1e300(capsys, tmp_path):
     path.write_text("t,u1,y1\n" + "".join(f"{a!r},{b!r},{c!r}\n" for a, b, c in zip(t.tolist(), u.tolist(), y.tolist())))
     refused(["identify", "servo", str(path), "--out", str(tmp_path / "o")], capsys, "column y1", "row 400",
             "|y| <= 1e+09 rad")
+
+
+@pytest.mark.parametrize("a", [0.02, 0.01, 0.005, 0.002])
+def test_a_bandwidth_below_the_analysis_range_is_found_not_clamped(a):
+    # the trial: feedback(1/(s^a+1)).bandwidth() returned 0.01 rad/s, the bottom of the analysis range;
+    # T = 1/(s^a + 2), so the -3 dB point solves |(jw)^a + 2| = 2 * 10^(3/20), by brentq on log10 w
+    from scipy.optimize import brentq
+
+    from fopid.runtime.lti.fotf import feedback, fotf
+    from fopid.runtime.lti.freq import frequency_range
+
+    T = feedback(fotf(f"1/(s^{a}+1)"))
+    ref = 10 ** brentq(lambda lw: abs((1j * 10 ** lw) ** a + 2) - 2 * 10 ** (3 / 20), -300, 2, xtol=1e-14)
+    assert ref < frequency_range(T)[0]
+    assert T.bandwidth() == pytest.approx(ref, rel=1e-9)
+
+
+def test_a_bandwidth_below_the_floor_is_reported_as_below_it(capsys):
+    from fopid.runtime.lti.fotf import feedback, fotf
+    from fopid.runtime.lti.freq import BANDWIDTH_FLOOR
+
+    assert feedback(fotf("1/(s^0.0001+1)")).bandwidth() == 0.0  # 10^(-10^4)-ish: below any float
+    assert main(["lti", "--margins", "--", "1/(s^0.0001+1)"]) == 0
+    out = capsys.readouterr().out
+    assert f"closed-loop bandwidth below {BANDWIDTH_FLOOR:g} rad/s" in out and "bandwidth 0.01" not in out
+
+
+@pytest.mark.parametrize("expr, y_end", [("1/(s^2-1)", math.cosh(5.0) - 1.0), ("1/(s^2+1)", 1.0 - math.cos(5.0))])
+def test_the_step_of_an_unstable_system_claims_no_final_value(tmp_path, capsys, expr, y_end):
+    # the trial: 1/(s^2-1) printed "peak 0 at 0 s, final value -1, overshoot 0 %" (its DC gain) with no word
+    # of instability; y(5) = cosh 5 - 1 (and 1 - cos 5 for the undamped pair) are the exact step responses
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["lti", "--step", "5", "--out", str(out), "--", expr]) == 0
+    text = capsys.readouterr().out
+    assert "G is not stable, so the step has no final value" in text and "overshoot 0 %" not in text
+    step = json.loads((out / "lti.json").read_text())["step"]
+    assert step["stable"] is False and "final_value" not in step
+    assert step["y_end"] == pytest.approx(y_end, rel=1e-6)
+    # the files listed are the ones this run wrote (the trial: the folder's contents, notes.txt included)
+    assert text.strip().splitlines()[-1] == f"-> {out}: lti.json, step.csv, step.png"
+
+
+def test_a_high_order_step_at_a_fine_h_does_not_overflow(capsys):
+    # the trial: --h 0.0007 on 1/(s^100+1) printed "(34, 'Numerical result out of range')": h^-100 overflowed
+    # in the refinement's finer steps; the common factor h^100 of num and den now cancels before it can.
+    # The exact step starts as t^100/100! (8.5e-89 at 5 s): the computed one is that within 1e-6
+    assert main(["lti", "--step", "5", "--h", "0.0007", "--", "1/(s^100+1)"]) == 0
+    text = capsys.readouterr().out
+    assert "Numerical result" not in text and "G is not stable" in text
+    assert float(text.split("max |y| ")[1].split()[0]) < 1e-6
