@@ -17,7 +17,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import shutil
 import stat
 import sys
 from pathlib import Path
@@ -309,8 +308,7 @@ class OutFolder:
         self._marked = complete
         # the files of a previous run that are still there stay listed (a later --force removes them)
         listed = (self._previous or {}).get("files")
-        before = {n for n in (listed if isinstance(listed, list) else []) if isinstance(n, str)
-                  and (self.path / n).exists()}
+        before = {n for n in (listed if isinstance(listed, list) else []) if _inside(n) and (self.path / n).is_file()}
         files = sorted(self.written | before)
         doc = {"generator": "fopid", "command": self.command, "complete": complete, "files": files}
         write_bytes(self.path / MARKER, (json.dumps(doc, indent=2) + "\n").encode())
@@ -353,24 +351,29 @@ class OutFolder:
         remove_listed(self.path, listed if isinstance(listed, list) else [])
 
 
+def _inside(name) -> bool:
+    """A marker's entry that names a file inside its folder (a hand-edited marker may list others)."""
+    if not isinstance(name, str) or not name or "\0" in name:
+        return False
+    rel = Path(name)
+    return not rel.is_absolute() and ".." not in rel.parts and bool(rel.parts) and rel.name not in OWN
+
+
 def remove_listed(folder: Path, names) -> list[str]:
     """Remove the files ``names`` (relative to ``folder``) and the subfolders they leave empty; never
     outside ``folder`` and never through a link (a link is removed itself). Returns the names removed."""
     folder = Path(folder)
     removed = []
     for name in names:
-        rel = Path(name)
-        if rel.is_absolute() or ".." in rel.parts or not rel.parts or rel.name in OWN:
+        if not _inside(name):
             continue
+        rel = Path(name)
         # no link on the way: a listed name under a linked subfolder is not fopid's to remove
         if any((folder / Path(*rel.parts[:i])).is_symlink() for i in range(1, len(rel.parts))):
             continue
         p = folder / rel
-        if p.is_symlink() or p.is_file():
+        if p.is_symlink() or p.is_file():  # fopid lists files only: a folder of that name is the user's
             p.unlink()
-            removed.append(rel.as_posix())
-        elif p.is_dir():
-            shutil.rmtree(p)
             removed.append(rel.as_posix())
         for parent in list(rel.parents)[:-1]:
             with contextlib.suppress(OSError):

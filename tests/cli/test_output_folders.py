@@ -102,6 +102,24 @@ def test_force_replaces_the_files_of_fopids_previous_export_and_keeps_the_users(
     assert marker["complete"] is True and marker["files"] == ["b.c"] and marker["command"] == "export"
 
 
+
+def test_force_with_a_hand_edited_marker_removes_no_folder_and_nothing_outside(tmp_path):
+    # the trial: --force carried a hostile marker's ../ entries into the new marker; a listed folder was
+    # removed whole (rmtree). fopid lists files only: folders, ../ and absolute entries are left alone
+    from fopid.runtime.export.controller import write_folder
+
+    out, outside = tmp_path / "exp", tmp_path / "outside.txt"
+    write_folder({"a.c": "first"}, out, force=False)
+    (out / "data").mkdir()
+    (out / "data" / "log.csv").write_text("t,y\n")
+    outside.write_text("keep")
+    marker = json.loads((out / outfolder.MARKER).read_text())
+    marker["files"] += ["data", "../outside.txt", str(outside), "", 7]
+    (out / outfolder.MARKER).write_text(json.dumps(marker))
+    write_folder({"b.c": "second"}, out, force=True)
+    assert (out / "data" / "log.csv").read_text() == "t,y\n" and outside.read_text() == "keep"
+    assert json.loads((out / outfolder.MARKER).read_text())["files"] == ["b.c"]
+
 # --- folders that are never an output -------------------------------------------------------------
 
 @pytest.mark.parametrize("which", ["root", "empty", "home", "cwd"])
