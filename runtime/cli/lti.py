@@ -18,12 +18,15 @@ from .common import Choices
 
 __all__ = ["run_lti", "run_analyze", "register"]
 
-def _fmt(v, spec: str = ".4g", none: str = "n/a") -> str:
+def _fmt(v, spec: str = ".4g", none: str = "n/a", unit: str = "") -> str:
+    """A figure for the text output; ``unit`` follows a number only ("n/a", not "n/a s")."""
     if v is None:
         return none
     if isinstance(v, float) and not np.isfinite(v):
-        return "inf" if v > 0 else "-inf" if v < 0 else "nan"
-    return format(v, spec)
+        text = "inf" if v > 0 else "-inf" if v < 0 else "nan"
+    else:
+        text = format(v, spec)
+    return text + (f" {unit}" if unit else "")
 
 
 def run_lti(args) -> int:
@@ -75,17 +78,17 @@ def _analyse(args, G, out_dir) -> int:
         result["margins"] = m.to_dict()
         result["peaks"] = pk.to_dict()
         result["closed_loop_bandwidth_rad_s"] = bw
-        lines.append(f"margins of G as an open loop: gain margin {_fmt(m.gain_margin_db)} dB at "
-                     f"{_fmt(m.phase_crossover, none='(no phase crossover)')} rad/s, phase margin "
-                     f"{_fmt(m.phase_margin_deg)} deg at {_fmt(m.gain_crossover, none='(no gain crossover)')} rad/s, "
-                     f"delay margin {_fmt(m.delay_margin_s)} s")
+        lines.append(f"margins of G as an open loop: gain margin {_fmt(m.gain_margin_db, unit='dB')} at "
+                     f"{_fmt(m.phase_crossover, none='(no phase crossover)', unit='rad/s')}, phase margin "
+                     f"{_fmt(m.phase_margin_deg, unit='deg')} at {_fmt(m.gain_crossover, none='(no gain crossover)', unit='rad/s')}, "
+                     f"delay margin {_fmt(m.delay_margin_s, unit='s')}")
         if len(m.gain_crossovers) + len(m.phase_crossovers) > 2:
             lines.append(f"  all gain crossovers [rad/s]: {_listed(m.gain_crossovers)}; "
                          f"all phase crossovers: {_listed(m.phase_crossovers)}")
-        lines.append(f"  Ms {_fmt(pk.ms)} ({_fmt(pk.ms_db, '.3g')} dB) at {_fmt(pk.ms_frequency)} rad/s, Mt "
-                     f"{_fmt(pk.mt)} ({_fmt(pk.mt_db, '.3g')} dB) at {_fmt(pk.mt_frequency)} rad/s, closed-loop "
+        lines.append(f"  Ms {_fmt(pk.ms)} ({_fmt(pk.ms_db, '.3g', unit='dB')}) at {_fmt(pk.ms_frequency, unit='rad/s')}, Mt "
+                     f"{_fmt(pk.mt)} ({_fmt(pk.mt_db, '.3g', unit='dB')}) at {_fmt(pk.mt_frequency, unit='rad/s')}, closed-loop "
                      f"bandwidth " + (f"below {BANDWIDTH_FLOOR:g} rad/s" if bw == 0.0 else
-                                      f"{_fmt(bw, none='undefined')} rad/s"))
+                                      f"{_fmt(bw, none='undefined', unit='rad/s')}"))
     if "bode" in analyses:
         from ..lti.freq import bode, frequency_range
 
@@ -133,9 +136,9 @@ def _analyse(args, G, out_dir) -> int:
         else:
             info = step_info(t, y, G.dcgain())
             result["step"] = {"h_s": h, "t_end_s": float(t[-1]), "samples": n, "stable": stable, **info.to_dict()}
-            lines.append(f"step ({n} samples, h = {h:g} s): peak {_fmt(info.peak)} at {_fmt(info.peak_time)} s, final "
+            lines.append(f"step ({n} samples, h = {h:g} s): peak {_fmt(info.peak)} at {_fmt(info.peak_time, unit='s')}, final "
                          f"value {_fmt(info.final_value)}, overshoot {_fmt(info.overshoot_pct, '.3g')} %, rise (10-90 %) "
-                         f"{_fmt(info.rise_time)} s, settling (2 %) {_fmt(info.settling_time, none='beyond the end')} s"
+                         f"{_fmt(info.rise_time, unit='s')}, settling (2 %) {_fmt(info.settling_time, none='beyond the end', unit='s')}"
                          + (" (stability not decided: the final value is the DC gain's)" if stable is None else ""))
         if out_dir is not None:
             from ..lti.plots import step_png
@@ -175,8 +178,8 @@ def run_analyze(args) -> int:
             if lp is None:
                 continue
             m, pk = lp["margins"], lp["peaks"]
-            print(f"    {label:22s} PM {_fmt(m['phase_margin_deg'], '.3g', 'inf')} deg at "
-                  f"{_fmt(m['gain_crossover'], '.4g', '-')} rad/s, GM {_fmt(m['gain_margin_db'], '.3g', 'inf')} dB, "
+            print(f"    {label:22s} PM {_fmt(m['phase_margin_deg'], '.3g', 'inf', unit='deg')} at "
+                  f"{_fmt(m['gain_crossover'], '.4g', '-', unit='rad/s')}, GM {_fmt(m['gain_margin_db'], '.3g', 'inf', unit='dB')}, "
                   f"Ms {_fmt(pk['ms'], '.3g', 'inf')}, Mt {_fmt(pk['mt'], '.3g', 'inf')}, "
                   f"{'stable' if lp.get('stable') else 'NOT stable' if lp.get('stable') is False else 'stability n/a'}")
         st = j["step"]
@@ -184,7 +187,7 @@ def run_analyze(args) -> int:
             m = st.get(key)
             if m and "error" not in m:
                 print(f"    step {key:19s} overshoot {_fmt(m['overshoot_pct'], '.3g')} %, rise "
-                      f"{_fmt(m['rise_time_s'], '.3g')} s, settling {_fmt(m['settling_time_s'], '.3g')} s")
+                      f"{_fmt(m['rise_time_s'], '.3g', unit='s')}, settling {_fmt(m['settling_time_s'], '.3g', unit='s')}")
         for w in j["warnings"]:
             print(f"    warning: {w}", file=sys.stderr)
     return 0
