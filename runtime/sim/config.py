@@ -284,6 +284,10 @@ def _message(err: dict) -> str:
         return f"{path + '.' if path != 'config' else ''}{key}: unknown key; allowed: {err['ctx']['allowed']}"
     if typ in ("out_of_range", "expected"):
         return f"{path}: {err['msg']}"
+    if typ in ("too_long", "too_short"):  # pydantic's "List should have at most 48 items after validation"
+        ctx = err.get("ctx", {})
+        bound = (f"at most {ctx.get('max_length')}" if typ == "too_long" else f"at least {ctx.get('min_length')}")
+        return f"{path}: {ctx.get('actual_length', '?')} entries; allowed: {bound}"
     got = err.get("input")
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {echo(got)}"
 

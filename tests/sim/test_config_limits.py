@@ -101,3 +101,15 @@ def test_a_scalar_for_every_joint_is_named_as_written_and_a_list_entry_by_its_in
         parse_experiment({"controller": {"family": "PDa", "alpha": [0.5, 3.5, 0.5]}})
     with pytest.raises(ConfigError, match=r"^reference\.r: 4\.0 is out of range"):
         parse_experiment({"reference": {"r": 4.0}})
+
+
+@pytest.mark.parametrize("limits, message", [
+    ([[-1.0, 1.0]] * 13, "io.joint_limits_rad: 13 entries; allowed: at most 12"),
+    ([], "io.joint_limits_rad: 0 entries; allowed: at least 1"),
+    ([[-1.0, 1.0, 2.0]], "io.joint_limits_rad[0]: 3 entries; allowed: at most 2")])
+def test_a_list_of_the_wrong_length_is_said_in_the_configs_words(limits, message):
+    # the trial: pydantic's "List should have at most 48 items after validation, not 202, got [{..." reached
+    # the user; the bound is the schema's (MAX_JOINTS = 12 joints; a limit is a [low, high] pair)
+    with pytest.raises(ConfigError) as e:
+        parse_experiment({"io": {"joint_limits_rad": limits}})
+    assert str(e.value) == message
