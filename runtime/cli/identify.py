@@ -47,13 +47,19 @@ def _servo(args) -> int:
     print(f"{res['model']} from {args.data} (joint {joint + 1}, {data.samples} samples) -> {out}/identified.json, "
           "report.md, fit.png")
     for k, v in res["parameters"].items():
-        print(f"  {k} = {v:.6g} +- {res['std'][k]:.3g} {res['units'][k]}")
+        print(f"  {k} = {v:.6g} +- {res['std'][k]:.3g}{_unit(res['units'][k])}")
     if fit.delay_s is not None:
         print(f"  delay = {fit.delay_s:.6g} +- {fit.delay_std_s:.3g} s ({fit.delay_s / data.period:.3f} samples)")
     f = res["fits"]
-    print("  fit " + ", ".join(f"{part} {v['fit_pct']:.3f} %" for part, v in f.items() if v["fit_pct"] is not None)
-          + f" (100 - NRMSE); condition number {res['condition_number']:.3g}")
+    print("  fit % (100 - NRMSE): " + ", ".join(f"{part} part {v['fit_pct']:.3f}" for part, v in f.items()
+                                                if v["fit_pct"] is not None)
+          + f"; condition number {res['condition_number']:.3g}")
     return 0
+
+
+def _unit(unit: str) -> str:
+    """" V/rad" after a number; nothing for a dimensionless one (unit "1")."""
+    return "" if unit in ("", "1") else f" {unit}"
 
 
 def _model(args) -> int:
@@ -75,7 +81,7 @@ def _model(args) -> int:
           + ", ".join(f for f in r["files"] if f not in ("identified.json", "report.md")))
     for k, v in r["parameters"].items():
         mv = r["model_values"][k]
-        print(f"  {k} = {v:.6g} +- {r['std'][k]:.3g} {r['units'][k]} (model {mv:.6g})")
+        print(f"  {k} = {v:.6g} +- {r['std'][k]:.3g}{_unit(r['units'][k])} (model {mv:.6g})")
     ls = r.get("least_squares")
     if ls:
         print(f"  least squares: condition number {ls['condition_number']:.4g}, rank {ls['rank']}; input fit % "
