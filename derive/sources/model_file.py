@@ -283,7 +283,7 @@ def schema_error(exc: ValidationError) -> ModelError:
         # the same words as a config's unknown key
         return ModelError(f"{path}: unknown key" + (f"; allowed: {allowed}" if allowed else ""))
     if e["type"] == "missing":
-        return ModelError(f"{path}: missing")
+        return ModelError(f"{path}: missing; a required key or table (docs/models.md lists what a model file holds)")
     return ModelError(f"{path}: {e['msg'][0].lower() + e['msg'][1:]}, got {brief(e.get('input'))}")
 
 
@@ -292,13 +292,17 @@ def read_toml(path: Path) -> dict:
     :data:`MAX_FILE_BYTES`; no device, FIFO or folder); a ModelError otherwise."""
     text = read_text(path, "model", ModelError, "model")
     try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"model: {path} is not valid TOML: {exc}") from None
     except ValueError as exc:  # an integer of more than 4300 digits
         raise ModelError(f"model: {path} is not valid TOML: {cut(str(exc))}") from None
     except RecursionError:
         raise ModelError(f"model: {path} is not valid TOML: arrays or tables nested too deeply") from None
+    if not doc:  # as an empty config is refused: an empty file describes no model
+        raise ModelError(f"model: {path} holds no keys (empty, or comments only); a model file has a [model] table "
+                         "and its joints (docs/models.md)")
+    return doc
 
 
 def parameters_of(mf: ModelFile) -> list[Parameter]:

@@ -371,3 +371,15 @@ def test_docs_list_the_reserved_model_names():
     text = (Path(__file__).resolve().parents[2] / "docs" / "models.md").read_text()
     passage = text[text.index("A model may not be named like"):text.index("or a Python keyword")]
     assert set(re.findall(r"`(\w+)`", passage)) == set(RESERVED_NAMES)
+
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "\ufeff"])
+def test_an_empty_model_file_is_refused_in_words(tmp_path, text):
+    # the trial: `derive --model empty.toml` said only "model: missing"; an empty config is refused likewise
+    from fopid.derive.sources.model_file import ModelError, read_toml
+
+    f = tmp_path / "empty.toml"
+    f.write_text(text, encoding="utf-8")
+    with pytest.raises(ModelError, match=r"^model: .*empty\.toml holds no keys \(empty, or comments only\); a model "
+                                         r"file has a \[model\] table"):
+        read_toml(f)
