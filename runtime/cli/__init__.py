@@ -141,7 +141,9 @@ def main(argv=None) -> int:
         print(f"fopid: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # Ctrl-C in any command: one line, exit 130 (128 + SIGINT), as the shell's
-        print(interrupted_line(exc, folders), file=sys.stderr)
+        # on a terminal a progress bar may hold the line: the message starts a line of its own
+        lead = "\r\033[K" if sys.stderr.isatty() else ""
+        print(lead + interrupted_line(exc, folders), file=sys.stderr)
         return 130
 
 
