@@ -41,7 +41,7 @@ from .parameters import load_table
 
 __all__ = ["ChainDescription", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
            "MAX_FILE_BYTES", "MAX_JOINTS", "MAX_PARAMETERS", "MAX_TEXT", "MAX_UNIT", "MOTOR_KEYS", "ModelError",
-           "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "Parameter",
+           "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "ModelParameter",
            "ParameterEntry", "ParametersSection", "RESERVED_PARAMETERS", "Text", "Unit", "Value", "Values",
            "check_absolute", "check_name", "describe", "finish", "merge_fixed", "parameters_of", "physical_check",
            "read_toml", "rpy_matrix", "schema_error"]
@@ -154,7 +154,10 @@ class ModelFile(_Strict):
 # --- the description the derivation works on --------------------------------------------------
 
 @dataclass(frozen=True)
-class Parameter:
+class ModelParameter:
+    """A parameter of a model file: its exact value [its unit], the lower bound a generated function
+    checks, and whether the bound is strict (a table entry of the papers is a ``TableEntry``)."""
+
     name: str
     value: sp.Rational
     unit: str
@@ -207,7 +210,7 @@ class ChainDescription:
     description: str
     source: str
     gravity: sp.Matrix
-    parameters: list[Parameter]
+    parameters: list[ModelParameter]
     joints: list[Joint]
     origin_file: str = ""
     notes: list[str] = field(default_factory=list)
@@ -284,6 +287,10 @@ def schema_error(exc: ValidationError) -> ModelError:
         return ModelError(f"{path}: unknown key" + (f"; allowed: {allowed}" if allowed else ""))
     if e["type"] == "missing":
         return ModelError(f"{path}: missing; a required key or table (docs/models.md lists what a model file holds)")
+    if e["type"] in ("too_long", "too_short"):  # pydantic's "List should have at most 48 items after validation"
+        ctx = e.get("ctx", {})
+        bound = f"at most {ctx.get('max_length')}" if e["type"] == "too_long" else f"at least {ctx.get('min_length')}"
+        return ModelError(f"{path}: {ctx.get('actual_length', '?')} entries; allowed: {bound}")
     return ModelError(f"{path}: {e['msg'][0].lower() + e['msg'][1:]}, got {brief(e.get('input'))}")
 
 
@@ -305,7 +312,7 @@ def read_toml(path: Path) -> dict:
     return doc
 
 
-def parameters_of(mf: ModelFile) -> list[Parameter]:
+def parameters_of(mf: ModelFile) -> list[ModelParameter]:
     entries: dict[str, dict] = {}
     if mf.parameters.include is not None:
         try:
@@ -360,7 +367,7 @@ def parameters_of(mf: ModelFile) -> list[Parameter]:
             unit = "" if e["unit"] in ("1", "") else f" {cut(str(e['unit']))}"
             raise ModelError(f"parameters.{k}: {fv:.6g}{unit} is out of range; allowed: "
                              f"{'>' if e['strict'] else '>='} {lower:g}{unit}")
-        out.append(Parameter(k, v, e["unit"], e["description"], lower, bool(e["strict"])))
+        out.append(ModelParameter(k, v, e["unit"], e["description"], lower, bool(e["strict"])))
     return out
 
 
@@ -368,7 +375,7 @@ class Values:
     """Expressions of a model file in its parameters, with their double values at the parameters'
     values (the bounds of :mod:`fopid.derive.sources.expressions` and the physical checks use them)."""
 
-    def __init__(self, params: list[Parameter]):
+    def __init__(self, params: list[ModelParameter]):
         self.symbols = {p.name: p.symbol for p in params}
         self.values = {p.name: float(p.value) for p in params}
 

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import sympy as sp
 
-__all__ = ["DATA_FILE", "Parameter", "load_table"]
+__all__ = ["DATA_FILE", "TableEntry", "load_table"]
 
 DATA_FILE = Path(__file__).with_name("parameters.toml")
 
 
 @dataclass(frozen=True)
-class Parameter:
+class TableEntry:
     """One table entry: exact value, unit string and description."""
 
     name: str
@@ -31,7 +31,7 @@ class Parameter:
         return float(self.value)
 
 
-def load_table(section: str, path: Path = DATA_FILE) -> dict[str, Parameter]:
+def load_table(section: str, path: Path = DATA_FILE) -> dict[str, TableEntry]:
     """Return the entries of one table (``rojas_table1`` or ``lino_servo``)."""
     with open(path, "rb") as fh:
         data = tomllib.load(fh)
@@ -41,5 +41,5 @@ def load_table(section: str, path: Path = DATA_FILE) -> dict[str, Parameter]:
     for key, entry in data[section].items():
         if not isinstance(entry, dict):
             continue  # e.g. the 'source' string
-        out[key] = Parameter(key, sp.Rational(entry["value"]), entry["unit"], entry["description"])
+        out[key] = TableEntry(key, sp.Rational(entry["value"]), entry["unit"], entry["description"])
     return out

@@ -299,8 +299,8 @@ def test_a_bare_urdf_takes_a_valid_name_from_its_file(stem, name, tmp_path):
     (lambda d: d["model"].__setitem__("description", "d" * 100_000), r"^model\.description: string should have at most "
                                                                      r"2000 characters"),
     (lambda d: d["parameters"].__setitem__("p" * 100_000, "1"), r"^parameters\.'ppp.*is not a valid name"),
-    (lambda d: d["model"].__setitem__("gravity", list(range(50_000))), r"^model\.gravity: list should have at most 3 "
-                                                                        r"items"),
+    (lambda d: d["model"].__setitem__("gravity", list(range(50_000))), r"^model\.gravity: 50000 entries; allowed: at "
+                                                                        r"most 3$"),
     (lambda d: d["joints"][0]["link"].__setitem__("mass", "m+" * 1000 + "m"), r"expression longer than 500 characters"),
 ])
 def test_errors_never_echo_a_whole_bad_value(edit, pattern, tmp_path):
@@ -383,3 +383,15 @@ def test_an_empty_model_file_is_refused_in_words(tmp_path, text):
     with pytest.raises(ModelError, match=r"^model: .*empty\.toml holds no keys \(empty, or comments only\); a model "
                                          r"file has a \[model\] table"):
         read_toml(f)
+
+
+def test_too_many_joints_are_refused_in_the_model_files_words(tmp_path):
+    # the trial: 202 joints gave pydantic's "list should have at most 48 items after validation, not 202, got
+    # [{..."; the bound is the schema's, 4 x MAX_JOINTS entries (fixed joints included)
+    from fopid.derive.codegen.limits import LIMITS
+
+    data = pendulum()
+    data["joints"] = [dict(data["joints"][0], name=f"j{i}") for i in range(202)]
+    with pytest.raises(ModelError) as e:
+        load(write_model(tmp_path / "many.toml", data))
+    assert str(e.value) == f"joints: 202 entries; allowed: at most {4 * LIMITS['max_joints']}"
