@@ -1,6 +1,7 @@
 """The batch kernel of many runs (runtime/sim/batch.py, generated closed_loop_batch) against the
-single-run kernel and the Python figures of merit, run by run; the controllers' reset against a
-zeroed state."""
+single-run kernel, run by run, and its figures of merit against the figures computed here from the
+single run's trajectory (tests/sim/metrics_reference.py, numpy, not the generated metrics C); the
+controllers' reset against a zeroed state."""
 import copy
 import math
 import tomllib
@@ -19,6 +20,8 @@ from fopid.runtime.sim.kernel import run_kernel
 from fopid.runtime.sim.metrics import run_metrics
 from fopid.runtime.sim.spec import Specification, check, meets_each
 
+from metrics_reference import assert_figures_match, reference_figures
+
 ROOT = Path(__file__).resolve().parents[2]
 BASE = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
 
@@ -35,6 +38,14 @@ def experiment(**sections):
     return parse_experiment(config(**sections), "batch", ROOT / "configs")
 
 
+def assert_batch_figures_from_trajectory(res, i, ex):
+    """Run i's figures of the batch against those computed here from the single kernel's trajectory."""
+    run = run_kernel(ex)
+    for j, got in enumerate(res.run_metrics(i)["joints"]):
+        want = reference_figures(run.t, run.q[:, j], ex.r[j], ex.q0[j], run.u[:, j], run.ua[:, j])
+        assert_figures_match(got, want, where=f"run {i} joint {j + 1}")
+
+
 def test_every_run_of_a_batch_equals_its_own_kernel_run_and_metrics():
     # parameters, I/O gains (K_A), noise seeds, initial states and references vary within one call;
     # one run leaves its joint range (stopped by the joint limit) between two complete ones
@@ -48,6 +59,7 @@ def test_every_run_of_a_batch_equals_its_own_kernel_run_and_metrics():
     assert len(groups(exs)) == 1  # one call: these share the controllers, limits, timing and I/O layout
     for i, ex in enumerate(exs):
         assert res.run_metrics(i) == run_metrics(run_kernel(ex)), i
+        assert_batch_figures_from_trajectory(res, i, ex)
     assert res.stopped[2] is not None and "joint 1" in res.stopped[2]
     assert all(res.stopped[i] is None for i in (0, 1, 3, 4))
     assert int(res.status[2, 0]) < exs[2].samples + 1 == int(res.status[0, 0])
@@ -175,6 +187,7 @@ def test_runs_of_different_controllers_in_one_call_equal_their_own_kernel_runs()
     res = run_batch(exs)
     for i, ex in enumerate(exs):
         assert res.run_metrics(i) == run_metrics(run_kernel(ex)), i
+        assert_batch_figures_from_trajectory(res, i, ex)
 
 
 @pytest.mark.parametrize("spec", [Specification(), Specification(overshoot_pct=None, settling_time_s=0.3,

@@ -144,7 +144,11 @@ def test_accepted_mutants_run_in_the_python_runtime_and_stop_cleanly():
         with deadline(60):
             run = run_python(ex)
         assert run.t.size >= 1 and np.all(np.isfinite(run.q)), f"{name}: {dotted(path)} = {value!r}"
-        assert run.stopped is None or isinstance(run.stopped, str)
+        # a complete run has every sample; a stopped one fewer, and says why in words
+        if run.stopped is None:
+            assert run.t.size == ex.samples + 1, f"{name}: {dotted(path)} = {value!r}"
+        else:
+            assert run.t.size < ex.samples + 1 and len(run.stopped) > 10, f"{name}: {run.stopped!r}"
 
 
 @pytest.mark.slow

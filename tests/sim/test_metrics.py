@@ -13,6 +13,9 @@ import pytest
 from fopid.runtime.sim.config import parse_experiment
 from fopid.runtime.sim.loop import Run
 from fopid.runtime.sim.metrics import run_metrics, specification, step_metrics
+from fopid.runtime.sim.spec import Specification, check, meets_each, violation
+
+from metrics_reference import assert_figures_match, reference_figures
 
 H = 1e-5
 T_END = 2.0
@@ -28,23 +31,82 @@ def test_first_order_rise_settling_iae_itae(S, tau, q0):
     t, q = first_order(S, tau, q0)
     m = step_metrics(t, q, q0 + S, q0, np.zeros_like(t))
     assert m["overshoot_pct"] == 0.0
-    assert m["rise_time_s"] == pytest.approx(tau * math.log(9), abs=2 * H)
-    # the 2 % band: |e| = |S| e^(-t/tau) <= 0.02 |S| from t = tau ln 50 on (2.5 % would give tau ln 40)
-    assert m["settling_time_s"] == pytest.approx(tau * math.log(50), abs=2 * H)
+    # the first samples at 10 % and 90 % lie in [tau ln(10/9), + H) and [tau ln 10, + H)
+    assert abs(m["rise_time_s"] - tau * math.log(9)) < H * (1 + 1e-6)
+    # the 2 % band: |e| = |S| e^(-t/tau) <= 0.02 |S| from t = tau ln 50 on (2.5 % would give tau ln 40); the
+    # settling instant is the first sample at or after it (the sample before is still outside)
+    t_s = tau * math.log(50)
+    assert t_s - 1e-12 <= m["settling_time_s"] < t_s + H
     iae = abs(S) * tau * (1 - math.exp(-T_END / tau))
     itae = abs(S) * tau**2 * (1 - (1 + T_END / tau) * math.exp(-T_END / tau))
     assert m["iae"] == pytest.approx(iae, rel=H / tau)       # rectangle rule: error ~ h/(2 tau)
     assert m["itae"] == pytest.approx(itae, rel=H / tau)
 
 
-def test_steady_state_error_is_the_mean_offset_of_the_tail():
-    t, q = first_order(0.5, 0.05)
-    m = step_metrics(t, q - 0.01, 0.5, 0.0, np.zeros_like(t))
-    assert m["steady_state_error_rad"] == pytest.approx(0.01, abs=1e-12)
-    assert m["settling_time_s"] is None or m["settling_time_s"] > 0  # the offset is inside the 2 % band (0.01 rad)
+@pytest.mark.parametrize("offset", [0.005, -0.005])
+def test_steady_state_error_is_the_mean_offset_of_the_tail(offset):
+    # q = 0.5 (1 - e^(-t/tau)) - offset: e = 0.5 e^(-t/tau) + offset; |e| <= 0.01 (2 % of 0.5) from
+    # t = tau ln(0.5/(0.01 - |offset|)) = tau ln 100 on, for an offset on either side (|e| from above the band
+    # for +, from its lower side for -, where e itself goes through 0: |e|, not e, decides)
+    tau = 0.05
+    t, q = first_order(0.5, tau)
+    m = step_metrics(t, q - offset, 0.5, 0.0, np.zeros_like(t))
+    assert m["steady_state_error_rad"] == pytest.approx(offset, abs=1e-15)
+    t_s = tau * math.log(100)
+    if offset > 0:
+        assert t_s - 1e-12 <= m["settling_time_s"] < t_s + H
+    else:  # e = 0.5 e^(-t/tau) - 0.005 >= -0.005: inside the band once 0.5 e^(-t/tau) - 0.005 <= 0.01
+        t_s = tau * math.log(0.5 / 0.015)
+        assert t_s - 1e-12 <= m["settling_time_s"] < t_s + H
     spec = specification(m)
+    # the clause bounds |e_ss| <= 1e-3: 5e-3 on either side fails it by 4e-3
+    assert spec["steady_state_error_rad"]["value"] == pytest.approx(0.005, abs=1e-15)
     assert not spec["steady_state_error_rad"]["holds"] and not spec["meets_specification"]
-    assert spec["steady_state_error_rad"]["margin"] == pytest.approx(1e-3 - 0.01, abs=1e-12)
+    assert spec["steady_state_error_rad"]["margin"] == pytest.approx(1e-3 - 0.005, abs=1e-15)
+
+
+@pytest.mark.parametrize("ess, holds", [(-5e-4, True), (5e-4, True), (-2e-3, False), (2e-3, False), (-1e-3, True)])
+def test_the_steady_state_clause_bounds_the_magnitude_of_a_negative_error(ess, holds):
+    m = {"overshoot_pct": 1.0, "settling_time_s": 0.5, "steady_state_error_rad": ess, "peak_command_v": 1.0}
+    spec = Specification()
+    assert check(spec, m)["steady_state_error_rad"]["holds"] is holds
+    assert check(spec, m)["meets_specification"] is holds
+    assert violation(spec, m, 9.0)["steady_state_error_rad"] == pytest.approx(max(0.0, abs(ess) / 1e-3 - 1))
+    figs = {k: np.array([v, v]) for k, v in m.items()}
+    assert meets_each(spec, figs).tolist() == [holds, holds]
+
+
+def test_figures_at_sample_boundaries_on_a_hand_made_response():
+    # a step down from q0 = 1 to r = 0 on a grid of exact binary times (h = 1/8 s); |e| = |q|
+    h = 0.125
+    q = np.array([1.0, 0.5, 0.1, 0.05, 0.02, 0.01, -0.005, 0.0] + [0.0] * 40 + [0.0003, 0.0005])
+    t = h * np.arange(q.size)
+    u = np.array([0.0, 2.0, -1.0] + [0.5] * (q.size - 3))
+    m = step_metrics(t, q, 0.0, 1.0, u)
+    assert 1.0 - 0.1 == 0.9 and 0.02 * 1.0 == 0.02  # the boundaries below are exact in doubles
+    # 10 %: the first sample at 1 - q >= 0.1 is k = 1; 90 %: 1 - q = 0.9 exactly at k = 2 (on the level counts)
+    assert m["rise_time_s"] == 0.125
+    # |e| = 0.02 at k = 4 is on the band's edge (inside): the last sample outside is k = 3 (0.05), and the
+    # settling instant is the next one, k = 4 (t = 0.5 s); 'outside' taken as >= would give 0.625 s
+    assert m["settling_time_s"] == 0.5
+    assert m["overshoot_pct"] == pytest.approx(0.5, rel=1e-12)            # q = -0.005 past r = 0
+    # e = r - q = -q: the tail is the last int(0.05 * 50) = 2 samples, both below r: e_ss < 0
+    assert m["steady_state_error_rad"] == pytest.approx(-0.0004, rel=1e-12)
+    assert m["peak_rate_v_per_s"] == pytest.approx(3.0 / h, rel=1e-12)   # |-1 - 2| in one period
+    assert m["iae"] == pytest.approx(h * np.abs(q).sum(), rel=1e-12)
+    assert m["itae"] == pytest.approx(h * (np.abs(q) * t).sum(), rel=1e-12)
+    assert m["control_energy_v2s"] == pytest.approx(h * (u * u).sum(), rel=1e-12)
+    assert_figures_match(m, reference_figures(t, q, 0.0, 1.0, u), rel=1e-12)
+
+
+def test_a_response_that_leaves_the_band_at_its_last_sample_has_no_settling_time():
+    h = 0.125
+    q = np.array([0.0, 0.9, 1.0, 1.0, 1.0, 0.97])
+    m = step_metrics(h * np.arange(q.size), q, 1.0, 0.0, np.zeros(q.size))
+    assert m["settling_time_s"] is None
+    q[-1] = 1.0
+    m = step_metrics(h * np.arange(q.size), q, 1.0, 0.0, np.zeros(q.size))
+    assert m["settling_time_s"] == 0.25  # inside from k = 2 on (0.9 is 10 % out, 1 - 0.9 > 0.02)
 
 
 def test_overshoot_of_an_underdamped_response_against_its_peak():

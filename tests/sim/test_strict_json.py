@@ -30,7 +30,10 @@ def test_a_denormal_reference_writes_strict_metrics(tmp_path):
     assert j1["overshoot_pct"] is None                      # was Infinity
     assert j1["specification"]["overshoot_pct"]["holds"] is False
     assert j3["overshoot_pct"] is not None and math.isfinite(j3["overshoot_pct"])
-    assert j1["iae"] == pytest.approx(j1["iae"]) and j1["iae"] >= 0
+    # the other figures stay numbers: joint 1's IAE against the trajectory's rectangle rule h sum |r - q|
+    traj = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
+    iae = float(np.sum(np.abs(traj["r1"] - traj["q1"])) * (traj["t"][1] - traj["t"][0]))
+    assert iae > 1e-6 and j1["iae"] == pytest.approx(iae, rel=1e-9)
 
 
 def test_json_text_turns_numpy_and_non_finite_values_into_json():
