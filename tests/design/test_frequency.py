@@ -106,12 +106,11 @@ def test_plant_design_meets_every_condition_evaluated_without_the_solver(family,
     assert all(x["verdict"] == "holds" for x in dj["conditions"])
     for f in ("bode.png", "nyquist.png", "step.png", "isodamping.png", "report.md"):
         assert (tmp_path / f).stat().st_size > 1000
-    # the verdict rows of iso-damping follow the stored overshoots
+    # the report's spread is that of the stored overshoots (the verdict's rule itself, on cases where a
+    # near-miss rule answers otherwise: tests/design/test_isodamping.py)
     iso = dj["isodamping"]["overshoot_pct"]
-    spread = max(iso["design"]) - min(iso["design"])
-    assert dj["verdicts"][0]["spread_pp"] == pytest.approx(spread)
-    assert dj["verdicts"][0]["verdict"].startswith("iso-damping holds") == (
-        spread <= 5.0 and spread < max(iso["PID"]) - min(iso["PID"]))
+    assert dj["verdicts"][0]["spread_pp"] == pytest.approx(max(iso["design"]) - min(iso["design"]))
+    assert dj["verdicts"][0]["pid_spread_pp"] == pytest.approx(max(iso["PID"]) - min(iso["PID"]))
 
 
 def test_integer_designs_against_python_control_margin():
