@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all venv run derive check test bench reproduce tune clean
+.PHONY: all venv run derive check test test-fast mutation bench reproduce tune clean
 all: run
 
 venv: $(STAMP)
@@ -29,6 +29,17 @@ check: venv
 # it builds once are built once); `$(BIN)/python -m pytest` runs it serially
 test: venv
 	$(BIN)/python -m pytest -q -n auto --dist loadfile
+
+# the suite without the tests marked slow (wheel builds, cold compiles, notebooks, Dask clusters, the
+# Cortex-M4F emulator, anything over ~3 s): the edit-test loop; see docs/testing.md
+test-fast: venv
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
+
+# inject small faults one at a time into MODULES and run the tests that cover them (docs/testing.md)
+MODULES ?= runtime/lti/freq.py runtime/sim/spec.py
+SAMPLE ?= 30
+mutation: venv
+	$(BIN)/python tests/mutation/run.py $(MODULES) --sample $(SAMPLE)
 
 # the papers' experiments and claims, with verdicts -> out/reproduce-*/report.md
 reproduce: venv

@@ -239,6 +239,7 @@ def test_ctrl_c_in_process_leaves_the_folder_marked_incomplete(tmp_path, monkeyp
     assert marker["complete"] is False and "metrics.json" in marker["files"]
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     out = tmp_path / "tuned"
     cmd = [sys.executable, "-m", "fopid.runtime.cli", "tune", "spec", CFG, "--out", str(out), "--family", "PD",
@@ -259,6 +260,7 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     assert not out.exists() or json.loads((out / outfolder.MARKER).read_text())["complete"] is False
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
     # the whole derivation (4-8 s): the terminal's Ctrl-C reaches fopid and its derive process alike
     p = subprocess.Popen([sys.executable, "-m", "fopid.runtime.cli", "derive", "--out", str(tmp_path / "g")],

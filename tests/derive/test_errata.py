@@ -33,6 +33,7 @@ def test_eq36_matches_the_derivation():
     assert zero(pr.printed_V3() - sym.link_energies()["V3"])
 
 
+@pytest.mark.slow
 def test_printed_mass_matrix_matches_with_K_a_read_as_R_a(m):
     Mp = pr.evident_reading(pr.printed_mass_matrix())
     assert all(zero(e) for e in Mp - m.mass_matrix)
@@ -62,12 +63,14 @@ def test_spurious_back_emf_coupling_is_0353_volt_per_rad_s_with_table1():
     assert round(float(val), 3) == 0.353
 
 
+@pytest.mark.slow
 def test_printed_P_entries_that_differ_as_matrices(m):
     D = (pr.printed_coriolis_matrix() - m.coriolis_matrix).applyfunc(lambda e: sp.simplify(sp.expand(e)))
     differing = {(i + 1, j + 1) for i in range(3) for j in range(3) if D[i, j] != 0}
     assert differing == {(1, 1), (1, 2), (1, 3), (2, 1), (3, 2)}
 
 
+@pytest.mark.slow
 def test_printed_row1_factorization_is_valid_but_not_skew(m):
     """Without its back-EMF term the printed row 1 gives the derived P qd, but the printed P
     (with the P21, P32 errors corrected) does not make dM/dt - 2P skew-symmetric."""

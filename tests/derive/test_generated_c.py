@@ -27,6 +27,7 @@ def test_generated_c_compiles_with_all_warnings_as_errors(tmp_path, std):
         assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow
 def test_python_binding_compiles_with_all_warnings_as_errors(tmp_path):
     import sysconfig
 
@@ -38,6 +39,7 @@ def test_python_binding_compiles_with_all_warnings_as_errors(tmp_path):
         assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow
 def test_generated_c_allocates_nothing_and_has_no_mutable_globals(tmp_path):
     # the export's law kernels and the standalone program compile with their configuration (tests/export,
     # tests/sim); they allocate nothing either (the program's buffers are static locals of its main)

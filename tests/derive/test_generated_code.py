@@ -22,6 +22,7 @@ def fresh():
     return derive_all()
 
 
+@pytest.mark.slow
 def test_checked_in_generated_files_match_a_fresh_derivation(fresh):
     assert differences(fresh) == []
 

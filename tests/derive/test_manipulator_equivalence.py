@@ -8,6 +8,7 @@ import functools
 
 import mpmath
 import numpy as np
+import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -63,6 +64,7 @@ def ref(name: str):
 
 @hyp
 @given(angles, rates, volts, scales)
+@pytest.mark.slow
 def test_mass_coriolis_gravity(q, qd, u, s):
     p = _params(s)
     assert rel_err(gen.mass_matrix(q, p), mp_eval(ref("mass_matrix"), q, p)) <= TOL
@@ -86,6 +88,7 @@ def test_inverse_dynamics(q, qd, qdd, s):
 
 @hyp
 @given(angles, rates, scales)
+@pytest.mark.slow
 def test_energy(q, qd, s):
     p = _params(s)
     kin, pot = gen.energy(q, qd, p)
@@ -96,6 +99,7 @@ def test_energy(q, qd, s):
 
 @hyp
 @given(angles, rates, volts, currents, scales, st.booleans())
+@pytest.mark.slow
 def test_state_derivative_and_jacobians(q, qd, u, i, s, inductance):
     p = _params(s)
     sfx = "_inductance" if inductance else ""
@@ -110,6 +114,7 @@ def test_state_derivative_and_jacobians(q, qd, u, i, s, inductance):
 
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(angles, rates, volts, scales, st.integers(1, 12))
+@pytest.mark.slow
 def test_plant_step_is_rk4_of_the_symbolic_model(q, qd, u, s, substeps):
     """The generated plant step against RK4 of the SymPy right-hand side in mpmath arithmetic."""
     p = _params(s)

@@ -42,6 +42,7 @@ def test_mass_matrix_positive_definite_symbolically(sym_model):
     assert sp.simplify(det - positive) == 0
 
 
+@pytest.mark.slow
 def test_lagrange_equations_match_an_independent_lagrangesmethod():
     """sympy.physics.mechanics' LagrangesMethod on eqs. 30-34 typed afresh gives the same M and forcing."""
     t = dynamicsymbols._t
@@ -69,6 +70,7 @@ def test_lagrange_equations_match_an_independent_lagrangesmethod():
     assert (Fref - F).applyfunc(lambda e: sp.simplify(sp.expand(e))) == sp.zeros(3, 1)
 
 
+@pytest.mark.slow
 def test_lagrange_residual_vanishes(sym_model):
     assert sym.lagrange_residual(sym_model) == sp.zeros(3, 1)
 

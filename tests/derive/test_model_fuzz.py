@@ -112,6 +112,7 @@ def load_or_model_error(path: Path):
 
 @settings(max_examples=50, **SETTINGS)
 @given(MUTATIONS)
+@pytest.mark.slow
 def test_mutated_model_files_load_or_raise_model_error(mutations):
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "m.toml"

@@ -92,6 +92,7 @@ def test_a_non_finite_or_huge_lower_bound_is_refused(lower, tmp_path):
     refused(f, r"^parameters\.m\.lower: .* is not an allowed bound; " + RANGE)
 
 
+@pytest.mark.slow
 def test_the_range_limits_derive_and_load(tmp_path, monkeypatch):
     """The edges of the range are not refused, and what derives also loads (1e-400 used to
     derive into a folder whose defaults could never load)."""
@@ -338,6 +339,7 @@ def test_derive_prints_the_error_and_exits_2(edit, message, tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_the_fopid_cli_prints_a_bad_urdf_element_without_a_traceback(tmp_path):
     f = urdf(tmp_path, GOOD_URDF.replace('damping="0.01"', 'damping="abc"', 1))
     r = subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "derive", "--model", str(f), "--out",

@@ -393,6 +393,7 @@ def test_motor_table_names_a_joint_of_the_urdf(tmp_path):
         load(tmp_path / "m.toml")
 
 
+@pytest.mark.slow
 def test_load_model_from_a_model_file_derives_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FOPID_CACHE_DIR", str(tmp_path / "cache"))
     f = tmp_path / "my_arm.toml"

@@ -130,6 +130,7 @@ def _literal(node: ast.AST) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_no_runtime_module_retypes_a_generated_table():
     bad = []
     for path in sorted((ROOT / "runtime").rglob("*.py")):

@@ -133,6 +133,7 @@ def test_a_candidate_that_stops_is_infeasible_not_a_crash():
     assert all(v == STOPPED_VIOLATION for v in r["violation"].values())
 
 
+@pytest.mark.slow
 def test_a_candidate_after_others_is_judged_as_one_validated_whole():
     """The first candidate's config is validated whole and kept; later candidates replace only its
     controller. The reference is a fresh problem per candidate (every config validated whole), on a
@@ -207,6 +208,7 @@ def test_bad_design_requests_name_the_option():
         make_problem(servo_config(), ROOT / "configs", objective="speed")
 
 
+@pytest.mark.slow
 def test_infeasible_spec_ends_with_a_report_and_exit_code_3(tmp_path, capsys):
     cfg = tmp_path / "servo.toml"
     import tomli_w
@@ -281,6 +283,7 @@ def test_shipped_tuned_configs_meet_their_spec_on_every_design_step(name):
     assert r["stopped"] == 0 and r["feasible"], r["worst"]
 
 
+@pytest.mark.slow
 def test_robustness_set_is_used_in_the_search_and_its_pass_rate_is_measured(tmp_path):
     """A sweep over the servo's gain K_E: the tuned gain must meet the overshoot clause on every variant
     used in the search; the pass rate over all variants is counted run by run."""

@@ -61,6 +61,7 @@ def test_design_from_a_point_meets_the_three_equalities():
         design_from_point(G(40.0), 40.0 * -T / (1 + (40 * T) ** 2), 40.0, 60.0, "PIl")
 
 
+@pytest.mark.slow
 def test_tune_relay_three_joints_side_by_side(tmp_path, capsys):
     code = main(["tune", "relay", str(CFG), "--out", str(tmp_path), "--quiet"])
     cap = capsys.readouterr()

@@ -29,6 +29,7 @@ def zero(e):
     return sp.simplify(e) == 0
 
 
+@pytest.mark.slow
 def test_eq13_follows_from_eqs_9_and_10():
     g = 1 / tu.open_loop_jw()
     assert zero(sp.expand_complex(g * sp.conjugate(g)) - tu.inverse_loop_gain_squared())
@@ -39,6 +40,7 @@ def test_eq21_solves_phi1_equals_phi3_at_u_C():
     assert zero(tu.derived_a().subs(tu.u_C, uc) - tu.printed_a().subs(tu.u_C, uc))
 
 
+@pytest.mark.slow
 def test_eq22_solves_A_B_equals_eps():
     assert zero(tu.derived_K_I() - tu.printed_K_I())
 
@@ -166,6 +168,7 @@ def test_phase_margin_falls_as_the_loop_gain_rises():
     assert pms[0] > pms[1] > pms[2]
 
 
+@pytest.mark.slow
 def test_cli_tune_piv_json():
     r = subprocess.run([sys.executable, "-m", "fopid.runtime.cli", "tune", "piv", "--nu", "0.5", "--json"],
                        capture_output=True, text=True)
@@ -189,6 +192,7 @@ def test_servo_loop_step_response_settles_on_the_reference():
     assert 0 < m["overshoot_pct"] < 60
 
 
+@pytest.mark.slow
 def test_joint_linearization_against_the_symbolic_model():
     """K_E = 1/P_jj, T_E = M_jj/P_jj and k_g = dd_j/dq_j at rest, from the SymPy model with Table I."""
     from fopid.derive import manipulator as sym

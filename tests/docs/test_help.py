@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from fopid.runtime.cli import parser
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,6 +39,7 @@ def derive_help() -> str:
                           check=True).stdout
 
 
+@pytest.mark.slow
 def test_every_option_has_help_showing_its_default():
     missing = []
     for name, p in commands():
@@ -73,6 +76,7 @@ def readme_synopsis() -> dict[str, set[str]]:
     return out
 
 
+@pytest.mark.slow
 def test_the_readme_synopsis_matches_help():
     synopsis = readme_synopsis()
     for name, p in commands():

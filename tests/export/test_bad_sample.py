@@ -119,6 +119,7 @@ VARIANTS = [(f, "maione") for f in ("P", "PD", "PID", "PDa", "PIl", "PIlDa")] + 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 @pytest.mark.parametrize("family,method", VARIANTS, ids=[f"{f}-{m}" for f, m in VARIANTS])
+@pytest.mark.slow
 def test_one_bad_sample_leaves_the_state_as_if_it_was_skipped(tmp_path, family, method, precision):
     op = {"method": "gl-short", "memory": 50} if method == "gl-short" else {"method": "maione", "order": 5}
     cfg = family_config(tmp_path, "rojas3dof", family, Kp=[80.0, 60.0, 90.0], operator=op)

@@ -74,6 +74,7 @@ def harness(folder: Path, cc: str) -> str:
 @pytest.mark.parametrize("precision", ["double", "float"])
 @pytest.mark.parametrize("model", sorted(MODELS))
 @pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.slow
 def test_every_family_exports_compiles_strictly_and_replays(tmp_path, family, model, precision):
     cfg = family_config(tmp_path, model, family)
     out = tmp_path / "export"
@@ -100,6 +101,7 @@ def test_every_family_exports_compiles_strictly_and_replays(tmp_path, family, mo
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.slow
 def test_the_strict_flags_hold_with_clang(tmp_path, precision):
     if not shutil.which("clang"):
         pytest.skip("clang is not installed (apt-get install clang; .ci/run installs it): the exported C was "
@@ -226,6 +228,7 @@ def test_force_replaces_an_export_and_runtime_params_take_a_struct(tmp_path):
 
 
 @pytest.mark.parametrize("bake", [False, True])
+@pytest.mark.slow
 def test_plant_export_replays_fopid_plant_steps(tmp_path, bake):
     r = export_plant(ROOT / "configs" / "rojas_fopd.toml", tmp_path / "plant", prefix="hil_", bake_params=bake)
     assert "PASS" in r["test"]
@@ -240,6 +243,7 @@ def test_plant_export_replays_fopid_plant_steps(tmp_path, bake):
 @pytest.mark.skipif(not HAS_CM4, reason=CM4_REASON)
 @pytest.mark.parametrize("precision", ["double", "float"])
 @pytest.mark.parametrize("family", ["PID", "PIlDa"])
+@pytest.mark.slow
 def test_cortex_m4_build_sizes_and_qemu_replay(tmp_path, family, precision):
     cfg = family_config(tmp_path, "rojas3dof", family)
     r = export_controller(cfg, tmp_path / "out", precision=precision, prefix="m4_", target=True)

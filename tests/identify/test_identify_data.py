@@ -114,6 +114,7 @@ def test_cli_reports_bad_data_in_one_line(tmp_path, capsys):
     assert "--joint" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_identification_runs_without_sympy_or_the_derive_stage():
     """The runtime never imports fopid.derive (no SymPy at run time): identify and excite included."""
     import subprocess

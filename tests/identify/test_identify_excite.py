@@ -39,6 +39,7 @@ def test_fourier_series_starts_and_ends_at_rest_and_its_derivatives_are_exact():
     np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, rtol=1e-6, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_design_meets_its_limits_on_a_fine_grid_and_lowers_the_condition_number():
     m = load_model("rojas3dof")
     names = ["m3", "L3", "J_g", "B_g"]

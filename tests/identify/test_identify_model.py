@@ -46,6 +46,7 @@ def excitation_log(name, true, iterations, seed=1, f0=0.25, noise_seed=5):
 
 
 @pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.slow
 def test_round_trip_recovers_the_rigs_parameters_and_predicts_another_run(name):
     names, true, rtol, iters = CASES[name]
     m, data, _ = excitation_log(name, true, iters)

@@ -58,6 +58,7 @@ def test_monomials_are_products_of_powers_of_the_parameters():
 
 
 @pytest.mark.parametrize("name", ["lino_servo", "planar2", "rojas3dof"])
+@pytest.mark.slow
 def test_symbolic_regressor_equals_the_sympy_lagrangian(name):
     """Y_sym phi (Lagrange's equations applied to each standard parameter's energy) is ChainModel's
     inverse dynamics, at random states and random parameter values, to 40 digits; and the generated C

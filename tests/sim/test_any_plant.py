@@ -49,6 +49,7 @@ def test_per_joint_lists_have_the_models_length():
         parse_experiment({"experiment": {"model": "arm6", "inductance": True}})
 
 
+@pytest.mark.slow
 def test_a_config_may_name_a_model_file_beside_it(tmp_path, monkeypatch):
     monkeypatch.setenv("FOPID_CACHE_DIR", str(tmp_path / "cache"))
     (tmp_path / "rig.toml").write_text((ROOT / "models" / "planar2.toml").read_text()

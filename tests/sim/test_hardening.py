@@ -211,6 +211,7 @@ def test_concurrent_c_runtime_builds_on_an_empty_cache(tmp_path):
 
 # 12. every generated symbol carries its module's name; all modules and models link together ---
 
+@pytest.mark.slow
 def test_all_generated_modules_link_into_one_program(tmp_path):
     main = tmp_path / "main.c"
     models = ("manipulator", "rojas3dof", "planar2", "arm6", "lino_servo")

@@ -8,6 +8,8 @@ import contextlib
 import socket
 import warnings
 
+import pytest
+
 from fopid.runtime.sweep import cluster
 
 
@@ -20,6 +22,7 @@ def _port_warnings(start) -> list[str]:
     return [str(w.message) for w in caught if "already in use" in str(w.message)]
 
 
+@pytest.mark.slow
 def test_a_busy_dask_port_is_not_reported_by_a_local_cluster():
     with contextlib.ExitStack() as stack:
         holder = stack.enter_context(socket.socket())
