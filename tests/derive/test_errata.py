@@ -20,8 +20,8 @@ def zero(e) -> bool:
 
 
 @pytest.fixture(scope="module")
-def m():
-    return sym.ManipulatorModel()
+def m(sym_model):
+    return sym_model  # derived once per session (tests/conftest.py)
 
 
 def test_eq35_has_two_dimensionally_inconsistent_extra_terms():

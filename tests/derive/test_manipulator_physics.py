@@ -43,7 +43,7 @@ def test_mass_matrix_positive_definite_symbolically(sym_model):
 
 
 @pytest.mark.slow
-def test_lagrange_equations_match_an_independent_lagrangesmethod():
+def test_lagrange_equations_match_an_independent_lagrangesmethod(sym_model):
     """sympy.physics.mechanics' LagrangesMethod on eqs. 30-34 typed afresh gives the same M and forcing."""
     t = dynamicsymbols._t
     q1, q2, q3 = dynamicsymbols("q1 q2 q3")
@@ -64,7 +64,7 @@ def test_lagrange_equations_match_an_independent_lagrangesmethod():
     subs2 = {qq: s for qq, s in zip((q1, q2, q3), sym.q)}
     Mref = lm.mass_matrix.subs(subs).subs(subs2)
     Fref = lm.forcing.subs(subs).subs(subs2)
-    model = sym.ManipulatorModel()
+    model = sym_model  # derived once per session (tests/conftest.py)
     assert (Mref - model.mass_matrix_link).applyfunc(sp.simplify) == sp.zeros(3, 3)
     F = -(model.coriolis_link * sym.qd + model.gravity_link)
     assert (Fref - F).applyfunc(lambda e: sp.simplify(sp.expand(e))) == sp.zeros(3, 1)

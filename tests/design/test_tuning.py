@@ -193,11 +193,11 @@ def test_servo_loop_step_response_settles_on_the_reference():
 
 
 @pytest.mark.slow
-def test_joint_linearization_against_the_symbolic_model():
+def test_joint_linearization_against_the_symbolic_model(sym_model):
     """K_E = 1/P_jj, T_E = M_jj/P_jj and k_g = dd_j/dq_j at rest, from the SymPy model with Table I."""
     from fopid.derive import manipulator as sym
 
-    m = sym.ManipulatorModel()
+    m = sym_model  # derived once per session (tests/conftest.py)
     q = [sp.Rational(1, 5), sp.Rational(1, 2), sp.Rational(2, 5)]
     vals = {**sym.table1_values(), **dict(zip(sym.q, q)), **{v: 0 for v in sym.qd}}
     for s in joint_servos([float(v) for v in q]):

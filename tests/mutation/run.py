@@ -44,7 +44,7 @@ COVERING = {
     "runtime/lti/freq.py": ["tests/lti/test_lti_freq.py", "tests/lti/test_lti_crossovers.py",
                             "tests/lti/test_hostile_analysis.py"],
     "runtime/design/frequency.py": ["tests/design/test_frequency.py", "tests/design/test_sampled_hold.py"],
-    "runtime/design/isodamping.py": ["tests/design/test_isodamping.py", "tests/design/test_frequency.py"],
+    "runtime/design/isodamping.py": ["tests/design/test_isodamping.py"],
     "runtime/identify/model.py": ["tests/identify/test_identify_weights.py", "tests/identify/test_identify_regressor.py",
                                   "tests/identify/test_identify_model.py"],
     "runtime/sim/spec.py": ["tests/sim/test_metrics.py", "tests/sim/test_batch.py", "tests/sim/test_config_limits.py"],
@@ -314,9 +314,9 @@ def main(argv=None) -> int:
         reports.append(rep)
         print(f"{rel}: {rep['killed']} killed, {rep['survived']} survived of {rep['sampled']} "
               f"(score {100 * rep['score']:.0f} %)", flush=True)
-    out = ROOT / a.out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(reports, indent=1) + "\n")
+        out = ROOT / a.out
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(reports, indent=1) + "\n")  # after each module: a long run keeps what it found
     total = sum(r["sampled"] for r in reports)
     killed = sum(r["killed"] for r in reports)
     print(f"total: {killed}/{total} killed ({100 * killed / max(total, 1):.0f} %) -> {out}")

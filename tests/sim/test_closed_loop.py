@@ -78,13 +78,13 @@ def test_runtimes_agree_with_noise_faults_and_inductance():
     assert np.abs(a.y - b.y).max() <= 1e-9
 
 
-def test_ideal_loop_reproduces_an_independent_fine_step_integration():
+def test_ideal_loop_reproduces_an_independent_fine_step_integration(sym_model):
     """Ideal I/O, FOPD paper law: the loop's RK4 plant step against scipy's DOP853 (rtol 1e-11)
     on the lambdified SymPy model, both with the zero-order-held reference controller."""
     ex = base(io={"ideal": True}, controller={"family": "PDa", "mode": "paper", "Td": [1e-4, 5e-4, 6e-4]},
               experiment={"duration": 0.4})
     run = run_python(ex)
-    m = sym.ManipulatorModel()
+    m = sym_model  # derived once per session (tests/conftest.py)
     x, u = list(m.state()), list(sym.u)
     p = [sym.P[k] for k in sym.PARAMETER_NAMES]
     f = sp.lambdify(x + u + p, list(m.state_derivative()), "numpy")

@@ -33,10 +33,10 @@ values = [0.2, 0.4]
 
 
 @pytest.mark.slow
-def test_grid_sweep_table_rows_are_reproducible_alone(tmp_path):
+def test_grid_sweep_table_rows_are_reproducible_alone(tmp_path, dask_scheduler):
     base_config(tmp_path)
     sf = sweep_file(tmp_path, GRID)
-    summary = run_sweep(sf, tmp_path / "out", workers=2, progress=False, trajectories=True)
+    summary = run_sweep(sf, tmp_path / "out", scheduler=dask_scheduler, progress=False, trajectories=True)
     t = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
     traj = pq.read_table(tmp_path / "out" / "trajectories" / "chunk-000001.parquet").to_pydict()
     assert sorted(set(traj["run"])) == [3, 4, 5] and len(traj["run"]) == 3 * 301
@@ -58,19 +58,19 @@ def test_grid_sweep_table_rows_are_reproducible_alone(tmp_path):
     assert len(parts) == 2
     kept_mtime = parts[1].stat().st_mtime_ns
     parts[0].unlink()
-    run_sweep(sf, tmp_path / "out", workers=1, progress=False)
+    run_sweep(sf, tmp_path / "out", scheduler=dask_scheduler, progress=False)
     assert parts[1].stat().st_mtime_ns == kept_mtime
     assert pq.read_table(tmp_path / "out" / "results.parquet").to_pylist() == t
 
 
 @pytest.mark.slow
-def test_same_seed_same_table_whatever_the_workers(tmp_path):
+def test_same_seed_same_table_whatever_the_workers(tmp_path, dask_scheduler):
     base_config(tmp_path, duration=0.2)
     body = 'method = "lhs"\nsamples = 23\nseed = 7\nchunk = 4\n[[sweep.vary]]\npath = "plant.K_A"\nlow = 7.0\nhigh = 9.0\n' \
            '[[sweep.vary]]\npath = "controller.Kp"\nvalues = [[40.0, 52.0, 70.0], [50.0, 60.0, 80.0]]\n'
     sf = sweep_file(tmp_path, body)
     run_sweep(sf, tmp_path / "a", workers=1, progress=False)
-    run_sweep(sf, tmp_path / "b", workers=2, progress=False)
+    run_sweep(sf, tmp_path / "b", scheduler=dask_scheduler, progress=False)  # two threads
     a = pq.read_table(tmp_path / "a" / "results.parquet").to_pylist()
     b = pq.read_table(tmp_path / "b" / "results.parquet").to_pylist()
     assert a == b and len(a) == 23
@@ -106,12 +106,12 @@ def test_bad_sweeps_are_refused_before_anything_runs(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_diverging_or_invalid_run_is_a_row_and_another_sweep_is_refused(tmp_path):
+def test_a_diverging_or_invalid_run_is_a_row_and_another_sweep_is_refused(tmp_path, dask_scheduler):
     base_config(tmp_path, duration=0.3)
     body = 'method = "random"\nsamples = 6\nseed = 3\n[[sweep.vary]]\npath = "plant.m3"\nnormal = [0.05, 0.2]\n' \
            '[[sweep.vary]]\npath = "io.joint_limits_rad"\nvalues = [[[-0.3, 0.3], [-3.0, 3.0], [-3.0, 3.0]]]\n'
     sf = sweep_file(tmp_path, body)
-    summary = run_sweep(sf, tmp_path / "o", workers=1, progress=False)
+    summary = run_sweep(sf, tmp_path / "o", scheduler=dask_scheduler, progress=False)
     rows = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
     assert len(rows) == 6 and summary["stopped"] == 6
     for r in rows:

@@ -126,9 +126,9 @@ def test_pass_rate_per_grid_value_and_per_decile_up_to_the_largest_value():
 
 
 @pytest.mark.slow
-def test_a_grid_over_a_boolean_runs_and_plots(tmp_path):
+def test_a_grid_over_a_boolean_runs_and_plots(tmp_path, dask_scheduler):
     sf = sweep(tmp_path, 'chunk = 2\n[[sweep.vary]]\npath = "io.delay"\nvalues = [true, false]\n' + GRID)
-    summary = run_sweep(sf, tmp_path / "o", workers=1, progress=False)
+    summary = run_sweep(sf, tmp_path / "o", scheduler=dask_scheduler, progress=False)
     rows = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
     assert [r["io.delay"] for r in rows] == [True, True, False, False] and summary["runs"] == 4
     # the delay changes the response: the rows are runs of their own settings
@@ -138,9 +138,9 @@ def test_a_grid_over_a_boolean_runs_and_plots(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_table_merged_from_memory_is_the_one_read_back_from_the_parts(tmp_path):
+def test_the_table_merged_from_memory_is_the_one_read_back_from_the_parts(tmp_path, dask_scheduler):
     sf = sweep(tmp_path, 'chunk = 1\n[[sweep.vary]]\npath = "io.delay"\nvalues = [true, false]\n' + GRID)
-    run_sweep(sf, tmp_path / "o", workers=2, progress=False)  # every part merged from memory
+    run_sweep(sf, tmp_path / "o", scheduler=dask_scheduler, progress=False)  # every part merged from memory
     merged = pq.read_table(tmp_path / "o" / "results.parquet")
     finish(Sweep(sf), tmp_path / "o", 4)  # every part read back from its file
     assert pq.read_table(tmp_path / "o" / "results.parquet").equals(merged) and merged.num_rows == 4
