@@ -99,6 +99,30 @@ def test_figures_at_sample_boundaries_on_a_hand_made_response():
     assert_figures_match(m, reference_figures(t, q, 0.0, 1.0, u), rel=1e-12)
 
 
+def test_rise_levels_hit_exactly_and_negative_peaks_of_the_command():
+    # a step up from 0 to 1: the fraction of the step is q itself, 0.1 and 0.9 exact at k = 1 and k = 3
+    h = 0.125
+    q = np.array([0.0, 0.1, 0.5, 0.9, 1.0, 1.0, 1.0, 1.0])
+    u = np.array([0.0, -3.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+    ua = np.array([0.0, -2.5, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+    m = step_metrics(h * np.arange(q.size), q, 1.0, 0.0, u, ua)
+    assert m["rise_time_s"] == 0.25                  # t(0.9) - t(0.1), both reached on the level
+    assert m["peak_command_v"] == 3.0 and m["peak_applied_v"] == 2.5   # |u|: the peaks are negative
+    assert m["peak_rate_v_per_s"] == pytest.approx(4.0 / h, rel=1e-12)
+    assert m["settling_time_s"] == 0.5               # outside until k = 3 (e = 0.1), inside from k = 4
+
+
+def test_only_the_first_sample_outside_settles_at_the_second_and_a_one_sample_run():
+    h = 0.125
+    m = step_metrics(h * np.arange(6), np.array([0.0, 1.0, 1.0, 1.0, 1.0, 1.0]), 1.0, 0.0, np.ones(6))
+    assert m["settling_time_s"] == 0.125             # not 0: the first sample (e = 1) is outside
+    m = step_metrics(h * np.arange(6), np.ones(6), 1.0, 0.0, np.ones(6))
+    assert m["settling_time_s"] == 0.0               # inside from the start
+    one = step_metrics(np.zeros(1), np.array([0.5]), 1.0, 0.0, np.array([2.0]))
+    assert one["peak_rate_v_per_s"] == 0.0 and one["peak_command_v"] == 2.0 and one["settling_time_s"] is None
+    assert_figures_match(one, reference_figures(np.zeros(1), [0.5], 1.0, 0.0, [2.0]))
+
+
 def test_a_response_that_leaves_the_band_at_its_last_sample_has_no_settling_time():
     h = 0.125
     q = np.array([0.0, 0.9, 1.0, 1.0, 1.0, 0.97])
