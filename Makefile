@@ -38,8 +38,9 @@ test-fast: venv
 # inject small faults one at a time into MODULES and run the tests that cover them (docs/testing.md)
 MODULES ?= runtime/lti/freq.py runtime/sim/spec.py
 SAMPLE ?= 30
+MARKS ?= not slow
 mutation: venv
-	$(BIN)/python tests/mutation/run.py $(MODULES) --sample $(SAMPLE)
+	$(BIN)/python tests/mutation/run.py $(MODULES) --sample $(SAMPLE) --marks "$(MARKS)"
 
 # the papers' experiments and claims, with verdicts -> out/reproduce-*/report.md
 reproduce: venv

@@ -63,3 +63,23 @@ def test_the_same_loop_without_its_last_crossover_keeps_the_middle_one():
     assert np.allclose(m.gain_crossovers, wc[:2], rtol=1e-8)
     assert m.phase_margin_deg == pytest.approx(pm[1], abs=1e-6)
     assert m.delay_margin_s == pytest.approx(math.radians(pm[1]) / wc[1], rel=1e-7)
+
+
+def test_two_phase_crossovers_of_a_conditionally_stable_loop_and_the_worst_gain_margin():
+    # L = 8 (s + 1)^2 / (s^3 (s/20 + 1)^2): the phase rises through -180 deg at ~1.1 rad/s, where |L| is
+    # large (GM -22 dB: less gain destabilizes), and falls through it again at ~18 rad/s (GM +12 dB).
+    # The worst case is the smallest |GM|, the second; the most negative GM would be the first.
+    num = 8.0 * np.polymul([1.0, 1.0], [1.0, 1.0])
+    den = np.polymul([1.0, 0.0, 0.0, 0.0], np.polymul([0.05, 1.0], [0.05, 1.0]))
+    w = np.logspace(-2, 3, 1_000_001)
+    v = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    u, im = np.log(w), v.imag
+    i = np.flatnonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (v.real[:-1] < 0))  # L real and negative
+    wp = np.exp(u[i] - im[i] * (u[i + 1] - u[i]) / (im[i + 1] - im[i]))
+    gm = -20 * np.log10(np.abs(np.polyval(num, 1j * wp) / np.polyval(den, 1j * wp)))
+    assert wp.size == 2 and gm[0] < -20 and 10 < gm[1] < 14
+    m = margins(fotf(f"({poly_text(num)})/({poly_text(den)})"))
+    assert np.allclose(m.phase_crossovers, wp, rtol=1e-8)
+    assert np.allclose(m.gain_margins_db, gm, rtol=0, atol=1e-7)
+    assert m.phase_crossover == pytest.approx(wp[1], rel=1e-8)
+    assert m.gain_margin_db == pytest.approx(gm[1], abs=1e-7)

@@ -28,6 +28,7 @@ import os
 import random
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -221,9 +222,11 @@ def _cache_overlay() -> Path:
     return tmp
 
 
-def run_tests(tests: list[str], timeout: float, env: dict) -> tuple[str, float]:
+def run_tests(tests: list[str], timeout: float, env: dict, marks: str | None = None) -> tuple[str, float]:
     t0 = time.perf_counter()
     cmd = [PYTHON, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly", *tests]
+    if marks:
+        cmd += ["-m", marks]
     try:
         proc = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               timeout=timeout, start_new_session=True)
@@ -255,7 +258,7 @@ def pick(mutants: list[Mutant], n: int, rng: random.Random) -> list[Mutant]:
     return sorted(out, key=lambda m: m.start)
 
 
-def mutate_module(rel: str, tests: list[str], sample: int, seed: int, timeout: float, log) -> dict:
+def mutate_module(rel: str, tests: list[str], sample: int, seed: int, timeout: float, log, marks=None) -> dict:
     path = ROOT / rel
     check_clean(path)
     original = path.read_bytes()
@@ -267,7 +270,7 @@ def mutate_module(rel: str, tests: list[str], sample: int, seed: int, timeout: f
     overlay = _cache_overlay() if path.suffix == ".c" else None
     if overlay is not None:
         env["FOPID_CACHE_DIR"] = str(overlay)
-    base, base_s = run_tests(tests, timeout * 4, env)
+    base, base_s = run_tests(tests, timeout * 4, env, marks)
     if base != "survived":
         sys.exit(f"mutation: the tests of {rel} do not pass unmutated ({base}): {' '.join(tests)}")
     # a mutant must finish within the larger of the timeout and 3x the unmutated run
@@ -279,7 +282,7 @@ def mutate_module(rel: str, tests: list[str], sample: int, seed: int, timeout: f
             # a new time stamp per mutant, so that no stale byte code of another one is loaded
             t = stat.st_mtime + 1000 + k
             os.utime(path, (t, t))
-            verdict, secs = run_tests(tests, limit, env)
+            verdict, secs = run_tests(tests, limit, env, marks)
             results.append({**asdict(m), "verdict": verdict, "seconds": round(secs, 1)})
             log(f"  {verdict:8s} {rel}:{m.line} {m.kind}: {m.old!r} -> {m.new!r} ({secs:.1f} s)")
     finally:
@@ -288,18 +291,26 @@ def mutate_module(rel: str, tests: list[str], sample: int, seed: int, timeout: f
         if overlay is not None:
             shutil.rmtree(overlay, ignore_errors=True)
     killed = sum(r["verdict"] != "survived" for r in results)
-    return {"module": rel, "tests": tests, "mutants_total": len(mutants), "sampled": len(results), "killed": killed,
+    return {"module": rel, "tests": tests, "marks": marks, "mutants_total": len(mutants), "sampled": len(results), "killed": killed,
             "survived": len(results) - killed, "score": killed / len(results) if results else None,
             "unmutated_seconds": round(base_s, 1), "results": results}
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
+    # the restore runs on Ctrl-C, on kill (SIGTERM) and for a background run whose SIGINT the shell ignored
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _interrupt)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("modules", nargs="+", help="files relative to the project root (e.g. runtime/lti/freq.py)")
     ap.add_argument("--tests", nargs="*", help="test paths (default: the module's entry of COVERING)")
     ap.add_argument("--sample", type=int, default=30, help="mutants per module (default 30)")
     ap.add_argument("--seed", type=int, default=1, help="the sample's seed (default 1)")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per mutant, at least (default 120)")
+    ap.add_argument("--marks", default=None, help='a pytest -m expression for the tests (e.g. "not slow")')
     ap.add_argument("--out", default="build/mutation.json", help="report (JSON; default build/mutation.json)")
     a = ap.parse_args(argv)
     reports = []
@@ -311,7 +322,7 @@ def main(argv=None) -> int:
         if not tests:
             ap.error(f"module: {rel} has no entry in COVERING; give --tests")
         print(f"{rel}: {a.sample} mutants, tests {' '.join(tests)}", flush=True)
-        rep = mutate_module(rel, tests, a.sample, a.seed, a.timeout, lambda s: print(s, flush=True))
+        rep = mutate_module(rel, tests, a.sample, a.seed, a.timeout, lambda s: print(s, flush=True), a.marks)
         reports.append(rep)
         print(f"{rel}: {rep['killed']} killed, {rep['survived']} survived of {rep['sampled']} "
               f"(score {100 * rep['score']:.0f} %)", flush=True)
