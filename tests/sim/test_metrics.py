@@ -118,6 +118,9 @@ def test_only_the_first_sample_outside_settles_at_the_second_and_a_one_sample_ru
     assert m["settling_time_s"] == 0.125             # not 0: the first sample (e = 1) is outside
     m = step_metrics(h * np.arange(6), np.ones(6), 1.0, 0.0, np.ones(6))
     assert m["settling_time_s"] == 0.0               # inside from the start
+    # a response that starts past 90 % of the step: both levels at the first sample, rise time 0
+    m = step_metrics(h * np.arange(6), np.array([0.95, 0.97, 1.0, 1.0, 1.0, 1.0]), 1.0, 0.0, np.ones(6))
+    assert m["rise_time_s"] == 0.0 and m["settling_time_s"] == 0.25
     one = step_metrics(np.zeros(1), np.array([0.5]), 1.0, 0.0, np.array([2.0]))
     assert one["peak_rate_v_per_s"] == 0.0 and one["peak_command_v"] == 2.0 and one["settling_time_s"] is None
     assert_figures_match(one, reference_figures(np.zeros(1), [0.5], 1.0, 0.0, [2.0]))
