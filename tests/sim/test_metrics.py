@@ -1,7 +1,9 @@
 """Step metrics against hand-computed responses (independent of runtime/sim/metrics.py's formulas).
 
 First-order step y = q0 + S (1 - e^(-t/tau)): 10-90 % rise tau ln 9, 2 % settling tau ln 50,
-IAE = S tau (1 - e^(-T/tau)), ITAE = S tau^2 (1 - (1 + T/tau) e^(-T/tau)), no overshoot.
+IAE = S tau (1 - e^(-T/tau)), ITAE = S tau^2 (1 - (1 + T/tau) e^(-T/tau)), no overshoot; hand-made
+responses on exact binary times where a rule's boundary (on the band's edge, on a rise level, the
+sample after the last outside) decides the figure; every figure against tests/sim/metrics_reference.py.
 """
 from __future__ import annotations
 
