@@ -44,7 +44,8 @@ PYTHON = sys.executable
 COVERING = {
     "runtime/lti/freq.py": ["tests/lti/test_lti_freq.py", "tests/lti/test_lti_crossovers.py",
                             "tests/lti/test_hostile_analysis.py"],
-    "runtime/design/frequency.py": ["tests/design/test_frequency.py", "tests/design/test_sampled_hold.py"],
+    "runtime/design/frequency.py": ["tests/design/test_frequency.py", "tests/design/test_sampled_hold.py",
+                                    "tests/design/test_freq_conditions.py"],
     "runtime/design/isodamping.py": ["tests/design/test_isodamping.py"],
     "runtime/identify/model.py": ["tests/identify/test_identify_weights.py", "tests/identify/test_identify_regressor.py",
                                   "tests/identify/test_identify_model.py"],
