@@ -86,7 +86,6 @@ def test_log_derivative_against_finite_differences():
 # --- an LTI plant ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("family", ["PIl", "PIlDa"])
-@pytest.mark.slow
 def test_plant_design_meets_every_condition_evaluated_without_the_solver(family, tmp_path, capsys):
     code, _ = run(["tune", "freq", "--plant", PLANT, "--family", family, "--wc", "4.11", "--pm", "45", "--flat",
                    "--T-db", "-10", "--wt", "60", "--S-db", "-20", "--ws", "0.2", "--out", str(tmp_path), "--quiet"],
@@ -172,7 +171,6 @@ def test_bad_flags_name_the_flag(argv, words, tmp_path, capsys):
 
 # --- a config ---------------------------------------------------------------------------------------
 
-@pytest.mark.slow
 def test_config_design_with_the_sampled_loop_and_its_implementation(tmp_path, capsys):
     cfg = shipped_config("lino_servo_piv")
     code, cap = run(["tune", "freq", str(cfg), "--family", "PIl", "--wc", "4.11", "--pm", "45", "--flat",
