@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fopid.runtime.design.frequency import TOLERANCES, DesignPlant, Spec, design, evaluate
+from fopid.runtime.design.frequency import TOLERANCES, DesignPlant, Spec, design_freq, evaluate
 from fopid.runtime.lti import fotf
 
 K_E, T_E = 0.9779, 0.0798
@@ -22,7 +22,7 @@ def loop(g, w):
 
 def test_conditions_missed_from_below_do_not_hold():
     plant = DesignPlant(fotf(f"{K_E}/(s*({T_E}*s+1))"))
-    g = design(plant, "PI", Spec(4.0, 50.0, flat=False)).gains
+    g = design_freq(plant, "PI", Spec(4.0, 50.0, flat=False)).gains
     wc, pm_target = 5.0, 60.0
     L = loop(g, [wc])[0]
     mag_db = 20 * math.log10(abs(L))

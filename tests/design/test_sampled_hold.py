@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from fopid.runtime.design.frequency import DesignPlant, Spec, design
+from fopid.runtime.design.frequency import DesignPlant, Spec, design_freq
 from fopid.runtime.lti import fotf
 
 K_E, T_E = 0.9779, 0.0798
@@ -37,7 +37,7 @@ def test_the_hold_is_half_a_period_of_phase_and_a_sinc_of_gain():
 
 def test_a_design_on_the_sampled_plant_puts_the_margin_on_the_loop_with_the_hold():
     wc, pm = 4.0, 50.0
-    d = design(DesignPlant(fotf(f"{K_E}/(s*({T_E}*s+1))"), period=T, delay_samples=D), "PI", Spec(wc, pm, flat=False))
+    d = design_freq(DesignPlant(fotf(f"{K_E}/(s*({T_E}*s+1))"), period=T, delay_samples=D), "PI", Spec(wc, pm, flat=False))
     g = d.gains
     C = g.kp + g.ki / (1j * wc)
     hold = (1 - np.exp(-1j * wc * T)) / (1j * wc * T) * np.exp(-1j * wc * T * D)
