@@ -19,14 +19,58 @@ _LITERAL_TYPES = (str, int, float, bool, type(None))
 
 
 def ident(value) -> str:
-    """A name used in code: ``[A-Za-z][A-Za-z0-9_]*`` without ``__`` (else a ValueError)."""
+    """A name used in code: ``[A-Za-z][A-Za-z0-9_]*`` without ``__``.
+
+    Parameters
+    ----------
+    value : str
+        The candidate name (a model's joint, a kernel, a module).
+
+    Returns
+    -------
+    str
+        ``value`` itself.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not such a string.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import ident
+    >>> ident("theta_1")
+    'theta_1'
+    """
     if not isinstance(value, str) or not IDENTIFIER.match(value) or "__" in value:
         raise ValueError(f"generated code: {value!r:.80} is not an identifier")
     return value
 
 
 def cprefix(value) -> str:
-    """The prefix of C names (``fopid_``; may be empty or start with _)."""
+    """The prefix of C names (``fopid_``; may be empty or start with ``_``).
+
+    Parameters
+    ----------
+    value : str
+        The candidate prefix.
+
+    Returns
+    -------
+    str
+        ``value`` itself.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not empty and not a C identifier.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import cprefix
+    >>> cprefix("")
+    ''
+    """
     if not isinstance(value, str) or not C_PREFIX.match(value):
         raise ValueError(f"generated code: {value!r:.80} is not a C identifier prefix")
     return value
@@ -45,26 +89,101 @@ def _literal(x) -> bool:
 
 
 def pyrepr(x) -> str:
-    """A Python literal of a string, number, bool, None or a list/tuple/dict of them."""
+    """A Python literal of a string, number, bool, None or a list/tuple/dict of them.
+
+    Parameters
+    ----------
+    x : object
+        The value; floats must be finite.
+
+    Returns
+    -------
+    str
+        Its ``repr``, which Python reads back as the same value.
+
+    Raises
+    ------
+    ValueError
+        If ``x`` (or an element of it) is of another type or not finite.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import pyrepr
+    >>> pyrepr({"a": [1, 2.5]})
+    "{'a': [1, 2.5]}"
+    """
     if not _literal(x):
         raise ValueError(f"generated code: {type(x).__name__} is not a Python literal")
     return repr(x)
 
 
 def oneline(text) -> str:
-    """One line of printable text (each other character, newlines and U+2028 included, becomes a space)."""
+    """One line of printable text (each other character, newlines and U+2028 included, becomes a space).
+
+    Parameters
+    ----------
+    text : object
+        The text (converted with ``str``).
+
+    Returns
+    -------
+    str
+        The text on one line.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import oneline
+    >>> oneline("a" + chr(10) + "b")
+    'a b'
+    """
     return "".join(ch if ch.isprintable() else " " for ch in str(text))
 
 
 def pydoc(text) -> str:
-    """Text inside a ``\"\"\"`` docstring: one printable line, backslashes and quotes escaped
-    (the docstring's value is the text)."""
+    """Text inside a ``\"\"\"`` docstring: one printable line, backslashes and quotes escaped.
+
+    The docstring's value is the text.
+
+    Parameters
+    ----------
+    text : object
+        The text (converted with ``str``).
+
+    Returns
+    -------
+    str
+        The escaped line.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import pydoc
+    >>> print(pydoc('say "hi"'))
+    say \\"hi\\"
+    """
     return oneline(text).replace("\\", "\\\\").replace('"', '\\"')
 
 
 def ccomment(text) -> str:
-    """Text inside a C ``/* */`` comment: printable ASCII only (others become ``?``), no ``/*``,
-    ``*/`` or trigraph ``??``."""
+    """Text inside a C ``/* */`` comment.
+
+    Printable ASCII only (others become ``?``), no ``/*``, ``*/`` or trigraph ``??``.
+
+    Parameters
+    ----------
+    text : object
+        The text (converted with ``str``).
+
+    Returns
+    -------
+    str
+        The text, safe between ``/*`` and ``*/``.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import ccomment
+    >>> ccomment("a */ b")
+    'a * / b'
+    """
     out = "".join(ch if " " <= ch <= "~" else "?" for ch in str(text))
     while "*/" in out or "/*" in out or "??" in out:
         out = out.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
@@ -72,8 +191,27 @@ def ccomment(text) -> str:
 
 
 def cstr(text) -> str:
-    """A C string literal of the text (quotes included): printable ASCII as itself except ``\\``,
-    ``"`` and ``?`` (escaped), everything else as octal escapes of its UTF-8 bytes."""
+    """A C string literal of the text (quotes included).
+
+    Printable ASCII stands as itself except ``\\``, ``"`` and ``?`` (escaped); everything else becomes
+    octal escapes of its UTF-8 bytes.
+
+    Parameters
+    ----------
+    text : object
+        The text (converted with ``str``).
+
+    Returns
+    -------
+    str
+        The C literal, quotes included.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import cstr
+    >>> print(cstr("rad/s?"))
+    "rad/s\\?"
+    """
     out = []
     for byte in str(text).encode("utf-8"):
         ch = chr(byte)
@@ -87,7 +225,29 @@ def cstr(text) -> str:
 
 
 def cfloat(x) -> str:
-    """A finite number as a Python/C double literal."""
+    """A finite number as a Python/C double literal.
+
+    Parameters
+    ----------
+    x : float
+        The number (anything ``float`` accepts).
+
+    Returns
+    -------
+    str
+        Its shortest round-trip ``repr``.
+
+    Raises
+    ------
+    ValueError
+        If the number is not finite.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import cfloat
+    >>> cfloat(0.1)
+    '0.1'
+    """
     v = float(x)
     if not math.isfinite(v):
         raise ValueError(f"generated code: {v!r} is not a finite number")

@@ -39,8 +39,22 @@ MODULE_TEMPLATES = {"module/api.h.j2": "{module}_api.h", "module/api.c.j2": "{mo
 class Kernel:
     """One generated function: ``name(inputs...) -> outputs...``, all dense column vectors.
 
-    Matrices are passed flattened row-major (the caller reshapes); ``doc`` goes
-    into the C header.
+    Matrices are passed flattened row-major (the caller reshapes). ``function`` (the CasADi
+    function, built on construction), ``casadi_name``, ``in_sizes``, ``out_sizes`` and ``work`` (the
+    sizes of its work arrays) are derived from the fields.
+
+    Parameters
+    ----------
+    name : str
+        The kernel's name (an identifier; the C function is ``fopid_<module>_<name>``).
+    inputs : list of (str, casadi.SX)
+        Each input's name and symbolic vector, in the call's order.
+    outputs : list of (str, casadi.SX)
+        Each output's name and expression, in the call's order.
+    doc : str
+        One line for the C header and the Python binding.
+    module : str
+        The generated module's name ("" until :func:`module_sources` sets it).
     """
 
     name: str
@@ -81,7 +95,18 @@ _DEF = re.compile(r"^(?P<head>(?:static|CASADI_SYMBOL_EXPORT)\s[^(]*\s\**\w+)\((
 
 
 def silence_unused(src: str) -> str:
-    """Add ``(void)param;`` to every function CasADi defines: it leaves iw/w/mem unused."""
+    """Add ``(void)param;`` to every function CasADi defines: it leaves iw/w/mem unused.
+
+    Parameters
+    ----------
+    src : str
+        C source written by CasADi's code generator.
+
+    Returns
+    -------
+    str
+        The same source, which compiles under ``-Wall -Wextra -Werror``.
+    """
     out = []
     for line in src.splitlines():
         out.append(line)
@@ -94,7 +119,20 @@ def silence_unused(src: str) -> str:
 
 
 def casadi_sources(module: str, kernels: list[Kernel]) -> dict[str, bytes]:
-    """CasADi C and header for the module's kernels."""
+    """CasADi C and header for the module's kernels.
+
+    Parameters
+    ----------
+    module : str
+        The module's name (the files' stem and the C symbols' prefix ``fopid_<module>_``).
+    kernels : list of Kernel
+        The module's kernels.
+
+    Returns
+    -------
+    dict of str to bytes
+        ``{"<module>_casadi.c": ..., "<module>_casadi.h": ...}``.
+    """
     opts = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int",
             "prefix": f"fopid_{module}_"}
     with tempfile.TemporaryDirectory() as tmp:
@@ -112,7 +150,25 @@ def casadi_sources(module: str, kernels: list[Kernel]) -> dict[str, bytes]:
 
 @dataclass
 class Binding:
-    """Signature of one C API function as the Python binding sees it."""
+    """Signature of one C API function as the Python binding sees it.
+
+    Parameters
+    ----------
+    name : str
+        The function's name in the module.
+    inputs : list of dict
+        Its vector inputs, ``{"name", "size"}`` each.
+    outputs : list of dict
+        Its vector outputs, ``{"name", "size"}`` each.
+    scalars : list of dict
+        Its scalar arguments, as :func:`scalar` returns them.
+    doc : str
+        One line of documentation.
+    release_gil : bool
+        Whether the call runs without the GIL (a whole run; short calls keep it).
+    returns : tuple of str
+        Status codes (C names) returned as an int instead of raised (None stands for ``FOPID_OK``).
+    """
 
     name: str
     inputs: list[dict]   # {"name", "size"}
@@ -130,9 +186,38 @@ class Binding:
 def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = None) -> dict:
     """A scalar argument of a binding: ``double``, ``int`` or ``long long``.
 
-    Integers are read as a Python int (a float is refused, not truncated) and checked
-    against [lo, hi] (hi may name a C constant) before the C call, so that a value
-    that does not fit the C type is an error, not a silently wrapped number."""
+    Integers are read as a Python int (a float is refused, not truncated) and checked against
+    [lo, hi] before the C call, so that a value that does not fit the C type is an error, not a
+    silently wrapped number.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name.
+    ctype : {"double", "int", "long long"}
+        Its C type.
+    lo : int or str, optional
+        The least integer allowed (a number or a C constant); default the type's minimum.
+    hi : int or str, optional
+        The greatest integer allowed (a number or a C constant such as ``"INT_MAX"``); default the
+        type's maximum.
+
+    Returns
+    -------
+    dict
+        ``{"name", "ctype", "integer", "lo", "hi"}``, bounds as C text (None for a double).
+
+    Raises
+    ------
+    ValueError
+        If ``ctype`` is none of the three.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import scalar
+    >>> scalar("steps", "int", lo=1)["hi"]
+    'INT_MAX'
+    """
     if ctype not in ("double", "int", "long long"):
         raise ValueError(f"scalar ctype {ctype!r}")
     if ctype != "double" and hi is None:
@@ -144,6 +229,18 @@ def scalar(name: str, ctype: str, lo: int | None = None, hi: str | int | None = 
 
 
 def binding(k: Kernel) -> Binding:
+    """The binding of a kernel: its inputs and outputs with their sizes.
+
+    Parameters
+    ----------
+    k : Kernel
+        The kernel.
+
+    Returns
+    -------
+    Binding
+        Its signature, without scalars.
+    """
     return Binding(k.name, [{"name": n, "size": s} for (n, _), s in zip(k.inputs, k.in_sizes)],
                    [{"name": n, "size": s} for (n, _), s in zip(k.outputs, k.out_sizes)], doc=k.doc)
 
@@ -151,7 +248,37 @@ def binding(k: Kernel) -> Binding:
 def module_sources(module: str, kernels: list[Kernel], header_doc: str,
                    extra_c: str = "", extra_h: str = "", extra_bindings=(), py_template: str = "",
                    **py_ctx) -> dict[str, bytes]:
-    """All files of one module: CasADi C, the C API, its Python binding and the Python wrapper."""
+    """All files of one module: CasADi C, the C API, its Python binding and the Python wrapper.
+
+    Parameters
+    ----------
+    module : str
+        The module's name (an identifier: it names files and C symbols).
+    kernels : list of Kernel
+        Its CasADi kernels (their ``module`` is set to ``module``).
+    header_doc : str
+        The text atop the C API header.
+    extra_c : str
+        Hand-derived C appended to the C API (e.g. the RK4 plant step).
+    extra_h : str
+        Their declarations, appended to the C API header [C text, no unit].
+    extra_bindings : iterable of Binding
+        The Python bindings of the functions of ``extra_c``.
+    py_template : str
+        The template of the Python wrapper ``<module>.py``.
+    **py_ctx
+        More variables of that template.
+
+    Returns
+    -------
+    dict of str to bytes
+        Each file's path relative to ``generated/`` and its content.
+
+    Raises
+    ------
+    ValueError
+        If ``module`` is not an identifier.
+    """
     ident(module)  # names files and C symbols
     kernels = [k if k.module == module else replace(k, module=module) for k in kernels]
     files = casadi_sources(module, kernels) if kernels else {}

@@ -22,6 +22,16 @@ def _cindent(text: str, width: int) -> str:
 
 
 def environment() -> jinja2.Environment:
+    """The Jinja2 environment of ``derive/templates/``.
+
+    Undefined names are errors, nothing is autoescaped (every value passes an explicit filter of
+    :mod:`.escaping`); the filters and ``cindent`` and ``zip`` are installed.
+
+    Returns
+    -------
+    jinja2.Environment
+        A fresh environment.
+    """
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES)),
         keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True,
@@ -34,4 +44,23 @@ def environment() -> jinja2.Environment:
 
 
 def render(template: str, **ctx) -> bytes:
+    """Render one template to bytes.
+
+    Parameters
+    ----------
+    template : str
+        The template's path under :data:`TEMPLATES` (``"<group>/<name>.j2"``).
+    **ctx
+        The template's variables.
+
+    Returns
+    -------
+    bytes
+        The rendered text, UTF-8.
+
+    Raises
+    ------
+    jinja2.UndefinedError
+        If the template uses a variable ``ctx`` lacks.
+    """
     return environment().get_template(template).render(**ctx).encode()

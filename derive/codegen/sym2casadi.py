@@ -20,7 +20,32 @@ _FUNCS = {
 
 
 class SympyToCasadi:
-    """Map SymPy symbols to SX symbols, then convert expressions with a shared memo."""
+    """Map SymPy symbols to SX symbols, then convert expressions with a shared memo.
+
+    Calling the instance on a SymPy expression (or matrix) returns its CasADi SX; each distinct
+    sub-expression becomes one node, shared by every expression converted by the same instance.
+
+    Parameters
+    ----------
+    mapping : dict of sympy.Symbol to casadi.SX
+        The SX counterpart of every symbol the expressions may contain.
+
+    Raises
+    ------
+    KeyError
+        (On a call) an expression contains a symbol ``mapping`` lacks.
+    NotImplementedError
+        (On a call) a function or condition with no CasADi translation.
+
+    Examples
+    --------
+    >>> from fopid.derive.codegen import SympyToCasadi
+    >>> import casadi as ca, sympy as sp
+    >>> x, X = sp.Symbol("x"), ca.SX.sym("x")
+    >>> conv = SympyToCasadi({x: X})
+    >>> ca.Function("f", [X], [conv(x ** 2 + 1)])(3.0).full().item()
+    10.0
+    """
 
     def __init__(self, mapping: dict[sp.Symbol, ca.SX]):
         self._memo: dict[sp.Basic, ca.SX] = dict(mapping)

@@ -20,6 +20,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ["fopid.runtime"] + [f"fopid.runtime.{p.name}" for p in sorted((ROOT / "runtime").iterdir())
                                 if (p / "__init__.py").exists() and not p.name.startswith("_")]
+#: derive's exported surface (issue 32 item 3): its code generation and generators as packages, its
+#: symbolic and source layers module by module (their packages export nothing of their own).
+DERIVE_PACKAGES = ["fopid.derive.codegen", "fopid.derive.generators"]
 #: Parameter names of physical quantities: their description states a unit in brackets ([s], [rad/s]).
 UNIT_NAME = re.compile(r"(^|_)(period|duration|wc|wt|ws|w|t|tau|h|hz|s|rad|deg|db|v|cutoff|f0|band|center|noise)"
                        r"(_|$)|_std$")
@@ -95,7 +98,7 @@ def problems(obj, name: str) -> list[str]:
 
 
 def exported():
-    for pkg in PACKAGES:
+    for pkg in PACKAGES + DERIVE_PACKAGES:
         mod = importlib.import_module(pkg)
         for n in getattr(mod, "__all__", ()):
             obj = getattr(mod, n)
@@ -138,7 +141,7 @@ def test_the_parser_reads_numpydoc_sections():
 
 
 def test_every_subpackage_declares_what_it_exports():
-    for pkg in PACKAGES:
+    for pkg in PACKAGES + DERIVE_PACKAGES:
         mod = importlib.import_module(pkg)
         assert isinstance(getattr(mod, "__all__", None), (list, tuple)), f"{pkg}: no __all__"
         for n in mod.__all__:
@@ -212,5 +215,5 @@ def test_the_examples_of_the_exported_api_run(name, test):
 def test_docs_api_lists_every_exported_name():
     # docs/api.md is where users read the exported surface: it names every entry of every __all__
     text = (ROOT / "docs" / "api.md").read_text()
-    missing = [f"{pkg}.{n}" for pkg in PACKAGES for n in importlib.import_module(pkg).__all__ if f"`{n}`" not in text]
+    missing = [f"{pkg}.{n}" for pkg in PACKAGES + DERIVE_PACKAGES for n in importlib.import_module(pkg).__all__ if f"`{n}`" not in text]
     assert missing == []
