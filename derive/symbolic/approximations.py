@@ -49,7 +49,34 @@ GL_WEIGHT_RATIO = 1 - (nu + 1) / j_sym
 
 
 def maione_coefficients(N: int, order=nu) -> tuple[list[sp.Expr], list[sp.Expr]]:
-    """(alpha_N0..alpha_NN, beta_N0..beta_NN): numerator and denominator, highest power first."""
+    """Maione's coefficients ([L] eqs. 6-8): numerator and denominator, highest power first.
+
+    Parameters
+    ----------
+    N : int
+        The degree, >= 1.
+    order : sympy.Expr or float
+        The order nu (default the symbol :data:`nu`: polynomials in nu).
+
+    Returns
+    -------
+    alpha : list of sympy.Expr
+        alpha_N0..alpha_NN, the numerator's coefficients.
+    beta : list of sympy.Expr
+        beta_N0..beta_NN = alpha reversed, the denominator's.
+
+    Raises
+    ------
+    ValueError
+        If ``N`` is not an integer >= 1.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.approximations import maione_coefficients
+    >>> import sympy as sp
+    >>> maione_coefficients(1, sp.Rational(1, 2))
+    ([3/2, 1/2], [1/2, 3/2])
+    """
     if int(N) != N or N < 1:
         raise ValueError(f"N: {N!r} is out of range; allowed: integer >= 1")
     alpha = [sp.expand(sp.expand_func(MAIONE_ALPHA.subs({N_sym: N, j_sym: j}).subs(nu, order)))
@@ -58,7 +85,27 @@ def maione_coefficients(N: int, order=nu) -> tuple[list[sp.Expr], list[sp.Expr]]
 
 
 def maione(N: int, order=nu, center=1) -> sp.Expr:
-    """Maione's approximation of s^order as a rational function of s, centred at ``center`` rad/s."""
+    """Maione's approximation of s^order ([L] eqs. 3-8) as a rational function of s.
+
+    Parameters
+    ----------
+    N : int
+        The degree of numerator and denominator, >= 1.
+    order : sympy.Expr or float
+        The order nu (default the symbol :data:`nu`).
+    center : sympy.Expr or float
+        The frequency where it is exact in phase [rad/s] (s -> s/center, gain center^order).
+
+    Returns
+    -------
+    sympy.Expr
+        A rational function of the module's symbol :data:`s`.
+
+    Raises
+    ------
+    ValueError
+        If ``N`` is not an integer >= 1.
+    """
     a, b = maione_coefficients(N, order)
     x = s / center
     num = sum(c * x ** (N - i) for i, c in enumerate(a))
@@ -67,7 +114,22 @@ def maione(N: int, order=nu, center=1) -> sp.Expr:
 
 
 def oustaloup(N: int, order, band) -> sp.Expr:
-    """Oustaloup's approximation of s^order on band = (w_b, w_h), 2N + 1 zeros and poles."""
+    """Oustaloup's approximation of s^order on a band, 2N + 1 zeros and poles.
+
+    Parameters
+    ----------
+    N : int
+        The number of zero-pole pairs on each side of the centre (2N + 1 in all).
+    order : sympy.Expr or float
+        The order nu.
+    band : tuple of (float, float)
+        The band (w_b, w_h) [rad/s].
+
+    Returns
+    -------
+    sympy.Expr
+        w_h^nu prod_k (s + w'_k)/(s + w_k), in the module's symbol :data:`s`.
+    """
     lo, hi = band
     subs = {N_sym: N, nu: order, w_b: lo, w_h: hi}
     prod = sp.Integer(1)
@@ -77,7 +139,22 @@ def oustaloup(N: int, order, band) -> sp.Expr:
 
 
 def refined_oustaloup(N: int, order, band) -> sp.Expr:
-    """Refined Oustaloup filter of s^order on band (w_b, w_h) (see module docstring)."""
+    """Refined Oustaloup filter (Xue, Zhao & Chen) of s^order on a band (see the module docstring).
+
+    Parameters
+    ----------
+    N : int
+        The number of zero-pole pairs on each side of the centre.
+    order : sympy.Expr or float
+        The order nu, |nu| < 1 (nu < 0: the reciprocal of the filter of -nu).
+    band : tuple of (float, float)
+        The band (w_b, w_h) [rad/s]; the correction is applied about its geometric centre.
+
+    Returns
+    -------
+    sympy.Expr
+        A rational function of the module's symbol :data:`s`.
+    """
     order = sp.sympify(order)
     if order < 0:
         return 1 / refined_oustaloup(N, -order, band)
@@ -88,7 +165,26 @@ def refined_oustaloup(N: int, order, band) -> sp.Expr:
 
 
 def gl_weights(L: int, order=nu) -> list[sp.Expr]:
-    """w_0..w_L of the Grunwald-Letnikov operator, w_j = (-1)^j binomial(order, j)."""
+    """w_0..w_L of the Grunwald-Letnikov operator, w_j = (-1)^j binomial(order, j).
+
+    Parameters
+    ----------
+    L : int
+        The memory length (number of past samples), >= 0.
+    order : sympy.Expr or float
+        The order nu (default the symbol :data:`nu`).
+
+    Returns
+    -------
+    list of sympy.Expr
+        L + 1 weights, by the recursion w_j = w_(j-1) (1 - (nu + 1)/j).
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.approximations import gl_weights
+    >>> gl_weights(2, 1)
+    [1, -1, 0]
+    """
     w = [sp.Integer(1)]
     for j in range(1, L + 1):
         w.append(sp.expand(w[-1] * GL_WEIGHT_RATIO.subs({nu: order, j_sym: j})))

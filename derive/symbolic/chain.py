@@ -32,8 +32,16 @@ __all__ = ["ChainModel"]
 
 
 class ChainModel:
-    """Symbolic model of a :class:`ChainDescription`; attributes are SymPy matrices in
-    ``q, qd, qdd, u, i_a`` (n-vectors of symbols q1.., qd1.., ...) and the parameter symbols."""
+    """Symbolic model of a :class:`ChainDescription` (the n-joint eq. 48 of [R]).
+
+    Attributes are SymPy matrices in ``q, qd, qdd, u, i_a`` (n-vectors of symbols q1.., qd1.., ...)
+    and the parameter symbols, computed on first use.
+
+    Parameters
+    ----------
+    desc : ChainDescription
+        The chain: joints, links, motors and gravity.
+    """
 
     def __init__(self, desc: ChainDescription):
         self.desc = desc

@@ -60,7 +60,35 @@ def _power_rule(c, k, a, lam):
 
 
 def rl_integral(f, order) -> sp.Expr:
-    """Riemann-Liouville integral I^order f(t) from 0 ([R] eq. 9, b = 0), order > 0."""
+    """Riemann-Liouville integral I^order f(t) from 0 ([R] eq. 9 with b = 0).
+
+    Exact for sums of c t^k (k > -1) and steps c Heaviside(t - a); any other ``f`` goes to SymPy's
+    integration of the defining integral.
+
+    Parameters
+    ----------
+    f : sympy.Expr
+        A function of the module's time symbol :data:`t`.
+    order : sympy.Expr or float
+        The order lambda, > 0 (a symbol is taken as positive).
+
+    Returns
+    -------
+    sympy.Expr
+        I^order f, a function of :data:`t`.
+
+    Raises
+    ------
+    ValueError
+        If a numeric order is not > 0, or ``f`` has a power t^k with k <= -1.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.fractional import rl_integral, t
+    >>> import sympy as sp
+    >>> rl_integral(1, sp.Rational(1, 2)) == 2 * sp.sqrt(t) / sp.sqrt(sp.pi)
+    True
+    """
     lam = _order(order)
     terms = _terms(sp.sympify(f))
     if terms is not None:
@@ -70,7 +98,33 @@ def rl_integral(f, order) -> sp.Expr:
 
 
 def rl_derivative(f, order) -> sp.Expr:
-    """Riemann-Liouville derivative D^order f(t) = d^m/dt^m I^(m - order) f ([R] eqs. 11-12, 23)."""
+    """Riemann-Liouville derivative D^order f(t) = d^m/dt^m I^(m - order) f ([R] eqs. 11-12, 23).
+
+    Parameters
+    ----------
+    f : sympy.Expr
+        A function of the module's time symbol :data:`t`.
+    order : sympy.Expr or float
+        The order alpha, a number > 0 (m = ceil(alpha)); for a symbolic order use
+        :func:`rl_derivative_m`.
+
+    Returns
+    -------
+    sympy.Expr
+        D^order f, a function of :data:`t`.
+
+    Raises
+    ------
+    ValueError
+        If the order is not > 0 or is symbolic.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.fractional import rl_derivative, t
+    >>> import sympy as sp
+    >>> rl_derivative(t, sp.Rational(1, 2)) == 2 * sp.sqrt(t) / sp.sqrt(sp.pi)
+    True
+    """
     alpha = _order(order)
     m = sp.ceiling(alpha) if alpha.is_number else None
     if m is None:
@@ -79,14 +133,55 @@ def rl_derivative(f, order) -> sp.Expr:
 
 
 def rl_derivative_m(f, alpha, m: int) -> sp.Expr:
-    """D^alpha f = d^m/dt^m I^(m - alpha) f for a given integer m with m - 1 < alpha <= m."""
+    """D^alpha f = d^m/dt^m I^(m - alpha) f for a given integer m with m - 1 < alpha <= m.
+
+    Parameters
+    ----------
+    f : sympy.Expr
+        A function of the module's time symbol :data:`t`.
+    alpha : sympy.Expr or float
+        The order (may be symbolic).
+    m : int
+        The integer order of the outer derivative, m - 1 < alpha <= m (not checked).
+
+    Returns
+    -------
+    sympy.Expr
+        D^alpha f, a function of :data:`t` (the plain m-th derivative when alpha = m).
+    """
     if m - alpha == 0:
         return sp.diff(sp.sympify(f), t, m)
     return sp.expand(sp.diff(rl_integral(f, m - alpha), t, m))
 
 
 def caputo_derivative(f, order, m: int | None = None) -> sp.Expr:
-    """Caputo derivative I^(m - order) f^(m) (t) ([L] eq. 1, corrected), m = ceil(order)."""
+    """Caputo derivative I^(m - order) f^(m)(t) ([L] eq. 1, corrected: docs/errata.md).
+
+    Parameters
+    ----------
+    f : sympy.Expr
+        A function of the module's time symbol :data:`t`.
+    order : sympy.Expr or float
+        The order nu, > 0.
+    m : int, optional
+        ceil(order); required when the order is symbolic.
+
+    Returns
+    -------
+    sympy.Expr
+        The Caputo derivative, a function of :data:`t`.
+
+    Raises
+    ------
+    ValueError
+        If a numeric order is not > 0, or a symbolic order comes without ``m``.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.fractional import caputo_derivative
+    >>> caputo_derivative(5, 0.5)
+    0
+    """
     alpha = _order(order)
     if m is None:
         if not alpha.is_number:
@@ -101,7 +196,26 @@ def caputo_derivative(f, order, m: int | None = None) -> sp.Expr:
 
 
 def laplace_rule(F, f, order, m: int, s) -> sp.Expr:
-    """Right-hand side of [L] eq. 2: s^nu F(s) - sum_{k<m} f^(k)(0) s^(nu - k - 1)."""
+    """Right-hand side of [L] eq. 2: s^nu F(s) - sum_{k<m} f^(k)(0) s^(nu - k - 1).
+
+    Parameters
+    ----------
+    F : sympy.Expr
+        The Laplace transform of ``f``.
+    f : sympy.Expr
+        The function of :data:`t` (its derivatives at 0 are the initial conditions).
+    order : sympy.Expr or float
+        The order nu.
+    m : int
+        The number of initial conditions, ceil(nu).
+    s : sympy.Symbol
+        The Laplace variable [1/s].
+
+    Returns
+    -------
+    sympy.Expr
+        The transform of the Riemann-Liouville derivative of ``f``, by the rule.
+    """
     return s**order * F - sum(sp.diff(f, t, k).subs(t, 0) * s ** (order - k - 1) for k in range(m))
 
 
@@ -112,29 +226,79 @@ r_ref, T = sp.symbols("r T", positive=True)
 def rojas_Rd(alpha) -> sp.Expr:
     """What [R]'s DFRL.m computes: d/dT int_0^T (T - y)^(-alpha)/Gamma(1 - alpha) (r - y) dy.
 
-    The program integrates over y, the symbol it also uses for the controlled output;
-    so the result is the RL derivative of f(tau) = r - tau at time T: a function of T
-    and r only, i.e. feedforward, not fractional feedback of the measured error.
+    The program integrates over y, the symbol it also uses for the controlled output; so the result
+    is the RL derivative of f(tau) = r - tau at time T: a function of T and r only, i.e.
+    feedforward, not fractional feedback of the measured error.
+
+    Parameters
+    ----------
+    alpha : sympy.Expr or float
+        The derivative's order, 0 < alpha <= 1.
+
+    Returns
+    -------
+    sympy.Expr
+        A function of the symbols :data:`r_ref` and :data:`T`.
     """
     return rl_derivative_m(r_ref - t, sp.sympify(alpha), 1).subs(t, T)
 
 
 def rojas_Ri(lam) -> sp.Expr:
-    """What [R]'s IFRL.m computes: int_0^T (T - y)^(lam - 1)/Gamma(lam) (r - y) dy = I^lam (r - tau)(T)."""
+    """What [R]'s IFRL.m computes: int_0^T (T - y)^(lam - 1)/Gamma(lam) (r - y) dy = I^lam (r - tau)(T).
+
+    Parameters
+    ----------
+    lam : sympy.Expr or float
+        The integral's order, > 0.
+
+    Returns
+    -------
+    sympy.Expr
+        A function of the symbols :data:`r_ref` and :data:`T`.
+
+    Raises
+    ------
+    ValueError
+        If a numeric order is not > 0.
+    """
     return rl_integral(r_ref - t, lam).subs(t, T)
 
 
 def rojas_Rd_printed() -> sp.Expr:
-    """[R] Section IV and V, alpha = 0.5: Rd = 0.1880 (3r - 2T)/sqrt(T) - 0.7522 sqrt(T)."""
+    """[R] Sections IV and V, alpha = 0.5: Rd = 0.1880 (3r - 2T)/sqrt(T) - 0.7522 sqrt(T).
+
+    Returns
+    -------
+    sympy.Expr
+        The printed closed form, with its four-digit constants, in :data:`r_ref` and :data:`T`.
+    """
     return sp.Float("0.1880") * (3 * r_ref - 2 * T) / sp.sqrt(T) - sp.Float("0.7522") * sp.sqrt(T)
 
 
 def rojas_Ri_printed() -> sp.Expr:
-    """[R] Section IV and V, lambda = 0.5: Ri = 0.3761 sqrt(T) (3r - 2T)."""
+    """[R] Sections IV and V, lambda = 0.5: Ri = 0.3761 sqrt(T) (3r - 2T).
+
+    Returns
+    -------
+    sympy.Expr
+        The printed closed form, with its four-digit constant, in :data:`r_ref` and :data:`T`.
+    """
     return sp.Float("0.3761") * sp.sqrt(T) * (3 * r_ref - 2 * T)
 
 
 def rojas_exact_constants() -> dict[str, sp.Expr]:
-    """The printed four-digit constants as exact numbers: 1/(3 sqrt(pi)), 4/(3 sqrt(pi)), 2/(3 sqrt(pi))."""
+    """The printed four-digit constants as exact numbers: 1/(3 sqrt(pi)), 4/(3 sqrt(pi)), 2/(3 sqrt(pi)).
+
+    Returns
+    -------
+    dict of str to sympy.Expr
+        Each printed constant (``"0.1880"``, ``"0.7522"``, ``"0.3761"``) and its exact value.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.fractional import rojas_exact_constants
+    >>> round(float(rojas_exact_constants()["0.3761"]), 4)
+    0.3761
+    """
     return {"0.1880": 1 / (3 * sp.sqrt(sp.pi)), "0.7522": 4 / (3 * sp.sqrt(sp.pi)),
             "0.3761": 2 / (3 * sp.sqrt(sp.pi))}

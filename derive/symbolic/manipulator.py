@@ -52,13 +52,25 @@ q, qd, qdd, u, i_a = _vec("q"), _vec("qd"), _vec("qdd"), _vec("u"), _vec("i")
 
 
 def table1_values() -> dict[sp.Symbol, sp.Rational]:
-    """Exact Table I values keyed by the model's symbols."""
+    """Exact Table I values of [R] keyed by the model's symbols.
+
+    Returns
+    -------
+    dict of sympy.Symbol to sympy.Rational
+        The value of each :data:`PARAMETER_NAMES` entry, in SI units (as in ``parameters.toml``).
+    """
     table = load_table("rojas_table1")
     return {P[k]: table[k].value for k in PARAMETER_NAMES}
 
 
 def link_positions() -> tuple[sp.Matrix, sp.Matrix]:
-    """Centres of mass of arm and forearm in base coordinates [m] (eqs. 33, 34)."""
+    """Centres of mass of arm and forearm in base coordinates [m] ([R] eqs. 33, 34).
+
+    Returns
+    -------
+    r2, r3 : sympy.Matrix
+        3x1 positions [m] of the arm's and the forearm's centre of mass, functions of :data:`q`.
+    """
     q1, q2, q3 = q
     h = P["b"] + P["d"] + P["d1"]
     rho2 = P["L2"] * sp.sin(q2)
@@ -74,7 +86,13 @@ def _speed_squared(r: sp.Matrix) -> sp.Expr:
 
 
 def link_energies() -> dict[str, sp.Expr]:
-    """Kinetic V_i and potential U_i energies of base, arm, forearm [J] (eqs. 30-32)."""
+    """Kinetic V_i and potential U_i energies of base, arm, forearm [J] ([R] eqs. 30-32).
+
+    Returns
+    -------
+    dict of str to sympy.Expr
+        ``"V1", "V2", "V3", "U1", "U2", "U3"`` [J], functions of :data:`q` and :data:`qd`.
+    """
     r2, r3 = link_positions()
     g = P["g"]
     return {
@@ -88,13 +106,32 @@ def link_energies() -> dict[str, sp.Expr]:
 
 
 def lagrangian() -> sp.Expr:
-    """L = V - U (eqs. 24, 26) [J]."""
+    """L = V - U ([R] eqs. 24, 26) [J].
+
+    Returns
+    -------
+    sympy.Expr
+        The links' Lagrangian [J] (rotors and gears not included).
+    """
     e = link_energies()
     return e["V1"] + e["V2"] + e["V3"] - (e["U1"] + e["U2"] + e["U3"])
 
 
 def christoffel_coriolis(M: sp.Matrix) -> sp.Matrix:
-    """C(q, qd) with C_ij = sum_k Gamma_ijk qd_k, Gamma_ijk = (M_ij,k + M_ik,j - M_jk,i)/2."""
+    """C(q, qd) with C_ij = sum_k Gamma_ijk qd_k, Gamma_ijk = (M_ij,k + M_ik,j - M_jk,i)/2.
+
+    With this C, dM/dt - 2 C is skew-symmetric.
+
+    Parameters
+    ----------
+    M : sympy.Matrix
+        An n x n mass matrix, a function of the first n of :data:`q`.
+
+    Returns
+    -------
+    sympy.Matrix
+        The n x n Coriolis/centrifugal matrix (units of M per second).
+    """
     n = M.shape[0]
     C = sp.zeros(n, n)
     for i in range(n):
@@ -108,10 +145,21 @@ def christoffel_coriolis(M: sp.Matrix) -> sp.Matrix:
 
 @dataclass(frozen=True)
 class Actuator:
-    """Geared DC motor of one joint (eqs. 37-47), armature inductance neglected.
+    """Geared DC motor of one joint ([R] eqs. 37-47), armature inductance neglected.
 
-    Torque delivered to the link (eq. 45):
+    Torque delivered to the link ([R] eq. 45):
     T = -J_eq q'' - (B_eq + n^2 K_m K_b / R_a) q' + (n K_m K_A / R_a) u.
+
+    Parameters
+    ----------
+    J_eq : sympy.Expr
+        Reflected inertia n^2 J_m + J_g [kg m^2].
+    B_eq : sympy.Expr
+        Reflected viscous friction n^2 B_m + B_g [N m s/rad].
+    back_emf_damping : sympy.Expr
+        The back-EMF's damping n^2 K_m K_b / R_a [N m s/rad].
+    voltage_gain : sympy.Expr
+        Torque per input volt n K_m K_A / R_a [N m/V].
     """
 
     J_eq: sp.Expr  # kg m^2, n^2 J_m + J_g
@@ -121,6 +169,13 @@ class Actuator:
 
 
 def actuator() -> Actuator:
+    """The joints' common :class:`Actuator` in the symbols :data:`P`.
+
+    Returns
+    -------
+    Actuator
+        Its four coefficients as expressions of Table I's symbols.
+    """
     n, Km, Kb, KA, Ra = P["n"], P["K_m"], P["K_b"], P["K_A"], P["R_a"]
     return Actuator(
         J_eq=n**2 * P["J_m"] + P["J_g"],
@@ -255,7 +310,18 @@ def _solve(M: sp.Matrix, rhs: sp.Matrix) -> sp.Matrix:
 
 
 def lagrange_residual(model: ManipulatorModel) -> sp.Matrix:
-    """d/dt(dL/dqd) - dL/dq - (M_link qdd + C_link qd + g_link), which must vanish (eqs. 25, 27-29)."""
+    """d/dt(dL/dqd) - dL/dq - (M_link qdd + C_link qd + g_link), which must vanish ([R] eqs. 25, 27-29).
+
+    Parameters
+    ----------
+    model : ManipulatorModel
+        The model whose link matrices are checked against Lagrange's equations.
+
+    Returns
+    -------
+    sympy.Matrix
+        3x1, simplified: zeros when the model is right [N m].
+    """
     L = lagrangian()
     out = []
     for k in range(N_JOINTS):

@@ -21,8 +21,29 @@ __all__ = ["backward_pass", "joint_motions", "link_frames", "rotation", "skew"]
 
 
 def link_frames(desc, conv, th):
-    """Per joint (R, p, axis): the rotation and origin of frame i in frame i-1 after the joint motion
-    theta_i (URDF convention: origin transform, then the motion about or along the axis)."""
+    """Per joint the rotation and origin of frame i in frame i-1 after the joint motion theta_i.
+
+    URDF convention: the origin transform, then the motion about or along the axis.
+
+    Parameters
+    ----------
+    desc : ChainDescription
+        The chain (:class:`fopid.derive.sources.model_file.ChainDescription`).
+    conv : callable
+        SymPy -> CasADi SX of the description's exact numbers and symbols
+        (a :class:`fopid.derive.codegen.SympyToCasadi`).
+    th : casadi.SX
+        The joint motions theta_i [rad or m], one per joint.
+
+    Yields
+    ------
+    R : casadi.SX
+        3x3 rotation of frame i in frame i-1.
+    p : casadi.SX
+        Origin of frame i in frame i-1 [m].
+    axis : casadi.SX
+        The joint's unit axis in frame i.
+    """
     for i, jt in enumerate(desc.joints):
         ax, R0 = conv(jt.axis), conv(jt.rotation)
         R = ca.mtimes(R0, rotation(jt.axis, ax, th[i])) if jt.kind == "revolute" else R0
@@ -31,11 +52,32 @@ def link_frames(desc, conv, th):
 
 
 def joint_motions(desc, conv, th, thd, thdd, a0, frames=None):
-    """The forward pass of Newton-Euler in joint frames: per joint (joint, R, p, axis, w, dw, a), R and
-    p the rotation and origin of frame i in frame i-1 after the motion, w, dw, a the angular velocity,
-    angular acceleration and origin acceleration of frame i in its own coordinates, from the base's
-    acceleration ``a0`` (-g carries gravity) and the joint motions theta, theta', theta'' (``frames``:
-    the :func:`link_frames` of theta when already built)."""
+    """The forward pass of Newton-Euler in joint frames, base to tip.
+
+    Parameters
+    ----------
+    desc : ChainDescription
+        The chain.
+    conv : callable
+        SymPy -> CasADi SX of the description's numbers and symbols.
+    th : casadi.SX
+        The joint motions theta [rad or m].
+    thd : casadi.SX
+        Their rates theta' [rad/s or m/s].
+    thdd : casadi.SX
+        Their accelerations theta'' [rad/s^2 or m/s^2].
+    a0 : casadi.SX
+        The base's acceleration [m/s^2] (-g carries gravity).
+    frames : iterable, optional
+        The :func:`link_frames` of ``th`` when already built.
+
+    Yields
+    ------
+    tuple
+        Per joint (joint, R, p, axis, w, dw, a): R and p the rotation and origin of frame i in frame
+        i-1 after the motion, w, dw, a the angular velocity [rad/s], angular acceleration [rad/s^2]
+        and origin acceleration [m/s^2] of frame i in its own coordinates.
+    """
     w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), a0
     frames = frames if frames is not None else link_frames(desc, conv, th)
     for i, (jt, (R, p, ax)) in enumerate(zip(desc.joints, frames)):
@@ -52,14 +94,38 @@ def joint_motions(desc, conv, th, thd, thdd, a0, frames=None):
 
 
 def backward_pass(desc, T, Rs, ps, Fs, Ns, axes, coms=None) -> ca.SX:
-    """The backward pass of Newton-Euler: generalized forces [N m or N] from each link's force
-    ``Fs[i]`` and moment ``Ns[i]`` in its joint frame i (the forward pass's ``Rs``, ``ps``, ``axes``).
+    """The backward pass of Newton-Euler: generalized forces from each link's force and moment.
 
     The moment of link i about its joint origin is ``Ns[i]`` plus, with ``coms``, the moment
-    com_i x F_i of its force applied at its centre of mass ``coms[i]`` (``Ns`` then about the
-    centre of mass); the child's force and moment are carried in by R_(i+1) and p_(i+1). Joint
-    torques are the moments' components on the axes (forces', for prismatic joints), mapped back
-    to the coordinates q by T^T (``T``: the coordinate map, theta = T q)."""
+    com_i x F_i of its force applied at its centre of mass ``coms[i]`` (``Ns`` then about the centre
+    of mass); the child's force and moment are carried in by R_(i+1) and p_(i+1). Joint torques are
+    the moments' components on the axes (forces', for prismatic joints), mapped back to the
+    coordinates q by T^T.
+
+    Parameters
+    ----------
+    desc : ChainDescription
+        The chain (its joints' kinds).
+    T : sympy.Matrix or casadi.SX
+        The coordinate map, theta = T q.
+    Rs : list of casadi.SX
+        Each frame's rotation in its parent's (the forward pass's).
+    ps : list of casadi.SX
+        Each frame's origin in its parent's [m].
+    Fs : list of casadi.SX
+        Each link's force in its joint frame [N].
+    Ns : list of casadi.SX
+        Each link's moment in its joint frame [N m].
+    axes : list of casadi.SX
+        Each joint's unit axis in its frame.
+    coms : list of casadi.SX, optional
+        Each link's centre of mass in its frame [m].
+
+    Returns
+    -------
+    casadi.SX
+        The n generalized forces [N m or N], in the coordinates q.
+    """
     n = len(Fs)
     tau = [None] * n
     f, nn = ca.SX.zeros(3), ca.SX.zeros(3)
@@ -78,14 +144,41 @@ def backward_pass(desc, T, Rs, ps, Fs, Ns, axes, coms=None) -> ca.SX:
 
 
 def skew(v: ca.SX) -> ca.SX:
-    """The cross-product matrix [v]x of a 3-vector (skew(v) w = v x w)."""
+    """The cross-product matrix [v]x of a 3-vector (skew(v) w = v x w).
+
+    Parameters
+    ----------
+    v : casadi.SX
+        A 3-vector [any unit; the matrix has the same].
+
+    Returns
+    -------
+    casadi.SX
+        3x3, skew-symmetric.
+    """
     return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
 
 
 def rotation(axis_exact: sp.Matrix, axis: ca.SX, th: ca.SX) -> ca.SX:
-    """Rotation by th about a unit axis, as SX: c I + s [a]x + (1 - c) a a^T (Rodrigues); about a
-    coordinate axis +-e_k written entry by entry (c, +-s, 1), which the general form's constant
-    folding would not reach (1 - (1 - c) stays two operations)."""
+    """Rotation by th about a unit axis, as SX (Rodrigues: c I + s [a]x + (1 - c) a a^T).
+
+    About a coordinate axis +-e_k it is written entry by entry (c, +-s, 1), which the general form's
+    constant folding would not reach (1 - (1 - c) stays two operations).
+
+    Parameters
+    ----------
+    axis_exact : sympy.Matrix
+        The unit axis, exact (decides whether it is a coordinate axis).
+    axis : casadi.SX
+        The same axis as SX.
+    th : casadi.SX
+        The angle [rad].
+
+    Returns
+    -------
+    casadi.SX
+        3x3 rotation matrix.
+    """
     c, s = ca.cos(th), ca.sin(th)
     a = list(axis_exact)
     if all(v.is_Integer for v in a) and sorted(abs(int(v)) for v in a) == [0, 0, 1]:

@@ -30,7 +30,13 @@ def _trig():
 
 
 def printed_V2() -> sp.Expr:
-    """Eq. 35 as printed."""
+    """[R] eq. 35 as printed: the arm's kinetic energy [J].
+
+    Returns
+    -------
+    sympy.Expr
+        V2 in the symbols of :mod:`fopid.derive.symbolic.manipulator`.
+    """
     s2, _, _, _ = _trig()
     m2, L2, J2 = P["m2"], P["L2"], P["J2"]
     return sp.Rational(1, 2) * J2 * qd[1] ** 2 + sp.Rational(1, 2) * m2 * (
@@ -39,7 +45,13 @@ def printed_V2() -> sp.Expr:
 
 
 def printed_V3() -> sp.Expr:
-    """Eq. 36 as printed."""
+    """[R] eq. 36 as printed: the forearm's kinetic energy [J].
+
+    Returns
+    -------
+    sympy.Expr
+        V3 in the symbols of :mod:`fopid.derive.symbolic.manipulator`.
+    """
     s2, _, s3, _ = _trig()
     m3, La, L3, J3 = P["m3"], P["L_a"], P["L3"], P["J3"]
     half = sp.Rational(1, 2)
@@ -56,7 +68,13 @@ def _k():
 
 
 def printed_mass_matrix() -> sp.Matrix:
-    """M of eq. 48 as printed [V s^2/rad]."""
+    """M of [R] eq. 48 as printed [V s^2/rad].
+
+    Returns
+    -------
+    sympy.Matrix
+        3x3; M22 keeps the printed :data:`K_a_printed` (see :func:`evident_reading`).
+    """
     s2, c2, s3, c3 = _trig()
     k = _k()
     Jeq = P["n"] ** 2 * P["J_m"] + P["J_g"]
@@ -69,7 +87,13 @@ def printed_mass_matrix() -> sp.Matrix:
 
 
 def printed_coriolis_matrix() -> sp.Matrix:
-    """P of eq. 48 as printed [V s/rad]."""
+    """P of [R] eq. 48 as printed [V s/rad].
+
+    Returns
+    -------
+    sympy.Matrix
+        3x3, in q and qd.
+    """
     s2, c2, s3, c3 = _trig()
     k = _k()
     m2, m3, L2, L3, La = P["m2"], P["m3"], P["L2"], P["L3"], P["L_a"]
@@ -90,7 +114,13 @@ def printed_coriolis_matrix() -> sp.Matrix:
 
 
 def printed_gravity_vector() -> sp.Matrix:
-    """d of eq. 48 as printed [V]."""
+    """d of [R] eq. 48 as printed [V].
+
+    Returns
+    -------
+    sympy.Matrix
+        3x1, in q.
+    """
     k = _k()
     g = P["g"]
     d21 = -k * (P["m2"] * g * P["L2"] * sp.sin(q[1]) + P["m3"] * g * P["L_a"] * sp.sin(q[1]))
@@ -99,5 +129,16 @@ def printed_gravity_vector() -> sp.Matrix:
 
 
 def evident_reading(expr):
-    """Replace the undefined K_a of printed M22 by R_a."""
+    """Replace the undefined K_a of printed M22 by R_a.
+
+    Parameters
+    ----------
+    expr : sympy.Expr or sympy.Matrix
+        A printed expression (e.g. :func:`printed_mass_matrix`).
+
+    Returns
+    -------
+    sympy.Expr or sympy.Matrix
+        The same with :data:`K_a_printed` replaced by the symbol R_a.
+    """
     return expr.subs(K_a_printed, P["R_a"])

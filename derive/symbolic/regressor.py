@@ -55,9 +55,20 @@ INERTIA_ENTRIES = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 class Slot:
     """One term of the torque: a state-dependent column times a parameter factor.
 
-    ``kind``: ``inertial`` (link ``index``, standard parameter ``comp``), ``gravity`` (link
-    ``index``, ``comp`` in m, hx, hy, hz, gravity component ``axis``), ``rotor`` or
-    ``damping`` (joint ``index``)."""
+    Parameters
+    ----------
+    kind : {"inertial", "gravity", "rotor", "damping"}
+        What the column multiplies: a link's standard parameter, its first moment times a gravity
+        component, or a joint's rotor inertia or damping.
+    index : int
+        The link's or joint's index, from 0.
+    comp : int
+        The standard parameter's index in :data:`STANDARD` (for ``gravity``: 0..3, m, hx, hy, hz).
+    axis : int
+        The gravity component (0, 1, 2 for x, y, z) of a ``gravity`` slot.
+    factor : sympy.Expr
+        The model expression the column multiplies (in the model's parameters).
+    """
 
     kind: str
     index: int
@@ -76,9 +87,15 @@ class Slot:
 
 @dataclass
 class Column:
-    """One regressor column: the monomial prod p^e over ``exponents`` (parameter name ->
-    exponent, in the model's parameter order) and its terms (row j, slot index, coefficient in
-    the non-linear parameters)."""
+    """One regressor column: a monomial in the linear parameters and the terms it gathers.
+
+    Parameters
+    ----------
+    exponents : tuple of (str, sympy.Rational)
+        The monomial prod p^e: each parameter's name and exponent, in the model's parameter order.
+    terms : list of (int, int, sympy.Expr)
+        Its terms: row j, slot index and coefficient in the non-linear parameters.
+    """
 
     exponents: tuple[tuple[str, sp.Rational], ...]
     terms: list[tuple[int, int, sp.Expr]] = field(default_factory=list)
@@ -92,7 +109,25 @@ class Column:
 
 
 def monomial_label(exponents) -> str:
-    """``R_a*n^-1*K_m^-1`` style text of a monomial (``1`` for the empty product)."""
+    """``R_a*n^-1*K_m^-1`` style text of a monomial (``1`` for the empty product).
+
+    Parameters
+    ----------
+    exponents : iterable of (str, rational)
+        Each parameter's name and exponent.
+
+    Returns
+    -------
+    str
+        The label.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.regressor import monomial_label
+    >>> import sympy as sp
+    >>> monomial_label([("R_a", 1), ("n", -1), ("J1", sp.Rational(1, 2))])
+    'R_a*n^-1*J1^(1/2)'
+    """
     parts = []
     for k, e in exponents:
         parts.append(k if e == 1 else f"{k}^{e}" if sp.Rational(e).q == 1 else f"{k}^({e})")
@@ -100,7 +135,13 @@ def monomial_label(exponents) -> str:
 
 
 class NotLaurent(Exception):
-    """An expression is not a sum of monomials in the given symbols; ``symbols`` are the culprits."""
+    """An expression is not a sum of monomials in the given symbols; ``symbols`` are the culprits.
+
+    Parameters
+    ----------
+    symbols : iterable of sympy.Symbol
+        The symbols inside another function or a sum in a denominator.
+    """
 
     def __init__(self, symbols):
         super().__init__(sorted(str(s) for s in symbols))
@@ -108,10 +149,35 @@ class NotLaurent(Exception):
 
 
 def laurent_terms(expr: sp.Expr, syms: set) -> dict[tuple, sp.Expr]:
-    """``expr`` as {exponent tuple ((symbol, exponent), ...): coefficient free of syms}.
+    """``expr`` as a sum of monomials in ``syms``: {exponent tuple: coefficient free of syms}.
 
-    Exponents may be any rational (``sqrt(J1)`` is J1^(1/2)). Raises :class:`NotLaurent`
-    naming the symbols that sit inside another function or a sum in a denominator."""
+    Exponents may be any rational (``sqrt(J1)`` is J1^(1/2)).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    syms : set of sympy.Symbol
+        The symbols the monomials are in.
+
+    Returns
+    -------
+    dict of tuple to sympy.Expr
+        Keys are tuples ((symbol, exponent), ...) sorted by name; values the coefficients, non-zero.
+
+    Raises
+    ------
+    NotLaurent
+        Naming the symbols that sit inside another function or a sum in a denominator.
+
+    Examples
+    --------
+    >>> from fopid.derive.symbolic.regressor import laurent_terms
+    >>> import sympy as sp
+    >>> a, b = sp.symbols("a b", positive=True)
+    >>> laurent_terms(3 * a**2 / b + 1, {a, b})[((a, 2), (b, -1))]
+    3
+    """
     try:
         return _laurent(sp.expand(expr), syms)
     except NotLaurent:
@@ -142,7 +208,14 @@ def _laurent(expr: sp.Expr, syms: set) -> dict[tuple, sp.Expr]:
 
 
 class Regressor:
-    """Slots, parameter classes and monomial columns of one :class:`ChainModel`."""
+    """Slots, parameter classes and monomial columns of one :class:`ChainModel`.
+
+    Parameters
+    ----------
+    model : ChainModel
+        The chain's symbolic model; its description's parameters are classed as linear,
+        kinematic, non-linear or absent.
+    """
 
     def __init__(self, model: ChainModel):
         self.model = model
@@ -273,7 +346,19 @@ class Regressor:
 
 
 def standard_parameters(link) -> list[sp.Expr]:
-    """(m, m c, I^O entries) of a link about its joint origin, in the joint frame."""
+    """(m, m c, I^O entries) of a link about its joint origin, in the joint frame.
+
+    Parameters
+    ----------
+    link : Link
+        The link (:class:`fopid.derive.sources.model_file.Link`): mass [kg], centre of mass [m],
+        inertia about the centre of mass [kg m^2].
+
+    Returns
+    -------
+    list of sympy.Expr
+        The ten values of :data:`STANDARD`: [kg], [kg m] x 3, [kg m^2] x 6.
+    """
     m, c, Ic = link.mass, link.com, link.inertia
     IO = Ic + m * ((c.T * c)[0] * sp.eye(3) - c * c.T)
     return [m, m * c[0], m * c[1], m * c[2]] + [IO[a, b] for a, b in INERTIA_ENTRIES]

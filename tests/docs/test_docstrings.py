@@ -22,7 +22,9 @@ PACKAGES = ["fopid.runtime"] + [f"fopid.runtime.{p.name}" for p in sorted((ROOT 
                                 if (p / "__init__.py").exists() and not p.name.startswith("_")]
 #: derive's exported surface (issue 32 item 3): its code generation and generators as packages, its
 #: symbolic and source layers module by module (their packages export nothing of their own).
-DERIVE_PACKAGES = ["fopid.derive.codegen", "fopid.derive.generators"]
+DERIVE_PACKAGES = ["fopid.derive.codegen", "fopid.derive.generators"] + [
+    f"fopid.derive.symbolic.{m}" for m in ("fractional", "approximations", "tuning", "manipulator", "chain",
+                                           "regressor", "newton_euler", "printed")]
 #: Parameter names of physical quantities: their description states a unit in brackets ([s], [rad/s]).
 UNIT_NAME = re.compile(r"(^|_)(period|duration|wc|wt|ws|w|t|tau|h|hz|s|rad|deg|db|v|cutoff|f0|band|center|noise)"
                        r"(_|$)|_std$")
