@@ -63,7 +63,26 @@ class ExpressionError(ValueError):
 
 
 def brief(value, limit: int = 80) -> str:
-    """``repr(value)``, cut to about ``limit`` characters: errors never echo a whole bad value."""
+    """``repr(value)``, cut to about ``limit`` characters: errors never echo a whole bad value.
+
+    Parameters
+    ----------
+    value : object
+        The value to show.
+    limit : int
+        The most characters kept.
+
+    Returns
+    -------
+    str
+        The ``repr``, or its first characters, ``...`` and the string's length.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.expressions import brief
+    >>> brief("x" * 100, 20)
+    "'xxxxxxxxxxxxxxxx... (100 characters)"
+    """
     text = repr(value)
     if len(text) <= limit:
         return text
@@ -72,19 +91,68 @@ def brief(value, limit: int = 80) -> str:
 
 
 def cut(text: str, limit: int = 160) -> str:
-    """A message (not a value) cut to about ``limit`` characters."""
+    """A message (not a value) cut to about ``limit`` characters.
+
+    Parameters
+    ----------
+    text : str
+        The message.
+    limit : int
+        The most characters kept (the cut ends in ``...``).
+
+    Returns
+    -------
+    str
+        The message, at most ``limit`` characters.
+    """
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def key_text(name, limit: int = 60) -> str:
-    """A key of a model file as part of an error path: itself if plain, else its cut ``repr``."""
+    """A key of a model file as part of an error path: itself if plain, else its cut ``repr``.
+
+    Parameters
+    ----------
+    name : object
+        The key.
+    limit : int
+        The most characters shown.
+
+    Returns
+    -------
+    str
+        The key, or its :func:`brief`.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.expressions import key_text
+    >>> key_text("J_m"), key_text("a b")
+    ('J_m', "'a b'")
+    """
     if isinstance(name, str) and re.fullmatch(r"[A-Za-z0-9_]{1,%d}" % limit, name):
         return name
     return brief(name, limit)
 
 
 def in_range(v: float) -> bool:
-    """0 or a finite magnitude within [MIN_MAGNITUDE, MAX_MAGNITUDE]."""
+    """0 or a finite magnitude within [MIN_MAGNITUDE, MAX_MAGNITUDE].
+
+    Parameters
+    ----------
+    v : float
+        The number [any unit].
+
+    Returns
+    -------
+    bool
+        Whether it is in the allowed :data:`RANGE`.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.expressions import in_range
+    >>> in_range(0.0), in_range(1e-200), in_range(float("inf"))
+    (True, False, False)
+    """
     return v == 0 or (math.isfinite(v) and MIN_MAGNITUDE <= abs(v) <= MAX_MAGNITUDE)
 
 
@@ -113,8 +181,32 @@ def _decimal(text: str):
 
 
 def exact_number(v) -> sp.Rational:
-    """A TOML number or a number string (decimal, or a fraction ``p/q`` of decimals) as an exact
-    rational (0.1 -> 1/10, not the nearest double), within the allowed range."""
+    """A TOML number or a number string as an exact rational (0.1 -> 1/10, not the nearest double).
+
+    A string is a decimal or a fraction ``p/q`` of decimals; the magnitude is checked before any
+    power of ten is formed.
+
+    Parameters
+    ----------
+    v : int, float, str or sympy.Rational
+        The number [any unit].
+
+    Returns
+    -------
+    sympy.Rational
+        Its exact value, within :data:`RANGE`.
+
+    Raises
+    ------
+    ExpressionError
+        If ``v`` is not such a number, divides by zero, is too long or out of range.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.expressions import exact_number
+    >>> exact_number(0.1), exact_number("3/4"), exact_number("1.5e-3")
+    (1/10, 3/4, 3/2000)
+    """
     if isinstance(v, sp.Rational):
         return v
     if isinstance(v, bool) or not isinstance(v, (int, float, str)):
@@ -144,14 +236,68 @@ def exact_number(v) -> sp.Rational:
 
 
 def parse(value, symbols: dict[str, sp.Symbol], where: str, values: dict[str, float] | None = None) -> sp.Expr:
-    """A TOML number or expression string -> SymPy expression in ``symbols``; errors name ``where``.
-    ``values``: the parameters' values (by name) at which the bounds are checked (default 1)."""
+    """A TOML number or expression string as a SymPy expression in ``symbols``.
+
+    Parameters
+    ----------
+    value : int, float or str
+        The number or expression (grammar: :data:`ALLOWED`).
+    symbols : dict of str to sympy.Symbol
+        The names an expression may use.
+    where : str
+        The key it was read from, which every error names.
+    values : dict of str to float, optional
+        The parameters' values (by name) at which the bounds of every intermediate value are checked
+        (default 1 for each).
+
+    Returns
+    -------
+    sympy.Expr
+        The expression, numbers exact.
+
+    Raises
+    ------
+    ExpressionError
+        Naming ``where``: not an expression, outside the grammar, too long or deep, or out of range.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.expressions import parse
+    >>> import sympy as sp
+    >>> m = sp.Symbol("m")
+    >>> parse("0.5 * m * 9.81", {"m": m}, "joints[0].link.mass")
+    981*m/200
+    """
     return evaluate(value, symbols, where, values)[0]
 
 
 def evaluate(value, symbols: dict[str, sp.Symbol], where: str,
              values: dict[str, float] | None = None) -> tuple[sp.Expr, float]:
-    """Like :func:`parse`, with the expression's double value at the parameters' ``values``."""
+    """Like :func:`parse`, with the expression's double value at the parameters' ``values``.
+
+    Parameters
+    ----------
+    value : int, float or str
+        The number or expression (grammar: :data:`ALLOWED`).
+    symbols : dict of str to sympy.Symbol
+        The names an expression may use.
+    where : str
+        The key it was read from, which every error names.
+    values : dict of str to float, optional
+        The parameters' values by name (default 1 for each).
+
+    Returns
+    -------
+    expr : sympy.Expr
+        The expression, numbers exact.
+    value : float
+        Its value at ``values``.
+
+    Raises
+    ------
+    ExpressionError
+        As :func:`parse`.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ExpressionError(f"{where}: expected a number or an expression string, got {brief(value)}")
     if isinstance(value, (int, float)):

@@ -63,7 +63,31 @@ class ModelError(ValueError):
 
 
 def check_name(value, where: str) -> str:
-    """An identifier (model, joint and parameter names): NAME without '__'; a ModelError otherwise."""
+    """An identifier (model, joint and parameter names): NAME without ``__``.
+
+    Parameters
+    ----------
+    value : object
+        The candidate name.
+    where : str
+        Where it was read (``"joints[0].name"``), for the message.
+
+    Returns
+    -------
+    str
+        ``value`` itself.
+
+    Raises
+    ------
+    ModelError
+        If ``value`` is not a string matching :data:`NAME` or contains ``__``.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.model_file import check_name
+    >>> check_name("shoulder", "joints[0].name")
+    'shoulder'
+    """
     if not isinstance(value, str) or not re.match(NAME, value) or "__" in value:
         raise ModelError(f"{where}: {brief(value)} is not a valid name; allowed: {NAME_RULE}")
     return value
@@ -155,8 +179,24 @@ class ModelFile(_Strict):
 
 @dataclass(frozen=True)
 class ModelParameter:
-    """A parameter of a model file: its exact value [its unit], the lower bound a generated function
-    checks, and whether the bound is strict (a table entry of the papers is a ``TableEntry``)."""
+    """A parameter of a model file: its exact value, the lower bound a generated function checks, and
+    whether the bound is strict (a table entry of the papers is a ``TableEntry``).
+
+    Parameters
+    ----------
+    name : str
+        Its name (the symbol's).
+    value : sympy.Rational
+        Its exact value [its ``unit``].
+    unit : str
+        Its unit as written (``"1"``: dimensionless).
+    description : str
+        One line on what it is.
+    lower : float
+        The least value the generated functions accept [its ``unit``] (-inf: no bound).
+    strict : bool
+        Whether ``lower`` itself is refused.
+    """
 
     name: str
     value: sp.Rational
@@ -172,6 +212,17 @@ class ModelParameter:
 
 @dataclass
 class Link:
+    """A link's inertial properties in its joint's frame.
+
+    Parameters
+    ----------
+    mass : sympy.Expr
+        Its mass [kg].
+    com : sympy.Matrix
+        Its centre of mass, 3x1, in the joint frame [m].
+    inertia : sympy.Matrix
+        Its 3x3 inertia about the centre of mass, in the joint frame [kg m^2].
+    """
     mass: sp.Expr
     com: sp.Matrix        # 3x1, joint frame [m]
     inertia: sp.Matrix    # 3x3 about the COM, joint frame [kg m^2]
@@ -179,6 +230,31 @@ class Link:
 
 @dataclass
 class Motor:
+    """The geared DC motor of a joint ([R] eqs. 37-47), each an expression in the model's parameters.
+
+    Parameters
+    ----------
+    n : sympy.Expr
+        The gear ratio [-].
+    R_a : sympy.Expr
+        Armature resistance [ohm].
+    K_m : sympy.Expr
+        Torque constant [N m/A].
+    K_b : sympy.Expr
+        Back-EMF constant [V s/rad].
+    K_A : sympy.Expr
+        Amplifier gain [V/V].
+    J_m : sympy.Expr
+        Rotor inertia [kg m^2].
+    B_m : sympy.Expr
+        Rotor viscous friction [N m s/rad].
+    J_g : sympy.Expr
+        Gear inertia on the link side [kg m^2].
+    B_g : sympy.Expr
+        Gear viscous friction on the link side [N m s/rad].
+    L_arm : sympy.Expr or None
+        Armature inductance [H]; None neglects it (the paper's model).
+    """
     n: sp.Expr
     R_a: sp.Expr
     K_m: sp.Expr
@@ -193,6 +269,30 @@ class Motor:
 
 @dataclass
 class Joint:
+    """One moving joint of a chain and the link it carries.
+
+    Parameters
+    ----------
+    name : str
+        The joint's name.
+    kind : {"revolute", "prismatic"}
+        Its motion.
+    axis : sympy.Matrix
+        Its unit axis, 3x1, in the joint frame.
+    rotation : sympy.Matrix
+        The origin's 3x3 rotation from the parent frame.
+    xyz : sympy.Matrix
+        The origin's translation, 3x1, in the parent frame [m].
+    absolute : bool
+        Whether its coordinate is measured from the previous joint's reference (its link turns by
+        q_j - q_(j-1)).
+    damping : sympy.Expr
+        The joint's own viscous damping [N m s/rad or N s/m].
+    link : Link
+        The link it moves (fixed children merged in).
+    motor : Motor or None
+        Its motor; None for a torque-driven chain.
+    """
     name: str
     kind: str                 # "revolute" or "prismatic"
     axis: sp.Matrix           # unit 3x1 in the joint frame
@@ -206,6 +306,27 @@ class Joint:
 
 @dataclass
 class ChainDescription:
+    """The validated description of a serial chain the derivation works on.
+
+    Parameters
+    ----------
+    name : str
+        The model's name (an identifier: it names the generated module).
+    description : str
+        One line on the model.
+    source : str
+        Where its numbers come from (a paper, a data sheet).
+    gravity : sympy.Matrix
+        The gravity vector in the base frame, 3x1 [m/s^2].
+    parameters : list of ModelParameter
+        The model's parameters, in the generated parameter vector's order.
+    joints : list of Joint
+        The moving joints, base to tip.
+    origin_file : str
+        The file it was read from ("" if none).
+    notes : list of str
+        Remarks of the reader (e.g. a URDF's rounded rotations).
+    """
     name: str
     description: str
     source: str
@@ -229,7 +350,28 @@ class ChainDescription:
 
 
 def rpy_matrix(r, p, y) -> sp.Matrix:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
+    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r).
+
+    Parameters
+    ----------
+    r, p, y : sympy.Expr or float
+        Roll, pitch and yaw [rad].
+
+    Returns
+    -------
+    sympy.Matrix
+        The 3x3 rotation.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.model_file import rpy_matrix
+    >>> import sympy as sp
+    >>> rpy_matrix(0, 0, sp.pi / 2) * sp.Matrix([1, 0, 0])
+    Matrix([
+    [0],
+    [1],
+    [0]])
+    """
     cr, sr, cp, spp, cy, sy = sp.cos(r), sp.sin(r), sp.cos(p), sp.sin(p), sp.cos(y), sp.sin(y)
     Rx = sp.Matrix([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     Ry = sp.Matrix([[cp, 0, spp], [0, 1, 0], [-spp, 0, cp]])
@@ -279,6 +421,18 @@ def _allowed(root: str, loc) -> str | None:
 
 
 def schema_error(exc: ValidationError) -> ModelError:
+    """The first error of a model file's schema validation, in fopid's words.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The error pydantic raised validating a model file's table.
+
+    Returns
+    -------
+    ModelError
+        One line naming the key's path and, for an unknown key, the keys allowed there.
+    """
     e = exc.errors(include_url=False)[0]
     path = _error_path(e["loc"]) or "model file"
     if e["type"] == "extra_forbidden":
@@ -295,8 +449,25 @@ def schema_error(exc: ValidationError) -> ModelError:
 
 
 def read_toml(path: Path) -> dict:
-    """The TOML document of the model file ``path``, read by fopid's bounded reader (at most
-    :data:`MAX_FILE_BYTES`; no device, FIFO or folder); a ModelError otherwise."""
+    """The TOML document of a model file, read by fopid's bounded reader.
+
+    At most :data:`MAX_FILE_BYTES`; no device, FIFO or folder.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The model file.
+
+    Returns
+    -------
+    dict
+        The parsed document (not empty).
+
+    Raises
+    ------
+    ModelError
+        If the file cannot be read, is not valid TOML, or holds no keys.
+    """
     text = read_text(path, "model", ModelError, "model")
     try:
         doc = tomllib.loads(text)
@@ -313,6 +484,24 @@ def read_toml(path: Path) -> dict:
 
 
 def parameters_of(mf: ModelFile) -> list[ModelParameter]:
+    """The parameters of a model file: its ``[parameters]`` entries over an included paper table.
+
+    Parameters
+    ----------
+    mf : ModelFile
+        The schema-validated model file.
+
+    Returns
+    -------
+    list of ModelParameter
+        Included table entries first (unless restricted by ``include_only``), then the file's own.
+
+    Raises
+    ------
+    ModelError
+        An unknown table, a reserved or invalid name, a value that is not an exact number, or a
+        value below its bound.
+    """
     entries: dict[str, dict] = {}
     if mf.parameters.include is not None:
         try:
@@ -373,7 +562,13 @@ def parameters_of(mf: ModelFile) -> list[ModelParameter]:
 
 class Values:
     """Expressions of a model file in its parameters, with their double values at the parameters'
-    values (the bounds of :mod:`fopid.derive.sources.expressions` and the physical checks use them)."""
+    values (the bounds of :mod:`fopid.derive.sources.expressions` and the physical checks use them).
+
+    Parameters
+    ----------
+    params : list of ModelParameter
+        The model's parameters.
+    """
 
     def __init__(self, params: list[ModelParameter]):
         self.symbols = {p.name: p.symbol for p in params}
@@ -397,6 +592,26 @@ class Values:
 
 
 def physical_check(check, *args, **kw) -> None:
+    """Run a check of :mod:`fopid.derive.sources.physical`, its ValueError as a ModelError.
+
+    Parameters
+    ----------
+    check : callable
+        The check (e.g. :func:`fopid.derive.sources.physical.check_link`).
+    *args
+        Its positional arguments.
+    **kw
+        Its keyword arguments.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ModelError
+        With the check's message.
+    """
     try:
         check(*args, **kw)
     except ValueError as exc:
@@ -408,7 +623,28 @@ IDEALIZED_HINT = (", or inertia.idealized = true for a model that gives only the
 
 
 def describe(mf: ModelFile, origin_file: str = "") -> ChainDescription:
-    """The validated description of a TOML model with [[joints]]."""
+    """The validated description of a TOML model with ``[[joints]]``.
+
+    Fixed joints are merged into their parent's link (or, before the first moving joint, into the
+    next joint's origin).
+
+    Parameters
+    ----------
+    mf : ModelFile
+        The schema-validated model file.
+    origin_file : str
+        The file it was read from, recorded in the description.
+
+    Returns
+    -------
+    ChainDescription
+        The chain, every number exact.
+
+    Raises
+    ------
+    ModelError
+        Naming the key of a bad name, expression, axis, joint or a physically impossible link or motor.
+    """
     params = parameters_of(mf)
     vals = Values(params)
     ex = vals.expr
@@ -457,6 +693,26 @@ def describe(mf: ModelFile, origin_file: str = "") -> ChainDescription:
 
 
 def check_absolute(previous: list[Joint], j: Joint, where: str) -> None:
+    """Check that a joint may be ``absolute``: a revolute joint after a revolute one, on a parallel axis.
+
+    Parameters
+    ----------
+    previous : list of Joint
+        The moving joints before it.
+    j : Joint
+        The joint.
+    where : str
+        Its place in the file (``"joints[2]"``), for the message.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ModelError
+        If it is the first joint, either joint is prismatic, or the axes differ or the origin rotates.
+    """
     if not previous:
         raise ModelError(f"{where}.absolute: the first joint has no previous joint to be measured against")
     p = previous[-1]
@@ -468,7 +724,25 @@ def check_absolute(previous: list[Joint], j: Joint, where: str) -> None:
 
 
 def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
-    """Merge a link attached by a fixed joint (origin R, x in the parent's frame) into the parent's link."""
+    """Merge a link attached by a fixed joint into the parent's link (in place).
+
+    Mass adds; the centre of mass is the weighted mean; both inertias are moved to it (parallel axes).
+
+    Parameters
+    ----------
+    parent : Joint
+        The joint whose link absorbs the fixed one.
+    R : sympy.Matrix
+        The fixed joint's origin rotation in the parent's frame.
+    x : sympy.Matrix
+        The fixed joint's origin in the parent's frame [m].
+    link : Link
+        The fixed link, in its own frame.
+
+    Returns
+    -------
+    None
+    """
     a, m2 = parent.link, link.mass
     c2 = x + R * link.com
     I2 = R * link.inertia * R.T
@@ -484,6 +758,23 @@ def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
 
 
 def finish(d: ChainDescription) -> ChainDescription:
+    """The last checks of a chain description: a moving joint, motors on every joint or none.
+
+    Parameters
+    ----------
+    d : ChainDescription
+        The description built by :func:`describe` or the URDF reader.
+
+    Returns
+    -------
+    ChainDescription
+        ``d`` itself.
+
+    Raises
+    ------
+    ModelError
+        No moving joint; motors on some joints only; an armature inductance on some motors only.
+    """
     if not d.joints:
         raise ModelError("joints: the model has no moving joint")
     motors = [j.motor is not None for j in d.joints]

@@ -19,7 +19,19 @@ DATA_FILE = Path(__file__).with_name("parameters.toml")
 
 @dataclass(frozen=True)
 class TableEntry:
-    """One table entry: exact value, unit string and description."""
+    """One entry of a paper's table: exact value, unit string and description.
+
+    Parameters
+    ----------
+    name : str
+        Its key in the table (the model's symbol).
+    value : sympy.Rational
+        Its exact value [its ``unit``].
+    unit : str
+        Its unit as written in ``parameters.toml``.
+    description : str
+        What it is.
+    """
 
     name: str
     value: sp.Rational
@@ -32,7 +44,31 @@ class TableEntry:
 
 
 def load_table(section: str, path: Path = DATA_FILE) -> dict[str, TableEntry]:
-    """Return the entries of one table (``rojas_table1`` or ``lino_servo``)."""
+    """The entries of one table (``rojas_table1`` or ``lino_servo``).
+
+    Parameters
+    ----------
+    section : str
+        The table's name in the file.
+    path : pathlib.Path
+        The data file (default :data:`DATA_FILE`).
+
+    Returns
+    -------
+    dict of str to TableEntry
+        The entries by name, in the file's order.
+
+    Raises
+    ------
+    KeyError
+        If the file has no such table.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.parameters import load_table
+    >>> load_table("rojas_table1")["g"].unit
+    'm/s^2'
+    """
     with open(path, "rb") as fh:
         data = tomllib.load(fh)
     if section not in data:

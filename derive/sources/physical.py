@@ -41,7 +41,40 @@ TOLERANCE = 1e-9
 
 
 def check_link(mass: float, inertia, where: str, idealized: bool = False, hint: str = "") -> None:
-    """``mass`` [kg] and ``inertia`` (3x3 about the centre of mass [kg m^2]) of one link."""
+    """Check the inertial data of one link for a rigid body.
+
+    Parameters
+    ----------
+    mass : float
+        The link's mass [kg].
+    inertia : array_like
+        Its 3x3 inertia about the centre of mass [kg m^2].
+    where : str
+        The link's place in the file, which the message names.
+    idealized : bool
+        Allow a massless inertia and skip the triangle inequality (a paper's moment about the joint
+        axis only).
+    hint : str
+        Appended to the messages of those two checks (how to declare an idealized link).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        Not finite, a negative mass, an asymmetric or not positive semi-definite tensor, a non-zero
+        inertia without mass, or principal moments that break the triangle inequality.
+
+    Examples
+    --------
+    >>> from fopid.derive.sources.physical import check_link
+    >>> check_link(1.0, [[1, 0, 0], [0, 1, 0], [0, 0, 3]], "joints[0].link")
+    Traceback (most recent call last):
+    ...
+    ValueError: joints[0].link.inertia: principal moments 1, 1, 3 kg m^2 break the triangle inequality (1 + 1 < 3); allowed: each principal moment at most the sum of the other two (a rigid body)
+    """
     I = np.asarray(inertia, dtype=float).reshape(3, 3)
     if not (np.isfinite(mass) and np.isfinite(I).all()):
         raise ValueError(f"{where}: mass or inertia is not finite; allowed: finite numbers")
@@ -65,7 +98,26 @@ def check_link(mass: float, inertia, where: str, idealized: bool = False, hint: 
 
 
 def check_motor(values: dict[str, float], where: str, joint: str = "") -> None:
-    """The constants of one geared DC motor (``values``: key -> value; L_arm may be missing)."""
+    """Check the constants of one geared DC motor by :data:`MOTOR_RULES`.
+
+    Parameters
+    ----------
+    values : dict of str to float
+        Each constant's value by key (``L_arm`` may be missing), in the units of the rules.
+    where : str
+        The motor's place in the file, which the message names.
+    joint : str
+        The joint's name, added to the message ("" for none).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        Naming the first constant that is not finite, or not > 0 (or >= 0) as its rule says.
+    """
     for key, v in values.items():
         what, positive = MOTOR_RULES[key]
         if not np.isfinite(v) or (v <= 0 if positive else v < 0):
@@ -74,5 +126,23 @@ def check_motor(values: dict[str, float], where: str, joint: str = "") -> None:
 
 
 def check_damping(value: float, where: str) -> None:
+    """Check a joint's viscous damping: finite and >= 0.
+
+    Parameters
+    ----------
+    value : float
+        The damping [N m s/rad] (N s/m for a prismatic joint).
+    where : str
+        Its place in the file, which the message names.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        If it is negative or not finite.
+    """
     if not np.isfinite(value) or value < 0:
         raise ValueError(f"{where}: {value:.6g} (viscous damping [N m s/rad]); allowed: >= 0")

@@ -59,7 +59,26 @@ def _owner(el, name: str) -> str:
 
 
 def prevalidate(path: Path) -> None:
-    """Read the URDF strictly before the parser does; a ModelError naming the element otherwise."""
+    """Read the URDF strictly before the parser does.
+
+    At most :data:`MAX_URDF_BYTES`, no entities, DTD or network, at most :data:`MAX_URDF_JOINTS`
+    joints, moving joints named as identifiers, and each numeric attribute of :data:`NUMERIC` with
+    its number of components, each in range.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The URDF file.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ModelError
+        Naming the file and the element (joint or link) of the first problem.
+    """
     from lxml import etree
 
     data = read_bytes(path, "urdf", ModelError, "model.urdf")
@@ -143,6 +162,32 @@ def _link(urdf_link, where: str) -> Link:
 
 
 def chain_from_urdf(path: Path, mf: ModelFile, model_path: Path) -> ChainDescription:
+    """The chain description of a model file that names a URDF.
+
+    Kinematics and inertias come from the URDF (exact rationals of the parser's doubles; rotation
+    entries within :data:`ROTATION_SNAP` of 0 or +-1 snapped), the motors and parameters from the
+    model file.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The URDF file.
+    mf : ModelFile
+        The schema-validated model file (its ``[motors]`` per joint name, its parameters).
+    model_path : pathlib.Path
+        The model file's path (recorded as the origin).
+
+    Returns
+    -------
+    ChainDescription
+        The chain, base to tip.
+
+    Raises
+    ------
+    ModelError
+        If the ``urdf`` extra is missing, the URDF cannot be parsed, or its tree is not a supported
+        serial chain with one fixed base.
+    """
     try:
         import yourdfpy
     except ImportError:

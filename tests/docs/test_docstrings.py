@@ -24,7 +24,8 @@ PACKAGES = ["fopid.runtime"] + [f"fopid.runtime.{p.name}" for p in sorted((ROOT 
 #: symbolic and source layers module by module (their packages export nothing of their own).
 DERIVE_PACKAGES = ["fopid.derive.codegen", "fopid.derive.generators"] + [
     f"fopid.derive.symbolic.{m}" for m in ("fractional", "approximations", "tuning", "manipulator", "chain",
-                                           "regressor", "newton_euler", "printed")]
+                                           "regressor", "newton_euler", "printed")] + [
+    f"fopid.derive.sources.{m}" for m in ("model_file", "urdf", "expressions", "parameters", "physical")]
 #: Parameter names of physical quantities: their description states a unit in brackets ([s], [rad/s]).
 UNIT_NAME = re.compile(r"(^|_)(period|duration|wc|wt|ws|w|t|tau|h|hz|s|rad|deg|db|v|cutoff|f0|band|center|noise)"
                        r"(_|$)|_std$")
