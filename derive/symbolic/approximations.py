@@ -94,7 +94,7 @@ def maione(N: int, order=nu, center=1) -> sp.Expr:
     order : sympy.Expr or float
         The order nu (default the symbol :data:`nu`).
     center : sympy.Expr or float
-        The frequency where it is exact in phase [rad/s] (s -> s/center, gain center^order).
+        The centre frequency [rad/s] (s -> s/center, gain center^order); [L] prints it at 1.
 
     Returns
     -------

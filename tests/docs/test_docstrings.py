@@ -1,8 +1,9 @@
 """The public API's docstrings (issue 32 item 3), in the manner of python-control's docstring test:
-every name a runtime subpackage exports (its ``__all__``) that is a function or a class has a numpydoc
-docstring whose Parameters section lists exactly the parameters of its signature, in order, each with
-a description, a unit in brackets where the quantity has one, and a Returns (or Yields) section for a
-function; every runtime module with public names declares ``__all__``, naming only what it defines.
+every name a runtime subpackage or a derive layer (:data:`DERIVE_PACKAGES`) exports (its ``__all__``)
+that is a function or a class has a numpydoc docstring whose Parameters section lists exactly the
+parameters of its signature, in order, each with a description, a unit in brackets where the quantity
+has one, and a Returns (or Yields) section for a function; its Examples run; every runtime module
+with public names declares ``__all__``, naming only what it defines.
 
 numpydoc is not a dependency: the sections are read by the small parser below (numpydoc's rules for
 "Name\\n----" headings and "name : type" entries).
