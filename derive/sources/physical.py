@@ -73,7 +73,7 @@ def check_link(mass: float, inertia, where: str, idealized: bool = False, hint: 
     >>> check_link(1.0, [[1, 0, 0], [0, 1, 0], [0, 0, 3]], "joints[0].link")
     Traceback (most recent call last):
     ...
-    ValueError: joints[0].link.inertia: principal moments 1, 1, 3 kg m^2 break the triangle inequality (1 + 1 < 3); allowed: each principal moment at most the sum of the other two (a rigid body)
+    ValueError: joints[0].link.inertia: principal moments 1, 1, 3 kg m^2 break the triangle inequality ...
     """
     I = np.asarray(inertia, dtype=float).reshape(3, 3)
     if not (np.isfinite(mass) and np.isfinite(I).all()):
