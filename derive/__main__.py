@@ -9,8 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, write
-
 __all__ = ["main"]
 
 
@@ -25,6 +23,9 @@ def main(argv=None) -> int:
 
 
 def _main(argv, stack) -> int:
+    # SymPy, CasADi and the generators load here, inside main's Ctrl-C handling (a second or more)
+    from .pipeline import GENERATED_DIR, derive_all, derive_model, differences, write
+
     ap = argparse.ArgumentParser(prog="fopid derive", description=__doc__)
     ap.add_argument("--check", action="store_true",
                     help="do not write; exit 1 if the checked-in files differ from a fresh derivation")

@@ -260,7 +260,7 @@ def test_ctrl_c_in_process_leaves_the_folder_marked_incomplete(tmp_path, monkeyp
 @pytest.mark.slow
 def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     out = tmp_path / "tuned"
-    cmd = [sys.executable, "-m", "fopid.runtime.cli", "tune", "spec", CFG, "--out", str(out), "--family", "PD",
+    cmd = [sys.executable, "-m", "fopid.runtime", "tune", "spec", CFG, "--out", str(out), "--family", "PD",
            "--steps", "0.2", "--budget", "2000", "--workers", "1", "--quiet"]
     # a terminal's Ctrl-C assumes the default disposition (a background job may inherit it ignored)
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -281,10 +281,15 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
     # the whole derivation (4-8 s): the terminal's Ctrl-C reaches fopid and its derive process alike
-    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime.cli", "derive", "--out", str(tmp_path / "g")],
+    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime", "derive", "--out", str(tmp_path / "g")],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(2.0)
+    # the signal once fopid has started its derive process (on a loaded machine the imports take seconds)
+    children = Path(f"/proc/{p.pid}/task/{p.pid}/children")
+    deadline = time.time() + 60
+    while time.time() < deadline and p.poll() is None and not (children.exists() and children.read_text().split()):
+        time.sleep(0.05)
+    time.sleep(1.0)
     assert p.poll() is None
     os.killpg(p.pid, signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
