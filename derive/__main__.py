@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ def main(argv=None) -> int:
         with contextlib.ExitStack() as stack:
             return _main(argv, stack)
     except KeyboardInterrupt:  # Ctrl-C: one line, exit 130 (the files written so far are whole: each renamed into place)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # fopid passes the terminal's Ctrl-C on too: one is enough
         print("fopid derive: interrupted (Ctrl-C); the output folder may be partly updated (derive again)",
               file=sys.stderr)
         return 130

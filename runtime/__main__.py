@@ -15,10 +15,11 @@ def main() -> int:
     """Run ``fopid`` with ``sys.argv``; returns the exit code (130 after Ctrl-C)."""
     try:
         from .cli import main as cli_main
-    except KeyboardInterrupt:
+
+        return cli_main()
+    except KeyboardInterrupt:  # before the command's own handling (parsing, the first imports): nothing written
         print("fopid: interrupted (Ctrl-C) while starting; nothing written", file=sys.stderr)
         return 130
-    return cli_main()
 
 
 if __name__ == "__main__":

@@ -54,13 +54,11 @@ def _derive(argv) -> int:
     try:
         rc = proc.wait()
     except KeyboardInterrupt:
-        # a terminal's Ctrl-C reaches both processes: the child prints the one line; a SIGINT sent to this
-        # process alone is passed on
-        try:
-            rc = proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
+        # passed on at once (a SIGINT sent to this process alone must stop the derivation too); a terminal's
+        # Ctrl-C reaches the child as well, which ignores a second one once it handles the first
+        if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
-            rc = proc.wait()
+        rc = proc.wait()
     if rc == -signal.SIGINT:  # the Ctrl-C met the child before Python's own handler was in place
         print("fopid derive: interrupted (Ctrl-C) while starting; nothing written", file=sys.stderr)
     return 130 if rc in (-signal.SIGINT, 130) else rc
@@ -127,6 +125,7 @@ def main(argv=None) -> int:
         return _derive(argv[1:])
     args = parser().parse_args(argv)
     args.argv = argv
+    from ..sim.interrupts import watching
     from ..sim.outfolder import command_scope
     from .common import interrupted_line
 
@@ -134,7 +133,7 @@ def main(argv=None) -> int:
     folders = []
     try:
         # the output folders the command claims are locked while it runs, marked when it ends (docs/output-folders.md)
-        with command_scope(name) as folders:
+        with command_scope(name) as folders, watching():
             return args.func(args)
     except (ValueError, RuntimeError, ArithmeticError, OSError) as exc:
         # bad input and failed builds: one line naming the cause, no traceback

@@ -82,7 +82,15 @@ def _analyse(args, G, out_dir) -> int:
                      f"{_fmt(m.phase_crossover, none='(no phase crossover)', unit='rad/s')}, phase margin "
                      f"{_fmt(m.phase_margin_deg, unit='deg')} at {_fmt(m.gain_crossover, none='(no gain crossover)', unit='rad/s')}, "
                      f"delay margin {_fmt(m.delay_margin_s, unit='s')}")
-        if len(m.gain_crossovers) + len(m.phase_crossovers) > 2:
+        try:  # margins of a loop that does not close stable are numbers without their meaning: say so
+            closed_stable = bool(feedback(G).is_stable())
+        except ValueError:
+            closed_stable = None
+        result["closed_loop_stable"] = closed_stable
+        if closed_stable is False:
+            lines.append("  WARNING: the closed loop G/(1+G) is NOT stable: these margins do not measure a distance "
+                         "to instability (see --stability of the closed loop and all crossovers below)")
+        if len(m.gain_crossovers) + len(m.phase_crossovers) > 2 or closed_stable is False:
             lines.append(f"  all gain crossovers [rad/s]: {_listed(m.gain_crossovers)}; "
                          f"all phase crossovers: {_listed(m.phase_crossovers)}")
         lines.append(f"  Ms {_fmt(pk.ms)} ({_fmt(pk.ms_db, '.3g', unit='dB')}) at {_fmt(pk.ms_frequency, unit='rad/s')}, Mt "

@@ -49,6 +49,7 @@ from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
 from ..sim.metrics import figures
 from ..sim.spec import Specification, clause_value, violation
 from . import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, OBJECTIVES, DesignError
+from ..sim import interrupts
 from ..sim.units import common, joint_kinds, position_units
 
 __all__ = ["TUNED", "SEARCH", "OPERATOR_SEARCH", "DEFAULT_STEPS", "PRISMATIC_STEPS",
@@ -409,6 +410,7 @@ class _Evaluator:
         self.kernel_s = 0.0
 
     def batch(self, Z: np.ndarray) -> list[dict]:
+        interrupts.check()  # before each batch of candidates (a generation's evaluation)
         keys = [z.tobytes() for z in Z]
         todo = [(k, z) for k, z in zip(keys, Z) if k not in self.cache]
         todo = list({k: z for k, z in todo}.items())
@@ -536,6 +538,7 @@ def design_spec(problem: Problem, space: SearchSpace, base_controller: dict, *, 
         return min(feas)[0] if feas else None
 
     def callback(intermediate_result):
+        interrupts.check()  # a Ctrl-C swallowed in a finalizer during the generation stops the search here
         best = ev.cache.get(np.asarray(intermediate_result.x).tobytes())
         history.append({"generation": len(history) + 1, "evaluations": ev.evaluations,
                         "wall_s": time.perf_counter() - t0,

@@ -53,6 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fopid.generated._clib import MAX_BATCH_RUNS
 
+from ..sim.interrupts import CtrlC
 from ..sim.outfolder import OutFolder, OutFolderError, atomic_path, savefig, write_text
 from ..sim.bounds import echo
 from ..sim.outputs import to_python
@@ -577,7 +578,7 @@ def run_sweep(sweep_file, out, workers: int | None = None, scheduler: str | None
             except ValueError as exc:
                 raise SweepError(str(exc)) from None
             bar = tqdm(total=sw.n_runs, initial=done_runs, unit="run", desc="sweep", disable=not progress)
-            ctrl_c = _CtrlC()
+            ctrl_c = CtrlC()
             try:
                 path = str(Path(sweep_file).resolve())
                 _remember(sw, path)  # the workers of a local cluster of one process are threads of this one
@@ -651,32 +652,6 @@ def out_lock(out):
         folder.__exit__(*sys.exc_info())
         raise
     folder.__exit__(None, None, None)
-
-
-class _CtrlC:
-    """SIGINT during a sweep: raise KeyboardInterrupt as Python does, and remember it, so that one
-    raised inside a finalizer (Python prints it as "Exception ignored" and goes on) still stops the
-    sweep at the next chunk (:meth:`check`). Only in the main thread, where signals are delivered."""
-
-    def __init__(self):
-        self.seen = False
-        self.previous = None
-        # not where SIGINT is ignored (a background job of a non-interactive shell): that stays as it was
-        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-            self.previous = signal.signal(signal.SIGINT, self._handler)
-
-    def _handler(self, signum, frame):
-        self.seen = True
-        raise KeyboardInterrupt
-
-    def check(self) -> None:
-        if self.seen:
-            raise KeyboardInterrupt
-
-    def restore(self) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
-            self.previous = None
 
 
 class SweepInterrupted(RuntimeError):

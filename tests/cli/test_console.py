@@ -52,3 +52,29 @@ def test_the_console_script_is_the_entry_that_handles_start_up():
 
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["fopid"] == "fopid.runtime.__main__:main"
+
+
+def test_a_ctrl_c_swallowed_where_it_was_raised_still_stops_the_command(monkeypatch, capsys):
+    # the trial: a SIGINT landing in an importlib weakref callback was printed as "Exception ignored ...
+    # KeyboardInterrupt" and tune spec ran on past a minute; fopid's main now remembers every SIGINT
+    # (fopid.runtime.sim.interrupts), so the command ends at its next check, or when it returns
+    import os
+    import signal
+
+    from fopid.runtime.cli import main
+    from fopid.runtime.sim import interrupts
+
+    def swallowing(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # delivered here, in the main thread
+        except KeyboardInterrupt:
+            pass  # what a finalizer does with it
+        return 0
+
+    from fopid.runtime.cli import fo as fo_cli
+
+    monkeypatch.setattr(fo_cli, "run", swallowing)  # `fopid fo ...` runs the handler above
+    assert main(["fo", "approx", "--method", "maione", "--nu", "0.5", "--order", "3", "--band", "0.1", "100"]) == 130
+    assert capsys.readouterr().err.strip() == "fopid: interrupted (Ctrl-C); nothing written"
+    assert interrupts._WATCHING == []  # the watch ends with the command
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -271,7 +271,10 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     time.sleep(1.0)  # into the search
     assert p.poll() is None
     p.send_signal(signal.SIGINT)
-    stdout, stderr = p.communicate(timeout=60)
+    try:
+        stdout, stderr = p.communicate(timeout=60)
+    finally:
+        p.kill()  # never left running when the assertion below fails
     assert p.returncode == 130, stderr
     assert stderr.startswith("fopid: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
     assert not (out / "tuning.json").exists() and not (out / "report.md").exists()
@@ -297,6 +300,29 @@ def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
     assert stderr.startswith("fopid derive: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
     assert "derived" not in stdout  # no summary of a finished derivation
 
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_sent_to_fopid_alone_stops_its_derive_process(tmp_path):
+    # the trial: `kill -INT <fopid>` during `fopid derive` was held for 5 s before it was passed on, so the
+    # derivation finished with exit 0 and a complete marker; it is passed on at once
+    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime", "derive", "--out", str(tmp_path / "g")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    children = Path(f"/proc/{p.pid}/task/{p.pid}/children")
+    deadline = time.time() + 60
+    while time.time() < deadline and p.poll() is None and not (children.exists() and children.read_text().split()):
+        time.sleep(0.05)
+    time.sleep(1.0)
+    assert p.poll() is None
+    p.send_signal(signal.SIGINT)  # to fopid only, not to its process group
+    try:
+        stdout, stderr = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 130, stderr
+    assert stderr.startswith("fopid derive: interrupted (Ctrl-C)") and stderr.count("\n") == 1, stderr
+    assert "derived" not in stdout
 
 @pytest.mark.parametrize("own, plant", [(".fopid-lock", "folder"), (".fopid-lock", "link"), (".fopid-output", "folder")])
 def test_a_folder_or_link_at_fopids_own_file_names_is_refused_in_words(tmp_path, monkeypatch, capsys, own, plant):

@@ -272,3 +272,18 @@ def test_a_high_order_step_at_a_fine_h_does_not_overflow(capsys):
     text = capsys.readouterr().out
     assert "Numerical result" not in text and "G is not stable" in text
     assert float(text.split("max |y| ")[1].split()[0]) < 1e-6
+
+
+def test_margins_of_a_loop_that_closes_unstable_carry_a_warning(capsys):
+    # the trial: exp(-0.5 s) 10/(s+1) printed GM 4 dB, PM 171 deg, delay margin 0.3 s and looked safe.
+    # Independently: at its first phase crossover (0.5 w + atan w = pi) |L| = 10/sqrt(1+w^2) > 1,
+    # so the Nyquist plot encircles -1 and the closed loop is unstable
+    from scipy.optimize import brentq
+
+    w180 = brentq(lambda w: 0.5 * w + math.atan(w) - math.pi, 0.1, 10)
+    assert 10 / math.sqrt(1 + w180 ** 2) > 1
+    assert main(["lti", "--margins", "--", "exp(-0.5 s)*10/(s+1)"]) == 0
+    out = capsys.readouterr().out
+    assert "WARNING: the closed loop G/(1+G) is NOT stable" in out and f"{w180:.4g}" in out
+    assert main(["lti", "--margins", "--", "10/(s+1)"]) == 0  # a stable loop: no warning
+    assert "WARNING" not in capsys.readouterr().out
