@@ -21,7 +21,7 @@ def run(args) -> int:
                           runtime_params=args.runtime_params, force=args.force, target=not args.no_target,
                           on_bad_sample=args.on_bad_sample)
     m = r["measured"]
-    print(f"{r['family']} controller, {r['n']} joints, {r['precision']} -> {args.out}/{r['prefix']}controller.c, .h, "
+    print(f"{r['family']} controller, {r['n']} joint{'s' if r['n'] != 1 else ''}, {r['precision']} -> {args.out}/{r['prefix']}controller.c, .h, "
           f"README.md, Makefile, test_{r['prefix']}controller.c")
     print(f"  replay of {m['ref_samples']} samples: max relative error {m['replay_rel']:.3e} (bound {m['tolerance']:.3e})")
     t = m["target"]
