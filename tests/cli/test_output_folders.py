@@ -281,19 +281,24 @@ def test_ctrl_c_during_tune_spec_is_one_line_and_exit_130(tmp_path):
     assert not out.exists() or json.loads((out / outfolder.MARKER).read_text())["complete"] is False
 
 
-@pytest.mark.slow
-def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
-    # the whole derivation (4-8 s): the terminal's Ctrl-C reaches fopid and its derive process alike
-    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime", "derive", "--out", str(tmp_path / "g")],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    # the signal once fopid has started its derive process (on a loaded machine the imports take seconds)
+def derive_started(p: subprocess.Popen) -> None:
+    """Wait until fopid has started its derive process (on a loaded machine the imports take seconds),
+    then a second into the derivation."""
     children = Path(f"/proc/{p.pid}/task/{p.pid}/children")
     deadline = time.time() + 60
     while time.time() < deadline and p.poll() is None and not (children.exists() and children.read_text().split()):
         time.sleep(0.05)
     time.sleep(1.0)
     assert p.poll() is None
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_derive_is_one_line_and_exit_130(tmp_path):
+    # the whole derivation (4-8 s): the terminal's Ctrl-C reaches fopid and its derive process alike
+    p = subprocess.Popen([sys.executable, "-m", "fopid.runtime", "derive", "--out", str(tmp_path / "g")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    derive_started(p)
     os.killpg(p.pid, signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
@@ -309,12 +314,7 @@ def test_a_ctrl_c_sent_to_fopid_alone_stops_its_derive_process(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "fopid.runtime", "derive", "--out", str(tmp_path / "g")],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    children = Path(f"/proc/{p.pid}/task/{p.pid}/children")
-    deadline = time.time() + 60
-    while time.time() < deadline and p.poll() is None and not (children.exists() and children.read_text().split()):
-        time.sleep(0.05)
-    time.sleep(1.0)
-    assert p.poll() is None
+    derive_started(p)
     p.send_signal(signal.SIGINT)  # to fopid only, not to its process group
     try:
         stdout, stderr = p.communicate(timeout=60)
