@@ -73,8 +73,12 @@ def test_a_ctrl_c_swallowed_where_it_was_raised_still_stops_the_command(monkeypa
 
     from fopid.runtime.cli import fo as fo_cli
 
+    # a pytest-xdist worker ignores SIGINT (and fopid leaves an ignored SIGINT ignored): a terminal's default
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+
     monkeypatch.setattr(fo_cli, "run", swallowing)  # `fopid fo ...` runs the handler above
     assert main(["fo", "approx", "--method", "maione", "--nu", "0.5", "--order", "3", "--band", "0.1", "100"]) == 130
     assert capsys.readouterr().err.strip() == "fopid: interrupted (Ctrl-C); nothing written"
     assert interrupts._WATCHING == []  # the watch ends with the command
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the command's latch is gone
+    signal.signal(signal.SIGINT, previous)
