@@ -351,3 +351,17 @@ def test_a_folder_at_an_output_files_name_keeps_the_computed_file_beside_it(tmp_
     assert "Errno" not in err and "metrics.json is a folder" in err and "kept as metrics.json.fopid-new" in err
     kept = json.loads((out / "metrics.json.fopid-new").read_text())
     assert kept["joints"] and (out / "metrics.json").is_dir()
+
+
+def test_a_folder_claimed_twice_in_one_command_is_one_folder_and_its_lock_is_emptied_after(tmp_path):
+    # the mutation check's survivors: a capability and its caller may both claim --out (one lock, not a
+    # second flock that would refuse the command's own folder), and the lock file names no holder once
+    # the command ended (a later command reads it to name who holds the folder)
+    out = tmp_path / "o"
+    with outfolder.command_scope("simulate") as claimed:
+        assert outfolder.claim(out) == out and outfolder.claim(str(out)) == Path(str(out))
+        assert len(claimed) == 1
+        assert (out / outfolder.LOCK).read_text() == f"{os.getpid()} simulate\n"
+        outfolder.write_text(out / "a.txt", "x")
+    assert (out / outfolder.LOCK).read_text() == ""
+    assert json.loads((out / outfolder.MARKER).read_text())["files"] == ["a.txt"]
