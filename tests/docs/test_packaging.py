@@ -6,6 +6,7 @@ in that venv), `fopid derive --check` ends in one message, not a traceback."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -21,7 +22,11 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def wheel_env(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(ROOT), "-w", str(tmp / "dist")],
+    # built from a copy: setuptools writes build/ beside the sources it builds, and the tree stays clean
+    src = tmp / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv", "build", ".cache", "*.egg-info",
+                                                             "__pycache__", ".pytest_cache", ".hypothesis"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", str(src), "-w", str(tmp / "dist")],
                    check=True, capture_output=True, text=True, timeout=600)
     (whl,) = (tmp / "dist").glob("fopid-*.whl")
     env_dir = tmp / "venv"
