@@ -56,6 +56,8 @@ plugins:
         python:
           paths: [build/docs-src]   # fopid's packages as the import system sees them (docs_pages.py links them)
           options:
+            extensions:
+              - scripts/griffe_roles.py:RolesToMarkdown   # numpydoc's :func: roles as code
             docstring_style: numpy
             show_source: false
             show_root_heading: true

@@ -150,3 +150,17 @@ def test_the_readme_stays_short_and_says_how_to_build_the_docs():
     text = (ROOT / "README.md").read_text()
     assert len(text.splitlines()) <= 250
     assert "make docs" in text and "make run" in text and "make test" in text
+
+
+def test_api_pages_show_numpydoc_roles_as_code_not_as_raw_rest():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("griffe_roles", ROOT / "scripts" / "griffe_roles.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    text = ("Calls :func:`~fopid.runtime.sim.loop.run_python` on :class:`fopid.runtime.sim.config.Experiment`, "
+            "see :mod:`the loop <fopid.runtime.sim.loop>` and :py:data:`~x.METRICS`; ``:func:`` stays.")
+    assert mod.markdown_roles(text) == ("Calls `run_python` on `fopid.runtime.sim.config.Experiment`, "
+                                        "see `the loop` and `METRICS`; ``:func:`` stays.")
+    cfg = (ROOT / "mkdocs.yml").read_text()
+    assert "scripts/griffe_roles.py:RolesToMarkdown" in cfg  # the handler loads it
