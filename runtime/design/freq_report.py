@@ -7,10 +7,11 @@ For a config: each joint's plant linearized as ``fopid analyze`` does, with the 
 and I/O delay (``sampled``); per joint the design, the integer PID designed to the same w_c and phi_m
 (:func:`comparison_pid`), and then
 
-- ``tuned.toml``: the config with the designed gains (mode ``feedback``) and an FO operator whose
-  order and band make the implemented controller match the design within :data:`PHASE_TOL_DEG` over
-  [w_c/100, 100 w_c] on every joint (:func:`choose_operator`; checked afterwards with
-  :func:`fopid.runtime.lti.implemented_tf` on the written file); ``tuned_pid.toml``, the comparison;
+- ``tuned.toml``: the config with the designed gains (mode ``feedback``) and an FO operator whose band
+  ends below the Nyquist frequency and whose order is the smallest that makes the implemented (Tustin-
+  discretized) controller match the design on every joint (:func:`choose_operator`, the rules of
+  :mod:`fopid.runtime.fo.sampled`; checked afterwards with :func:`fopid.runtime.lti.implemented_tf` on
+  the written file); ``tuned_pid.toml``, the comparison;
 - the implemented sampled loop (the controller's own discrete law, exact ZOH plant, I/O delay):
   margins and closed-loop poles;
 - steps: the exact FO closed loop (lti), the linear sampled loop, the nonlinear rig run
@@ -34,16 +35,14 @@ import numpy as np
 from . import DesignError
 from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
+# the band and order rules, their tolerances and range (one place: fopid.runtime.fo.sampled)
+from ..fo.sampled import ACCURACY_DECADES as IMPL_DECADES, PHASE_TOL_DEG, implemented_accuracy, operator_entry
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
 
 __all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "flag_per_joint",
            "choose_operator", "tuned_data", "tune_freq_config"]
 
-#: Largest phase error [deg] of the implemented controller against the design over [w_c/100, 100 w_c].
-PHASE_TOL_DEG = 0.5
-#: Decades either side of w_c over which the implementation is checked.
-IMPL_DECADES = 2
 
 
 def comparison_pid(plant, spec: Spec, prefer: str = "flatness"):
@@ -244,50 +243,19 @@ def flag_per_joint(values, n: int, flag: str) -> list:
 
 
 def choose_operator(designs: list[FreqDesign], method: str, period: float):
-    """The FO operator (method, order, band) whose approximations of s^-lambda and s^alpha make every joint's
-    implemented controller match its design within PHASE_TOL_DEG over [w_c/100, 100 w_c]: the config's
-    method first (else oustaloup-refined), then the others; bands a decade, then two, beyond the
-    joints' check range (within the schema's BAND_LIMITS); the lowest order that meets the tolerance.
-    Returns (method, order, band, worst phase error [deg], worst magnitude error [dB])."""
-    from ..fo.approx import BAND_LIMITS, MAX_ORDER, METHODS, approximate
+    """The FO operator for the joints' designs by the band and order rules of
+    :mod:`fopid.runtime.fo.sampled` (band below pi/(k T), the smallest order whose discretized law
+    matches every joint's design over its accuracy range): an ``OperatorChoice`` (method, order, band
+    [rad/s], worst phase error [deg], worst magnitude error [dB], within_tolerance)."""
+    from ..fo.sampled import Law
+    from ..fo.sampled import choose_operator as choose
 
-    lo = min(d.spec.wc for d in designs) / 10 ** IMPL_DECADES
-    hi = max(d.spec.wc for d in designs) * 10 ** IMPL_DECADES
-    methods = [method] if method in METHODS else ["oustaloup-refined"]
-    methods += [m for m in METHODS if m not in methods]
-    checks = []
+    laws = []
     for d in designs:
-        wc = d.spec.wc
-        w = np.logspace(math.log10(wc / 10 ** IMPL_DECADES), math.log10(wc * 10 ** IMPL_DECADES), 400)
-        checks.append((d.gains, w, d.gains.fotf().freqresp(w)))
-    best = None
-    for m in methods:
-        for widen in (10.0, 100.0):
-            band = (max(lo / widen, BAND_LIMITS[0]), min(hi * widen, BAND_LIMITS[1]))
-            for order in range(1, MAX_ORDER + 1):
-                try:
-                    errs = []
-                    for g, w, exact in checks:
-                        C = np.full(w.shape, complex(g.kp))
-                        if DESIGN_FAMILIES[g.family].integral:
-                            ap = approximate(m, -g.lam, order, band)
-                            ap.discretize(period)
-                            C = C + g.ki * ap.response(w)
-                        if DESIGN_FAMILIES[g.family].derivative:
-                            ap = approximate(m, g.alpha, order, band)
-                            ap.discretize(period)
-                            C = C + g.kd * ap.response(w)
-                        r = C / exact
-                        errs.append((float(np.max(np.abs(np.degrees(np.angle(r))))),
-                                     float(np.max(np.abs(20 * np.log10(np.abs(r)))))))
-                except ValueError:
-                    continue
-                ph, mg = max(e[0] for e in errs), max(e[1] for e in errs)
-                if best is None or ph < best[3]:
-                    best = (m, order, [float(band[0]), float(band[1])], ph, mg)
-                if ph <= PHASE_TOL_DEG:
-                    return m, order, [float(band[0]), float(band[1])], ph, mg
-    return best
+        g, fam = d.gains, DESIGN_FAMILIES[d.gains.family]
+        terms = ((g.ki, -g.lam),) * fam.integral + ((g.kd, g.alpha),) * fam.derivative
+        laws.append(Law(g.kp, terms, d.spec.wc))
+    return choose(laws, method, period)
 
 
 def tuned_data(data: dict, gains: list, operator, name: str, description: str) -> dict:
@@ -397,21 +365,9 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         pl, sp = plants[j], specs[j]
         impl = implemented_tf(ex_t, j)
         wc = sp.wc
-        w = np.logspace(math.log10(wc / 10 ** IMPL_DECADES), math.log10(wc * 10 ** IMPL_DECADES), 400)
-        exact = impl.exact.freqresp(w)
         implementation = {"method": impl.method, "order": impl.order, "band_rad_s": impl.band}
-        if impl.continuous is not None:
-            r = impl.continuous.freqresp(w) / exact
-            ph = float(np.max(np.abs(np.degrees(np.angle(r)))))
-            implementation.update({"continuous_max_phase_error_deg": ph,
-                                   "continuous_max_mag_error_db": float(np.max(np.abs(20 * np.log10(np.abs(r))))),
-                                   "criterion": f"holds if max |phase error| over [w_c/100, 100 w_c] <= {PHASE_TOL_DEG} deg",
-                                   "verdict": "holds" if ph <= PHASE_TOL_DEG else "does not hold"})
-        wd = w[w < 0.1 * math.pi / ex.period]
-        if wd.size:
-            rd = impl.controller_response(wd) / impl.exact.freqresp(wd)
-            implementation["discrete_max_phase_error_deg"] = float(np.max(np.abs(np.degrees(np.angle(rd)))))
-            implementation["discrete_range_rad_s"] = [float(wd[0]), float(wd[-1])]
+        if impl.band is not None:
+            implementation.update(implemented_accuracy(impl, wc))
         lp = linear_plant(ex_t, j, others)
         loop = impl.loop(lp)
         lm = loop.margins()
@@ -474,8 +430,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         "period_s": ex.period, "delay_samples": 1 if ex.io.delayed else 0,
         "controller": {"family": family, "config_family": fam.config,
                        **{k: [jj["controller"][k] for jj in joints] for k in ("Kp", "Ti", "Td", "lam", "alpha")}},
-        "operator": None if operator is None else {"method": operator[0], "order": operator[1], "band_rad_s": operator[2],
-                                                   "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
+        "operator": None if operator is None else operator_entry(operator, ex.period),
         "joints": joints, "verdicts": verdicts, "rig": {"stopped": run_t.stopped, "isodamping_stopped": rig["stopped"]},
         "outputs": ["tuned.toml"] + (["tuned_pid.toml"] if ex_p is not None else [])})
     write_text(out / "design.json", strict_json(result) + "\n")
@@ -498,9 +453,10 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
     op = result["operator"]
     if op:
         lines += [f"FO operator: {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "
-                  f"{op['band_rad_s'][1]:.4g}] rad/s: the implemented controller within {op['max_phase_error_deg']:.3f} deg "
-                  f"and {op['max_mag_error_db']:.3f} dB of the design over [w_c/100, 100 w_c] on every joint "
-                  f"(criterion {PHASE_TOL_DEG} deg).", ""]
+                  f"{op['band_rad_s'][1]:.4g}] rad/s (upper edge at most pi/({op['nyquist_margin']:g} T) = "
+                  f"{op['band_ceiling_rad_s']:.4g} rad/s, Nyquist {op['nyquist_rad_s']:.4g} rad/s): the discretized "
+                  f"controller within {op['max_phase_error_deg']:.3f} deg and {op['max_mag_error_db']:.3f} dB of the "
+                  f"design on every joint ({op['criterion']}: {'holds' if op['within_tolerance'] else 'does not hold'}).", ""]
     for jj in result["joints"]:
         c = jj["controller"]
         lines += [f"## Joint {jj['joint']} ({jj['name']})", "", f"Plant {jj['plant']['tf']}; C(s) = {jj['controller_tf']}.", "",
@@ -516,8 +472,9 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
                   f"delay): PM {sm['phase_margin_deg']} deg at {sm['gain_crossover']} rad/s, GM {sm['gain_margin_db']} dB, "
                   f"closed-loop stable {jj['implemented_sampled_loop']['stable']}.",
                   f"Implementation: {im.get('method') or 'integer terms (exact)'}"
-                  + (f", max phase error {im['continuous_max_phase_error_deg']:.3f} deg, magnitude "
-                     f"{im['continuous_max_mag_error_db']:.3f} dB over [w_c/100, 100 w_c]: {im['verdict']}"
+                  + (f", discretized law: max phase error {im['discrete_max_phase_error_deg']:.3f} deg, magnitude "
+                     f"{im['discrete_max_mag_error_db']:.3f} dB over [{im['discrete_range_rad_s'][0]:.4g}, "
+                     f"{im['discrete_range_rad_s'][1]:.4g}] rad/s: {im['verdict']}"
                      if "verdict" in im else "") + ".", ""]
         st, sp = jj["step"]["rig"], jj["step"]["pid_rig"]
         lines += ["| step | overshoot [%] | rise [s] | settling [s] | peak command [V] |", "|---|---|---|---|---|"]

@@ -308,6 +308,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import Criterion, judge, table
+    from ..fo.sampled import operator_entry
     from .freq_report import choose_operator, flag_per_joint, tuned_data
     from .frequency import Infeasible, config_plants, design_freq, evaluate
 
@@ -393,7 +394,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
         configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
         met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
-        result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
+        result["operator"] = operator_entry(op, ex.period)
         met_m = None
         if all(m is not None for m in model_designs):
             tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,

@@ -1,0 +1,252 @@
+"""Rational operators within the sampled world: the band rule below Nyquist and the order chosen from
+the discrete law's accuracy. Every design path (``tune freq``, ``tune relay``, ``tune spec`` and
+``tune compare`` through it, the config ``identify`` writes) imports its band and order rule from here,
+and ``simulate`` / ``analyze`` their warning.
+
+**The band rule.** The controller runs the Tustin discretization s = (2/T)(z - 1)/(z + 1) of the
+rational approximation (:meth:`fopid.runtime.fo.approx.Approximation.discretize`). Tustin squeezes the
+whole axis 0 < w < inf onto 0 < w < pi/T: what the continuous filter does at infinity, the discrete one
+does at the Nyquist frequency pi/T, and a real pole -p lands at z = (2/T - p)/(2/T + p), a mode that
+alternates sign every sample once p > 2/T. A band reaching past Nyquist therefore puts the
+approximation's high-frequency gain (up to w_h^nu for a derivative) on the sample-to-sample
+alternation: the command bangs between its limits. So a design's band ends at
+
+    w_h <= pi / (k T),   k = NYQUIST_MARGIN = 3,
+
+(1047 rad/s at T = 1 ms: the shipped configs' [0.1, 1000] rad/s fits), where Tustin's frequency warping
+(2/T) tan(w T/2) / w is 1.10 (nu 20 log10 1.10 dB, at most 0.85 dB) and every pole maps to z >= 0.31.
+
+**The order rule** (:func:`choose_operator`). Over the band that matters for a crossover w_c,
+
+    W = [w_c / 10^ACCURACY_DECADES, min(w_c 10^ACCURACY_DECADES, w_h / EDGE_FACTOR)],
+
+the implemented controller K_p + sum_k g_k H_k(e^{j w T}) (each H_k the sections the C runs) is compared
+with the design's K_p + sum_k g_k (j w)^nu_k, and the smallest order N (1 .. ``MAX_ORDER``) whose
+phase and magnitude errors are within :data:`PHASE_TOL_DEG` and :data:`MAG_TOL_DB` is taken. The check
+stops half a decade (EDGE_FACTOR = sqrt 10) inside the band's upper edge: at the edge itself every
+approximation errs by degrees whatever its order.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .approx import BAND_LIMITS, MAX_ORDER, METHODS, approximate
+
+__all__ = ["NYQUIST_MARGIN", "ACCURACY_DECADES", "EDGE_FACTOR", "PHASE_TOL_DEG", "MAG_TOL_DB", "WIDEN",
+           "CHECK_POINTS", "nyquist", "band_ceiling", "clip_band", "band_warning", "accuracy_range",
+           "sos_response", "reach", "admissible", "Law", "OperatorChoice", "law_errors", "choose_operator", "config_band_within",
+           "implemented_accuracy", "criterion_text", "nyquist_figures", "operator_entry"]
+
+#: k of the band rule w_h <= pi/(k T) (module docstring).
+NYQUIST_MARGIN = 3.0
+#: Decades either side of w_c over which the implemented law must match the design.
+ACCURACY_DECADES = 2
+#: The accuracy check ends this factor below the band's upper edge (a decade).
+EDGE_FACTOR = 10.0
+#: Largest phase error [deg] of the implemented (discrete) controller against the design over W.
+PHASE_TOL_DEG = 0.5
+#: Largest magnitude error [dB] of the implemented (discrete) controller against the design over W.
+MAG_TOL_DB = 0.25
+#: Factors by which the band extends beyond the joints' accuracy ranges (tried in turn), before the ceiling.
+WIDEN = (10.0, 100.0)
+#: Log-spaced frequencies of each accuracy check.
+CHECK_POINTS = 400
+
+
+def nyquist(period: float) -> float:
+    """The Nyquist frequency pi/T [rad/s] of the period T [s]."""
+    return math.pi / period
+
+
+def band_ceiling(period: float) -> float:
+    """The highest upper band edge a design writes, pi/(k T) [rad/s] (k = :data:`NYQUIST_MARGIN`)."""
+    return math.pi / (NYQUIST_MARGIN * period)
+
+
+def clip_band(band, period: float) -> tuple[float, float]:
+    """``band`` [rad/s] with its upper edge lowered to :func:`band_ceiling` when above it (the lower edge
+    kept, or put two decades below the new upper edge if it would no longer be below it)."""
+    lo, hi = float(band[0]), float(band[1])
+    top = band_ceiling(period)
+    if hi <= top:
+        return lo, hi
+    return (lo if lo < top else max(top / 100.0, BAND_LIMITS[0])), top
+
+
+def band_warning(band, period: float, key: str = "controller.operator.band") -> str | None:
+    """A sentence when ``band``'s upper edge reaches the Nyquist frequency pi/T or past it, else None."""
+    hi, ny = float(band[1]), nyquist(period)
+    if hi < ny:
+        return None
+    return (f"{key}: upper edge {hi:g} rad/s is at or past the Nyquist frequency {ny:.6g} rad/s (period {period:g} s): "
+            f"the Tustin-discretized operator puts its high-frequency gain on a sample-to-sample alternation of the "
+            f"command; the design paths end the band at pi/({NYQUIST_MARGIN:g} T) = {band_ceiling(period):.6g} rad/s")
+
+
+def config_band_within(data: dict, default_period: float) -> dict:
+    """A config mapping whose ``controller.operator.band`` (if any) obeys the band rule at its
+    ``experiment.period`` (``default_period`` [s], the schema's, when it gives none): changed in place,
+    and returned."""
+    op = data.get("controller", {}).get("operator")
+    if not isinstance(op, dict) or "band" not in op:
+        return data
+    period = float(data.get("experiment", {}).get("period", default_period))
+    lo, hi = clip_band(op["band"], period)
+    if (lo, hi) != tuple(float(b) for b in op["band"]):
+        op["band"] = [lo, hi]
+    return data
+
+
+def accuracy_range(wc: float, band, period: float) -> tuple[float, float]:
+    """W of the order rule [rad/s] for a crossover ``wc`` and an operator ``band`` at ``period``."""
+    hi = min(wc * 10 ** ACCURACY_DECADES, float(band[1]) / EDGE_FACTOR, band_ceiling(period))
+    return wc / 10 ** ACCURACY_DECADES, hi
+
+
+def sos_response(sos, w, period: float) -> np.ndarray:
+    """prod_i (b0 + b1 z^-1 + b2 z^-2)/(a0 + a1 z^-1 + a2 z^-2) at z = e^{j w T}: the response of the
+    sections [b0 b1 b2 a0 a1 a2] the C controller runs (w [rad/s])."""
+    zi = np.exp(-1j * np.asarray(w, dtype=float) * period)
+    out = np.ones(zi.shape, dtype=complex)
+    for b0, b1, b2, a0, a1, a2 in np.asarray(sos, dtype=float).reshape(-1, 6):
+        out *= (b0 + zi * (b1 + zi * b2)) / (a0 + zi * (a1 + zi * a2))
+    return out
+
+
+class Law(NamedTuple):
+    """One joint's designed law for the order rule: u = K_p e + sum g_k D^{nu_k} e (``terms`` the
+    fractional (g_k, nu_k): K_i with -lambda, K_d with alpha), around crossover ``wc`` [rad/s]."""
+
+    kp: float
+    terms: tuple
+    wc: float
+
+
+class OperatorChoice(NamedTuple):
+    """The operator a design writes and the accuracy its implemented controllers reach over W."""
+
+    method: str
+    order: int
+    band: list
+    max_phase_error_deg: float
+    max_mag_error_db: float
+    within_tolerance: bool
+
+
+def reach(method: str, order: int, band, nu: float) -> float:
+    """The largest |pole| or |zero| [rad/s] of the continuous approximation of s^nu (Maione's spread past
+    its nominal band; Oustaloup's stay within it)."""
+    z, p, _ = approximate(method, nu, order, band).zpk
+    return float(max(np.abs(z).max(initial=0.0), np.abs(p).max(initial=0.0)))
+
+
+def admissible(method: str, order: int, band, period: float, nus) -> bool:
+    """True when the band obeys the band rule and every pole and zero of each approximation of s^nu
+    (``nus``) lies at or below 2/T, where Tustin maps it to z = 0 (beyond: a negative z, a mode
+    alternating every sample). Maione's roots spread past its nominal band, the refined Oustaloup's
+    correction puts one past w_h: this checks the band the filter really spans, not only its label."""
+    return (float(band[1]) <= band_ceiling(period) * (1 + 1e-9)
+            and all(reach(method, order, band, nu) <= 2.0 / period for nu in nus))
+
+
+def law_errors(law: Law, method: str, order: int, band, period: float, prewarp: float | None = None,
+               w=None) -> tuple[float, float]:
+    """Max |phase error| [deg] and |magnitude error| [dB] of the implemented (discretized) law against the
+    design over ``w`` (default: :func:`accuracy_range`, :data:`CHECK_POINTS` points). ValueError when
+    an operator cannot be built (its discretization unstable, say)."""
+    if not admissible(method, order, band, period, [nu for _, nu in law.terms]):
+        raise ValueError(f"{method} of order {order} on {band} rad/s has a pole or zero above 2/T")
+    if w is None:
+        lo, hi = accuracy_range(law.wc, band, period)
+        w = np.logspace(math.log10(lo), math.log10(hi), CHECK_POINTS)
+    s = 1j * w
+    exact = np.full(w.shape, complex(law.kp))
+    impl = exact.copy()
+    for g, nu in law.terms:
+        exact += g * s ** nu
+        impl += g * sos_response(approximate(method, nu, order, band).discretize(period, prewarp).sos, w, period)
+    r = impl / exact
+    return float(np.max(np.abs(np.degrees(np.angle(r))))), float(np.max(np.abs(20 * np.log10(np.abs(r)))))
+
+
+def choose_operator(laws, method: str, period: float, prewarp: float | None = None) -> OperatorChoice:
+    """The operator (method, order, band) for the joints' ``laws`` (a list of :class:`Law`), by the band
+    and order rules of the module docstring: the band [w_lo / f, min(w_hi f, pi/(k T))] for f in
+    :data:`WIDEN` (w_lo, w_hi the extremes of the joints' accuracy ranges, the lower edge within
+    ``BAND_LIMITS``); ``method`` first (else oustaloup-refined), then the other methods; the smallest
+    order meeting both tolerances on every joint. When none does, the most accurate in phase, with
+    ``within_tolerance`` False."""
+    ceiling = band_ceiling(period)
+    lo = min(law.wc for law in laws) / 10 ** ACCURACY_DECADES
+    hi = min(max(law.wc for law in laws) * 10 ** ACCURACY_DECADES, ceiling)
+    methods = [method] if method in METHODS else ["oustaloup-refined"]
+    methods += [m for m in METHODS if m not in methods]
+    best = None
+    for m in methods:
+        for widen in WIDEN:
+            band = [max(lo / widen, BAND_LIMITS[0]), min(hi * widen, ceiling)]
+            for order in range(1, MAX_ORDER + 1):
+                try:
+                    errs = [law_errors(law, m, order, band, period, prewarp) for law in laws]
+                except ValueError:
+                    continue
+                ph, mg = max(e[0] for e in errs), max(e[1] for e in errs)
+                ok = ph <= PHASE_TOL_DEG and mg <= MAG_TOL_DB
+                if ok:
+                    return OperatorChoice(m, order, band, ph, mg, True)
+                if best is None or ph < best.max_phase_error_deg:
+                    best = OperatorChoice(m, order, band, ph, mg, False)
+    return best
+
+
+def implemented_accuracy(impl, wc: float) -> dict:
+    """The order rule's figures for a config's implemented controller ``impl`` (an
+    :class:`fopid.runtime.lti.loops.Implemented`) around crossover ``wc`` [rad/s]: the discrete law
+    (its sections at z = e^{j w T}, no delay) against the exact design law over W, with the verdict."""
+    lo, hi = accuracy_range(wc, impl.band, impl.period)
+    w = np.logspace(math.log10(lo), math.log10(hi), CHECK_POINTS)
+    r = impl.controller_response(w) / impl.exact.freqresp(w)
+    ph = float(np.max(np.abs(np.degrees(np.angle(r)))))
+    mg = float(np.max(np.abs(20 * np.log10(np.abs(r)))))
+    ok = ph <= PHASE_TOL_DEG and mg <= MAG_TOL_DB
+    return {"discrete_range_rad_s": [float(lo), float(hi)], "discrete_max_phase_error_deg": ph,
+            "discrete_max_mag_error_db": mg, "criterion": criterion_text(),
+            "verdict": "holds" if ok else "does not hold"}
+
+
+def criterion_text() -> str:
+    """The order rule's criterion, as the reports state it."""
+    return (f"holds if the discretized controller is within {PHASE_TOL_DEG:g} deg and {MAG_TOL_DB:g} dB of the design "
+            f"over [w_c/{10 ** ACCURACY_DECADES:g}, min({10 ** ACCURACY_DECADES:g} w_c, w_h/{EDGE_FACTOR:g})]")
+
+
+def nyquist_figures(impl, w_hf: float | None = None) -> dict:
+    """The implemented controller's gain at the Nyquist frequency pi/T against the design's (continuous)
+    gain there, and likewise at ``w_hf`` [rad/s] (a high frequency of interest, e.g. 100 w_c, capped
+    just below Nyquist), for ``impl`` (an :class:`fopid.runtime.lti.loops.Implemented`). Gains [dB of
+    V/rad]; the ratios implemented/design [dB]."""
+    ny = nyquist(impl.period)
+
+    def at(w):
+        ci = abs(complex(impl.controller_response(np.array([w]))[0]))
+        ce = abs(complex(impl.exact.freqresp(np.array([w]))[0]))
+        return {"w_rad_s": float(w), "implemented_gain_db": float(20 * math.log10(ci)) if ci > 0 else None,
+                "design_gain_db": float(20 * math.log10(ce)) if ce > 0 else None,
+                "implemented_over_design_db": float(20 * math.log10(ci / ce)) if ci > 0 and ce > 0 else None}
+
+    out = {"nyquist_rad_s": ny, "at_nyquist": at(ny)}
+    if w_hf is not None:
+        out["at_high_frequency"] = at(min(float(w_hf), ny * (1 - 1e-9)))
+    return out
+
+
+def operator_entry(choice: OperatorChoice, period: float) -> dict:
+    """A design's JSON entry of its operator: the choice, its accuracy and the rule it was chosen by."""
+    return {"method": choice.method, "order": int(choice.order), "band_rad_s": [float(b) for b in choice.band],
+            "max_phase_error_deg": choice.max_phase_error_deg, "max_mag_error_db": choice.max_mag_error_db,
+            "within_tolerance": bool(choice.within_tolerance), "criterion": criterion_text(),
+            "nyquist_margin": NYQUIST_MARGIN, "band_ceiling_rad_s": band_ceiling(period),
+            "nyquist_rad_s": nyquist(period), "max_order": MAX_ORDER}
