@@ -196,6 +196,13 @@ def run_analyze(args) -> int:
             if m and "error" not in m:
                 print(f"    step {key:19s} overshoot {_fmt(m['overshoot_pct'], '.3g')} %, rise "
                       f"{_fmt(m['rise_time_s'], '.3g', unit='s')}, settling {_fmt(m['settling_time_s'], '.3g', unit='s')}")
+        hf = j["high_frequency_gain"]
+        for key, label in (("at_high_frequency", "100 w_c"), ("at_nyquist", "Nyquist")):
+            g = hf.get(key)
+            if g:
+                print(f"    controller gain at {label} ({g['w_rad_s']:.4g} rad/s): implemented "
+                      f"{_fmt(g['implemented_gain_db'], '.1f', unit='dB')}, design {_fmt(g['design_gain_db'], '.1f', unit='dB')} "
+                      f"(implemented - design {_fmt(g['implemented_over_design_db'], '.1f', unit='dB')})")
         for w in j["warnings"]:
             print(f"    warning: {w}", file=sys.stderr)
     return 0

@@ -18,6 +18,7 @@ __all__ = ["simulate_to", "spec_note", "OPEN_LOOP_ONLY", "register", "run"]
 
 def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     """Run one experiment and write trajectory.csv, metrics.json and the plots into ``out``."""
+    from ..fo.sampled import experiment_warnings
     from ..sim.config import load_experiment
     from ..sim.loop import run_python
     from ..sim.trajectory import write_trajectory
@@ -26,6 +27,8 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
 
     ex = load_experiment(config)
     out = claim(out)  # before the run: a bad --out loses no computed result
+    for w in experiment_warnings(ex):
+        print(f"warning: {w}", file=sys.stderr)
     if runtime == "c":
         from ..sim.c_runtime import run_c
 

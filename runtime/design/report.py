@@ -37,6 +37,7 @@ from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
 from ..sim.units import common
 from ..sim.verdicts import md_cell
+from ..fo.sampled import accuracy_text, band_ceiling, clip_band, operator_accuracy
 
 __all__ = ["NO_FEASIBLE", "load_config", "robust_variants", "SPEC_FLAGS", "tune_spec", "joint_units"]
 
@@ -164,7 +165,8 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     if mode not in ("paper", "feedback"):
         raise DesignError(f"--mode: {mode!r} is not one of paper, feedback")
     base_c["mode"] = mode
-    space = SearchSpace(family, ex0.n_joints, bounds, tune_operator, tuple(fixed))
+    _band_within_nyquist(base_c, ex0.period)
+    space = SearchSpace(family, ex0.n_joints, bounds, tune_operator, tuple(fixed), band_ceiling(ex0.period))
     population(space, budget)  # a bad --budget is refused before anything starts
     variants, every = ([{}], [{}]) if robust is None else robust_variants(Path(robust), robust_samples)
     problem = make_problem(data, config.parent, steps, variants, spec, objective)
@@ -205,11 +207,37 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     meets = all(r["meets"] for r in verification["after"]) and verification["simulate"]["meets"]
     result = _summary(config, d, spec, tuned_c, verification, robust_result, problem, meets, seed, budget)
     result["config_mode"] = ex0.joints[0].mode  # the law the config ran (--mode may have changed it)
+    result["operator_accuracy"] = _operator_accuracy(ex0, tuned_c)
     # the report before the verdict in tuned.toml's header: a Ctrl-C between them leaves the header that
     # says "being verified", never one that cites a report.md that is not there
     _write(out, result, d, verification, problem, spec)
     _write_tuned(tuned_path, tuned, result, problem, spec)
     return (0 if meets else NO_FEASIBLE), result
+
+
+def _band_within_nyquist(controller: dict, period: float) -> None:
+    """The band rule (:mod:`fopid.runtime.fo.sampled`) on a config's ``[controller.operator]`` band, in
+    place: an upper edge past pi/(k T) is lowered to it (the search then runs, and tuned.toml carries, the
+    band the sampled controller can implement); a band within it is left as given."""
+    op = controller.get("operator")
+    if isinstance(op, dict) and "band" in op:
+        band = clip_band(op["band"], period)
+        if band != tuple(float(b) for b in op["band"]):
+            op["band"] = list(band)
+
+
+def _operator_accuracy(ex0, controller: dict) -> dict | None:
+    """The tuned operator's accuracy as discretized (:func:`fopid.runtime.fo.sampled.operator_accuracy`),
+    for the orders nu the tuned joints run; None without a rational operator in feedback mode."""
+    from ..sim.config import with_controller
+    from ..sim.controllers import FRACTIONAL, HAS_D, HAS_I
+
+    ex = with_controller(ex0, controller)
+    jc = ex.joints[0]
+    if jc.family not in FRACTIONAL or jc.mode != "feedback":
+        return None
+    nus = sorted({nu for j in ex.joints for nu, on in ((j.alpha, j.family in HAS_D), (-j.lam, j.family in HAS_I)) if on})
+    return operator_accuracy(jc.operator, nus, ex.period)
 
 
 def _import_in_background(module: str) -> None:
@@ -366,6 +394,8 @@ def _report(result, verification, d: SpecDesign, problem: Problem, spec: Specifi
         lines.append(f"| {key} | " + " | ".join(f"{v:.6g}" for v in result["gains"][key]) + " |")
     if "operator" in result["gains"]:
         lines += ["", f"Operator: {result['gains']['operator']}"]
+    if result.get("operator_accuracy"):
+        lines += ["", accuracy_text(result["operator_accuracy"])]
     lines += ["", "## Specification, clause by clause (worst over joints and steps)", "",
               "| clause | worst margin | verdict |", "|---|---|---|"]
     for k, c in clauses.items():

@@ -46,6 +46,7 @@ import numpy as np
 from ..sim.config import ConfigError, parse_experiment, with_controller
 from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
+from ..fo.sampled import NYQUIST_MARGIN
 from ..sim.metrics import figures
 from ..sim.spec import Specification, clause_value, violation
 from . import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, OBJECTIVES, DesignError
@@ -118,7 +119,10 @@ class SearchSpace:
     (log10 for gains and times)."""
 
     def __init__(self, family: str, n_joints: int, bounds: dict | None = None, tune_operator: bool = False,
-                 fixed: tuple = ()):
+                 fixed: tuple = (), band_ceiling: float | None = None):
+        """``band_ceiling`` [rad/s]: the band rule's pi/(k T) (:mod:`fopid.runtime.fo.sampled`) at the
+        config's period; the default range of ``band_high`` ends there and a ``--bound band_high`` past
+        it is refused."""
         if family not in TUNED:
             raise DesignError(f"--family: {family!r} is not one of {', '.join(TUNED)}")
         for k in fixed:
@@ -128,6 +132,9 @@ class SearchSpace:
             raise DesignError(f"--tune-operator: family {family!r} has no fractional operator")
         self.family, self.n = family, n_joints
         rng = {**SEARCH, **OPERATOR_SEARCH}
+        if band_ceiling is not None:
+            lo_h, hi_h, sc = rng["band_high"]
+            rng["band_high"] = (min(lo_h, band_ceiling / 10), min(hi_h, band_ceiling), sc)
         for k, (lo, hi) in (bounds or {}).items():
             if k not in rng:
                 raise DesignError(f"--bound: {k!r} is not one of {', '.join(rng)}")
@@ -140,6 +147,10 @@ class SearchSpace:
             if k.startswith("band") and not (BAND_LIMITS[0] <= lo and hi <= BAND_LIMITS[1]):
                 raise DesignError(f"--bound {k}: [{lo}, {hi}] leaves the allowed range {BAND_LIMITS[0]:g} .. "
                                   f"{BAND_LIMITS[1]:g} rad/s")
+            if k == "band_high" and band_ceiling is not None and hi > band_ceiling * (1 + 1e-9):
+                raise DesignError(f"--bound band_high: [{lo:g}, {hi:g}] rad/s reaches past pi/({NYQUIST_MARGIN:g} T) = {band_ceiling:.6g} "
+                                  f"rad/s at this config's experiment.period (the band rule, docs/tuning.md); allowed: "
+                                  f"high <= {band_ceiling:.6g}")
             if rng[k][2] == "log" and lo <= 0:
                 raise DesignError(f"--bound {k}: a log-scaled range needs low > 0, got {lo}")
             rng[k] = (lo, hi, rng[k][2])

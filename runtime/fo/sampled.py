@@ -38,7 +38,8 @@ from .approx import BAND_LIMITS, MAX_ORDER, METHODS, approximate
 __all__ = ["NYQUIST_MARGIN", "ACCURACY_DECADES", "EDGE_FACTOR", "PHASE_TOL_DEG", "MAG_TOL_DB", "WIDEN",
            "CHECK_POINTS", "nyquist", "band_ceiling", "clip_band", "band_warning", "accuracy_range",
            "sos_response", "reach", "admissible", "Law", "OperatorChoice", "law_errors", "choose_operator", "config_band_within",
-           "implemented_accuracy", "criterion_text", "nyquist_figures", "operator_entry"]
+           "implemented_accuracy", "criterion_text", "nyquist_figures", "operator_entry",
+           "operator_accuracy", "accuracy_text", "experiment_warnings"]
 
 #: k of the band rule w_h <= pi/(k T) (module docstring).
 NYQUIST_MARGIN = 3.0
@@ -250,3 +251,56 @@ def operator_entry(choice: OperatorChoice, period: float) -> dict:
             "within_tolerance": bool(choice.within_tolerance), "criterion": criterion_text(),
             "nyquist_margin": NYQUIST_MARGIN, "band_ceiling_rad_s": band_ceiling(period),
             "nyquist_rad_s": nyquist(period), "max_order": MAX_ORDER}
+
+
+def operator_accuracy(op, nus, period: float) -> dict | None:
+    """A config's operator ``op`` (method, order, band, prewarp: an ``OperatorSpec``) as the controller runs
+    it for each order nu in ``nus`` (D^alpha: alpha; I^lambda: -lambda): the band rule's verdict and, per
+    nu, the discretized operator's largest phase [deg] and magnitude [dB] errors against (j w)^nu over the
+    band's inner part [w_b EDGE_FACTOR, w_h / EDGE_FACTOR] (capped at pi/(k T); the band's geometric mean
+    alone when that is empty), and its gain at Nyquist [dB]. None for a Grunwald-Letnikov operator or no nu."""
+    if op.method not in METHODS or not nus:
+        return None
+    lo_b, hi_b = float(op.band[0]), float(op.band[1])
+    lo, hi = lo_b * EDGE_FACTOR, min(hi_b / EDGE_FACTOR, band_ceiling(period))
+    if not lo < hi:
+        lo = hi = math.sqrt(lo_b * min(hi_b, band_ceiling(period)))
+    w = np.logspace(math.log10(lo), math.log10(hi), CHECK_POINTS)
+    ny = nyquist(period)
+    rows = []
+    for nu in nus:
+        sos = approximate(op.method, nu, op.order, op.band).discretize(period, op.prewarp).sos
+        r = sos_response(sos, w, period) / (1j * w) ** nu
+        g_ny = abs(complex(sos_response(sos, np.array([ny]), period)[0]))
+        rows.append({"nu": float(nu), "max_phase_error_deg": float(np.max(np.abs(np.degrees(np.angle(r))))),
+                     "max_mag_error_db": float(np.max(np.abs(20 * np.log10(np.abs(r))))),
+                     "gain_at_nyquist_db": float(20 * math.log10(g_ny)) if g_ny > 0 else None,
+                     "ideal_gain_at_nyquist_db": float(20 * nu * math.log10(ny))})
+    return {"method": op.method, "order": int(op.order), "band_rad_s": [lo_b, hi_b], "range_rad_s": [float(lo), float(hi)],
+            "nyquist_rad_s": ny, "band_ceiling_rad_s": band_ceiling(period), "nyquist_margin": NYQUIST_MARGIN,
+            "within_band_rule": hi_b <= band_ceiling(period) * (1 + 1e-9), "operators": rows}
+
+
+def accuracy_text(acc: dict) -> str:
+    """One sentence of a report for :func:`operator_accuracy`'s figures."""
+    ops = "; ".join(f"s^{r['nu']:.4g} within {r['max_phase_error_deg']:.3f} deg and {r['max_mag_error_db']:.3f} dB, "
+                    f"gain at Nyquist {r['gain_at_nyquist_db']:.1f} dB (ideal {r['ideal_gain_at_nyquist_db']:.1f} dB)"
+                    for r in acc["operators"])
+    return (f"FO operator {acc['method']}, order {acc['order']}, band [{acc['band_rad_s'][0]:.4g}, "
+            f"{acc['band_rad_s'][1]:.4g}] rad/s (upper edge {'within' if acc['within_band_rule'] else 'PAST'} "
+            f"pi/({acc['nyquist_margin']:g} T) = {acc['band_ceiling_rad_s']:.4g} rad/s; Nyquist "
+            f"{acc['nyquist_rad_s']:.4g} rad/s), as discretized, over [{acc['range_rad_s'][0]:.4g}, "
+            f"{acc['range_rad_s'][1]:.4g}] rad/s: {ops}.")
+
+
+def experiment_warnings(ex) -> list[str]:
+    """The band rule's warning for an experiment (a validated ``Experiment``) whose controller runs a
+    rational operator (a fractional family in feedback mode) on a band reaching the Nyquist frequency
+    or past it; [] otherwise (mode ``paper`` and Grunwald-Letnikov operators do not use the band)."""
+    from fopid.generated import controller as gc
+
+    for jc in ex.joints:
+        if jc.family in gc.FRACTIONAL and jc.mode == "feedback" and jc.operator.method in METHODS:
+            msg = band_warning(jc.operator.band, ex.period)
+            return [msg] if msg else []
+    return []

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fo.sampled import config_band_within
+from ..sim.config import ExperimentSection
 from ..sim.config_writer import write_config
 from ..sim.outfolder import open_atomic, savefig, write_text
 from ..sim.outputs import strict_json
@@ -144,6 +146,7 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     doc["plant"] = pl
     if not pl:
         doc.pop("plant")
+    config_band_within(doc, ExperimentSection().period)  # the band rule of every design path (fo/sampled.py)
     path = out / "config.toml"
     write_config(path, doc, "fopid identify: the experiment on the identified model (fopid simulate / "
                             "fopid tune spec config.toml)")

@@ -688,6 +688,7 @@ def analyze(config, out=None, others: str = "held", run: bool = True, plots: boo
 
 def _analyze_joint(ex, j: int, others: str, nonlinear) -> tuple[dict, tuple]:
     """One joint's entry of :func:`analyze`, and what its plots need."""
+    from ..fo.sampled import band_warning, nyquist_figures
     from ..sim.metrics import step_metrics
     from .timeresp import step as fo_step
 
@@ -723,6 +724,11 @@ def _analyze_joint(ex, j: int, others: str, nonlinear) -> tuple[dict, tuple]:
                     f"{loop.nyquist:.4g} rad/s: sampling shapes the loop")
     if fig_exact["stable"] is False or fig_disc["stable"] is False:
         warn.append("a linear closed loop is unstable (see stability)")
+    if impl.band:
+        msg = band_warning(impl.band, ex.period)
+        warn += [msg] if msg else []
+    # the implemented law at Nyquist and at 100 w_c against the design's continuous law there
+    hf = nyquist_figures(impl, 100 * m_exact.gain_crossover if m_exact.gain_crossover else None)
     # how far the implemented law is from the exact one at the design's crossover
     at_crossover = None
     if m_exact.gain_crossover:
@@ -771,6 +777,7 @@ def _analyze_joint(ex, j: int, others: str, nonlinear) -> tuple[dict, tuple]:
         "loops": {"exact": fig_exact, "implemented_continuous": fig_cont, "implemented_discrete": fig_disc},
         "crossover_region_rad_s": None if region is None else list(region),
         "implemented_error_at_crossover": at_crossover,
+        "high_frequency_gain": hf,
         "step": steps, "warnings": warn, "notes": notes,
     }
     return entry, (L_exact, impl, G, loop, m_exact, t, series, r)
