@@ -192,11 +192,10 @@ def test_tune_freq_on_a_slow_period(tmp_path, capsys):
     assert band_of(tmp_path / "out" / "tuned.toml")[1] <= CEIL * (1 + 1e-12)
 
 
-@pytest.mark.slow
 def test_tune_relay_on_a_slow_period(tmp_path, capsys):
     cfg = write(tmp_path, servo(T10, [0.01, 1000.0], duration=4.0))
-    code = main(["tune", "relay", str(cfg), "--out", str(tmp_path / "out"), "--quiet"])
-    assert code in (0, 3), capsys.readouterr().err
+    code = main(["tune", "relay", str(cfg), "--out", str(tmp_path / "out"), "--amplitude", "5", "--quiet"])
+    assert code == 0, capsys.readouterr().err
     assert band_of(tmp_path / "out" / "tuned.toml")[1] <= CEIL * (1 + 1e-12)
     assert json.loads((tmp_path / "out" / "design.json").read_text())["operator"]["band_rad_s"][1] <= CEIL * (1 + 1e-12)
 
