@@ -44,7 +44,6 @@ __all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant",
            "choose_operator", "tuned_data", "tune_freq_config"]
 
 
-
 def comparison_pid(plant, spec: Spec, prefer: str = "flatness"):
     """The integer PID designed to the same w_c and phi_m (no flatness: with its three gains fixed by the
     crossover, the margin and the flatness, a PID generally needs a negative gain; see design.json's
