@@ -36,7 +36,8 @@ from . import DesignError
 from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
 # the band and order rules, their tolerances and range (one place: fopid.runtime.fo.sampled)
-from ..fo.sampled import ACCURACY_DECADES as IMPL_DECADES, PHASE_TOL_DEG, implemented_accuracy, operator_entry
+from ..fo.sampled import (ACCURACY_DECADES as IMPL_DECADES, PHASE_TOL_DEG, implemented_accuracy, operator_entry,
+                          operator_text)
 from ..sim.tomlfile import load_toml
 from ..sim.verdicts import md_cell
 
@@ -451,11 +452,7 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
              f"Runs as `fopid simulate {'tuned.toml'}` (family {fam.config}, mode feedback).", ""]
     op = result["operator"]
     if op:
-        lines += [f"FO operator: {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "
-                  f"{op['band_rad_s'][1]:.4g}] rad/s (upper edge at most pi/({op['nyquist_margin']:g} T) = "
-                  f"{op['band_ceiling_rad_s']:.4g} rad/s, Nyquist {op['nyquist_rad_s']:.4g} rad/s): the discretized "
-                  f"controller within {op['max_phase_error_deg']:.3f} deg and {op['max_mag_error_db']:.3f} dB of the "
-                  f"design on every joint ({op['criterion']}: {'holds' if op['within_tolerance'] else 'does not hold'}).", ""]
+        lines += [operator_text(op), ""]
     for jj in result["joints"]:
         c = jj["controller"]
         lines += [f"## Joint {jj['joint']} ({jj['name']})", "", f"Plant {jj['plant']['tf']}; C(s) = {jj['controller_tf']}.", "",

@@ -424,12 +424,16 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
 
 
 def _report(config, res, table) -> list[str]:
+    from ..fo.sampled import operator_text
+
     fmt = lambda v, f=".4g": "n/a" if v is None else format(v, f)  # noqa: E731
     lines = [f"# fopid tune relay: {DESIGN_FAMILIES[res['family']].text} on {config.name}", "",
              "Model-free: relay tests with hysteresis on the simulated rig (DAC, encoder, I/O delay), the plant's "
              f"gain and phase from the {'describing function' if res['estimate'] == 'df' else 'first harmonics'}, the "
              "phase slope from relay tests with added delays; then the flat-phase equalities at w_c. Side by side: "
              "the model-based design at the same w_c and phi_m (docs/frequency_design.md).", ""]
+    if res.get("operator"):
+        lines += [operator_text(res["operator"]), ""]
     for jj in res["joints"]:
         lines += [f"## Joint {jj['joint']}", "", f"Relay d = {jj['amplitude_v']:g} V, eps = {jj['hysteresis_rad']:.3g} rad; "
                   f"w_u = {jj['wu_rad_s']:.4g} rad/s (no added delay); design w_c = {jj['wc_rad_s']:.4g} rad/s, "

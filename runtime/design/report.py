@@ -165,7 +165,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     if mode not in ("paper", "feedback"):
         raise DesignError(f"--mode: {mode!r} is not one of paper, feedback")
     base_c["mode"] = mode
-    _band_within_nyquist(base_c, ex0.period)
+    lowered = _band_within_nyquist(base_c, ex0.period)
     space = SearchSpace(family, ex0.n_joints, bounds, tune_operator, tuple(fixed), band_ceiling(ex0.period))
     population(space, budget)  # a bad --budget is refused before anything starts
     variants, every = ([{}], [{}]) if robust is None else robust_variants(Path(robust), robust_samples)
@@ -208,6 +208,7 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     result = _summary(config, d, spec, tuned_c, verification, robust_result, problem, meets, seed, budget)
     result["config_mode"] = ex0.joints[0].mode  # the law the config ran (--mode may have changed it)
     result["operator_accuracy"] = _operator_accuracy(ex0, tuned_c)
+    result["operator_band_lowered_from_rad_s"] = lowered
     # the report before the verdict in tuned.toml's header: a Ctrl-C between them leaves the header that
     # says "being verified", never one that cites a report.md that is not there
     _write(out, result, d, verification, problem, spec)
@@ -215,15 +216,19 @@ def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: 
     return (0 if meets else NO_FEASIBLE), result
 
 
-def _band_within_nyquist(controller: dict, period: float) -> None:
+def _band_within_nyquist(controller: dict, period: float) -> list | None:
     """The band rule (:mod:`fopid.runtime.fo.sampled`) on a config's ``[controller.operator]`` band, in
     place: an upper edge past pi/(k T) is lowered to it (the search then runs, and tuned.toml carries, the
-    band the sampled controller can implement); a band within it is left as given."""
+    band the sampled controller can implement); a band within it is left as given. Returns the band as
+    given when it was lowered, else None."""
     op = controller.get("operator")
     if isinstance(op, dict) and "band" in op:
-        band = clip_band(op["band"], period)
-        if band != tuple(float(b) for b in op["band"]):
+        given = [float(b) for b in op["band"]]
+        band = clip_band(given, period)
+        if band != tuple(given):
             op["band"] = list(band)
+            return given
+    return None
 
 
 def _operator_accuracy(ex0, controller: dict) -> dict | None:
@@ -396,6 +401,10 @@ def _report(result, verification, d: SpecDesign, problem: Problem, spec: Specifi
         lines += ["", f"Operator: {result['gains']['operator']}"]
     if result.get("operator_accuracy"):
         lines += ["", accuracy_text(result["operator_accuracy"])]
+    if result.get("operator_band_lowered_from_rad_s"):
+        lo, hi = result["operator_band_lowered_from_rad_s"]
+        lines += ["", f"The config's controller.operator.band [{lo:g}, {hi:g}] rad/s reached past pi/(k T): its upper "
+                  "edge was lowered to it (the band rule, docs/frequency_design.md)."]
     lines += ["", "## Specification, clause by clause (worst over joints and steps)", "",
               "| clause | worst margin | verdict |", "|---|---|---|"]
     for k, c in clauses.items():

@@ -38,7 +38,7 @@ from .approx import BAND_LIMITS, MAX_ORDER, METHODS, approximate
 __all__ = ["NYQUIST_MARGIN", "ACCURACY_DECADES", "EDGE_FACTOR", "PHASE_TOL_DEG", "MAG_TOL_DB", "WIDEN",
            "CHECK_POINTS", "nyquist", "band_ceiling", "clip_band", "band_warning", "accuracy_range",
            "sos_response", "reach", "admissible", "Law", "OperatorChoice", "law_errors", "choose_operator", "config_band_within",
-           "implemented_accuracy", "criterion_text", "nyquist_figures", "operator_entry",
+           "implemented_accuracy", "criterion_text", "nyquist_figures", "operator_entry", "operator_text",
            "operator_accuracy", "accuracy_text", "experiment_warnings"]
 
 #: k of the band rule w_h <= pi/(k T) (module docstring).
@@ -304,3 +304,12 @@ def experiment_warnings(ex) -> list[str]:
             msg = band_warning(jc.operator.band, ex.period)
             return [msg] if msg else []
     return []
+
+
+def operator_text(entry: dict) -> str:
+    """One sentence of a design report for :func:`operator_entry`'s figures."""
+    return (f"FO operator: {entry['method']}, order {entry['order']}, band [{entry['band_rad_s'][0]:.4g}, "
+            f"{entry['band_rad_s'][1]:.4g}] rad/s (upper edge at most pi/({entry['nyquist_margin']:g} T) = "
+            f"{entry['band_ceiling_rad_s']:.4g} rad/s, Nyquist {entry['nyquist_rad_s']:.4g} rad/s): the discretized "
+            f"controller within {entry['max_phase_error_deg']:.3f} deg and {entry['max_mag_error_db']:.3f} dB of the "
+            f"design on every joint ({entry['criterion']}: {'holds' if entry['within_tolerance'] else 'does not hold'}).")

@@ -197,7 +197,9 @@ def test_tune_relay_on_a_slow_period(tmp_path, capsys):
     code = main(["tune", "relay", str(cfg), "--out", str(tmp_path / "out"), "--amplitude", "5", "--quiet"])
     assert code == 0, capsys.readouterr().err
     assert band_of(tmp_path / "out" / "tuned.toml")[1] <= CEIL * (1 + 1e-12)
-    assert json.loads((tmp_path / "out" / "design.json").read_text())["operator"]["band_rad_s"][1] <= CEIL * (1 + 1e-12)
+    op = json.loads((tmp_path / "out" / "design.json").read_text())["operator"]
+    assert op["band_rad_s"][1] <= CEIL * (1 + 1e-12) and op["band_rad_s"] == band_of(tmp_path / "out" / "tuned.toml")
+    assert f"order {op['order']}" in (tmp_path / "out" / "report.md").read_text()
 
 
 @pytest.mark.parametrize("extra", [[], ["--tune-operator"]])
@@ -208,9 +210,11 @@ def test_tune_spec_on_a_slow_period(tmp_path, capsys, extra):
     assert code in (0, 3), capsys.readouterr().err
     band = band_of(tmp_path / "out" / "tuned.toml")
     assert band[1] <= CEIL * (1 + 1e-12)
+    res = json.loads((tmp_path / "out" / "tuning.json").read_text())
     if not extra:
         assert band == pytest.approx([0.01, CEIL])   # the config's band, its upper edge lowered to the ceiling
-    res = json.loads((tmp_path / "out" / "tuning.json").read_text())
+        assert res["operator_band_lowered_from_rad_s"] == [0.01, 1000.0]
+        assert "[0.01, 1000] rad/s reached past" in (tmp_path / "out" / "report.md").read_text()
     acc = res["operator_accuracy"]
     assert acc["within_band_rule"] is True and acc["band_ceiling_rad_s"] == pytest.approx(CEIL)
     # its figures, recomputed from the sections over the stated range
