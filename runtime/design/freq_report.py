@@ -242,11 +242,12 @@ def flag_per_joint(values, n: int, flag: str) -> list:
     return vals
 
 
-def choose_operator(designs: list[FreqDesign], method: str, period: float):
+def choose_operator(designs: list[FreqDesign], method: str, period: float, prewarp: float | None = None):
     """The FO operator for the joints' designs by the band and order rules of
     :mod:`fopid.runtime.fo.sampled` (band below pi/(k T), the smallest order whose discretized law
     matches every joint's design over its accuracy range): an ``OperatorChoice`` (method, order, band
-    [rad/s], worst phase error [deg], worst magnitude error [dB], within_tolerance)."""
+    [rad/s], worst phase error [deg], worst magnitude error [dB], within_tolerance). ``prewarp``
+    [rad/s]: the config's Tustin prewarping, which the written operator keeps."""
     from ..fo.sampled import Law
     from ..fo.sampled import choose_operator as choose
 
@@ -255,7 +256,7 @@ def choose_operator(designs: list[FreqDesign], method: str, period: float):
         g, fam = d.gains, DESIGN_FAMILIES[d.gains.family]
         terms = ((g.ki, -g.lam),) * fam.integral + ((g.kd, g.alpha),) * fam.derivative
         laws.append(Law(g.kp, terms, d.spec.wc))
-    return choose(laws, method, period)
+    return choose(laws, method, period, prewarp)
 
 
 def tuned_data(data: dict, gains: list, operator, name: str, description: str) -> dict:
@@ -332,7 +333,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     operator = None
     if fam.fractional:
         base_method = ex.joints[0].operator.method
-        operator = choose_operator(designs, base_method, ex.period)
+        operator = choose_operator(designs, base_method, ex.period, ex.joints[0].operator.prewarp)
     desc = (f"{fam.text} by fopid tune freq (Monje-Vinagre: w_c = {', '.join(f'{s.wc:g}' for s in specs)} rad/s, "
             f"phi_m = {', '.join(f'{s.pm_deg:g}' for s in specs)} deg, flat {'yes' if specs[0].flat else 'no'}"
             f"{', sampled loop' if sampled else ''}) from {config.name}")

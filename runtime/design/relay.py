@@ -389,7 +389,8 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     if ok:
         ns = lambda gs, wcs_: [SimpleNamespace(gains=g, spec=SimpleNamespace(wc=w)) for g, w in zip(gs, wcs_)]  # noqa: E731
         wcs_used = [jj["wc_rad_s"] for jj in joints]
-        op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
+        op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period,
+                             ex.joints[0].operator.prewarp)
         tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
         configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
@@ -398,7 +399,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         met_m = None
         if all(m is not None for m in model_designs):
             tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
-                                                                                     ex.period),
+                                                                                     ex.period, ex.joints[0].operator.prewarp),
                              f"{ex.name}_relay_model"[:64], f"model-based {DESIGN_FAMILIES[family].text} at the relay's w_c")
             configs.append((out / "tuned_model.toml", tm,
                             "Model-based design at the same w_c, phi_m (fopid tune relay)."))

@@ -144,13 +144,15 @@ def reach(method: str, order: int, band, nu: float) -> float:
     return float(max(np.abs(z).max(initial=0.0), np.abs(p).max(initial=0.0)))
 
 
-def admissible(method: str, order: int, band, period: float, nus) -> bool:
+def admissible(method: str, order: int, band, period: float, nus, prewarp: float | None = None) -> bool:
     """True when the band obeys the band rule and every pole and zero of each approximation of s^nu
-    (``nus``) lies at or below 2/T, where Tustin maps it to z = 0 (beyond: a negative z, a mode
-    alternating every sample). Maione's roots spread past its nominal band, the refined Oustaloup's
-    correction puts one past w_h: this checks the band the filter really spans, not only its label."""
+    (``nus``) lies at or below Tustin's c = 2/T (w_p / tan(w_p T/2) with prewarping at w_p), which
+    Tustin maps to z = 0 (beyond: a negative z, a mode alternating every sample). Maione's roots
+    spread past its nominal band, the refined Oustaloup's correction puts one past w_h: this checks the
+    band the filter really spans, not only its label."""
+    c = 2.0 / period if prewarp is None else prewarp / math.tan(prewarp * period / 2)
     return (float(band[1]) <= band_ceiling(period) * (1 + 1e-9)
-            and all(reach(method, order, band, nu) <= 2.0 / period for nu in nus))
+            and all(reach(method, order, band, nu) <= c for nu in nus))
 
 
 def law_errors(law: Law, method: str, order: int, band, period: float, prewarp: float | None = None,
@@ -158,8 +160,8 @@ def law_errors(law: Law, method: str, order: int, band, period: float, prewarp: 
     """Max |phase error| [deg] and |magnitude error| [dB] of the implemented (discretized) law against the
     design over ``w`` (default: :func:`accuracy_range`, :data:`CHECK_POINTS` points). ValueError when
     an operator cannot be built (its discretization unstable, say)."""
-    if not admissible(method, order, band, period, [nu for _, nu in law.terms]):
-        raise ValueError(f"{method} of order {order} on {band} rad/s has a pole or zero above 2/T")
+    if not admissible(method, order, band, period, [nu for _, nu in law.terms], prewarp):
+        raise ValueError(f"{method} of order {order} on {band} rad/s has a pole or zero above Tustin's 2/T")
     if w is None:
         lo, hi = accuracy_range(law.wc, band, period)
         w = np.logspace(math.log10(lo), math.log10(hi), CHECK_POINTS)

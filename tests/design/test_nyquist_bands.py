@@ -275,3 +275,30 @@ def test_simulate_and_analyze_warn_for_a_band_past_nyquist(tmp_path, capsys, ban
     cfg = write(tmp_path, servo(T10, band, duration=0.5, mode="paper"), "paper.toml")
     main(["simulate", str(cfg), "--out", str(tmp_path / "sim_paper")])
     assert "controller.operator.band" not in capsys.readouterr().err
+
+
+# --- the rule's pieces ------------------------------------------------------------------------------------
+
+def test_band_rule_pieces():
+    from fopid.runtime.fo.sampled import admissible, band_ceiling, band_warning, clip_band
+
+    assert band_ceiling(1e-3) == pytest.approx(1047.1975511965977)
+    assert clip_band([0.1, 1000.0], 1e-3) == (0.1, 1000.0)                 # the shipped band: as given
+    assert clip_band([0.1, 5000.0], 1e-3) == (0.1, pytest.approx(math.pi / 3e-3))
+    assert clip_band([2000.0, 5000.0], 1e-3)[0] < clip_band([2000.0, 5000.0], 1e-3)[1]
+    assert band_warning([0.1, 3141.0], 1e-3) is None
+    msg = band_warning([0.1, 3142.0], 1e-3)
+    assert msg.startswith("controller.operator.band: upper edge 3142 rad/s") and "3141.59 rad/s" in msg
+    # admissible <=> every discretized pole and zero at z >= 0 (Tustin's c, with and without prewarping)
+    T = 1e-3
+    seen = set()
+    for order in (4, 8, 12, 16):
+        for prewarp in (None, 500.0):
+            band = [0.02, 1000.0]
+            nu = 0.7
+            d = approximate("maione", nu, order, band).discretize(T, prewarp)
+            nonneg = bool(np.all(d.poles.real >= 0) and np.all(d.zeros.real >= 0))
+            assert admissible("maione", order, band, T, [nu], prewarp) is nonneg, (order, prewarp)
+            seen.add(nonneg)
+    assert seen == {True, False}
+    assert not admissible("maione", 4, [0.02, 1100.0], T, [0.7])          # past pi/(3T): refused whatever the roots
