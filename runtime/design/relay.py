@@ -308,6 +308,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import Criterion, judge, table
+    from ..fo.sampled import operator_entry
     from .freq_report import choose_operator, flag_per_joint, tuned_data
     from .frequency import Infeasible, config_plants, design_freq, evaluate
 
@@ -388,16 +389,17 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     if ok:
         ns = lambda gs, wcs_: [SimpleNamespace(gains=g, spec=SimpleNamespace(wc=w)) for g, w in zip(gs, wcs_)]  # noqa: E731
         wcs_used = [jj["wc_rad_s"] for jj in joints]
-        op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
+        op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period,
+                             ex.joints[0].operator.prewarp)
         tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
         configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
         met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
-        result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
+        result["operator"] = operator_entry(op, ex.period)
         met_m = None
         if all(m is not None for m in model_designs):
             tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
-                                                                                     ex.period),
+                                                                                     ex.period, ex.joints[0].operator.prewarp),
                              f"{ex.name}_relay_model"[:64], f"model-based {DESIGN_FAMILIES[family].text} at the relay's w_c")
             configs.append((out / "tuned_model.toml", tm,
                             "Model-based design at the same w_c, phi_m (fopid tune relay)."))
@@ -423,12 +425,16 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
 
 
 def _report(config, res, table) -> list[str]:
+    from ..fo.sampled import operator_text
+
     fmt = lambda v, f=".4g": "n/a" if v is None else format(v, f)  # noqa: E731
     lines = [f"# fopid tune relay: {DESIGN_FAMILIES[res['family']].text} on {config.name}", "",
              "Model-free: relay tests with hysteresis on the simulated rig (DAC, encoder, I/O delay), the plant's "
              f"gain and phase from the {'describing function' if res['estimate'] == 'df' else 'first harmonics'}, the "
              "phase slope from relay tests with added delays; then the flat-phase equalities at w_c. Side by side: "
              "the model-based design at the same w_c and phi_m (docs/frequency_design.md).", ""]
+    if res.get("operator"):
+        lines += [operator_text(res["operator"]), ""]
     for jj in res["joints"]:
         lines += [f"## Joint {jj['joint']}", "", f"Relay d = {jj['amplitude_v']:g} V, eps = {jj['hysteresis_rad']:.3g} rad; "
                   f"w_u = {jj['wu_rad_s']:.4g} rad/s (no added delay); design w_c = {jj['wc_rad_s']:.4g} rad/s, "
