@@ -82,6 +82,12 @@ int fopid_arm6_gear_ratio(const double *p, double *n);
  */
 int fopid_arm6_amplifier_gain(const double *p, double *K_A);
 
+/* Per joint the rotor and gear inertia n^2 J_m + J_g reflected to the joint [kg m^2] (0 without motors).
+ *   in  p[10]
+ *   out J[6]
+ */
+int fopid_arm6_motor_inertia(const double *p, double *J);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[12]
  *   in  u[6]
@@ -108,6 +114,23 @@ int fopid_arm6_state_jacobians(const double *x, const double *u, const double *p
  */
 int fopid_arm6_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
+/* dx/dt = f(x, u) of the two-inertia drive (generators/drive.py), x = (q, qd, theta, omega).
+ *   in  x[24]
+ *   in  u[6]
+ *   in  p[47]
+ *   out xdot[24]
+ */
+int fopid_arm6_state_derivative_drive(const double *x, const double *u, const double *p, double *xdot);
+
+/* One RK4 step of length h [s], x = (q, qd, theta, omega).
+ *   in  x[24]
+ *   in  u[6]
+ *   in  p[47]
+ *   in  h[1]
+ *   out x_next[24]
+ */
+int fopid_arm6_rk4_substep_drive(const double *x, const double *u, const double *p, const double *h, double *x_next);
+
 #include "controller_api.h"
 #include "servoio_api.h"
 #include "metrics_api.h"
@@ -126,6 +149,23 @@ int fopid_arm6_closed_loop(const double *p, const double *ctrl_cfg, const double
         double *traj, double *status);
 /* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
 int fopid_arm6_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
+int fopid_arm6_plant_step_drive(const double *x, const double *u, const double *p,
+        double period, int substeps, double *x_next);  /* 24 states */
+/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
+int fopid_arm6_closed_loop_segment_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,
+        double *io_state, double *traj, double *status);
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_arm6_closed_loop_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
+/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
+int fopid_arm6_closed_loop_batch_drive(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
         const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
         const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
         long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);

@@ -116,6 +116,18 @@ int fopid_lino_servo_amplifier_gain(const double *p, double *K_A)
     return FOPID_OK;
 }
 
+int fopid_lino_servo_motor_inertia(const double *p, double *J)
+{
+    const casadi_real *arg[1] = { p };
+    casadi_real *res[1] = { J };
+    casadi_int iw[1];
+    casadi_real w[2];
+    if (fopid_lino_servo_cs_motor_inertia(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    if (!isfinite(J[0])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
 int fopid_lino_servo_state_derivative(const double *x, const double *u, const double *p, double *xdot)
 {
     const casadi_real *arg[3] = { x, u, p };
@@ -156,6 +168,34 @@ int fopid_lino_servo_rk4_substep(const double *x, const double *u, const double 
     if (fopid_lino_servo_cs_rk4_substep(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
     for (i = 0; i < 2; ++i)
+        if (!isfinite(x_next[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
+int fopid_lino_servo_state_derivative_drive(const double *x, const double *u, const double *p, double *xdot)
+{
+    const casadi_real *arg[3] = { x, u, p };
+    casadi_real *res[1] = { xdot };
+    casadi_int iw[1];
+    casadi_real w[12];
+    int i;
+    if (fopid_lino_servo_cs_state_derivative_drive(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 4; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
+int fopid_lino_servo_rk4_substep_drive(const double *x, const double *u, const double *p, const double *h, double *x_next)
+{
+    const casadi_real *arg[4] = { x, u, p, h };
+    casadi_real *res[1] = { x_next };
+    casadi_int iw[1];
+    casadi_real w[34];
+    int i;
+    if (fopid_lino_servo_cs_rk4_substep_drive(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 4; ++i)
         if (!isfinite(x_next[i])) return FOPID_ENONFINITE;
     return FOPID_OK;
 }
@@ -305,6 +345,160 @@ int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, 
                 io_state, traj, st);
         if (rc) return rc;
         rc = fopid_metrics_step_metrics(t, traj, r + 1 * run, x0 + 2 * run, (long long)st[0], 1,
+                5, 0, 3, 4,
+                metrics + 1 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
+    }
+    return FOPID_OK;
+}
+/* Plant step_drive (4 states, the two-inertia drive of generators/drive.py): advance the
+ * state over one control period with `substeps` classical RK4 steps, the input held constant (zero-order
+ * hold). p is the model's 2 parameters followed by the drive parameters (drive.py).
+ * Its own template (not module/plant_step.c.j2): the rigid plant's step stays as it is.
+ * Returns FOPID_EINVAL for substeps outside 1 .. FOPID_MAX_SUBSTEPS or period <= 0 and
+ * FOPID_ENONFINITE if the state diverged (x_next is then left untouched). */
+int fopid_lino_servo_plant_step_drive(const double *x, const double *u, const double *p,
+        double period, int substeps, double *x_next)
+{
+    double xa[4], xb[4], h;
+    int k, j;
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    h = period / (double)substeps;
+    for (j = 0; j < 4; ++j) xa[j] = x[j];
+    for (k = 0; k < substeps; ++k) {
+        int rc = fopid_lino_servo_rk4_substep_drive(xa, u, p, &h, xb);
+        if (rc) return rc;
+        for (j = 0; j < 4; ++j) xa[j] = xb[j];
+    }
+    for (j = 0; j < 4; ++j)
+        if (!isfinite(xa[j])) return FOPID_ENONFINITE;
+    for (j = 0; j < 4; ++j) x_next[j] = xa[j];
+    return FOPID_OK;
+}
+
+/* The closed-loop experiment: the one C loop of fopid, the same order of operations and stop
+ * rules as the Python runtime (fopid.runtime.sim.loop.run_python):
+ * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
+ * -> plant step_drive over one period. Every setting is an input; all memory is the caller's.
+ *   traj[(k - k_first) * 5 + ...] = (q[1], qd[1], y[1], u[1], ua[1]) of sample k
+ *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad], bad samples);
+ *   the codes are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES). A bad sample (the
+ *   controller's bad-sample rule, FOPID_EBADSAMPLE: a measurement y non-finite or out of range) is
+ *   no stop: its command is the controller's safe value, and status[5] counts it.
+ * The segment runs samples k_first .. min(k_end, n_samples + 1) - 1 of a run of n_samples periods
+ * from the state x of sample k_first, and leaves x at the next sample: the standalone C runtime
+ * streams a run through it chunk by chunk, the batch kernel below runs it whole.
+ */
+int fopid_lino_servo_closed_loop_segment_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        long long k_first, long long k_end, long long n_samples, double *x_io, double *ctrl_state, double *io_state,
+        double *traj, double *status)
+{
+    double x[4], xn[4], y[1], u[1], ua[1], joint;
+    long long k;
+    int j, rc;
+    status[0] = (double)k_first;
+    status[1] = FOPID_STOP_COMPLETE;
+    status[2] = -1.0;
+    status[3] = 0.0;
+    status[4] = 0.0;
+    status[5] = 0.0;
+    if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES || k_first < 0 || k_end < k_first) return FOPID_EINVAL;
+    for (j = 0; j < 4; ++j) x[j] = x_io[j];
+    for (k = k_first; k < k_end && k <= n_samples; ++k) {
+        const double t = (double)k * period;
+        double *row = traj + (k - k_first) * 5;
+        /* the encoders on the motor side (theta) or the link side (q): the drive parameters' flag */
+        rc = fopid_servoio_measure(io_cfg, x + (p[8] != 0.0 ? 2 : 0), io_cfg_len, 1, t, io_state, y);
+        if (rc) return rc;
+        rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 1, ctrl_state, u);
+        if (rc == FOPID_EBADSAMPLE) {
+            status[5] += 1.0;
+        } else if (rc) {
+            status[1] = rc == FOPID_ENONFINITE ? FOPID_STOP_CONTROLLER_NONFINITE
+                : (rc == FOPID_ECAPACITY ? FOPID_STOP_CONTROLLER_CAPACITY : FOPID_STOP_CONTROLLER_ERROR);
+            status[3] = t;
+            break;
+        }
+        rc = fopid_servoio_actuate(io_cfg, u, io_cfg_len, 1, t, io_state, ua);
+        if (rc) return rc;
+        for (j = 0; j < 1; ++j) row[0 + j] = x[j];
+        for (j = 0; j < 1; ++j) row[1 + j] = x[1 + j];
+        for (j = 0; j < 1; ++j) row[2 + j] = y[j];
+        for (j = 0; j < 1; ++j) row[3 + j] = u[j];
+        for (j = 0; j < 1; ++j) row[4 + j] = ua[j];
+        status[0] = (double)(k + 1);
+        if (k == n_samples) break;
+        rc = fopid_lino_servo_plant_step_drive(x, ua, p, period, substeps, xn);
+        if (rc == FOPID_EINVAL) return rc;
+        if (rc) {
+            status[1] = FOPID_STOP_DIVERGED;
+            status[3] = t;
+            break;
+        }
+        for (j = 0; j < 4; ++j) x[j] = xn[j];
+        (void)fopid_servoio_first_outside(lim_lo, lim_hi, x, 1, &joint);
+        if (joint >= 0.0) {
+            status[1] = FOPID_STOP_JOINT_LIMIT;
+            status[2] = joint;
+            status[3] = t + period;
+            status[4] = x[(int)joint];
+            break;
+        }
+    }
+    for (j = 0; j < 4; ++j) x_io[j] = x[j];
+    return FOPID_OK;
+}
+
+/* One whole closed-loop run in one call (the batch kernel of sweeps): the segment from sample 0 to
+ * the last; status[0] = rows written. */
+int fopid_lino_servo_closed_loop_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
+        double *status)
+{
+    double x[4];
+    int j;
+    if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
+    for (j = 0; j < 4; ++j) x[j] = x0[j];
+    return fopid_lino_servo_closed_loop_segment_drive(p, ctrl_cfg, io_cfg, r, lim_lo, lim_hi, io_cfg_len, period,
+            substeps, 0, n_samples + 1, n_samples, x, ctrl_state, io_state, traj, status);
+}
+
+
+/* n_runs whole runs in one call (a sweep's chunk, a search's candidates): they share the joint
+ * limits, the timing and the I/O layout; run i runs the controllers' configuration number
+ * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
+ * 1*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*9, I/O configuration
+ * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(1), initial state
+ * x0 + i*4 and reference r + i*1. Each starts from its controllers' initial state
+ * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
+ * status (as above) to status + i*FOPID_LOOP_STATUS_SIZE and its figures of merit (metrics_api.h, at
+ * times t[k] = k*period) to metrics + i*1*FOPID_METRICS_COUNT. A configuration number out of range
+ * or not an integer: FOPID_EINVAL before any run. */
+int fopid_lino_servo_closed_loop_batch_drive(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
+{
+    int run, j, rc;
+    if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_ctrl < 1 || n_ctrl > n_runs || n_samples < 0
+            || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
+    for (run = 0; run < n_runs; ++run) {
+        double c = ctrl_of_run[run];
+        if (!(c >= 0.0 && c < (double)n_ctrl) || c != (double)(int)c) return FOPID_EINVAL;
+    }
+    for (run = 0; run < n_runs; ++run) {
+        double *st = status + FOPID_LOOP_STATUS_SIZE * run;
+        const double *cfg = ctrl_cfg + (long long)ctrl_of_run[run] * 1 * FOPID_CTRL_CFG_SIZE;
+        rc = fopid_controller_reset_n(cfg, 1, ctrl_state);
+        if (rc) return rc;
+        for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(1); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(1) * run + j];
+        rc = fopid_lino_servo_closed_loop_drive(p + 9 * run, cfg, io_cfg + (long long)io_cfg_len * run,
+                x0 + 4 * run, r + 1 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
+                io_state, traj, st);
+        if (rc) return rc;
+        rc = fopid_metrics_step_metrics(t, traj, r + 1 * run, x0 + 4 * run, (long long)st[0], 1,
                 5, 0, 3, 4,
                 metrics + 1 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;

@@ -33,6 +33,9 @@ extern "C" {
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f11 CASADI_PREFIX(f11)
+#define casadi_f12 CASADI_PREFIX(f12)
+#define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -41,9 +44,12 @@ extern "C" {
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_f9 CASADI_PREFIX(f9)
+#define casadi_fmax CASADI_PREFIX(fmax)
+#define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -60,6 +66,24 @@ extern "C" {
   #endif
 #endif
 
+casadi_real casadi_fmax(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>y ? x : y;
+#else
+  return fmax(x, y);
+#endif
+}
+
+casadi_real casadi_fmin(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x<y ? x : y;
+#else
+  return fmin(x, y);
+#endif
+}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fopid_lino_servo__casadi_version(int* major, int* minor, int* patch) {
   (void)major; (void)minor; (void)patch;
@@ -73,6 +97,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo__casadi_real_size(void) { return (int)
 static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
+static const casadi_int casadi_s3[3] = {9, 1, 1};
 
 /* fopid_lino_servo_cs_mass_matrix:(q,p[2])->(M) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -925,8 +950,99 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work_bytes(casadi_in
   return 0;
 }
 
-/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+/* fopid_lino_servo_cs_motor_inertia:(p[2])->(J) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1;
+  a0=arg[0]? arg[0][1] : 0;
+  a1=arg[0]? arg[0][0] : 0;
+  a0=(a0/a1);
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_motor_inertia(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_motor_inertia_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_motor_inertia_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_motor_inertia_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_motor_inertia_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_motor_inertia_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_motor_inertia_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_motor_inertia_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_motor_inertia_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_motor_inertia_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_motor_inertia_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_motor_inertia_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_motor_inertia_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_motor_inertia_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2;
   a0=arg[0]? arg[0][1] : 0;
@@ -944,7 +1060,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_checkout(void) {
@@ -1027,7 +1143,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_work_bytes(casadi_
 }
 
 /* fopid_lino_servo_cs_state_jacobians:(x[2],u,p[2])->(A[4],B[2]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3;
   a0=0.;
@@ -1050,7 +1166,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_checkout(void) {
@@ -1135,7 +1251,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_work_bytes(casadi_i
 }
 
 /* fopid_lino_servo_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
@@ -1189,7 +1305,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_checkout(void) {
@@ -1265,6 +1381,485 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_work(casadi_int *sz_arg
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_state_derivative_drive:(x[4],u,p[9])->(xdot[4]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[2]? arg[2][6] : 0;
+  a02=arg[2]? arg[2][2] : 0;
+  a03=arg[0]? arg[0][2] : 0;
+  a04=arg[0]? arg[0][0] : 0;
+  a03=(a03-a04);
+  a04=(a02<a03);
+  a05=0.;
+  a06=arg[2]? arg[2][3] : 0;
+  a07=(a03-a02);
+  a07=(a06*a07);
+  a08=arg[2]? arg[2][4] : 0;
+  a09=arg[0]? arg[0][3] : 0;
+  a10=(a09-a00);
+  a11=(a08*a10);
+  a07=(a07+a11);
+  a07=casadi_fmax(a05,a07);
+  a07=(a04?a07:0);
+  a04=(!a04);
+  a11=(-a02);
+  a11=(a03<a11);
+  a03=(a03+a02);
+  a06=(a06*a03);
+  a08=(a08*a10);
+  a06=(a06+a08);
+  a05=casadi_fmin(a05,a06);
+  a11=(a11?a05:0);
+  a04=(a04?a11:0);
+  a07=(a07+a04);
+  a07=(a01*a07);
+  a04=(a01*a07);
+  a11=1.;
+  a05=(a11-a01);
+  a06=arg[1]? arg[1][0] : 0;
+  a05=(a05*a06);
+  a04=(a04+a05);
+  a05=(a11-a01);
+  a08=arg[2]? arg[2][0] : 0;
+  a05=(a05/a08);
+  a05=(a05*a00);
+  a04=(a04-a05);
+  a05=arg[2]? arg[2][1] : 0;
+  a05=(a05/a08);
+  a10=arg[2]? arg[2][5] : 0;
+  a03=(a01*a10);
+  a05=(a05-a03);
+  a04=(a04/a05);
+  if (res[0]!=0) res[0][1]=a04;
+  a05=(a01*a09);
+  a03=(a11-a01);
+  a03=(a03*a00);
+  a05=(a05+a03);
+  if (res[0]!=0) res[0][2]=a05;
+  a09=(a09/a08);
+  a06=(a06-a09);
+  a06=(a06-a07);
+  a06=(a01*a06);
+  a07=(a11-a01);
+  a10=(a10+a07);
+  a06=(a06/a10);
+  a11=(a11-a01);
+  a11=(a11*a04);
+  a06=(a06+a11);
+  if (res[0]!=0) res[0][3]=a06;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f13(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_state_derivative_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_state_derivative_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_state_derivative_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_state_derivative_drive_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_state_derivative_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_state_derivative_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_state_derivative_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_state_derivative_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_state_derivative_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_state_derivative_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_rk4_substep_drive:(x[4],u,p[9],h)->(x_next[4]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][1] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[2]? arg[2][6] : 0;
+  a07=arg[2]? arg[2][2] : 0;
+  a08=arg[0]? arg[0][2] : 0;
+  a09=(a08-a00);
+  a10=(a07<a09);
+  a11=0.;
+  a12=arg[2]? arg[2][3] : 0;
+  a13=(a09-a07);
+  a13=(a12*a13);
+  a14=arg[2]? arg[2][4] : 0;
+  a15=arg[0]? arg[0][3] : 0;
+  a16=(a15-a03);
+  a17=(a14*a16);
+  a13=(a13+a17);
+  a13=casadi_fmax(a11,a13);
+  a13=(a10?a13:0);
+  a10=(!a10);
+  a17=(-a07);
+  a18=(a09<a17);
+  a09=(a09+a07);
+  a09=(a12*a09);
+  a16=(a14*a16);
+  a09=(a09+a16);
+  a09=casadi_fmin(a11,a09);
+  a18=(a18?a09:0);
+  a10=(a10?a18:0);
+  a13=(a13+a10);
+  a13=(a06*a13);
+  a10=(a06*a13);
+  a18=1.;
+  a09=(a18-a06);
+  a16=arg[1]? arg[1][0] : 0;
+  a09=(a09*a16);
+  a10=(a10+a09);
+  a19=(a18-a06);
+  a20=arg[2]? arg[2][0] : 0;
+  a19=(a19/a20);
+  a21=(a19*a03);
+  a10=(a10-a21);
+  a21=arg[2]? arg[2][1] : 0;
+  a21=(a21/a20);
+  a22=arg[2]? arg[2][5] : 0;
+  a23=(a06*a22);
+  a21=(a21-a23);
+  a10=(a10/a21);
+  a23=(a05*a10);
+  a23=(a03+a23);
+  a24=(2.*a23);
+  a24=(a03+a24);
+  a04=(a01/a04);
+  a25=(a06*a15);
+  a26=(a18-a06);
+  a27=(a26*a03);
+  a25=(a25+a27);
+  a27=(a05*a25);
+  a27=(a08+a27);
+  a28=(a05*a03);
+  a28=(a00+a28);
+  a27=(a27-a28);
+  a28=(a07<a27);
+  a29=(a27-a07);
+  a29=(a12*a29);
+  a30=(a15/a20);
+  a30=(a16-a30);
+  a30=(a30-a13);
+  a30=(a06*a30);
+  a13=(a18-a06);
+  a22=(a22+a13);
+  a30=(a30/a22);
+  a18=(a18-a06);
+  a13=(a18*a10);
+  a30=(a30+a13);
+  a05=(a05*a30);
+  a05=(a15+a05);
+  a13=(a05-a23);
+  a31=(a14*a13);
+  a29=(a29+a31);
+  a29=casadi_fmax(a11,a29);
+  a29=(a28?a29:0);
+  a28=(!a28);
+  a31=(a27<a17);
+  a27=(a27+a07);
+  a27=(a12*a27);
+  a13=(a14*a13);
+  a27=(a27+a13);
+  a27=casadi_fmin(a11,a27);
+  a31=(a31?a27:0);
+  a28=(a28?a31:0);
+  a29=(a29+a28);
+  a29=(a06*a29);
+  a28=(a06*a29);
+  a28=(a28+a09);
+  a31=(a19*a23);
+  a28=(a28-a31);
+  a28=(a28/a21);
+  a31=(a04*a28);
+  a31=(a03+a31);
+  a27=(2.*a31);
+  a24=(a24+a27);
+  a27=(a06*a05);
+  a13=(a26*a23);
+  a27=(a27+a13);
+  a13=(a04*a27);
+  a13=(a08+a13);
+  a23=(a04*a23);
+  a23=(a00+a23);
+  a13=(a13-a23);
+  a23=(a07<a13);
+  a32=(a13-a07);
+  a32=(a12*a32);
+  a05=(a05/a20);
+  a05=(a16-a05);
+  a05=(a05-a29);
+  a05=(a06*a05);
+  a05=(a05/a22);
+  a29=(a18*a28);
+  a05=(a05+a29);
+  a04=(a04*a05);
+  a04=(a15+a04);
+  a29=(a04-a31);
+  a33=(a14*a29);
+  a32=(a32+a33);
+  a32=casadi_fmax(a11,a32);
+  a32=(a23?a32:0);
+  a23=(!a23);
+  a33=(a13<a17);
+  a13=(a13+a07);
+  a13=(a12*a13);
+  a29=(a14*a29);
+  a13=(a13+a29);
+  a13=casadi_fmin(a11,a13);
+  a33=(a33?a13:0);
+  a23=(a23?a33:0);
+  a32=(a32+a23);
+  a32=(a06*a32);
+  a23=(a06*a32);
+  a23=(a23+a09);
+  a33=(a19*a31);
+  a23=(a23-a33);
+  a23=(a23/a21);
+  a33=(a01*a23);
+  a33=(a03+a33);
+  a24=(a24+a33);
+  a24=(a02*a24);
+  a24=(a00+a24);
+  if (res[0]!=0) res[0][0]=a24;
+  a28=(2.*a28);
+  a10=(a10+a28);
+  a28=(2.*a23);
+  a10=(a10+a28);
+  a28=(a06*a04);
+  a24=(a26*a31);
+  a28=(a28+a24);
+  a24=(a01*a28);
+  a24=(a08+a24);
+  a31=(a01*a31);
+  a00=(a00+a31);
+  a24=(a24-a00);
+  a00=(a07<a24);
+  a31=(a24-a07);
+  a31=(a12*a31);
+  a04=(a04/a20);
+  a04=(a16-a04);
+  a04=(a04-a32);
+  a04=(a06*a04);
+  a04=(a04/a22);
+  a23=(a18*a23);
+  a04=(a04+a23);
+  a01=(a01*a04);
+  a01=(a15+a01);
+  a23=(a01-a33);
+  a32=(a14*a23);
+  a31=(a31+a32);
+  a31=casadi_fmax(a11,a31);
+  a31=(a00?a31:0);
+  a00=(!a00);
+  a17=(a24<a17);
+  a24=(a24+a07);
+  a12=(a12*a24);
+  a14=(a14*a23);
+  a12=(a12+a14);
+  a11=casadi_fmin(a11,a12);
+  a17=(a17?a11:0);
+  a00=(a00?a17:0);
+  a31=(a31+a00);
+  a31=(a06*a31);
+  a00=(a06*a31);
+  a00=(a00+a09);
+  a19=(a19*a33);
+  a00=(a00-a19);
+  a00=(a00/a21);
+  a10=(a10+a00);
+  a10=(a02*a10);
+  a03=(a03+a10);
+  if (res[0]!=0) res[0][1]=a03;
+  a27=(2.*a27);
+  a25=(a25+a27);
+  a28=(2.*a28);
+  a25=(a25+a28);
+  a28=(a06*a01);
+  a26=(a26*a33);
+  a28=(a28+a26);
+  a25=(a25+a28);
+  a25=(a02*a25);
+  a08=(a08+a25);
+  if (res[0]!=0) res[0][2]=a08;
+  a05=(2.*a05);
+  a30=(a30+a05);
+  a04=(2.*a04);
+  a30=(a30+a04);
+  a01=(a01/a20);
+  a16=(a16-a01);
+  a16=(a16-a31);
+  a06=(a06*a16);
+  a06=(a06/a22);
+  a18=(a18*a00);
+  a06=(a06+a18);
+  a30=(a30+a06);
+  a02=(a02*a30);
+  a15=(a15+a02);
+  if (res[0]!=0) res[0][3]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_rk4_substep_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_rk4_substep_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_rk4_substep_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_rk4_substep_drive_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_rk4_substep_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_rk4_substep_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_rk4_substep_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_rk4_substep_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_rk4_substep_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s3;
+    case 3: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_rk4_substep_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);

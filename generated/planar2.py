@@ -28,6 +28,13 @@ N_JOINTS = 2
 N_STATES = 4
 N_STATES_INDUCTANCE = 6
 HAS_INDUCTANCE = True
+#: The drive variant's states (q, qd, theta, omega) and, with inductance, (q, qd, i_a, theta, omega): two-inertia
+#: joints with gear backlash and the armature current limit (fopid.derive.generators.drive).
+N_STATES_DRIVE = 8
+N_STATES_INDUCTANCE_DRIVE = 10
+#: The drive parameters after the model's (n values each, field-major), then the encoder flag (1: motor side).
+DRIVE_FIELDS = ("half_backlash", "stiffness", "damping", "motor_inertia", "geared", "current_limit", )
+DRIVE_SIZE = 13
 #: The API of every model (fopid.runtime.load_model): joint names, count, input unit.
 joint_names = ("shoulder", "elbow", )
 joint_kinds = ("revolute", "revolute", )
@@ -167,6 +174,13 @@ def amplifier_gain(params=None) -> np.ndarray:
     """Per joint the amplifier gain K_A (1 without motors)."""
     out = np.empty(N_JOINTS)
     _ext().amplifier_gain(_params(params), out)
+    return out
+
+
+def motor_inertia(params=None) -> np.ndarray:
+    """Per joint the rotor and gear inertia n^2 J_m + J_g reflected to the joint [kg m^2] (0 without motors)."""
+    out = np.empty(N_JOINTS)
+    _ext().motor_inertia(_params(params), out)
     return out
 
 

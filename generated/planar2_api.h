@@ -82,6 +82,12 @@ int fopid_planar2_gear_ratio(const double *p, double *n);
  */
 int fopid_planar2_amplifier_gain(const double *p, double *K_A);
 
+/* Per joint the rotor and gear inertia n^2 J_m + J_g reflected to the joint [kg m^2] (0 without motors).
+ *   in  p[18]
+ *   out J[2]
+ */
+int fopid_planar2_motor_inertia(const double *p, double *J);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[4]
  *   in  u[2]
@@ -134,6 +140,40 @@ int fopid_planar2_state_jacobians_inductance(const double *x, const double *u, c
  */
 int fopid_planar2_rk4_substep_inductance(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
+/* dx/dt = f(x, u) of the two-inertia drive (generators/drive.py), x = (q, qd, theta, omega).
+ *   in  x[8]
+ *   in  u[2]
+ *   in  p[31]
+ *   out xdot[8]
+ */
+int fopid_planar2_state_derivative_drive(const double *x, const double *u, const double *p, double *xdot);
+
+/* One RK4 step of length h [s], x = (q, qd, theta, omega).
+ *   in  x[8]
+ *   in  u[2]
+ *   in  p[31]
+ *   in  h[1]
+ *   out x_next[8]
+ */
+int fopid_planar2_rk4_substep_drive(const double *x, const double *u, const double *p, const double *h, double *x_next);
+
+/* dx/dt = f(x, u) of the two-inertia drive (generators/drive.py), x = (q, qd, i_a, theta, omega).
+ *   in  x[10]
+ *   in  u[2]
+ *   in  p[31]
+ *   out xdot[10]
+ */
+int fopid_planar2_state_derivative_inductance_drive(const double *x, const double *u, const double *p, double *xdot);
+
+/* One RK4 step of length h [s], x = (q, qd, i_a, theta, omega).
+ *   in  x[10]
+ *   in  u[2]
+ *   in  p[31]
+ *   in  h[1]
+ *   out x_next[10]
+ */
+int fopid_planar2_rk4_substep_inductance_drive(const double *x, const double *u, const double *p, const double *h, double *x_next);
+
 #include "controller_api.h"
 #include "servoio_api.h"
 #include "metrics_api.h"
@@ -169,6 +209,40 @@ int fopid_planar2_closed_loop_inductance(const double *p, const double *ctrl_cfg
         double *traj, double *status);
 /* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
 int fopid_planar2_closed_loop_batch_inductance(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
+int fopid_planar2_plant_step_drive(const double *x, const double *u, const double *p,
+        double period, int substeps, double *x_next);  /* 8 states */
+/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
+int fopid_planar2_closed_loop_segment_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,
+        double *io_state, double *traj, double *status);
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_planar2_closed_loop_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
+/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
+int fopid_planar2_closed_loop_batch_drive(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
+int fopid_planar2_plant_step_inductance_drive(const double *x, const double *u, const double *p,
+        double period, int substeps, double *x_next);  /* 10 states */
+/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
+int fopid_planar2_closed_loop_segment_inductance_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,
+        double *io_state, double *traj, double *status);
+/* One whole closed-loop run (the batch kernel); see api.c. */
+int fopid_planar2_closed_loop_inductance_drive(const double *p, const double *ctrl_cfg, const double *io_cfg,
+        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        double *traj, double *status);
+/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
+int fopid_planar2_closed_loop_batch_inductance_drive(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
         const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
         const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
         long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);

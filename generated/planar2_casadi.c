@@ -36,6 +36,11 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -44,8 +49,11 @@ extern "C" {
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_f9 CASADI_PREFIX(f9)
+#define casadi_fmax CASADI_PREFIX(fmax)
+#define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -53,6 +61,7 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -71,6 +80,24 @@ extern "C" {
 #endif
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fmax(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>y ? x : y;
+#else
+  return fmax(x, y);
+#endif
+}
+
+casadi_real casadi_fmin(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x<y ? x : y;
+#else
+  return fmin(x, y);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fopid_planar2__casadi_version(int* major, int* minor, int* patch) {
@@ -91,6 +118,8 @@ static const casadi_int casadi_s5[3] = {1, 1, 1};
 static const casadi_int casadi_s6[3] = {6, 1, 1};
 static const casadi_int casadi_s7[3] = {36, 1, 1};
 static const casadi_int casadi_s8[3] = {12, 1, 1};
+static const casadi_int casadi_s9[3] = {31, 1, 1};
+static const casadi_int casadi_s10[3] = {10, 1, 1};
 
 /* fopid_planar2_cs_mass_matrix:(q[2],p[18])->(M[4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1330,8 +1359,103 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_amplifier_gain_work_bytes(casadi_int *
   return 0;
 }
 
-/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+/* fopid_planar2_cs_motor_inertia:(p[18])->(J[2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2;
+  a0=arg[0]? arg[0][15] : 0;
+  a1=arg[0]? arg[0][13] : 0;
+  a2=arg[0]? arg[0][8] : 0;
+  a2=casadi_sq(a2);
+  a1=(a1*a2);
+  a0=(a0+a1);
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_motor_inertia_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_motor_inertia_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_motor_inertia_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_motor_inertia_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_motor_inertia_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -1446,7 +1570,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_checkout(void) {
@@ -1529,7 +1653,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_work_bytes(casadi_int
 }
 
 /* fopid_planar2_cs_state_jacobians:(x[4],u[2],p[18])->(A[16],B[8]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1777,7 +1901,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_checkout(void) {
@@ -1862,7 +1986,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_work_bytes(casadi_int 
 }
 
 /* fopid_planar2_cs_rk4_substep:(x[4],u[2],p[18],h)->(x_next[4]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2202,7 +2326,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_checkout(void) {
@@ -2287,7 +2411,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_work_bytes(casadi_int *sz_
 }
 
 /* fopid_planar2_cs_state_derivative_inductance:(x[6],u[2],p[18])->(xdot[6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -2416,7 +2540,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_checkout(void) {
@@ -2499,7 +2623,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_work_bytes
 }
 
 /* fopid_planar2_cs_state_jacobians_inductance:(x[6],u[2],p[18])->(A[36],B[12]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2779,7 +2903,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_checkout(void) {
@@ -2864,7 +2988,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_work_bytes(
 }
 
 /* fopid_planar2_cs_rk4_substep_inductance:(x[6],u[2],p[18],h)->(x_next[6]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3281,7 +3405,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_checkout(void) {
@@ -3357,6 +3481,2309 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_work(casadi_int
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative_drive:(x[8],u[2],p[31])->(xdot[8]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[2]? arg[2][26] : 0;
+  a03=arg[2]? arg[2][18] : 0;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=arg[0]? arg[0][0] : 0;
+  a04=(a04-a05);
+  a06=(a03<a04);
+  a07=0.;
+  a08=arg[2]? arg[2][20] : 0;
+  a09=(a04-a03);
+  a09=(a08*a09);
+  a10=arg[2]? arg[2][22] : 0;
+  a11=arg[0]? arg[0][6] : 0;
+  a12=(a11-a00);
+  a13=(a10*a12);
+  a09=(a09+a13);
+  a09=casadi_fmax(a07,a09);
+  a09=(a06?a09:0);
+  a06=(!a06);
+  a13=(-a03);
+  a13=(a04<a13);
+  a04=(a04+a03);
+  a08=(a08*a04);
+  a10=(a10*a12);
+  a08=(a08+a10);
+  a08=casadi_fmin(a07,a08);
+  a13=(a13?a08:0);
+  a06=(a06?a13:0);
+  a09=(a09+a06);
+  a09=(a02*a09);
+  a06=(a02*a09);
+  a13=1.;
+  a08=(a13-a02);
+  a10=arg[2]? arg[2][12] : 0;
+  a12=arg[2]? arg[2][10] : 0;
+  a10=(a10*a12);
+  a04=arg[2]? arg[2][8] : 0;
+  a10=(a10*a04);
+  a03=arg[2]? arg[2][9] : 0;
+  a10=(a10/a03);
+  a14=arg[1]? arg[1][0] : 0;
+  a14=(a10*a14);
+  a08=(a08*a14);
+  a06=(a06+a08);
+  a08=arg[2]? arg[2][2] : 0;
+  a15=arg[2]? arg[2][4] : 0;
+  a16=arg[0]? arg[0][1] : 0;
+  a17=cos(a16);
+  a18=cos(a05);
+  a19=arg[2]? arg[2][7] : 0;
+  a18=(a18*a19);
+  a20=(a17*a18);
+  a21=sin(a16);
+  a05=sin(a05);
+  a05=(a05*a19);
+  a19=arg[2]? arg[2][0] : 0;
+  a22=(a00*a19);
+  a22=(a00*a22);
+  a05=(a05-a22);
+  a22=(a21*a05);
+  a20=(a20-a22);
+  a20=(a15*a20);
+  a22=(a08*a20);
+  a23=arg[2]? arg[2][1] : 0;
+  a24=arg[2]? arg[2][3] : 0;
+  a25=(a24*a18);
+  a25=(a23*a25);
+  a25=(a22+a25);
+  a05=(a17*a05);
+  a18=(a21*a18);
+  a05=(a05+a18);
+  a18=(a00+a01);
+  a26=(a18*a08);
+  a18=(a18*a26);
+  a05=(a05-a18);
+  a05=(a15*a05);
+  a21=(a21*a05);
+  a20=(a17*a20);
+  a21=(a21+a20);
+  a21=(a19*a21);
+  a25=(a25+a21);
+  a06=(a06-a25);
+  a25=(a13-a02);
+  a21=arg[2]? arg[2][16] : 0;
+  a20=arg[2]? arg[2][14] : 0;
+  a04=casadi_sq(a04);
+  a20=(a20*a04);
+  a21=(a21+a20);
+  a20=arg[2]? arg[2][11] : 0;
+  a20=(a20*a12);
+  a20=(a20/a03);
+  a20=(a20*a04);
+  a21=(a21+a20);
+  a25=(a25*a21);
+  a25=(a25*a00);
+  a06=(a06-a25);
+  a25=arg[2]? arg[2][6] : 0;
+  a20=casadi_sq(a08);
+  a20=(a15*a20);
+  a25=(a25+a20);
+  a08=(a15*a08);
+  a20=(a17*a08);
+  a20=(a19*a20);
+  a20=(a25+a20);
+  a03=arg[2]? arg[2][15] : 0;
+  a12=arg[2]? arg[2][13] : 0;
+  a12=(a12*a04);
+  a03=(a03+a12);
+  a12=(a25+a03);
+  a04=arg[2]? arg[2][27] : 0;
+  a05=arg[2]? arg[2][25] : 0;
+  a18=(a04*a05);
+  a12=(a12-a18);
+  a18=(a20/a12);
+  a26=arg[2]? arg[2][19] : 0;
+  a27=arg[0]? arg[0][5] : 0;
+  a27=(a27-a16);
+  a16=(a26<a27);
+  a28=arg[2]? arg[2][21] : 0;
+  a29=(a27-a26);
+  a29=(a28*a29);
+  a30=arg[2]? arg[2][23] : 0;
+  a31=arg[0]? arg[0][7] : 0;
+  a32=(a31-a01);
+  a33=(a30*a32);
+  a29=(a29+a33);
+  a29=casadi_fmax(a07,a29);
+  a29=(a16?a29:0);
+  a16=(!a16);
+  a33=(-a26);
+  a33=(a27<a33);
+  a27=(a27+a26);
+  a28=(a28*a27);
+  a30=(a30*a32);
+  a28=(a28+a30);
+  a07=casadi_fmin(a07,a28);
+  a33=(a33?a07:0);
+  a16=(a16?a33:0);
+  a29=(a29+a16);
+  a29=(a04*a29);
+  a16=(a04*a29);
+  a33=(a13-a04);
+  a07=arg[1]? arg[1][1] : 0;
+  a10=(a10*a07);
+  a33=(a33*a10);
+  a16=(a16+a33);
+  a16=(a16-a22);
+  a22=(a13-a04);
+  a22=(a22*a21);
+  a22=(a22*a01);
+  a16=(a16-a22);
+  a22=(a18*a16);
+  a06=(a06-a22);
+  a22=arg[2]? arg[2][5] : 0;
+  a23=casadi_sq(a23);
+  a24=(a24*a23);
+  a22=(a22+a24);
+  a17=(a17*a08);
+  a17=(a19*a17);
+  a25=(a25+a17);
+  a25=(a25+a17);
+  a19=casadi_sq(a19);
+  a15=(a15*a19);
+  a25=(a25+a15);
+  a22=(a22+a25);
+  a22=(a22+a03);
+  a03=arg[2]? arg[2][24] : 0;
+  a25=(a02*a03);
+  a22=(a22-a25);
+  a20=(a18*a20);
+  a22=(a22-a20);
+  a06=(a06/a22);
+  if (res[0]!=0) res[0][2]=a06;
+  a16=(a16/a12);
+  a18=(a18*a06);
+  a16=(a16-a18);
+  if (res[0]!=0) res[0][3]=a16;
+  a18=(a02*a11);
+  a12=(a13-a02);
+  a12=(a12*a00);
+  a18=(a18+a12);
+  if (res[0]!=0) res[0][4]=a18;
+  a18=(a04*a31);
+  a12=(a13-a04);
+  a12=(a12*a01);
+  a18=(a18+a12);
+  if (res[0]!=0) res[0][5]=a18;
+  a11=(a21*a11);
+  a14=(a14-a11);
+  a14=(a14-a09);
+  a14=(a02*a14);
+  a09=(a13-a02);
+  a03=(a03+a09);
+  a14=(a14/a03);
+  a02=(a13-a02);
+  a02=(a02*a06);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][6]=a14;
+  a21=(a21*a31);
+  a10=(a10-a21);
+  a10=(a10-a29);
+  a10=(a04*a10);
+  a29=(a13-a04);
+  a05=(a05+a29);
+  a10=(a10/a05);
+  a13=(a13-a04);
+  a13=(a13*a16);
+  a10=(a10+a13);
+  if (res[0]!=0) res[0][7]=a10;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_drive_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_state_derivative_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_rk4_substep_drive:(x[8],u[2],p[31],h)->(x_next[8]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][2] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[2]? arg[2][26] : 0;
+  a07=arg[2]? arg[2][18] : 0;
+  a08=arg[0]? arg[0][4] : 0;
+  a09=(a08-a00);
+  a10=(a07<a09);
+  a11=0.;
+  a12=arg[2]? arg[2][20] : 0;
+  a13=(a09-a07);
+  a13=(a12*a13);
+  a14=arg[2]? arg[2][22] : 0;
+  a15=arg[0]? arg[0][6] : 0;
+  a16=(a15-a03);
+  a17=(a14*a16);
+  a13=(a13+a17);
+  a13=casadi_fmax(a11,a13);
+  a13=(a10?a13:0);
+  a10=(!a10);
+  a17=(-a07);
+  a18=(a09<a17);
+  a09=(a09+a07);
+  a09=(a12*a09);
+  a16=(a14*a16);
+  a09=(a09+a16);
+  a09=casadi_fmin(a11,a09);
+  a18=(a18?a09:0);
+  a10=(a10?a18:0);
+  a13=(a13+a10);
+  a13=(a06*a13);
+  a10=(a06*a13);
+  a18=1.;
+  a09=(a18-a06);
+  a16=arg[2]? arg[2][12] : 0;
+  a19=arg[2]? arg[2][10] : 0;
+  a16=(a16*a19);
+  a20=arg[2]? arg[2][8] : 0;
+  a16=(a16*a20);
+  a21=arg[2]? arg[2][9] : 0;
+  a16=(a16/a21);
+  a22=arg[1]? arg[1][0] : 0;
+  a22=(a16*a22);
+  a09=(a09*a22);
+  a10=(a10+a09);
+  a23=arg[2]? arg[2][2] : 0;
+  a24=arg[2]? arg[2][4] : 0;
+  a25=arg[0]? arg[0][1] : 0;
+  a26=cos(a25);
+  a27=cos(a00);
+  a28=arg[2]? arg[2][7] : 0;
+  a27=(a27*a28);
+  a29=(a26*a27);
+  a30=sin(a25);
+  a31=sin(a00);
+  a31=(a31*a28);
+  a32=arg[2]? arg[2][0] : 0;
+  a33=(a03*a32);
+  a33=(a03*a33);
+  a31=(a31-a33);
+  a33=(a30*a31);
+  a29=(a29-a33);
+  a29=(a24*a29);
+  a33=(a23*a29);
+  a34=arg[2]? arg[2][1] : 0;
+  a35=arg[2]? arg[2][3] : 0;
+  a36=(a35*a27);
+  a36=(a34*a36);
+  a36=(a33+a36);
+  a31=(a26*a31);
+  a27=(a30*a27);
+  a31=(a31+a27);
+  a27=arg[0]? arg[0][3] : 0;
+  a37=(a03+a27);
+  a38=(a37*a23);
+  a37=(a37*a38);
+  a31=(a31-a37);
+  a31=(a24*a31);
+  a30=(a30*a31);
+  a29=(a26*a29);
+  a30=(a30+a29);
+  a30=(a32*a30);
+  a36=(a36+a30);
+  a10=(a10-a36);
+  a36=(a18-a06);
+  a30=arg[2]? arg[2][16] : 0;
+  a29=arg[2]? arg[2][14] : 0;
+  a20=casadi_sq(a20);
+  a29=(a29*a20);
+  a30=(a30+a29);
+  a29=arg[2]? arg[2][11] : 0;
+  a29=(a29*a19);
+  a29=(a29/a21);
+  a29=(a29*a20);
+  a30=(a30+a29);
+  a36=(a36*a30);
+  a29=(a36*a03);
+  a10=(a10-a29);
+  a29=arg[2]? arg[2][6] : 0;
+  a21=casadi_sq(a23);
+  a21=(a24*a21);
+  a29=(a29+a21);
+  a21=(a24*a23);
+  a19=(a26*a21);
+  a19=(a32*a19);
+  a19=(a29+a19);
+  a31=arg[2]? arg[2][15] : 0;
+  a37=arg[2]? arg[2][13] : 0;
+  a37=(a37*a20);
+  a31=(a31+a37);
+  a37=(a29+a31);
+  a20=arg[2]? arg[2][27] : 0;
+  a38=arg[2]? arg[2][25] : 0;
+  a39=(a20*a38);
+  a37=(a37-a39);
+  a39=(a19/a37);
+  a40=arg[2]? arg[2][19] : 0;
+  a41=arg[0]? arg[0][5] : 0;
+  a42=(a41-a25);
+  a43=(a40<a42);
+  a44=arg[2]? arg[2][21] : 0;
+  a45=(a42-a40);
+  a45=(a44*a45);
+  a46=arg[2]? arg[2][23] : 0;
+  a47=arg[0]? arg[0][7] : 0;
+  a48=(a47-a27);
+  a49=(a46*a48);
+  a45=(a45+a49);
+  a45=casadi_fmax(a11,a45);
+  a45=(a43?a45:0);
+  a43=(!a43);
+  a49=(-a40);
+  a50=(a42<a49);
+  a42=(a42+a40);
+  a42=(a44*a42);
+  a48=(a46*a48);
+  a42=(a42+a48);
+  a42=casadi_fmin(a11,a42);
+  a50=(a50?a42:0);
+  a43=(a43?a50:0);
+  a45=(a45+a43);
+  a45=(a20*a45);
+  a43=(a20*a45);
+  a50=(a18-a20);
+  a42=arg[1]? arg[1][1] : 0;
+  a16=(a16*a42);
+  a50=(a50*a16);
+  a43=(a43+a50);
+  a43=(a43-a33);
+  a33=(a18-a20);
+  a33=(a33*a30);
+  a42=(a33*a27);
+  a43=(a43-a42);
+  a42=(a39*a43);
+  a10=(a10-a42);
+  a42=arg[2]? arg[2][5] : 0;
+  a48=casadi_sq(a34);
+  a48=(a35*a48);
+  a42=(a42+a48);
+  a26=(a26*a21);
+  a26=(a32*a26);
+  a48=(a29+a26);
+  a48=(a48+a26);
+  a26=casadi_sq(a32);
+  a26=(a24*a26);
+  a48=(a48+a26);
+  a48=(a42+a48);
+  a48=(a48+a31);
+  a51=arg[2]? arg[2][24] : 0;
+  a52=(a06*a51);
+  a48=(a48-a52);
+  a19=(a39*a19);
+  a48=(a48-a19);
+  a10=(a10/a48);
+  a48=(a05*a10);
+  a48=(a03+a48);
+  a19=(2.*a48);
+  a19=(a03+a19);
+  a04=(a01/a04);
+  a53=(a06*a15);
+  a54=(a18-a06);
+  a55=(a54*a03);
+  a53=(a53+a55);
+  a55=(a05*a53);
+  a55=(a08+a55);
+  a56=(a05*a03);
+  a56=(a00+a56);
+  a55=(a55-a56);
+  a57=(a07<a55);
+  a58=(a55-a07);
+  a58=(a12*a58);
+  a59=(a30*a15);
+  a59=(a22-a59);
+  a59=(a59-a13);
+  a59=(a06*a59);
+  a13=(a18-a06);
+  a51=(a51+a13);
+  a59=(a59/a51);
+  a13=(a18-a06);
+  a60=(a13*a10);
+  a59=(a59+a60);
+  a60=(a05*a59);
+  a60=(a15+a60);
+  a61=(a60-a48);
+  a62=(a14*a61);
+  a58=(a58+a62);
+  a58=casadi_fmax(a11,a58);
+  a58=(a57?a58:0);
+  a57=(!a57);
+  a62=(a55<a17);
+  a55=(a55+a07);
+  a55=(a12*a55);
+  a61=(a14*a61);
+  a55=(a55+a61);
+  a55=casadi_fmin(a11,a55);
+  a62=(a62?a55:0);
+  a57=(a57?a62:0);
+  a58=(a58+a57);
+  a58=(a06*a58);
+  a57=(a06*a58);
+  a57=(a57+a09);
+  a62=(a05*a27);
+  a62=(a25+a62);
+  a55=cos(a62);
+  a61=cos(a56);
+  a61=(a61*a28);
+  a63=(a55*a61);
+  a64=sin(a62);
+  a56=sin(a56);
+  a56=(a56*a28);
+  a65=(a48*a32);
+  a65=(a48*a65);
+  a56=(a56-a65);
+  a65=(a64*a56);
+  a63=(a63-a65);
+  a63=(a24*a63);
+  a65=(a23*a63);
+  a66=(a35*a61);
+  a66=(a34*a66);
+  a66=(a65+a66);
+  a56=(a55*a56);
+  a61=(a64*a61);
+  a56=(a56+a61);
+  a43=(a43/a37);
+  a39=(a39*a10);
+  a43=(a43-a39);
+  a39=(a05*a43);
+  a39=(a27+a39);
+  a61=(a48+a39);
+  a67=(a61*a23);
+  a61=(a61*a67);
+  a56=(a56-a61);
+  a56=(a24*a56);
+  a64=(a64*a56);
+  a63=(a55*a63);
+  a64=(a64+a63);
+  a64=(a32*a64);
+  a66=(a66+a64);
+  a57=(a57-a66);
+  a66=(a36*a48);
+  a57=(a57-a66);
+  a66=(a55*a21);
+  a66=(a32*a66);
+  a66=(a29+a66);
+  a64=(a66/a37);
+  a63=(a20*a47);
+  a56=(a18-a20);
+  a61=(a56*a27);
+  a63=(a63+a61);
+  a61=(a05*a63);
+  a61=(a41+a61);
+  a61=(a61-a62);
+  a62=(a40<a61);
+  a67=(a61-a40);
+  a67=(a44*a67);
+  a68=(a30*a47);
+  a68=(a16-a68);
+  a68=(a68-a45);
+  a68=(a20*a68);
+  a45=(a18-a20);
+  a38=(a38+a45);
+  a68=(a68/a38);
+  a18=(a18-a20);
+  a45=(a18*a43);
+  a68=(a68+a45);
+  a05=(a05*a68);
+  a05=(a47+a05);
+  a45=(a05-a39);
+  a69=(a46*a45);
+  a67=(a67+a69);
+  a67=casadi_fmax(a11,a67);
+  a67=(a62?a67:0);
+  a62=(!a62);
+  a69=(a61<a49);
+  a61=(a61+a40);
+  a61=(a44*a61);
+  a45=(a46*a45);
+  a61=(a61+a45);
+  a61=casadi_fmin(a11,a61);
+  a69=(a69?a61:0);
+  a62=(a62?a69:0);
+  a67=(a67+a62);
+  a67=(a20*a67);
+  a62=(a20*a67);
+  a62=(a62+a50);
+  a62=(a62-a65);
+  a65=(a33*a39);
+  a62=(a62-a65);
+  a65=(a64*a62);
+  a57=(a57-a65);
+  a55=(a55*a21);
+  a55=(a32*a55);
+  a65=(a29+a55);
+  a65=(a65+a55);
+  a65=(a65+a26);
+  a65=(a42+a65);
+  a65=(a65+a31);
+  a65=(a65-a52);
+  a66=(a64*a66);
+  a65=(a65-a66);
+  a57=(a57/a65);
+  a65=(a04*a57);
+  a65=(a03+a65);
+  a66=(2.*a65);
+  a19=(a19+a66);
+  a66=(a06*a60);
+  a55=(a54*a48);
+  a66=(a66+a55);
+  a55=(a04*a66);
+  a55=(a08+a55);
+  a48=(a04*a48);
+  a48=(a00+a48);
+  a55=(a55-a48);
+  a69=(a07<a55);
+  a61=(a55-a07);
+  a61=(a12*a61);
+  a60=(a30*a60);
+  a60=(a22-a60);
+  a60=(a60-a58);
+  a60=(a06*a60);
+  a60=(a60/a51);
+  a58=(a13*a57);
+  a60=(a60+a58);
+  a58=(a04*a60);
+  a58=(a15+a58);
+  a45=(a58-a65);
+  a70=(a14*a45);
+  a61=(a61+a70);
+  a61=casadi_fmax(a11,a61);
+  a61=(a69?a61:0);
+  a69=(!a69);
+  a70=(a55<a17);
+  a55=(a55+a07);
+  a55=(a12*a55);
+  a45=(a14*a45);
+  a55=(a55+a45);
+  a55=casadi_fmin(a11,a55);
+  a70=(a70?a55:0);
+  a69=(a69?a70:0);
+  a61=(a61+a69);
+  a61=(a06*a61);
+  a69=(a06*a61);
+  a69=(a69+a09);
+  a70=(a04*a39);
+  a70=(a25+a70);
+  a55=cos(a70);
+  a45=cos(a48);
+  a45=(a45*a28);
+  a71=(a55*a45);
+  a72=sin(a70);
+  a48=sin(a48);
+  a48=(a48*a28);
+  a73=(a65*a32);
+  a73=(a65*a73);
+  a48=(a48-a73);
+  a73=(a72*a48);
+  a71=(a71-a73);
+  a71=(a24*a71);
+  a73=(a23*a71);
+  a74=(a35*a45);
+  a74=(a34*a74);
+  a74=(a73+a74);
+  a48=(a55*a48);
+  a45=(a72*a45);
+  a48=(a48+a45);
+  a62=(a62/a37);
+  a64=(a64*a57);
+  a62=(a62-a64);
+  a64=(a04*a62);
+  a64=(a27+a64);
+  a45=(a65+a64);
+  a75=(a45*a23);
+  a45=(a45*a75);
+  a48=(a48-a45);
+  a48=(a24*a48);
+  a72=(a72*a48);
+  a71=(a55*a71);
+  a72=(a72+a71);
+  a72=(a32*a72);
+  a74=(a74+a72);
+  a69=(a69-a74);
+  a74=(a36*a65);
+  a69=(a69-a74);
+  a74=(a55*a21);
+  a74=(a32*a74);
+  a74=(a29+a74);
+  a72=(a74/a37);
+  a71=(a20*a05);
+  a48=(a56*a39);
+  a71=(a71+a48);
+  a48=(a04*a71);
+  a48=(a41+a48);
+  a48=(a48-a70);
+  a70=(a40<a48);
+  a45=(a48-a40);
+  a45=(a44*a45);
+  a05=(a30*a05);
+  a05=(a16-a05);
+  a05=(a05-a67);
+  a05=(a20*a05);
+  a05=(a05/a38);
+  a67=(a18*a62);
+  a05=(a05+a67);
+  a04=(a04*a05);
+  a04=(a47+a04);
+  a67=(a04-a64);
+  a75=(a46*a67);
+  a45=(a45+a75);
+  a45=casadi_fmax(a11,a45);
+  a45=(a70?a45:0);
+  a70=(!a70);
+  a75=(a48<a49);
+  a48=(a48+a40);
+  a48=(a44*a48);
+  a67=(a46*a67);
+  a48=(a48+a67);
+  a48=casadi_fmin(a11,a48);
+  a75=(a75?a48:0);
+  a70=(a70?a75:0);
+  a45=(a45+a70);
+  a45=(a20*a45);
+  a70=(a20*a45);
+  a70=(a70+a50);
+  a70=(a70-a73);
+  a73=(a33*a64);
+  a70=(a70-a73);
+  a73=(a72*a70);
+  a69=(a69-a73);
+  a55=(a55*a21);
+  a55=(a32*a55);
+  a73=(a29+a55);
+  a73=(a73+a55);
+  a73=(a73+a26);
+  a73=(a42+a73);
+  a73=(a73+a31);
+  a73=(a73-a52);
+  a74=(a72*a74);
+  a73=(a73-a74);
+  a69=(a69/a73);
+  a73=(a01*a69);
+  a73=(a03+a73);
+  a19=(a19+a73);
+  a19=(a02*a19);
+  a19=(a00+a19);
+  if (res[0]!=0) res[0][0]=a19;
+  a39=(2.*a39);
+  a39=(a27+a39);
+  a19=(2.*a64);
+  a39=(a39+a19);
+  a70=(a70/a37);
+  a72=(a72*a69);
+  a70=(a70-a72);
+  a72=(a01*a70);
+  a72=(a27+a72);
+  a39=(a39+a72);
+  a39=(a02*a39);
+  a39=(a25+a39);
+  if (res[0]!=0) res[0][1]=a39;
+  a57=(2.*a57);
+  a10=(a10+a57);
+  a57=(2.*a69);
+  a10=(a10+a57);
+  a57=(a06*a58);
+  a39=(a54*a65);
+  a57=(a57+a39);
+  a39=(a01*a57);
+  a39=(a08+a39);
+  a65=(a01*a65);
+  a00=(a00+a65);
+  a39=(a39-a00);
+  a65=(a07<a39);
+  a19=(a39-a07);
+  a19=(a12*a19);
+  a58=(a30*a58);
+  a58=(a22-a58);
+  a58=(a58-a61);
+  a58=(a06*a58);
+  a58=(a58/a51);
+  a69=(a13*a69);
+  a58=(a58+a69);
+  a69=(a01*a58);
+  a69=(a15+a69);
+  a61=(a69-a73);
+  a74=(a14*a61);
+  a19=(a19+a74);
+  a19=casadi_fmax(a11,a19);
+  a19=(a65?a19:0);
+  a65=(!a65);
+  a17=(a39<a17);
+  a39=(a39+a07);
+  a12=(a12*a39);
+  a14=(a14*a61);
+  a12=(a12+a14);
+  a12=casadi_fmin(a11,a12);
+  a17=(a17?a12:0);
+  a65=(a65?a17:0);
+  a19=(a19+a65);
+  a19=(a06*a19);
+  a65=(a06*a19);
+  a65=(a65+a09);
+  a09=(a01*a64);
+  a25=(a25+a09);
+  a09=cos(a25);
+  a17=cos(a00);
+  a17=(a17*a28);
+  a12=(a09*a17);
+  a14=sin(a25);
+  a00=sin(a00);
+  a00=(a00*a28);
+  a28=(a73*a32);
+  a28=(a73*a28);
+  a00=(a00-a28);
+  a28=(a14*a00);
+  a12=(a12-a28);
+  a12=(a24*a12);
+  a28=(a23*a12);
+  a35=(a35*a17);
+  a34=(a34*a35);
+  a34=(a28+a34);
+  a00=(a09*a00);
+  a17=(a14*a17);
+  a00=(a00+a17);
+  a17=(a73+a72);
+  a23=(a17*a23);
+  a17=(a17*a23);
+  a00=(a00-a17);
+  a24=(a24*a00);
+  a14=(a14*a24);
+  a12=(a09*a12);
+  a14=(a14+a12);
+  a14=(a32*a14);
+  a34=(a34+a14);
+  a65=(a65-a34);
+  a36=(a36*a73);
+  a65=(a65-a36);
+  a36=(a09*a21);
+  a36=(a32*a36);
+  a36=(a29+a36);
+  a34=(a36/a37);
+  a14=(a20*a04);
+  a64=(a56*a64);
+  a14=(a14+a64);
+  a64=(a01*a14);
+  a64=(a41+a64);
+  a64=(a64-a25);
+  a25=(a40<a64);
+  a12=(a64-a40);
+  a12=(a44*a12);
+  a04=(a30*a04);
+  a04=(a16-a04);
+  a04=(a04-a45);
+  a04=(a20*a04);
+  a04=(a04/a38);
+  a45=(a18*a70);
+  a04=(a04+a45);
+  a01=(a01*a04);
+  a01=(a47+a01);
+  a45=(a01-a72);
+  a24=(a46*a45);
+  a12=(a12+a24);
+  a12=casadi_fmax(a11,a12);
+  a12=(a25?a12:0);
+  a25=(!a25);
+  a49=(a64<a49);
+  a64=(a64+a40);
+  a44=(a44*a64);
+  a46=(a46*a45);
+  a44=(a44+a46);
+  a11=casadi_fmin(a11,a44);
+  a49=(a49?a11:0);
+  a25=(a25?a49:0);
+  a12=(a12+a25);
+  a12=(a20*a12);
+  a25=(a20*a12);
+  a25=(a25+a50);
+  a25=(a25-a28);
+  a33=(a33*a72);
+  a25=(a25-a33);
+  a33=(a34*a25);
+  a65=(a65-a33);
+  a09=(a09*a21);
+  a32=(a32*a09);
+  a29=(a29+a32);
+  a29=(a29+a32);
+  a29=(a29+a26);
+  a42=(a42+a29);
+  a42=(a42+a31);
+  a42=(a42-a52);
+  a36=(a34*a36);
+  a42=(a42-a36);
+  a65=(a65/a42);
+  a10=(a10+a65);
+  a10=(a02*a10);
+  a03=(a03+a10);
+  if (res[0]!=0) res[0][2]=a03;
+  a62=(2.*a62);
+  a43=(a43+a62);
+  a70=(2.*a70);
+  a43=(a43+a70);
+  a25=(a25/a37);
+  a34=(a34*a65);
+  a25=(a25-a34);
+  a43=(a43+a25);
+  a43=(a02*a43);
+  a27=(a27+a43);
+  if (res[0]!=0) res[0][3]=a27;
+  a66=(2.*a66);
+  a53=(a53+a66);
+  a57=(2.*a57);
+  a53=(a53+a57);
+  a57=(a06*a69);
+  a54=(a54*a73);
+  a57=(a57+a54);
+  a53=(a53+a57);
+  a53=(a02*a53);
+  a08=(a08+a53);
+  if (res[0]!=0) res[0][4]=a08;
+  a71=(2.*a71);
+  a63=(a63+a71);
+  a14=(2.*a14);
+  a63=(a63+a14);
+  a14=(a20*a01);
+  a56=(a56*a72);
+  a14=(a14+a56);
+  a63=(a63+a14);
+  a63=(a02*a63);
+  a41=(a41+a63);
+  if (res[0]!=0) res[0][5]=a41;
+  a60=(2.*a60);
+  a59=(a59+a60);
+  a58=(2.*a58);
+  a59=(a59+a58);
+  a69=(a30*a69);
+  a22=(a22-a69);
+  a22=(a22-a19);
+  a06=(a06*a22);
+  a06=(a06/a51);
+  a13=(a13*a65);
+  a06=(a06+a13);
+  a59=(a59+a06);
+  a59=(a02*a59);
+  a15=(a15+a59);
+  if (res[0]!=0) res[0][6]=a15;
+  a05=(2.*a05);
+  a68=(a68+a05);
+  a04=(2.*a04);
+  a68=(a68+a04);
+  a30=(a30*a01);
+  a16=(a16-a30);
+  a16=(a16-a12);
+  a20=(a20*a16);
+  a20=(a20/a38);
+  a18=(a18*a25);
+  a20=(a20+a18);
+  a68=(a68+a20);
+  a02=(a02*a68);
+  a47=(a47+a02);
+  if (res[0]!=0) res[0][7]=a47;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_drive_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_rk4_substep_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    case 3: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative_inductance_drive:(x[10],u[2],p[31])->(xdot[10]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[2]? arg[2][26] : 0;
+  a03=arg[2]? arg[2][18] : 0;
+  a04=arg[0]? arg[0][6] : 0;
+  a05=arg[0]? arg[0][0] : 0;
+  a04=(a04-a05);
+  a06=(a03<a04);
+  a07=0.;
+  a08=arg[2]? arg[2][20] : 0;
+  a09=(a04-a03);
+  a09=(a08*a09);
+  a10=arg[2]? arg[2][22] : 0;
+  a11=arg[0]? arg[0][8] : 0;
+  a12=(a11-a00);
+  a13=(a10*a12);
+  a09=(a09+a13);
+  a09=casadi_fmax(a07,a09);
+  a09=(a06?a09:0);
+  a06=(!a06);
+  a13=(-a03);
+  a13=(a04<a13);
+  a04=(a04+a03);
+  a08=(a08*a04);
+  a10=(a10*a12);
+  a08=(a08+a10);
+  a08=casadi_fmin(a07,a08);
+  a13=(a13?a08:0);
+  a06=(a06?a13:0);
+  a09=(a09+a06);
+  a09=(a02*a09);
+  a06=(a02*a09);
+  a13=1.;
+  a08=(a13-a02);
+  a10=arg[2]? arg[2][8] : 0;
+  a12=arg[2]? arg[2][10] : 0;
+  a04=(a10*a12);
+  a03=arg[0]? arg[0][4] : 0;
+  a04=(a04*a03);
+  a08=(a08*a04);
+  a06=(a06+a08);
+  a08=arg[2]? arg[2][2] : 0;
+  a14=arg[2]? arg[2][4] : 0;
+  a15=arg[0]? arg[0][1] : 0;
+  a16=cos(a15);
+  a17=cos(a05);
+  a18=arg[2]? arg[2][7] : 0;
+  a17=(a17*a18);
+  a19=(a16*a17);
+  a20=sin(a15);
+  a05=sin(a05);
+  a05=(a05*a18);
+  a18=arg[2]? arg[2][0] : 0;
+  a21=(a00*a18);
+  a21=(a00*a21);
+  a05=(a05-a21);
+  a21=(a20*a05);
+  a19=(a19-a21);
+  a19=(a14*a19);
+  a21=(a08*a19);
+  a22=arg[2]? arg[2][1] : 0;
+  a23=arg[2]? arg[2][3] : 0;
+  a24=(a23*a17);
+  a24=(a22*a24);
+  a24=(a21+a24);
+  a05=(a16*a05);
+  a17=(a20*a17);
+  a05=(a05+a17);
+  a17=(a00+a01);
+  a25=(a17*a08);
+  a17=(a17*a25);
+  a05=(a05-a17);
+  a05=(a14*a05);
+  a20=(a20*a05);
+  a19=(a16*a19);
+  a20=(a20+a19);
+  a20=(a18*a20);
+  a24=(a24+a20);
+  a06=(a06-a24);
+  a24=(a13-a02);
+  a20=arg[2]? arg[2][16] : 0;
+  a19=arg[2]? arg[2][14] : 0;
+  a05=casadi_sq(a10);
+  a19=(a19*a05);
+  a20=(a20+a19);
+  a24=(a24*a20);
+  a24=(a24*a00);
+  a06=(a06-a24);
+  a24=arg[2]? arg[2][6] : 0;
+  a19=casadi_sq(a08);
+  a19=(a14*a19);
+  a24=(a24+a19);
+  a08=(a14*a08);
+  a19=(a16*a08);
+  a19=(a18*a19);
+  a19=(a24+a19);
+  a17=arg[2]? arg[2][15] : 0;
+  a25=arg[2]? arg[2][13] : 0;
+  a25=(a25*a05);
+  a17=(a17+a25);
+  a25=(a24+a17);
+  a05=arg[2]? arg[2][27] : 0;
+  a26=arg[2]? arg[2][25] : 0;
+  a27=(a05*a26);
+  a25=(a25-a27);
+  a27=(a19/a25);
+  a28=arg[2]? arg[2][19] : 0;
+  a29=arg[0]? arg[0][7] : 0;
+  a29=(a29-a15);
+  a15=(a28<a29);
+  a30=arg[2]? arg[2][21] : 0;
+  a31=(a29-a28);
+  a31=(a30*a31);
+  a32=arg[2]? arg[2][23] : 0;
+  a33=arg[0]? arg[0][9] : 0;
+  a34=(a33-a01);
+  a35=(a32*a34);
+  a31=(a31+a35);
+  a31=casadi_fmax(a07,a31);
+  a31=(a15?a31:0);
+  a15=(!a15);
+  a35=(-a28);
+  a35=(a29<a35);
+  a29=(a29+a28);
+  a30=(a30*a29);
+  a32=(a32*a34);
+  a30=(a30+a32);
+  a07=casadi_fmin(a07,a30);
+  a35=(a35?a07:0);
+  a15=(a15?a35:0);
+  a31=(a31+a15);
+  a31=(a05*a31);
+  a15=(a05*a31);
+  a35=(a13-a05);
+  a12=(a10*a12);
+  a07=arg[0]? arg[0][5] : 0;
+  a12=(a12*a07);
+  a35=(a35*a12);
+  a15=(a15+a35);
+  a15=(a15-a21);
+  a21=(a13-a05);
+  a21=(a21*a20);
+  a21=(a21*a01);
+  a15=(a15-a21);
+  a21=(a27*a15);
+  a06=(a06-a21);
+  a21=arg[2]? arg[2][5] : 0;
+  a22=casadi_sq(a22);
+  a23=(a23*a22);
+  a21=(a21+a23);
+  a16=(a16*a08);
+  a16=(a18*a16);
+  a24=(a24+a16);
+  a24=(a24+a16);
+  a18=casadi_sq(a18);
+  a14=(a14*a18);
+  a24=(a24+a14);
+  a21=(a21+a24);
+  a21=(a21+a17);
+  a17=arg[2]? arg[2][24] : 0;
+  a24=(a02*a17);
+  a21=(a21-a24);
+  a19=(a27*a19);
+  a21=(a21-a19);
+  a06=(a06/a21);
+  if (res[0]!=0) res[0][2]=a06;
+  a15=(a15/a25);
+  a27=(a27*a06);
+  a15=(a15-a27);
+  if (res[0]!=0) res[0][3]=a15;
+  a27=arg[2]? arg[2][12] : 0;
+  a25=arg[1]? arg[1][0] : 0;
+  a25=(a27*a25);
+  a21=arg[2]? arg[2][9] : 0;
+  a03=(a21*a03);
+  a25=(a25-a03);
+  a03=arg[2]? arg[2][11] : 0;
+  a19=(a03*a10);
+  a24=(a02*a11);
+  a14=(a13-a02);
+  a14=(a14*a00);
+  a24=(a24+a14);
+  a19=(a19*a24);
+  a25=(a25-a19);
+  a19=arg[2]? arg[2][17] : 0;
+  a25=(a25/a19);
+  if (res[0]!=0) res[0][4]=a25;
+  a25=arg[1]? arg[1][1] : 0;
+  a27=(a27*a25);
+  a21=(a21*a07);
+  a27=(a27-a21);
+  a03=(a03*a10);
+  a10=(a05*a33);
+  a21=(a13-a05);
+  a21=(a21*a01);
+  a10=(a10+a21);
+  a03=(a03*a10);
+  a27=(a27-a03);
+  a27=(a27/a19);
+  if (res[0]!=0) res[0][5]=a27;
+  a27=(a02*a11);
+  a19=(a13-a02);
+  a19=(a19*a00);
+  a27=(a27+a19);
+  if (res[0]!=0) res[0][6]=a27;
+  a27=(a05*a33);
+  a19=(a13-a05);
+  a19=(a19*a01);
+  a27=(a27+a19);
+  if (res[0]!=0) res[0][7]=a27;
+  a11=(a20*a11);
+  a04=(a04-a11);
+  a04=(a04-a09);
+  a04=(a02*a04);
+  a09=(a13-a02);
+  a17=(a17+a09);
+  a04=(a04/a17);
+  a02=(a13-a02);
+  a02=(a02*a06);
+  a04=(a04+a02);
+  if (res[0]!=0) res[0][8]=a04;
+  a20=(a20*a33);
+  a12=(a12-a20);
+  a12=(a12-a31);
+  a12=(a05*a12);
+  a31=(a13-a05);
+  a26=(a26+a31);
+  a12=(a12/a26);
+  a13=(a13-a05);
+  a13=(a13*a15);
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][9]=a12;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_state_derivative_inductance_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_inductance_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_inductance_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_rk4_substep_inductance_drive:(x[10],u[2],p[31],h)->(x_next[10]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][2] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[2]? arg[2][26] : 0;
+  a07=arg[2]? arg[2][18] : 0;
+  a08=arg[0]? arg[0][6] : 0;
+  a09=(a08-a00);
+  a10=(a07<a09);
+  a11=0.;
+  a12=arg[2]? arg[2][20] : 0;
+  a13=(a09-a07);
+  a13=(a12*a13);
+  a14=arg[2]? arg[2][22] : 0;
+  a15=arg[0]? arg[0][8] : 0;
+  a16=(a15-a03);
+  a17=(a14*a16);
+  a13=(a13+a17);
+  a13=casadi_fmax(a11,a13);
+  a13=(a10?a13:0);
+  a10=(!a10);
+  a17=(-a07);
+  a18=(a09<a17);
+  a09=(a09+a07);
+  a09=(a12*a09);
+  a16=(a14*a16);
+  a09=(a09+a16);
+  a09=casadi_fmin(a11,a09);
+  a18=(a18?a09:0);
+  a10=(a10?a18:0);
+  a13=(a13+a10);
+  a13=(a06*a13);
+  a10=(a06*a13);
+  a18=1.;
+  a09=(a18-a06);
+  a16=arg[2]? arg[2][8] : 0;
+  a19=arg[2]? arg[2][10] : 0;
+  a20=(a16*a19);
+  a21=arg[0]? arg[0][4] : 0;
+  a22=(a20*a21);
+  a23=(a09*a22);
+  a10=(a10+a23);
+  a23=arg[2]? arg[2][2] : 0;
+  a24=arg[2]? arg[2][4] : 0;
+  a25=arg[0]? arg[0][1] : 0;
+  a26=cos(a25);
+  a27=cos(a00);
+  a28=arg[2]? arg[2][7] : 0;
+  a27=(a27*a28);
+  a29=(a26*a27);
+  a30=sin(a25);
+  a31=sin(a00);
+  a31=(a31*a28);
+  a32=arg[2]? arg[2][0] : 0;
+  a33=(a03*a32);
+  a33=(a03*a33);
+  a31=(a31-a33);
+  a33=(a30*a31);
+  a29=(a29-a33);
+  a29=(a24*a29);
+  a33=(a23*a29);
+  a34=arg[2]? arg[2][1] : 0;
+  a35=arg[2]? arg[2][3] : 0;
+  a36=(a35*a27);
+  a36=(a34*a36);
+  a36=(a33+a36);
+  a31=(a26*a31);
+  a27=(a30*a27);
+  a31=(a31+a27);
+  a27=arg[0]? arg[0][3] : 0;
+  a37=(a03+a27);
+  a38=(a37*a23);
+  a37=(a37*a38);
+  a31=(a31-a37);
+  a31=(a24*a31);
+  a30=(a30*a31);
+  a29=(a26*a29);
+  a30=(a30+a29);
+  a30=(a32*a30);
+  a36=(a36+a30);
+  a10=(a10-a36);
+  a36=(a18-a06);
+  a30=arg[2]? arg[2][16] : 0;
+  a29=arg[2]? arg[2][14] : 0;
+  a31=casadi_sq(a16);
+  a29=(a29*a31);
+  a30=(a30+a29);
+  a36=(a36*a30);
+  a29=(a36*a03);
+  a10=(a10-a29);
+  a29=arg[2]? arg[2][6] : 0;
+  a37=casadi_sq(a23);
+  a37=(a24*a37);
+  a29=(a29+a37);
+  a37=(a24*a23);
+  a38=(a26*a37);
+  a38=(a32*a38);
+  a38=(a29+a38);
+  a39=arg[2]? arg[2][15] : 0;
+  a40=arg[2]? arg[2][13] : 0;
+  a40=(a40*a31);
+  a39=(a39+a40);
+  a40=(a29+a39);
+  a31=arg[2]? arg[2][27] : 0;
+  a41=arg[2]? arg[2][25] : 0;
+  a42=(a31*a41);
+  a40=(a40-a42);
+  a42=(a38/a40);
+  a43=arg[2]? arg[2][19] : 0;
+  a44=arg[0]? arg[0][7] : 0;
+  a45=(a44-a25);
+  a46=(a43<a45);
+  a47=arg[2]? arg[2][21] : 0;
+  a48=(a45-a43);
+  a48=(a47*a48);
+  a49=arg[2]? arg[2][23] : 0;
+  a50=arg[0]? arg[0][9] : 0;
+  a51=(a50-a27);
+  a52=(a49*a51);
+  a48=(a48+a52);
+  a48=casadi_fmax(a11,a48);
+  a48=(a46?a48:0);
+  a46=(!a46);
+  a52=(-a43);
+  a53=(a45<a52);
+  a45=(a45+a43);
+  a45=(a47*a45);
+  a51=(a49*a51);
+  a45=(a45+a51);
+  a45=casadi_fmin(a11,a45);
+  a53=(a53?a45:0);
+  a46=(a46?a53:0);
+  a48=(a48+a46);
+  a48=(a31*a48);
+  a46=(a31*a48);
+  a53=(a18-a31);
+  a19=(a16*a19);
+  a45=arg[0]? arg[0][5] : 0;
+  a51=(a19*a45);
+  a54=(a53*a51);
+  a46=(a46+a54);
+  a46=(a46-a33);
+  a33=(a18-a31);
+  a33=(a33*a30);
+  a54=(a33*a27);
+  a46=(a46-a54);
+  a54=(a42*a46);
+  a10=(a10-a54);
+  a54=arg[2]? arg[2][5] : 0;
+  a55=casadi_sq(a34);
+  a55=(a35*a55);
+  a54=(a54+a55);
+  a26=(a26*a37);
+  a26=(a32*a26);
+  a55=(a29+a26);
+  a55=(a55+a26);
+  a26=casadi_sq(a32);
+  a26=(a24*a26);
+  a55=(a55+a26);
+  a55=(a54+a55);
+  a55=(a55+a39);
+  a56=arg[2]? arg[2][24] : 0;
+  a57=(a06*a56);
+  a55=(a55-a57);
+  a38=(a42*a38);
+  a55=(a55-a38);
+  a10=(a10/a55);
+  a55=(a05*a10);
+  a55=(a03+a55);
+  a38=(2.*a55);
+  a38=(a03+a38);
+  a04=(a01/a04);
+  a58=(a06*a15);
+  a59=(a18-a06);
+  a60=(a59*a03);
+  a58=(a58+a60);
+  a60=(a05*a58);
+  a60=(a08+a60);
+  a61=(a05*a03);
+  a61=(a00+a61);
+  a60=(a60-a61);
+  a62=(a07<a60);
+  a63=(a60-a07);
+  a63=(a12*a63);
+  a64=(a30*a15);
+  a22=(a22-a64);
+  a22=(a22-a13);
+  a22=(a06*a22);
+  a13=(a18-a06);
+  a56=(a56+a13);
+  a22=(a22/a56);
+  a13=(a18-a06);
+  a64=(a13*a10);
+  a22=(a22+a64);
+  a64=(a05*a22);
+  a64=(a15+a64);
+  a65=(a64-a55);
+  a66=(a14*a65);
+  a63=(a63+a66);
+  a63=casadi_fmax(a11,a63);
+  a63=(a62?a63:0);
+  a62=(!a62);
+  a66=(a60<a17);
+  a60=(a60+a07);
+  a60=(a12*a60);
+  a65=(a14*a65);
+  a60=(a60+a65);
+  a60=casadi_fmin(a11,a60);
+  a66=(a66?a60:0);
+  a62=(a62?a66:0);
+  a63=(a63+a62);
+  a63=(a06*a63);
+  a62=(a06*a63);
+  a66=arg[2]? arg[2][12] : 0;
+  a60=arg[1]? arg[1][0] : 0;
+  a60=(a66*a60);
+  a65=arg[2]? arg[2][9] : 0;
+  a67=(a65*a21);
+  a67=(a60-a67);
+  a68=arg[2]? arg[2][11] : 0;
+  a69=(a68*a16);
+  a70=(a06*a15);
+  a71=(a18-a06);
+  a72=(a71*a03);
+  a70=(a70+a72);
+  a70=(a69*a70);
+  a67=(a67-a70);
+  a70=arg[2]? arg[2][17] : 0;
+  a67=(a67/a70);
+  a72=(a05*a67);
+  a72=(a21+a72);
+  a73=(a20*a72);
+  a74=(a09*a73);
+  a62=(a62+a74);
+  a74=(a05*a27);
+  a74=(a25+a74);
+  a75=cos(a74);
+  a76=cos(a61);
+  a76=(a76*a28);
+  a77=(a75*a76);
+  a78=sin(a74);
+  a61=sin(a61);
+  a61=(a61*a28);
+  a79=(a55*a32);
+  a79=(a55*a79);
+  a61=(a61-a79);
+  a79=(a78*a61);
+  a77=(a77-a79);
+  a77=(a24*a77);
+  a79=(a23*a77);
+  a80=(a35*a76);
+  a80=(a34*a80);
+  a80=(a79+a80);
+  a61=(a75*a61);
+  a76=(a78*a76);
+  a61=(a61+a76);
+  a46=(a46/a40);
+  a42=(a42*a10);
+  a46=(a46-a42);
+  a42=(a05*a46);
+  a42=(a27+a42);
+  a76=(a55+a42);
+  a81=(a76*a23);
+  a76=(a76*a81);
+  a61=(a61-a76);
+  a61=(a24*a61);
+  a78=(a78*a61);
+  a77=(a75*a77);
+  a78=(a78+a77);
+  a78=(a32*a78);
+  a80=(a80+a78);
+  a62=(a62-a80);
+  a80=(a36*a55);
+  a62=(a62-a80);
+  a80=(a75*a37);
+  a80=(a32*a80);
+  a80=(a29+a80);
+  a78=(a80/a40);
+  a77=(a31*a50);
+  a61=(a18-a31);
+  a76=(a61*a27);
+  a77=(a77+a76);
+  a76=(a05*a77);
+  a76=(a44+a76);
+  a76=(a76-a74);
+  a74=(a43<a76);
+  a81=(a76-a43);
+  a81=(a47*a81);
+  a82=(a30*a50);
+  a51=(a51-a82);
+  a51=(a51-a48);
+  a51=(a31*a51);
+  a48=(a18-a31);
+  a41=(a41+a48);
+  a51=(a51/a41);
+  a48=(a18-a31);
+  a82=(a48*a46);
+  a51=(a51+a82);
+  a82=(a05*a51);
+  a82=(a50+a82);
+  a83=(a82-a42);
+  a84=(a49*a83);
+  a81=(a81+a84);
+  a81=casadi_fmax(a11,a81);
+  a81=(a74?a81:0);
+  a74=(!a74);
+  a84=(a76<a52);
+  a76=(a76+a43);
+  a76=(a47*a76);
+  a83=(a49*a83);
+  a76=(a76+a83);
+  a76=casadi_fmin(a11,a76);
+  a84=(a84?a76:0);
+  a74=(a74?a84:0);
+  a81=(a81+a74);
+  a81=(a31*a81);
+  a74=(a31*a81);
+  a84=arg[1]? arg[1][1] : 0;
+  a66=(a66*a84);
+  a84=(a65*a45);
+  a84=(a66-a84);
+  a68=(a68*a16);
+  a16=(a31*a50);
+  a18=(a18-a31);
+  a76=(a18*a27);
+  a16=(a16+a76);
+  a16=(a68*a16);
+  a84=(a84-a16);
+  a84=(a84/a70);
+  a05=(a05*a84);
+  a05=(a45+a05);
+  a16=(a19*a05);
+  a76=(a53*a16);
+  a74=(a74+a76);
+  a74=(a74-a79);
+  a79=(a33*a42);
+  a74=(a74-a79);
+  a79=(a78*a74);
+  a62=(a62-a79);
+  a75=(a75*a37);
+  a75=(a32*a75);
+  a79=(a29+a75);
+  a79=(a79+a75);
+  a79=(a79+a26);
+  a79=(a54+a79);
+  a79=(a79+a39);
+  a79=(a79-a57);
+  a80=(a78*a80);
+  a79=(a79-a80);
+  a62=(a62/a79);
+  a79=(a04*a62);
+  a79=(a03+a79);
+  a80=(2.*a79);
+  a38=(a38+a80);
+  a80=(a06*a64);
+  a75=(a59*a55);
+  a80=(a80+a75);
+  a75=(a04*a80);
+  a75=(a08+a75);
+  a76=(a04*a55);
+  a76=(a00+a76);
+  a75=(a75-a76);
+  a83=(a07<a75);
+  a85=(a75-a07);
+  a85=(a12*a85);
+  a86=(a30*a64);
+  a73=(a73-a86);
+  a73=(a73-a63);
+  a73=(a06*a73);
+  a73=(a73/a56);
+  a63=(a13*a62);
+  a73=(a73+a63);
+  a63=(a04*a73);
+  a63=(a15+a63);
+  a86=(a63-a79);
+  a87=(a14*a86);
+  a85=(a85+a87);
+  a85=casadi_fmax(a11,a85);
+  a85=(a83?a85:0);
+  a83=(!a83);
+  a87=(a75<a17);
+  a75=(a75+a07);
+  a75=(a12*a75);
+  a86=(a14*a86);
+  a75=(a75+a86);
+  a75=casadi_fmin(a11,a75);
+  a87=(a87?a75:0);
+  a83=(a83?a87:0);
+  a85=(a85+a83);
+  a85=(a06*a85);
+  a83=(a06*a85);
+  a72=(a65*a72);
+  a72=(a60-a72);
+  a64=(a06*a64);
+  a55=(a71*a55);
+  a64=(a64+a55);
+  a64=(a69*a64);
+  a72=(a72-a64);
+  a72=(a72/a70);
+  a64=(a04*a72);
+  a64=(a21+a64);
+  a55=(a20*a64);
+  a87=(a09*a55);
+  a83=(a83+a87);
+  a87=(a04*a42);
+  a87=(a25+a87);
+  a75=cos(a87);
+  a86=cos(a76);
+  a86=(a86*a28);
+  a88=(a75*a86);
+  a89=sin(a87);
+  a76=sin(a76);
+  a76=(a76*a28);
+  a90=(a79*a32);
+  a90=(a79*a90);
+  a76=(a76-a90);
+  a90=(a89*a76);
+  a88=(a88-a90);
+  a88=(a24*a88);
+  a90=(a23*a88);
+  a91=(a35*a86);
+  a91=(a34*a91);
+  a91=(a90+a91);
+  a76=(a75*a76);
+  a86=(a89*a86);
+  a76=(a76+a86);
+  a74=(a74/a40);
+  a78=(a78*a62);
+  a74=(a74-a78);
+  a78=(a04*a74);
+  a78=(a27+a78);
+  a86=(a79+a78);
+  a92=(a86*a23);
+  a86=(a86*a92);
+  a76=(a76-a86);
+  a76=(a24*a76);
+  a89=(a89*a76);
+  a88=(a75*a88);
+  a89=(a89+a88);
+  a89=(a32*a89);
+  a91=(a91+a89);
+  a83=(a83-a91);
+  a91=(a36*a79);
+  a83=(a83-a91);
+  a91=(a75*a37);
+  a91=(a32*a91);
+  a91=(a29+a91);
+  a89=(a91/a40);
+  a88=(a31*a82);
+  a76=(a61*a42);
+  a88=(a88+a76);
+  a76=(a04*a88);
+  a76=(a44+a76);
+  a76=(a76-a87);
+  a87=(a43<a76);
+  a86=(a76-a43);
+  a86=(a47*a86);
+  a92=(a30*a82);
+  a16=(a16-a92);
+  a16=(a16-a81);
+  a16=(a31*a16);
+  a16=(a16/a41);
+  a81=(a48*a74);
+  a16=(a16+a81);
+  a81=(a04*a16);
+  a81=(a50+a81);
+  a92=(a81-a78);
+  a93=(a49*a92);
+  a86=(a86+a93);
+  a86=casadi_fmax(a11,a86);
+  a86=(a87?a86:0);
+  a87=(!a87);
+  a93=(a76<a52);
+  a76=(a76+a43);
+  a76=(a47*a76);
+  a92=(a49*a92);
+  a76=(a76+a92);
+  a76=casadi_fmin(a11,a76);
+  a93=(a93?a76:0);
+  a87=(a87?a93:0);
+  a86=(a86+a87);
+  a86=(a31*a86);
+  a87=(a31*a86);
+  a05=(a65*a05);
+  a05=(a66-a05);
+  a82=(a31*a82);
+  a93=(a18*a42);
+  a82=(a82+a93);
+  a82=(a68*a82);
+  a05=(a05-a82);
+  a05=(a05/a70);
+  a04=(a04*a05);
+  a04=(a45+a04);
+  a82=(a19*a04);
+  a93=(a53*a82);
+  a87=(a87+a93);
+  a87=(a87-a90);
+  a90=(a33*a78);
+  a87=(a87-a90);
+  a90=(a89*a87);
+  a83=(a83-a90);
+  a75=(a75*a37);
+  a75=(a32*a75);
+  a90=(a29+a75);
+  a90=(a90+a75);
+  a90=(a90+a26);
+  a90=(a54+a90);
+  a90=(a90+a39);
+  a90=(a90-a57);
+  a91=(a89*a91);
+  a90=(a90-a91);
+  a83=(a83/a90);
+  a90=(a01*a83);
+  a90=(a03+a90);
+  a38=(a38+a90);
+  a38=(a02*a38);
+  a38=(a00+a38);
+  if (res[0]!=0) res[0][0]=a38;
+  a42=(2.*a42);
+  a42=(a27+a42);
+  a38=(2.*a78);
+  a42=(a42+a38);
+  a87=(a87/a40);
+  a89=(a89*a83);
+  a87=(a87-a89);
+  a89=(a01*a87);
+  a89=(a27+a89);
+  a42=(a42+a89);
+  a42=(a02*a42);
+  a42=(a25+a42);
+  if (res[0]!=0) res[0][1]=a42;
+  a62=(2.*a62);
+  a10=(a10+a62);
+  a62=(2.*a83);
+  a10=(a10+a62);
+  a62=(a06*a63);
+  a42=(a59*a79);
+  a62=(a62+a42);
+  a42=(a01*a62);
+  a42=(a08+a42);
+  a38=(a01*a79);
+  a00=(a00+a38);
+  a42=(a42-a00);
+  a38=(a07<a42);
+  a91=(a42-a07);
+  a91=(a12*a91);
+  a75=(a30*a63);
+  a55=(a55-a75);
+  a55=(a55-a85);
+  a55=(a06*a55);
+  a55=(a55/a56);
+  a83=(a13*a83);
+  a55=(a55+a83);
+  a83=(a01*a55);
+  a83=(a15+a83);
+  a85=(a83-a90);
+  a75=(a14*a85);
+  a91=(a91+a75);
+  a91=casadi_fmax(a11,a91);
+  a91=(a38?a91:0);
+  a38=(!a38);
+  a17=(a42<a17);
+  a42=(a42+a07);
+  a12=(a12*a42);
+  a14=(a14*a85);
+  a12=(a12+a14);
+  a12=casadi_fmin(a11,a12);
+  a17=(a17?a12:0);
+  a38=(a38?a17:0);
+  a91=(a91+a38);
+  a91=(a06*a91);
+  a38=(a06*a91);
+  a64=(a65*a64);
+  a64=(a60-a64);
+  a63=(a06*a63);
+  a79=(a71*a79);
+  a63=(a63+a79);
+  a63=(a69*a63);
+  a64=(a64-a63);
+  a64=(a64/a70);
+  a63=(a01*a64);
+  a63=(a21+a63);
+  a20=(a20*a63);
+  a09=(a09*a20);
+  a38=(a38+a09);
+  a09=(a01*a78);
+  a25=(a25+a09);
+  a09=cos(a25);
+  a79=cos(a00);
+  a79=(a79*a28);
+  a17=(a09*a79);
+  a12=sin(a25);
+  a00=sin(a00);
+  a00=(a00*a28);
+  a28=(a90*a32);
+  a28=(a90*a28);
+  a00=(a00-a28);
+  a28=(a12*a00);
+  a17=(a17-a28);
+  a17=(a24*a17);
+  a28=(a23*a17);
+  a35=(a35*a79);
+  a34=(a34*a35);
+  a34=(a28+a34);
+  a00=(a09*a00);
+  a79=(a12*a79);
+  a00=(a00+a79);
+  a79=(a90+a89);
+  a23=(a79*a23);
+  a79=(a79*a23);
+  a00=(a00-a79);
+  a24=(a24*a00);
+  a12=(a12*a24);
+  a17=(a09*a17);
+  a12=(a12+a17);
+  a12=(a32*a12);
+  a34=(a34+a12);
+  a38=(a38-a34);
+  a36=(a36*a90);
+  a38=(a38-a36);
+  a36=(a09*a37);
+  a36=(a32*a36);
+  a36=(a29+a36);
+  a34=(a36/a40);
+  a12=(a31*a81);
+  a17=(a61*a78);
+  a12=(a12+a17);
+  a17=(a01*a12);
+  a17=(a44+a17);
+  a17=(a17-a25);
+  a25=(a43<a17);
+  a24=(a17-a43);
+  a24=(a47*a24);
+  a00=(a30*a81);
+  a82=(a82-a00);
+  a82=(a82-a86);
+  a82=(a31*a82);
+  a82=(a82/a41);
+  a86=(a48*a87);
+  a82=(a82+a86);
+  a86=(a01*a82);
+  a86=(a50+a86);
+  a00=(a86-a89);
+  a79=(a49*a00);
+  a24=(a24+a79);
+  a24=casadi_fmax(a11,a24);
+  a24=(a25?a24:0);
+  a25=(!a25);
+  a52=(a17<a52);
+  a17=(a17+a43);
+  a47=(a47*a17);
+  a49=(a49*a00);
+  a47=(a47+a49);
+  a11=casadi_fmin(a11,a47);
+  a52=(a52?a11:0);
+  a25=(a25?a52:0);
+  a24=(a24+a25);
+  a24=(a31*a24);
+  a25=(a31*a24);
+  a04=(a65*a04);
+  a04=(a66-a04);
+  a81=(a31*a81);
+  a78=(a18*a78);
+  a81=(a81+a78);
+  a81=(a68*a81);
+  a04=(a04-a81);
+  a04=(a04/a70);
+  a01=(a01*a04);
+  a01=(a45+a01);
+  a19=(a19*a01);
+  a53=(a53*a19);
+  a25=(a25+a53);
+  a25=(a25-a28);
+  a33=(a33*a89);
+  a25=(a25-a33);
+  a33=(a34*a25);
+  a38=(a38-a33);
+  a09=(a09*a37);
+  a32=(a32*a09);
+  a29=(a29+a32);
+  a29=(a29+a32);
+  a29=(a29+a26);
+  a54=(a54+a29);
+  a54=(a54+a39);
+  a54=(a54-a57);
+  a36=(a34*a36);
+  a54=(a54-a36);
+  a38=(a38/a54);
+  a10=(a10+a38);
+  a10=(a02*a10);
+  a03=(a03+a10);
+  if (res[0]!=0) res[0][2]=a03;
+  a74=(2.*a74);
+  a46=(a46+a74);
+  a87=(2.*a87);
+  a46=(a46+a87);
+  a25=(a25/a40);
+  a34=(a34*a38);
+  a25=(a25-a34);
+  a46=(a46+a25);
+  a46=(a02*a46);
+  a27=(a27+a46);
+  if (res[0]!=0) res[0][3]=a27;
+  a72=(2.*a72);
+  a67=(a67+a72);
+  a64=(2.*a64);
+  a67=(a67+a64);
+  a63=(a65*a63);
+  a60=(a60-a63);
+  a63=(a06*a83);
+  a71=(a71*a90);
+  a63=(a63+a71);
+  a69=(a69*a63);
+  a60=(a60-a69);
+  a60=(a60/a70);
+  a67=(a67+a60);
+  a67=(a02*a67);
+  a21=(a21+a67);
+  if (res[0]!=0) res[0][4]=a21;
+  a05=(2.*a05);
+  a84=(a84+a05);
+  a04=(2.*a04);
+  a84=(a84+a04);
+  a65=(a65*a01);
+  a66=(a66-a65);
+  a65=(a31*a86);
+  a18=(a18*a89);
+  a65=(a65+a18);
+  a68=(a68*a65);
+  a66=(a66-a68);
+  a66=(a66/a70);
+  a84=(a84+a66);
+  a84=(a02*a84);
+  a45=(a45+a84);
+  if (res[0]!=0) res[0][5]=a45;
+  a80=(2.*a80);
+  a58=(a58+a80);
+  a62=(2.*a62);
+  a58=(a58+a62);
+  a62=(a06*a83);
+  a59=(a59*a90);
+  a62=(a62+a59);
+  a58=(a58+a62);
+  a58=(a02*a58);
+  a08=(a08+a58);
+  if (res[0]!=0) res[0][6]=a08;
+  a88=(2.*a88);
+  a77=(a77+a88);
+  a12=(2.*a12);
+  a77=(a77+a12);
+  a12=(a31*a86);
+  a61=(a61*a89);
+  a12=(a12+a61);
+  a77=(a77+a12);
+  a77=(a02*a77);
+  a44=(a44+a77);
+  if (res[0]!=0) res[0][7]=a44;
+  a73=(2.*a73);
+  a22=(a22+a73);
+  a55=(2.*a55);
+  a22=(a22+a55);
+  a83=(a30*a83);
+  a20=(a20-a83);
+  a20=(a20-a91);
+  a06=(a06*a20);
+  a06=(a06/a56);
+  a13=(a13*a38);
+  a06=(a06+a13);
+  a22=(a22+a06);
+  a22=(a02*a22);
+  a15=(a15+a22);
+  if (res[0]!=0) res[0][8]=a15;
+  a16=(2.*a16);
+  a51=(a51+a16);
+  a82=(2.*a82);
+  a51=(a51+a82);
+  a30=(a30*a86);
+  a19=(a19-a30);
+  a19=(a19-a24);
+  a31=(a31*a19);
+  a31=(a31/a41);
+  a48=(a48*a25);
+  a31=(a31+a48);
+  a51=(a51+a31);
+  a02=(a02*a51);
+  a50=(a50+a02);
+  if (res[0]!=0) res[0][9]=a50;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_rk4_substep_inductance_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    case 3: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);

@@ -179,6 +179,24 @@ int fopid_planar2_cs_amplifier_gain_work_bytes(casadi_int *sz_arg, casadi_int* s
 #define fopid_planar2_cs_amplifier_gain_SZ_RES 1
 #define fopid_planar2_cs_amplifier_gain_SZ_IW 0
 #define fopid_planar2_cs_amplifier_gain_SZ_W 0
+int fopid_planar2_cs_motor_inertia(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_planar2_cs_motor_inertia_checkout(void);
+void fopid_planar2_cs_motor_inertia_release(int mem);
+void fopid_planar2_cs_motor_inertia_incref(void);
+void fopid_planar2_cs_motor_inertia_decref(void);
+casadi_int fopid_planar2_cs_motor_inertia_n_in(void);
+casadi_int fopid_planar2_cs_motor_inertia_n_out(void);
+casadi_real fopid_planar2_cs_motor_inertia_default_in(casadi_int i);
+const char* fopid_planar2_cs_motor_inertia_name_in(casadi_int i);
+const char* fopid_planar2_cs_motor_inertia_name_out(casadi_int i);
+const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_in(casadi_int i);
+const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_out(casadi_int i);
+int fopid_planar2_cs_motor_inertia_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_planar2_cs_motor_inertia_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_planar2_cs_motor_inertia_SZ_ARG 1
+#define fopid_planar2_cs_motor_inertia_SZ_RES 1
+#define fopid_planar2_cs_motor_inertia_SZ_IW 0
+#define fopid_planar2_cs_motor_inertia_SZ_W 0
 int fopid_planar2_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fopid_planar2_cs_state_derivative_checkout(void);
 void fopid_planar2_cs_state_derivative_release(int mem);
@@ -287,6 +305,78 @@ int fopid_planar2_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casad
 #define fopid_planar2_cs_rk4_substep_inductance_SZ_RES 1
 #define fopid_planar2_cs_rk4_substep_inductance_SZ_IW 0
 #define fopid_planar2_cs_rk4_substep_inductance_SZ_W 0
+int fopid_planar2_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_planar2_cs_state_derivative_drive_checkout(void);
+void fopid_planar2_cs_state_derivative_drive_release(int mem);
+void fopid_planar2_cs_state_derivative_drive_incref(void);
+void fopid_planar2_cs_state_derivative_drive_decref(void);
+casadi_int fopid_planar2_cs_state_derivative_drive_n_in(void);
+casadi_int fopid_planar2_cs_state_derivative_drive_n_out(void);
+casadi_real fopid_planar2_cs_state_derivative_drive_default_in(casadi_int i);
+const char* fopid_planar2_cs_state_derivative_drive_name_in(casadi_int i);
+const char* fopid_planar2_cs_state_derivative_drive_name_out(casadi_int i);
+const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_in(casadi_int i);
+const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_out(casadi_int i);
+int fopid_planar2_cs_state_derivative_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_planar2_cs_state_derivative_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_planar2_cs_state_derivative_drive_SZ_ARG 3
+#define fopid_planar2_cs_state_derivative_drive_SZ_RES 1
+#define fopid_planar2_cs_state_derivative_drive_SZ_IW 0
+#define fopid_planar2_cs_state_derivative_drive_SZ_W 0
+int fopid_planar2_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_planar2_cs_rk4_substep_drive_checkout(void);
+void fopid_planar2_cs_rk4_substep_drive_release(int mem);
+void fopid_planar2_cs_rk4_substep_drive_incref(void);
+void fopid_planar2_cs_rk4_substep_drive_decref(void);
+casadi_int fopid_planar2_cs_rk4_substep_drive_n_in(void);
+casadi_int fopid_planar2_cs_rk4_substep_drive_n_out(void);
+casadi_real fopid_planar2_cs_rk4_substep_drive_default_in(casadi_int i);
+const char* fopid_planar2_cs_rk4_substep_drive_name_in(casadi_int i);
+const char* fopid_planar2_cs_rk4_substep_drive_name_out(casadi_int i);
+const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_in(casadi_int i);
+const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_out(casadi_int i);
+int fopid_planar2_cs_rk4_substep_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_planar2_cs_rk4_substep_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_planar2_cs_rk4_substep_drive_SZ_ARG 4
+#define fopid_planar2_cs_rk4_substep_drive_SZ_RES 1
+#define fopid_planar2_cs_rk4_substep_drive_SZ_IW 0
+#define fopid_planar2_cs_rk4_substep_drive_SZ_W 0
+int fopid_planar2_cs_state_derivative_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_planar2_cs_state_derivative_inductance_drive_checkout(void);
+void fopid_planar2_cs_state_derivative_inductance_drive_release(int mem);
+void fopid_planar2_cs_state_derivative_inductance_drive_incref(void);
+void fopid_planar2_cs_state_derivative_inductance_drive_decref(void);
+casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_in(void);
+casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_out(void);
+casadi_real fopid_planar2_cs_state_derivative_inductance_drive_default_in(casadi_int i);
+const char* fopid_planar2_cs_state_derivative_inductance_drive_name_in(casadi_int i);
+const char* fopid_planar2_cs_state_derivative_inductance_drive_name_out(casadi_int i);
+const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_in(casadi_int i);
+const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_out(casadi_int i);
+int fopid_planar2_cs_state_derivative_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_planar2_cs_state_derivative_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_planar2_cs_state_derivative_inductance_drive_SZ_ARG 3
+#define fopid_planar2_cs_state_derivative_inductance_drive_SZ_RES 1
+#define fopid_planar2_cs_state_derivative_inductance_drive_SZ_IW 0
+#define fopid_planar2_cs_state_derivative_inductance_drive_SZ_W 0
+int fopid_planar2_cs_rk4_substep_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_planar2_cs_rk4_substep_inductance_drive_checkout(void);
+void fopid_planar2_cs_rk4_substep_inductance_drive_release(int mem);
+void fopid_planar2_cs_rk4_substep_inductance_drive_incref(void);
+void fopid_planar2_cs_rk4_substep_inductance_drive_decref(void);
+casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_in(void);
+casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_out(void);
+casadi_real fopid_planar2_cs_rk4_substep_inductance_drive_default_in(casadi_int i);
+const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_in(casadi_int i);
+const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_out(casadi_int i);
+const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_in(casadi_int i);
+const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_out(casadi_int i);
+int fopid_planar2_cs_rk4_substep_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_planar2_cs_rk4_substep_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_planar2_cs_rk4_substep_inductance_drive_SZ_ARG 4
+#define fopid_planar2_cs_rk4_substep_inductance_drive_SZ_RES 1
+#define fopid_planar2_cs_rk4_substep_inductance_drive_SZ_IW 0
+#define fopid_planar2_cs_rk4_substep_inductance_drive_SZ_W 0
 void fopid_planar2__casadi_version(int* major, int* minor, int* patch);
 int fopid_planar2__casadi_int_size(void);
 int fopid_planar2__casadi_real_size(void);

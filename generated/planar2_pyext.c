@@ -221,6 +221,27 @@ fail:
     return NULL;
 }
 
+static PyObject *py_motor_inertia(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[2];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "motor_inertia: expected 2 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 18, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 1, 0, "J") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_motor_inertia((const double *)b[0].buf, (double *)b[1].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "motor_inertia");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyObject *py_state_derivative(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[4];
@@ -379,6 +400,110 @@ fail:
     return NULL;
 }
 
+static PyObject *py_state_derivative_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[4];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "state_derivative_drive: expected 4 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 8, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 8, 1, 0, "xdot") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_state_derivative_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (double *)b[3].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "state_derivative_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_rk4_substep_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[5];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "rk4_substep_drive: expected 5 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 8, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 1, 0, 1, "h") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 8, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_rk4_substep_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (double *)b[4].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "rk4_substep_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_state_derivative_inductance_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[4];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "state_derivative_inductance_drive: expected 4 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 10, 1, 0, "xdot") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_state_derivative_inductance_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (double *)b[3].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "state_derivative_inductance_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_rk4_substep_inductance_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[5];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "rk4_substep_inductance_drive: expected 5 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 1, 0, 1, "h") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 10, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_rk4_substep_inductance_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (double *)b[4].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "rk4_substep_inductance_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyObject *py_plant_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[4];
@@ -446,6 +571,78 @@ static PyObject *py_plant_step_inductance(PyObject *self, PyObject *const *args,
     rc = fopid_planar2_plant_step_inductance((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, period, substeps, (double *)b[3].buf);
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "plant_step_inductance");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_plant_step_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[4];
+    int nb = 0, rc;
+    long long iv;
+    double period;
+    int substeps;
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "plant_step_drive: expected 6 arguments");
+        return NULL;
+    }
+    period = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[4], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_vec(args[0], &b[nb], 8, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 8, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_plant_step_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, period, substeps, (double *)b[3].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "plant_step_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_plant_step_inductance_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[4];
+    int nb = 0, rc;
+    long long iv;
+    double period;
+    int substeps;
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "plant_step_inductance_drive: expected 6 arguments");
+        return NULL;
+    }
+    period = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[4], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_vec(args[0], &b[nb], 10, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 10, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_planar2_plant_step_inductance_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, period, substeps, (double *)b[3].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "plant_step_inductance_drive");
 fail:
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return NULL;
@@ -562,6 +759,122 @@ static PyObject *py_closed_loop_inductance(PyObject *self, PyObject *const *args
     Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop_inductance");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_closed_loop_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[11];
+    int nb = 0, rc;
+    long long iv;
+    int io_cfg_len;
+    double period;
+    int substeps;
+    long long n_samples;
+    (void)self;
+    if (nargs != 15) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_drive: expected 15 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[7], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    io_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[8]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[9], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_int_arg(args[10], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    n_samples = (long long)iv;
+    if (fopid_vec(args[0], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 8, 0, 1, "x0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 2, 0, 1, "r") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 2, 0, 0, "lim_lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 2, 0, 0, "lim_hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[11], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[12], &b[nb], FOPID_SERVOIO_STATE_SIZE(2), 1, 0, "io_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[13], &b[nb], ((Py_ssize_t)n_samples + 1) * 10, 1, 0, "traj") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[14], &b[nb], FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    Py_BEGIN_ALLOW_THREADS
+    rc = fopid_planar2_closed_loop_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    Py_END_ALLOW_THREADS
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "closed_loop_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_closed_loop_inductance_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[11];
+    int nb = 0, rc;
+    long long iv;
+    int io_cfg_len;
+    double period;
+    int substeps;
+    long long n_samples;
+    (void)self;
+    if (nargs != 15) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_inductance_drive: expected 15 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[7], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    io_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[8]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[9], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_int_arg(args[10], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    n_samples = (long long)iv;
+    if (fopid_vec(args[0], &b[nb], 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 10, 0, 1, "x0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 2, 0, 1, "r") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 2, 0, 0, "lim_lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 2, 0, 0, "lim_hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[11], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[12], &b[nb], FOPID_SERVOIO_STATE_SIZE(2), 1, 0, "io_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[13], &b[nb], ((Py_ssize_t)n_samples + 1) * 10, 1, 0, "traj") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[14], &b[nb], FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    Py_BEGIN_ALLOW_THREADS
+    rc = fopid_planar2_closed_loop_inductance_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    Py_END_ALLOW_THREADS
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "closed_loop_inductance_drive");
 fail:
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return NULL;
@@ -711,6 +1024,150 @@ fail:
     return NULL;
 }
 
+static PyObject *py_closed_loop_batch_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[15];
+    int nb = 0, rc;
+    long long iv;
+    int n_runs;
+    int n_ctrl;
+    int io_cfg_len;
+    double period;
+    int substeps;
+    long long n_samples;
+    (void)self;
+    if (nargs != 21) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_batch_drive: expected 21 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[10], 1, FOPID_MAX_BATCH_RUNS, "n_runs", &iv) < 0) return NULL;
+    n_runs = (int)iv;
+    if (fopid_int_arg(args[11], 1, FOPID_MAX_BATCH_RUNS, "n_ctrl", &iv) < 0) return NULL;
+    n_ctrl = (int)iv;
+    if (fopid_int_arg(args[12], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    io_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[13]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[14], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    n_samples = (long long)iv;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], (Py_ssize_t)n_ctrl * 2 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n_runs, 0, 0, "ctrl_of_run") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], (Py_ssize_t)n_runs * io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], (Py_ssize_t)n_runs * FOPID_SERVOIO_STATE_SIZE(2), 0, 0, "io_state0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n_runs * 8, 0, 1, "x0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], (Py_ssize_t)n_runs * 2, 0, 1, "r") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[7], &b[nb], 2, 0, 0, "lim_lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[8], &b[nb], 2, 0, 0, "lim_hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[9], &b[nb], (Py_ssize_t)n_samples + 1, 0, 1, "t") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[16], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[17], &b[nb], FOPID_SERVOIO_STATE_SIZE(2), 1, 0, "io_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[18], &b[nb], ((Py_ssize_t)n_samples + 1) * 10, 1, 0, "traj") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[19], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[20], &b[nb], (Py_ssize_t)n_runs * 2 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
+    ++nb;
+    Py_BEGIN_ALLOW_THREADS
+    rc = fopid_planar2_closed_loop_batch_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, (const double *)b[9].buf, n_runs, n_ctrl, io_cfg_len, period, substeps, n_samples, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf, (double *)b[14].buf);
+    Py_END_ALLOW_THREADS
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "closed_loop_batch_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_closed_loop_batch_inductance_drive(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[15];
+    int nb = 0, rc;
+    long long iv;
+    int n_runs;
+    int n_ctrl;
+    int io_cfg_len;
+    double period;
+    int substeps;
+    long long n_samples;
+    (void)self;
+    if (nargs != 21) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_batch_inductance_drive: expected 21 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[10], 1, FOPID_MAX_BATCH_RUNS, "n_runs", &iv) < 0) return NULL;
+    n_runs = (int)iv;
+    if (fopid_int_arg(args[11], 1, FOPID_MAX_BATCH_RUNS, "n_ctrl", &iv) < 0) return NULL;
+    n_ctrl = (int)iv;
+    if (fopid_int_arg(args[12], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
+    io_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[13]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[14], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    n_samples = (long long)iv;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 31, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], (Py_ssize_t)n_ctrl * 2 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n_runs, 0, 0, "ctrl_of_run") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], (Py_ssize_t)n_runs * io_cfg_len, 0, 0, "io_cfg") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], (Py_ssize_t)n_runs * FOPID_SERVOIO_STATE_SIZE(2), 0, 0, "io_state0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n_runs * 10, 0, 1, "x0") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], (Py_ssize_t)n_runs * 2, 0, 1, "r") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[7], &b[nb], 2, 0, 0, "lim_lo") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[8], &b[nb], 2, 0, 0, "lim_hi") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[9], &b[nb], (Py_ssize_t)n_samples + 1, 0, 1, "t") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[16], &b[nb], 2 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[17], &b[nb], FOPID_SERVOIO_STATE_SIZE(2), 1, 0, "io_state") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[18], &b[nb], ((Py_ssize_t)n_samples + 1) * 10, 1, 0, "traj") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[19], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[20], &b[nb], (Py_ssize_t)n_runs * 2 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
+    ++nb;
+    Py_BEGIN_ALLOW_THREADS
+    rc = fopid_planar2_closed_loop_batch_inductance_drive((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, (const double *)b[9].buf, n_runs, n_ctrl, io_cfg_len, period, substeps, n_samples, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf, (double *)b[14].buf);
+    Py_END_ALLOW_THREADS
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "closed_loop_batch_inductance_drive");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"mass_matrix", (PyCFunction)(void (*)(void))py_mass_matrix, METH_FASTCALL, "M(q) [V s^2/rad], row-major 2x2 (eq. 48 for this chain)."},
     {"coriolis_matrix", (PyCFunction)(void (*)(void))py_coriolis_matrix, METH_FASTCALL, "P(q, qd) [V s/rad], row-major 2x2: Christoffel part + damping."},
@@ -721,18 +1178,29 @@ static PyMethodDef fopid_methods[] = {
     {"voltage_scale", (PyCFunction)(void (*)(void))py_voltage_scale, METH_FASTCALL, "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."},
     {"gear_ratio", (PyCFunction)(void (*)(void))py_gear_ratio, METH_FASTCALL, "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."},
     {"amplifier_gain", (PyCFunction)(void (*)(void))py_amplifier_gain, METH_FASTCALL, "Per joint the amplifier gain K_A (1 without motors)."},
+    {"motor_inertia", (PyCFunction)(void (*)(void))py_motor_inertia, METH_FASTCALL, "Per joint the rotor and gear inertia n^2 J_m + J_g reflected to the joint [kg m^2] (0 without motors)."},
     {"state_derivative", (PyCFunction)(void (*)(void))py_state_derivative, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd)."},
     {"state_jacobians", (PyCFunction)(void (*)(void))py_state_jacobians, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},
     {"state_derivative_inductance", (PyCFunction)(void (*)(void))py_state_derivative_inductance, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd, i_a)."},
     {"state_jacobians_inductance", (PyCFunction)(void (*)(void))py_state_jacobians_inductance, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep_inductance", (PyCFunction)(void (*)(void))py_rk4_substep_inductance, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd, i_a)."},
+    {"state_derivative_drive", (PyCFunction)(void (*)(void))py_state_derivative_drive, METH_FASTCALL, "dx/dt = f(x, u) of the two-inertia drive (generators/drive.py), x = (q, qd, theta, omega)."},
+    {"rk4_substep_drive", (PyCFunction)(void (*)(void))py_rk4_substep_drive, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd, theta, omega)."},
+    {"state_derivative_inductance_drive", (PyCFunction)(void (*)(void))py_state_derivative_inductance_drive, METH_FASTCALL, "dx/dt = f(x, u) of the two-inertia drive (generators/drive.py), x = (q, qd, i_a, theta, omega)."},
+    {"rk4_substep_inductance_drive", (PyCFunction)(void (*)(void))py_rk4_substep_inductance_drive, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd, i_a, theta, omega)."},
     {"plant_step", (PyCFunction)(void (*)(void))py_plant_step, METH_FASTCALL, "State after one period by RK4 substeps (4 states)."},
     {"plant_step_inductance", (PyCFunction)(void (*)(void))py_plant_step_inductance, METH_FASTCALL, "State after one period by RK4 substeps (6 states)."},
+    {"plant_step_drive", (PyCFunction)(void (*)(void))py_plant_step_drive, METH_FASTCALL, "State after one period by RK4 substeps (8 states)."},
+    {"plant_step_inductance_drive", (PyCFunction)(void (*)(void))py_plant_step_inductance_drive, METH_FASTCALL, "State after one period by RK4 substeps (10 states)."},
     {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_FASTCALL, "One whole closed-loop run (4 states)."},
     {"closed_loop_inductance", (PyCFunction)(void (*)(void))py_closed_loop_inductance, METH_FASTCALL, "One whole closed-loop run (6 states)."},
+    {"closed_loop_drive", (PyCFunction)(void (*)(void))py_closed_loop_drive, METH_FASTCALL, "One whole closed-loop run (8 states)."},
+    {"closed_loop_inductance_drive", (PyCFunction)(void (*)(void))py_closed_loop_inductance_drive, METH_FASTCALL, "One whole closed-loop run (10 states)."},
     {"closed_loop_batch", (PyCFunction)(void (*)(void))py_closed_loop_batch, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (4 states)."},
     {"closed_loop_batch_inductance", (PyCFunction)(void (*)(void))py_closed_loop_batch_inductance, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (6 states)."},
+    {"closed_loop_batch_drive", (PyCFunction)(void (*)(void))py_closed_loop_batch_drive, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (8 states)."},
+    {"closed_loop_batch_inductance_drive", (PyCFunction)(void (*)(void))py_closed_loop_batch_inductance_drive, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (10 states)."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 from ._clib import extension
 
 #: Scalar settings at the head of the configuration array, in this order.
-CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range", "dac_levels", "amp_limit", "n_faults", )
+CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range", "dac_levels", "amp_limit", "dead_zone", "n_faults", )
 #: Fault kinds; the index is the code stored in the configuration.
 FAULT_KINDS = ("encoder_dropout", "encoder_stuck", "load_torque", "dac_saturated", "encoder_glitch", )
 MAX_FAULTS = 64

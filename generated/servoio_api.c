@@ -88,7 +88,7 @@ int fopid_servoio_actuate(const double *cfg, const double *u, int cfg_len, int n
 {
     int j, i, rc = fopid_servoio_check(cfg, cfg_len, n);
     const double R = cfg[FOPID_SERVOIO_CFG_DAC_RANGE], levels = cfg[FOPID_SERVOIO_CFG_DAC_LEVELS];
-    const double lim = cfg[FOPID_SERVOIO_CFG_AMP_LIMIT];
+    const double lim = cfg[FOPID_SERVOIO_CFG_AMP_LIMIT], dz = cfg[FOPID_SERVOIO_CFG_DEAD_ZONE];
     const double *k_a = cfg + FOPID_SERVOIO_CFG_HEAD + n, *t2v = cfg + FOPID_SERVOIO_CFG_HEAD + 2 * n;
     const double *faults = cfg + FOPID_SERVOIO_CFG_HEAD + 3 * n;
     const int nf = rc ? 0 : (int)cfg[FOPID_SERVOIO_CFG_N_FAULTS];
@@ -114,7 +114,12 @@ int fopid_servoio_actuate(const double *cfg, const double *u, int cfg_len, int n
             state[2 + n + j] = v;
             v = tmp;
         }
-        if (cfg[FOPID_SERVOIO_CFG_LIMITED] != 0.0) v = fmin(fmax(k_a[j] * v, -lim), lim) / k_a[j];
+        if (dz > 0.0 || cfg[FOPID_SERVOIO_CFG_LIMITED] != 0.0) {
+            double o = k_a[j] * v; /* the amplifier's output [V] */
+            if (dz > 0.0) o = o > dz ? o - dz : (o < -dz ? o + dz : 0.0); /* symmetric dead zone */
+            if (cfg[FOPID_SERVOIO_CFG_LIMITED] != 0.0) o = fmin(fmax(o, -lim), lim);
+            v = o / k_a[j];
+        }
         for (i = 0; i < nf; ++i)
             if (fopid_servoio_active(faults + 5 * i, j, FOPID_SERVOIO_LOAD_TORQUE, t)) v -= faults[5 * i + 4] * t2v[j];
         ua[j] = v;

@@ -33,6 +33,7 @@ from ..symbolic.newton_euler import backward_pass, joint_motions, link_frames, s
 from .description import MODEL, Module
 from .loop import ROW_GROUPS, STOP_CODES
 from .manipulator import rk4
+from . import drive as drive_kernels
 
 __all__ = ["ChainKernels", "MODULE", "check_positive_definite", "files", "ldlt_solve", "parameter_table"]
 
@@ -219,6 +220,8 @@ class ChainKernels:
                    "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."),
             Kernel("amplifier_gain", [("p", p)], [("K_A", self.per_motor("K_A", 1))],
                    "Per joint the amplifier gain K_A (1 without motors)."),
+            Kernel("motor_inertia", [("p", p)], [("J", ca.diag(self.rotor))],
+                   "Per joint the rotor and gear inertia n^2 J_m + J_g reflected to the joint [kg m^2] (0 without motors)."),
         ]
         variants = [(False, "")] + ([(True, "_inductance")] if self.model.desc.has_inductance else [])
         for inductance, sfx in variants:
@@ -243,6 +246,7 @@ class ChainKernels:
                 Kernel("rk4_substep" + sfx, [("x", xs), ("u", U), ("p", p), ("h", h)],
                        [("x_next", rk4(lambda z: fun(z, U, p), xs, h))], f"One RK4 step of length h [s], {label}."),
             ]
+        out += drive_kernels.kernels(self, [ind for ind, _ in variants])
         return out
 
 
@@ -296,11 +300,23 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     check_positive_definite(ck)
     ks = ck.kernels()
     n = model.n
-    variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
+    rigid = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
+    # the drive variants (generators/drive.py): two-inertia joints with backlash, the current limit
+    drive = [(drive_kernels.n_states(n, ind), sfx + "_drive", ind) for (_, sfx), ind in zip(rigid, (False, True))]
+    npar_drive = len(ck.params) + drive_kernels.drive_size(n)
     plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, suffix=sfx).decode()
                       + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
-                               row_groups=ROW_GROUPS, n_params=len(ck.params)).decode()
-                      for nx, sfx in variants)
+                               row_groups=ROW_GROUPS, n_params=len(ck.params), encoder_offset="").decode()
+                      for nx, sfx in rigid)
+    plant_c += "".join(
+        MODULE.render("module/plant_step_drive.c.j2", module=module, nx=nx, nj=n, suffix=sfx, inductance=ind,
+                      n_params=len(ck.params),
+                      current_limit_field=drive_kernels.DRIVE_FIELDS.index("current_limit")).decode()
+        + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx, row_groups=ROW_GROUPS,
+                        n_params=npar_drive,
+                        encoder_offset=f"(p[{npar_drive - 1}] != 0.0 ? {nx - 2 * n} : 0)").decode()
+        for nx, sfx, ind in drive)
+    variants = [(nx, sfx, len(ck.params)) for nx, sfx in rigid] + [(nx, sfx, npar_drive) for nx, sfx, _ in drive]
     plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
         f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
@@ -319,8 +335,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
         f"        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,\n"
         f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,\n"
         f"        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
-        for nx, sfx in variants)
-    npar = len(ck.params)
+        for nx, sfx, _ in variants)
     loops = [Binding("closed_loop" + sfx,
                      [{"name": "p", "size": npar}, {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
                                                     "trusted": True},
@@ -333,7 +348,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                      [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                      doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
-             for nx, sfx in variants]
+             for nx, sfx, npar in variants]
     runs = "(Py_ssize_t)n_runs"
     loops += [Binding("closed_loop_batch" + sfx,
                       [{"name": "p", "size": f"{runs} * {npar}"},
@@ -356,12 +371,12 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                        scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                       doc=f"n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit "
                           f"({nx} states).", release_gil=True)
-              for nx, sfx in variants]
+              for nx, sfx, npar in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
-                                          {"name": "p", "size": len(ck.params)}], [{"name": "x_next", "size": nx}],
+                                          {"name": "p", "size": npar}], [{"name": "x_next", "size": nx}],
                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                      doc=f"State after one period by RK4 substeps ({nx} states).")
-             for nx, sfx in variants]
+             for nx, sfx, npar in variants]
     d = model.desc
     header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
               f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
@@ -370,12 +385,14 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                           parameters=parameter_table(model),
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
+                          drive_fields=drive_kernels.DRIVE_FIELDS,
                           description=d.description, source=d.source, stop_codes=STOP_CODES)
 
 
 #: The description of the module (:class:`~fopid.derive.generators.description.Module`).
 MODULE = Module(name=MODEL,
                 summary='A serial-chain model (a model file or a URDF): its dynamics kernels, RK4 plant step and closed-loop batch kernel.',
-                templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c", "chain/closed_loop.c.j2": "{module}_api.c", "chain/chain.py.j2": "{module}.py"},
+                templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c",
+                           "module/plant_step_drive.c.j2": "{module}_api.c", "chain/closed_loop.c.j2": "{module}_api.c", "chain/chain.py.j2": "{module}.py"},
                 build=files,
                 depends=("controller", "servoio", "metrics"))

@@ -9,7 +9,9 @@ Per sample and joint (order fixed; rounding explicit so that results are reprodu
   ``encoder_glitch`` (read NaN: a lost frame, which the controller's bad-sample rule meets);
 - DAC: clip to +-range, quantize to ``dac_bits`` bits; fault ``dac_saturated`` forces its value;
 - optional one-sample delay (the command of sample k is applied at k + 1);
-- amplifier: K_A u limited to +-``amplifier_limit_v`` and divided back (K_A is in the plant);
+- amplifier: its output K_A u through the symmetric dead zone of ``amplifier_dead_zone_v`` dz
+  (0 for |K_A u| <= dz, K_A u - dz sign(K_A u) outside; 0: none), then limited to
+  +-``amplifier_limit_v``, and divided back (K_A is in the plant);
 - fault ``load_torque``: an external torque tau [N m] enters as -tau x (torque -> input factor).
 ``ideal`` turns quantization, noise, delay, clipping and the amplifier limit off.
 
@@ -26,7 +28,7 @@ __all__ = ["CONFIG_FIELDS", "FAULT_KINDS", "HEADER_DOC", "MAX_FAULTS", "MODULE",
 
 #: Scalar settings at the head of the configuration array, in this order.
 CONFIG_FIELDS = ("quantize", "noisy", "delayed", "encoder", "clips", "limited", "noise_std", "dac_range",
-                 "dac_levels", "amp_limit", "n_faults")
+                 "dac_levels", "amp_limit", "dead_zone", "n_faults")
 FAULT_KINDS = ("encoder_dropout", "encoder_stuck", "load_torque", "dac_saturated", "encoder_glitch")
 MAX_FAULTS = 64
 

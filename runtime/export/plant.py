@@ -135,6 +135,9 @@ def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: b
     if ex.inductance:
         raise ExportError("experiment.inductance: the plant export covers the 2n-state model (no armature "
                           "inductance); set inductance = false")
+    if ex.drive is not None:
+        raise ExportError("gear.backlash_rad: the plant export covers the rigid model (no backlash, no "
+                          "io.amplifier_current_limit_a); set gear.backlash_rad = 0 and remove the current limit")
     params = [float(v) for v in ex.model.parameters(**ex.params)]
     with tempfile.TemporaryDirectory(prefix=".fopid-plant.") as tmp:
         cmd = [sys.executable, "-m", "fopid.derive", "--export-plant", str(_model_file(ex)), "--params",

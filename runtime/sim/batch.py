@@ -28,6 +28,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
 
 from ..sim.config import Experiment
 from ..sim.controllers import configuration, gc, write_configuration
+from ..sim.drive import initial_state, plant_vector, variant
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
 from ..sim.metrics import figures, measured
@@ -82,7 +83,7 @@ _BUFFERS = _Buffers()
 
 def _shared(ex: Experiment) -> tuple:
     """What the runs of one kernel call share."""
-    return (ex.model, ex.inductance, ex.period, ex.substeps, ex.samples, ex.joint_limits, len(ex.io.faults))
+    return (ex.model, variant(ex), ex.period, ex.substeps, ex.samples, ex.joint_limits, len(ex.io.faults))
 
 
 def controllers_per_call(n_joints: int) -> int:
@@ -129,18 +130,18 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     """One kernel call for a group; returns the seconds the C call took."""
     ex = exs[0]
     m, nj, runs = ex.model, ex.n_joints, len(exs)
-    nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
-    p = np.empty((runs, len(m.PARAMETER_NAMES)))
+    nx, suffix = variant(ex)
+    p = np.empty((runs, len(plant_vector(ex))))
     x0 = np.zeros((runs, nx))
     r = np.empty((runs, nj))
     ios, seen = [], {}  # runs that share parameters and I/O settings (a candidate's steps) share their I/O
     for i, e in enumerate(exs):
-        key = (id(e.params), e.io)  # exs holds every params mapping for the whole call: ids stay unique
+        key = (id(e.params), e.io, e.drive)  # exs holds every params mapping for the whole call: ids stay unique
         if key not in seen:
-            seen[key] = (make_io(e), m.parameters(**e.params))
+            seen[key] = (make_io(e), plant_vector(e))
         io, p[i] = seen[key]
         ios.append(io)
-        x0[i, :nj], x0[i, nj:2 * nj] = e.q0, e.qd0
+        x0[i] = initial_state(e)
         r[i] = e.r
     io_cfg = np.concatenate([io.cfg for io in ios])
     io_state0 = np.concatenate([io.initial_state() for io in ios])
@@ -157,7 +158,7 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
         for joints, k in number.items():
             write_configuration(joints, float(ex.period), cfg[k * size:(k + 1) * size])
     ctrl_state, traj = buffers.get(nj, ex.samples)
-    fn = getattr(m._ext(), "closed_loop_batch_inductance" if ex.inductance else "closed_loop_batch")
+    fn = getattr(m._ext(), "closed_loop_batch" + suffix)
     out_status = np.empty(runs * STATUS_SIZE)
     out_metrics = np.empty(runs * nj * len(gm.METRICS))
     t0 = time.perf_counter()

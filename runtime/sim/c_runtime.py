@@ -25,6 +25,7 @@ import numpy as np
 from fopid.generated import _clib
 
 from ..sim.controllers import Controllers
+from ..sim.drive import initial_state, plant_vector, variant
 from ..sim.config import Experiment
 from ..sim.loop import Run, make_io
 from ..sim.trajectory import read_trajectory
@@ -56,16 +57,16 @@ def render(ex: Experiment) -> str:
     vals = [_c(v) for v in cfg]
     chunks = [", ".join(vals[i:i + 8]) for i in range(0, len(vals), 8)]
     plant, nj = ex.model, ex.n_joints
-    nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
-    x0 = [*ex.q0, *ex.qd0] + [0.0] * (nx - 2 * nj)
+    nx, suffix = variant(ex)
+    x0 = initial_state(ex)
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     return env.get_template("sim_config.h.j2").render(
         name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
-        substeps=ex.substeps, params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks,
+        substeps=ex.substeps, params=[_c(v) for v in plant_vector(ex)], cfg_chunks=chunks,
         r=[_c(v) for v in ex.r], x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
         lim_hi=[_c(b) for _, b in ex.joint_limits], io_cfg=[_c(v) for v in io.cfg], seed=int(io.s.seed), units=position_units(plant),
-        segment=f"fopid_{plant.MODEL_NAME}_closed_loop_segment" + ("_inductance" if ex.inductance else ""),
+        segment=f"fopid_{plant.MODEL_NAME}_closed_loop_segment" + suffix,
     )
 
 

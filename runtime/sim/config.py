@@ -41,6 +41,7 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
+from ..sim.drive import Drive, drive_settings
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
@@ -49,7 +50,7 @@ __all__ = ["MAX_JOINTS", "MAX_PATH", "MAX_NAME", "MAX_SAMPLES", "MAX_PLANT_SUBST
            "DEFAULT_SUBSTEPS", "MAX_SUBSTEPS", "ConfigError", "Num", "Gain", "Int", "SATURATION",
            "PerJoint", "NAME_PATTERN", "Name", "per_joint", "ExperimentSection", "ReferenceSection",
            "Band", "OperatorSection", "ControllerSection", "JointLimit", "IOSection",
-           "FaultSection", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
+           "FaultSection", "GearSection", "MAX_BACKLASH", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
            "parse_experiment", "with_controller", "load_experiment"]
 
 #: Joints of a model, at most (the generated controller's limit).
@@ -217,6 +218,21 @@ class IOSection(_Section):
     noise_std_rad: Num(NOISE_STD.lo, NOISE_STD.hi, unit=NOISE_STD.unit) = IOSettings.noise_std_rad
     seed: Int(0, (1 << 63) - 1) = IOSettings.seed
     joint_limits_rad: Annotated[list[JointLimit], Field(min_length=1, max_length=MAX_JOINTS)] | None = None
+    encoder_side: Literal["motor", "link"] = IOSettings.encoder_side
+    amplifier_dead_zone_v: Num(0, 1e3, unit="V") = IOSettings.amplifier_dead_zone_v
+    amplifier_current_limit_a: Num(0, 1e6, lo_open=True, unit="A") | None = None  # None: no current limit
+
+
+#: Largest gear.backlash_rad: a dead band of half a radian is already far beyond any real gear's.
+MAX_BACKLASH = 0.5
+
+
+class GearSection(_Section):
+    """The gears' backlash (runtime/sim/drive.py, docs/backlash.md); None: the default there."""
+    backlash_rad: PerJoint(Num(0, MAX_BACKLASH, unit="rad")) = per_joint(0.0)
+    motor_inertia: PerJoint(Num(0, 1e6, lo_open=True, unit="kg m^2")) | None = None
+    contact_stiffness: PerJoint(Num(0, 1e15, lo_open=True, unit="N m/rad")) | None = None
+    contact_damping: PerJoint(Num(0, 1e12, unit="N m s/rad")) | None = None
 
 
 class FaultSection(_Section):
@@ -234,7 +250,8 @@ SpecSection = create_model(
     **{k: (Num(0, c.upper, lo_open=True, unit=c.unit) | None, getattr(Specification(), k)) for k, c in CLAUSES.items()})
 
 
-_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection)
+_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection,
+                 gear=GearSection)
 
 
 #: The largest value a [plant] key may take (the model file gives the lower bound).
@@ -257,7 +274,7 @@ def schema_for(model) -> type[BaseModel]:
     sections = {"experiment": ExperimentSection, "plant": plant_section, **_SECTIONS}
     return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
                         **{k: (sections[k], Field(default_factory=dict, validate_default=True))
-                           for k in ("experiment", "plant", "reference", "controller", "io", "spec")},
+                           for k in ("experiment", "plant", "reference", "controller", "io", "spec", "gear")},
                         faults=(Annotated[list[FaultSection], Field(max_length=servoio.MAX_FAULTS)], []))
 
 
@@ -360,6 +377,9 @@ class Experiment:
     model: object = None
     model_spec: str = DEFAULT_MODEL
     spec: Specification = Specification()
+    #: The drive train (two-inertia joints with backlash, the current limit; runtime/sim/drive.py), or
+    #: None: the rigid plant.
+    drive: Drive | None = None
 
     @property
     def samples(self) -> int:
@@ -476,10 +496,16 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         ideal=io.ideal, dac_bits=io.dac_bits, dac_range_v=io.dac_range_v,
         amplifier_limit_v=math.inf if io.amplifier_limit_v is None else io.amplifier_limit_v,
         encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
-        seed=io.seed, faults=tuple(faults))
+        seed=io.seed, faults=tuple(faults), encoder_side=io.encoder_side, amplifier_dead_zone_v=io.amplifier_dead_zone_v)
+    try:
+        drive = drive_settings(model, model.parameters(**params), cfg.gear, io, ex.period, ex.substeps,
+                               cfg.reference.q0, ex.inductance, io.ideal)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
                       tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
+                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
+                      drive)
 
 
 def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:

@@ -14,6 +14,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
+from ..sim.drive import initial_state, plant_vector, variant
 from ..sim.loop import Run, make_io
 from ..sim.units import position_units
 
@@ -30,9 +31,8 @@ class KernelRun:
         self.ex = ex
         self.ctrl = Controllers(list(ex.joints), h, state=None if buffers is None else buffers.ctrl.state)
         self.io = make_io(ex)
-        nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
-        self.x0 = np.zeros(nx)
-        self.x0[:nj], self.x0[nj:2 * nj] = ex.q0, ex.qd0
+        _, suffix = variant(ex)
+        self.x0 = initial_state(ex)
         self.r = np.array(ex.r, dtype=float)
         self.lo = np.array([a for a, _ in ex.joint_limits])
         self.hi = np.array([b for _, b in ex.joint_limits])
@@ -41,8 +41,8 @@ class KernelRun:
             self.traj, self.status = buffers.traj, buffers.status
         else:
             self.traj, self.status = np.empty(size), np.zeros(STATUS_SIZE)
-        self.params = m.parameters(**ex.params)
-        self.fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
+        self.params = plant_vector(ex)
+        self.fn = getattr(m._ext(), "closed_loop" + suffix)
 
     def call(self) -> None:
         """One whole run in C (from the initial state: controller and I/O states reset)."""

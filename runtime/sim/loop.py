@@ -25,6 +25,7 @@ from fopid.generated.loop import STOP_MESSAGES, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
+from ..sim.drive import encoder_offset, initial_state, plant_vector, variant
 from ..sim.servo_io import ServoIO
 from ..sim.units import position_units
 
@@ -50,9 +51,11 @@ class Run:
 
 def make_io(ex: Experiment) -> ServoIO:
     """The servo I/O chain of an experiment: per joint its gear ratio (encoders on the motor
-    shaft), amplifier gain and torque-to-input factor, from the model at the run's parameters."""
+    shaft, or on the link: ``io.encoder_side``), amplifier gain and torque-to-input factor, from the model
+    at the run's parameters; the encoders read the motor side of a two-inertia joint (runtime/sim/drive.py)."""
     m, p = ex.model, ex.model.parameters(**ex.params)
-    return ServoIO(ex.io, m.gear_ratio(p), m.amplifier_gain(p), m.voltage_scale(p), channels=ex.n_joints)
+    return ServoIO(ex.io, m.gear_ratio(p), m.amplifier_gain(p), m.voltage_scale(p), channels=ex.n_joints,
+                   encoder_offset=encoder_offset(ex))
 
 
 def run_python(ex: Experiment, controller=None) -> Run:
@@ -75,12 +78,11 @@ def run_python(ex: Experiment, controller=None) -> Run:
     """
     n, h, nj = ex.samples, ex.period, ex.n_joints
     plant = ex.model
-    params = plant.parameters(**ex.params)
+    params = plant_vector(ex)
     ctrl = Controllers(list(ex.joints), h) if controller is None else controller
     io = make_io(ex)
-    nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
-    x, x_next = np.zeros(nx), np.zeros(nx)
-    x[:nj], x[nj:2 * nj] = ex.q0, ex.qd0
+    nx, suffix = variant(ex)
+    x, x_next = initial_state(ex), np.zeros(nx)
     r = np.array(ex.r, dtype=float)
     rec = np.empty((n + 1, 5 * nj))  # q, qd, y, u, ua per sample
     t_arr = np.arange(n + 1) * h
@@ -89,7 +91,7 @@ def run_python(ex: Experiment, controller=None) -> Run:
     hi = np.array([lim[1] for lim in ex.joint_limits])
     jout = np.zeros(1)
     # the generated plant step, called directly: its arguments are validated here, once
-    step = getattr(plant._ext(), "plant_step_inductance" if ex.inductance else "plant_step")
+    step = getattr(plant._ext(), "plant_step" + suffix)
     substeps = int(ex.substeps)
     stopped, last, bad = None, n, 0
     for k in range(n + 1):

@@ -43,6 +43,8 @@ class IOSettings:
     noise_std_rad: float = 0.0
     seed: int = 1
     faults: tuple = field(default_factory=tuple)
+    encoder_side: str = "motor"  # "motor": on the motor shaft (n counts_per_rev per joint turn); "link": on the link
+    amplifier_dead_zone_v: float = 0.0  # symmetric dead zone of the amplifier's output K_A u [V]; 0: none
 
     @property
     def quantize(self) -> bool:
@@ -62,6 +64,11 @@ class IOSettings:
         return not self.ideal and math.isfinite(self.dac_range_v)
 
     @property
+    def dead_zone(self) -> float:
+        """The amplifier's dead zone [V] (0: none; none on ideal I/O)."""
+        return 0.0 if self.ideal else float(self.amplifier_dead_zone_v)
+
+    @property
     def limited(self) -> bool:
         """The amplifier limits K_A u to +-amplifier_limit_v (not on ideal I/O)."""
         return not self.ideal and math.isfinite(self.amplifier_limit_v)
@@ -70,12 +77,17 @@ class IOSettings:
 class ServoIO:
     """State of the I/O chain during one run (held readings, delayed commands, RNG), stepped by the
     generated C. Per channel (joint): ``gear_ratio`` n, amplifier gain ``K_A`` and ``torque_to_volt``
-    [input/(N m)]; each a sequence of ``channels`` values, or one value for all."""
+    [input/(N m)]; each a sequence of ``channels`` values, or one value for all. ``encoder_offset``: where
+    the encoders' positions start in the plant state that :meth:`measure` is given (the motor side's
+    of a two-inertia joint, runtime/sim/drive.py)."""
 
-    def __init__(self, s: IOSettings, gear_ratio, K_A, torque_to_volt, channels: int = 3):
+    def __init__(self, s: IOSettings, gear_ratio, K_A, torque_to_volt, channels: int = 3, encoder_offset: int = 0):
         per = lambda v: [float(x) for x in v] if hasattr(v, "__len__") else [float(v)] * channels  # noqa: E731
         self.s = s
         self.channels = channels
+        self.encoder_offset = encoder_offset
+        if s.encoder_side == "link":  # the encoder turns with the link: no gear ratio in its counts
+            gear_ratio = 1.0
         self.count_scale = [g * s.encoder_counts_per_rev / (2 * math.pi) for g in per(gear_ratio)]
         self.K_A = per(K_A)
         self.torque_to_volt = per(torque_to_volt)
@@ -93,7 +105,7 @@ class ServoIO:
         head = {"quantize": s.quantize, "noisy": s.noisy, "delayed": s.delayed,
                 "encoder": s.encoder_counts_per_rev > 0, "clips": s.clips, "limited": s.limited,
                 "noise_std": s.noise_std_rad, "dac_range": s.dac_range_v, "dac_levels": self.levels,
-                "amp_limit": s.amplifier_limit_v, "n_faults": len(s.faults)}
+                "amp_limit": s.amplifier_limit_v, "dead_zone": s.dead_zone, "n_faults": len(s.faults)}
         faults = [[FAULT_KINDS.index(f.kind), f.joint, f.t_start, f.t_end, f.value] for f in s.faults]
         return np.array([float(head[k]) for k in servoio.CONFIG_FIELDS] + self.count_scale + self.K_A
                         + self.torque_to_volt + [v for f in faults for v in f], dtype=float)
@@ -109,7 +121,8 @@ class ServoIO:
 
     def measure(self, q, t: float, y) -> None:
         """Encoder readings y [rad] of joint positions q [rad] at time t [s]."""
-        servoio.measure(self.cfg, q[:self.channels] if len(q) != self.channels else q, t, self.state, y)
+        o = self.encoder_offset
+        servoio.measure(self.cfg, q[o:o + self.channels] if len(q) != self.channels else q, t, self.state, y)
 
     def actuate(self, u_cmd, t: float, u_plant) -> None:
         """Controller output [V] -> DAC -> (delay) -> amplifier -> plant input (+ load torque)."""

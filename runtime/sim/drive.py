@@ -1,0 +1,201 @@
+"""The drive train of an experiment: two-inertia joints with gear backlash (``[gear]``) and the
+armature current limit (``io.amplifier_current_limit_a``); docs/backlash.md.
+
+The equations are the generated drive variant's (``fopid.derive.generators.drive``): per joint with
+``gear.backlash_rad`` > 0 a motor side (theta, omega; the rotor and gear inertia reflected to the
+joint) drives the link side (q, qd) through a dead band of total width ``backlash_rad`` and a contact
+of stiffness ``contact_stiffness`` and damping ``contact_damping``. This module turns the validated
+settings into the plant's parameter vector, state and variant, in one place for the three loops
+(Python runtime, C runtime, batch kernel), and checks what RK4 can integrate:
+
+- default ``motor_inertia``: the model's n^2 J_m + J_g (a model without motors has none: the key is
+  then required);
+- the link side keeps M(q) - diag(J_mot): positive definite at ``reference.q0``, or refused;
+- default ``contact_stiffness``: k = J_red (:data:`DEFAULT_OMEGA_H` / h)^2 with J_red = J_mot J_link /
+  (J_mot + J_link) at ``reference.q0`` and h = period / substeps: the contact's natural frequency
+  at 0.5 / h, a fifth of RK4's stability limit (2.83 / h) and accurate (RK4's error per substep of
+  an oscillator at omega h = 0.5 is below 3e-4 of its amplitude); default ``contact_damping``:
+  c = 2 :data:`DEFAULT_ZETA` sqrt(k J_red);
+- every contact mode's eigenvalues lambda (J_red lambda^2 + c lambda + k = 0) must lie in RK4's
+  stability region, |1 + z + z^2/2 + z^3/6 + z^4/24| <= 1 with z = h lambda; otherwise the keys
+  are refused (a link inertia that changes with the pose changes J_red: the check is at q0, and the
+  default's margin of 5 covers the poses of the shipped arms).
+
+With every backlash 0 and no current limit the plant is today's (no drive: bit for bit).
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["DEFAULT_OMEGA_H", "DEFAULT_ZETA", "Drive", "NO_LIMIT", "drive_settings", "encoder_offset", "initial_state",
+           "plant_vector", "rk4_stable", "variant"]
+
+#: The current limit of "no limit" (the generated functions take finite numbers only): the largest double.
+NO_LIMIT = sys.float_info.max
+#: Default contact natural frequency times the substep (omega_c h).
+DEFAULT_OMEGA_H = 0.5
+#: Default damping ratio of the contact (restitution exp(-pi zeta / sqrt(1 - zeta^2)) = 0.37).
+DEFAULT_ZETA = 0.3
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive parameters of a run (per joint tuples, SI units; :data:`DRIVE_FIELDS` of the model):
+    half the dead band b [rad or m], contact stiffness [N m/rad], damping [N m s/rad], motor-side
+    inertia [kg m^2], geared (1: two-inertia joint, 0: rigid), current limit [A] (:data:`NO_LIMIT`: none), and
+    whether the encoders sit on the motor side."""
+
+    half_backlash: tuple
+    stiffness: tuple
+    damping: tuple
+    motor_inertia: tuple
+    geared: tuple
+    current_limit: tuple
+    encoder_motor: bool
+
+    def vector(self) -> list[float]:
+        """The drive parameters in the generated layout (fields, then the encoder flag)."""
+        return [float(v) for f in (self.half_backlash, self.stiffness, self.damping, self.motor_inertia, self.geared,
+                                   self.current_limit) for v in f] + [float(self.encoder_motor)]
+
+
+def rk4_stable(z: complex) -> bool:
+    """Whether h lambda = z lies in the classical RK4's region of absolute stability."""
+    return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1 + 1e-12
+
+
+def _contact_modes(j_red: float, k: float, c: float) -> np.ndarray:
+    return np.roots([j_red, c, k])
+
+
+def drive_settings(model, params, gear, io, period: float, substeps: int, q0, inductance: bool,
+                   ideal: bool) -> Drive | None:
+    """The validated drive of a run, or None (today's rigid plant).
+
+    Parameters
+    ----------
+    model : module
+        The generated model.
+    params : ndarray
+        Its parameter vector.
+    gear : object
+        The ``[gear]`` table (``backlash_rad``, ``motor_inertia``, ``contact_stiffness``,
+        ``contact_damping``; per joint lists, None: the default).
+    io : object
+        The ``[io]`` table (``encoder_side``, ``amplifier_current_limit_a``).
+    period, substeps, q0, inductance, ideal
+        The run's period [s], RK4 substeps, initial positions, ``experiment.inductance``, ``io.ideal``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the key and the allowed range.
+    """
+    n = model.n_joints
+    limit = io.amplifier_current_limit_a
+    if limit is not None and not inductance:
+        raise ValueError("io.amplifier_current_limit_a: a current limit needs the armature current; allowed: with "
+                         "experiment.inductance = true" + ("" if model.HAS_INDUCTANCE else
+                                                             f" (model {model.MODEL_NAME!r} has no armature "
+                                                             "inductance, motor.L_arm: no current limit)"))
+    backlash = [float(b) for b in gear.backlash_rad]
+    limited = limit is not None and not ideal
+    if not any(b > 0 for b in backlash) and not limited:
+        for key in ("motor_inertia", "contact_stiffness", "contact_damping"):
+            if getattr(gear, key) is not None:
+                raise ValueError(f"gear.{key}: not used without gear.backlash_rad > 0; remove it")
+        return None
+    geared = [1.0 if b > 0 else 0.0 for b in backlash]
+    h = period / substeps
+    rotor = model.motor_inertia(params)
+    jm = [float(v) for v in (gear.motor_inertia if gear.motor_inertia is not None else rotor)]
+    scale = model.voltage_scale(params)
+    M = model.mass_matrix(np.asarray(q0, dtype=float), params) / scale[:, None]  # N m s^2/rad: the model's inertia
+    for j in range(n):
+        if geared[j] and not jm[j] > 0:
+            raise ValueError(f"gear.motor_inertia[{j}]: joint {j + 1} has no rotor inertia in model "
+                             f"{model.MODEL_NAME!r}; allowed: give the motor side's inertia (> 0, kg m^2 reflected to the "
+                             "joint) with gear.backlash_rad > 0")
+    ML = M - np.diag([g * v for g, v in zip(geared, jm)])
+    for j in range(n):
+        if geared[j] and not ML[j, j] > 1e-9 * M[j, j]:
+            raise ValueError(f"gear.motor_inertia[{j}]: {jm[j]:.6g} kg m^2 leaves the link side of joint {j + 1} no "
+                             f"inertia (the model's inertia there is {M[j, j]:.6g} kg m^2 at reference.q0); allowed: "
+                             f"0 < value < {M[j, j]:.6g}")
+    eig = np.linalg.eigvalsh(0.5 * (ML + ML.T))
+    if not eig.min() > 1e-12 * max(1.0, float(np.abs(eig).max())):
+        raise ValueError("gear.motor_inertia: the link side's inertia M(q0) - diag(motor_inertia) is not positive "
+                         "definite; allowed: smaller motor-side inertias")
+    ML_inv = np.linalg.inv(ML)
+    j_red = [1.0 / (1.0 / jm[j] + ML_inv[j, j]) if geared[j] else 0.0 for j in range(n)]
+    omega = DEFAULT_OMEGA_H / h
+    k = [float(v) for v in gear.contact_stiffness] if gear.contact_stiffness is not None else \
+        [j_red[j] * omega**2 for j in range(n)]
+    c = [float(v) for v in gear.contact_damping] if gear.contact_damping is not None else \
+        [2 * DEFAULT_ZETA * math.sqrt(k[j] * j_red[j]) for j in range(n)]
+    for j in range(n):
+        if not geared[j]:
+            continue
+        modes = _contact_modes(j_red[j], k[j], c[j])
+        if not all(rk4_stable(h * lam) for lam in modes):
+            fast = float(np.abs(modes).max())
+            k_max = _largest_stable(j_red[j], c[j], h)
+            raise ValueError(
+                f"gear.contact_stiffness[{j}]: {k[j]:.6g} N m/rad with gear.contact_damping[{j}] = {c[j]:.6g} N m s/rad "
+                f"gives joint {j + 1}'s contact a mode at {fast:.4g} rad/s that RK4 cannot integrate at the substep "
+                f"h = {h:.4g} s (experiment.period / experiment.substeps; |lambda| h = {fast * h:.3g}); allowed: "
+                + (f"contact_stiffness <= {k_max:.4g} N m/rad at this damping" if k_max > 0 else
+                   "a smaller gear.contact_damping") + ", or more experiment.substeps")
+    lim = NO_LIMIT if not limited else float(limit)
+    return Drive(tuple(0.5 * b for b in backlash), tuple(float(k[j]) if geared[j] else 0.0 for j in range(n)),
+                 tuple(float(c[j]) if geared[j] else 0.0 for j in range(n)), tuple(jm), tuple(geared), (lim,) * n,
+                 io.encoder_side == "motor")
+
+
+def _largest_stable(j_red: float, c: float, h: float) -> float:
+    """The largest contact stiffness RK4 integrates at substep h with damping c (0: none), by bisection
+    (60 halvings: to double precision) on k with J_red, c fixed."""
+    if not all(rk4_stable(h * lam) for lam in _contact_modes(j_red, 1e-30, c)):
+        return 0.0
+    lo, hi = 0.0, j_red * (4.0 / h) ** 2  # |lambda| h = 4 is outside the region for any damping
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if all(rk4_stable(h * lam) for lam in _contact_modes(j_red, mid, c)) else (lo, mid)
+    return lo
+
+
+def variant(ex) -> tuple[int, str]:
+    """(states, suffix of the generated functions) of the experiment's plant: ``""``, ``"_inductance"``,
+    ``"_drive"`` or ``"_inductance_drive"``."""
+    m = ex.model
+    if ex.drive is None:
+        return (m.N_STATES_INDUCTANCE, "_inductance") if ex.inductance else (m.N_STATES, "")
+    return (m.N_STATES_INDUCTANCE_DRIVE, "_inductance_drive") if ex.inductance else (m.N_STATES_DRIVE, "_drive")
+
+
+def plant_vector(ex) -> np.ndarray:
+    """The parameter vector the plant's generated functions take: the model's, then the drive's."""
+    p = ex.model.parameters(**ex.params)
+    return p if ex.drive is None else np.concatenate([p, ex.drive.vector()])
+
+
+def initial_state(ex) -> np.ndarray:
+    """x0: q0, qd0 (then zero currents); the motor side of a two-inertia joint starts at the link's
+    position and speed (theta0 = q0, omega0 = qd0: in the middle of the dead band)."""
+    nx, _ = variant(ex)
+    nj = ex.n_joints
+    x = np.zeros(nx)
+    x[:nj], x[nj:2 * nj] = ex.q0, ex.qd0
+    if ex.drive is not None:
+        x[nx - 2 * nj:nx - nj], x[nx - nj:] = ex.q0, ex.qd0
+    return x
+
+
+def encoder_offset(ex) -> int:
+    """Where the encoders' positions start in the state: q (0) or the motor side's theta."""
+    nx, _ = variant(ex)
+    return nx - 2 * ex.n_joints if ex.drive is not None and ex.drive.encoder_motor else 0
