@@ -246,7 +246,7 @@ class ChainKernels:
                 Kernel("rk4_substep" + sfx, [("x", xs), ("u", U), ("p", p), ("h", h)],
                        [("x_next", rk4(lambda z: fun(z, U, p), xs, h))], f"One RK4 step of length h [s], {label}."),
             ]
-        out += drive_kernels.kernels(self, [ind for ind, _ in variants])
+        out += drive_kernels.kernels(self, [ind for ind, _ in variants], ldlt_solve)
         return out
 
 

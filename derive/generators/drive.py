@@ -36,7 +36,7 @@ import casadi as ca
 from ..codegen import Kernel
 from .manipulator import rk4
 
-__all__ = ["DRIVE_FIELDS", "drive_size", "kernels", "n_states"]
+__all__ = ["DRIVE_FIELDS", "contact_torque", "drive_size", "kernels", "n_states"]
 
 #: Per-joint fields of the drive parameters, in order (n values each): b = half the dead band
 #: [rad], contact stiffness [N m/rad], contact damping [N m s/rad], motor-side inertia [kg m^2],
@@ -61,9 +61,10 @@ def contact_torque(delta, ddelta, b, k, c):
     return ca.if_else(delta > b, push, ca.if_else(delta < -b, pull, 0))
 
 
-def kernels(ck, inductances) -> list[Kernel]:
+def kernels(ck, inductances, solve) -> list[Kernel]:
     """The drive variant's state derivative and RK4 substep for each rigid variant of ``ck``
-    (a :class:`~.chain.ChainKernels`): ``_drive`` and, with inductance, ``_inductance_drive``."""
+    (a :class:`~.chain.ChainKernels`): ``_drive`` and, with inductance, ``_inductance_drive``;
+    ``solve(M, b)`` = M^-1 b (the chain's L D L^T solve: one solver)."""
     n, c = ck.n, ck.conv
     d = ck.model.desc
     e = ca.SX.sym("e", drive_size(n))
@@ -91,7 +92,7 @@ def kernels(ck, inductances) -> list[Kernel]:
         tau_c = g * contact_torque(TH - Q, OM - QD, b, k, cc)
         M_L = ck.M_total - ca.diag(g * Jm)
         link_force = g * tau_c + (1 - g) * tau_in - ck.rigid_bias - (D_link + (1 - g) * D_mot) * QD
-        qdd = drive_solve(M_L, link_force)
+        qdd = solve(M_L, link_force)
         omd = g * (tau_in - D_mot * OM - tau_c) / (Jm + (1 - g)) + (1 - g) * qdd
         thd = g * OM + (1 - g) * QD
         if inductance:
@@ -113,10 +114,3 @@ def kernels(ck, inductances) -> list[Kernel]:
                    [("x_next", rk4(lambda z: fun(z, U, pe), xs, h))], f"One RK4 step of length h [s], {label}."),
         ]
     return out
-
-
-def drive_solve(M: ca.SX, b: ca.SX) -> ca.SX:
-    """M^-1 b by the chain's L D L^T solve (imported here to keep one solver)."""
-    from .chain import ldlt_solve
-
-    return ldlt_solve(M, b)

@@ -137,34 +137,53 @@ def drive_settings(model, params, gear, io, period: float, substeps: int, q0, in
         [j_red[j] * omega**2 for j in range(n)]
     c = [float(v) for v in gear.contact_damping] if gear.contact_damping is not None else \
         [2 * DEFAULT_ZETA * math.sqrt(k[j] * j_red[j]) for j in range(n)]
+    zeta = DEFAULT_ZETA if gear.contact_damping is None else None  # default damping: follows k
     for j in range(n):
         if not geared[j]:
             continue
         modes = _contact_modes(j_red[j], k[j], c[j])
-        if not all(rk4_stable(h * lam) for lam in modes):
-            fast = float(np.abs(modes).max())
-            k_max = _largest_stable(j_red[j], c[j], h)
-            raise ValueError(
-                f"gear.contact_stiffness[{j}]: {k[j]:.6g} N m/rad with gear.contact_damping[{j}] = {c[j]:.6g} N m s/rad "
-                f"gives joint {j + 1}'s contact a mode at {fast:.4g} rad/s that RK4 cannot integrate at the substep "
-                f"h = {h:.4g} s (experiment.period / experiment.substeps; |lambda| h = {fast * h:.3g}); allowed: "
-                + (f"contact_stiffness <= {k_max:.4g} N m/rad at this damping" if k_max > 0 else
-                   "a smaller gear.contact_damping") + ", or more experiment.substeps")
+        if all(rk4_stable(h * lam) for lam in modes):
+            continue
+        fast = float(np.abs(modes).max())
+        k_max = _largest_stable(j_red[j], h, c[j], zeta)
+        where = (f"gives joint {j + 1}'s contact a mode at {fast:.4g} rad/s that RK4 cannot integrate at the substep "
+                 f"h = {h:.4g} s (experiment.period / experiment.substeps; |lambda| h = {fast * h:.3g}); allowed: ")
+        if k_max > 0:
+            raise ValueError(f"gear.contact_stiffness[{j}]: {k[j]:.6g} N m/rad with gear.contact_damping[{j}] = "
+                             f"{c[j]:.6g} N m s/rad {where}contact_stiffness <= {k_max:.4g} N m/rad "
+                             + ("at this damping" if zeta is None else f"(damping ratio {zeta:g})")
+                             + ", or more experiment.substeps")
+        raise ValueError(f"gear.contact_damping[{j}]: {c[j]:.6g} N m s/rad {where}a smaller contact_damping "
+                         f"(below {_largest_damping(j_red[j], h):.4g} N m s/rad), or more experiment.substeps")
     lim = NO_LIMIT if not limited else float(limit)
     return Drive(tuple(0.5 * b for b in backlash), tuple(float(k[j]) if geared[j] else 0.0 for j in range(n)),
                  tuple(float(c[j]) if geared[j] else 0.0 for j in range(n)), tuple(jm), tuple(geared), (lim,) * n,
                  io.encoder_side == "motor")
 
 
-def _largest_stable(j_red: float, c: float, h: float) -> float:
-    """The largest contact stiffness RK4 integrates at substep h with damping c (0: none), by bisection
-    (60 halvings: to double precision) on k with J_red, c fixed."""
-    if not all(rk4_stable(h * lam) for lam in _contact_modes(j_red, 1e-30, c)):
+def _largest_stable(j_red: float, h: float, c: float, zeta: float | None) -> float:
+    """The largest contact stiffness RK4 integrates at substep h, with the damping c fixed or (``zeta``
+    given) c = 2 zeta sqrt(k J_red); 0 if none does. By bisection (60 halvings: to double precision)."""
+    def stable(k):
+        cc = c if zeta is None else 2 * zeta * math.sqrt(k * j_red)
+        return all(rk4_stable(h * lam) for lam in _contact_modes(j_red, k, cc))
+
+    if not stable(1e-300):
         return 0.0
     lo, hi = 0.0, j_red * (4.0 / h) ** 2  # |lambda| h = 4 is outside the region for any damping
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if all(rk4_stable(h * lam) for lam in _contact_modes(j_red, mid, c)) else (lo, mid)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def _largest_damping(j_red: float, h: float) -> float:
+    """The largest contact damping RK4 integrates at substep h (the contact's real mode -c/J_red must stay
+    above RK4's real stability limit, -2.785/h)."""
+    lo, hi = 0.0, j_red * 4.0 / h
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rk4_stable(-h * mid / j_red) else (lo, mid)
     return lo
 
 
