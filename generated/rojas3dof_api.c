@@ -267,7 +267,7 @@ int fopid_rojas3dof_state_derivative_inductance_drive(const double *x, const dou
     const casadi_real *arg[3] = { x, u, p };
     casadi_real *res[1] = { xdot };
     casadi_int iw[1];
-    casadi_real w[46];
+    casadi_real w[47];
     int i;
     if (fopid_rojas3dof_cs_state_derivative_inductance_drive(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -281,7 +281,7 @@ int fopid_rojas3dof_rk4_substep_inductance_drive(const double *x, const double *
     const casadi_real *arg[4] = { x, u, p, h };
     casadi_real *res[1] = { x_next };
     casadi_int iw[1];
-    casadi_real w[141];
+    casadi_real w[160];
     int i;
     if (fopid_rojas3dof_cs_rk4_substep_inductance_drive(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */

@@ -25,9 +25,11 @@ the link as in the rigid model. Torques are in N m (N for a prismatic joint).
 State: x = (q, qd, [i_a,] theta, omega); the parameter vector is the model's followed by
 :data:`DRIVE_FIELDS` (``n`` values each, field-major) and the encoder flag: ``p_ext`` =
 (p, half_backlash[n], stiffness[n], damping[n], motor_inertia[n], geared[n], current_limit[n],
-encoder_motor). The current limit [A] is a projection after each RK4 substep
-(``module/plant_step_drive.c.j2``); the encoder flag is read by the closed loop (``encoder_motor``
-!= 0: the encoders read theta, else q).
+encoder_motor). The current limit I [A] is a current regulator's saturation: the torque is
+n K_m clamp(i_a, -I, I), di_a/dt is 0 while i_a is at (or beyond) the limit and would leave it, and
+i_a is projected onto [-I, I] after each RK4 substep (``module/plant_step_drive.c.j2``), so that no
+recorded current exceeds it. The encoder flag is read by the closed loop (``encoder_motor`` != 0: the
+encoders read theta, else q).
 """
 from __future__ import annotations
 
@@ -81,10 +83,13 @@ def kernels(ck, inductances, solve) -> list[Kernel]:
         if inductance:
             n_ = ca.vertcat(*[c(m.n) for m in motors])
             Km, Kb, KA, Ra, La = (ca.vertcat(*[c(getattr(m, a)) for m in motors]) for a in ("K_m", "K_b", "K_A", "R_a", "L_arm"))
-            tau_in = n_ * Km * ck.I
+            lim = fld["current_limit"]
+            tau_in = n_ * Km * ca.fmin(ca.fmax(ck.I, -lim), lim)  # the torque of the current within the limit
             D_mot = mech
             speed = g * OM + (1 - g) * QD  # the motor's speed: the back-EMF's
             di = (KA * U - Ra * ck.I - Kb * n_ * speed) / La
+            # at the limit the amplifier's current regulator holds the current: no rise beyond it
+            di = ca.if_else(ca.logic_and(ck.I >= lim, di > 0), 0, ca.if_else(ca.logic_and(ck.I <= -lim, di < 0), 0, di))
         else:
             tau_in = ck.gain * U
             D_mot = ca.vertcat(*[c(m.n**2 * m.B_m + m.B_g + m.n**2 * m.K_m * m.K_b / m.R_a) if m else ca.SX(0)
