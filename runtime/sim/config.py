@@ -41,7 +41,7 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
-from ..sim.drive import Drive, drive_settings
+from ..sim.drive import DriveSpec, drive_spec, resolve
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
@@ -379,7 +379,7 @@ class Experiment:
     spec: Specification = Specification()
     #: The drive train (two-inertia joints with backlash, the current limit; runtime/sim/drive.py), or
     #: None: the rigid plant.
-    drive: Drive | None = None
+    drive: DriveSpec | None = None
 
     @property
     def samples(self) -> int:
@@ -498,14 +498,18 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
         seed=io.seed, faults=tuple(faults), encoder_side=io.encoder_side, amplifier_dead_zone_v=io.amplifier_dead_zone_v)
     try:
-        drive = drive_settings(model, model.parameters(**params), cfg.gear, io, ex.period, ex.substeps,
-                               cfg.reference.q0, ex.inductance, io.ideal)
+        drive = drive_spec(model, cfg.gear, io, ex.inductance)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
-                      tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
-                      drive)
+    out = Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
+                     tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
+                     tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
+                     drive)
+    try:
+        resolve(out)  # the drive's checks at the config's parameters (a run checks its own again)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return out
 
 
 def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:

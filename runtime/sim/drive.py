@@ -6,7 +6,9 @@ The equations are the generated drive variant's (``fopid.derive.generators.drive
 joint) drives the link side (q, qd) through a dead band of total width ``backlash_rad`` and a contact
 of stiffness ``contact_stiffness`` and damping ``contact_damping``. This module turns the validated
 settings into the plant's parameter vector, state and variant, in one place for the three loops
-(Python runtime, C runtime, batch kernel), and checks what RK4 can integrate:
+(Python runtime, C runtime, batch kernel), and checks what RK4 can integrate. The config gives a
+:class:`DriveSpec` (:func:`drive_spec`); :func:`resolve` makes it the run's :class:`Drive` at the run's
+parameters (a sweep's or a fit's parameters: the defaults follow them), at parse time and per run:
 
 - default ``motor_inertia``: the model's n^2 J_m + J_g (a model without motors has none: the key is
   then required);
@@ -28,11 +30,12 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["DEFAULT_OMEGA_H", "DEFAULT_ZETA", "Drive", "NO_LIMIT", "drive_settings", "encoder_offset", "initial_state",
-           "plant_vector", "rk4_stable", "variant"]
+__all__ = ["DEFAULT_OMEGA_H", "DEFAULT_ZETA", "Drive", "DriveSpec", "NO_LIMIT", "drive_spec", "encoder_offset",
+           "initial_state", "plant_vector", "resolve", "rk4_stable", "variant"]
 
 #: The current limit of "no limit" (the generated functions take finite numbers only): the largest double.
 NO_LIMIT = sys.float_info.max
@@ -63,6 +66,20 @@ class Drive:
                                    self.current_limit) for v in f] + [float(self.encoder_motor)]
 
 
+@dataclass(frozen=True)
+class DriveSpec:
+    """The drive settings of a config, before they meet the run's parameters (:func:`resolve`):
+    ``backlash_rad`` per joint; ``motor_inertia``, ``contact_stiffness``, ``contact_damping`` per joint
+    or None (the defaults); ``current_limit`` [A] or None; whether the encoders sit on the motor side."""
+
+    backlash_rad: tuple
+    motor_inertia: tuple | None
+    contact_stiffness: tuple | None
+    contact_damping: tuple | None
+    current_limit: float | None
+    encoder_motor: bool
+
+
 def rk4_stable(z: complex) -> bool:
     """Whether h lambda = z lies in the classical RK4's region of absolute stability."""
     return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1 + 1e-12
@@ -72,47 +89,69 @@ def _contact_modes(j_red: float, k: float, c: float) -> np.ndarray:
     return np.roots([j_red, c, k])
 
 
-def drive_settings(model, params, gear, io, period: float, substeps: int, q0, inductance: bool,
-                   ideal: bool) -> Drive | None:
-    """The validated drive of a run, or None (today's rigid plant).
+def drive_spec(model, gear, io, inductance: bool) -> DriveSpec | None:
+    """The drive settings of a config, or None (today's rigid plant): checked as far as they do not
+    depend on the run's parameters (:func:`resolve` checks the rest).
 
     Parameters
     ----------
     model : module
         The generated model.
-    params : ndarray
-        Its parameter vector.
     gear : object
         The ``[gear]`` table (``backlash_rad``, ``motor_inertia``, ``contact_stiffness``,
         ``contact_damping``; per joint lists, None: the default).
     io : object
-        The ``[io]`` table (``encoder_side``, ``amplifier_current_limit_a``).
-    period, substeps, q0, inductance, ideal
-        The run's period [s], RK4 substeps, initial positions, ``experiment.inductance``, ``io.ideal``.
+        The ``[io]`` table (``ideal``, ``encoder_side``, ``amplifier_current_limit_a``).
+    inductance : bool
+        ``experiment.inductance``.
 
     Raises
     ------
     ValueError
         One line naming the key and the allowed range.
     """
-    n = model.n_joints
     limit = io.amplifier_current_limit_a
     if limit is not None and not inductance:
         raise ValueError("io.amplifier_current_limit_a: a current limit needs the armature current; allowed: with "
                          "experiment.inductance = true" + ("" if model.HAS_INDUCTANCE else
                                                              f" (model {model.MODEL_NAME!r} has no armature "
                                                              "inductance, motor.L_arm: no current limit)"))
-    backlash = [float(b) for b in gear.backlash_rad]
-    limited = limit is not None and not ideal
-    if not any(b > 0 for b in backlash) and not limited:
+    backlash = tuple(float(b) for b in gear.backlash_rad)
+    limited = limit is not None and not io.ideal
+    if not any(b > 0 for b in backlash):
         for key in ("motor_inertia", "contact_stiffness", "contact_damping"):
             if getattr(gear, key) is not None:
                 raise ValueError(f"gear.{key}: not used without gear.backlash_rad > 0; remove it")
+        if not limited:
+            return None
+    per = lambda v: None if v is None else tuple(float(x) for x in v)  # noqa: E731
+    return DriveSpec(backlash, per(gear.motor_inertia), per(gear.contact_stiffness), per(gear.contact_damping),
+                     float(limit) if limited else None, io.encoder_side == "motor")
+
+
+def resolve(ex) -> Drive | None:
+    """The drive parameters of a run: its :class:`DriveSpec` at its parameters, period, substeps and
+    ``reference.q0`` (the defaults and checks of the module's docstring); None without a drive.
+
+    Raises
+    ------
+    ValueError
+        One line naming the key and the allowed range.
+    """
+    spec = ex.drive
+    if spec is None:
         return None
+    return _resolve(ex.model, tuple(ex.model.parameters(**ex.params)), spec, ex.period / ex.substeps, tuple(ex.q0))
+
+
+@lru_cache(maxsize=256)
+def _resolve(model, params: tuple, spec: DriveSpec, h: float, q0: tuple) -> Drive:
+    n = model.n_joints
+    params = np.array(params)
+    backlash = spec.backlash_rad
     geared = [1.0 if b > 0 else 0.0 for b in backlash]
-    h = period / substeps
     rotor = model.motor_inertia(params)
-    jm = [float(v) for v in (gear.motor_inertia if gear.motor_inertia is not None else rotor)]
+    jm = [float(v) for v in (spec.motor_inertia if spec.motor_inertia is not None else rotor)]
     scale = model.voltage_scale(params)
     M = model.mass_matrix(np.asarray(q0, dtype=float), params) / scale[:, None]  # N m s^2/rad: the model's inertia
     for j in range(n):
@@ -133,11 +172,11 @@ def drive_settings(model, params, gear, io, period: float, substeps: int, q0, in
     ML_inv = np.linalg.inv(ML)
     j_red = [1.0 / (1.0 / jm[j] + ML_inv[j, j]) if geared[j] else 0.0 for j in range(n)]
     omega = DEFAULT_OMEGA_H / h
-    k = [float(v) for v in gear.contact_stiffness] if gear.contact_stiffness is not None else \
+    k = list(spec.contact_stiffness) if spec.contact_stiffness is not None else \
         [j_red[j] * omega**2 for j in range(n)]
-    c = [float(v) for v in gear.contact_damping] if gear.contact_damping is not None else \
+    c = list(spec.contact_damping) if spec.contact_damping is not None else \
         [2 * DEFAULT_ZETA * math.sqrt(k[j] * j_red[j]) for j in range(n)]
-    zeta = DEFAULT_ZETA if gear.contact_damping is None else None  # default damping: follows k
+    zeta = DEFAULT_ZETA if spec.contact_damping is None else None  # default damping: follows k
     for j in range(n):
         if not geared[j]:
             continue
@@ -155,10 +194,10 @@ def drive_settings(model, params, gear, io, period: float, substeps: int, q0, in
                              + ", or more experiment.substeps")
         raise ValueError(f"gear.contact_damping[{j}]: {c[j]:.6g} N m s/rad {where}a smaller contact_damping "
                          f"(below {_largest_damping(j_red[j], h):.4g} N m s/rad), or more experiment.substeps")
-    lim = NO_LIMIT if not limited else float(limit)
+    lim = NO_LIMIT if spec.current_limit is None else spec.current_limit
     return Drive(tuple(0.5 * b for b in backlash), tuple(float(k[j]) if geared[j] else 0.0 for j in range(n)),
                  tuple(float(c[j]) if geared[j] else 0.0 for j in range(n)), tuple(jm), tuple(geared), (lim,) * n,
-                 io.encoder_side == "motor")
+                 spec.encoder_motor)
 
 
 def _largest_stable(j_red: float, h: float, c: float, zeta: float | None) -> float:
@@ -199,7 +238,7 @@ def variant(ex) -> tuple[int, str]:
 def plant_vector(ex) -> np.ndarray:
     """The parameter vector the plant's generated functions take: the model's, then the drive's."""
     p = ex.model.parameters(**ex.params)
-    return p if ex.drive is None else np.concatenate([p, ex.drive.vector()])
+    return p if ex.drive is None else np.concatenate([p, resolve(ex).vector()])
 
 
 def initial_state(ex) -> np.ndarray:

@@ -12,7 +12,7 @@ import pytest
 
 from fopid.runtime.sim.batch import run_batch
 from fopid.runtime.sim.config import ConfigError, parse_experiment
-from fopid.runtime.sim.drive import initial_state, plant_vector, rk4_stable, variant
+from fopid.runtime.sim.drive import initial_state, plant_vector, resolve, rk4_stable, variant
 from fopid.runtime.sim.kernel import run_kernel
 from fopid.runtime.sim.loop import run_python
 from fopid.runtime.sim.metrics import run_metrics
@@ -80,7 +80,7 @@ def test_lost_motion_on_reversal_is_the_dead_band_plus_the_contact_deflection():
     torque b_l v, so theta - q = +-(b + b_l v / k); v = K u / (D_motor + b_l). Lost motion between the two
     directions: 2 (b + b_l v / k)."""
     ex = experiment()
-    k = ex.drive.stiffness[0]
+    k = resolve(ex).stiffness[0]
     u = 2.0
     v = GAIN * u / (D_MOTOR + B_LINK)
     fwd = simulate(ex, initial_state(ex), u, 6000)  # 0.6 s: 30 mechanical time constants (0.075/3.6 s)
@@ -99,7 +99,7 @@ def test_a_rigid_joint_of_the_drive_variant_keeps_its_motor_side_on_the_link():
     data = {"experiment": {"model": "rojas3dof", "duration": 0.05}, "gear": {"backlash_rad": [0.01, 0.0, 0.0]}}
     ex = parse_experiment(data)
     run = run_python(ex)
-    assert ex.drive.geared == (1.0, 0.0, 0.0)
+    assert resolve(ex).geared == (1.0, 0.0, 0.0)
     _, sfx = variant(ex)
     x = initial_state(ex)
     x[:3] = [0.1, 0.2, -0.3]
@@ -151,7 +151,7 @@ def test_the_default_contact_is_inside_rk4s_region_with_margin():
     h = ex.period / ex.substeps
     jm, jl = 0.025, 0.05
     j_red = jm * jl / (jm + jl)
-    k, c = ex.drive.stiffness[0], ex.drive.damping[0]
+    k, c = resolve(ex).stiffness[0], resolve(ex).damping[0]
     assert k == pytest.approx(j_red * (0.5 / h) ** 2)
     lam = np.roots([j_red, c, k])
     assert all(rk4_stable(2.5 * h * lm) for lm in lam)  # 2.5x the default frequency is still stable
@@ -201,4 +201,20 @@ def test_a_model_whose_inertia_is_all_rotor_needs_the_motor_inertia():
     m = load_model("lino_servo")
     total = float(m.motor_inertia()[0])
     ex = parse_experiment({**data, "gear": {"backlash_rad": 0.01, "motor_inertia": total / 2}})
-    assert ex.drive.motor_inertia == (total / 2,)
+    assert resolve(ex).motor_inertia == (total / 2,)
+
+
+def test_the_defaults_follow_a_runs_own_parameters():
+    """A sweep or a fit changes the parameters of a validated experiment: the motor-side inertia and the
+    default contact follow them (n^2 J_m with J_m doubled; k from the new reduced inertia)."""
+    from dataclasses import replace
+
+    ex = experiment()
+    ex2 = replace(ex, params={**ex.params, "J_m": 2e-5})
+    jm, jl = 50**2 * 2e-5, 0.05
+    assert resolve(ex2).motor_inertia == pytest.approx((jm,))
+    h = ex.period / ex.substeps
+    assert resolve(ex2).stiffness[0] == pytest.approx(jm * jl / (jm + jl) * (0.5 / h) ** 2)
+    m = ex.model
+    at = len(m.PARAMETER_NAMES) + m.DRIVE_FIELDS.index("motor_inertia") * m.n_joints
+    assert plant_vector(ex2)[at] == pytest.approx(jm) and plant_vector(ex)[at] == pytest.approx(50**2 * 1e-5)
