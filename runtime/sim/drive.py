@@ -20,8 +20,9 @@ parameters (a sweep's or a fit's parameters: the defaults follow them), at parse
   c = 2 :data:`DEFAULT_ZETA` sqrt(k J_red);
 - every contact mode's eigenvalues lambda (J_red lambda^2 + c lambda + k = 0) must lie in RK4's
   stability region, |1 + z + z^2/2 + z^3/6 + z^4/24| <= 1 with z = h lambda; otherwise the keys
-  are refused (a link inertia that changes with the pose changes J_red: the check is at q0, and the
-  default's margin of 5 covers the poses of the shipped arms).
+  are refused (a link inertia that changes with the pose changes J_red: the check is at q0; over 300
+  random poses of the shipped models J_red fell to at most 0.285 of its value at q = 0 (arm6's base),
+  so the default's frequency rose at most 1.9x, well inside its margin of 5).
 
 With every backlash 0 and no current limit the plant is today's (no drive: bit for bit).
 """

@@ -218,3 +218,13 @@ def test_the_defaults_follow_a_runs_own_parameters():
     m = ex.model
     at = len(m.PARAMETER_NAMES) + m.DRIVE_FIELDS.index("motor_inertia") * m.n_joints
     assert plant_vector(ex2)[at] == pytest.approx(jm) and plant_vector(ex)[at] == pytest.approx(50**2 * 1e-5)
+
+
+def test_the_plant_export_refuses_backlash(tmp_path):
+    from fopid.runtime.export.controller import ExportError
+    from fopid.runtime.export.plant import export_plant
+
+    cfg = tmp_path / "geared.toml"
+    cfg.write_text(f'[experiment]\nmodel = "{JOINT}"\n[gear]\nbacklash_rad = 0.01\n')
+    with pytest.raises(ExportError, match=r"^gear\.backlash_rad: the plant export covers the rigid model"):
+        export_plant(cfg, tmp_path / "out")
