@@ -90,7 +90,7 @@ def _contact_modes(j_red: float, k: float, c: float) -> np.ndarray:
     return np.roots([j_red, c, k])
 
 
-def drive_spec(model, gear, io, inductance: bool) -> DriveSpec | None:
+def drive_spec(model, gear, io, inductance: bool, friction: bool = False) -> DriveSpec | None:
     """The drive settings of a config, or None (today's rigid plant): checked as far as they do not
     depend on the run's parameters (:func:`resolve` checks the rest).
 
@@ -105,6 +105,9 @@ def drive_spec(model, gear, io, inductance: bool) -> DriveSpec | None:
         The ``[io]`` table (``ideal``, ``encoder_side``, ``amplifier_current_limit_a``).
     inductance : bool
         ``experiment.inductance``.
+    friction : bool
+        Whether the run has friction (``[friction]``, branch fric): the drive variant has no friction
+        model yet, so a drive with friction is refused.
 
     Raises
     ------
@@ -125,6 +128,9 @@ def drive_spec(model, gear, io, inductance: bool) -> DriveSpec | None:
                 raise ValueError(f"gear.{key}: not used without gear.backlash_rad > 0; remove it")
         if not limited:
             return None
+    if friction:
+        raise ValueError("gear.backlash_rad: backlash and io.amplifier_current_limit_a are not combined with "
+                         "[friction] yet; allowed: either the drive (backlash, current limit) or friction")
     per = lambda v: None if v is None else tuple(float(x) for x in v)  # noqa: E731
     return DriveSpec(backlash, per(gear.motor_inertia), per(gear.contact_stiffness), per(gear.contact_damping),
                      float(limit) if limited else None, io.encoder_side == "motor")

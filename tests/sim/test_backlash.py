@@ -228,3 +228,20 @@ def test_the_plant_export_refuses_backlash(tmp_path):
     cfg.write_text(f'[experiment]\nmodel = "{JOINT}"\n[gear]\nbacklash_rad = 0.01\n')
     with pytest.raises(ExportError, match=r"^gear\.backlash_rad: the plant export covers the rigid model"):
         export_plant(cfg, tmp_path / "out")
+
+
+def test_a_drive_with_friction_is_refused_for_now():
+    """The drive variant has no friction model: with friction on, backlash is refused naming the key
+    (config.py passes whether [friction] is on)."""
+    from types import SimpleNamespace
+
+    from fopid.runtime import load_model
+    from fopid.runtime.sim.drive import drive_spec
+
+    gear = SimpleNamespace(backlash_rad=[0.01], motor_inertia=None, contact_stiffness=None, contact_damping=None)
+    io = SimpleNamespace(amplifier_current_limit_a=None, ideal=False, encoder_side="motor")
+    m = load_model(JOINT)
+    assert drive_spec(m, gear, io, False) is not None
+    with pytest.raises(ValueError, match=r"^gear\.backlash_rad: .*\[friction\]"):
+        drive_spec(m, gear, io, False, friction=True)
+    assert drive_spec(m, SimpleNamespace(**{**vars(gear), "backlash_rad": [0.0]}), io, False, friction=True) is None
