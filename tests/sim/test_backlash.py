@@ -114,6 +114,8 @@ def test_a_rigid_joint_of_the_drive_variant_keeps_its_motor_side_on_the_link():
     {},
     {"io": {"ideal": False, "encoder_side": "link", "noise_std_rad": 1e-4, "delay": True},
      "experiment": {"inductance": True}},
+    {"io": {"ideal": False, "amplifier_dead_zone_v": 0.05, "amplifier_current_limit_a": 0.5},
+     "experiment": {"inductance": True}},
 ])
 def test_the_three_loops_are_equal_to_the_bit_with_backlash(extra):
     from fopid.runtime.sim.c_runtime import run_c
