@@ -247,3 +247,13 @@ def test_a_drive_with_friction_is_refused_for_now():
     with pytest.raises(ValueError, match=r"^gear\.backlash_rad: .*\[friction\]"):
         drive_spec(m, gear, io, False, friction=True)
     assert drive_spec(m, SimpleNamespace(**{**vars(gear), "backlash_rad": [0.0]}), io, False, friction=True) is None
+
+
+@pytest.mark.parametrize("side, ratio", [("motor", 50.0), ("link", 1.0)])
+def test_the_encoders_count_per_motor_or_per_link_revolution(side, ratio):
+    """Rigid joint: y = floor(q n c / 2 pi) 2 pi / (n c) on the motor shaft, n = 1 on the link (c = 4096)."""
+    ex = experiment(gear={"backlash_rad": 0.0}, io={"ideal": False, "encoder_side": side},
+                    controller={"family": "PD", "Kp": 20.0, "Td": 0.02}, reference={"r": 0.3})
+    run = run_python(ex)
+    scale = ratio * 4096 / (2 * np.pi)
+    np.testing.assert_array_equal(run.y[:, 0], np.floor(run.q[:, 0] * scale) / scale)
