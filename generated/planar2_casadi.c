@@ -36,6 +36,11 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
+#define casadi_f17 CASADI_PREFIX(f17)
+#define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -44,8 +49,11 @@ extern "C" {
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_f9 CASADI_PREFIX(f9)
+#define casadi_fmax CASADI_PREFIX(fmax)
+#define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -53,6 +61,7 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -71,6 +80,24 @@ extern "C" {
 #endif
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_fmax(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>y ? x : y;
+#else
+  return fmax(x, y);
+#endif
+}
+
+casadi_real casadi_fmin(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x<y ? x : y;
+#else
+  return fmin(x, y);
+#endif
+}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fopid_planar2__casadi_version(int* major, int* minor, int* patch) {
@@ -91,6 +118,8 @@ static const casadi_int casadi_s5[3] = {1, 1, 1};
 static const casadi_int casadi_s6[3] = {6, 1, 1};
 static const casadi_int casadi_s7[3] = {36, 1, 1};
 static const casadi_int casadi_s8[3] = {12, 1, 1};
+static const casadi_int casadi_s9[3] = {31, 1, 1};
+static const casadi_int casadi_s10[3] = {10, 1, 1};
 
 /* fopid_planar2_cs_mass_matrix:(q[2],p[18])->(M[4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1330,8 +1359,103 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_amplifier_gain_work_bytes(casadi_int *
   return 0;
 }
 
-/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+/* fopid_planar2_cs_motor_inertia:(p[18])->(J[2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2;
+  a0=arg[0]? arg[0][15] : 0;
+  a1=arg[0]? arg[0][13] : 0;
+  a2=arg[0]? arg[0][8] : 0;
+  a2=casadi_sq(a2);
+  a1=(a1*a2);
+  a0=(a0+a1);
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_motor_inertia_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_motor_inertia_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_motor_inertia_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_motor_inertia_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_motor_inertia_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_motor_inertia_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "J";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_motor_inertia_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -1446,7 +1570,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_checkout(void) {
@@ -1529,7 +1653,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_work_bytes(casadi_int
 }
 
 /* fopid_planar2_cs_state_jacobians:(x[4],u[2],p[18])->(A[16],B[8]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1777,7 +1901,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_checkout(void) {
@@ -1862,7 +1986,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_work_bytes(casadi_int 
 }
 
 /* fopid_planar2_cs_rk4_substep:(x[4],u[2],p[18],h)->(x_next[4]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2202,7 +2326,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_checkout(void) {
@@ -2287,7 +2411,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_work_bytes(casadi_int *sz_
 }
 
 /* fopid_planar2_cs_state_derivative_inductance:(x[6],u[2],p[18])->(xdot[6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -2416,7 +2540,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_checkout(void) {
@@ -2499,7 +2623,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_work_bytes
 }
 
 /* fopid_planar2_cs_state_jacobians_inductance:(x[6],u[2],p[18])->(A[36],B[12]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2779,7 +2903,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_checkout(void) {
@@ -2864,7 +2988,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_work_bytes(
 }
 
 /* fopid_planar2_cs_rk4_substep_inductance:(x[6],u[2],p[18],h)->(x_next[6]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3281,7 +3405,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_checkout(void) {
@@ -3357,6 +3481,2455 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_work(casadi_int
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative_drive:(x[8],u[2],p[31])->(xdot[8]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[2]? arg[2][26] : 0;
+  a03=arg[2]? arg[2][18] : 0;
+  a04=arg[0]? arg[0][4] : 0;
+  a05=arg[0]? arg[0][0] : 0;
+  a04=(a04-a05);
+  a06=(a03<a04);
+  a07=0.;
+  a08=arg[2]? arg[2][20] : 0;
+  a09=(a04-a03);
+  a09=(a08*a09);
+  a10=arg[2]? arg[2][22] : 0;
+  a11=arg[0]? arg[0][6] : 0;
+  a12=(a11-a00);
+  a13=(a10*a12);
+  a09=(a09+a13);
+  a09=casadi_fmax(a07,a09);
+  a09=(a06?a09:0);
+  a06=(!a06);
+  a13=(-a03);
+  a13=(a04<a13);
+  a04=(a04+a03);
+  a08=(a08*a04);
+  a10=(a10*a12);
+  a08=(a08+a10);
+  a08=casadi_fmin(a07,a08);
+  a13=(a13?a08:0);
+  a06=(a06?a13:0);
+  a09=(a09+a06);
+  a09=(a02*a09);
+  a06=(a02*a09);
+  a13=1.;
+  a08=(a13-a02);
+  a10=arg[2]? arg[2][12] : 0;
+  a12=arg[2]? arg[2][10] : 0;
+  a10=(a10*a12);
+  a04=arg[2]? arg[2][8] : 0;
+  a10=(a10*a04);
+  a03=arg[2]? arg[2][9] : 0;
+  a10=(a10/a03);
+  a14=arg[1]? arg[1][0] : 0;
+  a14=(a10*a14);
+  a08=(a08*a14);
+  a06=(a06+a08);
+  a08=arg[2]? arg[2][2] : 0;
+  a15=arg[2]? arg[2][4] : 0;
+  a16=arg[0]? arg[0][1] : 0;
+  a17=cos(a16);
+  a18=cos(a05);
+  a19=arg[2]? arg[2][7] : 0;
+  a18=(a18*a19);
+  a20=(a17*a18);
+  a21=sin(a16);
+  a05=sin(a05);
+  a05=(a05*a19);
+  a19=arg[2]? arg[2][0] : 0;
+  a22=(a00*a19);
+  a22=(a00*a22);
+  a05=(a05-a22);
+  a22=(a21*a05);
+  a20=(a20-a22);
+  a20=(a15*a20);
+  a22=(a08*a20);
+  a23=arg[2]? arg[2][1] : 0;
+  a24=arg[2]? arg[2][3] : 0;
+  a25=(a24*a18);
+  a25=(a23*a25);
+  a25=(a22+a25);
+  a05=(a17*a05);
+  a18=(a21*a18);
+  a05=(a05+a18);
+  a18=(a00+a01);
+  a26=(a18*a08);
+  a18=(a18*a26);
+  a05=(a05-a18);
+  a05=(a15*a05);
+  a21=(a21*a05);
+  a20=(a17*a20);
+  a21=(a21+a20);
+  a21=(a19*a21);
+  a25=(a25+a21);
+  a06=(a06-a25);
+  a25=(a13-a02);
+  a21=arg[2]? arg[2][16] : 0;
+  a20=arg[2]? arg[2][14] : 0;
+  a04=casadi_sq(a04);
+  a20=(a20*a04);
+  a21=(a21+a20);
+  a20=arg[2]? arg[2][11] : 0;
+  a20=(a20*a12);
+  a20=(a20/a03);
+  a20=(a20*a04);
+  a21=(a21+a20);
+  a25=(a25*a21);
+  a25=(a25*a00);
+  a06=(a06-a25);
+  a25=arg[2]? arg[2][6] : 0;
+  a20=casadi_sq(a08);
+  a20=(a15*a20);
+  a25=(a25+a20);
+  a08=(a15*a08);
+  a20=(a17*a08);
+  a20=(a19*a20);
+  a20=(a25+a20);
+  a03=arg[2]? arg[2][15] : 0;
+  a12=arg[2]? arg[2][13] : 0;
+  a12=(a12*a04);
+  a03=(a03+a12);
+  a12=(a25+a03);
+  a04=arg[2]? arg[2][27] : 0;
+  a05=arg[2]? arg[2][25] : 0;
+  a18=(a04*a05);
+  a12=(a12-a18);
+  a18=(a20/a12);
+  a26=arg[2]? arg[2][19] : 0;
+  a27=arg[0]? arg[0][5] : 0;
+  a27=(a27-a16);
+  a16=(a26<a27);
+  a28=arg[2]? arg[2][21] : 0;
+  a29=(a27-a26);
+  a29=(a28*a29);
+  a30=arg[2]? arg[2][23] : 0;
+  a31=arg[0]? arg[0][7] : 0;
+  a32=(a31-a01);
+  a33=(a30*a32);
+  a29=(a29+a33);
+  a29=casadi_fmax(a07,a29);
+  a29=(a16?a29:0);
+  a16=(!a16);
+  a33=(-a26);
+  a33=(a27<a33);
+  a27=(a27+a26);
+  a28=(a28*a27);
+  a30=(a30*a32);
+  a28=(a28+a30);
+  a07=casadi_fmin(a07,a28);
+  a33=(a33?a07:0);
+  a16=(a16?a33:0);
+  a29=(a29+a16);
+  a29=(a04*a29);
+  a16=(a04*a29);
+  a33=(a13-a04);
+  a07=arg[1]? arg[1][1] : 0;
+  a10=(a10*a07);
+  a33=(a33*a10);
+  a16=(a16+a33);
+  a16=(a16-a22);
+  a22=(a13-a04);
+  a22=(a22*a21);
+  a22=(a22*a01);
+  a16=(a16-a22);
+  a22=(a18*a16);
+  a06=(a06-a22);
+  a22=arg[2]? arg[2][5] : 0;
+  a23=casadi_sq(a23);
+  a24=(a24*a23);
+  a22=(a22+a24);
+  a17=(a17*a08);
+  a17=(a19*a17);
+  a25=(a25+a17);
+  a25=(a25+a17);
+  a19=casadi_sq(a19);
+  a15=(a15*a19);
+  a25=(a25+a15);
+  a22=(a22+a25);
+  a22=(a22+a03);
+  a03=arg[2]? arg[2][24] : 0;
+  a25=(a02*a03);
+  a22=(a22-a25);
+  a20=(a18*a20);
+  a22=(a22-a20);
+  a06=(a06/a22);
+  if (res[0]!=0) res[0][2]=a06;
+  a16=(a16/a12);
+  a18=(a18*a06);
+  a16=(a16-a18);
+  if (res[0]!=0) res[0][3]=a16;
+  a18=(a02*a11);
+  a12=(a13-a02);
+  a12=(a12*a00);
+  a18=(a18+a12);
+  if (res[0]!=0) res[0][4]=a18;
+  a18=(a04*a31);
+  a12=(a13-a04);
+  a12=(a12*a01);
+  a18=(a18+a12);
+  if (res[0]!=0) res[0][5]=a18;
+  a11=(a21*a11);
+  a14=(a14-a11);
+  a14=(a14-a09);
+  a14=(a02*a14);
+  a09=(a13-a02);
+  a03=(a03+a09);
+  a14=(a14/a03);
+  a02=(a13-a02);
+  a02=(a02*a06);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][6]=a14;
+  a21=(a21*a31);
+  a10=(a10-a21);
+  a10=(a10-a29);
+  a10=(a04*a10);
+  a29=(a13-a04);
+  a05=(a05+a29);
+  a10=(a10/a05);
+  a13=(a13-a04);
+  a13=(a13*a16);
+  a10=(a10+a13);
+  if (res[0]!=0) res[0][7]=a10;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_drive_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_state_derivative_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_rk4_substep_drive:(x[8],u[2],p[31],h)->(x_next[8]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][2] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[2]? arg[2][26] : 0;
+  a07=arg[2]? arg[2][18] : 0;
+  a08=arg[0]? arg[0][4] : 0;
+  a09=(a08-a00);
+  a10=(a07<a09);
+  a11=0.;
+  a12=arg[2]? arg[2][20] : 0;
+  a13=(a09-a07);
+  a13=(a12*a13);
+  a14=arg[2]? arg[2][22] : 0;
+  a15=arg[0]? arg[0][6] : 0;
+  a16=(a15-a03);
+  a17=(a14*a16);
+  a13=(a13+a17);
+  a13=casadi_fmax(a11,a13);
+  a13=(a10?a13:0);
+  a10=(!a10);
+  a17=(-a07);
+  a18=(a09<a17);
+  a09=(a09+a07);
+  a09=(a12*a09);
+  a16=(a14*a16);
+  a09=(a09+a16);
+  a09=casadi_fmin(a11,a09);
+  a18=(a18?a09:0);
+  a10=(a10?a18:0);
+  a13=(a13+a10);
+  a13=(a06*a13);
+  a10=(a06*a13);
+  a18=1.;
+  a09=(a18-a06);
+  a16=arg[2]? arg[2][12] : 0;
+  a19=arg[2]? arg[2][10] : 0;
+  a16=(a16*a19);
+  a20=arg[2]? arg[2][8] : 0;
+  a16=(a16*a20);
+  a21=arg[2]? arg[2][9] : 0;
+  a16=(a16/a21);
+  a22=arg[1]? arg[1][0] : 0;
+  a22=(a16*a22);
+  a09=(a09*a22);
+  a10=(a10+a09);
+  a23=arg[2]? arg[2][2] : 0;
+  a24=arg[2]? arg[2][4] : 0;
+  a25=arg[0]? arg[0][1] : 0;
+  a26=cos(a25);
+  a27=cos(a00);
+  a28=arg[2]? arg[2][7] : 0;
+  a27=(a27*a28);
+  a29=(a26*a27);
+  a30=sin(a25);
+  a31=sin(a00);
+  a31=(a31*a28);
+  a32=arg[2]? arg[2][0] : 0;
+  a33=(a03*a32);
+  a33=(a03*a33);
+  a31=(a31-a33);
+  a33=(a30*a31);
+  a29=(a29-a33);
+  a29=(a24*a29);
+  a33=(a23*a29);
+  a34=arg[2]? arg[2][1] : 0;
+  a35=arg[2]? arg[2][3] : 0;
+  a36=(a35*a27);
+  a36=(a34*a36);
+  a36=(a33+a36);
+  a31=(a26*a31);
+  a27=(a30*a27);
+  a31=(a31+a27);
+  a27=arg[0]? arg[0][3] : 0;
+  a37=(a03+a27);
+  a38=(a37*a23);
+  a37=(a37*a38);
+  a31=(a31-a37);
+  a31=(a24*a31);
+  a30=(a30*a31);
+  a29=(a26*a29);
+  a30=(a30+a29);
+  a30=(a32*a30);
+  a36=(a36+a30);
+  a10=(a10-a36);
+  a36=(a18-a06);
+  a30=arg[2]? arg[2][16] : 0;
+  a29=arg[2]? arg[2][14] : 0;
+  a20=casadi_sq(a20);
+  a29=(a29*a20);
+  a30=(a30+a29);
+  a29=arg[2]? arg[2][11] : 0;
+  a29=(a29*a19);
+  a29=(a29/a21);
+  a29=(a29*a20);
+  a30=(a30+a29);
+  a36=(a36*a30);
+  a29=(a36*a03);
+  a10=(a10-a29);
+  a29=arg[2]? arg[2][6] : 0;
+  a21=casadi_sq(a23);
+  a21=(a24*a21);
+  a29=(a29+a21);
+  a21=(a24*a23);
+  a19=(a26*a21);
+  a19=(a32*a19);
+  a19=(a29+a19);
+  a31=arg[2]? arg[2][15] : 0;
+  a37=arg[2]? arg[2][13] : 0;
+  a37=(a37*a20);
+  a31=(a31+a37);
+  a37=(a29+a31);
+  a20=arg[2]? arg[2][27] : 0;
+  a38=arg[2]? arg[2][25] : 0;
+  a39=(a20*a38);
+  a37=(a37-a39);
+  a39=(a19/a37);
+  a40=arg[2]? arg[2][19] : 0;
+  a41=arg[0]? arg[0][5] : 0;
+  a42=(a41-a25);
+  a43=(a40<a42);
+  a44=arg[2]? arg[2][21] : 0;
+  a45=(a42-a40);
+  a45=(a44*a45);
+  a46=arg[2]? arg[2][23] : 0;
+  a47=arg[0]? arg[0][7] : 0;
+  a48=(a47-a27);
+  a49=(a46*a48);
+  a45=(a45+a49);
+  a45=casadi_fmax(a11,a45);
+  a45=(a43?a45:0);
+  a43=(!a43);
+  a49=(-a40);
+  a50=(a42<a49);
+  a42=(a42+a40);
+  a42=(a44*a42);
+  a48=(a46*a48);
+  a42=(a42+a48);
+  a42=casadi_fmin(a11,a42);
+  a50=(a50?a42:0);
+  a43=(a43?a50:0);
+  a45=(a45+a43);
+  a45=(a20*a45);
+  a43=(a20*a45);
+  a50=(a18-a20);
+  a42=arg[1]? arg[1][1] : 0;
+  a16=(a16*a42);
+  a50=(a50*a16);
+  a43=(a43+a50);
+  a43=(a43-a33);
+  a33=(a18-a20);
+  a33=(a33*a30);
+  a42=(a33*a27);
+  a43=(a43-a42);
+  a42=(a39*a43);
+  a10=(a10-a42);
+  a42=arg[2]? arg[2][5] : 0;
+  a48=casadi_sq(a34);
+  a48=(a35*a48);
+  a42=(a42+a48);
+  a26=(a26*a21);
+  a26=(a32*a26);
+  a48=(a29+a26);
+  a48=(a48+a26);
+  a26=casadi_sq(a32);
+  a26=(a24*a26);
+  a48=(a48+a26);
+  a48=(a42+a48);
+  a48=(a48+a31);
+  a51=arg[2]? arg[2][24] : 0;
+  a52=(a06*a51);
+  a48=(a48-a52);
+  a19=(a39*a19);
+  a48=(a48-a19);
+  a10=(a10/a48);
+  a48=(a05*a10);
+  a48=(a03+a48);
+  a19=(2.*a48);
+  a19=(a03+a19);
+  a04=(a01/a04);
+  a53=(a06*a15);
+  a54=(a18-a06);
+  a55=(a54*a03);
+  a53=(a53+a55);
+  a55=(a05*a53);
+  a55=(a08+a55);
+  a56=(a05*a03);
+  a56=(a00+a56);
+  a55=(a55-a56);
+  a57=(a07<a55);
+  a58=(a55-a07);
+  a58=(a12*a58);
+  a59=(a30*a15);
+  a59=(a22-a59);
+  a59=(a59-a13);
+  a59=(a06*a59);
+  a13=(a18-a06);
+  a51=(a51+a13);
+  a59=(a59/a51);
+  a13=(a18-a06);
+  a60=(a13*a10);
+  a59=(a59+a60);
+  a60=(a05*a59);
+  a60=(a15+a60);
+  a61=(a60-a48);
+  a62=(a14*a61);
+  a58=(a58+a62);
+  a58=casadi_fmax(a11,a58);
+  a58=(a57?a58:0);
+  a57=(!a57);
+  a62=(a55<a17);
+  a55=(a55+a07);
+  a55=(a12*a55);
+  a61=(a14*a61);
+  a55=(a55+a61);
+  a55=casadi_fmin(a11,a55);
+  a62=(a62?a55:0);
+  a57=(a57?a62:0);
+  a58=(a58+a57);
+  a58=(a06*a58);
+  a57=(a06*a58);
+  a57=(a57+a09);
+  a62=(a05*a27);
+  a62=(a25+a62);
+  a55=cos(a62);
+  a61=cos(a56);
+  a61=(a61*a28);
+  a63=(a55*a61);
+  a64=sin(a62);
+  a56=sin(a56);
+  a56=(a56*a28);
+  a65=(a48*a32);
+  a65=(a48*a65);
+  a56=(a56-a65);
+  a65=(a64*a56);
+  a63=(a63-a65);
+  a63=(a24*a63);
+  a65=(a23*a63);
+  a66=(a35*a61);
+  a66=(a34*a66);
+  a66=(a65+a66);
+  a56=(a55*a56);
+  a61=(a64*a61);
+  a56=(a56+a61);
+  a43=(a43/a37);
+  a39=(a39*a10);
+  a43=(a43-a39);
+  a39=(a05*a43);
+  a39=(a27+a39);
+  a61=(a48+a39);
+  a67=(a61*a23);
+  a61=(a61*a67);
+  a56=(a56-a61);
+  a56=(a24*a56);
+  a64=(a64*a56);
+  a63=(a55*a63);
+  a64=(a64+a63);
+  a64=(a32*a64);
+  a66=(a66+a64);
+  a57=(a57-a66);
+  a66=(a36*a48);
+  a57=(a57-a66);
+  a66=(a55*a21);
+  a66=(a32*a66);
+  a66=(a29+a66);
+  a64=(a66/a37);
+  a63=(a20*a47);
+  a56=(a18-a20);
+  a61=(a56*a27);
+  a63=(a63+a61);
+  a61=(a05*a63);
+  a61=(a41+a61);
+  a61=(a61-a62);
+  a62=(a40<a61);
+  a67=(a61-a40);
+  a67=(a44*a67);
+  a68=(a30*a47);
+  a68=(a16-a68);
+  a68=(a68-a45);
+  a68=(a20*a68);
+  a45=(a18-a20);
+  a38=(a38+a45);
+  a68=(a68/a38);
+  a18=(a18-a20);
+  a45=(a18*a43);
+  a68=(a68+a45);
+  a05=(a05*a68);
+  a05=(a47+a05);
+  a45=(a05-a39);
+  a69=(a46*a45);
+  a67=(a67+a69);
+  a67=casadi_fmax(a11,a67);
+  a67=(a62?a67:0);
+  a62=(!a62);
+  a69=(a61<a49);
+  a61=(a61+a40);
+  a61=(a44*a61);
+  a45=(a46*a45);
+  a61=(a61+a45);
+  a61=casadi_fmin(a11,a61);
+  a69=(a69?a61:0);
+  a62=(a62?a69:0);
+  a67=(a67+a62);
+  a67=(a20*a67);
+  a62=(a20*a67);
+  a62=(a62+a50);
+  a62=(a62-a65);
+  a65=(a33*a39);
+  a62=(a62-a65);
+  a65=(a64*a62);
+  a57=(a57-a65);
+  a55=(a55*a21);
+  a55=(a32*a55);
+  a65=(a29+a55);
+  a65=(a65+a55);
+  a65=(a65+a26);
+  a65=(a42+a65);
+  a65=(a65+a31);
+  a65=(a65-a52);
+  a66=(a64*a66);
+  a65=(a65-a66);
+  a57=(a57/a65);
+  a65=(a04*a57);
+  a65=(a03+a65);
+  a66=(2.*a65);
+  a19=(a19+a66);
+  a66=(a06*a60);
+  a55=(a54*a48);
+  a66=(a66+a55);
+  a55=(a04*a66);
+  a55=(a08+a55);
+  a48=(a04*a48);
+  a48=(a00+a48);
+  a55=(a55-a48);
+  a69=(a07<a55);
+  a61=(a55-a07);
+  a61=(a12*a61);
+  a60=(a30*a60);
+  a60=(a22-a60);
+  a60=(a60-a58);
+  a60=(a06*a60);
+  a60=(a60/a51);
+  a58=(a13*a57);
+  a60=(a60+a58);
+  a58=(a04*a60);
+  a58=(a15+a58);
+  a45=(a58-a65);
+  a70=(a14*a45);
+  a61=(a61+a70);
+  a61=casadi_fmax(a11,a61);
+  a61=(a69?a61:0);
+  a69=(!a69);
+  a70=(a55<a17);
+  a55=(a55+a07);
+  a55=(a12*a55);
+  a45=(a14*a45);
+  a55=(a55+a45);
+  a55=casadi_fmin(a11,a55);
+  a70=(a70?a55:0);
+  a69=(a69?a70:0);
+  a61=(a61+a69);
+  a61=(a06*a61);
+  a69=(a06*a61);
+  a69=(a69+a09);
+  a70=(a04*a39);
+  a70=(a25+a70);
+  a55=cos(a70);
+  a45=cos(a48);
+  a45=(a45*a28);
+  a71=(a55*a45);
+  a72=sin(a70);
+  a48=sin(a48);
+  a48=(a48*a28);
+  a73=(a65*a32);
+  a73=(a65*a73);
+  a48=(a48-a73);
+  a73=(a72*a48);
+  a71=(a71-a73);
+  a71=(a24*a71);
+  a73=(a23*a71);
+  a74=(a35*a45);
+  a74=(a34*a74);
+  a74=(a73+a74);
+  a48=(a55*a48);
+  a45=(a72*a45);
+  a48=(a48+a45);
+  a62=(a62/a37);
+  a64=(a64*a57);
+  a62=(a62-a64);
+  a64=(a04*a62);
+  a64=(a27+a64);
+  a45=(a65+a64);
+  a75=(a45*a23);
+  a45=(a45*a75);
+  a48=(a48-a45);
+  a48=(a24*a48);
+  a72=(a72*a48);
+  a71=(a55*a71);
+  a72=(a72+a71);
+  a72=(a32*a72);
+  a74=(a74+a72);
+  a69=(a69-a74);
+  a74=(a36*a65);
+  a69=(a69-a74);
+  a74=(a55*a21);
+  a74=(a32*a74);
+  a74=(a29+a74);
+  a72=(a74/a37);
+  a71=(a20*a05);
+  a48=(a56*a39);
+  a71=(a71+a48);
+  a48=(a04*a71);
+  a48=(a41+a48);
+  a48=(a48-a70);
+  a70=(a40<a48);
+  a45=(a48-a40);
+  a45=(a44*a45);
+  a05=(a30*a05);
+  a05=(a16-a05);
+  a05=(a05-a67);
+  a05=(a20*a05);
+  a05=(a05/a38);
+  a67=(a18*a62);
+  a05=(a05+a67);
+  a04=(a04*a05);
+  a04=(a47+a04);
+  a67=(a04-a64);
+  a75=(a46*a67);
+  a45=(a45+a75);
+  a45=casadi_fmax(a11,a45);
+  a45=(a70?a45:0);
+  a70=(!a70);
+  a75=(a48<a49);
+  a48=(a48+a40);
+  a48=(a44*a48);
+  a67=(a46*a67);
+  a48=(a48+a67);
+  a48=casadi_fmin(a11,a48);
+  a75=(a75?a48:0);
+  a70=(a70?a75:0);
+  a45=(a45+a70);
+  a45=(a20*a45);
+  a70=(a20*a45);
+  a70=(a70+a50);
+  a70=(a70-a73);
+  a73=(a33*a64);
+  a70=(a70-a73);
+  a73=(a72*a70);
+  a69=(a69-a73);
+  a55=(a55*a21);
+  a55=(a32*a55);
+  a73=(a29+a55);
+  a73=(a73+a55);
+  a73=(a73+a26);
+  a73=(a42+a73);
+  a73=(a73+a31);
+  a73=(a73-a52);
+  a74=(a72*a74);
+  a73=(a73-a74);
+  a69=(a69/a73);
+  a73=(a01*a69);
+  a73=(a03+a73);
+  a19=(a19+a73);
+  a19=(a02*a19);
+  a19=(a00+a19);
+  if (res[0]!=0) res[0][0]=a19;
+  a39=(2.*a39);
+  a39=(a27+a39);
+  a19=(2.*a64);
+  a39=(a39+a19);
+  a70=(a70/a37);
+  a72=(a72*a69);
+  a70=(a70-a72);
+  a72=(a01*a70);
+  a72=(a27+a72);
+  a39=(a39+a72);
+  a39=(a02*a39);
+  a39=(a25+a39);
+  if (res[0]!=0) res[0][1]=a39;
+  a57=(2.*a57);
+  a10=(a10+a57);
+  a57=(2.*a69);
+  a10=(a10+a57);
+  a57=(a06*a58);
+  a39=(a54*a65);
+  a57=(a57+a39);
+  a39=(a01*a57);
+  a39=(a08+a39);
+  a65=(a01*a65);
+  a00=(a00+a65);
+  a39=(a39-a00);
+  a65=(a07<a39);
+  a19=(a39-a07);
+  a19=(a12*a19);
+  a58=(a30*a58);
+  a58=(a22-a58);
+  a58=(a58-a61);
+  a58=(a06*a58);
+  a58=(a58/a51);
+  a69=(a13*a69);
+  a58=(a58+a69);
+  a69=(a01*a58);
+  a69=(a15+a69);
+  a61=(a69-a73);
+  a74=(a14*a61);
+  a19=(a19+a74);
+  a19=casadi_fmax(a11,a19);
+  a19=(a65?a19:0);
+  a65=(!a65);
+  a17=(a39<a17);
+  a39=(a39+a07);
+  a12=(a12*a39);
+  a14=(a14*a61);
+  a12=(a12+a14);
+  a12=casadi_fmin(a11,a12);
+  a17=(a17?a12:0);
+  a65=(a65?a17:0);
+  a19=(a19+a65);
+  a19=(a06*a19);
+  a65=(a06*a19);
+  a65=(a65+a09);
+  a09=(a01*a64);
+  a25=(a25+a09);
+  a09=cos(a25);
+  a17=cos(a00);
+  a17=(a17*a28);
+  a12=(a09*a17);
+  a14=sin(a25);
+  a00=sin(a00);
+  a00=(a00*a28);
+  a28=(a73*a32);
+  a28=(a73*a28);
+  a00=(a00-a28);
+  a28=(a14*a00);
+  a12=(a12-a28);
+  a12=(a24*a12);
+  a28=(a23*a12);
+  a35=(a35*a17);
+  a34=(a34*a35);
+  a34=(a28+a34);
+  a00=(a09*a00);
+  a17=(a14*a17);
+  a00=(a00+a17);
+  a17=(a73+a72);
+  a23=(a17*a23);
+  a17=(a17*a23);
+  a00=(a00-a17);
+  a24=(a24*a00);
+  a14=(a14*a24);
+  a12=(a09*a12);
+  a14=(a14+a12);
+  a14=(a32*a14);
+  a34=(a34+a14);
+  a65=(a65-a34);
+  a36=(a36*a73);
+  a65=(a65-a36);
+  a36=(a09*a21);
+  a36=(a32*a36);
+  a36=(a29+a36);
+  a34=(a36/a37);
+  a14=(a20*a04);
+  a64=(a56*a64);
+  a14=(a14+a64);
+  a64=(a01*a14);
+  a64=(a41+a64);
+  a64=(a64-a25);
+  a25=(a40<a64);
+  a12=(a64-a40);
+  a12=(a44*a12);
+  a04=(a30*a04);
+  a04=(a16-a04);
+  a04=(a04-a45);
+  a04=(a20*a04);
+  a04=(a04/a38);
+  a45=(a18*a70);
+  a04=(a04+a45);
+  a01=(a01*a04);
+  a01=(a47+a01);
+  a45=(a01-a72);
+  a24=(a46*a45);
+  a12=(a12+a24);
+  a12=casadi_fmax(a11,a12);
+  a12=(a25?a12:0);
+  a25=(!a25);
+  a49=(a64<a49);
+  a64=(a64+a40);
+  a44=(a44*a64);
+  a46=(a46*a45);
+  a44=(a44+a46);
+  a11=casadi_fmin(a11,a44);
+  a49=(a49?a11:0);
+  a25=(a25?a49:0);
+  a12=(a12+a25);
+  a12=(a20*a12);
+  a25=(a20*a12);
+  a25=(a25+a50);
+  a25=(a25-a28);
+  a33=(a33*a72);
+  a25=(a25-a33);
+  a33=(a34*a25);
+  a65=(a65-a33);
+  a09=(a09*a21);
+  a32=(a32*a09);
+  a29=(a29+a32);
+  a29=(a29+a32);
+  a29=(a29+a26);
+  a42=(a42+a29);
+  a42=(a42+a31);
+  a42=(a42-a52);
+  a36=(a34*a36);
+  a42=(a42-a36);
+  a65=(a65/a42);
+  a10=(a10+a65);
+  a10=(a02*a10);
+  a03=(a03+a10);
+  if (res[0]!=0) res[0][2]=a03;
+  a62=(2.*a62);
+  a43=(a43+a62);
+  a70=(2.*a70);
+  a43=(a43+a70);
+  a25=(a25/a37);
+  a34=(a34*a65);
+  a25=(a25-a34);
+  a43=(a43+a25);
+  a43=(a02*a43);
+  a27=(a27+a43);
+  if (res[0]!=0) res[0][3]=a27;
+  a66=(2.*a66);
+  a53=(a53+a66);
+  a57=(2.*a57);
+  a53=(a53+a57);
+  a57=(a06*a69);
+  a54=(a54*a73);
+  a57=(a57+a54);
+  a53=(a53+a57);
+  a53=(a02*a53);
+  a08=(a08+a53);
+  if (res[0]!=0) res[0][4]=a08;
+  a71=(2.*a71);
+  a63=(a63+a71);
+  a14=(2.*a14);
+  a63=(a63+a14);
+  a14=(a20*a01);
+  a56=(a56*a72);
+  a14=(a14+a56);
+  a63=(a63+a14);
+  a63=(a02*a63);
+  a41=(a41+a63);
+  if (res[0]!=0) res[0][5]=a41;
+  a60=(2.*a60);
+  a59=(a59+a60);
+  a58=(2.*a58);
+  a59=(a59+a58);
+  a69=(a30*a69);
+  a22=(a22-a69);
+  a22=(a22-a19);
+  a06=(a06*a22);
+  a06=(a06/a51);
+  a13=(a13*a65);
+  a06=(a06+a13);
+  a59=(a59+a06);
+  a59=(a02*a59);
+  a15=(a15+a59);
+  if (res[0]!=0) res[0][6]=a15;
+  a05=(2.*a05);
+  a68=(a68+a05);
+  a04=(2.*a04);
+  a68=(a68+a04);
+  a30=(a30*a01);
+  a16=(a16-a30);
+  a16=(a16-a12);
+  a20=(a20*a16);
+  a20=(a20/a38);
+  a18=(a18*a25);
+  a20=(a20+a18);
+  a68=(a68+a20);
+  a02=(a02*a68);
+  a47=(a47+a02);
+  if (res[0]!=0) res[0][7]=a47;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f17(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_drive_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_rk4_substep_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    case 3: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative_inductance_drive:(x[10],u[2],p[31])->(xdot[10]) */
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[2]? arg[2][26] : 0;
+  a03=arg[2]? arg[2][18] : 0;
+  a04=arg[0]? arg[0][6] : 0;
+  a05=arg[0]? arg[0][0] : 0;
+  a04=(a04-a05);
+  a06=(a03<a04);
+  a07=0.;
+  a08=arg[2]? arg[2][20] : 0;
+  a09=(a04-a03);
+  a09=(a08*a09);
+  a10=arg[2]? arg[2][22] : 0;
+  a11=arg[0]? arg[0][8] : 0;
+  a12=(a11-a00);
+  a13=(a10*a12);
+  a09=(a09+a13);
+  a09=casadi_fmax(a07,a09);
+  a09=(a06?a09:0);
+  a06=(!a06);
+  a13=(-a03);
+  a13=(a04<a13);
+  a04=(a04+a03);
+  a08=(a08*a04);
+  a10=(a10*a12);
+  a08=(a08+a10);
+  a08=casadi_fmin(a07,a08);
+  a13=(a13?a08:0);
+  a06=(a06?a13:0);
+  a09=(a09+a06);
+  a09=(a02*a09);
+  a06=(a02*a09);
+  a13=1.;
+  a08=(a13-a02);
+  a10=arg[2]? arg[2][8] : 0;
+  a12=arg[2]? arg[2][10] : 0;
+  a04=(a10*a12);
+  a03=arg[0]? arg[0][4] : 0;
+  a14=arg[2]? arg[2][28] : 0;
+  a15=(-a14);
+  a15=casadi_fmax(a03,a15);
+  a15=casadi_fmin(a15,a14);
+  a04=(a04*a15);
+  a08=(a08*a04);
+  a06=(a06+a08);
+  a08=arg[2]? arg[2][2] : 0;
+  a15=arg[2]? arg[2][4] : 0;
+  a16=arg[0]? arg[0][1] : 0;
+  a17=cos(a16);
+  a18=cos(a05);
+  a19=arg[2]? arg[2][7] : 0;
+  a18=(a18*a19);
+  a20=(a17*a18);
+  a21=sin(a16);
+  a05=sin(a05);
+  a05=(a05*a19);
+  a19=arg[2]? arg[2][0] : 0;
+  a22=(a00*a19);
+  a22=(a00*a22);
+  a05=(a05-a22);
+  a22=(a21*a05);
+  a20=(a20-a22);
+  a20=(a15*a20);
+  a22=(a08*a20);
+  a23=arg[2]? arg[2][1] : 0;
+  a24=arg[2]? arg[2][3] : 0;
+  a25=(a24*a18);
+  a25=(a23*a25);
+  a25=(a22+a25);
+  a05=(a17*a05);
+  a18=(a21*a18);
+  a05=(a05+a18);
+  a18=(a00+a01);
+  a26=(a18*a08);
+  a18=(a18*a26);
+  a05=(a05-a18);
+  a05=(a15*a05);
+  a21=(a21*a05);
+  a20=(a17*a20);
+  a21=(a21+a20);
+  a21=(a19*a21);
+  a25=(a25+a21);
+  a06=(a06-a25);
+  a25=(a13-a02);
+  a21=arg[2]? arg[2][16] : 0;
+  a20=arg[2]? arg[2][14] : 0;
+  a05=casadi_sq(a10);
+  a20=(a20*a05);
+  a21=(a21+a20);
+  a25=(a25*a21);
+  a25=(a25*a00);
+  a06=(a06-a25);
+  a25=arg[2]? arg[2][6] : 0;
+  a20=casadi_sq(a08);
+  a20=(a15*a20);
+  a25=(a25+a20);
+  a08=(a15*a08);
+  a20=(a17*a08);
+  a20=(a19*a20);
+  a20=(a25+a20);
+  a18=arg[2]? arg[2][15] : 0;
+  a26=arg[2]? arg[2][13] : 0;
+  a26=(a26*a05);
+  a18=(a18+a26);
+  a26=(a25+a18);
+  a05=arg[2]? arg[2][27] : 0;
+  a27=arg[2]? arg[2][25] : 0;
+  a28=(a05*a27);
+  a26=(a26-a28);
+  a28=(a20/a26);
+  a29=arg[2]? arg[2][19] : 0;
+  a30=arg[0]? arg[0][7] : 0;
+  a30=(a30-a16);
+  a16=(a29<a30);
+  a31=arg[2]? arg[2][21] : 0;
+  a32=(a30-a29);
+  a32=(a31*a32);
+  a33=arg[2]? arg[2][23] : 0;
+  a34=arg[0]? arg[0][9] : 0;
+  a35=(a34-a01);
+  a36=(a33*a35);
+  a32=(a32+a36);
+  a32=casadi_fmax(a07,a32);
+  a32=(a16?a32:0);
+  a16=(!a16);
+  a36=(-a29);
+  a36=(a30<a36);
+  a30=(a30+a29);
+  a31=(a31*a30);
+  a33=(a33*a35);
+  a31=(a31+a33);
+  a31=casadi_fmin(a07,a31);
+  a36=(a36?a31:0);
+  a16=(a16?a36:0);
+  a32=(a32+a16);
+  a32=(a05*a32);
+  a16=(a05*a32);
+  a36=(a13-a05);
+  a12=(a10*a12);
+  a31=arg[0]? arg[0][5] : 0;
+  a33=arg[2]? arg[2][29] : 0;
+  a35=(-a33);
+  a35=casadi_fmax(a31,a35);
+  a35=casadi_fmin(a35,a33);
+  a12=(a12*a35);
+  a36=(a36*a12);
+  a16=(a16+a36);
+  a16=(a16-a22);
+  a22=(a13-a05);
+  a22=(a22*a21);
+  a22=(a22*a01);
+  a16=(a16-a22);
+  a22=(a28*a16);
+  a06=(a06-a22);
+  a22=arg[2]? arg[2][5] : 0;
+  a23=casadi_sq(a23);
+  a24=(a24*a23);
+  a22=(a22+a24);
+  a17=(a17*a08);
+  a17=(a19*a17);
+  a25=(a25+a17);
+  a25=(a25+a17);
+  a19=casadi_sq(a19);
+  a15=(a15*a19);
+  a25=(a25+a15);
+  a22=(a22+a25);
+  a22=(a22+a18);
+  a18=arg[2]? arg[2][24] : 0;
+  a25=(a02*a18);
+  a22=(a22-a25);
+  a20=(a28*a20);
+  a22=(a22-a20);
+  a06=(a06/a22);
+  if (res[0]!=0) res[0][2]=a06;
+  a16=(a16/a26);
+  a28=(a28*a06);
+  a16=(a16-a28);
+  if (res[0]!=0) res[0][3]=a16;
+  a28=(a14<=a03);
+  a26=arg[2]? arg[2][12] : 0;
+  a22=arg[1]? arg[1][0] : 0;
+  a22=(a26*a22);
+  a20=arg[2]? arg[2][9] : 0;
+  a25=(a20*a03);
+  a22=(a22-a25);
+  a25=arg[2]? arg[2][11] : 0;
+  a15=(a25*a10);
+  a19=(a02*a11);
+  a17=(a13-a02);
+  a17=(a17*a00);
+  a19=(a19+a17);
+  a15=(a15*a19);
+  a22=(a22-a15);
+  a15=arg[2]? arg[2][17] : 0;
+  a22=(a22/a15);
+  a19=(a07<a22);
+  a28=(a28&&a19);
+  a28=(!a28);
+  a14=(-a14);
+  a03=(a03<=a14);
+  a14=(a22<a07);
+  a03=(a03&&a14);
+  a03=(!a03);
+  a03=(a03?a22:0);
+  a28=(a28?a03:0);
+  if (res[0]!=0) res[0][4]=a28;
+  a28=(a33<=a31);
+  a03=arg[1]? arg[1][1] : 0;
+  a26=(a26*a03);
+  a20=(a20*a31);
+  a26=(a26-a20);
+  a25=(a25*a10);
+  a10=(a05*a34);
+  a20=(a13-a05);
+  a20=(a20*a01);
+  a10=(a10+a20);
+  a25=(a25*a10);
+  a26=(a26-a25);
+  a26=(a26/a15);
+  a15=(a07<a26);
+  a28=(a28&&a15);
+  a28=(!a28);
+  a33=(-a33);
+  a31=(a31<=a33);
+  a07=(a26<a07);
+  a31=(a31&&a07);
+  a31=(!a31);
+  a31=(a31?a26:0);
+  a28=(a28?a31:0);
+  if (res[0]!=0) res[0][5]=a28;
+  a28=(a02*a11);
+  a31=(a13-a02);
+  a31=(a31*a00);
+  a28=(a28+a31);
+  if (res[0]!=0) res[0][6]=a28;
+  a28=(a05*a34);
+  a31=(a13-a05);
+  a31=(a31*a01);
+  a28=(a28+a31);
+  if (res[0]!=0) res[0][7]=a28;
+  a11=(a21*a11);
+  a04=(a04-a11);
+  a04=(a04-a09);
+  a04=(a02*a04);
+  a09=(a13-a02);
+  a18=(a18+a09);
+  a04=(a04/a18);
+  a02=(a13-a02);
+  a02=(a02*a06);
+  a04=(a04+a02);
+  if (res[0]!=0) res[0][8]=a04;
+  a21=(a21*a34);
+  a12=(a12-a21);
+  a12=(a12-a32);
+  a12=(a05*a12);
+  a32=(a13-a05);
+  a27=(a27+a32);
+  a12=(a12/a27);
+  a13=(a13-a05);
+  a13=(a13*a16);
+  a12=(a12+a13);
+  if (res[0]!=0) res[0][9]=a12;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f18(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_state_derivative_inductance_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_state_derivative_inductance_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_state_derivative_inductance_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_inductance_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_state_derivative_inductance_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_derivative_inductance_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_rk4_substep_inductance_drive:(x[10],u[2],p[31],h)->(x_next[10]) */
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105;
+  a000=arg[0]? arg[0][0] : 0;
+  a001=arg[3]? arg[3][0] : 0;
+  a002=6.;
+  a002=(a001/a002);
+  a003=arg[0]? arg[0][2] : 0;
+  a004=2.;
+  a005=(a001/a004);
+  a006=arg[2]? arg[2][26] : 0;
+  a007=arg[2]? arg[2][18] : 0;
+  a008=arg[0]? arg[0][6] : 0;
+  a009=(a008-a000);
+  a010=(a007<a009);
+  a011=0.;
+  a012=arg[2]? arg[2][20] : 0;
+  a013=(a009-a007);
+  a013=(a012*a013);
+  a014=arg[2]? arg[2][22] : 0;
+  a015=arg[0]? arg[0][8] : 0;
+  a016=(a015-a003);
+  a017=(a014*a016);
+  a013=(a013+a017);
+  a013=casadi_fmax(a011,a013);
+  a013=(a010?a013:0);
+  a010=(!a010);
+  a017=(-a007);
+  a018=(a009<a017);
+  a009=(a009+a007);
+  a009=(a012*a009);
+  a016=(a014*a016);
+  a009=(a009+a016);
+  a009=casadi_fmin(a011,a009);
+  a018=(a018?a009:0);
+  a010=(a010?a018:0);
+  a013=(a013+a010);
+  a013=(a006*a013);
+  a010=(a006*a013);
+  a018=1.;
+  a009=(a018-a006);
+  a016=arg[2]? arg[2][8] : 0;
+  a019=arg[2]? arg[2][10] : 0;
+  a020=(a016*a019);
+  a021=arg[0]? arg[0][4] : 0;
+  a022=arg[2]? arg[2][28] : 0;
+  a023=(-a022);
+  a024=casadi_fmax(a021,a023);
+  a024=casadi_fmin(a024,a022);
+  a024=(a020*a024);
+  a025=(a009*a024);
+  a010=(a010+a025);
+  a025=arg[2]? arg[2][2] : 0;
+  a026=arg[2]? arg[2][4] : 0;
+  a027=arg[0]? arg[0][1] : 0;
+  a028=cos(a027);
+  a029=cos(a000);
+  a030=arg[2]? arg[2][7] : 0;
+  a029=(a029*a030);
+  a031=(a028*a029);
+  a032=sin(a027);
+  a033=sin(a000);
+  a033=(a033*a030);
+  a034=arg[2]? arg[2][0] : 0;
+  a035=(a003*a034);
+  a035=(a003*a035);
+  a033=(a033-a035);
+  a035=(a032*a033);
+  a031=(a031-a035);
+  a031=(a026*a031);
+  a035=(a025*a031);
+  a036=arg[2]? arg[2][1] : 0;
+  a037=arg[2]? arg[2][3] : 0;
+  a038=(a037*a029);
+  a038=(a036*a038);
+  a038=(a035+a038);
+  a033=(a028*a033);
+  a029=(a032*a029);
+  a033=(a033+a029);
+  a029=arg[0]? arg[0][3] : 0;
+  a039=(a003+a029);
+  a040=(a039*a025);
+  a039=(a039*a040);
+  a033=(a033-a039);
+  a033=(a026*a033);
+  a032=(a032*a033);
+  a031=(a028*a031);
+  a032=(a032+a031);
+  a032=(a034*a032);
+  a038=(a038+a032);
+  a010=(a010-a038);
+  a038=(a018-a006);
+  a032=arg[2]? arg[2][16] : 0;
+  a031=arg[2]? arg[2][14] : 0;
+  a033=casadi_sq(a016);
+  a031=(a031*a033);
+  a032=(a032+a031);
+  a038=(a038*a032);
+  a031=(a038*a003);
+  a010=(a010-a031);
+  a031=arg[2]? arg[2][6] : 0;
+  a039=casadi_sq(a025);
+  a039=(a026*a039);
+  a031=(a031+a039);
+  a039=(a026*a025);
+  a040=(a028*a039);
+  a040=(a034*a040);
+  a040=(a031+a040);
+  a041=arg[2]? arg[2][15] : 0;
+  a042=arg[2]? arg[2][13] : 0;
+  a042=(a042*a033);
+  a041=(a041+a042);
+  a042=(a031+a041);
+  a033=arg[2]? arg[2][27] : 0;
+  a043=arg[2]? arg[2][25] : 0;
+  a044=(a033*a043);
+  a042=(a042-a044);
+  a044=(a040/a042);
+  a045=arg[2]? arg[2][19] : 0;
+  a046=arg[0]? arg[0][7] : 0;
+  a047=(a046-a027);
+  a048=(a045<a047);
+  a049=arg[2]? arg[2][21] : 0;
+  a050=(a047-a045);
+  a050=(a049*a050);
+  a051=arg[2]? arg[2][23] : 0;
+  a052=arg[0]? arg[0][9] : 0;
+  a053=(a052-a029);
+  a054=(a051*a053);
+  a050=(a050+a054);
+  a050=casadi_fmax(a011,a050);
+  a050=(a048?a050:0);
+  a048=(!a048);
+  a054=(-a045);
+  a055=(a047<a054);
+  a047=(a047+a045);
+  a047=(a049*a047);
+  a053=(a051*a053);
+  a047=(a047+a053);
+  a047=casadi_fmin(a011,a047);
+  a055=(a055?a047:0);
+  a048=(a048?a055:0);
+  a050=(a050+a048);
+  a050=(a033*a050);
+  a048=(a033*a050);
+  a055=(a018-a033);
+  a019=(a016*a019);
+  a047=arg[0]? arg[0][5] : 0;
+  a053=arg[2]? arg[2][29] : 0;
+  a056=(-a053);
+  a057=casadi_fmax(a047,a056);
+  a057=casadi_fmin(a057,a053);
+  a057=(a019*a057);
+  a058=(a055*a057);
+  a048=(a048+a058);
+  a048=(a048-a035);
+  a035=(a018-a033);
+  a035=(a035*a032);
+  a058=(a035*a029);
+  a048=(a048-a058);
+  a058=(a044*a048);
+  a010=(a010-a058);
+  a058=arg[2]? arg[2][5] : 0;
+  a059=casadi_sq(a036);
+  a059=(a037*a059);
+  a058=(a058+a059);
+  a028=(a028*a039);
+  a028=(a034*a028);
+  a059=(a031+a028);
+  a059=(a059+a028);
+  a028=casadi_sq(a034);
+  a028=(a026*a028);
+  a059=(a059+a028);
+  a059=(a058+a059);
+  a059=(a059+a041);
+  a060=arg[2]? arg[2][24] : 0;
+  a061=(a006*a060);
+  a059=(a059-a061);
+  a040=(a044*a040);
+  a059=(a059-a040);
+  a010=(a010/a059);
+  a059=(a005*a010);
+  a059=(a003+a059);
+  a040=(2.*a059);
+  a040=(a003+a040);
+  a004=(a001/a004);
+  a062=(a006*a015);
+  a063=(a018-a006);
+  a064=(a063*a003);
+  a062=(a062+a064);
+  a064=(a005*a062);
+  a064=(a008+a064);
+  a065=(a005*a003);
+  a065=(a000+a065);
+  a064=(a064-a065);
+  a066=(a007<a064);
+  a067=(a064-a007);
+  a067=(a012*a067);
+  a068=(a032*a015);
+  a024=(a024-a068);
+  a024=(a024-a013);
+  a024=(a006*a024);
+  a013=(a018-a006);
+  a060=(a060+a013);
+  a024=(a024/a060);
+  a013=(a018-a006);
+  a068=(a013*a010);
+  a024=(a024+a068);
+  a068=(a005*a024);
+  a068=(a015+a068);
+  a069=(a068-a059);
+  a070=(a014*a069);
+  a067=(a067+a070);
+  a067=casadi_fmax(a011,a067);
+  a067=(a066?a067:0);
+  a066=(!a066);
+  a070=(a064<a017);
+  a064=(a064+a007);
+  a064=(a012*a064);
+  a069=(a014*a069);
+  a064=(a064+a069);
+  a064=casadi_fmin(a011,a064);
+  a070=(a070?a064:0);
+  a066=(a066?a070:0);
+  a067=(a067+a066);
+  a067=(a006*a067);
+  a066=(a006*a067);
+  a070=(a022<=a021);
+  a064=arg[2]? arg[2][12] : 0;
+  a069=arg[1]? arg[1][0] : 0;
+  a069=(a064*a069);
+  a071=arg[2]? arg[2][9] : 0;
+  a072=(a071*a021);
+  a072=(a069-a072);
+  a073=arg[2]? arg[2][11] : 0;
+  a074=(a073*a016);
+  a075=(a006*a015);
+  a076=(a018-a006);
+  a077=(a076*a003);
+  a075=(a075+a077);
+  a075=(a074*a075);
+  a072=(a072-a075);
+  a075=arg[2]? arg[2][17] : 0;
+  a072=(a072/a075);
+  a077=(a011<a072);
+  a070=(a070&&a077);
+  a070=(!a070);
+  a077=(-a022);
+  a078=(a021<=a077);
+  a079=(a072<a011);
+  a078=(a078&&a079);
+  a078=(!a078);
+  a079=(a005*a072);
+  a079=(a078?a079:0);
+  a079=(a070?a079:0);
+  a079=(a021+a079);
+  a080=casadi_fmax(a079,a023);
+  a080=casadi_fmin(a080,a022);
+  a080=(a020*a080);
+  a081=(a009*a080);
+  a066=(a066+a081);
+  a081=(a005*a029);
+  a081=(a027+a081);
+  a082=cos(a081);
+  a083=cos(a065);
+  a083=(a083*a030);
+  a084=(a082*a083);
+  a085=sin(a081);
+  a065=sin(a065);
+  a065=(a065*a030);
+  a086=(a059*a034);
+  a086=(a059*a086);
+  a065=(a065-a086);
+  a086=(a085*a065);
+  a084=(a084-a086);
+  a084=(a026*a084);
+  a086=(a025*a084);
+  a087=(a037*a083);
+  a087=(a036*a087);
+  a087=(a086+a087);
+  a065=(a082*a065);
+  a083=(a085*a083);
+  a065=(a065+a083);
+  a048=(a048/a042);
+  a044=(a044*a010);
+  a048=(a048-a044);
+  a044=(a005*a048);
+  a044=(a029+a044);
+  a083=(a059+a044);
+  a088=(a083*a025);
+  a083=(a083*a088);
+  a065=(a065-a083);
+  a065=(a026*a065);
+  a085=(a085*a065);
+  a084=(a082*a084);
+  a085=(a085+a084);
+  a085=(a034*a085);
+  a087=(a087+a085);
+  a066=(a066-a087);
+  a087=(a038*a059);
+  a066=(a066-a087);
+  a087=(a082*a039);
+  a087=(a034*a087);
+  a087=(a031+a087);
+  a085=(a087/a042);
+  a084=(a033*a052);
+  a065=(a018-a033);
+  a083=(a065*a029);
+  a084=(a084+a083);
+  a083=(a005*a084);
+  a083=(a046+a083);
+  a083=(a083-a081);
+  a081=(a045<a083);
+  a088=(a083-a045);
+  a088=(a049*a088);
+  a089=(a032*a052);
+  a057=(a057-a089);
+  a057=(a057-a050);
+  a057=(a033*a057);
+  a050=(a018-a033);
+  a043=(a043+a050);
+  a057=(a057/a043);
+  a050=(a018-a033);
+  a089=(a050*a048);
+  a057=(a057+a089);
+  a089=(a005*a057);
+  a089=(a052+a089);
+  a090=(a089-a044);
+  a091=(a051*a090);
+  a088=(a088+a091);
+  a088=casadi_fmax(a011,a088);
+  a088=(a081?a088:0);
+  a081=(!a081);
+  a091=(a083<a054);
+  a083=(a083+a045);
+  a083=(a049*a083);
+  a090=(a051*a090);
+  a083=(a083+a090);
+  a083=casadi_fmin(a011,a083);
+  a091=(a091?a083:0);
+  a081=(a081?a091:0);
+  a088=(a088+a081);
+  a088=(a033*a088);
+  a081=(a033*a088);
+  a091=(a053<=a047);
+  a083=arg[1]? arg[1][1] : 0;
+  a064=(a064*a083);
+  a083=(a071*a047);
+  a083=(a064-a083);
+  a073=(a073*a016);
+  a016=(a033*a052);
+  a018=(a018-a033);
+  a090=(a018*a029);
+  a016=(a016+a090);
+  a016=(a073*a016);
+  a083=(a083-a016);
+  a083=(a083/a075);
+  a016=(a011<a083);
+  a091=(a091&&a016);
+  a091=(!a091);
+  a016=(-a053);
+  a090=(a047<=a016);
+  a092=(a083<a011);
+  a090=(a090&&a092);
+  a090=(!a090);
+  a005=(a005*a083);
+  a005=(a090?a005:0);
+  a005=(a091?a005:0);
+  a005=(a047+a005);
+  a092=casadi_fmax(a005,a056);
+  a092=casadi_fmin(a092,a053);
+  a092=(a019*a092);
+  a093=(a055*a092);
+  a081=(a081+a093);
+  a081=(a081-a086);
+  a086=(a035*a044);
+  a081=(a081-a086);
+  a086=(a085*a081);
+  a066=(a066-a086);
+  a082=(a082*a039);
+  a082=(a034*a082);
+  a086=(a031+a082);
+  a086=(a086+a082);
+  a086=(a086+a028);
+  a086=(a058+a086);
+  a086=(a086+a041);
+  a086=(a086-a061);
+  a087=(a085*a087);
+  a086=(a086-a087);
+  a066=(a066/a086);
+  a086=(a004*a066);
+  a086=(a003+a086);
+  a087=(2.*a086);
+  a040=(a040+a087);
+  a087=(a006*a068);
+  a082=(a063*a059);
+  a087=(a087+a082);
+  a082=(a004*a087);
+  a082=(a008+a082);
+  a093=(a004*a059);
+  a093=(a000+a093);
+  a082=(a082-a093);
+  a094=(a007<a082);
+  a095=(a082-a007);
+  a095=(a012*a095);
+  a096=(a032*a068);
+  a080=(a080-a096);
+  a080=(a080-a067);
+  a080=(a006*a080);
+  a080=(a080/a060);
+  a067=(a013*a066);
+  a080=(a080+a067);
+  a067=(a004*a080);
+  a067=(a015+a067);
+  a096=(a067-a086);
+  a097=(a014*a096);
+  a095=(a095+a097);
+  a095=casadi_fmax(a011,a095);
+  a095=(a094?a095:0);
+  a094=(!a094);
+  a097=(a082<a017);
+  a082=(a082+a007);
+  a082=(a012*a082);
+  a096=(a014*a096);
+  a082=(a082+a096);
+  a082=casadi_fmin(a011,a082);
+  a097=(a097?a082:0);
+  a094=(a094?a097:0);
+  a095=(a095+a094);
+  a095=(a006*a095);
+  a094=(a006*a095);
+  a097=(a022<=a079);
+  a082=(a071*a079);
+  a082=(a069-a082);
+  a068=(a006*a068);
+  a059=(a076*a059);
+  a068=(a068+a059);
+  a068=(a074*a068);
+  a082=(a082-a068);
+  a082=(a082/a075);
+  a068=(a011<a082);
+  a097=(a097&&a068);
+  a097=(!a097);
+  a079=(a079<=a077);
+  a068=(a082<a011);
+  a079=(a079&&a068);
+  a079=(!a079);
+  a068=(a004*a082);
+  a068=(a079?a068:0);
+  a068=(a097?a068:0);
+  a068=(a021+a068);
+  a059=casadi_fmax(a068,a023);
+  a059=casadi_fmin(a059,a022);
+  a059=(a020*a059);
+  a096=(a009*a059);
+  a094=(a094+a096);
+  a096=(a004*a044);
+  a096=(a027+a096);
+  a098=cos(a096);
+  a099=cos(a093);
+  a099=(a099*a030);
+  a100=(a098*a099);
+  a101=sin(a096);
+  a093=sin(a093);
+  a093=(a093*a030);
+  a102=(a086*a034);
+  a102=(a086*a102);
+  a093=(a093-a102);
+  a102=(a101*a093);
+  a100=(a100-a102);
+  a100=(a026*a100);
+  a102=(a025*a100);
+  a103=(a037*a099);
+  a103=(a036*a103);
+  a103=(a102+a103);
+  a093=(a098*a093);
+  a099=(a101*a099);
+  a093=(a093+a099);
+  a081=(a081/a042);
+  a085=(a085*a066);
+  a081=(a081-a085);
+  a085=(a004*a081);
+  a085=(a029+a085);
+  a099=(a086+a085);
+  a104=(a099*a025);
+  a099=(a099*a104);
+  a093=(a093-a099);
+  a093=(a026*a093);
+  a101=(a101*a093);
+  a100=(a098*a100);
+  a101=(a101+a100);
+  a101=(a034*a101);
+  a103=(a103+a101);
+  a094=(a094-a103);
+  a103=(a038*a086);
+  a094=(a094-a103);
+  a103=(a098*a039);
+  a103=(a034*a103);
+  a103=(a031+a103);
+  a101=(a103/a042);
+  a100=(a033*a089);
+  a093=(a065*a044);
+  a100=(a100+a093);
+  a093=(a004*a100);
+  a093=(a046+a093);
+  a093=(a093-a096);
+  a096=(a045<a093);
+  a099=(a093-a045);
+  a099=(a049*a099);
+  a104=(a032*a089);
+  a092=(a092-a104);
+  a092=(a092-a088);
+  a092=(a033*a092);
+  a092=(a092/a043);
+  a088=(a050*a081);
+  a092=(a092+a088);
+  a088=(a004*a092);
+  a088=(a052+a088);
+  a104=(a088-a085);
+  a105=(a051*a104);
+  a099=(a099+a105);
+  a099=casadi_fmax(a011,a099);
+  a099=(a096?a099:0);
+  a096=(!a096);
+  a105=(a093<a054);
+  a093=(a093+a045);
+  a093=(a049*a093);
+  a104=(a051*a104);
+  a093=(a093+a104);
+  a093=casadi_fmin(a011,a093);
+  a105=(a105?a093:0);
+  a096=(a096?a105:0);
+  a099=(a099+a096);
+  a099=(a033*a099);
+  a096=(a033*a099);
+  a105=(a053<=a005);
+  a093=(a071*a005);
+  a093=(a064-a093);
+  a089=(a033*a089);
+  a104=(a018*a044);
+  a089=(a089+a104);
+  a089=(a073*a089);
+  a093=(a093-a089);
+  a093=(a093/a075);
+  a089=(a011<a093);
+  a105=(a105&&a089);
+  a105=(!a105);
+  a005=(a005<=a016);
+  a089=(a093<a011);
+  a005=(a005&&a089);
+  a005=(!a005);
+  a004=(a004*a093);
+  a004=(a005?a004:0);
+  a004=(a105?a004:0);
+  a004=(a047+a004);
+  a089=casadi_fmax(a004,a056);
+  a089=casadi_fmin(a089,a053);
+  a089=(a019*a089);
+  a104=(a055*a089);
+  a096=(a096+a104);
+  a096=(a096-a102);
+  a102=(a035*a085);
+  a096=(a096-a102);
+  a102=(a101*a096);
+  a094=(a094-a102);
+  a098=(a098*a039);
+  a098=(a034*a098);
+  a102=(a031+a098);
+  a102=(a102+a098);
+  a102=(a102+a028);
+  a102=(a058+a102);
+  a102=(a102+a041);
+  a102=(a102-a061);
+  a103=(a101*a103);
+  a102=(a102-a103);
+  a094=(a094/a102);
+  a102=(a001*a094);
+  a102=(a003+a102);
+  a040=(a040+a102);
+  a040=(a002*a040);
+  a040=(a000+a040);
+  if (res[0]!=0) res[0][0]=a040;
+  a044=(2.*a044);
+  a044=(a029+a044);
+  a040=(2.*a085);
+  a044=(a044+a040);
+  a096=(a096/a042);
+  a101=(a101*a094);
+  a096=(a096-a101);
+  a101=(a001*a096);
+  a101=(a029+a101);
+  a044=(a044+a101);
+  a044=(a002*a044);
+  a044=(a027+a044);
+  if (res[0]!=0) res[0][1]=a044;
+  a066=(2.*a066);
+  a010=(a010+a066);
+  a066=(2.*a094);
+  a010=(a010+a066);
+  a066=(a006*a067);
+  a044=(a063*a086);
+  a066=(a066+a044);
+  a044=(a001*a066);
+  a044=(a008+a044);
+  a040=(a001*a086);
+  a000=(a000+a040);
+  a044=(a044-a000);
+  a040=(a007<a044);
+  a103=(a044-a007);
+  a103=(a012*a103);
+  a098=(a032*a067);
+  a059=(a059-a098);
+  a059=(a059-a095);
+  a059=(a006*a059);
+  a059=(a059/a060);
+  a094=(a013*a094);
+  a059=(a059+a094);
+  a094=(a001*a059);
+  a094=(a015+a094);
+  a095=(a094-a102);
+  a098=(a014*a095);
+  a103=(a103+a098);
+  a103=casadi_fmax(a011,a103);
+  a103=(a040?a103:0);
+  a040=(!a040);
+  a017=(a044<a017);
+  a044=(a044+a007);
+  a012=(a012*a044);
+  a014=(a014*a095);
+  a012=(a012+a014);
+  a012=casadi_fmin(a011,a012);
+  a017=(a017?a012:0);
+  a040=(a040?a017:0);
+  a103=(a103+a040);
+  a103=(a006*a103);
+  a040=(a006*a103);
+  a017=(a022<=a068);
+  a012=(a071*a068);
+  a012=(a069-a012);
+  a067=(a006*a067);
+  a086=(a076*a086);
+  a067=(a067+a086);
+  a067=(a074*a067);
+  a012=(a012-a067);
+  a012=(a012/a075);
+  a067=(a011<a012);
+  a017=(a017&&a067);
+  a017=(!a017);
+  a068=(a068<=a077);
+  a067=(a012<a011);
+  a068=(a068&&a067);
+  a068=(!a068);
+  a067=(a001*a012);
+  a067=(a068?a067:0);
+  a067=(a017?a067:0);
+  a067=(a021+a067);
+  a023=casadi_fmax(a067,a023);
+  a023=casadi_fmin(a023,a022);
+  a020=(a020*a023);
+  a009=(a009*a020);
+  a040=(a040+a009);
+  a009=(a001*a085);
+  a027=(a027+a009);
+  a009=cos(a027);
+  a023=cos(a000);
+  a023=(a023*a030);
+  a086=(a009*a023);
+  a014=sin(a027);
+  a000=sin(a000);
+  a000=(a000*a030);
+  a030=(a102*a034);
+  a030=(a102*a030);
+  a000=(a000-a030);
+  a030=(a014*a000);
+  a086=(a086-a030);
+  a086=(a026*a086);
+  a030=(a025*a086);
+  a037=(a037*a023);
+  a036=(a036*a037);
+  a036=(a030+a036);
+  a000=(a009*a000);
+  a023=(a014*a023);
+  a000=(a000+a023);
+  a023=(a102+a101);
+  a025=(a023*a025);
+  a023=(a023*a025);
+  a000=(a000-a023);
+  a026=(a026*a000);
+  a014=(a014*a026);
+  a086=(a009*a086);
+  a014=(a014+a086);
+  a014=(a034*a014);
+  a036=(a036+a014);
+  a040=(a040-a036);
+  a038=(a038*a102);
+  a040=(a040-a038);
+  a038=(a009*a039);
+  a038=(a034*a038);
+  a038=(a031+a038);
+  a036=(a038/a042);
+  a014=(a033*a088);
+  a086=(a065*a085);
+  a014=(a014+a086);
+  a086=(a001*a014);
+  a086=(a046+a086);
+  a086=(a086-a027);
+  a027=(a045<a086);
+  a026=(a086-a045);
+  a026=(a049*a026);
+  a000=(a032*a088);
+  a089=(a089-a000);
+  a089=(a089-a099);
+  a089=(a033*a089);
+  a089=(a089/a043);
+  a099=(a050*a096);
+  a089=(a089+a099);
+  a099=(a001*a089);
+  a099=(a052+a099);
+  a000=(a099-a101);
+  a023=(a051*a000);
+  a026=(a026+a023);
+  a026=casadi_fmax(a011,a026);
+  a026=(a027?a026:0);
+  a027=(!a027);
+  a054=(a086<a054);
+  a086=(a086+a045);
+  a049=(a049*a086);
+  a051=(a051*a000);
+  a049=(a049+a051);
+  a049=casadi_fmin(a011,a049);
+  a054=(a054?a049:0);
+  a027=(a027?a054:0);
+  a026=(a026+a027);
+  a026=(a033*a026);
+  a027=(a033*a026);
+  a054=(a053<=a004);
+  a049=(a071*a004);
+  a049=(a064-a049);
+  a088=(a033*a088);
+  a085=(a018*a085);
+  a088=(a088+a085);
+  a088=(a073*a088);
+  a049=(a049-a088);
+  a049=(a049/a075);
+  a088=(a011<a049);
+  a054=(a054&&a088);
+  a054=(!a054);
+  a004=(a004<=a016);
+  a088=(a049<a011);
+  a004=(a004&&a088);
+  a004=(!a004);
+  a001=(a001*a049);
+  a001=(a004?a001:0);
+  a001=(a054?a001:0);
+  a001=(a047+a001);
+  a056=casadi_fmax(a001,a056);
+  a056=casadi_fmin(a056,a053);
+  a019=(a019*a056);
+  a055=(a055*a019);
+  a027=(a027+a055);
+  a027=(a027-a030);
+  a035=(a035*a101);
+  a027=(a027-a035);
+  a035=(a036*a027);
+  a040=(a040-a035);
+  a009=(a009*a039);
+  a034=(a034*a009);
+  a031=(a031+a034);
+  a031=(a031+a034);
+  a031=(a031+a028);
+  a058=(a058+a031);
+  a058=(a058+a041);
+  a058=(a058-a061);
+  a038=(a036*a038);
+  a058=(a058-a038);
+  a040=(a040/a058);
+  a010=(a010+a040);
+  a010=(a002*a010);
+  a003=(a003+a010);
+  if (res[0]!=0) res[0][2]=a003;
+  a081=(2.*a081);
+  a048=(a048+a081);
+  a096=(2.*a096);
+  a048=(a048+a096);
+  a027=(a027/a042);
+  a036=(a036*a040);
+  a027=(a027-a036);
+  a048=(a048+a027);
+  a048=(a002*a048);
+  a029=(a029+a048);
+  if (res[0]!=0) res[0][3]=a029;
+  a078=(a078?a072:0);
+  a070=(a070?a078:0);
+  a082=(2.*a082);
+  a079=(a079?a082:0);
+  a097=(a097?a079:0);
+  a070=(a070+a097);
+  a012=(2.*a012);
+  a068=(a068?a012:0);
+  a017=(a017?a068:0);
+  a070=(a070+a017);
+  a022=(a022<=a067);
+  a017=(a071*a067);
+  a069=(a069-a017);
+  a017=(a006*a094);
+  a076=(a076*a102);
+  a017=(a017+a076);
+  a074=(a074*a017);
+  a069=(a069-a074);
+  a069=(a069/a075);
+  a074=(a011<a069);
+  a022=(a022&&a074);
+  a022=(!a022);
+  a067=(a067<=a077);
+  a077=(a069<a011);
+  a067=(a067&&a077);
+  a067=(!a067);
+  a067=(a067?a069:0);
+  a022=(a022?a067:0);
+  a070=(a070+a022);
+  a070=(a002*a070);
+  a021=(a021+a070);
+  if (res[0]!=0) res[0][4]=a021;
+  a090=(a090?a083:0);
+  a091=(a091?a090:0);
+  a093=(2.*a093);
+  a005=(a005?a093:0);
+  a105=(a105?a005:0);
+  a091=(a091+a105);
+  a049=(2.*a049);
+  a004=(a004?a049:0);
+  a054=(a054?a004:0);
+  a091=(a091+a054);
+  a053=(a053<=a001);
+  a071=(a071*a001);
+  a064=(a064-a071);
+  a071=(a033*a099);
+  a018=(a018*a101);
+  a071=(a071+a018);
+  a073=(a073*a071);
+  a064=(a064-a073);
+  a064=(a064/a075);
+  a075=(a011<a064);
+  a053=(a053&&a075);
+  a053=(!a053);
+  a001=(a001<=a016);
+  a011=(a064<a011);
+  a001=(a001&&a011);
+  a001=(!a001);
+  a001=(a001?a064:0);
+  a053=(a053?a001:0);
+  a091=(a091+a053);
+  a091=(a002*a091);
+  a047=(a047+a091);
+  if (res[0]!=0) res[0][5]=a047;
+  a087=(2.*a087);
+  a062=(a062+a087);
+  a066=(2.*a066);
+  a062=(a062+a066);
+  a066=(a006*a094);
+  a063=(a063*a102);
+  a066=(a066+a063);
+  a062=(a062+a066);
+  a062=(a002*a062);
+  a008=(a008+a062);
+  if (res[0]!=0) res[0][6]=a008;
+  a100=(2.*a100);
+  a084=(a084+a100);
+  a014=(2.*a014);
+  a084=(a084+a014);
+  a014=(a033*a099);
+  a065=(a065*a101);
+  a014=(a014+a065);
+  a084=(a084+a014);
+  a084=(a002*a084);
+  a046=(a046+a084);
+  if (res[0]!=0) res[0][7]=a046;
+  a080=(2.*a080);
+  a024=(a024+a080);
+  a059=(2.*a059);
+  a024=(a024+a059);
+  a094=(a032*a094);
+  a020=(a020-a094);
+  a020=(a020-a103);
+  a006=(a006*a020);
+  a006=(a006/a060);
+  a013=(a013*a040);
+  a006=(a006+a013);
+  a024=(a024+a006);
+  a024=(a002*a024);
+  a015=(a015+a024);
+  if (res[0]!=0) res[0][8]=a015;
+  a092=(2.*a092);
+  a057=(a057+a092);
+  a089=(2.*a089);
+  a057=(a057+a089);
+  a032=(a032*a099);
+  a019=(a019-a032);
+  a019=(a019-a026);
+  a033=(a033*a019);
+  a033=(a033/a043);
+  a050=(a050*a027);
+  a033=(a033+a050);
+  a057=(a057+a033);
+  a002=(a002*a057);
+  a052=(a052+a002);
+  if (res[0]!=0) res[0][9]=a052;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f19(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_rk4_substep_inductance_drive_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_rk4_substep_inductance_drive_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_rk4_substep_inductance_drive_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_rk4_substep_inductance_drive_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    case 1: return casadi_s0;
+    case 2: return casadi_s9;
+    case 3: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_rk4_substep_inductance_drive_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s10;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
