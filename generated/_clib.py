@@ -48,7 +48,7 @@ def compiler() -> str:
 
 
 #: Generated modules whose C another module calls.
-DEPENDS = {'controller': ['fo'], 'arm6': ['controller', 'servoio', 'metrics'], 'lino_servo': ['controller', 'servoio', 'metrics'], 'planar2': ['controller', 'servoio', 'metrics'], 'rojas3dof': ['controller', 'servoio', 'metrics']}
+DEPENDS = {'controller': ['fo'], 'arm6': ['controller', 'servoio', 'reference', 'metrics'], 'lino_servo': ['controller', 'servoio', 'reference', 'metrics'], 'planar2': ['controller', 'servoio', 'reference', 'metrics'], 'rojas3dof': ['controller', 'servoio', 'reference', 'metrics']}
 
 
 def sources(module: str, folder: Path | None = None) -> list[Path]:

@@ -342,25 +342,28 @@ static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_
     int nb = 0, rc;
     long long iv;
     int io_cfg_len;
+    int ref_cfg_len;
     double period;
     int substeps;
     long long n_samples;
     (void)self;
-    if (nargs != 15) {
-        PyErr_SetString(PyExc_TypeError, "closed_loop: expected 15 arguments");
+    if (nargs != 16) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop: expected 16 arguments");
         return NULL;
     }
     if (fopid_int_arg(args[7], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
     io_cfg_len = (int)iv;
-    period = PyFloat_AsDouble(args[8]);
+    if (fopid_int_arg(args[8], 1, INT_MAX, "ref_cfg_len", &iv) < 0) return NULL;
+    ref_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[9]);
     if (PyErr_Occurred()) {
         PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "period: expected a number");
         return NULL;
     }
-    if (fopid_int_arg(args[9], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[10], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
     substeps = (int)iv;
-    if (fopid_int_arg(args[10], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[11], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
     if (fopid_vec(args[0], &b[nb], 2, 0, 1, "p") < 0) goto fail;
     ++nb;
@@ -370,22 +373,22 @@ static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_
     ++nb;
     if (fopid_vec(args[3], &b[nb], 2, 0, 1, "x0") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[4], &b[nb], 1, 0, 1, "r") < 0) goto fail;
+    if (fopid_vec(args[4], &b[nb], ref_cfg_len, 0, 0, "ref_cfg") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[5], &b[nb], 1, 0, 0, "lim_lo") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[6], &b[nb], 1, 0, 0, "lim_hi") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[11], &b[nb], 1 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    if (fopid_vec(args[12], &b[nb], 1 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[12], &b[nb], FOPID_SERVOIO_STATE_SIZE(1), 1, 0, "io_state") < 0) goto fail;
+    if (fopid_vec(args[13], &b[nb], FOPID_SERVOIO_STATE_SIZE(1), 1, 0, "io_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[13], &b[nb], ((Py_ssize_t)n_samples + 1) * 5, 1, 0, "traj") < 0) goto fail;
+    if (fopid_vec(args[14], &b[nb], ((Py_ssize_t)n_samples + 1) * 6, 1, 0, "traj") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[14], &b[nb], FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    if (fopid_vec(args[15], &b[nb], FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
     ++nb;
     Py_BEGIN_ALLOW_THREADS
-    rc = fopid_lino_servo_closed_loop((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
+    rc = fopid_lino_servo_closed_loop((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, io_cfg_len, ref_cfg_len, period, substeps, n_samples, (double *)b[7].buf, (double *)b[8].buf, (double *)b[9].buf, (double *)b[10].buf);
     Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop");
@@ -402,12 +405,13 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     int n_runs;
     int n_ctrl;
     int io_cfg_len;
+    int ref_cfg_len;
     double period;
     int substeps;
     long long n_samples;
     (void)self;
-    if (nargs != 21) {
-        PyErr_SetString(PyExc_TypeError, "closed_loop_batch: expected 21 arguments");
+    if (nargs != 22) {
+        PyErr_SetString(PyExc_TypeError, "closed_loop_batch: expected 22 arguments");
         return NULL;
     }
     if (fopid_int_arg(args[10], 1, FOPID_MAX_BATCH_RUNS, "n_runs", &iv) < 0) return NULL;
@@ -416,15 +420,17 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     n_ctrl = (int)iv;
     if (fopid_int_arg(args[12], 1, INT_MAX, "io_cfg_len", &iv) < 0) return NULL;
     io_cfg_len = (int)iv;
-    period = PyFloat_AsDouble(args[13]);
+    if (fopid_int_arg(args[13], 1, INT_MAX, "ref_cfg_len", &iv) < 0) return NULL;
+    ref_cfg_len = (int)iv;
+    period = PyFloat_AsDouble(args[14]);
     if (PyErr_Occurred()) {
         PyErr_Clear();
         PyErr_SetString(PyExc_TypeError, "period: expected a number");
         return NULL;
     }
-    if (fopid_int_arg(args[14], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[15], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
     substeps = (int)iv;
-    if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
+    if (fopid_int_arg(args[16], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
     if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 2, 0, 1, "p") < 0) goto fail;
     ++nb;
@@ -438,7 +444,7 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     ++nb;
     if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n_runs * 2, 0, 1, "x0") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[6], &b[nb], (Py_ssize_t)n_runs * 1, 0, 1, "r") < 0) goto fail;
+    if (fopid_vec(args[6], &b[nb], (Py_ssize_t)n_runs * ref_cfg_len, 0, 0, "ref_cfg") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[7], &b[nb], 1, 0, 0, "lim_lo") < 0) goto fail;
     ++nb;
@@ -446,18 +452,18 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     ++nb;
     if (fopid_vec(args[9], &b[nb], (Py_ssize_t)n_samples + 1, 0, 1, "t") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[16], &b[nb], 1 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
+    if (fopid_vec(args[17], &b[nb], 1 * (Py_ssize_t)FOPID_CTRL_STATE_SIZE, 1, 0, "ctrl_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[17], &b[nb], FOPID_SERVOIO_STATE_SIZE(1), 1, 0, "io_state") < 0) goto fail;
+    if (fopid_vec(args[18], &b[nb], FOPID_SERVOIO_STATE_SIZE(1), 1, 0, "io_state") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[18], &b[nb], ((Py_ssize_t)n_samples + 1) * 5, 1, 0, "traj") < 0) goto fail;
+    if (fopid_vec(args[19], &b[nb], ((Py_ssize_t)n_samples + 1) * 6, 1, 0, "traj") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[19], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
+    if (fopid_vec(args[20], &b[nb], (Py_ssize_t)n_runs * FOPID_LOOP_STATUS_SIZE, 1, 0, "status") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[20], &b[nb], (Py_ssize_t)n_runs * 1 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
+    if (fopid_vec(args[21], &b[nb], (Py_ssize_t)n_runs * 1 * FOPID_METRICS_COUNT, 1, 0, "metrics") < 0) goto fail;
     ++nb;
     Py_BEGIN_ALLOW_THREADS
-    rc = fopid_lino_servo_closed_loop_batch((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, (const double *)b[9].buf, n_runs, n_ctrl, io_cfg_len, period, substeps, n_samples, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf, (double *)b[14].buf);
+    rc = fopid_lino_servo_closed_loop_batch((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (const double *)b[5].buf, (const double *)b[6].buf, (const double *)b[7].buf, (const double *)b[8].buf, (const double *)b[9].buf, n_runs, n_ctrl, io_cfg_len, ref_cfg_len, period, substeps, n_samples, (double *)b[10].buf, (double *)b[11].buf, (double *)b[12].buf, (double *)b[13].buf, (double *)b[14].buf);
     Py_END_ALLOW_THREADS
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "closed_loop_batch");

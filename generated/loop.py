@@ -30,7 +30,7 @@ STOP_VALUES = {
 #: stop time [s], its q, bad samples) (FOPID_LOOP_STATUS_SIZE).
 STATUS_SIZE = 6
 #: One row of the batch kernel's trajectory buffer: these groups, n_joints values each.
-ROW_GROUPS = ("q", "qd", "y", "u", "ua", )
+ROW_GROUPS = ("q", "qd", "y", "u", "ua", "r", )
 #: trajectory.csv: ``t`` [s], then these groups, n_joints columns each: (group, unit, meaning).
 CSV_GROUPS = (
     ("r", "rad", "reference"),

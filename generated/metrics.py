@@ -8,8 +8,11 @@ from __future__ import annotations
 
 from ._clib import extension
 
-#: The figures per joint, in the order of the C output.
-METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', )
+#: The figures per joint, in the order of the C output: the step figures, then the tracking figures.
+METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', 'tracking_rms_rad', 'tracking_max_rad', )
+#: The step figures (:func:`step_metrics`) and the tracking figures (:func:`tracking_metrics`).
+STEP_METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', )
+TRACKING_METRICS = ('tracking_rms_rad', 'tracking_max_rad', )
 #: Settling band: a fraction of the step size.
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.
@@ -34,3 +37,10 @@ def step_metrics(t, rec, r, q0, q_col: int, u_col: int, ua_col: int, out) -> Non
     applied input in columns q_col + j, u_col + j, ua_col + j; a step from q0 to r per joint. ``out``
     is C-contiguous (written through a flat view)."""
     _ext().step_metrics(t, rec.reshape(-1), r, q0, t.size, r.size, rec.shape[1], q_col, u_col, ua_col, out.reshape(-1))
+
+
+def tracking_metrics(rec, q_col: int, r_col: int, out) -> None:
+    """Tracking figures per joint (RMS and max of r - q over the samples) into their columns of ``out``
+    (joints x len(METRICS); the other columns untouched) of rec (rows x width, C order) with joint j's
+    position and reference in columns q_col + j, r_col + j."""
+    _ext().tracking_metrics(rec.reshape(-1), rec.shape[0], out.shape[0], rec.shape[1], q_col, r_col, out.reshape(-1))

@@ -27,7 +27,7 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
         double h = rows > 1 ? t[1] - t[0] : 0.0;
         double over = -INFINITY, peak_u = -INFINITY, peak_ua = -INFINITY, rate = rows > 1 ? -INFINITY : 0.0;
         double iae = 0.0, itae = 0.0, energy = 0.0, ess = 0.0;
-        for (m = 0; m < FOPID_METRICS_COUNT; ++m) o[m] = NAN;
+        for (m = 0; m < FOPID_METRICS_STEP_COUNT; ++m) o[m] = NAN;
         if (rows == 0) continue;
         first_lo = first_hi = last_out = -1;
         tail = (long long)(FOPID_METRICS_TAIL_FRACTION * (double)rows);
@@ -61,6 +61,32 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
         o[FOPID_METRIC_CONTROL_ENERGY_V2S] = energy * h;
         o[FOPID_METRIC_IAE] = iae * h;
         o[FOPID_METRIC_ITAE] = itae * h;
+    }
+    return FOPID_OK;
+}
+
+/* Tracking: RMS and max of r - q over every sample (fopid.derive.generators.metrics). */
+int fopid_metrics_tracking_metrics(const double *rec, long long rows, int nj, int width, int q_col, int r_col,
+        double *out)
+{
+    long long k;
+    int j;
+    if (nj < 1 || nj > FOPID_METRICS_MAX_JOINTS || rows < 0 || rows > FOPID_METRICS_MAX_ROWS || width < 1
+        || q_col < 0 || r_col < 0 || q_col + nj > width || r_col + nj > width)
+        return FOPID_EINVAL;
+    for (j = 0; j < nj; ++j) {
+        double *o = out + (long long)j * FOPID_METRICS_COUNT;
+        double sq = 0.0, peak = -INFINITY;
+        o[FOPID_METRIC_TRACKING_RMS_RAD] = o[FOPID_METRIC_TRACKING_MAX_RAD] = NAN;
+        if (rows == 0) continue;
+        for (k = 0; k < rows; ++k) {
+            const double *row = rec + k * (long long)width;
+            const double e = row[r_col + j] - row[q_col + j];
+            sq += e * e;
+            peak = fopid_metrics_max(peak, fabs(e));
+        }
+        o[FOPID_METRIC_TRACKING_RMS_RAD] = sqrt(sq / (double)rows);
+        o[FOPID_METRIC_TRACKING_MAX_RAD] = peak;
     }
     return FOPID_OK;
 }

@@ -28,7 +28,11 @@ extern "C" {
 #define FOPID_METRIC_IAE 8
 #define FOPID_METRIC_ITAE 9
 #define FOPID_METRIC_CONTROL_ENERGY_V2S 10
-#define FOPID_METRICS_COUNT 11
+#define FOPID_METRIC_TRACKING_RMS_RAD 11
+#define FOPID_METRIC_TRACKING_MAX_RAD 12
+#define FOPID_METRICS_COUNT 13
+/* The step figures are the first FOPID_METRICS_STEP_COUNT, the tracking figures follow. */
+#define FOPID_METRICS_STEP_COUNT 11
 #define FOPID_METRICS_MAX_JOINTS 12
 #define FOPID_METRICS_MAX_ROWS 1000001LL
 #define FOPID_METRICS_SETTLING_BAND 0.02
@@ -41,6 +45,12 @@ extern "C" {
  * rec[k * width + ua_col + j], for a step from q0[j] to r[j]. FOPID_EINVAL for sizes out of range. */
 int fopid_metrics_step_metrics(const double *t, const double *rec, const double *r, const double *q0, long long rows,
         int nj, int width, int q_col, int u_col, int ua_col, double *out);
+
+/* Tracking figures of joint j = 0 .. nj-1 (e_k = r_k - q_k, position rec[k * width + q_col + j], reference
+ * rec[k * width + r_col + j]): FOPID_METRIC_TRACKING_* of out[j * FOPID_METRICS_COUNT ..], the other
+ * figures untouched; NaN for a run without samples. FOPID_EINVAL for sizes out of range. */
+int fopid_metrics_tracking_metrics(const double *rec, long long rows, int nj, int width, int q_col, int r_col,
+        double *out);
 
 #ifdef __cplusplus
 }

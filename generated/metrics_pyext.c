@@ -54,8 +54,46 @@ fail:
     return NULL;
 }
 
+static PyObject *py_tracking_metrics(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[2];
+    int nb = 0, rc;
+    long long iv;
+    long long rows;
+    int nj;
+    int width;
+    int q_col;
+    int r_col;
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "tracking_metrics: expected 7 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[1], 0, FOPID_METRICS_MAX_ROWS, "rows", &iv) < 0) return NULL;
+    rows = (long long)iv;
+    if (fopid_int_arg(args[2], 1, FOPID_METRICS_MAX_JOINTS, "nj", &iv) < 0) return NULL;
+    nj = (int)iv;
+    if (fopid_int_arg(args[3], 1, INT_MAX, "width", &iv) < 0) return NULL;
+    width = (int)iv;
+    if (fopid_int_arg(args[4], 0, INT_MAX, "q_col", &iv) < 0) return NULL;
+    q_col = (int)iv;
+    if (fopid_int_arg(args[5], 0, INT_MAX, "r_col", &iv) < 0) return NULL;
+    r_col = (int)iv;
+    if (fopid_vec(args[0], &b[nb], rows * (Py_ssize_t)width, 0, 0, "rec") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], nj * FOPID_METRICS_COUNT, 1, 0, "out") < 0) goto fail;
+    ++nb;
+    rc = fopid_metrics_tracking_metrics((const double *)b[0].buf, rows, nj, width, q_col, r_col, (double *)b[1].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "tracking_metrics");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"step_metrics", (PyCFunction)(void (*)(void))py_step_metrics, METH_FASTCALL, "Figures of merit per joint of the rows (t, rec) of a run: rec is rows x width, q, u, ua of joint j in columns q_col + j, u_col + j, ua_col + j."},
+    {"tracking_metrics", (PyCFunction)(void (*)(void))py_tracking_metrics, METH_FASTCALL, "Tracking figures per joint (r - q per sample) of the rows rec (rows x width; q and r of joint j in columns q_col + j, r_col + j) into their places of out; the other figures untouched."},
     {NULL, NULL, 0, NULL}
 };
 

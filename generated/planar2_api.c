@@ -245,23 +245,25 @@ int fopid_planar2_plant_step(const double *x, const double *u, const double *p,
 
 /* The closed-loop experiment: the one C loop of fopid, the same order of operations and stop
  * rules as the Python runtime (fopid.runtime.sim.loop.run_python):
- * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
+ * r(t) (reference) -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
  * -> plant step over one period. Every setting is an input; all memory is the caller's.
- *   traj[(k - k_first) * 10 + ...] = (q[2], qd[2], y[2], u[2], ua[2]) of sample k
+ *   traj[(k - k_first) * 12 + ...] = (q[2], qd[2], y[2], u[2], ua[2], r[2]) of sample k
  *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad], bad samples);
  *   the codes are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES). A bad sample (the
  *   controller's bad-sample rule, FOPID_EBADSAMPLE: a measurement y non-finite or out of range) is
  *   no stop: its command is the controller's safe value, and status[5] counts it.
+ * The reference is fopid_reference_evaluate's r(t) of ref_cfg (ref_cfg_len doubles, reference_api.h),
+ * evaluated per sample and recorded in the row's group r.
  * The segment runs samples k_first .. min(k_end, n_samples + 1) - 1 of a run of n_samples periods
  * from the state x of sample k_first, and leaves x at the next sample: the standalone C runtime
  * streams a run through it chunk by chunk, the batch kernel below runs it whole.
  */
 int fopid_planar2_closed_loop_segment(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
-        long long k_first, long long k_end, long long n_samples, double *x_io, double *ctrl_state, double *io_state,
+        const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps, long long k_first, long long k_end, long long n_samples, double *x_io, double *ctrl_state, double *io_state,
         double *traj, double *status)
 {
-    double x[4], xn[4], y[2], u[2], ua[2], joint;
+    double x[4], xn[4], r[2], y[2], u[2], ua[2], joint;
     long long k;
     int j, rc;
     status[0] = (double)k_first;
@@ -274,7 +276,9 @@ int fopid_planar2_closed_loop_segment(const double *p, const double *ctrl_cfg, c
     for (j = 0; j < 4; ++j) x[j] = x_io[j];
     for (k = k_first; k < k_end && k <= n_samples; ++k) {
         const double t = (double)k * period;
-        double *row = traj + (k - k_first) * 10;
+        double *row = traj + (k - k_first) * 12;
+        rc = fopid_reference_evaluate(ref_cfg, ref_cfg_len, 2, t, r);
+        if (rc) return rc;
         rc = fopid_servoio_measure(io_cfg, x, io_cfg_len, 2, t, io_state, y);
         if (rc) return rc;
         rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 2, ctrl_state, u);
@@ -293,6 +297,7 @@ int fopid_planar2_closed_loop_segment(const double *p, const double *ctrl_cfg, c
         for (j = 0; j < 2; ++j) row[4 + j] = y[j];
         for (j = 0; j < 2; ++j) row[6 + j] = u[j];
         for (j = 0; j < 2; ++j) row[8 + j] = ua[j];
+        for (j = 0; j < 2; ++j) row[10 + j] = r[j];
         status[0] = (double)(k + 1);
         if (k == n_samples) break;
         rc = fopid_planar2_plant_step(x, ua, p, period, substeps, xn);
@@ -319,15 +324,15 @@ int fopid_planar2_closed_loop_segment(const double *p, const double *ctrl_cfg, c
 /* One whole closed-loop run in one call (the batch kernel of sweeps): the segment from sample 0 to
  * the last; status[0] = rows written. */
 int fopid_planar2_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
-        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
+        const double *x0, const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        int ref_cfg_len, double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
         double *status)
 {
     double x[4];
     int j;
     if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
     for (j = 0; j < 4; ++j) x[j] = x0[j];
-    return fopid_planar2_closed_loop_segment(p, ctrl_cfg, io_cfg, r, lim_lo, lim_hi, io_cfg_len, period,
+    return fopid_planar2_closed_loop_segment(p, ctrl_cfg, io_cfg, ref_cfg, lim_lo, lim_hi, io_cfg_len, ref_cfg_len, period,
             substeps, 0, n_samples + 1, n_samples, x, ctrl_state, io_state, traj, status);
 }
 
@@ -337,15 +342,16 @@ int fopid_planar2_closed_loop(const double *p, const double *ctrl_cfg, const dou
  * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
  * 2*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*18, I/O configuration
  * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(2), initial state
- * x0 + i*4 and reference r + i*2. Each starts from its controllers' initial state
+ * x0 + i*4 and reference configuration ref_cfg + i*ref_cfg_len (reference_api.h). Each starts from its controllers' initial state
  * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
  * status (as above) to status + i*FOPID_LOOP_STATUS_SIZE and its figures of merit (metrics_api.h, at
- * times t[k] = k*period) to metrics + i*2*FOPID_METRICS_COUNT. A configuration number out of range
+ * times t[k] = k*period; the step figures relative to the reference's final value) to
+ * metrics + i*2*FOPID_METRICS_COUNT. A configuration number out of range
  * or not an integer: FOPID_EINVAL before any run. */
 int fopid_planar2_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
-        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
-        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
-        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
+        const double *io_cfg, const double *io_state0, const double *x0, const double *ref_cfg, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
 {
     int run, j, rc;
     if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_ctrl < 1 || n_ctrl > n_runs || n_samples < 0
@@ -355,18 +361,25 @@ int fopid_planar2_closed_loop_batch(const double *p, const double *ctrl_cfg, con
         if (!(c >= 0.0 && c < (double)n_ctrl) || c != (double)(int)c) return FOPID_EINVAL;
     }
     for (run = 0; run < n_runs; ++run) {
-        double *st = status + FOPID_LOOP_STATUS_SIZE * run;
+        double *st = status + FOPID_LOOP_STATUS_SIZE * run, r_final[2], t_end[2];
+        double *fig = metrics + 2 * FOPID_METRICS_COUNT * run;
+        const double *ref = ref_cfg + (long long)ref_cfg_len * run;
         const double *cfg = ctrl_cfg + (long long)ctrl_of_run[run] * 2 * FOPID_CTRL_CFG_SIZE;
         rc = fopid_controller_reset_n(cfg, 2, ctrl_state);
         if (rc) return rc;
         for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(2); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(2) * run + j];
         rc = fopid_planar2_closed_loop(p + 18 * run, cfg, io_cfg + (long long)io_cfg_len * run,
-                x0 + 4 * run, r + 2 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
+                x0 + 4 * run, ref, lim_lo, lim_hi, io_cfg_len, ref_cfg_len, period, substeps, n_samples, ctrl_state,
                 io_state, traj, st);
         if (rc) return rc;
-        rc = fopid_metrics_step_metrics(t, traj, r + 2 * run, x0 + 4 * run, (long long)st[0], 2,
-                10, 0, 6, 8,
-                metrics + 2 * FOPID_METRICS_COUNT * run);
+        rc = fopid_reference_final(ref, ref_cfg_len, 2, r_final, t_end);
+        if (rc) return rc;
+        rc = fopid_metrics_step_metrics(t, traj, r_final, x0 + 4 * run, (long long)st[0], 2,
+                12, 0, 6, 8,
+                fig);
+        if (rc) return rc;
+        rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 2, 12,
+                0, 10, fig);
         if (rc) return rc;
     }
     return FOPID_OK;
@@ -396,23 +409,25 @@ int fopid_planar2_plant_step_inductance(const double *x, const double *u, const 
 
 /* The closed-loop experiment: the one C loop of fopid, the same order of operations and stop
  * rules as the Python runtime (fopid.runtime.sim.loop.run_python):
- * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
+ * r(t) (reference) -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
  * -> plant step_inductance over one period. Every setting is an input; all memory is the caller's.
- *   traj[(k - k_first) * 10 + ...] = (q[2], qd[2], y[2], u[2], ua[2]) of sample k
+ *   traj[(k - k_first) * 12 + ...] = (q[2], qd[2], y[2], u[2], ua[2], r[2]) of sample k
  *   status = (next sample, stop code, stop joint (0-based), stop time [s], its q [rad], bad samples);
  *   the codes are FOPID_STOP_* (fopid_status.h, fopid.generated.loop.STOP_CODES). A bad sample (the
  *   controller's bad-sample rule, FOPID_EBADSAMPLE: a measurement y non-finite or out of range) is
  *   no stop: its command is the controller's safe value, and status[5] counts it.
+ * The reference is fopid_reference_evaluate's r(t) of ref_cfg (ref_cfg_len doubles, reference_api.h),
+ * evaluated per sample and recorded in the row's group r.
  * The segment runs samples k_first .. min(k_end, n_samples + 1) - 1 of a run of n_samples periods
  * from the state x of sample k_first, and leaves x at the next sample: the standalone C runtime
  * streams a run through it chunk by chunk, the batch kernel below runs it whole.
  */
 int fopid_planar2_closed_loop_segment_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
-        long long k_first, long long k_end, long long n_samples, double *x_io, double *ctrl_state, double *io_state,
+        const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps, long long k_first, long long k_end, long long n_samples, double *x_io, double *ctrl_state, double *io_state,
         double *traj, double *status)
 {
-    double x[6], xn[6], y[2], u[2], ua[2], joint;
+    double x[6], xn[6], r[2], y[2], u[2], ua[2], joint;
     long long k;
     int j, rc;
     status[0] = (double)k_first;
@@ -425,7 +440,9 @@ int fopid_planar2_closed_loop_segment_inductance(const double *p, const double *
     for (j = 0; j < 6; ++j) x[j] = x_io[j];
     for (k = k_first; k < k_end && k <= n_samples; ++k) {
         const double t = (double)k * period;
-        double *row = traj + (k - k_first) * 10;
+        double *row = traj + (k - k_first) * 12;
+        rc = fopid_reference_evaluate(ref_cfg, ref_cfg_len, 2, t, r);
+        if (rc) return rc;
         rc = fopid_servoio_measure(io_cfg, x, io_cfg_len, 2, t, io_state, y);
         if (rc) return rc;
         rc = fopid_controller_step_n(ctrl_cfg, r, y, t, 2, ctrl_state, u);
@@ -444,6 +461,7 @@ int fopid_planar2_closed_loop_segment_inductance(const double *p, const double *
         for (j = 0; j < 2; ++j) row[4 + j] = y[j];
         for (j = 0; j < 2; ++j) row[6 + j] = u[j];
         for (j = 0; j < 2; ++j) row[8 + j] = ua[j];
+        for (j = 0; j < 2; ++j) row[10 + j] = r[j];
         status[0] = (double)(k + 1);
         if (k == n_samples) break;
         rc = fopid_planar2_plant_step_inductance(x, ua, p, period, substeps, xn);
@@ -470,15 +488,15 @@ int fopid_planar2_closed_loop_segment_inductance(const double *p, const double *
 /* One whole closed-loop run in one call (the batch kernel of sweeps): the segment from sample 0 to
  * the last; status[0] = rows written. */
 int fopid_planar2_closed_loop_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
-        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
+        const double *x0, const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        int ref_cfg_len, double period, int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj,
         double *status)
 {
     double x[6];
     int j;
     if (n_samples < 0 || n_samples > FOPID_MAX_SAMPLES) return FOPID_EINVAL;
     for (j = 0; j < 6; ++j) x[j] = x0[j];
-    return fopid_planar2_closed_loop_segment_inductance(p, ctrl_cfg, io_cfg, r, lim_lo, lim_hi, io_cfg_len, period,
+    return fopid_planar2_closed_loop_segment_inductance(p, ctrl_cfg, io_cfg, ref_cfg, lim_lo, lim_hi, io_cfg_len, ref_cfg_len, period,
             substeps, 0, n_samples + 1, n_samples, x, ctrl_state, io_state, traj, status);
 }
 
@@ -488,15 +506,16 @@ int fopid_planar2_closed_loop_inductance(const double *p, const double *ctrl_cfg
  * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
  * 2*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*18, I/O configuration
  * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(2), initial state
- * x0 + i*6 and reference r + i*2. Each starts from its controllers' initial state
+ * x0 + i*6 and reference configuration ref_cfg + i*ref_cfg_len (reference_api.h). Each starts from its controllers' initial state
  * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
  * status (as above) to status + i*FOPID_LOOP_STATUS_SIZE and its figures of merit (metrics_api.h, at
- * times t[k] = k*period) to metrics + i*2*FOPID_METRICS_COUNT. A configuration number out of range
+ * times t[k] = k*period; the step figures relative to the reference's final value) to
+ * metrics + i*2*FOPID_METRICS_COUNT. A configuration number out of range
  * or not an integer: FOPID_EINVAL before any run. */
 int fopid_planar2_closed_loop_batch_inductance(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
-        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
-        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
-        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
+        const double *io_cfg, const double *io_state0, const double *x0, const double *ref_cfg, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps, long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics)
 {
     int run, j, rc;
     if (n_runs < 1 || n_runs > FOPID_MAX_BATCH_RUNS || n_ctrl < 1 || n_ctrl > n_runs || n_samples < 0
@@ -506,18 +525,25 @@ int fopid_planar2_closed_loop_batch_inductance(const double *p, const double *ct
         if (!(c >= 0.0 && c < (double)n_ctrl) || c != (double)(int)c) return FOPID_EINVAL;
     }
     for (run = 0; run < n_runs; ++run) {
-        double *st = status + FOPID_LOOP_STATUS_SIZE * run;
+        double *st = status + FOPID_LOOP_STATUS_SIZE * run, r_final[2], t_end[2];
+        double *fig = metrics + 2 * FOPID_METRICS_COUNT * run;
+        const double *ref = ref_cfg + (long long)ref_cfg_len * run;
         const double *cfg = ctrl_cfg + (long long)ctrl_of_run[run] * 2 * FOPID_CTRL_CFG_SIZE;
         rc = fopid_controller_reset_n(cfg, 2, ctrl_state);
         if (rc) return rc;
         for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(2); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(2) * run + j];
         rc = fopid_planar2_closed_loop_inductance(p + 18 * run, cfg, io_cfg + (long long)io_cfg_len * run,
-                x0 + 6 * run, r + 2 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
+                x0 + 6 * run, ref, lim_lo, lim_hi, io_cfg_len, ref_cfg_len, period, substeps, n_samples, ctrl_state,
                 io_state, traj, st);
         if (rc) return rc;
-        rc = fopid_metrics_step_metrics(t, traj, r + 2 * run, x0 + 6 * run, (long long)st[0], 2,
-                10, 0, 6, 8,
-                metrics + 2 * FOPID_METRICS_COUNT * run);
+        rc = fopid_reference_final(ref, ref_cfg_len, 2, r_final, t_end);
+        if (rc) return rc;
+        rc = fopid_metrics_step_metrics(t, traj, r_final, x0 + 6 * run, (long long)st[0], 2,
+                12, 0, 6, 8,
+                fig);
+        if (rc) return rc;
+        rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 2, 12,
+                0, 10, fig);
         if (rc) return rc;
     }
     return FOPID_OK;

@@ -136,41 +136,46 @@ int fopid_rojas3dof_rk4_substep_inductance(const double *x, const double *u, con
 
 #include "controller_api.h"
 #include "servoio_api.h"
+#include "reference_api.h"
 #include "metrics_api.h"
 
 int fopid_rojas3dof_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 6 states */
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_rojas3dof_closed_loop_segment(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len, int ref_cfg_len,
+        double period, int substeps,
         long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,
         double *io_state, double *traj, double *status);
 /* One whole closed-loop run (the batch kernel); see api.c. */
 int fopid_rojas3dof_closed_loop(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
-        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        const double *x0, const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        int ref_cfg_len, double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
         double *traj, double *status);
 /* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
 int fopid_rojas3dof_closed_loop_batch(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
-        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
-        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *ref_cfg, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps,
         long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
 int fopid_rojas3dof_plant_step_inductance(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 9 states */
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_rojas3dof_closed_loop_segment_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
+        const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len, int ref_cfg_len,
+        double period, int substeps,
         long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,
         double *io_state, double *traj, double *status);
 /* One whole closed-loop run (the batch kernel); see api.c. */
 int fopid_rojas3dof_closed_loop_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
-        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,
-        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
+        const double *x0, const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len,
+        int ref_cfg_len, double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,
         double *traj, double *status);
 /* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */
 int fopid_rojas3dof_closed_loop_batch_inductance(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,
-        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,
-        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,
+        const double *io_cfg, const double *io_state0, const double *x0, const double *ref_cfg, const double *lim_lo,
+        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, int ref_cfg_len, double period,
+        int substeps,
         long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
 
 #ifdef __cplusplus

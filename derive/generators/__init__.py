@@ -28,15 +28,15 @@ May import: :mod:`fopid.derive.codegen`, :mod:`fopid.derive.symbolic`, :mod:`fop
 """
 from __future__ import annotations
 
-from . import chain, controller, export_plant, fo, loop, manipulator, metrics, package, regressor, servo, servoio, tuning
+from . import chain, controller, export_plant, fo, loop, manipulator, metrics, package, reference, regressor, servo, servoio, tuning
 from .description import Module
 
 __all__ = ["CHAIN", "DEPENDS", "DESCRIPTIONS", "EXPORT_PLANT", "MODULES", "Module", "PACKAGE", "REGRESSOR",
            "RESERVED_NAMES"]
 
 #: The fixed modules of ``generated/``, in derivation order (the order of the package's docstring).
-MODULES: tuple[Module, ...] = tuple(g.MODULE for g in (manipulator, fo, controller, servo, servoio, metrics, tuning,
-                                                          loop))
+MODULES: tuple[Module, ...] = tuple(g.MODULE for g in (manipulator, fo, controller, servo, servoio, reference, metrics,
+                                                          tuning, loop))
 #: Per model: its module (named after the model) and its identification regressor.
 CHAIN: Module = chain.MODULE
 REGRESSOR: Module = regressor.MODULE

@@ -301,23 +301,25 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                       + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
                                row_groups=ROW_GROUPS, n_params=len(ck.params)).decode()
                       for nx, sfx in variants)
-    plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
+    plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "reference_api.h"\n#include "metrics_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
         f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
         f"/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */\n"
         f"int fopid_{module}_closed_loop_segment{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
-        f"        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,\n"
+        f"        const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len, int ref_cfg_len,\n"
+        f"        double period, int substeps,\n"
         f"        long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,\n"
         f"        double *io_state, double *traj, double *status);\n"
         f"/* One whole closed-loop run (the batch kernel); see api.c. */\n"
         f"int fopid_{module}_closed_loop{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
-        f"        const double *x0, const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len,\n"
-        f"        double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,\n"
+        f"        const double *x0, const double *ref_cfg, const double *lim_lo, const double *lim_hi, int io_cfg_len,\n"
+        f"        int ref_cfg_len, double period, int substeps, long long n_samples, double *ctrl_state, double *io_state,\n"
         f"        double *traj, double *status);\n"
         f"/* n_runs whole runs with their figures of merit (sweeps, design steps); see api.c. */\n"
         f"int fopid_{module}_closed_loop_batch{sfx}(const double *p, const double *ctrl_cfg, const double *ctrl_of_run,\n"
-        f"        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,\n"
-        f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,\n"
+        f"        const double *io_cfg, const double *io_state0, const double *x0, const double *ref_cfg, const double *lim_lo,\n"
+        f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, int ref_cfg_len, double period,\n"
+        f"        int substeps,\n"
         f"        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
         for nx, sfx in variants)
     npar = len(ck.params)
@@ -325,12 +327,12 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                      [{"name": "p", "size": npar}, {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
                                                     "trusted": True},
                       {"name": "io_cfg", "size": "io_cfg_len", "trusted": True}, {"name": "x0", "size": nx},
-                      {"name": "r", "size": n}, {"name": "lim_lo", "size": n, "trusted": True},
+                      {"name": "ref_cfg", "size": "ref_cfg_len", "trusted": True}, {"name": "lim_lo", "size": n, "trusted": True},
                       {"name": "lim_hi", "size": n, "trusted": True}],
                      [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
                       {"name": "io_state", "size": f"FOPID_SERVOIO_STATE_SIZE({n})"},
                       {"name": "traj", "size": f"((Py_ssize_t)n_samples + 1) * {len(ROW_GROUPS) * n}"}, {"name": "status", "size": "FOPID_LOOP_STATUS_SIZE"}],
-                     [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
+                     [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("ref_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                      doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
              for nx, sfx in variants]
@@ -342,7 +344,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                        {"name": "ctrl_of_run", "size": runs, "trusted": True},
                        {"name": "io_cfg", "size": f"{runs} * io_cfg_len", "trusted": True},
                        {"name": "io_state0", "size": f"{runs} * FOPID_SERVOIO_STATE_SIZE({n})", "trusted": True},
-                       {"name": "x0", "size": f"{runs} * {nx}"}, {"name": "r", "size": f"{runs} * {n}"},
+                       {"name": "x0", "size": f"{runs} * {nx}"}, {"name": "ref_cfg", "size": f"{runs} * ref_cfg_len", "trusted": True},
                        {"name": "lim_lo", "size": n, "trusted": True}, {"name": "lim_hi", "size": n, "trusted": True},
                        {"name": "t", "size": "(Py_ssize_t)n_samples + 1"}],
                       [{"name": "ctrl_state", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_STATE_SIZE"},
@@ -351,7 +353,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                        {"name": "status", "size": f"{runs} * FOPID_LOOP_STATUS_SIZE"},
                        {"name": "metrics", "size": f"{runs} * {n} * FOPID_METRICS_COUNT"}],
                       [scalar("n_runs", "int", 1, "FOPID_MAX_BATCH_RUNS"), scalar("n_ctrl", "int", 1, "FOPID_MAX_BATCH_RUNS"),
-                       scalar("io_cfg_len", "int", 1, "INT_MAX"),
+                       scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("ref_cfg_len", "int", 1, "INT_MAX"),
                        scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"),
                        scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                       doc=f"n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit "
@@ -378,4 +380,4 @@ MODULE = Module(name=MODEL,
                 summary='A serial-chain model (a model file or a URDF): its dynamics kernels, RK4 plant step and closed-loop batch kernel.',
                 templates={**MODULE_TEMPLATES, "module/plant_step.c.j2": "{module}_api.c", "chain/closed_loop.c.j2": "{module}_api.c", "chain/chain.py.j2": "{module}.py"},
                 build=files,
-                depends=("controller", "servoio", "metrics"))
+                depends=("controller", "servoio", "reference", "metrics"))

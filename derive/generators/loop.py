@@ -47,8 +47,9 @@ STATUS_FIELDS = ("next_sample", "stop_code", "stop_joint", "stop_time_s", "stop_
 STOP_VALUES_C = {"t": "status[3]", "joint": "(int)status[2] + 1", "lo": "lim_lo[(int)status[2]]",
                  "hi": "lim_hi[(int)status[2]]", "q": "status[4]", "unit": "SIM_UNITS[(int)status[2]]"}
 
-#: One row of the kernel's trajectory buffer: (group, states it holds); each group has n_joints values.
-ROW_GROUPS = ("q", "qd", "y", "u", "ua")
+#: One row of the kernel's trajectory buffer: (group, states it holds); each group has n_joints values
+#: (r: the reference r(t) of the sample, fopid.generated.reference).
+ROW_GROUPS = ("q", "qd", "y", "u", "ua", "r")
 #: The columns of trajectory.csv after ``t``: (group, unit, meaning), n_joints columns each.
 CSV_GROUPS = (
     ("r", "rad", "reference"),
@@ -72,8 +73,8 @@ def c_string(s: str) -> str:
 
 def files() -> dict[str, bytes]:
     for g, _, _ in CSV_GROUPS:
-        if g != "r" and g not in ROW_GROUPS:
-            raise RuntimeError(f"CSV group {g!r} is neither the reference nor a row group of the kernel")
+        if g not in ROW_GROUPS:
+            raise RuntimeError(f"CSV group {g!r} is not a row group of the kernel")
     stops = [{"name": n, "code": i, "message": m, "c_message": c_string(m), "values": list(v),
               "c_values": [STOP_VALUES_C[x] for x in v]} for i, (n, m, v) in enumerate(STOP_REASONS)]
     ctx = dict(stops=stops, row_groups=ROW_GROUPS, status_size=len(STATUS_FIELDS), csv_groups=CSV_GROUPS, csv_number=CSV_NUMBER, chunk=SIM_CHUNK,

@@ -7,7 +7,7 @@
  * sim_config.h, written by fopid.runtime.sim.c_runtime, holds the experiment's constants:
  *   SIM_NJ, SIM_NX, SIM_N_SAMPLES, SIM_PERIOD, SIM_SUBSTEPS, SIM_SEED, SIM_SEGMENT (the model's
  *   segment function), the arrays SIM_PARAMS, SIM_CTRL_CFG, SIM_IO_CFG (SIM_IO_CFG_LEN entries),
- *   SIM_R, SIM_X0, SIM_LIM_LO, SIM_LIM_HI, and the model's API header.
+ *   SIM_REF_CFG (SIM_REF_CFG_LEN entries: the reference, reference_api.h), SIM_X0, SIM_LIM_LO, SIM_LIM_HI, and the model's API header.
  * Usage: ./sim OUT.csv   (exit 0: complete; 3: stopped early, the reason on stderr, worded as
  *                         fopid.generated.loop.STOP_MESSAGES; 2: bad usage or input; on stdout
  *                         "bad_samples N" when the controller met N bad samples, none otherwise)
@@ -20,7 +20,7 @@
 #include "sim_config.h"
 
 #define SIM_CHUNK 1024
-#define SIM_ROW (5 * SIM_NJ) /* q, qd, y, u, ua */
+#define SIM_ROW (6 * SIM_NJ) /* q, qd, y, u, ua, r */
 
 /* The chunk's rows as CSV, columns t, r1..rn, q1..qn, qd1..qdn, u1..un, y1..yn, ua1..uan (fopid.generated.loop.CSV_GROUPS). */
 static void sim_write_rows(FILE *f, long long k0, long long rows, const double *traj)
@@ -30,7 +30,7 @@ static void sim_write_rows(FILE *f, long long k0, long long rows, const double *
     for (k = 0; k < rows; ++k) {
         const double *row = traj + k * SIM_ROW;
         fprintf(f, "%.17g", (double)(k0 + k) * SIM_PERIOD);
-        for (j = 0; j < SIM_NJ; ++j) fprintf(f, ",%.17g", SIM_R[j]);
+        for (j = 0; j < SIM_NJ; ++j) fprintf(f, ",%.17g", row[5 * SIM_NJ + j]); /* r */
         for (j = 0; j < SIM_NJ; ++j) fprintf(f, ",%.17g", row[0 * SIM_NJ + j]); /* q */
         for (j = 0; j < SIM_NJ; ++j) fprintf(f, ",%.17g", row[1 * SIM_NJ + j]); /* qd */
         for (j = 0; j < SIM_NJ; ++j) fprintf(f, ",%.17g", row[3 * SIM_NJ + j]); /* u */
@@ -99,8 +99,8 @@ int main(int argc, char **argv)
     fopid_servoio_reset(SIM_SEED, SIM_NJ, io_state);
     status[1] = FOPID_STOP_COMPLETE;
     while (k <= SIM_N_SAMPLES && status[1] == FOPID_STOP_COMPLETE) {
-        rc = SIM_SEGMENT(SIM_PARAMS, SIM_CTRL_CFG, SIM_IO_CFG, SIM_R, SIM_LIM_LO, SIM_LIM_HI, SIM_IO_CFG_LEN, SIM_PERIOD,
-                         SIM_SUBSTEPS, k, k + SIM_CHUNK, SIM_N_SAMPLES, x, ctrl_state, io_state, traj, status);
+        rc = SIM_SEGMENT(SIM_PARAMS, SIM_CTRL_CFG, SIM_IO_CFG, SIM_REF_CFG, SIM_LIM_LO, SIM_LIM_HI, SIM_IO_CFG_LEN,
+                         SIM_REF_CFG_LEN, SIM_PERIOD, SIM_SUBSTEPS, k, k + SIM_CHUNK, SIM_N_SAMPLES, x, ctrl_state, io_state, traj, status);
         if (rc) {
             if (out) fclose(out);
             fprintf(stderr, "the closed-loop kernel rejected its input (status %d)\n", rc);

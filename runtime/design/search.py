@@ -38,7 +38,7 @@ import copy
 import math
 import os
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +47,7 @@ from ..sim.config import ConfigError, parse_experiment, with_controller
 from ..sim.controllers import FAMILIES, FRACTIONAL, GAIN_BOUNDS, tuned_gains
 from ..fo.approx import BAND_LIMITS, DEFAULT_BAND, MAX_ORDER
 from ..sim.metrics import figures
+from ..sim.reference import with_reference
 from ..sim.spec import Specification, clause_value, violation
 from . import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, OBJECTIVES, DesignError
 from ..sim import interrupts
@@ -264,7 +265,8 @@ class Problem:
         q0 = ref.get("q0", 0.0)
         q0 = q0 if isinstance(q0, list) else [q0] * self.n_joints
         ref["q0"] = q0
-        ref["r"] = [q + s for q, s in zip(q0, step)]
+        if ref.get("kind") != "csv":  # a csv reference's file fixes its final values (its only design case)
+            ref["r"] = [q + s for q, s in zip(q0, step)]
         return data
 
 
@@ -288,7 +290,8 @@ def _cases(problem: Problem, controller: dict) -> list[tuple]:
                 if first is None or not patch_r:
                     ex = first = problem.experiment(controller, step, vi)
                 else:
-                    ex = replace(first, r=tuple(q + s for q, s in zip(first.q0, step)))
+                    # the same profile (a trajectory's v_max, a_max, ...) to the new final values, checked
+                    ex = with_reference(first, tuple(q + s for q, s in zip(first.q0, step)), ConfigError)
             except ConfigError as exc:  # a gain the schema refuses: infeasible, not a crash
                 ex = exc
             cases.append((vi, step, ex))
@@ -593,6 +596,11 @@ def design_cases(steps, ex) -> tuple:
     a list of per-joint lists: joint j takes the j-th list, case k moves every joint by its k-th step),
     and always the config's own reference step (r - q0 per joint), which ``fopid simulate`` runs."""
     n = ex.n_joints
+    if ex.reference.kind == "csv":
+        if steps is not None:
+            raise DesignError("--steps: reference.kind = 'csv' fixes the trajectory; the design runs the file's "
+                              "trajectory alone (omit --steps)")
+        steps = []
     if steps is None:
         cases = default_steps(ex)
     else:

@@ -8,7 +8,7 @@ measures each in one call that releases the GIL (a sweep's chunk, a search's
 candidates). Experiments are grouped, in order, by what one call shares: the model, the
 joint limits, the period, substeps and samples and the I/O layout; the controllers, the
 parameters, the I/O settings that depend on them, the initial state and the reference
-vary within a group.
+(of the same configuration length: a csv reference's rows) vary within a group.
 
 Limits: at most :data:`MAX_BATCH_RUNS` runs and :func:`controllers_per_call` distinct
 controllers per call (longer lists take several calls).
@@ -31,6 +31,7 @@ from ..sim.controllers import configuration, gc, write_configuration
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
 from ..sim.metrics import figures, measured
+from ..sim.reference import reference_config
 
 
 __all__ = ["BatchResult", "KEEP_BYTES", "controllers_per_call", "groups", "run_batch"]
@@ -82,7 +83,8 @@ _BUFFERS = _Buffers()
 
 def _shared(ex: Experiment) -> tuple:
     """What the runs of one kernel call share."""
-    return (ex.model, ex.inductance, ex.period, ex.substeps, ex.samples, ex.joint_limits, len(ex.io.faults))
+    return (ex.model, ex.inductance, ex.period, ex.substeps, ex.samples, ex.joint_limits, len(ex.io.faults),
+            ex.reference.rows(ex.n_joints))  # the reference configuration's length
 
 
 def controllers_per_call(n_joints: int) -> int:
@@ -132,7 +134,7 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
     p = np.empty((runs, len(m.PARAMETER_NAMES)))
     x0 = np.zeros((runs, nx))
-    r = np.empty((runs, nj))
+    refs = []
     ios, seen = [], {}  # runs that share parameters and I/O settings (a candidate's steps) share their I/O
     for i, e in enumerate(exs):
         key = (id(e.params), e.io)  # exs holds every params mapping for the whole call: ids stay unique
@@ -141,9 +143,10 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
         io, p[i] = seen[key]
         ios.append(io)
         x0[i, :nj], x0[i, nj:2 * nj] = e.q0, e.qd0
-        r[i] = e.r
+        refs.append(reference_config(e.reference, e.q0, e.r))
     io_cfg = np.concatenate([io.cfg for io in ios])
     io_state0 = np.concatenate([io.initial_state() for io in ios])
+    ref_cfg = np.concatenate(refs)
     lo = np.array([a for a, _ in ex.joint_limits])
     hi = np.array([b for _, b in ex.joint_limits])
     t = np.arange(ex.samples + 1) * ex.period
@@ -161,8 +164,8 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     out_status = np.empty(runs * STATUS_SIZE)
     out_metrics = np.empty(runs * nj * len(gm.METRICS))
     t0 = time.perf_counter()
-    fn(p.reshape(-1), cfg, ctrl_of_run, io_cfg, io_state0, x0.reshape(-1), r.reshape(-1), lo, hi, t, runs, len(number),
-       int(ios[0].cfg.size), float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state,
+    fn(p.reshape(-1), cfg, ctrl_of_run, io_cfg, io_state0, x0.reshape(-1), ref_cfg, lo, hi, t, runs, len(number),
+       int(ios[0].cfg.size), int(refs[0].size), float(ex.period), int(ex.substeps), int(ex.samples), ctrl_state,
        np.empty(io_state0.size // runs), traj, out_status, out_metrics)
     took = time.perf_counter() - t0
     status[:] = out_status.reshape(runs, STATUS_SIZE)

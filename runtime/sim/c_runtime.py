@@ -27,6 +27,7 @@ from fopid.generated import _clib
 from ..sim.controllers import Controllers
 from ..sim.config import Experiment
 from ..sim.loop import Run, make_io
+from ..sim.reference import reference_config
 from ..sim.trajectory import read_trajectory
 from ..sim.units import position_units
 
@@ -55,6 +56,8 @@ def render(ex: Experiment) -> str:
     cfg = ctrl.cfg[: nz[-1] + 1] if nz.size else ctrl.cfg[:1]
     vals = [_c(v) for v in cfg]
     chunks = [", ".join(vals[i:i + 8]) for i in range(0, len(vals), 8)]
+    ref = [_c(v) for v in reference_config(ex.reference, ex.q0, ex.r)]  # bounded: a csv table has <= MAX_ROWS rows
+    ref_chunks = [", ".join(ref[i:i + 8]) for i in range(0, len(ref), 8)]
     plant, nj = ex.model, ex.n_joints
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
     x0 = [*ex.q0, *ex.qd0] + [0.0] * (nx - 2 * nj)
@@ -63,7 +66,7 @@ def render(ex: Experiment) -> str:
     return env.get_template("sim_config.h.j2").render(
         name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
         substeps=ex.substeps, params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks,
-        r=[_c(v) for v in ex.r], x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
+        ref_chunks=ref_chunks, ref_len=len(ref), x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
         lim_hi=[_c(b) for _, b in ex.joint_limits], io_cfg=[_c(v) for v in io.cfg], seed=int(io.s.seed), units=position_units(plant),
         segment=f"fopid_{plant.MODEL_NAME}_closed_loop_segment" + ("_inductance" if ex.inductance else ""),
     )

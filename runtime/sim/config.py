@@ -33,6 +33,7 @@ from pydantic_core import PydanticCustomError
 
 from fopid.generated import _clib, fo
 from fopid.generated import controller as gc
+from fopid.generated import reference as gref
 from fopid.generated import servoio
 
 from ..sim.bounds import NOISE_STD, Bounds, echo
@@ -41,6 +42,7 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
+from ..sim.reference import Reference, check_reaches, read_reference_csv
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
@@ -178,6 +180,13 @@ class ReferenceSection(_Section):
     r: PerJoint(Num(-math.pi, math.pi, unit="rad")) = per_joint(0.5)
     q0: PerJoint(Num(-math.pi, math.pi, unit="rad")) = per_joint(0.0)
     qd0: PerJoint(Num(-100.0, 100.0, unit="rad/s")) = per_joint(0.0)
+    # the trajectory from q0 to r (runtime/sim/reference.py; the rules: fopid.generated.reference)
+    kind: Literal[gref.KINDS] = "step"
+    t0_s: Num(0, 1e6, unit="s") = 0.0
+    v_max: PerJoint(Num(0, 1e3, lo_open=True, unit="rad/s")) | None = None
+    a_max: PerJoint(Num(0, 1e6, lo_open=True, unit="rad/s^2")) | None = None
+    duration_s: PerJoint(Num(0, 1e6, lo_open=True, unit="s")) | None = None
+    file: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
 
 
 Band = Annotated[list[Num(BAND_LIMITS[0], BAND_LIMITS[1], unit="rad/s")], Field(min_length=2, max_length=2)]
@@ -292,7 +301,7 @@ def _message(err: dict) -> str:
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {echo(got)}"
 
 
-_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad)(?:\[(\d+)\])?[:\[ ]")
+_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0|v_max|a_max)|controller\.Kp|io\.joint_limits_rad)(?:\[(\d+)\])?[:\[ ]")
 
 
 def _joint_units(message: str, model) -> str:
@@ -360,6 +369,8 @@ class Experiment:
     model: object = None
     model_spec: str = DEFAULT_MODEL
     spec: Specification = Specification()
+    #: The trajectory from q0 to r (r: each joint's final value); default today's step.
+    reference: Reference = Reference()
 
     @property
     def samples(self) -> int:
@@ -477,9 +488,45 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         amplifier_limit_v=math.inf if io.amplifier_limit_v is None else io.amplifier_limit_v,
         encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
         seed=io.seed, faults=tuple(faults))
+    ref, r = _reference(cfg.reference, n, ex.duration, limits, model, base)
     return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
-                      tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
+                      r, tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
+                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
+                      ref)
+
+
+#: The [reference] keys each kind needs (and only it takes).
+_KIND_KEYS = {"step": (), "trapezoid": ("v_max", "a_max"), "quintic": ("duration_s",), "csv": ("file",)}
+
+
+def _reference(s: ReferenceSection, n: int, duration: float, limits, model, base: Path | None) -> tuple[Reference, tuple]:
+    """The trajectory of a validated [reference] table and each joint's final value, with the rules that
+    relate its keys (a kind's own keys, the profile's end within the run, a csv file's checks)."""
+    given = s.model_fields_set
+    for key in ("v_max", "a_max", "duration_s", "file"):
+        wants = key in _KIND_KEYS[s.kind]
+        if wants and getattr(s, key) is None:
+            raise ConfigError(f"reference.{key}: missing (kind = {s.kind!r} takes "
+                              f"{', '.join('reference.' + k for k in _KIND_KEYS[s.kind])})")
+        if not wants and key in given:
+            raise ConfigError(f"reference.{key}: not used by kind = {s.kind!r}; remove it (it belongs to kind = "
+                              f"{next(k for k, v in _KIND_KEYS.items() if key in v)!r})")
+    r = tuple(s.r)
+    table = b""
+    if s.kind == "csv":
+        if "r" in given:
+            raise ConfigError("reference.r: not used by kind = 'csv' (the file's last row is each joint's final "
+                              "value); remove it")
+        path = Path(s.file)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        table = read_reference_csv(path, s.file, n, limits, model, ConfigError)
+        r = tuple(float(x) for x in memoryview(table).cast("d")[-n:])
+    ref = Reference(s.kind, float(s.t0_s), None if s.v_max is None else tuple(s.v_max),
+                    None if s.a_max is None else tuple(s.a_max),
+                    None if s.duration_s is None else tuple(s.duration_s), table, s.file)
+    check_reaches(ref, tuple(s.q0), r, duration, model, ConfigError)
+    return ref, r
 
 
 def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:

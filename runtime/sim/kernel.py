@@ -15,6 +15,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE, stop_message
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
 from ..sim.loop import Run, make_io
+from ..sim.reference import reference_config
 from ..sim.units import position_units
 
 __all__ = ["KernelRun", "stop_reason", "run_kernel"]
@@ -33,7 +34,7 @@ class KernelRun:
         nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
         self.x0 = np.zeros(nx)
         self.x0[:nj], self.x0[nj:2 * nj] = ex.q0, ex.qd0
-        self.r = np.array(ex.r, dtype=float)
+        self.ref = reference_config(ex.reference, ex.q0, ex.r)
         self.lo = np.array([a for a, _ in ex.joint_limits])
         self.hi = np.array([b for _, b in ex.joint_limits])
         size = (n + 1) * len(ROW_GROUPS) * nj
@@ -48,8 +49,8 @@ class KernelRun:
         """One whole run in C (from the initial state: controller and I/O states reset)."""
         self.ctrl.reset()
         io_state = self.io.initial_state()
-        self.fn(self.params, self.ctrl.cfg, self.io.cfg, self.x0, self.r, self.lo, self.hi, int(self.io.cfg.size),
-                float(self.ex.period), int(self.ex.substeps), int(self.ex.samples), self.ctrl.state, io_state,
+        self.fn(self.params, self.ctrl.cfg, self.io.cfg, self.x0, self.ref, self.lo, self.hi, int(self.io.cfg.size),
+                int(self.ref.size), float(self.ex.period), int(self.ex.substeps), int(self.ex.samples), self.ctrl.state, io_state,
                 self.traj, self.status)
 
     def result(self, copy: bool = True) -> Run:
@@ -63,7 +64,7 @@ class KernelRun:
         stopped = stop_reason(ex, status)
         t = np.arange(rows) * ex.period
         bad = int(status[5])  # bad samples (the controller's rule: the run went on at 0 V)
-        return Run(ex, t, np.tile(self.r, (rows, 1)), col["q"], col["qd"], col["y"], col["u"], col["ua"], stopped,
+        return Run(ex, t, col["r"], col["q"], col["qd"], col["y"], col["u"], col["ua"], stopped,
                    {"bad_samples": bad} if bad else {})
 
 

@@ -20,11 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fopid.generated import reference as gref
 from fopid.generated import servoio
 from fopid.generated.loop import STOP_MESSAGES, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
+from ..sim.reference import reference_config
 from ..sim.servo_io import ServoIO
 from ..sim.units import position_units
 
@@ -33,7 +35,7 @@ __all__ = ["Run", "STOP_MESSAGES", "make_io", "run_python"]
 
 @dataclass
 class Run:
-    """Samples of one run: t [s]; r, q [rad]; qd [rad/s]; y measured [rad]; u controller output [V];
+    """Samples of one run: t [s]; r (the reference of each sample), q [rad]; qd [rad/s]; y measured [rad]; u controller output [V];
     ua applied plant input [V]. ``stopped`` is None or the reason the run ended early."""
 
     experiment: Experiment
@@ -81,8 +83,9 @@ def run_python(ex: Experiment, controller=None) -> Run:
     nx = plant.N_STATES_INDUCTANCE if ex.inductance else plant.N_STATES
     x, x_next = np.zeros(nx), np.zeros(nx)
     x[:nj], x[nj:2 * nj] = ex.q0, ex.qd0
-    r = np.array(ex.r, dtype=float)
-    rec = np.empty((n + 1, 5 * nj))  # q, qd, y, u, ua per sample
+    ref_cfg = reference_config(ex.reference, ex.q0, ex.r)
+    r = np.empty(nj)
+    rec = np.empty((n + 1, 6 * nj))  # q, qd, y, u, ua, r per sample
     t_arr = np.arange(n + 1) * h
     y, u, ua = np.zeros(nj), np.zeros(nj), np.zeros(nj)
     lo = np.array([lim[0] for lim in ex.joint_limits])
@@ -94,6 +97,7 @@ def run_python(ex: Experiment, controller=None) -> Run:
     stopped, last, bad = None, n, 0
     for k in range(n + 1):
         t = k * h
+        gref.evaluate(ref_cfg, t, r)  # r(t): the same generated C as the batch kernel's
         io.measure(x, t, y)
         try:
             bad += bool(ctrl.step(t, r, y, u))
@@ -112,6 +116,7 @@ def run_python(ex: Experiment, controller=None) -> Run:
         row[2 * nj:3 * nj] = y
         row[3 * nj:4 * nj] = u
         row[4 * nj:5 * nj] = ua
+        row[5 * nj:6 * nj] = r
         if k == n:
             break
         try:
@@ -127,5 +132,5 @@ def run_python(ex: Experiment, controller=None) -> Run:
     m = last + 1
     rec = rec[:m]
     cols = lambda i: rec[:, i * nj:(i + 1) * nj].copy()  # noqa: E731
-    return Run(ex, t_arr[:m], np.tile(r, (m, 1)), cols(0), cols(1), cols(2), cols(3), cols(4), stopped,
+    return Run(ex, t_arr[:m], cols(5), cols(0), cols(1), cols(2), cols(3), cols(4), stopped,
                {"bad_samples": bad} if bad else {})

@@ -13,13 +13,15 @@ from fopid.generated import metrics as gm
 
 from ..sim.spec import Specification, check
 
-__all__ = ["METRICS", "SETTLING_BAND", "step_metrics", "joint_step_metrics", "figures",
+__all__ = ["METRICS", "SETTLING_BAND", "TRACKING_METRICS", "step_metrics", "joint_step_metrics", "figures",
            "specification", "run_metrics", "measured"]
 
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
 #: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.generators.metrics`).
 METRICS = gm.METRICS
 SETTLING_BAND = gm.SETTLING_BAND
+#: The tracking figures (RMS and max of r - q over the run, r the reference of each sample), after the step's.
+TRACKING_METRICS = gm.TRACKING_METRICS
 
 
 def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
@@ -39,18 +41,22 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     return joint_step_metrics(t, q[:, None], [r], [q0], u[:, None], ua[:, None])[0]
 
 
-def joint_step_metrics(t, q, r, q0, u, ua) -> list[dict]:
-    """:func:`step_metrics` of every joint at once: q, u, ua of shape (samples, joints), r and q0
-    one value per joint; one pass of the generated C over the samples (sweeps measure every run)."""
+def joint_step_metrics(t, q, r, q0, u, ua, r_samples=None) -> list[dict]:
+    """:func:`step_metrics` of every joint at once: q, u, ua of shape (samples, joints), r (the final
+    values) and q0 one value per joint; one pass of the generated C over the samples (sweeps measure
+    every run). The tracking figures are against ``r_samples`` (samples x joints: the reference of
+    each sample), the constant r when not given."""
     t = np.ascontiguousarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     rows, nj = q.shape
     if t.shape != (rows,):
         raise ValueError(f"step metrics: {t.size} times for {rows} samples")
-    rec = np.empty((rows, 3 * nj))
-    rec[:, :nj], rec[:, nj:2 * nj], rec[:, 2 * nj:] = q, u, ua  # one row per sample, as the kernel writes them
+    rec = np.empty((rows, 4 * nj))
+    rec[:, :nj], rec[:, nj:2 * nj], rec[:, 2 * nj:3 * nj] = q, u, ua  # one row per sample, as the kernel writes them
+    rec[:, 3 * nj:] = np.asarray(r, dtype=float) if r_samples is None else r_samples
     out = np.empty((nj, len(METRICS)))
     gm.step_metrics(t, rec, np.asarray(r, dtype=float), np.asarray(q0, dtype=float), 0, nj, 2 * nj, out)
+    gm.tracking_metrics(rec, 0, 3 * nj, out)
     return [figures(row) for row in out.tolist()]
 
 
@@ -67,8 +73,9 @@ def specification(m: dict, spec: Specification | None = None) -> dict:
 
 def run_metrics(run) -> dict:
     """A run's metrics.json: per joint the step figures of the generated C (overshoot [%], rise,
-    peak and settling times [s], steady-state error, IAE, ITAE, energy) and their verdicts against the
-    experiment's specification.
+    peak and settling times [s], steady-state error, IAE, ITAE, energy; relative to the reference's
+    final value r), the tracking figures (RMS and max of r(t) - q over the run [rad, m for a prismatic
+    joint]) and their verdicts against the experiment's specification.
 
     Parameters
     ----------
@@ -81,7 +88,7 @@ def run_metrics(run) -> dict:
     dict
         ``experiment``, ``samples``, ``stopped``, ``specification`` and ``joints`` (see :func:`measured`).
     """
-    joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua)
+    joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua, run.r)
     return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
 
 

@@ -39,10 +39,12 @@ LIMITS = {
     "manifest": 1 * MiB,      # a derived folder's manifest.json
     "urdf": 16 * MiB,         # a URDF (XML; meshes are separate files, not read)
     "csv": 1024 * MiB,        # a CSV log (identify servo/model)
+    "reference": 4 * MiB,     # a csv reference (t, r1..rn; at most 10 000 rows: 3.3 MB at 12 joints)
 }
 #: How an error names a file of each kind it allows.
 NOUNS = {"config": "a config file", "sweep": "a sweep file", "model": "a model file", "excitation": "an excitation file",
-         "manifest": "a manifest.json", "urdf": "a URDF", "csv": "a CSV log"}
+         "manifest": "a manifest.json", "urdf": "a URDF", "csv": "a CSV log",
+         "reference": "a csv reference"}
 #: Characters of one line of a CSV log, at most (a row of 12 joints at full precision has ~ 490).
 MAX_LINE_CHARS = 64 * 1024
 #: Bytes read at once while streaming a log.

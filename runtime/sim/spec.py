@@ -45,19 +45,24 @@ CLAUSES = {
     "steady_state_error_rad": Clause("steady_state_error_rad", "<=", "rad", "|steady-state error|", "--spec-ess", 1e3),
     "peak_voltage_v": Clause("peak_command_v", "<=", "V", "peak command voltage", "--spec-peak-voltage", 1e4),
     "peak_rate_v_per_s": Clause("peak_rate_v_per_s", "<=", "V/s", "peak rate of the command", "--spec-peak-rate", 1e9),
+    # r(t) - q over the run, for a trajectory reference (a step's too); rad, or m for a prismatic joint
+    "tracking_rms_rad": Clause("tracking_rms_rad", "<=", "rad", "RMS tracking error", "--spec-tracking-rms", 1e3),
+    "tracking_max_rad": Clause("tracking_max_rad", "<=", "rad", "peak tracking error", "--spec-tracking-max", 1e3),
 }
 
 
 @dataclass(frozen=True)
 class Specification:
     """Limits of one joint's step response; ``None``: the clause is not part of the spec.
-    Units: overshoot %, settling s, steady-state error rad, peak voltage V, rate V/s."""
+    Units: overshoot %, settling s, steady-state error rad, peak voltage V, rate V/s, tracking errors rad."""
 
     overshoot_pct: float | None = PAPER_SPEC["overshoot_pct"]
     settling_time_s: float | None = PAPER_SPEC["settling_time_s"]
     steady_state_error_rad: float | None = PAPER_SPEC["steady_state_error_rad"]
     peak_voltage_v: float | None = None
     peak_rate_v_per_s: float | None = None
+    tracking_rms_rad: float | None = None
+    tracking_max_rad: float | None = None
 
     def __post_init__(self):
         if [f.name for f in fields(self)] != list(CLAUSES):

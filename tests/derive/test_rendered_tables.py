@@ -91,10 +91,10 @@ def test_csv_columns_and_the_kernel_row_are_one_table_for_any_number_of_joints()
     prog = (GEN / "sim" / "sim_main.c").read_text()
     header = re.findall(r'fprintf\(out, ",(\w+)%d", j\)', prog)
     assert ["t"] + header == ["t"] + [g for g, _, _ in loop.CSV_GROUPS]
-    # the row writer: the reference, then each group at its offset in the kernel's row
+    # the row writer: each group (the reference r(t) too) at its offset in the kernel's row
     writer = prog[prog.index("static void sim_write_rows"):prog.index("static void sim_report_stop")]
-    groups = re.findall(r"(SIM_R\[j\]|row\[(\d) \* SIM_NJ \+ j\])", writer)
-    got = ["r" if g == "SIM_R[j]" else loop.ROW_GROUPS[int(i)] for g, i in groups]
+    groups = re.findall(r"row\[(\d) \* SIM_NJ \+ j\]", writer)
+    got = [loop.ROW_GROUPS[int(i)] for i in groups]
     assert got == [g for g, _, _ in loop.CSV_GROUPS]
     assert trajectory.csv_columns is loop.csv_columns
     for n in (1, 2, 6):
@@ -111,7 +111,7 @@ def test_the_sample_limit_is_one_number():
     ext = load_model("planar2")._ext()
     z = np.zeros(1)
     with pytest.raises((ValueError, OverflowError), match="n_samples"):
-        ext.closed_loop(z, z, z, z, z, z, z, 1, 1e-3, 1, _clib.MAX_SAMPLES + 1, z, z, z, z)
+        ext.closed_loop(z, z, z, z, z, z, z, 1, 1, 1e-3, 1, _clib.MAX_SAMPLES + 1, z, z, z, z)
 
 
 #: Tables that live in fopid.generated: a runtime module must import them, never spell them out.

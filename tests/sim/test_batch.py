@@ -137,7 +137,7 @@ def test_the_kernel_refuses_a_batch_past_its_run_limit():
     ex = experiment()
     fn = ex.model._ext().closed_loop_batch
     with pytest.raises(ValueError, match="n_runs"):
-        fn(*([np.zeros(1)] * 10), MAX_BATCH_RUNS + 1, 1, 1, 0.001, 1, 1, *([np.zeros(1)] * 5))
+        fn(*([np.zeros(1)] * 10), MAX_BATCH_RUNS + 1, 1, 1, 1, 0.001, 1, 1, *([np.zeros(1)] * 5))
 
 
 def _kernel_args(exs):
@@ -146,6 +146,7 @@ def _kernel_args(exs):
     from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
     from fopid.runtime.sim.controllers import configuration
     from fopid.runtime.sim.loop import make_io
+    from fopid.runtime.sim.reference import reference_config
 
     ex, m = exs[0], exs[0].model
     ios = [make_io(e) for e in exs]
@@ -153,9 +154,11 @@ def _kernel_args(exs):
     cfg = np.concatenate([configuration(tuple(e.joints), ex.period) for e in exs])
     x0 = np.concatenate([np.r_[e.q0, e.qd0] for e in exs])
     return dict(p=p, cfg=cfg, io_cfg=np.concatenate([io.cfg for io in ios]),
-                io0=np.concatenate([io.initial_state() for io in ios]), x0=x0, r=np.concatenate([e.r for e in exs]),
+                io0=np.concatenate([io.initial_state() for io in ios]), x0=x0,
+                r=np.concatenate([reference_config(e.reference, e.q0, e.r) for e in exs]),
                 lo=np.array([a for a, _ in ex.joint_limits]), hi=np.array([b for _, b in ex.joint_limits]),
-                t=np.arange(ex.samples + 1) * ex.period, io_len=int(ios[0].cfg.size), ex=ex,
+                t=np.arange(ex.samples + 1) * ex.period, io_len=int(ios[0].cfg.size),
+                ref_len=int(reference_config(ex.reference, ex.q0, ex.r).size), ex=ex,
                 state=np.zeros(3 * gc.STATE_SIZE), io_state=np.zeros(ios[0].initial_state().size),
                 traj=np.empty((ex.samples + 1) * len(ROW_GROUPS) * 3), status=np.zeros(len(exs) * STATUS_SIZE),
                 metrics=np.zeros(len(exs) * 3 * len(METRICS)))
@@ -168,7 +171,7 @@ def test_the_kernel_refuses_a_controller_number_out_of_range_or_not_an_integer(n
     fn = a["ex"].model._ext().closed_loop_batch
     with pytest.raises(ValueError):
         fn(a["p"], a["cfg"], np.array(numbers), a["io_cfg"], a["io0"], a["x0"], a["r"], a["lo"], a["hi"], a["t"], 2, 2,
-           a["io_len"], a["ex"].period, a["ex"].substeps, a["ex"].samples, a["state"], a["io_state"], a["traj"],
+           a["io_len"], a["ref_len"], a["ex"].period, a["ex"].substeps, a["ex"].samples, a["state"], a["io_state"], a["traj"],
            a["status"], a["metrics"])
     assert not a["status"].any()  # refused before any run
 
