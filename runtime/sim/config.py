@@ -495,7 +495,7 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
                       ref)
 
 
-#: The [reference] keys each kind needs (and only it takes).
+#: The [reference] keys each kind needs (the other kinds ignore them).
 _KIND_KEYS = {"step": (), "trapezoid": ("v_max", "a_max"), "quintic": ("duration_s",), "csv": ("file",)}
 
 
@@ -503,14 +503,11 @@ def _reference(s: ReferenceSection, n: int, duration: float, limits, model, base
     """The trajectory of a validated [reference] table and each joint's final value, with the rules that
     relate its keys (a kind's own keys, the profile's end within the run, a csv file's checks)."""
     given = s.model_fields_set
-    for key in ("v_max", "a_max", "duration_s", "file"):
-        wants = key in _KIND_KEYS[s.kind]
-        if wants and getattr(s, key) is None:
+    # another kind's keys may stay (a sweep varies reference.kind over one base config): unused
+    for key in _KIND_KEYS[s.kind]:
+        if getattr(s, key) is None:
             raise ConfigError(f"reference.{key}: missing (kind = {s.kind!r} takes "
                               f"{', '.join('reference.' + k for k in _KIND_KEYS[s.kind])})")
-        if not wants and key in given:
-            raise ConfigError(f"reference.{key}: not used by kind = {s.kind!r}; remove it (it belongs to kind = "
-                              f"{next(k for k, v in _KIND_KEYS.items() if key in v)!r})")
     r = tuple(s.r)
     table = b""
     if s.kind == "csv":
@@ -522,9 +519,9 @@ def _reference(s: ReferenceSection, n: int, duration: float, limits, model, base
             path = base / path
         table = read_reference_csv(path, s.file, n, limits, model, ConfigError)
         r = tuple(float(x) for x in memoryview(table).cast("d")[-n:])
-    ref = Reference(s.kind, float(s.t0_s), None if s.v_max is None else tuple(s.v_max),
-                    None if s.a_max is None else tuple(s.a_max),
-                    None if s.duration_s is None else tuple(s.duration_s), table, s.file)
+    keep = lambda key: tuple(getattr(s, key)) if key in _KIND_KEYS[s.kind] else None  # noqa: E731
+    ref = Reference(s.kind, float(s.t0_s), keep("v_max"), keep("a_max"), keep("duration_s"), table,
+                    s.file if s.kind == "csv" else None)
     check_reaches(ref, tuple(s.q0), r, duration, model, ConfigError)
     return ref, r
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .outfolder import write_text
 
-__all__ = ["SUBTABLES", "rebased", "toml_text", "write_config"]
+__all__ = ["SUBTABLES", "rebased", "rebased_reference_file", "toml_text", "write_config"]
 
 #: Tables inside a table written as ``[parent.name]`` sections rather than inline (the configs' style).
 SUBTABLES = ("operator",)
@@ -159,6 +159,17 @@ def rebased(doc: dict, source_dir, target_dir) -> dict:
     return {**doc, "experiment": {**ex, "model": os.path.relpath(file.resolve(), Path(target_dir).resolve())}}
 
 
+def rebased_reference_file(doc: dict, source_dir, target_dir) -> dict:
+    """``doc`` with a relative ``reference.file`` (a csv reference, relative to its config) re-based from
+    ``source_dir`` to ``target_dir``, as :func:`rebased` does the model path; kept when it names no file."""
+    ref = doc.get("reference")
+    file = ref.get("file") if isinstance(ref, dict) else None
+    if not isinstance(file, str) or not file or Path(file).is_absolute() or not (Path(source_dir) / file).exists():
+        return doc
+    return {**doc, "reference": {**ref, "file": os.path.relpath((Path(source_dir) / file).resolve(),
+                                                                 Path(target_dir).resolve())}}
+
+
 def write_config(path, doc: dict, header: str = "", source_dir=None) -> Path:
     """Write :func:`toml_text` of ``doc`` at ``path`` atomically (a reader never sees half a file).
 
@@ -186,4 +197,5 @@ def write_config(path, doc: dict, header: str = "", source_dir=None) -> Path:
     """
     if source_dir is not None:
         doc = rebased(doc, source_dir, Path(os.path.abspath(path)).parent)
+        doc = rebased_reference_file(doc, source_dir, Path(os.path.abspath(path)).parent)
     return write_text(Path(path), toml_text(doc, header))

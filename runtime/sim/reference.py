@@ -149,19 +149,19 @@ def read_reference_csv(path: Path, shown: str, n_joints: int, limits, model, err
     bad = ~np.isfinite(data)
     if bad.any():
         k, c = map(int, np.argwhere(bad)[0])
-        raise error(f"{where}: row {k + 1}, column {expected[c]}: {data[k, c]} (NaN or infinity); every cell must "
-                    "be a finite number")
+        raise error(f"{where}: row {k + 1}, column {expected[c]}: {float(data[k, c])} (NaN or infinity); every cell "
+                    "must be a finite number")
     dt = np.diff(data[:, 0])
     if (dt <= 0).any():
         k = int(np.flatnonzero(dt <= 0)[0])
-        raise error(f"{where}: column t is not strictly increasing at row {k + 2} (t = {data[k + 1, 0]!r} after "
-                    f"{data[k, 0]!r})")
+        raise error(f"{where}: column t is not strictly increasing at row {k + 2} (t = {float(data[k + 1, 0])!r} "
+                    f"after {float(data[k, 0])!r})")
     units = position_units(model)
     for j, (lo, hi) in enumerate(limits):
         col = data[:, 1 + j]
         out = np.flatnonzero(~((col >= lo) & (col <= hi)))
         if out.size:
             k = int(out[0])
-            raise error(f"{where}: row {k + 1}, column r{j + 1}: {col[k]!r} {units[j]} is outside joint {j + 1}'s "
+            raise error(f"{where}: row {k + 1}, column r{j + 1}: {float(col[k])!r} {units[j]} is outside joint {j + 1}'s "
                         f"limits [{lo:g}, {hi:g}] {units[j]} (io.joint_limits_rad[{j}])")
     return data.tobytes()
