@@ -129,7 +129,7 @@ def test_every_reader_has_its_documented_size_limit(kind, tmp_path):
     refused(kind, big, f"larger than {limit} bytes", "MiB")
     # the documented values (docs/configs.md, "Limits")
     assert LIMITS == {"config": 1 << 20, "sweep": 1 << 20, "model": 1 << 20, "excitation": 1 << 20,
-                      "manifest": 1 << 20, "urdf": 16 << 20, "csv": 1 << 30}
+                      "manifest": 1 << 20, "urdf": 16 << 20, "csv": 1 << 30, "reference": 4 << 20}
 
 
 @pytest.mark.parametrize("kind", ["config", "sweep", "model", "csv", "excitation"])
@@ -280,9 +280,9 @@ def test_the_documented_limits_are_the_readers():
     """docs/configs.md's table states each kind's limit; it is the reader's, not a copy that drifts."""
     text = (ROOT / "docs" / "configs.md").read_text()
     rows = dict(re.findall(r"^\| (config|sweep file|model file|excitation file|derived folder's `manifest.json`|URDF|"
-                           r"CSV log) \(?.*?\| .*? \| (\d+) MiB", text, re.M))
+                           r"CSV log|csv reference) \(?.*?\| .*? \| (\d+) MiB", text, re.M))
     names = {"config": "config", "sweep file": "sweep", "model file": "model", "excitation file": "excitation",
-             "derived folder's `manifest.json`": "manifest", "URDF": "urdf", "CSV log": "csv"}
+             "derived folder's `manifest.json`": "manifest", "URDF": "urdf", "CSV log": "csv", "csv reference": "reference"}
     assert {names[k]: int(v) << 20 for k, v in rows.items()} == LIMITS
     assert f"lines of at most {MAX_LINE_CHARS:,} characters" in text
 

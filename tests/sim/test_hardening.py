@@ -216,12 +216,12 @@ def test_all_generated_modules_link_into_one_program(tmp_path):
     main = tmp_path / "main.c"
     models = ("manipulator", "rojas3dof", "planar2", "arm6", "lino_servo")
     main.write_text(
-        "".join(f'#include "{m}_api.h"\n' for m in models + ("servo", "controller", "servoio", "metrics"))
+        "".join(f'#include "{m}_api.h"\n' for m in models + ("servo", "controller", "servoio", "reference", "metrics"))
         + "int main(void) {\n  double q[6] = {0}, qd[6] = {0}, u[6] = {1, 1, 1, 1, 1, 1}, p[64] = {0}, out[6];\n"
         "  double x[2] = {0}, us[1] = {1}, ps[2] = {1, 1}, xd[2];\n"
         + "".join(f"  (void)fopid_{m}_forward_dynamics(q, qd, u, p, out);\n" for m in models)
         + "  (void)fopid_servo_state_derivative(x, us, ps, xd);\n  return 0;\n}\n")
-    mods = models + ("servo", "controller", "servoio", "metrics")
+    mods = models + ("servo", "controller", "servoio", "reference", "metrics")
     srcs = sorted({str(p) for m in mods for p in _clib.sources(m)})
     exe = tmp_path / "linked"
     objs = []  # each source compiled once: the objects are linked together and their symbols read

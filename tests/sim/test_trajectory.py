@@ -335,3 +335,44 @@ def test_tune_spec_designs_each_step_on_the_configs_trajectory():
     with pytest.raises(DesignError, match=r"--steps: the step .* reference\.v_max\[0\], reference\.a_max\[0\]"):
         make_problem(config(duration=0.8, kind="trapezoid", v_max=0.5, a_max=10.0, r=0.3, q0=0.0), ROOT / "configs",
                      steps=[2.0])
+
+
+def test_a_written_config_keeps_its_csv_reference_from_another_folder(tmp_path):
+    from fopid.runtime.sim.config_writer import write_config
+
+    (tmp_path / "a" / "refs").mkdir(parents=True)
+    t = np.linspace(0, 0.5, 6)
+    np.savetxt(tmp_path / "a" / "refs" / "r.csv", np.column_stack([t, 0.2 * t, 0 * t, -0.2 * t]), delimiter=",",
+               header="t,r1,r2,r3", comments="")
+    data = config()
+    data["reference"] = {"kind": "csv", "file": "refs/r.csv"}
+    data["experiment"]["model"] = "rojas3dof"
+    out = write_config(tmp_path / "b" / "deep" / "tuned.toml", data, source_dir=tmp_path / "a")
+    assert tomllib.loads(out.read_text())["reference"]["file"] == "../../a/refs/r.csv"
+    assert load_experiment(out).r == (0.1, 0.0, -0.1)
+
+
+@pytest.mark.slow
+def test_tune_spec_on_a_trapezoid_config_writes_a_tuned_config_that_simulate_runs(tmp_path):
+    data = config(duration=0.8, kind="trapezoid", v_max=2.0, a_max=10.0)
+    (tmp_path / "c.toml").write_text(tomli_w.dumps(data))
+    out = tmp_path / "t"
+    code = main(["tune", "spec", str(tmp_path / "c.toml"), "--out", str(out), "--family", "PD", "--budget", "8",
+                 "--workers", "1", "--quiet", "--steps", "0.3", "--spec-tracking-rms", "0.05"])
+    assert code in (0, 3)
+    tuned = tomllib.loads((out / "tuned.toml").read_text())
+    assert tuned["reference"]["kind"] == "trapezoid" and tuned["spec"]["tracking_rms_rad"] == 0.05
+    assert main(["simulate", str(out / "tuned.toml"), "--out", str(tmp_path / "s")]) in (0, 3)
+    m = json.loads((tmp_path / "s" / "metrics.json").read_text())
+    assert all("tracking_rms_rad" in j["specification"] for j in m["joints"])
+
+
+def test_a_csv_reference_at_the_row_limit_fits_the_file_limit_whatever_its_digits():
+    """The byte limit never refuses a table the row limit accepts: 12 joints, every cell the longest repr
+    of a double, CR LF ends, MAX_ROWS rows."""
+    from fopid.runtime.sim.readfile import LIMITS, MAX_LINE_CHARS
+
+    widest = repr(-2.2250738585072014e-308)
+    row = len(",".join([widest] * 13)) + 2
+    header = len(",".join(["t"] + [f"r{j}" for j in range(1, 13)])) + 2
+    assert len(widest) == 24 and header + gref.MAX_ROWS * row <= LIMITS["reference"] and row <= MAX_LINE_CHARS
