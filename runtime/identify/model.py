@@ -410,6 +410,8 @@ def check_config(ex, model, data: Data) -> None:
 def output_error_fit(ex, model, data: Data, names: list[str], start: dict, values: dict, validation: float,
                      progress=None) -> OutputErrorFit:
     """Section 4 of the module docstring: the closed loop of ``ex`` at the candidates, fitted to data.y."""
+    from fopid.generated.loop import ROW_GROUPS
+
     from ..sim.kernel import KernelRun
 
     check_config(ex, model, data)
@@ -432,8 +434,8 @@ def output_error_fit(ex, model, data: Data, names: list[str], start: dict, value
         # a new kernel set-up per candidate: the servo I/O depends on n and K_A (encoders, amplifier)
         kr = KernelRun(replace(ex_sim, params={**values, **dict(zip(names, map(float, th)))}))
         kr.call()
-        rows = int(kr.status[0])
-        return kr.traj[:rows * 5 * nj].reshape(rows, 5 * nj)[:, :nj]
+        rows, width, iq = int(kr.status[0]), len(ROW_GROUPS) * nj, ROW_GROUPS.index("q") * nj  # the kernel's row
+        return kr.traj[:rows * width].reshape(rows, width)[:, iq:iq + nj]
 
     def resid(th):
         count[0] += 1

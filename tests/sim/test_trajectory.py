@@ -376,3 +376,16 @@ def test_a_csv_reference_at_the_row_limit_fits_the_file_limit_whatever_its_digit
     row = len(",".join([widest] * 13)) + 2
     header = len(",".join(["t"] + [f"r{j}" for j in range(1, 13)])) + 2
     assert len(widest) == 24 and header + gref.MAX_ROWS * row <= LIMITS["reference"] and row <= MAX_LINE_CHARS
+
+
+def test_the_generated_reference_refuses_a_configuration_that_does_not_hold_together():
+    cfg = reference_config(Reference("trapezoid", 0.0, (1.0,), (2.0,)), [0.0], [0.5])
+    out = np.empty(1)
+    gref.evaluate(cfg, 0.1, out)
+    assert out[0] == pytest.approx(0.5 * 2.0 * 0.1 ** 2, rel=1e-15)
+    for bad in (np.r_[cfg, 0.0],                                   # a length the row count does not give
+                np.where(np.arange(cfg.size) == 0, 7.0, cfg),      # an unknown kind code
+                np.where(np.arange(cfg.size) == 4, 0.0, cfg),      # v_max = 0
+                np.where(np.arange(cfg.size) == 7, 0.5, cfg)):     # a row count that is not an integer
+        with pytest.raises(ValueError):
+            gref.evaluate(bad, 0.1, out)
