@@ -50,6 +50,9 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
               f"settling {fmt(m['settling_time_s'], '.3f', 's')}, e_ss {fmt(m['steady_state_error_rad'], '.2e', units[j])}, "
               f"peak command {fmt(m['peak_command_v'], '.2f', volts)}, applied {fmt(m['peak_applied_v'], '.2f', volts)}, "
               "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
+        if ex.reference.kind != "step":  # a trajectory: how closely q followed r(t)
+            print(f"           tracking ({ex.reference.kind}): RMS {fmt(m['tracking_rms_rad'], '.2e', units[j])}, "
+                  f"max {fmt(m['tracking_max_rad'], '.2e', units[j])}")
     if not all(m["specification"]["meets_specification"] for m in metrics["joints"]):
         print(spec_note(ex, Path(config)))
     if metrics.get("bad_samples"):

@@ -155,13 +155,17 @@ def test_python_c_runtime_and_batch_kernel_agree_bit_for_bit_on_a_trapezoid(tmp_
     assert run_batch([ex]).run_metrics(0) == m == run_metrics(kern)
 
 
-def test_the_tracking_figures_are_r_minus_q_of_trajectory_csv_and_the_step_figures_use_the_final_value(tmp_path):
+def test_the_tracking_figures_are_r_minus_q_of_trajectory_csv_and_the_step_figures_use_the_final_value(
+        tmp_path, capsys):
     data = config(kind="quintic", duration_s=[0.3, 0.4, 0.2])
     data["reference"]["r"] = [0.5, -0.2, 0.3]
     cfg = tmp_path / "quintic.toml"
     cfg.write_text(tomli_w.dumps(data))
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) in (0, 3)
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    printed = capsys.readouterr().out
+    assert printed.count("tracking (quintic): RMS ") == 3
+    assert f"RMS {m['joints'][1]['tracking_rms_rad']:.2e} rad, max {m['joints'][1]['tracking_max_rad']:.2e} rad" in printed
     traj = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
     for j, jm in enumerate(m["joints"], start=1):
         e = traj[f"r{j}"] - traj[f"q{j}"]
