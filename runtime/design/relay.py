@@ -154,12 +154,15 @@ class RelayTest:
 def relay_test(ex, j: int, d: float, eps: float, delay: int = 0, w_guess: float | None = None) -> RelayTest:
     """Run one relay test on joint j (module docstring) and estimate P(j w) at its oscillation."""
     from ..sim.loop import run_python
+    from ..sim.reference import Reference
 
     h = ex.period
     t_relay = PERIODS * 2 * math.pi / w_guess if w_guess else 3.0
     t_relay = min(max(t_relay, 60 * h * (delay + 1)), 60.0)
     n = ex.n_joints
-    ex_r = replace(ex, q0=tuple(ex.r), qd0=(0.0,) * n, duration=round((HOLD_S + t_relay) / h) * h)
+    # at rest at the config's final pose, held there (a step reference, whatever the config's trajectory)
+    ex_r = replace(ex, q0=tuple(ex.r), qd0=(0.0,) * n, duration=round((HOLD_S + t_relay) / h) * h,
+                   reference=Reference())
     ctrl = _RelayController(ex_r, j, d, eps, delay, HOLD_S)
     run = run_python(ex_r, controller=ctrl)
     if run.stopped:
