@@ -8,7 +8,7 @@ from pathlib import Path
 from ..sim.bounds import NOISE_STD, Bounds, echo
 from ..sim.shipped import DEFAULT_CONFIG, shipped_config
 
-__all__ = ["DEFAULT_CONFIG_HELP", "Interrupted", "interrupted_line", "config_or_default", "floats",
+__all__ = ["DEFAULT_CONFIG_HELP", "Interrupted", "interrupted_line", "config_arg", "config_or_default", "floats",
            "ranged", "SEED", "NOISE", "Choices"]
 
 #: How the default config is named in help texts.
@@ -32,9 +32,31 @@ def interrupted_line(exc: KeyboardInterrupt, folders) -> str:
     return "fopid: interrupted (Ctrl-C); nothing written"
 
 
+def config_arg(config, what: str = "config") -> Path:
+    """A CONFIG argument: an existing path, else a shipped config's name (``rojas_fopd``, with or
+    without ``.toml``: :func:`fopid.runtime.sim.shipped.shipped_config`, as the Python API takes it).
+
+    Raises
+    ------
+    ValueError
+        Neither a file nor a shipped name: one line naming ``what`` and listing the shipped configs.
+    """
+    from ..sim.shipped import shipped_configs
+
+    path = Path(config)
+    if path.exists():  # a file (or a folder, which the reader refuses by name)
+        return path
+    names = [p.stem for p in shipped_configs()]
+    name = path.name[:-5] if path.name.endswith(".toml") else path.name
+    if str(path.parent) in (".", "configs") and name in names:
+        return shipped_config(name)
+    raise ValueError(f"{what}: {echo(str(config))} does not exist and is not a shipped config; shipped configs: "
+                     f"{', '.join(names)}")
+
+
 def config_or_default(config: str | None) -> Path:
-    """The CONFIG argument, or the shipped default (paper 000's FOPD) when none is given."""
-    return Path(config) if config else shipped_config(DEFAULT_CONFIG)
+    """The CONFIG argument (:func:`config_arg`), or the shipped default (paper 000's FOPD) when none is given."""
+    return config_arg(config) if config else shipped_config(DEFAULT_CONFIG)
 
 
 def floats(text: str, option: str) -> list[float]:

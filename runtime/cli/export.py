@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .common import config_arg
+
 
 __all__ = ["run", "register"]
 
@@ -10,14 +12,14 @@ def run(args) -> int:
     if args.export_command == "plant":
         from ..export.plant import export_plant
 
-        r = export_plant(Path(args.config), Path(args.out), prefix=args.prefix, bake_params=args.bake_params,
+        r = export_plant(config_arg(args.config), Path(args.out), prefix=args.prefix, bake_params=args.bake_params,
                          force=args.force)
         print(f"plant of {r['model']} ({'parameters baked in' if args.bake_params else 'parameter vector input'}) "
               f"-> {args.out}: " + ", ".join(r["files"]))
         return 0
     from ..export.build import export_controller
 
-    r = export_controller(Path(args.config), Path(args.out), precision=args.precision, prefix=args.prefix,
+    r = export_controller(config_arg(args.config), Path(args.out), precision=args.precision, prefix=args.prefix,
                           runtime_params=args.runtime_params, force=args.force, target=not args.no_target,
                           on_bad_sample=args.on_bad_sample)
     m = r["measured"]

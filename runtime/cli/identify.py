@@ -72,11 +72,14 @@ def _model(args) -> int:
     model = load_model(args.model)
     data = read_csv(args.data)
     out = claim(args.out)
-    config = load_experiment(args.config) if args.config else None
+    from .common import config_arg
+
+    config_path = config_arg(args.config, "--config") if args.config else None
+    config = load_experiment(config_path) if config_path else None
     names = [k.strip() for k in args.params.split(",") if k.strip()]
     res = identify_model(model, data, names, values=_assignments(args.hold, "--hold"), config=config,
                          cutoff_hz=args.cutoff, validation=args.validation, progress=_progress)
-    r = model_outputs(res, args.model, out, Path(args.config) if args.config else None)
+    r = model_outputs(res, args.model, out, config_path)
     print(f"{model.MODEL_NAME}: {', '.join(names)} from {args.data} -> {out}/identified.json, report.md, "
           + ", ".join(f for f in r["files"] if f not in ("identified.json", "report.md")))
     for k, v in r["parameters"].items():

@@ -173,8 +173,11 @@ def _analyse(args, G, out_dir) -> int:
 def run_analyze(args) -> int:
     from ..lti.loops import analyze
 
+    from .common import config_arg
+
+    config = config_arg(args.config)
     out = claim(args.out)  # before the work: a bad --out loses nothing
-    res = analyze(args.config, out, others=args.others, run=not args.no_run, plots=not args.no_plots)
+    res = analyze(config, out, others=args.others, run=not args.no_run, plots=not args.no_plots)
     pngs = sorted(p.name for p in out.glob("*.png")) if not args.no_plots else []
     print(f"{res['experiment']} ({res['model']}, h = {res['period_s']:g} s, I/O delay {res['delay_samples']} "
           f"sample(s)) -> {out}/analysis.json" + "".join(", " + p for p in pngs))

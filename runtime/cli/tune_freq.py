@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import Choices, floats
+from .common import Choices, config_arg, floats
 
 
 __all__ = ["register"]
@@ -68,12 +68,13 @@ def _freq(args) -> int:
             from ..design.freq_report import tune_freq_config
             from ..sim.config import load_experiment
 
-            ex = load_experiment(args.config)
+            config = config_arg(args.config)
+            ex = load_experiment(config)
             sampled = True if args.sampled is None else args.sampled
-            code, res = tune_freq_config(args.config, args.family, _specs(args, ex.n_joints), out, sampled,
+            code, res = tune_freq_config(config, args.family, _specs(args, ex.n_joints), out, sampled,
                                          args.prefer, args.others, progress=not args.quiet)
             if res.get("feasible"):
-                print(f"{args.family} on {args.config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
+                print(f"{args.family} on {config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
                       f"{out}/tuned.toml, design.json, report.md")
                 for jj in res["joints"]:
                     c = jj["controller"]
@@ -95,7 +96,7 @@ def _freq(args) -> int:
 def _relay(args) -> int:
     from ..design.relay import tune_relay
 
-    code, res = tune_relay(Path(args.config), Path(args.out), family=args.family,
+    code, res = tune_relay(config_arg(args.config), Path(args.out), family=args.family,
                            wc=_values(args.wc, "--wc"), pm_deg=_values(args.pm, "--pm"),
                            amplitude_v=args.amplitude, hysteresis_rad=args.hysteresis,
                            lam=args.lam, alpha=args.alpha, progress=not args.quiet)
