@@ -36,11 +36,20 @@ def _specs(args, n: int):
     return [Spec(**{k: v[j] for k, v in cols.items()}, flat=args.flat) for j in range(n)]
 
 
+def _gains_text(c: dict) -> str:
+    """K_p, T_i, T_d, lambda, alpha of a controller dict: the family's terms only (no "Td = None")."""
+    from ..sim.numtext import num
+
+    units = {"Kp": "V/rad", "Ti": "s^lambda", "Td": "s^alpha", "lam": "", "alpha": ""}
+    return ", ".join(f"{k} = {num(c[k], '.6g', u)}" for k, u in units.items() if c.get(k) is not None)
+
+
 def _print_conditions(conds, indent="  "):
     for c in conds:
         a = c["achieved"]
-        a = f"{a:.6g}" if isinstance(a, float) else a
-        print(f"{indent}{c['text']}: {a} {c['unit']} -> {c['verdict']}")
+        a = f"{a:.6g}" if isinstance(a, float) else ("yes" if a is True else "no" if a is False else a)
+        unit = f" {c['unit']}" if c["unit"] else ""
+        print(f"{indent}{c['text']}: {a}{unit} -> {c['verdict']}")
 
 
 def _freq(args) -> int:
@@ -58,12 +67,19 @@ def _freq(args) -> int:
             code, res = tune_freq_plant(args.plant, args.family, _specs(args, 1)[0], out, args.prefer,
                                         progress=not args.quiet)
             if res.get("feasible"):
-                c = res["controller"]
-                print(f"{args.family} on {args.plant}: Kp = {c['Kp']:.6g}, Ti = {c['Ti']}, Td = {c['Td']}, "
-                      f"lam = {c['lam']}, alpha = {c['alpha']} -> {out}/design.json, report.md")
+                rig = res["rig"]
+                print(f"{args.family} on {args.plant}: {_gains_text(res['controller'])} -> {out}/design.json, report.md"
+                      + (", tuned.toml" if rig.get("written") else ""))
                 _print_conditions(res["conditions"])
                 for v in res["verdicts"]:
                     print(f"  {v['verdict']}: {v['measured']}")
+                for n in res.get("notes", []):
+                    print(f"  note: the design degenerates: {n}")
+                if rig.get("written"):
+                    print(f"  tuned.toml (paper 002's servo model, {rig['why']}): meets its [spec] as fopid simulate "
+                          f"runs it: {'yes' if rig['meets'] else 'no'} (report.md)")
+                else:
+                    print(f"  no tuned.toml: {rig['why']}")
         else:
             from ..design.freq_report import tune_freq_config
             from ..sim.config import load_experiment
@@ -77,9 +93,7 @@ def _freq(args) -> int:
                 print(f"{args.family} on {config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
                       f"{out}/tuned.toml, design.json, report.md")
                 for jj in res["joints"]:
-                    c = jj["controller"]
-                    print(f" joint {jj['joint']}: Kp = {c['Kp']:.6g}, Ti = {c['Ti']}, Td = {c['Td']}, lam = {c['lam']}, "
-                          f"alpha = {c['alpha']}")
+                    print(f" joint {jj['joint']}: {_gains_text(jj['controller'])}")
                     _print_conditions(jj["conditions"], "   ")
                 for v in res["verdicts"]:
                     print(f"  {v['verdict']}: {v['claim']}")
@@ -104,8 +118,7 @@ def _relay(args) -> int:
         e = jj["estimate"]
         print(f" joint {jj['joint']}: relay at {e['w_rad_s']:.4g} rad/s: |P| = {e['mag']:.4g}, arg P = "
               f"{e['phase_deg']:.2f} deg, slope {e['slope_rad_per_rad_s']:.4g} s; "
-              + (f"Kp = {jj['controller']['Kp']:.6g}, Ti = {jj['controller']['Ti']}, lam = {jj['controller']['lam']}"
-                 if jj.get("controller") else f"no design: {jj.get('error')}"))
+              + (_gains_text(jj["controller"]) if jj.get("controller") else f"no design: {jj.get('error')}"))
     print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else ""))
     for v in res.get("verdicts", []):
         print(f"  {v['verdict']}: {v['claim']}")

@@ -35,7 +35,9 @@ from . import DesignError
 from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
 from ..sim.tomlfile import load_toml
+from ..sim.numtext import num
 from ..sim.verdicts import md_cell
+from .plant_tuned import ENCODER_COUNTS, ESS_SHARE, RIG_OVERSHOOT_PP, RIG_SETTLING_FACTOR, STEP_SHARE
 
 __all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "flag_per_joint",
            "choose_operator", "tuned_data", "tune_freq_config"]
@@ -148,11 +150,51 @@ def _infeasible_result(exc: Infeasible, where: str) -> dict:
             "search": exc.stats}
 
 
+def plot_span(t, infos) -> int:
+    """How many samples of ``t`` the step plots show: the transient, 2.5 times the slowest 2 % settling
+    time among ``infos`` (step_info dicts; ``settling_time`` or ``settling_time_s``) and at least 5 % of
+    the grid; all of it when a response does not settle within it."""
+    ts = []
+    for i in infos:
+        if i is None:
+            continue
+        v = i.get("settling_time", i.get("settling_time_s"))
+        if v is None:
+            return len(t)
+        ts.append(float(v))
+    if not ts:
+        return len(t)
+    end = max(2.5 * max(ts), 0.05 * float(t[-1]))
+    return int(min(len(t), np.searchsorted(t, end) + 1))
+
+
+def _rig_run(out: Path, doc: dict, why: str, expr: str) -> dict:
+    """tuned.toml written for ``doc`` and run as ``fopid simulate`` runs it: its step figures and verdicts."""
+    from ..sim.config import load_experiment
+    from ..sim.config_writer import write_config
+    from ..sim.loop import run_python
+    from ..sim.metrics import run_metrics
+
+    path = write_config(out / "tuned.toml", doc, f"fopid tune freq --plant {expr}: the design on paper 002's servo "
+                        f"model (lino_servo) with K_E, T_E of the plant; {why}.\nThe [spec] is the exact FO loop's "
+                        "step with room for the sampled rig (report.md).")
+    m = run_metrics(run_python(load_experiment(path)))
+    j = m["joints"][0]
+    return {"written": True, "file": "tuned.toml", "period_s": doc["experiment"]["period"], "why": why,
+            "spec": doc["spec"], "r_rad": doc["reference"]["r"], "stopped": m["stopped"],
+            "metrics": {k: v for k, v in j.items() if k != "specification"},
+            "clauses": j["specification"].get("clauses"),
+            "meets": m["stopped"] is None and bool(j["specification"]["meets_specification"])}
+
+
 def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str = "flatness",
                     progress: bool = True) -> tuple[int, dict]:
-    """``fopid tune freq --plant EXPR``: (exit code, the content of design.json)."""
+    """``fopid tune freq --plant EXPR``: (exit code, the content of design.json). A plant of the servo form
+    also gets tuned.toml (:mod:`.plant_tuned`), run at once as ``fopid simulate`` runs it."""
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
+    from .delay_grid import error_estimate, plant_step_grid, step_model
+    from .plant_tuned import degeneracy_notes, plant_config, rig_period, servo_form
 
     plant = lti_plant(expr)
     out = claim(out)
@@ -165,7 +207,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                        f"{exc}\n")
         return 3, result
     pid, pid_reason = (None, "the design is the PID") if family == "PID" else comparison_pid(plant, spec, prefer)
-    t = iso.step_grid(spec.wc, None, delays=[tt for _, tt in (*plant.G.num_poly, *plant.G.den_poly)], name="--plant delay")
+    t, delay_note = plant_step_grid(plant.G, spec.wc)
     from ..lti.fotf import feedback
     from ..lti.timeresp import step, step_info
 
@@ -173,15 +215,27 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
     for lab, dd in (("design", d), ("PID", pid)):
         if dd is None:
             continue
-        y = step(feedback(dd.loop()), t)
+        y = step(feedback(step_model(dd.loop(), t)), t)
         steps[f"{lab}: exact FO closed loop" if lab == "design" else "integer PID, same w_c and phi_m"] = y
         infos[lab] = step_info(t, y, 1.0).to_dict()
-    over = {"design": iso.lti_overshoots(d.loop(), t)}
+        if lab == "design":
+            delay_note["response_error_estimate"] = error_estimate(t, y, delay_note)
+    over = {"design": iso.lti_overshoots(step_model(d.loop(), t), t)}
     if pid is not None:
-        over["PID"] = iso.lti_overshoots(pid.loop(), t)
+        over["PID"] = iso.lti_overshoots(step_model(pid.loop(), t), t)
     verdicts = [iso.verdict(DESIGN_FAMILIES[family].text + " design", over["design"], over.get("PID"), "exact FO loop")]
-    _plots(out, "", f"{family} on {expr}", d, pid, t, steps,
+    k = plot_span(t, infos.values())
+    _plots(out, "", f"{family} on {expr}", d, pid, t[:k], {lab: y[:k] for lab, y in steps.items()},
            {"design (exact)": over["design"], **({"PID (exact)": over["PID"]} if pid is not None else {})})
+    notes = degeneracy_notes(d.gains, plant.G, spec.wc)
+    # the rig: a servo-form plant runs as tuned.toml on paper 002's servo model
+    doc, why, operator = None, None, None
+    form = servo_form(plant.G)
+    h = rig_period(spec.wc, form[2])[0] if form else None
+    if DESIGN_FAMILIES[family].fractional and h is not None:
+        # plain Oustaloup first: the refined one of s^-lambda has a pole at s = 0 (z = 1), which the C export refuses
+        operator = choose_operator([d], "oustaloup", h)
+    doc, why = plant_config(expr, plant.G, d, operator and operator[:3], infos["design"])
     result = finite_or_none({
         "feasible": True, "plant": expr, **d.to_dict(),
         "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(), "conditions": pid.conditions,
@@ -189,11 +243,35 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                                     "peaks": pid.evaluation["peaks"],
                                                     "phase_slope": pid.evaluation["phase_slope"]},
         "comparison_pid_reason": pid_reason, "pid_flat": _flat_pid_note(plant, spec) if family != "PID" else None,
-        "step": infos, "isodamping": {"gains": list(iso.GAINS), "overshoot_pct": over, "criterion_spread_pp": iso.SPREAD_PP},
-        "verdicts": verdicts})
+        "step": infos, "step_grid": {"samples": int(t.size), **delay_note},
+        "isodamping": {"gains": list(iso.GAINS), "overshoot_pct": over, "criterion_spread_pp": iso.SPREAD_PP},
+        "notes": notes, "verdicts": verdicts,
+        "operator": None if operator is None else {"method": operator[0], "order": operator[1], "band_rad_s": operator[2],
+                                                   "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
+        "rig": {"written": False, "why": why if doc is None else "being run (tuned.toml follows)"}})
+    # design.json and report.md first with the rig "being run", then tuned.toml and its run, then both again:
+    # a Ctrl-C in between leaves no tuned.toml without a report
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
+    if doc is not None:
+        result["rig"] = finite_or_none(_rig_run(out, doc, why, expr))
+        write_text(out / "design.json", strict_json(result) + "\n")
+        write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
     return (0 if d.evaluation["meets"] else 3), result
+
+
+def _margin_text(m: dict) -> str:
+    """PM, GM and delay margin of a margins dict (:meth:`fopid.runtime.lti.freq.Margins.to_dict`; a missing GM is
+    infinite: no phase crossover), in the one wording of every design report (``tune freq``, ``tune relay``)."""
+    return (f"PM {num(m['phase_margin_deg'], '.3f', 'deg', 'undefined (no gain crossover)')} at "
+            f"{num(m['gain_crossover'], '.4g', 'rad/s', 'no crossover')}, GM "
+            f"{num(m['gain_margin_db'], '.3f', 'dB', 'infinite (no phase crossover)')}, delay margin "
+            f"{num(m['delay_margin_s'], '.4g', 's', 'infinite')}")
+
+
+def _step_text(i: dict) -> str:
+    return (f"overshoot {num(i.get('overshoot_pct'), '.2f', '%')}, rise {num(i.get('rise_time'), '.3g', 's', 'not reached')}, "
+            f"2 % settling {num(i.get('settling_time'), '.3g', 's', 'not within the grid')}")
 
 
 def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
@@ -209,23 +287,60 @@ def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
              f"Controller C(s) = {d.gains.fotf()}: {_gain_line(d.gains)}.", "",
              "Every condition evaluated afresh from these gains (FOTF of the controller, exact plant response):", ""]
     lines += _cond_rows(d.conditions)
-    lines += ["", f"Margins (every crossing, exact): PM {m['phase_margin_deg']:.3f} deg at {m['gain_crossover']} rad/s, "
-              f"GM {m['gain_margin_db']} dB, delay margin {m['delay_margin_s']} s; Ms {pk['ms']:.4f}, Mt {pk['mt']:.4f}.",
+    lines += ["", f"Margins (every crossing, exact): {_margin_text(m)}; Ms {num(pk['ms'], '.4f')}, Mt {num(pk['mt'], '.4f')}.",
               f"Search: {d.search['evaluations']} evaluations, {d.search.get('local_searches', 0)} local searches, "
               f"{d.search.get('verified', 0)} verified, {d.search['wall_s']:.3f} s.", ""]
+    if result.get("notes"):
+        lines += ["**The design degenerates:**", ""] + [f"- {n}" for n in result["notes"]] + [""]
     if pid is not None:
         lines += [f"Integer PID at the same w_c and phi_m (flattest by the same criterion): {_gain_line(pid.gains)}; "
                   f"phase slope {pid.evaluation['phase_slope']['slope_deg_per_decade']:.2f} deg/decade at w_c.", ""]
     pf = result.get("pid_flat")
     if pf is not None:
-        lines += [("A flat-phase integer PID exists: " + str(pf["controller"])) if pf["feasible"] else
+        lines += [("A flat-phase integer PID exists: " + _gain_dict_line(pf["controller"])) if pf["feasible"] else
                   f"A flat-phase integer PID: {pf['message']}", ""]
+    g = result["step_grid"]
+    lines += ["## Steps (exact FO closed loop)", "", f"Design: {_step_text(result['step']['design'])}."
+              + (f" Integer PID: {_step_text(result['step']['PID'])}." if "PID" in result["step"] else ""),
+              f"Time step h = {g['h_s']:.4g} s ({g['samples']} samples): "
+              + ("every delay a whole number of steps (exact up to the quadrature)." if g["exact"] else
+                 "delays rounded to whole steps (" + ", ".join(f"{a:g} s -> {b:.6g} s" for a, b in g["rounded"])
+                 + f"); the response errs by about {num(g.get('response_error_estimate'), '.2g')} (largest delay "
+                 "error x max |y'|)."), ""]
     lines += ["## Iso-damping, measured", "", "| plant gain k | " + " | ".join(f"{k:g}" for k in iso.GAINS) + " |",
               "|---|" + "---|" * len(iso.GAINS)]
     for lab, vals in result["isodamping"]["overshoot_pct"].items():
         lines.append(f"| overshoot [%], {lab} | " + " | ".join("unstable" if v is None else f"{v:.2f}" for v in vals) + " |")
-    lines += [""] + table(result["verdicts"]) + ["", "![bode](bode.png)", "![nyquist](nyquist.png)", "![step](step.png)",
-                                                 "![isodamping](isodamping.png)"]
+    lines += [""] + table(result["verdicts"]) + [""]
+    lines += _rig_lines(result)
+    lines += ["", "![bode](bode.png)", "![nyquist](nyquist.png)", "![step](step.png)", "![isodamping](isodamping.png)"]
+    return lines
+
+
+def _gain_dict_line(c: dict) -> str:
+    keys = [("Kp", "V/rad"), ("Ti", "s^lambda"), ("Td", "s^alpha"), ("lam", ""), ("alpha", "")]
+    return ", ".join(f"{k} = {num(c[k], '.6g', u)}" for k, u in keys if c.get(k) is not None)
+
+
+def _rig_lines(result) -> list[str]:
+    rig = result["rig"]
+    lines = ["## The rig: tuned.toml", ""]
+    if not rig.get("written"):
+        return lines + [f"No tuned.toml: {rig['why']}.", ""]
+    op = result.get("operator")
+    mt = rig["metrics"]
+    lines += [f"`tuned.toml` runs the design on paper 002's servo model (`lino_servo`, K_E and T_E of the plant) at "
+              f"{rig['why']}; 16-bit DAC of +-10 V, {ENCODER_COUNTS}-count encoder, +-10 V saturation"
+              + (f"; FO operator {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "
+                 f"{op['band_rad_s'][1]:.4g}] rad/s" if op else "") + ". `fopid simulate`, `fopid analyze` and "
+              "`fopid export controller` take it from any folder.", "",
+              f"Its [spec]: the exact FO loop's overshoot + {RIG_OVERSHOOT_PP:g} pp and 2 % settling time x "
+              f"{RIG_SETTLING_FACTOR:g}, |steady-state error| <= {ESS_SHARE:.0%} of the step r = {rig['r_rad']:.3g} rad (the largest "
+              f"step <= 1 rad whose peak command is at most {STEP_SHARE:.0%} of the saturation: a linear step). As `fopid simulate tuned.toml` runs it "
+              f"(measured now): overshoot {num(mt.get('overshoot_pct'), '.2f', '%')}, settling "
+              f"{num(mt.get('settling_time_s'), '.3g', 's', 'not within the run')}, peak command "
+              f"{num(mt.get('peak_command_v'), '.3g', 'V')}" + (f", stopped: {rig['stopped']}" if rig.get("stopped") else "")
+              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}.", ""]
     return lines
 
 
