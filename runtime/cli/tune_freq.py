@@ -119,7 +119,8 @@ def _relay(args) -> int:
         print(f" joint {jj['joint']}: relay at {e['w_rad_s']:.4g} rad/s: |P| = {e['mag']:.4g}, arg P = "
               f"{e['phase_deg']:.2f} deg, slope {e['slope_rad_per_rad_s']:.4g} s; "
               + (_gains_text(jj["controller"]) if jj.get("controller") else f"no design: {jj.get('error')}"))
-    print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else ""))
+    print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else "")
+          + "".join(", " + p for p in res.get("plots", [])))
     for v in res.get("verdicts", []):
         print(f"  {v['verdict']}: {v['claim']}")
     return code

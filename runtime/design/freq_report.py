@@ -561,7 +561,8 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         verdicts += [v_lti, v_rig]
         bar.update()
         suffix = f"_joint{j + 1}"
-        _plots(out, suffix, f"joint {j + 1} ({names[j]})", d, pid, t, series,
+        k = plot_span(t, [step_fo, step_pid, met_t["joints"][j]])  # the transient, not the whole run
+        _plots(out, suffix, f"joint {j + 1} ({names[j]})", d, pid, t[:k], {lab: v[:k] for lab, v in series.items()},
                {"design, exact": over_fo, **({"PID, exact": over_pid} if over_pid else {}),
                 "design, rig": rig_fo, **({"PID, rig": rig_pid} if rig_pid else {})})
         bar.update()
@@ -626,10 +627,10 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
         m = jj["margins"]
         sm = jj["implemented_sampled_loop"]["margins"]
         im = jj["implementation"]
-        lines += ["", f"Design loop: PM {m['phase_margin_deg']:.3f} deg at {m['gain_crossover']:.4g} rad/s, GM "
-                  f"{m['gain_margin_db']} dB. Implemented sampled loop (the controller's discrete law, exact ZOH plant, "
-                  f"delay): PM {sm['phase_margin_deg']} deg at {sm['gain_crossover']} rad/s, GM {sm['gain_margin_db']} dB, "
-                  f"closed-loop stable {jj['implemented_sampled_loop']['stable']}.",
+        st_ = jj["implemented_sampled_loop"]["stable"]
+        lines += ["", f"Design loop: {_margin_text(m)}. Implemented sampled loop (the controller's discrete law, exact "
+                  f"ZOH plant, delay): {_margin_text(sm)}, closed-loop stable "
+                  f"{'yes' if st_ else 'no' if st_ is False else 'unknown (no poles computed)'}.",
                   f"Implementation: {im.get('method') or 'integer terms (exact)'}"
                   + (f", max phase error {im['continuous_max_phase_error_deg']:.3f} deg, magnitude "
                      f"{im['continuous_max_mag_error_db']:.3f} dB over [w_c/100, 100 w_c]: {im['verdict']}"

@@ -392,16 +392,18 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
         configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
-        met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
+        run_r = run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent))
+        met = run_metrics(run_r)
         result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
-        met_m = None
+        met_m = run_m = None
         if all(m is not None for m in model_designs):
             tm = tuned_data(data, [m.gains for m in model_designs], choose_operator(model_designs, ex.joints[0].operator.method,
                                                                                      ex.period),
                              f"{ex.name}_relay_model"[:64], f"model-based {DESIGN_FAMILIES[family].text} at the relay's w_c")
             configs.append((out / "tuned_model.toml", tm,
                             "Model-based design at the same w_c, phi_m (fopid tune relay)."))
-            met_m = run_metrics(run_python(parse_experiment(tm, tm["experiment"]["name"], config.parent)))
+            run_m = run_python(parse_experiment(tm, tm["experiment"]["name"], config.parent))
+            met_m = run_metrics(run_m)
         for j, jj in enumerate(joints):
             jj["rig"] = {k: v for k, v in met["joints"][j].items() if k != "specification"}
             jj["model_rig"] = None if met_m is None else {k: v for k, v in met_m["joints"][j].items()
@@ -414,6 +416,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
                                   f"{jj['estimate']['phase_deg']:.2f} deg (model {jj['model_at_wc']['phase_deg']:.2f})",
                                   abs(pmv["achieved"] - jj["pm_deg"]), Criterion("|PM - phi_m|", "<=", 3.0, "deg")))
     result["verdicts"] = verdicts
+    result["plots"] = _plots(out, joints, plants, ex, run_r if ok else None, run_m if ok else None)
     result = finite_or_none(result)
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_report(config, result, table)) + "\n")
@@ -422,8 +425,55 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     return (0 if ok else 3), result
 
 
+def _plots(out: Path, joints: list[dict], plants, ex, run_r, run_m) -> list[str]:
+    """Per joint: ``relay_jointK.png``, each relay test's |P| and arg P (describing function, first
+    harmonics) on the linearized sampled plant's response; ``step_jointK.png``, the rig's step of the
+    relay design (tuned.toml) and of the model-based one (tuned_model.toml), when written. Returns the names."""
+    from ..lti.plots import new_figure, save_figure, step_png
+
+    names = []
+    for jj, pl in zip(joints, plants):
+        k = jj["joint"]
+        ws = [t["w_rad_s"] for t in jj["tests"]] + [jj["wc_rad_s"]]
+        lo, hi = min(ws) / 3, max(ws) * 3
+        if pl.nyquist:
+            hi = min(hi, 0.999 * pl.nyquist)
+        w = np.geomspace(lo, hi, 300)
+        v = pl.response(w)
+        ph = np.degrees(np.unwrap(np.angle(v)))
+        ph -= 360.0 * np.ceil(ph[0] / 360.0)  # the phase lag shown in (-360, 0] deg at the lowest frequency
+        fig, (a1, a2) = new_figure(2, (7, 6))
+        a1.loglog(w, np.abs(v), color="0.4", label="model: linearized sampled plant")
+        a2.semilogx(w, ph, color="0.4", label="model: linearized sampled plant")
+        for key, mark, lab in (("df", "o", "relay test, describing function"), ("fourier", "x", "relay test, first harmonics")):
+            tw = [t["w_rad_s"] for t in jj["tests"]]
+            a1.loglog(tw, [t[key]["mag"] for t in jj["tests"]], mark, label=lab)
+            a2.semilogx(tw, [t[key]["phase_deg"] for t in jj["tests"]], mark, label=lab)
+        for ax in (a1, a2):
+            ax.axvline(jj["wc_rad_s"], color="r", lw=0.8, ls=":")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+        a1.set_ylabel("|P| [rad/V]")
+        a2.set_ylabel("arg P [deg]")
+        a2.set_xlabel("frequency [rad/s] (dotted: the design's w_c)")
+        a1.set_title(f"joint {k}: relay tests against the model")
+        save_figure(fig, out / f"relay_joint{k}.png")
+        names.append(f"relay_joint{k}.png")
+        if run_r is not None:
+            t = ex.period * np.arange(run_r.q.shape[0])
+            ys, labs = [run_r.q[:, k - 1]], ["relay design (tuned.toml), rig"]
+            if run_m is not None:
+                ys.append(run_m.q[:, k - 1])
+                labs.append("model-based design (tuned_model.toml), rig")
+            step_png(t, ys, out / f"step_joint{k}.png", labels=labs, title=f"joint {k}: steps on the rig",
+                     ylabel="position")
+            names.append(f"step_joint{k}.png")
+    return names
+
+
 def _report(config, res, table) -> list[str]:
-    fmt = lambda v, f=".4g": "n/a" if v is None else format(v, f)  # noqa: E731
+    from ..sim.numtext import num as fmt
+
     lines = [f"# fopid tune relay: {DESIGN_FAMILIES[res['family']].text} on {config.name}", "",
              "Model-free: relay tests with hysteresis on the simulated rig (DAC, encoder, I/O delay), the plant's "
              f"gain and phase from the {'describing function' if res['estimate'] == 'df' else 'first harmonics'}, the "
@@ -445,19 +495,29 @@ def _report(config, res, table) -> list[str]:
         e, m = jj["estimate"], jj["model_at_wc"]
         lines += ["", f"At w_c: |P| = {e['mag']:.4g} (model {m['mag']:.4g}), arg P = {e['phase_deg']:.2f} deg (model "
                   f"{m['phase_deg']:.2f}), d arg P/d w = {e['slope_rad_per_rad_s']:.4g} s (model {m['slope_rad_per_rad_s']:.4g}).",
-                  "", "| design | K_p | T_i | T_d | lambda | alpha | PM on the model [deg] | phase slope [deg/decade] | "
-                  "GM [dB] | rig overshoot [%] | rig settling [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "", "Margins of both designs by one convention, that of `fopid tune freq`: the exact loop on the linearized "
+                  "sampled plant, every crossing (`fopid.runtime.lti.freq.margins_of_response`): PM at the worst gain "
+                  "crossover [deg], GM the smallest over the phase crossovers [dB] (none: infinite); arg L(j w_c) + 180 deg "
+                  "is the phase margin the design aimed at w_c.", "",
+                  "| design | K_p | T_i | T_d | lambda | alpha | PM [deg] | at [rad/s] | arg L(j w_c) + 180 [deg] | "
+                  "phase slope [deg/decade] | GM [dB] | rig overshoot [%] | rig settling [s] |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         rows = [("relay (model-free)", jj["controller"], jj["relay_design_on_model"], jj.get("rig"))]
         if jj.get("model_design"):
             rows.append(("model-based", jj["model_design"]["controller"], jj["model_design"], jj.get("model_rig")))
         for lab, c, ev, rig in rows:
             cd = {x["condition"]: x for x in ev["conditions"]}
             slope = cd.get("flat_phase", {}).get("achieved")
-            lines.append(f"| {lab} | {fmt(c['Kp'])} | {fmt(c['Ti'])} | {fmt(c['Td'])} | {fmt(c['lam'])} | {fmt(c['alpha'])} | "
-                         f"{cd['phase_margin']['achieved']:.2f} | {fmt(slope, '.3g')} | {fmt(ev['margins']['gain_margin_db'], '.3g')} | "
+            mg = ev["margins"]
+            lines.append(f"| {lab} | {fmt(c['Kp'])} | {fmt(c['Ti'])} | {fmt(c['Td'], none='-')} | {fmt(c['lam'])} | "
+                         f"{fmt(c['alpha'], none='-')} | {fmt(mg['phase_margin_deg'], '.2f', none='none')} | "
+                         f"{fmt(mg['gain_crossover'], '.4g', none='none')} | {cd['phase_margin']['achieved']:.2f} | "
+                         f"{fmt(slope, '.3g', none='-')} | {fmt(mg['gain_margin_db'], '.3g', none='infinite')} | "
                          f"{fmt(None if rig is None else rig['overshoot_pct'], '.2f')} | "
-                         f"{fmt(None if rig is None else rig['settling_time_s'], '.3g')} |")
+                         f"{fmt(None if rig is None else rig['settling_time_s'], '.3g', none='not settled')} |")
         lines.append("")
     if res.get("verdicts"):
         lines += table(res["verdicts"])
+    if res.get("plots"):
+        lines += [""] + [f"![{p[:-4]}]({p})" for p in res["plots"]]
     return lines
