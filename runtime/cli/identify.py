@@ -4,6 +4,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..sim.numtext import num
+
 from ..identify import DEFAULT_CUTOFF_HZ, DEFAULT_MAX_DELAY, DEFAULT_VALIDATION
 from ..sim.outfolder import claim
 from .common import NOISE, SEED, floats, ranged
@@ -87,12 +89,12 @@ def _model(args) -> int:
         print(f"  {k} = {v:.6g} +- {r['std'][k]:.3g}{_unit(r['units'][k])} (model {mv:.6g})")
     ls = r.get("least_squares")
     if ls:
-        print(f"  least squares: condition number {ls['condition_number']:.4g}, rank {ls['rank']}; input fit % "
-              + "; ".join(f"{part} " + ", ".join(f"{x['fit_pct']:.2f}" for x in v["voltage"])
+        print(f"  least squares: condition number {ls['condition_number']:.4g}, rank {ls['rank']}; input fit %: "
+              + "; ".join(f"{part} part " + ", ".join(num(x["fit_pct"], ".2f") for x in v["voltage"])
                           for part, v in r["fits"]["least_squares"].items()))
     if "output_error" in r:
-        print("  output error: position fit % " + "; ".join(
-            f"{part} " + ", ".join(f"{x['fit_pct']:.2f}" for x in v["position"] if x["fit_pct"] is not None)
+        print("  output error: position fit %: " + "; ".join(
+            f"{part} part " + ", ".join(num(x["fit_pct"], ".2f") for x in v["position"])
             for part, v in r["fits"]["output_error"].items()))
     for n in r["notes"]:
         print(f"  note: {n}")

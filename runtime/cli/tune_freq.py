@@ -151,7 +151,8 @@ def register(tsub) -> None:
     sg = tf.add_mutually_exclusive_group()
     sg.add_argument("--sampled", dest="sampled", action="store_true", default=None,
                     help="a config's hold and I/O delay as exact factors of the plant (default for a config)")
-    sg.add_argument("--no-sampled", dest="sampled", action="store_false", help="the continuous plant only (default: the sampled loop for a config; --plant is continuous)")
+    sg.add_argument("--no-sampled", dest="sampled", action="store_false", help="the continuous plant only (default: off, a CONFIG is designed on its sampled loop; --plant is "
+                    "always continuous)")
     tf.add_argument("--others", default="held", choices=Choices("fopid.runtime.lti.loops", "OTHERS"), help="other joints held (default) or free")
     tf.add_argument("--out", default="out/tune-freq", help="output folder (default out/tune-freq)")
     tf.add_argument("--quiet", action="store_true", help="no progress bar")

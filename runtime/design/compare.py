@@ -20,6 +20,7 @@ import numpy as np
 
 from ..sim.outfolder import claim, write_bytes, write_text
 from ..sim.config import parse_experiment
+from ..sim.config_writer import rebased, write_config
 from ..sim.tomlfile import load_toml
 from . import DEFAULT_FAMILIES, NOISE_STD_RAD, DesignError
 from ..design.report import tune_spec
@@ -88,7 +89,15 @@ def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_s
         code, res = tune_spec(config, out / fam, family=fam, name=tuned_name(config, fam), **tune_kw)
         if ship is not None:
             # one file each into a folder of the user's (configs/): written atomically, no folder rule
-            write_bytes(Path(ship) / f"{tuned_name(config, fam)}.toml", (out / fam / "tuned.toml").read_bytes())
+            # re-based: a relative model path of tuned.toml is read from out/FAMILY, the copy's from ship
+            src = out / fam / "tuned.toml"
+            doc = load_toml(src, "config", DesignError)
+            dst = Path(ship) / f"{tuned_name(config, fam)}.toml"
+            if rebased(doc, src.parent, Path(ship)) is doc:
+                write_bytes(dst, src.read_bytes())
+            else:
+                header = "\n".join(ln[2:] for ln in src.read_text().splitlines() if ln.startswith("# "))
+                write_config(dst, doc, header, source_dir=src.parent)
         rb = res["robustness"]
         rows[fam] = {"meets_specification": res["meets_specification"], "objective": res["objective"],
                      "objective_value": res["objective_value"], "worst_margin": res["worst_margin"],

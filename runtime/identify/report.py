@@ -317,7 +317,7 @@ def model_markdown(r: dict) -> str:
         if ls["base_combinations"] and len(ls["base_combinations"]) < len(ls["combinations"]["monomials"]):
             text.append("\nThe data determine only: " + "; ".join(ls["base_combinations"]) + "\n")
         for part, v in r["fits"]["least_squares"].items():
-            text.append(f"\nInput prediction, {part}: fit % per joint " + ", ".join(
+            text.append(f"\nInput prediction, {part} part: fit % per joint " + ", ".join(
                 fmt(x["fit_pct"], ".3f") for x in v["voltage"]) + "\n")
         text.append("\n![voltage](voltage.png)\n")
     oe = r.get("output_error")
@@ -325,7 +325,7 @@ def model_markdown(r: dict) -> str:
         text.append(f"\n## Output error through the closed loop\n\nConfig `{oe['config']}`; {oe['evaluations']} "
                     f"evaluations ({oe['status']}); condition number {oe['condition_number']:.4g}.\n")
         for part, v in r["fits"]["output_error"].items():
-            text.append(f"\nPositions, {part}: fit % per joint " + ", ".join(
+            text.append(f"\nPositions, {part} part: fit % per joint " + ", ".join(
                 fmt(x["fit_pct"], ".3f") for x in v["position"]) + " (rms " + ", ".join(
                 fmt(x["rms"], ".3g") for x in v["position"]) + " rad)\n")
         text.append("\nA held-back part that moves little (a settled step) has a large NRMSE relative to its own "

@@ -16,6 +16,7 @@ from tqdm import tqdm
 from fopid.generated import controller as gc
 from fopid.generated import manipulator as plant
 
+from ..sim.numtext import num
 from ..sim.outfolder import claim, write_text
 from ..sim.config import load_experiment
 from ..sim.shipped import shipped_config as _config, shipped_sweep
@@ -121,8 +122,8 @@ def rojas_claims(m: dict) -> list[dict]:
     ts = [j["settling_time_s"] for n in ("rojas_fopd", "rojas_fopid") for j in metrics[n]["joints"]]
     worst_ts = math.inf if any(t is None for t in ts) else max(ts)
     claims.append(judge("Conclusions (Sec. IX): settling time less than 0.5 s",
-                        "settling times " + ", ".join(_fmt(t, ".3f") for t in ts) + " s (FOPD, FOPID; n/a: never "
-                        "settles)", worst_ts, Criterion("largest settling time", "<", 0.5, "s")))
+                        "settling times " + ", ".join(num(t, ".3f", "s", "never settles") for t in ts) + " (FOPD, FOPID)",
+                        worst_ts, Criterion("largest settling time", "<", 0.5, "s")))
     claims.append(judge("Sec. IV: R_d = 0.1880(3r - 2T)/sqrt(T) - 0.7522 sqrt(T), R_i = 0.3761 sqrt(T)(3r - 2T)",
                         "they are the RL half-derivative / half-integral of r - tau with constants 1/(3 sqrt(pi)), "
                         "4/(3 sqrt(pi)), 2/(3 sqrt(pi)) truncated to 4 digits; generated closed form vs printed: max "
