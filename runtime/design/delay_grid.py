@@ -10,10 +10,15 @@ only. The frequency-domain design uses every delay exactly; for the time respons
    :data:`MAX_GRID` (2^20) samples. One delay always has one (k = ceil(tau_min/h0)) unless it is shorter
    than 12 periods/MAX_GRID; the responses are then exact up to the quadrature (~1e-10);
 3. otherwise (incommensurate delays, or a delay too short for MAX_GRID steps) the grid h0 (or
-   tau_min/ceil(tau_min/h0) when that fits), and :func:`step_model` rounds each delay to the nearest
-   whole step: every delay within h/2 of its value, and the response within about
-   (h/2) max |y'| of the exact one (first order in the delay error). ``note`` says which, and
-   ``tune freq`` reports the estimate from the computed response (:func:`error_estimate`).
+   tau_min/ceil(tau_min/h0) when that fits), and :func:`step_model` interpolates each delay between
+   its neighbouring whole steps, tau = (k + f) h, 0 < f < 1:
+
+       e^{-s tau} ~ (1 - f) e^{-s k h} + f e^{-s (k + 1) h},
+
+   the delayed signal linearly interpolated (in every term, so inside a loop too). Its error is
+   f (1 - f) (w h)^2/2 at frequency w, and in time f (1 - f) h^2/2 max |y''|, or f (1 - f) h times a
+   jump of y' (a kink, e.g. the delayed step of a first-order lag); :func:`error_estimate` gives
+   max f (1 - f) x max |second difference of y|, which covers both, and ``tune freq`` reports it.
 """
 from __future__ import annotations
 
@@ -31,7 +36,7 @@ PER_PERIOD = 400
 #: Whole fractions tau_min/k tried for a common step of several delays.
 MAX_TRIES = 1000
 #: Most samples of a grid chosen for delays: the step's own limit (a step costs O(N log N), ~5 s at it).
-from ..lti.timeresp import MAX_POINTS as MAX_GRID  # noqa: E402
+MAX_GRID = 2 ** 20  # = fopid.runtime.lti.timeresp.MAX_POINTS (tests/cli/test_design_path.py checks)
 _TOL = 1e-7
 
 
@@ -68,13 +73,14 @@ def plant_step_grid(G, wc: float) -> tuple[np.ndarray, dict]:
     if math.ceil(t_end / h - 1e-9) + 1 > MAX_GRID:
         h = h0
     n = int(math.ceil(t_end / h - 1e-9))
-    rounded = [[tau, round(tau / h) * h] for tau in taus if not _whole(tau, h)]
-    return h * np.arange(n + 1), {"h_s": h, "exact": False, "rounded": rounded,
-                                  "max_delay_error_s": max(abs(a - b) for a, b in rounded)}
+    inter = [[tau, math.floor(tau / h) * h, tau / h - math.floor(tau / h)] for tau in taus if not _whole(tau, h)]
+    return h * np.arange(n + 1), {"h_s": h, "exact": False, "interpolated": inter,
+                                  "max_f1f": max(f * (1 - f) for _, _, f in inter)}
 
 
 def step_model(G, t):
-    """``G`` with every delay rounded to a whole step of the grid ``t`` (``G`` itself when none moves)."""
+    """``G`` with every delay that is not a whole step of the grid ``t`` interpolated between its
+    neighbouring whole steps (module docstring); ``G`` itself when every delay is whole."""
     from ..lti.fotf import FOTF, term_key
 
     h = float(t[1] - t[0])
@@ -83,18 +89,27 @@ def step_model(G, t):
 
     def move(p):
         out = {}
-        for (a, tau), c in p.items():
-            k = term_key(a, round(tau / h) * h if tau > 0 else 0.0)
+
+        def add(a, tau, c):
+            k = term_key(a, tau)
             out[k] = out.get(k, 0.0) + c
+
+        for (a, tau), c in p.items():
+            if tau <= 0 or _whole(tau, h):
+                add(a, round(tau / h) * h if tau > 0 else 0.0, c)
+                continue
+            k = math.floor(tau / h)
+            f = tau / h - k
+            add(a, k * h, c * (1 - f))
+            add(a, (k + 1) * h, c * f)
         return {k: c for k, c in out.items() if c != 0.0}
 
     return FOTF._make(move(dict(G.num_poly)), move(dict(G.den_poly)))
 
 
 def error_estimate(t, y, note: dict) -> float:
-    """(largest delay error) x max |y'| [units of y]: the first-order error of a response on a grid whose
-    delays were rounded (0 when every delay is exact)."""
-    if note["exact"]:
+    """max f (1 - f) x max |y_{n+1} - 2 y_n + y_{n-1}| [units of y]: the error of a response whose delays were
+    interpolated (module docstring); 0 when every delay is a whole number of steps."""
+    if note["exact"] or len(y) < 3:
         return 0.0
-    h = float(t[1] - t[0])
-    return float(note["max_delay_error_s"] * np.max(np.abs(np.diff(y))) / h)
+    return float(note["max_f1f"] * np.max(np.abs(np.diff(y, 2))))

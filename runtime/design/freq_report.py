@@ -36,6 +36,7 @@ from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_pl
 from . import isodamping as iso
 from ..sim.tomlfile import load_toml
 from ..sim.numtext import num
+from ..sim.spec import CLAUSES
 from ..sim.verdicts import md_cell
 from .plant_tuned import ENCODER_COUNTS, ESS_SHARE, RIG_OVERSHOOT_PP, RIG_SETTLING_FACTOR, STEP_SHARE
 
@@ -183,7 +184,7 @@ def _rig_run(out: Path, doc: dict, why: str, expr: str) -> dict:
     return {"written": True, "file": "tuned.toml", "period_s": doc["experiment"]["period"], "why": why,
             "spec": doc["spec"], "r_rad": doc["reference"]["r"], "stopped": m["stopped"],
             "metrics": {k: v for k, v in j.items() if k != "specification"},
-            "clauses": j["specification"].get("clauses"),
+            "clauses": {k: v for k, v in j["specification"].items() if isinstance(v, dict)},
             "meets": m["stopped"] is None and bool(j["specification"]["meets_specification"])}
 
 
@@ -304,9 +305,11 @@ def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
               + (f" Integer PID: {_step_text(result['step']['PID'])}." if "PID" in result["step"] else ""),
               f"Time step h = {g['h_s']:.4g} s ({g['samples']} samples): "
               + ("every delay a whole number of steps (exact up to the quadrature)." if g["exact"] else
-                 "delays rounded to whole steps (" + ", ".join(f"{a:g} s -> {b:.6g} s" for a, b in g["rounded"])
-                 + f"); the response errs by about {num(g.get('response_error_estimate'), '.2g')} (largest delay "
-                 "error x max |y'|)."), ""]
+                 "delays between whole steps interpolated (" + ", ".join(f"{a:g} s = {b / g['h_s']:.0f} h + {f:.4g} h"
+                                                                         for a, b, f in g["interpolated"])
+                 + f": e^(-s tau) ~ (1 - f) e^(-s k h) + f e^(-s (k+1) h)); the response errs by at most about "
+                 f"{num(g.get('response_error_estimate'), '.2g')} of the unit step (f (1 - f) x max |second "
+                 "difference of y|, docs/frequency_design.md)."), ""]
     lines += ["## Iso-damping, measured", "", "| plant gain k | " + " | ".join(f"{k:g}" for k in iso.GAINS) + " |",
               "|---|" + "---|" * len(iso.GAINS)]
     for lab, vals in result["isodamping"]["overshoot_pct"].items():
@@ -340,7 +343,14 @@ def _rig_lines(result) -> list[str]:
               f"(measured now): overshoot {num(mt.get('overshoot_pct'), '.2f', '%')}, settling "
               f"{num(mt.get('settling_time_s'), '.3g', 's', 'not within the run')}, peak command "
               f"{num(mt.get('peak_command_v'), '.3g', 'V')}" + (f", stopped: {rig['stopped']}" if rig.get("stopped") else "")
-              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}.", ""]
+              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}.", "",
+              "| clause of tuned.toml's [spec] | measured | limit | verdict |", "|---|---|---|---|"]
+    for k, c in rig["clauses"].items():
+        unit = CLAUSES[k].unit if k in CLAUSES else ""
+        lines.append(f"| {CLAUSES[k].text if k in CLAUSES else k} | {num(c['value'], '.4g', unit, 'not measured')} | "
+                     f"{CLAUSES[k].op if k in CLAUSES else '<='} {num(c['limit'], '.4g', unit)} | "
+                     f"{'holds' if c['holds'] else 'does not hold'} |")
+    lines += [""]
     return lines
 
 

@@ -1,0 +1,277 @@
+"""The design path a user walks (issue 28, item 4): tune freq --plant writes a tuned.toml that runs from
+any folder and meets what its report says; delays of any length; shipped config names on the CLI;
+relay plots; no placeholder text in any report; one margin convention for relay and model designs.
+
+References are computed here: the plant's K, T read off the expression by hand, a delay-differential
+integration of the PI loop (RK4 with Hermite interpolation of the delayed states), closed-form delayed
+step responses, and numpy's evaluation of C(j w) P(j w)."""
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from fopid.runtime.cli import main
+
+SERVO = "0.9779*exp(-0.0013*s)/(s*(0.0798*s+1))"
+K_E, T_E, TAU = 0.9779, 0.0798, 0.0013
+#: What no report or console text may contain (a placeholder or a raw structure leaking through).
+FORBIDDEN = re.compile(r"None|fit fit|n/a s\b|\{'|beyond the end s|\bnan\b|Td = None|GM None")
+
+
+def _texts(folder: Path) -> dict:
+    return {p.name: p.read_text() for p in Path(folder).rglob("*.md")}
+
+
+def _no_placeholders(**texts):
+    for name, text in texts.items():
+        hit = FORBIDDEN.search(text)
+        assert hit is None, f"{name}: {hit.group(0)!r} in ...{text[max(0, hit.start() - 80):hit.end() + 40]}..."
+
+
+@pytest.fixture(scope="module")
+def servo_design(tmp_path_factory):
+    """tune freq --plant on the servo with a 1.3 ms delay (PI^lambda D^alpha, w_c 20, phi_m 60, flat)."""
+    out = tmp_path_factory.mktemp("plant") / "o"
+    rc = main(["tune", "freq", "--plant", SERVO, "--wc", "20", "--pm", "60", "--flat", "--out", str(out), "--quiet"])
+    return rc, out
+
+
+def test_plant_design_writes_a_tuned_toml_that_runs_from_another_folder(servo_design, tmp_path, monkeypatch, capsys):
+    rc, out = servo_design
+    assert rc == 0
+    res = json.loads((out / "design.json").read_text())
+    doc = tomllib.loads((out / "tuned.toml").read_text())
+    # the plant's K, T and delay, read off the expression here: K e^{-tau s}/(s (T s + 1))
+    assert doc["experiment"]["model"] == "lino_servo"
+    assert doc["plant"]["K_E"] == pytest.approx(K_E, rel=1e-12) and doc["plant"]["T_E"] == pytest.approx(T_E, rel=1e-12)
+    assert doc["experiment"]["period"] == pytest.approx(TAU, rel=1e-12) and doc["io"]["delay"] is True
+    c = doc["controller"]
+    assert c["family"] == "PIlDa" and c["Kp"][0] == pytest.approx(res["controller"]["Kp"], rel=1e-12)
+    # the [spec] is the exact loop's step with the stated room
+    assert doc["spec"]["overshoot_pct"] == pytest.approx(res["step"]["design"]["overshoot_pct"] + 2.0, abs=1e-3)
+    assert doc["spec"]["settling_time_s"] == pytest.approx(1.25 * res["step"]["design"]["settling_time"], rel=1e-3)
+    rig = res["rig"]
+    report = (out / "report.md").read_text()
+    assert f"meets its [spec]: {'yes' if rig['meets'] else 'no'}" in report
+    # from another folder: fopid simulate, analyze and export controller take it
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["simulate", str(out / "tuned.toml"), "--out", "sim"]) == 0
+    m = json.loads((elsewhere / "sim" / "metrics.json").read_text())["joints"][0]
+    # what the report says the run meets, clause by clause, is what fopid simulate measures
+    assert m["specification"]["meets_specification"] == rig["meets"]
+    assert set(rig["clauses"]) == set(doc["spec"]) == {"overshoot_pct", "settling_time_s", "steady_state_error_rad"}
+    for key, said in rig["clauses"].items():
+        got = m["specification"][key]
+        assert got["holds"] == said["holds"] and got["value"] == pytest.approx(said["value"], rel=1e-12, abs=1e-15)
+        # the verdict recomputed here from the figure and the file's limit
+        value = abs(m[key]) if key == "steady_state_error_rad" else m[key]
+        assert said["holds"] == (value is not None and (value <= doc["spec"][key] if key == "steady_state_error_rad"
+                                                        else value < doc["spec"][key]))
+        assert f"{'holds' if said['holds'] else 'does not hold'} |" in report
+    assert rig["meets"]  # the design on this rig meets the exact loop's step with the stated room
+    assert main(["analyze", str(out / "tuned.toml"), "--out", "an", "--no-run", "--no-plots"]) == 0
+    assert main(["export", "controller", str(out / "tuned.toml"), "--out", "c", "--no-target"]) == 0
+    assert (elsewhere / "c" / "fopid_controller.c").is_file()
+    capsys.readouterr()
+
+
+def test_a_degenerate_design_is_noted(tmp_path, capsys):
+    """No delay, PI^lambda D^alpha at w_c 20, phi_m 60, flat: the search lands T_d on its bound 100 s with a
+    controller zero on the plant's pole -1/T."""
+    out = tmp_path / "o"
+    assert main(["tune", "freq", "--plant", "0.9779/(s*(0.0798*s+1))", "--wc", "20", "--pm", "60", "--flat",
+                 "--out", str(out), "--quiet"]) == 0
+    stdout = capsys.readouterr().out
+    res = json.loads((out / "design.json").read_text())
+    g = res["controller"]
+    # independent: C(p) at the plant's pole p = -1/T on the principal branch, against its terms' sizes
+    p = complex(-1 / T_E)
+    terms = [g["Kp"], g["ki"] * p ** -g["lam"], g["kd"] * p ** g["alpha"]]
+    cancels = abs(sum(terms)) < 0.01 * sum(abs(t) for t in terms)
+    on_bound = abs(g["Td"] - 100.0) <= 1e-3 * 100
+    assert cancels and on_bound  # the case this test is about
+    report = (out / "report.md").read_text()
+    assert "The design degenerates" in report
+    for text in (report, stdout):
+        assert "Td = 100 s^alpha is on its upper bound 100" in text
+        assert "pole cancellation" in text and "-12.5313" in text
+    assert "Td = None" not in stdout and "Ti = 0.000797917 s^lambda" in stdout
+
+
+def _pi_delay_loop(kp, ki, t_end, m=8):
+    """y of the unit step of the loop C = kp + ki/s around K e^{-tau s}/(s (T s + 1)), by RK4 on a step
+    tau/m from t = tau (before it y = 0 and the integral of the error is t), the delayed states by cubic
+    Hermite interpolation of the stored ones. Returns (t, y)."""
+    h = TAU / m
+    n = int(math.ceil(t_end / h))
+    ts = h * np.arange(n + 1)
+    Y, V, Z = np.zeros(n + 1), np.zeros(n + 1), ts.copy()  # y, y', integral of 1 - y
+
+    def delayed(s):
+        """(y, z) at time s >= 0 (stored, or the known start for s <= tau)."""
+        if s <= TAU:
+            return 0.0, s
+        i = min(int(s / h), n - 1)
+        x = (s - ts[i]) / h
+        h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
+        y = h00 * Y[i] + h10 * h * V[i] + h01 * Y[i + 1] + h11 * h * V[i + 1]
+        z = h00 * Z[i] + h10 * h * (1 - Y[i]) + h01 * Z[i + 1] + h11 * h * (1 - Y[i + 1])
+        return y, z
+
+    def f(t, y, v, z):
+        yd, zd = delayed(t - TAU)
+        u = kp * (1 - yd) + ki * zd
+        return v, (K_E * u - v) / T_E, 1 - y
+
+    for i in range(m, n):
+        t, y, v, z = ts[i], Y[i], V[i], Z[i]
+        k1 = f(t, y, v, z)
+        k2 = f(t + h / 2, y + h / 2 * k1[0], v + h / 2 * k1[1], z + h / 2 * k1[2])
+        k3 = f(t + h / 2, y + h / 2 * k2[0], v + h / 2 * k2[1], z + h / 2 * k2[2])
+        k4 = f(t + h, y + h * k3[0], v + h * k3[1], z + h * k3[2])
+        Y[i + 1] = y + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        V[i + 1] = v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        Z[i + 1] = z + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+    return ts, Y
+
+
+def test_a_delay_of_1_3_ms_and_the_step_against_a_delay_differential_integration(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["tune", "freq", "--plant", SERVO, "--wc", "5", "--pm", "60", "--family", "PI", "--out", str(out),
+                 "--quiet"]) == 0
+    res = json.loads((out / "design.json").read_text())
+    assert res["step_grid"]["exact"] is True
+    g = res["controller"]
+    t, y = _pi_delay_loop(g["Kp"], g["ki"], 2.5, m=4)  # the peak is within 2.5 s (w_c = 5 rad/s)
+    over = 100 * (np.max(y) - 1)
+    assert res["step"]["design"]["overshoot_pct"] == pytest.approx(over, abs=2e-4)
+    k = np.argmax(y >= 0.9)  # the 90 % crossing, interpolated
+    t90 = t[k - 1] + (0.9 - y[k - 1]) / (y[k] - y[k - 1]) * (t[k] - t[k - 1])
+    assert res["step"]["design"]["peak_time"] > t90
+    capsys.readouterr()
+
+
+def _lag_step(t, tau, T):
+    s = np.clip(t - tau, 0, None)
+    return np.where(t >= tau, 1 - np.exp(-s / T), 0.0)
+
+
+@pytest.mark.parametrize("taus, wc, limit, accuracy", [
+    ((0.0013, 0.0013 * math.sqrt(2)), 5.0, 2e-3, 2e-6),  # incommensurate (h = 1.3 ms: 8e-7 measured)
+    ((1e-7,), 0.05, 1e-6, 1e-7),                         # shorter than 12 periods/2^20 (4e-8 measured)
+    ((0.0013, 0.0021), 5.0, 0, 1e-8)])                   # commensurate: a common whole step, exact
+def test_steps_with_delays_of_any_length_against_the_closed_form(taus, wc, limit, accuracy):
+    from fopid.runtime.design.delay_grid import error_estimate, plant_step_grid, step_model
+    from fopid.runtime.lti import fotf, step
+
+    T = 0.5
+    G = fotf(" + ".join(f"exp(-{tau!r}*s)/({T}*s+1)" for tau in taus))
+    from fopid.runtime.design.delay_grid import MAX_GRID
+    from fopid.runtime.lti.timeresp import MAX_POINTS
+
+    t, note = plant_step_grid(G, wc)
+    assert MAX_GRID == MAX_POINTS and t.size <= MAX_POINTS
+    y = step(step_model(G, t), t)
+    exact = sum(_lag_step(t, tau, T) for tau in taus)
+    err = float(np.max(np.abs(y - exact)))
+    est = error_estimate(t, y, note)
+    if len(taus) == 2 and taus[1] == 0.0021:
+        assert note["exact"] and err < 1e-8
+    else:
+        assert not note["exact"] and 0 < note["max_f1f"] <= 0.25
+        # the stated accuracy holds, and is small: the delayed input interpolated between whole steps
+        assert err <= est + 1e-9 and est < limit and err < accuracy
+
+
+def test_shipped_config_names_are_taken_and_an_unknown_one_lists_them(tmp_path, monkeypatch, capsys):
+    from importlib import resources
+
+    monkeypatch.chdir(tmp_path)  # no configs/ here: the installed ones
+    assert main(["analyze", "lino_servo_piv", "--out", "an", "--no-run", "--no-plots"]) == 0
+    assert main(["export", "controller", "lino_servo_piv.toml", "--out", "c", "--no-target"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", "no_such_config", "--out", "s"]) == 2
+    err = capsys.readouterr().err
+    shipped = sorted(p.stem for p in Path(str(resources.files("fopid.configs"))).glob("*.toml"))
+    assert "no_such_config" in err and len(err.strip().splitlines()) == 1
+    assert all(name in err for name in shipped) and "rojas_fopd" in shipped
+    assert not (tmp_path / "s").exists()
+
+
+def _pm_crossover(C, P, lo, hi):
+    """(PM [deg], w_c) of L = C P by numpy: |L| = 1 bracketed on a log grid, Brent's root, PM = 180 + arg L."""
+    w = np.geomspace(lo, hi, 4000)
+    mag = np.abs(C(w) * P(w))
+    i = int(np.flatnonzero(np.diff(np.sign(mag - 1)))[0])
+    wc = optimize.brentq(lambda x: abs(C(np.array([x]))[0] * P(np.array([x]))[0]) - 1, w[i], w[i + 1], xtol=1e-14)
+    return 180 + math.degrees(np.angle(C(np.array([wc]))[0] * P(np.array([wc]))[0])), wc
+
+
+@pytest.mark.slow
+def test_relay_writes_its_plots_and_reports_margins_as_tune_freq(tmp_path, capsys):
+    from fopid.runtime import load_model
+
+    out = tmp_path / "relay"
+    assert main(["tune", "relay", "lino_servo_piv", "--out", str(out), "--quiet"]) == 0
+    res = json.loads((out / "design.json").read_text())
+    for name in ("relay_joint1.png", "step_joint1.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"({name})" in (out / "report.md").read_text()
+    jj = res["joints"][0]
+    wc = jj["wc_rad_s"]
+    fq = tmp_path / "freq"
+    assert main(["tune", "freq", "lino_servo_piv", "--wc", repr(wc), "--pm", "45", "--family", "PIl", "--flat",
+                 "--out", str(fq), "--quiet"]) == 0
+    fres = json.loads((fq / "design.json").read_text())
+    # the rig's plant, independently: K_E/(s (T_E s + 1)) with the 1 ms hold (1 - e^{-jwh})/(jwh), no I/O delay
+    mdl = load_model("lino_servo")
+    p = mdl.parameters()
+    names = list(mdl.PARAMETER_NAMES)
+    K, T = float(p[names.index("K_E")]), float(p[names.index("T_E")])
+    h = 1e-3
+    P = lambda w: K / (1j * w * (1j * w * T + 1)) * (1 - np.exp(-1j * w * h)) / (1j * w * h)  # noqa: E731
+
+    def C_of(c):
+        return lambda w: c["Kp"] * (1 + 1 / (c["Ti"] * (1j * w) ** c["lam"]))
+
+    rows = [(jj["controller"], jj["relay_design_on_model"]["margins"]), (jj["model_design"]["controller"],
+            jj["model_design"]["margins"]), (fres["joints"][0]["controller"], fres["joints"][0]["margins"])]
+    for c, m in rows:
+        pm, w0 = _pm_crossover(C_of(c), P, wc / 100, wc * 100)
+        assert m["phase_margin_deg"] == pytest.approx(pm, abs=1e-3)
+        assert m["gain_crossover"] == pytest.approx(w0, rel=1e-6)
+    # the model-based design of the relay run is tune freq's design of the joint: same gains, same margins
+    assert jj["model_design"]["controller"]["Kp"] == pytest.approx(fres["joints"][0]["controller"]["Kp"], rel=1e-6)
+    report = (out / "report.md").read_text()
+    assert f"| {jj['relay_design_on_model']['margins']['phase_margin_deg']:.2f} |" in report
+    _no_placeholders(**{f"relay/{k}": v for k, v in _texts(out).items()},
+                     **{f"freq/{k}": v for k, v in _texts(fq).items()}, stdout=capsys.readouterr().out)
+
+
+def test_no_placeholder_text_in_the_reports(servo_design, tmp_path, capsys):
+    """Every report and console text of the plant path (delay, no delay, degenerate, infeasible, a plant
+    without a servo model) and of identify servo on a simulated run."""
+    _, out = servo_design
+    texts = {f"servo/{k}": v for k, v in _texts(out).items()}
+    runs = {"pil": ["--plant", "2.3*exp(-0.0013*s)/(0.5*s+1)", "--wc", "5", "--pm", "60", "--family", "PIl", "--flat"],
+            "infeasible": ["--plant", "1/(s*(s+1))", "--wc", "100", "--pm", "60", "--family", "PI", "--flat"]}
+    for name, args in runs.items():
+        main(["tune", "freq", *args, "--out", str(tmp_path / name), "--quiet"])
+        texts.update({f"{name}/{k}": v for k, v in _texts(tmp_path / name).items()})
+        texts[f"{name}/stdout"] = capsys.readouterr().out
+    assert "No tuned.toml: the plant is not of the servo form" in texts["pil/report.md"]
+    assert main(["simulate", "lino_servo_piv", "--out", str(tmp_path / "sim")]) == 0
+    assert main(["identify", "servo", str(tmp_path / "sim" / "trajectory.csv"), "--out", str(tmp_path / "id"),
+                 "--delay"]) == 0
+    texts.update({f"identify/{k}": v for k, v in _texts(tmp_path / "id").items()})
+    texts["console"] = capsys.readouterr().out
+    _no_placeholders(**texts)
