@@ -4,7 +4,9 @@ that say when a design degenerates.
 **The rig.** A plant of paper 002's servo form G(s) = K e^{-tau s}/(s (T s + 1)) (K, T > 0, tau >= 0)
 is the shipped servo model ``lino_servo`` with K_E = K, T_E = T ([plant] of the config; a shipped
 model, so the file runs from any folder), on the I/O of ``configs/lino_servo_piv.toml`` (16-bit DAC of
-+-10 V, 4096-count encoder, +-10 V saturation). The sampling period is chosen so that the plant's delay
++-10 V, +-10 V saturation) with a 20-bit encoder (:data:`ENCODER_COUNTS`), a step small enough to stay
+linear (:func:`linear_step`) and a [spec] from the exact FO loop's step (:data:`RIG_OVERSHOOT_PP`,
+:data:`RIG_SETTLING_FACTOR`, :data:`ESS_SHARE`). The sampling period is chosen so that the plant's delay
 is the one-sample I/O delay of the simulator (``io.delay``): h = tau. Without a delay h = 1 ms, or
 :data:`HOLD_PHASE_RAD`/w_c if smaller. Either way the hold's phase lag at w_c, w_c h/2, is at most
 :data:`HOLD_PHASE_RAD`/2 rad (2.9 deg); a delay longer than :data:`HOLD_PHASE_RAD`/w_c cannot be one
