@@ -275,3 +275,17 @@ def test_no_placeholder_text_in_the_reports(servo_design, tmp_path, capsys):
     texts.update({f"identify/{k}": v for k, v in _texts(tmp_path / "id").items()})
     texts["console"] = capsys.readouterr().out
     _no_placeholders(**texts)
+
+
+def test_step_plots_span_the_transient_and_no_sampled_tells_its_default(capsys):
+    from fopid.runtime.design.freq_report import plot_span
+
+    t = np.linspace(0, 3.77, 5801)
+    k = plot_span(t, [{"settling_time": 0.361}, {"settling_time_s": 0.2}, None])
+    assert 2.5 * 0.361 <= t[k - 1] < 2.5 * 0.361 + 2 * (t[1] - t[0])  # 2.5 x the slowest settling
+    assert plot_span(t, [{"settling_time": 0.361}, {"settling_time": None}]) == t.size  # one never settles
+    assert t[plot_span(t, [{"settling_time": 1e-4}]) - 1] >= 0.05 * t[-1]  # at least 5 % of the grid
+    with pytest.raises(SystemExit):
+        main(["tune", "freq", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--no-sampled the continuous plant only (default: off, a CONFIG is designed on its sampled loop" in text
