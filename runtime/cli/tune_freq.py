@@ -95,6 +95,8 @@ def _freq(args) -> int:
                 for jj in res["joints"]:
                     print(f" joint {jj['joint']}: {_gains_text(jj['controller'])}")
                     _print_conditions(jj["conditions"], "   ")
+                    for n in jj.get("notes", []):
+                        print(f"   note: the design degenerates: {n}")
                 for v in res["verdicts"]:
                     print(f"  {v['verdict']}: {v['claim']}")
     except Infeasible as exc:  # raised before any output for malformed requests only

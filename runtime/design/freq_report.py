@@ -236,7 +236,17 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
     if DESIGN_FAMILIES[family].fractional and h is not None:
         # plain Oustaloup first: the refined one of s^-lambda has a pole at s = 0 (z = 1), which the C export refuses
         operator = choose_operator([d], "oustaloup", h)
-    doc, why = plant_config(expr, plant.G, d, operator and operator[:3], infos["design"])
+    base = None
+    if h is not None:
+        from ..sim.shipped import shipped_config
+
+        base = tuned_data(load_toml(shipped_config("lino_servo_piv"), "config", DesignError), [d.gains],
+                          operator and operator[:3], "plant_freq",
+                          f"{DESIGN_FAMILIES[family].text} by fopid tune freq --plant (w_c = {spec.wc:g} rad/s, "
+                          f"phi_m = {spec.pm_deg:g} deg) on {expr}")
+        if operator is None:
+            base["controller"].pop("operator", None)
+    doc, why = plant_config(plant.G, d, base, infos["design"])
     result = finite_or_none({
         "feasible": True, "plant": expr, **d.to_dict(),
         "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(), "conditions": pid.conditions,
@@ -455,6 +465,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import table
+    from .plant_tuned import degeneracy_notes
 
     config = Path(config)
     ex = load_experiment(config)
@@ -582,7 +593,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                                                                     "conditions": pid.conditions,
                                                                     "margins": pid.evaluation["margins"],
                                                                     "phase_slope": pid.evaluation["phase_slope"]},
-                       "comparison_pid_reason": pid_reason,
+                       "comparison_pid_reason": pid_reason, "notes": degeneracy_notes(d.gains, pl.G, sp.wc),
                        "pid_flat": _flat_pid_note(pl, sp) if family != "PID" else None,
                        "step": {"exact": step_fo, "pid_exact": step_pid,
                                 "rig": {k: v for k, v in met_t["joints"][j].items() if k != "specification"},
@@ -634,6 +645,8 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
                   "| " + " | ".join("-" if c[k] is None else f"{c[k]:.6g}" for k in ("Kp", "Ti", "Td", "lam", "alpha")) + " |",
                   ""]
         lines += _cond_rows(jj["conditions"])
+        if jj.get("notes"):
+            lines += ["", "**The design degenerates:**", ""] + [f"- {n}" for n in jj["notes"]]
         m = jj["margins"]
         sm = jj["implemented_sampled_loop"]["margins"]
         im = jj["implementation"]

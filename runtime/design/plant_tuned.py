@@ -185,15 +185,11 @@ def linear_step(doc: dict) -> float:
     return float(f"{r * (1 - 5e-3):.3g}")  # rounded down: the peak stays within the share
 
 
-def plant_config(expr: str, G, d, operator, step_exact: dict) -> tuple[dict | None, str]:
-    """The tuned.toml document of a design ``d`` (a FreqDesign) on the plant ``G`` of ``expr``, or None and
-    why (module docstring). ``operator``: (method, order, band) for a fractional family, else None;
-    ``step_exact``: the exact FO closed loop's step_info dict (overshoot_pct, settling_time)."""
-    from ..sim.shipped import shipped_config
-    from ..sim.tomlfile import load_toml
-    from . import DesignError
-    from .freq_report import tuned_data
-
+def plant_config(G, d, base: dict | None, step_exact: dict) -> tuple[dict | None, str]:
+    """The tuned.toml document of a design ``d`` (a FreqDesign) on the plant ``G``, or None and why (module
+    docstring). ``base``: ``configs/lino_servo_piv.toml`` with the design's controller (``tuned_data`` of
+    :mod:`.freq_report`; its FO operator, if any, chosen at :func:`rig_period`); ``step_exact``: the exact FO
+    closed loop's step_info dict (overshoot_pct, settling_time)."""
     form = servo_form(G)
     if form is None:
         return None, ("the plant is not of the servo form K e^{-tau s}/(s (T s + 1)) that the servo model "
@@ -202,13 +198,7 @@ def plant_config(expr: str, G, d, operator, step_exact: dict) -> tuple[dict | No
     h, why = rig_period(d.spec.wc, tau)
     if h is None:
         return None, why
-    base = load_toml(shipped_config("lino_servo_piv"), "config", DesignError)
-    fam = DESIGN_FAMILIES[d.gains.family]
-    doc = tuned_data(base, [d.gains], operator, "plant_freq",
-                     f"{fam.text} by fopid tune freq --plant (w_c = {d.spec.wc:g} rad/s, phi_m = {d.spec.pm_deg:g} deg) "
-                     f"on {expr}")
-    if operator is None:
-        doc["controller"].pop("operator", None)
+    doc = base
     ts = step_exact.get("settling_time")
     os_ = step_exact.get("overshoot_pct")
     span = max(5.0 * ts, 20.0 / d.spec.wc) if ts else 40.0 / d.spec.wc

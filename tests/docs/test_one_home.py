@@ -105,5 +105,6 @@ def test_toml_is_written_by_one_module():
     assert writers == []
     users = sorted({str(rel) for rel, tree in _trees() for node in ast.walk(tree)
                     if isinstance(node, ast.Name) and node.id in ("toml_text", "write_config")})
-    assert users == ["runtime/design/freq_report.py", "runtime/design/relay.py", "runtime/design/report.py",
+    assert users == ["runtime/design/compare.py", "runtime/design/freq_report.py", "runtime/design/relay.py",
+                     "runtime/design/report.py",
                      "runtime/identify/report.py", "runtime/sim/config_writer.py", "runtime/sweep/runner.py"]
