@@ -289,3 +289,26 @@ def test_step_plots_span_the_transient_and_no_sampled_tells_its_default(capsys):
         main(["tune", "freq", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "--no-sampled the continuous plant only (default: off, a CONFIG is designed on its sampled loop" in text
+
+
+@pytest.mark.slow
+def test_a_tuned_toml_finds_a_model_named_relative_to_its_config_from_any_folder(tmp_path, monkeypatch, capsys):
+    """A config naming ../mod/servo.toml (a model file, derived on first use): tune freq's tuned.toml, written
+    in another folder, runs in fopid simulate from a third."""
+    root = Path(__file__).resolve().parents[2]
+    (tmp_path / "mod").mkdir()
+    (tmp_path / "cfg").mkdir()
+    (tmp_path / "mod" / "servo.toml").write_text((root / "models" / "lino_servo.toml").read_text())
+    text = (root / "configs" / "lino_servo_piv.toml").read_text().replace('model = "lino_servo"',
+                                                                          'model = "../mod/servo.toml"')
+    (tmp_path / "cfg" / "c.toml").write_text(text.replace("duration = 8.0", "duration = 2.0"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "freq", "cfg/c.toml", "--wc", "5", "--pm", "45", "--family", "PIl", "--flat",
+                 "--out", "deep/out", "--quiet"]) == 0
+    doc = tomllib.loads((tmp_path / "deep" / "out" / "tuned.toml").read_text())
+    assert doc["experiment"]["model"] == "../../mod/servo.toml"
+    (tmp_path / "third").mkdir()
+    monkeypatch.chdir(tmp_path / "third")
+    assert main(["simulate", str(tmp_path / "deep" / "out" / "tuned.toml"), "--out", "s"]) == 0
+    assert main(["export", "controller", "../deep/out/tuned.toml", "--out", "c", "--no-target"]) == 0
+    capsys.readouterr()
