@@ -135,7 +135,9 @@ def register(tsub) -> None:
     tf = tsub.add_parser("freq", help="frequency-domain FO design: crossover, phase margin, flat phase (iso-damping), "
                          "|T| and |S| bounds (Monje-Vinagre)")
     tf.add_argument("config", nargs="?", default=None, help="config (TOML): design each joint's linearized plant")
-    tf.add_argument("--plant", default=None, help="an LTI plant in s instead of a config, e.g. '0.9779/(s*(0.0798*s+1))' (default: none, give a CONFIG)")
+    tf.add_argument("--plant", default=None, help="an LTI plant in s instead of a config, e.g. '0.9779/(s*(0.0798*s+1))', delays of any length "
+                    "as exp(-0.0013*s); a servo K exp(-tau s)/(s (T s + 1)) also gets tuned.toml (default: none, give a "
+                    "CONFIG)")
     tf.add_argument("--family", default="PIlDa", choices=Choices("fopid.runtime.design.frequency", "DESIGN_FAMILIES"),
                     help="PIl, PDa, PIlDa (default), or integer PI, PD, PID (PI runs as PID with Td = 0)")
     tf.add_argument("--wc", default=None, help="gain crossover w_c [rad/s]; per joint: 20,25,30 (no default: required)")
