@@ -29,7 +29,7 @@ import numpy as np
 from ..sim.controllers import GAIN_BOUNDS
 from .frequency import DESIGN_FAMILIES, ORDER_RANGE
 
-__all__ = ["HOLD_PHASE_RAD", "NEGLIGIBLE_SHARE", "CANCEL_TOL", "EDGE_REL", "RIG_OVERSHOOT_PP",
+__all__ = ["HOLD_PHASE_RAD", "RIG_MAX_SAMPLES", "NEGLIGIBLE_SHARE", "CANCEL_TOL", "EDGE_REL", "RIG_OVERSHOOT_PP",
            "RIG_SETTLING_FACTOR", "STEP_SHARE", "ENCODER_COUNTS", "ESS_SHARE", "linear_step", "servo_form", "rig_period", "degeneracy_notes", "plant_config"]
 
 #: Largest w_c h of the rig's period h [rad] (the hold's lag w_c h/2 at w_c at most half of it).
@@ -40,6 +40,8 @@ NEGLIGIBLE_SHARE = 0.01
 CANCEL_TOL = 0.01
 #: A gain or order within this relative distance of its range's edge is "on its bound".
 EDGE_REL = 1e-3
+#: Samples of the rig's run, at most (it is run at once, in the Python runtime).
+RIG_MAX_SAMPLES = 100_000
 #: The [spec] of the written tuned.toml: the exact FO loop's overshoot plus this [percentage points] and its
 #: 2 % settling time times this (room for the hold, the delay as a sample, the FO operator's
 #: approximation, DAC and encoder quantization).
@@ -201,8 +203,13 @@ def plant_config(G, d, base: dict | None, step_exact: dict) -> tuple[dict | None
     doc = base
     ts = step_exact.get("settling_time")
     os_ = step_exact.get("overshoot_pct")
-    span = max(5.0 * ts, 20.0 / d.spec.wc) if ts else 40.0 / d.spec.wc
-    duration = float(f"{min(max(span, 20 * h), 1e5 * h):.2g}")
+    span = max(5.0 * ts, 20.0 / d.spec.wc, 20 * h) if ts else max(40.0 / d.spec.wc, 20 * h)
+    if span / h > RIG_MAX_SAMPLES:
+        return None, (f"the plant's delay {tau:g} s is one sample of the simulator's I/O delay only at a period h = "
+                      f"{tau:g} s, and the transient ({span:.3g} s) would take {span / h:.3g} samples of it; allowed: "
+                      f"at most {RIG_MAX_SAMPLES:g} (a delay >= {span / RIG_MAX_SAMPLES:.3g} s, or none, gets a "
+                      "tuned.toml)")
+    duration = float(f"{span:.2g}")
     exp = doc["experiment"]
     exp.update({"model": "lino_servo", "duration": duration, "period": h})
     doc["plant"] = {"K_E": float(K), "T_E": float(T)}
