@@ -131,7 +131,8 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
 # --- an LTI plant ---------------------------------------------------------------------------------
 
 def _cond_rows(conds: list[dict]) -> list[str]:
-    cell = lambda x: "n/a" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))  # noqa: E731
+    cell = lambda x: ("-" if x is None else ("yes" if x else "no") if isinstance(x, bool)  # noqa: E731
+                      else f"{x:.6g}" if isinstance(x, float) else str(x))
     rows = ["| condition | target | achieved | criterion | verdict |", "|---|---|---|---|---|"]
     for c in conds:
         unit = f" {c['unit']}" if c["unit"] else ""
