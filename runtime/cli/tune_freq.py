@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import Choices, floats
+from .common import Choices, config_arg, floats
 
 
 __all__ = ["register"]
@@ -36,11 +36,20 @@ def _specs(args, n: int):
     return [Spec(**{k: v[j] for k, v in cols.items()}, flat=args.flat) for j in range(n)]
 
 
+def _gains_text(c: dict) -> str:
+    """K_p, T_i, T_d, lambda, alpha of a controller dict: the family's terms only (no "Td = None")."""
+    from ..sim.numtext import num
+
+    units = {"Kp": "V/rad", "Ti": "s^lambda", "Td": "s^alpha", "lam": "", "alpha": ""}
+    return ", ".join(f"{k} = {num(c[k], '.6g', u)}" for k, u in units.items() if c.get(k) is not None)
+
+
 def _print_conditions(conds, indent="  "):
     for c in conds:
         a = c["achieved"]
-        a = f"{a:.6g}" if isinstance(a, float) else a
-        print(f"{indent}{c['text']}: {a} {c['unit']} -> {c['verdict']}")
+        a = f"{a:.6g}" if isinstance(a, float) else ("yes" if a is True else "no" if a is False else a)
+        unit = f" {c['unit']}" if c["unit"] else ""
+        print(f"{indent}{c['text']}: {a}{unit} -> {c['verdict']}")
 
 
 def _freq(args) -> int:
@@ -58,28 +67,36 @@ def _freq(args) -> int:
             code, res = tune_freq_plant(args.plant, args.family, _specs(args, 1)[0], out, args.prefer,
                                         progress=not args.quiet)
             if res.get("feasible"):
-                c = res["controller"]
-                print(f"{args.family} on {args.plant}: Kp = {c['Kp']:.6g}, Ti = {c['Ti']}, Td = {c['Td']}, "
-                      f"lam = {c['lam']}, alpha = {c['alpha']} -> {out}/design.json, report.md")
+                rig = res["rig"]
+                print(f"{args.family} on {args.plant}: {_gains_text(res['controller'])} -> {out}/design.json, report.md"
+                      + (", tuned.toml" if rig.get("written") else ""))
                 _print_conditions(res["conditions"])
                 for v in res["verdicts"]:
                     print(f"  {v['verdict']}: {v['measured']}")
+                for n in res.get("notes", []):
+                    print(f"  note: the design degenerates: {n}")
+                if rig.get("written"):
+                    print(f"  tuned.toml (paper 002's servo model, {rig['why']}): meets its [spec] as fopid simulate "
+                          f"runs it: {'yes' if rig['meets'] else 'no'} (report.md)")
+                else:
+                    print(f"  no tuned.toml: {rig['why']}")
         else:
             from ..design.freq_report import tune_freq_config
             from ..sim.config import load_experiment
 
-            ex = load_experiment(args.config)
+            config = config_arg(args.config)
+            ex = load_experiment(config)
             sampled = True if args.sampled is None else args.sampled
-            code, res = tune_freq_config(args.config, args.family, _specs(args, ex.n_joints), out, sampled,
+            code, res = tune_freq_config(config, args.family, _specs(args, ex.n_joints), out, sampled,
                                          args.prefer, args.others, progress=not args.quiet)
             if res.get("feasible"):
-                print(f"{args.family} on {args.config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
+                print(f"{args.family} on {config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
                       f"{out}/tuned.toml, design.json, report.md")
                 for jj in res["joints"]:
-                    c = jj["controller"]
-                    print(f" joint {jj['joint']}: Kp = {c['Kp']:.6g}, Ti = {c['Ti']}, Td = {c['Td']}, lam = {c['lam']}, "
-                          f"alpha = {c['alpha']}")
+                    print(f" joint {jj['joint']}: {_gains_text(jj['controller'])}")
                     _print_conditions(jj["conditions"], "   ")
+                    for n in jj.get("notes", []):
+                        print(f"   note: the design degenerates: {n}")
                 for v in res["verdicts"]:
                     print(f"  {v['verdict']}: {v['claim']}")
     except Infeasible as exc:  # raised before any output for malformed requests only
@@ -95,7 +112,7 @@ def _freq(args) -> int:
 def _relay(args) -> int:
     from ..design.relay import tune_relay
 
-    code, res = tune_relay(Path(args.config), Path(args.out), family=args.family,
+    code, res = tune_relay(config_arg(args.config), Path(args.out), family=args.family,
                            wc=_values(args.wc, "--wc"), pm_deg=_values(args.pm, "--pm"),
                            amplitude_v=args.amplitude, hysteresis_rad=args.hysteresis,
                            lam=args.lam, alpha=args.alpha, progress=not args.quiet)
@@ -103,9 +120,9 @@ def _relay(args) -> int:
         e = jj["estimate"]
         print(f" joint {jj['joint']}: relay at {e['w_rad_s']:.4g} rad/s: |P| = {e['mag']:.4g}, arg P = "
               f"{e['phase_deg']:.2f} deg, slope {e['slope_rad_per_rad_s']:.4g} s; "
-              + (f"Kp = {jj['controller']['Kp']:.6g}, Ti = {jj['controller']['Ti']}, lam = {jj['controller']['lam']}"
-                 if jj.get("controller") else f"no design: {jj.get('error')}"))
-    print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else ""))
+              + (_gains_text(jj["controller"]) if jj.get("controller") else f"no design: {jj.get('error')}"))
+    print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else "")
+          + "".join(", " + p for p in res.get("plots", [])))
     for v in res.get("verdicts", []):
         print(f"  {v['verdict']}: {v['claim']}")
     return code
@@ -118,7 +135,9 @@ def register(tsub) -> None:
     tf = tsub.add_parser("freq", help="frequency-domain FO design: crossover, phase margin, flat phase (iso-damping), "
                          "|T| and |S| bounds (Monje-Vinagre)")
     tf.add_argument("config", nargs="?", default=None, help="config (TOML): design each joint's linearized plant")
-    tf.add_argument("--plant", default=None, help="an LTI plant in s instead of a config, e.g. '0.9779/(s*(0.0798*s+1))' (default: none, give a CONFIG)")
+    tf.add_argument("--plant", default=None, help="an LTI plant in s instead of a config, e.g. '0.9779/(s*(0.0798*s+1))', delays of any length "
+                    "as exp(-0.0013*s); a servo K exp(-tau s)/(s (T s + 1)) also gets tuned.toml (default: none, give a "
+                    "CONFIG)")
     tf.add_argument("--family", default="PIlDa", choices=Choices("fopid.runtime.design.frequency", "DESIGN_FAMILIES"),
                     help="PIl, PDa, PIlDa (default), or integer PI, PD, PID (PI runs as PID with Td = 0)")
     tf.add_argument("--wc", default=None, help="gain crossover w_c [rad/s]; per joint: 20,25,30 (no default: required)")
@@ -136,7 +155,8 @@ def register(tsub) -> None:
     sg = tf.add_mutually_exclusive_group()
     sg.add_argument("--sampled", dest="sampled", action="store_true", default=None,
                     help="a config's hold and I/O delay as exact factors of the plant (default for a config)")
-    sg.add_argument("--no-sampled", dest="sampled", action="store_false", help="the continuous plant only (default: the sampled loop for a config; --plant is continuous)")
+    sg.add_argument("--no-sampled", dest="sampled", action="store_false", help="the continuous plant only (default: off, a CONFIG is designed on its sampled loop; --plant is "
+                    "always continuous)")
     tf.add_argument("--others", default="held", choices=Choices("fopid.runtime.lti.loops", "OTHERS"), help="other joints held (default) or free")
     tf.add_argument("--out", default="out/tune-freq", help="output folder (default out/tune-freq)")
     tf.add_argument("--quiet", action="store_true", help="no progress bar")

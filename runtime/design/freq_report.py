@@ -39,7 +39,10 @@ from . import isodamping as iso
 from ..fo.sampled import (ACCURACY_DECADES as IMPL_DECADES, PHASE_TOL_DEG, implemented_accuracy, operator_entry,
                           operator_text)
 from ..sim.tomlfile import load_toml
+from ..sim.numtext import num
+from ..sim.spec import CLAUSES
 from ..sim.verdicts import md_cell
+from .plant_tuned import ENCODER_COUNTS, ESS_SHARE, RIG_OVERSHOOT_PP, RIG_SETTLING_FACTOR, STEP_SHARE
 
 __all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "flag_per_joint",
            "choose_operator", "tuned_data", "tune_freq_config"]
@@ -127,7 +130,8 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
 # --- an LTI plant ---------------------------------------------------------------------------------
 
 def _cond_rows(conds: list[dict]) -> list[str]:
-    cell = lambda x: "n/a" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))  # noqa: E731
+    cell = lambda x: ("-" if x is None else ("yes" if x else "no") if isinstance(x, bool)  # noqa: E731
+                      else f"{x:.6g}" if isinstance(x, float) else str(x))
     rows = ["| condition | target | achieved | criterion | verdict |", "|---|---|---|---|---|"]
     for c in conds:
         unit = f" {c['unit']}" if c["unit"] else ""
@@ -147,11 +151,51 @@ def _infeasible_result(exc: Infeasible, where: str) -> dict:
             "search": exc.stats}
 
 
+def plot_span(t, infos) -> int:
+    """How many samples of ``t`` the step plots show: the transient, 2.5 times the slowest 2 % settling
+    time among ``infos`` (step_info dicts; ``settling_time`` or ``settling_time_s``) and at least 5 % of
+    the grid; all of it when a response does not settle within it."""
+    ts = []
+    for i in infos:
+        if i is None:
+            continue
+        v = i.get("settling_time", i.get("settling_time_s"))
+        if v is None:
+            return len(t)
+        ts.append(float(v))
+    if not ts:
+        return len(t)
+    end = max(2.5 * max(ts), 0.05 * float(t[-1]))
+    return int(min(len(t), np.searchsorted(t, end) + 1))
+
+
+def _rig_run(out: Path, doc: dict, why: str, expr: str) -> dict:
+    """tuned.toml written for ``doc`` and run as ``fopid simulate`` runs it: its step figures and verdicts."""
+    from ..sim.config import load_experiment
+    from ..sim.config_writer import write_config
+    from ..sim.loop import run_python
+    from ..sim.metrics import run_metrics
+
+    path = write_config(out / "tuned.toml", doc, f"fopid tune freq --plant {expr}: the design on paper 002's servo "
+                        f"model (lino_servo) with K_E, T_E of the plant; {why}.\nThe [spec] is the exact FO loop's "
+                        "step with room for the sampled rig (report.md).")
+    m = run_metrics(run_python(load_experiment(path)))
+    j = m["joints"][0]
+    return {"written": True, "file": "tuned.toml", "period_s": doc["experiment"]["period"], "why": why,
+            "spec": doc["spec"], "r_rad": doc["reference"]["r"], "stopped": m["stopped"],
+            "metrics": {k: v for k, v in j.items() if k != "specification"},
+            "clauses": {k: v for k, v in j["specification"].items() if isinstance(v, dict)},
+            "meets": m["stopped"] is None and bool(j["specification"]["meets_specification"])}
+
+
 def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str = "flatness",
                     progress: bool = True) -> tuple[int, dict]:
-    """``fopid tune freq --plant EXPR``: (exit code, the content of design.json)."""
+    """``fopid tune freq --plant EXPR``: (exit code, the content of design.json). A plant of the servo form
+    also gets tuned.toml (:mod:`.plant_tuned`), run at once as ``fopid simulate`` runs it."""
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
+    from .delay_grid import error_estimate, plant_step_grid, step_model
+    from .plant_tuned import degeneracy_notes, plant_config, rig_period, servo_form
 
     plant = lti_plant(expr)
     out = claim(out)
@@ -164,7 +208,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                        f"{exc}\n")
         return 3, result
     pid, pid_reason = (None, "the design is the PID") if family == "PID" else comparison_pid(plant, spec, prefer)
-    t = iso.step_grid(spec.wc, None, delays=[tt for _, tt in (*plant.G.num_poly, *plant.G.den_poly)], name="--plant delay")
+    t, delay_note = plant_step_grid(plant.G, spec.wc)
     from ..lti.fotf import feedback
     from ..lti.timeresp import step, step_info
 
@@ -172,15 +216,37 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
     for lab, dd in (("design", d), ("PID", pid)):
         if dd is None:
             continue
-        y = step(feedback(dd.loop()), t)
+        y = step(feedback(step_model(dd.loop(), t)), t)
         steps[f"{lab}: exact FO closed loop" if lab == "design" else "integer PID, same w_c and phi_m"] = y
         infos[lab] = step_info(t, y, 1.0).to_dict()
-    over = {"design": iso.lti_overshoots(d.loop(), t)}
+        if lab == "design":
+            delay_note["response_error_estimate"] = error_estimate(t, y, delay_note)
+    over = {"design": iso.lti_overshoots(step_model(d.loop(), t), t)}
     if pid is not None:
-        over["PID"] = iso.lti_overshoots(pid.loop(), t)
+        over["PID"] = iso.lti_overshoots(step_model(pid.loop(), t), t)
     verdicts = [iso.verdict(DESIGN_FAMILIES[family].text + " design", over["design"], over.get("PID"), "exact FO loop")]
-    _plots(out, "", f"{family} on {expr}", d, pid, t, steps,
+    k = plot_span(t, infos.values())
+    _plots(out, "", f"{family} on {expr}", d, pid, t[:k], {lab: y[:k] for lab, y in steps.items()},
            {"design (exact)": over["design"], **({"PID (exact)": over["PID"]} if pid is not None else {})})
+    notes = degeneracy_notes(d.gains, plant.G, spec.wc)
+    # the rig: a servo-form plant runs as tuned.toml on paper 002's servo model
+    doc, why, operator = None, None, None
+    form = servo_form(plant.G)
+    h = rig_period(spec.wc, form[2])[0] if form else None
+    if DESIGN_FAMILIES[family].fractional and h is not None:
+        # plain Oustaloup first: the refined one of s^-lambda has a pole at s = 0 (z = 1), which the C export refuses
+        operator = choose_operator([d], "oustaloup", h)
+    base = None
+    if h is not None:
+        from ..sim.shipped import shipped_config
+
+        base = tuned_data(load_toml(shipped_config("lino_servo_piv"), "config", DesignError), [d.gains],
+                          operator and operator[:3], "plant_freq",
+                          f"{DESIGN_FAMILIES[family].text} by fopid tune freq --plant (w_c = {spec.wc:g} rad/s, "
+                          f"phi_m = {spec.pm_deg:g} deg) on {expr}")
+        if operator is None:
+            base["controller"].pop("operator", None)
+    doc, why = plant_config(plant.G, d, base, infos["design"])
     result = finite_or_none({
         "feasible": True, "plant": expr, **d.to_dict(),
         "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(), "conditions": pid.conditions,
@@ -188,11 +254,35 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                                                     "peaks": pid.evaluation["peaks"],
                                                     "phase_slope": pid.evaluation["phase_slope"]},
         "comparison_pid_reason": pid_reason, "pid_flat": _flat_pid_note(plant, spec) if family != "PID" else None,
-        "step": infos, "isodamping": {"gains": list(iso.GAINS), "overshoot_pct": over, "criterion_spread_pp": iso.SPREAD_PP},
-        "verdicts": verdicts})
+        "step": infos, "step_grid": {"samples": int(t.size), **delay_note},
+        "isodamping": {"gains": list(iso.GAINS), "overshoot_pct": over, "criterion_spread_pp": iso.SPREAD_PP},
+        "notes": notes, "verdicts": verdicts,
+        "operator": None if operator is None else {"method": operator[0], "order": operator[1], "band_rad_s": operator[2],
+                                                   "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
+        "rig": {"written": False, "why": why if doc is None else "being run (tuned.toml follows)"}})
+    # design.json and report.md first with the rig "being run", then tuned.toml and its run, then both again:
+    # a Ctrl-C in between leaves no tuned.toml without a report
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
+    if doc is not None:
+        result["rig"] = finite_or_none(_rig_run(out, doc, why, expr))
+        write_text(out / "design.json", strict_json(result) + "\n")
+        write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
     return (0 if d.evaluation["meets"] else 3), result
+
+
+def _margin_text(m: dict) -> str:
+    """PM, GM and delay margin of a margins dict (:meth:`fopid.runtime.lti.freq.Margins.to_dict`; a missing GM is
+    infinite: no phase crossover), in the one wording of every design report (``tune freq``, ``tune relay``)."""
+    return (f"PM {num(m['phase_margin_deg'], '.3f', 'deg', 'undefined (no gain crossover)')} at "
+            f"{num(m['gain_crossover'], '.4g', 'rad/s', 'no crossover')}, GM "
+            f"{num(m['gain_margin_db'], '.3f', 'dB', 'infinite (no phase crossover)')}, delay margin "
+            f"{num(m['delay_margin_s'], '.4g', 's', 'infinite')}")
+
+
+def _step_text(i: dict) -> str:
+    return (f"overshoot {num(i.get('overshoot_pct'), '.2f', '%')}, rise {num(i.get('rise_time'), '.3g', 's', 'not reached')}, "
+            f"2 % settling {num(i.get('settling_time'), '.3g', 's', 'not within the grid')}")
 
 
 def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
@@ -208,23 +298,69 @@ def _plant_report(expr, d: FreqDesign, pid, result) -> list[str]:
              f"Controller C(s) = {d.gains.fotf()}: {_gain_line(d.gains)}.", "",
              "Every condition evaluated afresh from these gains (FOTF of the controller, exact plant response):", ""]
     lines += _cond_rows(d.conditions)
-    lines += ["", f"Margins (every crossing, exact): PM {m['phase_margin_deg']:.3f} deg at {m['gain_crossover']} rad/s, "
-              f"GM {m['gain_margin_db']} dB, delay margin {m['delay_margin_s']} s; Ms {pk['ms']:.4f}, Mt {pk['mt']:.4f}.",
+    lines += ["", f"Margins (every crossing, exact): {_margin_text(m)}; Ms {num(pk['ms'], '.4f')}, Mt {num(pk['mt'], '.4f')}.",
               f"Search: {d.search['evaluations']} evaluations, {d.search.get('local_searches', 0)} local searches, "
               f"{d.search.get('verified', 0)} verified, {d.search['wall_s']:.3f} s.", ""]
+    if result.get("notes"):
+        lines += ["**The design degenerates:**", ""] + [f"- {n}" for n in result["notes"]] + [""]
     if pid is not None:
         lines += [f"Integer PID at the same w_c and phi_m (flattest by the same criterion): {_gain_line(pid.gains)}; "
                   f"phase slope {pid.evaluation['phase_slope']['slope_deg_per_decade']:.2f} deg/decade at w_c.", ""]
     pf = result.get("pid_flat")
     if pf is not None:
-        lines += [("A flat-phase integer PID exists: " + str(pf["controller"])) if pf["feasible"] else
+        lines += [("A flat-phase integer PID exists: " + _gain_dict_line(pf["controller"])) if pf["feasible"] else
                   f"A flat-phase integer PID: {pf['message']}", ""]
+    g = result["step_grid"]
+    lines += ["## Steps (exact FO closed loop)", "", f"Design: {_step_text(result['step']['design'])}."
+              + (f" Integer PID: {_step_text(result['step']['PID'])}." if "PID" in result["step"] else ""),
+              f"Time step h = {g['h_s']:.4g} s ({g['samples']} samples): "
+              + ("every delay a whole number of steps (exact up to the quadrature)." if g["exact"] else
+                 "delays between whole steps interpolated (" + ", ".join(f"{a:g} s = {b / g['h_s']:.0f} h + {f:.4g} h"
+                                                                         for a, b, f in g["interpolated"])
+                 + f": e^(-s tau) ~ (1 - f) e^(-s k h) + f e^(-s (k+1) h)); the response errs by at most about "
+                 f"{num(g.get('response_error_estimate'), '.2g')} of the unit step (f (1 - f) x max |second "
+                 "difference of y|, docs/frequency_design.md)."), ""]
     lines += ["## Iso-damping, measured", "", "| plant gain k | " + " | ".join(f"{k:g}" for k in iso.GAINS) + " |",
               "|---|" + "---|" * len(iso.GAINS)]
     for lab, vals in result["isodamping"]["overshoot_pct"].items():
         lines.append(f"| overshoot [%], {lab} | " + " | ".join("unstable" if v is None else f"{v:.2f}" for v in vals) + " |")
-    lines += [""] + table(result["verdicts"]) + ["", "![bode](bode.png)", "![nyquist](nyquist.png)", "![step](step.png)",
-                                                 "![isodamping](isodamping.png)"]
+    lines += [""] + table(result["verdicts"]) + [""]
+    lines += _rig_lines(result)
+    lines += ["", "![bode](bode.png)", "![nyquist](nyquist.png)", "![step](step.png)", "![isodamping](isodamping.png)"]
+    return lines
+
+
+def _gain_dict_line(c: dict) -> str:
+    keys = [("Kp", "V/rad"), ("Ti", "s^lambda"), ("Td", "s^alpha"), ("lam", ""), ("alpha", "")]
+    return ", ".join(f"{k} = {num(c[k], '.6g', u)}" for k, u in keys if c.get(k) is not None)
+
+
+def _rig_lines(result) -> list[str]:
+    rig = result["rig"]
+    lines = ["## The rig: tuned.toml", ""]
+    if not rig.get("written"):
+        return lines + [f"No tuned.toml: {rig['why']}.", ""]
+    op = result.get("operator")
+    mt = rig["metrics"]
+    lines += [f"`tuned.toml` runs the design on paper 002's servo model (`lino_servo`, K_E and T_E of the plant) at "
+              f"{rig['why']}; 16-bit DAC of +-10 V, {ENCODER_COUNTS}-count encoder, +-10 V saturation"
+              + (f"; FO operator {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "
+                 f"{op['band_rad_s'][1]:.4g}] rad/s" if op else "") + ". `fopid simulate`, `fopid analyze` and "
+              "`fopid export controller` take it from any folder.", "",
+              f"Its [spec]: the exact FO loop's overshoot + {RIG_OVERSHOOT_PP:g} pp and 2 % settling time x "
+              f"{RIG_SETTLING_FACTOR:g}, |steady-state error| <= {ESS_SHARE:.0%} of the step r = {rig['r_rad']:.3g} rad (the largest "
+              f"step <= 1 rad whose peak command is at most {STEP_SHARE:.0%} of the saturation: a linear step). As `fopid simulate tuned.toml` runs it "
+              f"(measured now): overshoot {num(mt.get('overshoot_pct'), '.2f', '%')}, settling "
+              f"{num(mt.get('settling_time_s'), '.3g', 's', 'not within the run')}, peak command "
+              f"{num(mt.get('peak_command_v'), '.3g', 'V')}" + (f", stopped: {rig['stopped']}" if rig.get("stopped") else "")
+              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}.", "",
+              "| clause of tuned.toml's [spec] | measured | limit | verdict |", "|---|---|---|---|"]
+    for k, c in rig["clauses"].items():
+        unit = CLAUSES[k].unit if k in CLAUSES else ""
+        lines.append(f"| {CLAUSES[k].text if k in CLAUSES else k} | {num(c['value'], '.4g', unit, 'not measured')} | "
+                     f"{CLAUSES[k].op if k in CLAUSES else '<='} {num(c['limit'], '.4g', unit)} | "
+                     f"{'holds' if c['holds'] else 'does not hold'} |")
+    lines += [""]
     return lines
 
 
@@ -299,6 +435,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from ..sim.verdicts import table
+    from .plant_tuned import degeneracy_notes
 
     config = Path(config)
     ex = load_experiment(config)
@@ -403,7 +540,8 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         verdicts += [v_lti, v_rig]
         bar.update()
         suffix = f"_joint{j + 1}"
-        _plots(out, suffix, f"joint {j + 1} ({names[j]})", d, pid, t, series,
+        k = plot_span(t, [step_fo, step_pid, met_t["joints"][j]])  # the transient, not the whole run
+        _plots(out, suffix, f"joint {j + 1} ({names[j]})", d, pid, t[:k], {lab: v[:k] for lab, v in series.items()},
                {"design, exact": over_fo, **({"PID, exact": over_pid} if over_pid else {}),
                 "design, rig": rig_fo, **({"PID, rig": rig_pid} if rig_pid else {})})
         bar.update()
@@ -413,7 +551,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                                                                     "conditions": pid.conditions,
                                                                     "margins": pid.evaluation["margins"],
                                                                     "phase_slope": pid.evaluation["phase_slope"]},
-                       "comparison_pid_reason": pid_reason,
+                       "comparison_pid_reason": pid_reason, "notes": degeneracy_notes(d.gains, pl.G, sp.wc),
                        "pid_flat": _flat_pid_note(pl, sp) if family != "PID" else None,
                        "step": {"exact": step_fo, "pid_exact": step_pid,
                                 "rig": {k: v for k, v in met_t["joints"][j].items() if k != "specification"},
@@ -461,13 +599,15 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
                   "| " + " | ".join("-" if c[k] is None else f"{c[k]:.6g}" for k in ("Kp", "Ti", "Td", "lam", "alpha")) + " |",
                   ""]
         lines += _cond_rows(jj["conditions"])
+        if jj.get("notes"):
+            lines += ["", "**The design degenerates:**", ""] + [f"- {n}" for n in jj["notes"]]
         m = jj["margins"]
         sm = jj["implemented_sampled_loop"]["margins"]
         im = jj["implementation"]
-        lines += ["", f"Design loop: PM {m['phase_margin_deg']:.3f} deg at {m['gain_crossover']:.4g} rad/s, GM "
-                  f"{m['gain_margin_db']} dB. Implemented sampled loop (the controller's discrete law, exact ZOH plant, "
-                  f"delay): PM {sm['phase_margin_deg']} deg at {sm['gain_crossover']} rad/s, GM {sm['gain_margin_db']} dB, "
-                  f"closed-loop stable {jj['implemented_sampled_loop']['stable']}.",
+        st_ = jj["implemented_sampled_loop"]["stable"]
+        lines += ["", f"Design loop: {_margin_text(m)}. Implemented sampled loop (the controller's discrete law, exact "
+                  f"ZOH plant, delay): {_margin_text(sm)}, closed-loop stable "
+                  f"{'yes' if st_ else 'no' if st_ is False else 'unknown (no poles computed)'}.",
                   f"Implementation: {im.get('method') or 'integer terms (exact)'}"
                   + (f", discretized law: max phase error {im['discrete_max_phase_error_deg']:.3f} deg, magnitude "
                      f"{im['discrete_max_mag_error_db']:.3f} dB over [{im['discrete_range_rad_s'][0]:.4g}, "
