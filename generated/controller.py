@@ -24,18 +24,18 @@ FRACTIONAL = frozenset(['PDa', 'PIl', 'PIlDa'])
 MODES = ['paper', 'feedback']
 OPERATOR_KINDS = ['none', 'gl-short', 'sos', 'gl-full']
 
-CONFIG_SIZE = 32789
-STATE_SIZE = 32774
+CONFIG_SIZE = 32795
+STATE_SIZE = 32776
 #: Joints of one step_n call, at most (FOPID_CTRL_MAX_JOINTS).
 MAX_JOINTS = 12
-#: Offset of each configuration field: family (index into FAMILIES); mode (0 paper, 1 feedback); kp (K_p [V/rad]); ki (K_i = K_p/T_i [V/(rad s)] (fractional: V/(rad s^lambda))); kd (K_d = K_p T_d [V s/rad] (fractional: V s^alpha/rad)); alpha (derivative order); lam (integral order); u_min (saturation [V]); u_max (saturation [V]); period (T [s]); paper_c (1/Gamma constants of the paper closed forms (paper_constants)); d_kind (derivative operator: 0 none, 1 gl-short, 2 sos, 3 gl-full); d_len (GL weights or SOS sections); d_scale (GL scale T^-alpha); i_kind (integral operator kind); i_len (GL weights or SOS sections); i_scale (GL scale T^lambda); on_bad_sample (a bad sample's command: 0 zero, 1 hold); d_coef (GL weights or SOS rows of the derivative operator); i_coef (GL weights or SOS rows of the integral operator).
-CONFIG = { "family": 0, "mode": 1, "kp": 2, "ki": 3, "kd": 4, "alpha": 5, "lam": 6, "u_min": 7, "u_max": 8, "period": 9, "paper_c": 10, "d_kind": 14, "d_len": 15, "d_scale": 16, "i_kind": 17, "i_len": 18, "i_scale": 19, "on_bad_sample": 20, "d_coef": 21, "i_coef": 16405, }
-#: Offset of each state field: k (samples taken); e_prev (previous error [rad]); integ (integer-order integral [rad s]); sat_prev (previous output saturation: -1, 0, +1); u_prev (the last good sample's command [V] (hold)); t_prev (the last good sample's time [s]); d_state (derivative operator state); i_state (integral operator state).
-STATE = { "k": 0, "e_prev": 1, "integ": 2, "sat_prev": 3, "u_prev": 4, "t_prev": 5, "d_state": 6, "i_state": 16390, }
+#: Offset of each configuration field: family (index into FAMILIES); mode (0 paper, 1 feedback); kp (K_p [V/rad]); ki (K_i = K_p/T_i [V/(rad s)] (fractional: V/(rad s^lambda))); kd (K_d = K_p T_d [V s/rad] (fractional: V s^alpha/rad)); alpha (derivative order); lam (integral order); u_min (saturation [V]); u_max (saturation [V]); period (T [s]); paper_c (1/Gamma constants of the paper closed forms (paper_constants)); d_kind (derivative operator: 0 none, 1 gl-short, 2 sos, 3 gl-full); d_len (GL weights or SOS sections); d_scale (GL scale T^-alpha); i_kind (integral operator kind); i_len (GL weights or SOS sections); i_scale (GL scale T^lambda); on_bad_sample (a bad sample's command: 0 zero, 1 hold); d_coef (GL weights or SOS rows of the derivative operator); i_coef (GL weights or SOS rows of the integral operator); b (setpoint weight of the P term: K_p (b r - y) (1: K_p e)); c (setpoint weight of the D term: D of (c r - y) (1: D of e)); d_p (integer-order D filter pole p = tau_f/(tau_f + T), tau_f = T_d/N (0: no filter)); ff_fc (friction feedforward F_c [V] (0: none)); ff_v (its smoothing velocity v_eps [rad/s]); ff_itau (1/tau_e [1/s]: the error's share of the demanded velocity r' + e/tau_e).
+CONFIG = { "family": 0, "mode": 1, "kp": 2, "ki": 3, "kd": 4, "alpha": 5, "lam": 6, "u_min": 7, "u_max": 8, "period": 9, "paper_c": 10, "d_kind": 14, "d_len": 15, "d_scale": 16, "i_kind": 17, "i_len": 18, "i_scale": 19, "on_bad_sample": 20, "d_coef": 21, "i_coef": 16405, "b": 32789, "c": 32790, "d_p": 32791, "ff_fc": 32792, "ff_v": 32793, "ff_itau": 32794, }
+#: Offset of each state field: k (samples taken); e_prev (previous error [rad]); integ (integer-order integral [rad s]); sat_prev (previous output saturation: -1, 0, +1); u_prev (the last good sample's command [V] (hold)); t_prev (the last good sample's time [s]); d_filt (the filtered integer-order D of the previous sample); r_prev (previous reference [rad]); d_state (derivative operator state); i_state (integral operator state).
+STATE = { "k": 0, "e_prev": 1, "integ": 2, "sat_prev": 3, "u_prev": 4, "t_prev": 5, "d_filt": 6, "r_prev": 7, "d_state": 8, "i_state": 16392, }
 #: `fopid export controller`: the precisions of the generated law kernels, and the switches
 #: (FX_<name>, 0 or 1) that the export's <prefix>controller_config.h must define for them.
 EXPORT_PRECISIONS = ['double', 'float']
-EXPORT_SWITCHES = ['HAS_I', 'HAS_D', 'FRACTIONAL', 'SATURATED', 'D_SOS', 'D_GL', 'I_SOS', 'I_GL', 'SOS_STATE_SPACE', 'RUNTIME_PARAMS', 'HOLD_ON_BAD_SAMPLE']
+EXPORT_SWITCHES = ['HAS_I', 'HAS_D', 'FRACTIONAL', 'SATURATED', 'D_SOS', 'D_GL', 'I_SOS', 'I_GL', 'SOS_STATE_SPACE', 'RUNTIME_PARAMS', 'HOLD_ON_BAD_SAMPLE', 'SETPOINT_WEIGHTS', 'D_FILTER', 'FRICTION_FF']
 #: Status codes of the generated C (fopid_status.h: FOPID_<name>); the code is the index.
 STATUS = { "OK": 0, "EINVAL": 1, "ENONFINITE": 2, "ECAPACITY": 3, "EBADSAMPLE": 4, }
 #: The bad-sample rule (step_n, and the export's step): a sample is bad when t is not finite, or any

@@ -45,6 +45,9 @@ static int fopid_ctrl_law(const double *cfg, double t, double r, double y, doubl
     const double h = cfg[FOPID_CTRL_CFG_PERIOD];
     const long long k = (long long)state[FOPID_CTRL_ST_K];
     const double e = r - y;
+    /* two degrees of freedom: K_p (b r - y) and D of (c r - y); b = c = 1: e (control_law.j2) */
+    const double ep = cfg[FOPID_CTRL_CFG_B] != 1.0 ? cfg[FOPID_CTRL_CFG_B] * r - y : e;
+    const double ed = cfg[FOPID_CTRL_CFG_C] != 1.0 ? cfg[FOPID_CTRL_CFG_C] * r - y : e;
     const int has_i = FOPID_CTRL_HAS_I(family), has_d = FOPID_CTRL_HAS_D(family);
     const int fractional = FOPID_CTRL_FRACTIONAL(family);
     double I = 0.0, D = 0.0, v, rc_paper[2];
@@ -66,24 +69,45 @@ static int fopid_ctrl_law(const double *cfg, double t, double r, double y, doubl
         if (rc) return rc;
         D = rc_paper[0];
         I = rc_paper[1];
+        if (cfg[FOPID_CTRL_CFG_C] != 1.0) {
+            /* D of (c r - y): the closed form in c r (y is the closed form's integration variable) */
+            const double cr = cfg[FOPID_CTRL_CFG_C] * r;
+            rc = fopid_controller_paper_terms(&T, &cr, p, rc_paper);
+            if (rc) return rc;
+            D = rc_paper[0];
+        }
+        /* the derivative filter of the closed form: (1 - p)^alpha (1 - p z^-1)^-alpha as a GL ring in the
+         * d operator's slots (runtime/sim/dfilter.py; d_kind 0: no filter) */
+        if (has_d && cfg[FOPID_CTRL_CFG_D_KIND] != FOPID_CTRL_OP_NONE) {
+            rc = fopid_ctrl_operator(cfg[FOPID_CTRL_CFG_D_KIND], cfg[FOPID_CTRL_CFG_D_LEN], cfg[FOPID_CTRL_CFG_D_SCALE],
+                    cfg + FOPID_CTRL_CFG_D_COEF, k, D, state + FOPID_CTRL_ST_D_STATE, &D);
+            if (rc) return rc;
+        }
     } else if (fractional) {
         if (has_d) rc = fopid_ctrl_operator(cfg[FOPID_CTRL_CFG_D_KIND], cfg[FOPID_CTRL_CFG_D_LEN],
-                cfg[FOPID_CTRL_CFG_D_SCALE], cfg + FOPID_CTRL_CFG_D_COEF, k, e, state + FOPID_CTRL_ST_D_STATE, &D);
+                cfg[FOPID_CTRL_CFG_D_SCALE], cfg + FOPID_CTRL_CFG_D_COEF, k, ed, state + FOPID_CTRL_ST_D_STATE, &D);
         if (rc) return rc;
         if (has_i) rc = fopid_ctrl_operator(cfg[FOPID_CTRL_CFG_I_KIND], cfg[FOPID_CTRL_CFG_I_LEN],
                 cfg[FOPID_CTRL_CFG_I_SCALE], cfg + FOPID_CTRL_CFG_I_COEF, k, e_int, state + FOPID_CTRL_ST_I_STATE, &I);
         if (rc) return rc;
     } else {
-        if (has_d) D = k > 0 ? (e - state[FOPID_CTRL_ST_E_PREV]) / h : 0.0;
+        if (has_d) {
+            D = k > 0 ? (ed - state[FOPID_CTRL_ST_E_PREV]) / h : 0.0;
+            if (cfg[FOPID_CTRL_CFG_D_P] > 0.0) {
+                D = cfg[FOPID_CTRL_CFG_D_P] * state[FOPID_CTRL_ST_D_FILT] + (1.0 - cfg[FOPID_CTRL_CFG_D_P]) * D;
+                state[FOPID_CTRL_ST_D_FILT] = D;
+            }
+        }
         if (has_i) {
             state[FOPID_CTRL_ST_INTEG] += h * e_int;
             I = state[FOPID_CTRL_ST_INTEG];
         }
     }
-    v = cfg[FOPID_CTRL_CFG_KP] * e;
+    v = cfg[FOPID_CTRL_CFG_KP] * ep;
     if (has_i) v += cfg[FOPID_CTRL_CFG_KI] * I;
     if (has_d) v += cfg[FOPID_CTRL_CFG_KD] * D;
     if (!isfinite(v)) return FOPID_ENONFINITE;
+    if (cfg[FOPID_CTRL_CFG_FF_FC] > 0.0) v += cfg[FOPID_CTRL_CFG_FF_FC] * tanh(((k > 0 ? (r - state[FOPID_CTRL_ST_R_PREV]) / h : 0.0) + cfg[FOPID_CTRL_CFG_FF_ITAU] * e) / cfg[FOPID_CTRL_CFG_FF_V]);
     if (v > cfg[FOPID_CTRL_CFG_U_MAX]) {
         v = cfg[FOPID_CTRL_CFG_U_MAX];
         state[FOPID_CTRL_ST_SAT_PREV] = 1.0;
@@ -93,7 +117,8 @@ static int fopid_ctrl_law(const double *cfg, double t, double r, double y, doubl
     } else {
         state[FOPID_CTRL_ST_SAT_PREV] = 0.0;
     }
-    state[FOPID_CTRL_ST_E_PREV] = e;
+    state[FOPID_CTRL_ST_E_PREV] = ed;  /* the D term's input (e when c = 1) */
+    state[FOPID_CTRL_ST_R_PREV] = r;
     state[FOPID_CTRL_ST_K] = (double)(k + 1);
     *u = v;
     return FOPID_OK;

@@ -27,7 +27,7 @@ extern "C" {
 int fopid_controller_paper_terms(const double *T, const double *r, const double *p, double *R);
 
 /* Layout of one joint's configuration (doubles). */
-#define FOPID_CTRL_CFG_SIZE 32789
+#define FOPID_CTRL_CFG_SIZE 32795
 #define FOPID_CTRL_CFG_FAMILY 0
 #define FOPID_CTRL_CFG_MODE 1
 #define FOPID_CTRL_CFG_KP 2
@@ -48,16 +48,24 @@ int fopid_controller_paper_terms(const double *T, const double *r, const double 
 #define FOPID_CTRL_CFG_ON_BAD_SAMPLE 20
 #define FOPID_CTRL_CFG_D_COEF 21
 #define FOPID_CTRL_CFG_I_COEF 16405
+#define FOPID_CTRL_CFG_B 32789
+#define FOPID_CTRL_CFG_C 32790
+#define FOPID_CTRL_CFG_D_P 32791
+#define FOPID_CTRL_CFG_FF_FC 32792
+#define FOPID_CTRL_CFG_FF_V 32793
+#define FOPID_CTRL_CFG_FF_ITAU 32794
 /* Layout of one joint's state (doubles). */
-#define FOPID_CTRL_STATE_SIZE 32774
+#define FOPID_CTRL_STATE_SIZE 32776
 #define FOPID_CTRL_ST_K 0
 #define FOPID_CTRL_ST_E_PREV 1
 #define FOPID_CTRL_ST_INTEG 2
 #define FOPID_CTRL_ST_SAT_PREV 3
 #define FOPID_CTRL_ST_U_PREV 4
 #define FOPID_CTRL_ST_T_PREV 5
-#define FOPID_CTRL_ST_D_STATE 6
-#define FOPID_CTRL_ST_I_STATE 16390
+#define FOPID_CTRL_ST_D_FILT 6
+#define FOPID_CTRL_ST_R_PREV 7
+#define FOPID_CTRL_ST_D_STATE 8
+#define FOPID_CTRL_ST_I_STATE 16392
 /* Controller families (cfg[FAMILY]; fopid.generated.controller.FAMILIES). */
 #define FOPID_CTRL_P 0
 #define FOPID_CTRL_PD 1

@@ -63,9 +63,9 @@ static PyObject *py_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "y: expected a number");
         return NULL;
     }
-    if (fopid_vec(args[0], &b[nb], 32789, 0, 0, "cfg") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], 32795, 0, 0, "cfg") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[4], &b[nb], 32774, 1, 0, "state") < 0) goto fail;
+    if (fopid_vec(args[4], &b[nb], 32776, 1, 0, "state") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[5], &b[nb], 1, 1, 0, "u") < 0) goto fail;
     ++nb;
@@ -98,13 +98,13 @@ static PyObject *py_step_n(PyObject *self, PyObject *const *args, Py_ssize_t nar
     }
     if (fopid_int_arg(args[4], 1, FOPID_CTRL_MAX_JOINTS, "n", &iv) < 0) return NULL;
     n = (int)iv;
-    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32789, 0, 0, "cfg") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32795, 0, 0, "cfg") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], n, 0, 0, "r") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[2], &b[nb], n, 0, 0, "y") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n * 32774, 1, 0, "state") < 0) goto fail;
+    if (fopid_vec(args[5], &b[nb], (Py_ssize_t)n * 32776, 1, 0, "state") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[6], &b[nb], n, 1, 0, "u") < 0) goto fail;
     ++nb;
@@ -130,9 +130,9 @@ static PyObject *py_reset_n(PyObject *self, PyObject *const *args, Py_ssize_t na
     }
     if (fopid_int_arg(args[1], 1, FOPID_CTRL_MAX_JOINTS, "n", &iv) < 0) return NULL;
     n = (int)iv;
-    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32789, 0, 0, "cfg") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n * 32795, 0, 0, "cfg") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n * 32774, 1, 0, "state") < 0) goto fail;
+    if (fopid_vec(args[2], &b[nb], (Py_ssize_t)n * 32776, 1, 0, "state") < 0) goto fail;
     ++nb;
     rc = fopid_controller_reset_n((const double *)b[0].buf, n, (double *)b[1].buf);
     while (nb > 0) PyBuffer_Release(&b[--nb]);

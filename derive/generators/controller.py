@@ -11,6 +11,10 @@ u = K_p e + K_i I + K_d D,  e = r - y,  K_i = K_p/T_i,  K_d = K_p T_d  ([R] eqs.
 - fractional terms, mode ``feedback``: D^alpha e and I^lambda e (= D^-lambda e) through
   a discrete operator of the fractional-operators module (Grunwald-Letnikov, or a
   discretized rational approximation as second-order sections).
+- two degrees of freedom, a derivative filter, a friction feedforward (docs/controllers.md):
+  u = K_p (b r - y) + K_i I[e] + K_d D_f[c r - y] + F_c tanh((r' + e/tau_e)/v_eps), before
+  saturation; D_f the derivative with its high-frequency gain bounded at K_p N (integer order: the
+  first-order filter here; fractional order: in the operator's coefficients, runtime/sim/dfilter.py);
 - output saturation [u_min, u_max] with conditional integration as anti-windup:
   while the previous output was saturated and the error pushes further into the
   limit, the integral term (integer or fractional) is fed 0 instead of e.
@@ -64,6 +68,9 @@ EXPORT_SWITCHES = (
     ("SOS_STATE_SPACE", "sections as state space (rows b0, b1 - a1 b0, b2 - a2 b0, 1, a1, a2); 0: TDF-II"),
     ("RUNTIME_PARAMS", "step takes a params struct; 0: it reads the constants FX_CONST(PARAMS)"),
     ("HOLD_ON_BAD_SAMPLE", "a bad sample commands the last good sample's u; 0: it commands 0 V"),
+    ("SETPOINT_WEIGHTS", "two degrees of freedom: K_p (b r - y), D of (c r - y) (b, c); 0: b = c = 1"),
+    ("D_FILTER", "integer-order D through the first-order filter D_f = p D_f' + (1 - p) D (d_p); 0: none"),
+    ("FRICTION_FF", "the Coulomb feedforward F_c tanh((r' + e/tau_e)/v_eps) (ff_fc, ff_v, ff_itau); 0: none"),
 )
 COEF_SIZE = max(GL_CAPACITY, 6 * SOS_MAX_SECTIONS)
 STATE_OP_SIZE = max(GL_CAPACITY, 2 * SOS_MAX_SECTIONS)
@@ -84,12 +91,20 @@ CONFIG_LAYOUT = [
     ("on_bad_sample", 1, "a bad sample's command: " + ", ".join(f"{i} {r}" for i, r in enumerate(BAD_SAMPLE_RULES))),
     ("d_coef", COEF_SIZE, "GL weights or SOS rows of the derivative operator"),
     ("i_coef", COEF_SIZE, "GL weights or SOS rows of the integral operator"),
+    # docs/controllers.md, "derivative filter and setpoint weights", "friction compensation"
+    ("b", 1, "setpoint weight of the P term: K_p (b r - y) (1: K_p e)"),
+    ("c", 1, "setpoint weight of the D term: D of (c r - y) (1: D of e)"),
+    ("d_p", 1, "integer-order D filter pole p = tau_f/(tau_f + T), tau_f = T_d/N (0: no filter)"),
+    ("ff_fc", 1, "friction feedforward F_c [V] (0: none)"),
+    ("ff_v", 1, "its smoothing velocity v_eps [rad/s]"),
+    ("ff_itau", 1, "1/tau_e [1/s]: the error's share of the demanded velocity r' + e/tau_e"),
 ]
 #: Flat state of one joint controller.
 STATE_LAYOUT = [
     ("k", 1, "samples taken"), ("e_prev", 1, "previous error [rad]"), ("integ", 1, "integer-order integral [rad s]"),
     ("sat_prev", 1, "previous output saturation: -1, 0, +1"),
     ("u_prev", 1, "the last good sample's command [V] (hold)"), ("t_prev", 1, "the last good sample's time [s]"),
+    ("d_filt", 1, "the filtered integer-order D of the previous sample"), ("r_prev", 1, "previous reference [rad]"),
     ("d_state", STATE_OP_SIZE, "derivative operator state"), ("i_state", STATE_OP_SIZE, "integral operator state"),
 ]
 

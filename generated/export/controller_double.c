@@ -18,6 +18,9 @@
  *   FX_SOS_STATE_SPACE       sections as state space (rows b0, b1 - a1 b0, b2 - a2 b0, 1, a1, a2); 0: TDF-II
  *   FX_RUNTIME_PARAMS        step takes a params struct; 0: it reads the constants FX_CONST(PARAMS)
  *   FX_HOLD_ON_BAD_SAMPLE    a bad sample commands the last good sample's u; 0: it commands 0 V
+ *   FX_SETPOINT_WEIGHTS      two degrees of freedom: K_p (b r - y), D of (c r - y) (b, c); 0: b = c = 1
+ *   FX_D_FILTER              integer-order D through the first-order filter D_f = p D_f' + (1 - p) D (d_p); 0: none
+ *   FX_FRICTION_FF           the Coulomb feedforward F_c tanh((r' + e/tau_e)/v_eps) (ff_fc, ff_v, ff_itau); 0: none
  * and the constants FX_CONST(PARAMS); the sizes are FX_CONST(N_JOINTS), D_SECTIONS, I_SECTIONS, D_WEIGHTS,
  * I_WEIGHTS and PERIOD_S, the bound INPUT_LIMIT and the status codes OK, ENONFINITE and EBADSAMPLE of
  * <prefix>controller.h.
@@ -52,6 +55,12 @@ void FX_NAME(init)(fx_state *s)
         s->sat_prev[j] = 0;
         s->e_prev[j] = 0.0;
         s->u_prev[j] = 0.0;
+#if FX_D_FILTER
+        s->d_filt[j] = 0.0;
+#endif
+#if FX_FRICTION_FF
+        s->r_prev[j] = 0.0;
+#endif
 #if FX_HAS_I && !FX_FRACTIONAL
         s->integ[j] = 0.0;
 #endif
@@ -171,6 +180,18 @@ int FX_NAME(step)(fx_state *s, double t, const double r[], const double y[], dou
     }
     for (j = 0; j < FX_CONST(N_JOINTS); ++j) {
         const double e = r[j] - y[j];
+#if FX_SETPOINT_WEIGHTS
+        /* two degrees of freedom: K_p (b r - y) and D of (c r - y) (control_law.j2) */
+        const double ep = p->b[j] != 1.0 ? p->b[j] * r[j] - y[j] : e;
+#if FX_HAS_D
+        const double ed = p->c[j] != 1.0 ? p->c[j] * r[j] - y[j] : e;
+#endif
+#else
+        const double ep = e;
+#if FX_HAS_D
+        const double ed = e;
+#endif
+#endif
         double v;
 #if FX_HAS_D
         double D;
@@ -181,11 +202,15 @@ int FX_NAME(step)(fx_state *s, double t, const double r[], const double y[], dou
         double I;
 #endif
 #if FX_D_SOS
-        D = fx_sos(p->d_sos[j], FX_CONST(D_SECTIONS), s->d_z[j], e);
+        D = fx_sos(p->d_sos[j], FX_CONST(D_SECTIONS), s->d_z[j], ed);
 #elif FX_D_GL
-        D = fx_gl(p->d_w[j], p->d_scale[j], s->d_hist[j], FX_CONST(D_WEIGHTS), s->d_pos, d_count, e);
+        D = fx_gl(p->d_w[j], p->d_scale[j], s->d_hist[j], FX_CONST(D_WEIGHTS), s->d_pos, d_count, ed);
 #elif FX_HAS_D
-        D = s->started ? (e - s->e_prev[j]) / FX_CONST(PERIOD_S) : 0.0;
+        D = s->started ? (ed - s->e_prev[j]) / FX_CONST(PERIOD_S) : 0.0;
+#if FX_D_FILTER
+        D = p->d_p[j] * s->d_filt[j] + (1.0 - p->d_p[j]) * D;
+        s->d_filt[j] = D;
+#endif
 #endif
 #if FX_I_SOS
         I = fx_sos(p->i_sos[j], FX_CONST(I_SECTIONS), s->i_z[j], e_int);
@@ -195,7 +220,7 @@ int FX_NAME(step)(fx_state *s, double t, const double r[], const double y[], dou
         s->integ[j] += FX_CONST(PERIOD_S) * e_int;
         I = s->integ[j];
 #endif
-        v = p->kp[j] * e;
+        v = p->kp[j] * ep;
 #if FX_HAS_I
         v += p->ki[j] * I;
 #endif
@@ -203,6 +228,10 @@ int FX_NAME(step)(fx_state *s, double t, const double r[], const double y[], dou
         v += p->kd[j] * D;
 #endif
         if (!isfinite(v)) break;
+#if FX_FRICTION_FF
+        v += p->ff_fc[j] * tanh(((s->started ? (r[j] - s->r_prev[j]) / FX_CONST(PERIOD_S) : 0.0) + p->ff_itau[j] * e) / p->ff_v[j]);
+        s->r_prev[j] = r[j];
+#endif
 #if FX_SATURATED
         if (v > p->u_max[j]) {
             v = p->u_max[j];
@@ -214,7 +243,11 @@ int FX_NAME(step)(fx_state *s, double t, const double r[], const double y[], dou
             s->sat_prev[j] = 0;
         }
 #endif
+#if FX_HAS_D
+        s->e_prev[j] = ed;  /* the D term's input (e when c = 1) */
+#else
         s->e_prev[j] = e;
+#endif
         u[j] = v;
     }
     if (j < FX_CONST(N_JOINTS)) {

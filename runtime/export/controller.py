@@ -220,6 +220,19 @@ def describe(ex: Experiment, precision: str, prefix: str, runtime_params: bool, 
                 vals[f"{term}_gl"] = [c[o[f"{term}_coef"]:o[f"{term}_coef"] + n].tolist() for c in cfgs]
                 vals[f"{term}_scale"] = [c[o[f"{term}_scale"]] for c in cfgs]
                 d[f"{term}_weights"] = n
+    # beyond the paper's law (docs/controllers.md): setpoint weights, the integer-order D filter (a
+    # fractional one is in the operator's coefficients above) and the friction feedforward
+    b, c = [x[o["b"]] for x in cfgs], [x[o["c"]] for x in cfgs]
+    d["setpoint_weights"] = any(v != 1.0 for v in b + c)
+    if d["setpoint_weights"]:
+        vals["b"], vals["c"] = b, c
+    d["d_filter"] = d["has_d"] and not fractional and any(x[o["d_p"]] > 0.0 for x in cfgs)
+    if d["d_filter"]:
+        vals["d_p"] = [x[o["d_p"]] for x in cfgs]
+    d["friction_ff"] = any(x[o["ff_fc"]] > 0.0 for x in cfgs)
+    if d["friction_ff"]:
+        vals["ff_fc"], vals["ff_v"], vals["ff_itau"] = ([x[o[k]] for x in cfgs] for k in ("ff_fc", "ff_v", "ff_itau"))
+    d["derivative_filter_n"] = [j.derivative_filter_n for j in joints]
     d["values"] = vals
     return d
 
@@ -232,7 +245,7 @@ def template_context(d: dict) -> dict:
     ctx.update(P=d["prefix"], PU=d["prefix"].upper(), real="double" if prec == "double" else "float",
                zero=lit(0.0), period_lit=lit(d["period"]), period_repr=repr(d["period"]))
     v = d["values"]
-    for k in ("kp", "ki", "kd", "u_min", "u_max", "d_scale", "i_scale"):
+    for k in ("kp", "ki", "kd", "u_min", "u_max", "d_scale", "i_scale", "b", "c", "d_p", "ff_fc", "ff_v", "ff_itau"):
         if k in v and (k not in ("u_min", "u_max") or d["saturated"]):
             ctx[k] = [lit(x) for x in v[k]]
     for k in ("d_sos", "i_sos"):
@@ -252,7 +265,8 @@ def switches(d: dict) -> dict[str, bool]:
     on = {"HAS_I": d["has_i"], "HAS_D": d["has_d"], "FRACTIONAL": d["fractional"], "SATURATED": d["saturated"],
           "D_SOS": "d_sos" in v, "D_GL": "d_gl" in v, "I_SOS": "i_sos" in v, "I_GL": "i_gl" in v,
           "SOS_STATE_SPACE": d["realization"] == "sections-state-space", "RUNTIME_PARAMS": d["runtime_params"],
-          "HOLD_ON_BAD_SAMPLE": d["on_bad_sample"] == "hold"}
+          "HOLD_ON_BAD_SAMPLE": d["on_bad_sample"] == "hold", "SETPOINT_WEIGHTS": d.get("setpoint_weights", False),
+          "D_FILTER": d.get("d_filter", False), "FRICTION_FF": d.get("friction_ff", False)}
     if set(on) != set(gc.EXPORT_SWITCHES):  # the kernel's table changed: say so instead of compiling a wrong law
         raise RuntimeError(f"export switches {sorted(on)} differ from the generated kernel's {gc.EXPORT_SWITCHES}")
     return {k: bool(on[k]) for k in gc.EXPORT_SWITCHES}

@@ -36,8 +36,10 @@ from fopid.generated import controller as gc
 from fopid.generated import servoio
 
 from ..sim.bounds import NOISE_STD, Bounds, echo
+from ..sim import dfilter
 from ..sim.tomlfile import MAX_DEPTH, load_toml, too_deep
-from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, JointController, OperatorSpec, config_vector,
+from ..sim.controllers import (FAMILIES, FF_BOUNDS, FILTER_BOUNDS, FRACTIONAL, GAIN_BOUNDS, OPERATORS, WEIGHT_BOUNDS,
+                               FrictionCompensation, JointController, OperatorSpec, config_vector,
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
@@ -191,6 +193,30 @@ class OperatorSection(_Section):
     prewarp: Num(0, BAND_LIMITS[1], lo_open=True, unit="rad/s") | None = OperatorSpec.prewarp
 
 
+def _bounded(b: Bounds):
+    return Num(b.lo, b.hi, b.lo_open, b.hi_open, b.unit)
+
+
+class FrictionCompensationSection(_Section):
+    """``[controller.friction_compensation]`` (docs/controllers.md): u_ff = F_c tanh(v/v_eps)."""
+
+    coulomb_v: PerJoint(_bounded(FF_BOUNDS["coulomb_v"]))
+    velocity_rad_s: PerJoint(_bounded(FF_BOUNDS["velocity_rad_s"])) = per_joint(FrictionCompensation.velocity_rad_s)
+    error_time_s: PerJoint(_bounded(FF_BOUNDS["error_time_s"])) | None = None
+
+
+def _friction_table(v):
+    # `friction_compensation = true` will mean "the config's [friction].coulomb_v" once configs carry a
+    # [friction] table (issue 27.1); until then a table with the numbers is required
+    if v is False:
+        return None
+    if v is True:
+        raise PydanticCustomError("expected", "true (the config's [friction] values) is not available yet: this "
+                                  "config has no [friction] table; give a table, e.g. "
+                                  "{{coulomb_v = [0.3, 0.2], velocity_rad_s = 0.01}}", {})
+    return v
+
+
 class ControllerSection(_Section):
     family: Literal[FAMILIES] = JointController.family
     mode: Literal[tuple(gc.MODES)] = JointController.mode
@@ -202,6 +228,12 @@ class ControllerSection(_Section):
     saturation_v: Annotated[Union[Literal[False], Num(0, 1e4, lo_open=True, unit="V")],
                             BeforeValidator(_number_or_false)] = 10.0
     operator: OperatorSection = OperatorSection()
+    # docs/controllers.md, "derivative filter and setpoint weights", "friction compensation"
+    derivative_filter_n: PerJoint(_bounded(FILTER_BOUNDS)) | None = None
+    setpoint_weight_p: PerJoint(_bounded(WEIGHT_BOUNDS)) = per_joint(JointController.setpoint_weight_p)
+    setpoint_weight_d: PerJoint(_bounded(WEIGHT_BOUNDS)) = per_joint(JointController.setpoint_weight_d)
+    friction_compensation: Annotated[FrictionCompensationSection | None,
+                                     BeforeValidator(_friction_table)] = None
 
 
 JointLimit = Annotated[list[Num(-1e3, 1e3, unit="rad")], Field(min_length=2, max_length=2)]
@@ -500,11 +532,23 @@ def _joint_controllers(c: ControllerSection, n: int, period: float, duration: fl
     spec_op = OperatorSpec(op.method, op.order, tuple(op.band), op.memory, op.prewarp)
     sat = math.inf if c.saturation_v is False else float(c.saturation_v)
     ti = c.Ti if c.Ti is not None else [math.inf] * n
+    fc = c.friction_compensation
+    ff = [None] * n if fc is None else [FrictionCompensation(
+        fc.coulomb_v[j], fc.velocity_rad_s[j], None if fc.error_time_s is None else fc.error_time_s[j]) for j in range(n)]
+    nf = c.derivative_filter_n if c.derivative_filter_n is not None else [None] * n
     try:
         joints = tuple(JointController(c.family, c.mode, c.Kp[j], ti[j], c.Td[j], c.alpha[j], c.lam[j], -sat, sat,
-                                       spec_op) for j in range(n))
+                                       spec_op, nf[j], c.setpoint_weight_p[j], c.setpoint_weight_d[j], ff[j])
+                       for j in range(n))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    if c.derivative_filter_n is not None and c.family in FRACTIONAL and c.mode == "feedback":
+        for j, jc in enumerate(joints):  # a filter corner below the operator band: named, per joint
+            if jc.tau_f is not None and op.method not in ("gl", "gl-short"):
+                try:
+                    dfilter.filtered_band(op.band, jc.tau_f)
+                except ValueError as exc:
+                    raise ConfigError(f"{exc} (joint {j + 1})") from None
     if c.family in FRACTIONAL:
         # build the operator now, in paper mode too (where it is not used): an approximation that
         # cannot be built or discretized is a config error, whatever the mode

@@ -6,6 +6,11 @@ fractional terms I^lambda, D^alpha are either the paper's closed forms (mode
 ``feedback``): Grunwald-Letnikov with full (``gl``) or short (``gl-short``) memory, or
 a Tustin-discretized rational approximation (``maione``, ``oustaloup``,
 ``oustaloup-refined``).
+
+Beyond the paper's law (docs/controllers.md): a derivative filter N (:mod:`.dfilter`), setpoint
+weights b and c (u = K_p (b r - y) + K_i I[e] + K_d D[c r - y]) and a friction-compensating feedforward
+F_c tanh(v/v_eps) (:class:`FrictionCompensation`), all added before saturation; absent, the law is
+the paper's bit for bit.
 """
 from __future__ import annotations
 
@@ -20,9 +25,10 @@ from fopid.generated import fo
 
 from ..sim.bounds import Bounds
 from ..fo.approx import DEFAULT_BAND, METHODS, approximate
+from . import dfilter
 
 __all__ = ["FAMILIES", "OPERATORS", "HAS_I", "HAS_D", "FRACTIONAL", "tuned_gains", "GAIN_BOUNDS",
-           "OperatorSpec", "JointController", "operator_coefficients", "config_vector",
+           "OperatorSpec", "FrictionCompensation", "WEIGHT_BOUNDS", "FILTER_BOUNDS", "FF_BOUNDS", "JointController", "operator_coefficients", "config_vector",
            "configuration", "write_configuration", "Controllers"]
 
 FAMILIES = tuple(gc.FAMILIES)  # P, PD, PID, PDa, PIl, PIlDa
@@ -47,6 +53,39 @@ GAIN_BOUNDS = {
     "alpha": Bounds(0.0, 1.0, lo_open=True, hi_open=True),
     "lam": Bounds(0.0, 1.0, lo_open=True, hi_open=True),
 }
+
+
+#: Setpoint weights b, c (docs/controllers.md): 0 (the term sees -y only) .. 1 (the feedback law's e).
+WEIGHT_BOUNDS = Bounds(0.0, 1.0)
+#: The derivative filter's N: the D term's high-frequency gain at most K_p N.
+FILTER_BOUNDS = Bounds(0.0, 1e4, lo_open=True)
+#: The friction feedforward's Coulomb level [V], smoothing velocity [rad/s] and error time [s].
+FF_BOUNDS = {"coulomb_v": Bounds(0.0, 1e3, unit="V"),
+             "velocity_rad_s": Bounds(0.0, 1e4, lo_open=True, unit="rad/s"),
+             "error_time_s": Bounds(0.0, 1e6, lo_open=True, unit="s")}
+
+
+@dataclass(frozen=True)
+class FrictionCompensation:
+    """One joint's friction-compensating feedforward, added to the law before saturation::
+
+        u_ff = F_c tanh(v / v_eps),   v = (r_k - r_k-1)/T + e_k/tau_e
+
+    v is the velocity the loop asks for: the reference's own velocity (no measurement noise is fed
+    back through it), plus, with ``error_time_s`` tau_e, the error closed in tau_e -- the term that acts
+    after a step, where r' is zero but for one sample (then u_ff = F_c tanh(e/(v_eps tau_e)), a
+    smoothed sign of the error). F_c [V] (``coulomb_v``), v_eps [rad/s] (``velocity_rad_s``); tau_e [s]
+    (None: no error term)."""
+
+    coulomb_v: float = 0.0
+    velocity_rad_s: float = 0.01
+    error_time_s: float | None = None
+
+    def __post_init__(self):
+        for name in ("coulomb_v", "velocity_rad_s"):
+            FF_BOUNDS[name].check(f"controller.friction_compensation.{name}", getattr(self, name))
+        if self.error_time_s is not None:
+            FF_BOUNDS["error_time_s"].check("controller.friction_compensation.error_time_s", self.error_time_s)
 
 
 @dataclass(frozen=True)
@@ -80,6 +119,10 @@ class JointController:
     u_min: float = -math.inf
     u_max: float = math.inf
     operator: OperatorSpec = field(default_factory=OperatorSpec)
+    derivative_filter_n: float | None = None  # N: the D term's high-frequency gain at most K_p N; None: no filter
+    setpoint_weight_p: float = 1.0            # b: K_p (b r - y)
+    setpoint_weight_d: float = 1.0            # c: D of (c r - y)
+    friction: FrictionCompensation | None = None
 
     def __post_init__(self):
         if self.family not in FAMILIES:
@@ -92,6 +135,19 @@ class JointController:
             GAIN_BOUNDS["Ti"].check("controller.Ti", self.ti)
         if not self.u_min < self.u_max:
             raise ValueError(f"controller.saturation: [{self.u_min}, {self.u_max}] V is empty")
+        WEIGHT_BOUNDS.check("controller.setpoint_weight_p", self.setpoint_weight_p)
+        WEIGHT_BOUNDS.check("controller.setpoint_weight_d", self.setpoint_weight_d)
+        if self.derivative_filter_n is not None:
+            FILTER_BOUNDS.check("controller.derivative_filter_n", self.derivative_filter_n)
+
+    @property
+    def tau_f(self) -> float | None:
+        """The derivative filter's time constant [s] (:func:`.dfilter.filter_time_constant`); None without
+        a filter, a D term or a derivative (T_d = 0)."""
+        if self.derivative_filter_n is None or self.family not in HAS_D or self.td == 0.0:
+            return None
+        order = self.alpha if self.family in FRACTIONAL else 1.0
+        return dfilter.filter_time_constant(self.td, order, self.derivative_filter_n)
 
     @property
     def ki(self) -> float:
@@ -103,16 +159,19 @@ class JointController:
 
 
 @lru_cache(maxsize=256)
-def operator_coefficients(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
-    """(kind, len, scale, coefficients) of D^nu (nu > 0) or I^|nu| (nu < 0) for the C controller.
-    Cached (sweeps build the same operator for thousands of variants); the array is read-only."""
-    kind, n, scale, coef = _build_operator(spec, nu, period)
+def operator_coefficients(spec: OperatorSpec, nu: float, period: float,
+                          tau_f: float | None = None) -> tuple[int, int, float, np.ndarray]:
+    """(kind, len, scale, coefficients) of D^nu (nu > 0) or I^|nu| (nu < 0) for the C controller; with
+    ``tau_f`` [s] the filtered derivative [s/(1 + tau_f s)]^nu (:mod:`.dfilter`). Cached (sweeps build
+    the same operator for thousands of variants); the array is read-only."""
+    kind, n, scale, coef = _build_operator(spec, nu, period, tau_f)
     coef = np.array(coef, dtype=float)
     coef.setflags(write=False)
     return kind, n, scale, coef
 
 
-def _build_operator(spec: OperatorSpec, nu: float, period: float) -> tuple[int, int, float, np.ndarray]:
+def _build_operator(spec: OperatorSpec, nu: float, period: float,
+                    tau_f: float | None = None) -> tuple[int, int, float, np.ndarray]:
     if spec.method in ("gl", "gl-short"):
         n = fo.GL_CAPACITY if spec.method == "gl" else int(spec.memory) + 1
         if not 2 <= n <= fo.GL_CAPACITY:
@@ -120,8 +179,12 @@ def _build_operator(spec: OperatorSpec, nu: float, period: float) -> tuple[int, 
                              f"{fo.GL_CAPACITY - 1}")
         # kind 3 (full memory) fails once its history is full instead of turning into a short memory
         kind = gc.OPERATOR_KINDS.index("gl-full" if spec.method == "gl" else "gl-short")
+        if tau_f is not None:
+            scale, w = dfilter.filtered_gl(nu, tau_f, period, n)
+            return kind, n, scale, w
         return kind, n, period ** (-nu), fo.gl_weights(nu, n)
-    d = approximate(spec.method, nu, spec.order, spec.band).discretize(period, spec.prewarp)
+    band = spec.band if tau_f is None else dfilter.filtered_band(spec.band, tau_f)
+    d = approximate(spec.method, nu, spec.order, band).discretize(period, spec.prewarp)
     return gc.OPERATOR_KINDS.index("sos"), d.sos.shape[0], 1.0, d.sos.reshape(-1)
 
 
@@ -141,9 +204,22 @@ def config_vector(c: JointController, period: float, out: np.ndarray | None = No
         for term, nu, on in (("d", c.alpha, c.family in HAS_D), ("i", -c.lam, c.family in HAS_I)):
             if not on:
                 continue
-            kind, n, scale, coef = operator_coefficients(c.operator, nu, period)
+            kind, n, scale, coef = operator_coefficients(c.operator, nu, period, c.tau_f if term == "d" else None)
             cfg[o[f"{term}_kind"]], cfg[o[f"{term}_len"]], cfg[o[f"{term}_scale"]] = kind, n, scale
             cfg[o[f"{term}_coef"]:o[f"{term}_coef"] + coef.size] = coef
+    tau_f = c.tau_f
+    if tau_f is not None and c.family not in FRACTIONAL:
+        cfg[o["d_p"]] = dfilter.integer_pole(tau_f, period)
+    elif tau_f is not None and c.mode == "paper":  # the closed form's output through the filter's factor
+        scale, w = dfilter.paper_lowpass(c.alpha, tau_f, period)
+        cfg[o["d_kind"]], cfg[o["d_len"]], cfg[o["d_scale"]] = gc.OPERATOR_KINDS.index("gl-short"), w.size, scale
+        cfg[o["d_coef"]:o["d_coef"] + w.size] = w
+    cfg[o["b"]], cfg[o["c"]] = c.setpoint_weight_p, c.setpoint_weight_d
+    ff = c.friction
+    cfg[o["ff_v"]] = 1.0  # a finite divisor on joints without a feedforward (the export sums 0 x tanh)
+    if ff is not None and ff.coulomb_v > 0.0:
+        cfg[o["ff_fc"]], cfg[o["ff_v"]] = ff.coulomb_v, ff.velocity_rad_s
+        cfg[o["ff_itau"]] = 0.0 if ff.error_time_s is None else 1.0 / ff.error_time_s
     return cfg
 
 
