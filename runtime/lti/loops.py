@@ -13,7 +13,13 @@
 - :func:`controller_tf`: the exact FO transfer function of the law the generated C runs
   (``derive/generators/controller.py``): u = K_p e + K_i I + K_d D, K_i = K_p/T_i, K_d = K_p T_d,
   with I = s^-1 e, D = s e (P, PD, PID) or I = s^-lambda e, D = s^alpha e (PD^alpha,
-  PI^lambda, PI^lambda D^alpha, mode ``feedback``). Mode ``paper``: the fractional terms are
+  PI^lambda, PI^lambda D^alpha, mode ``feedback``); with ``controller.derivative_filter_n`` the
+  integer D is K_d s/(1 + tau_f s) (tau_f = T_d/N), while the fractional one, K_d s^alpha/(1 + tau_f
+  s)^alpha, has no FOTF form (left unfiltered here with a ``UserWarning``; :func:`implemented_tf` has
+  it). Setpoint weights b, c (a two-degree-of-freedom law) act on r only: the feedback path y -> u,
+  the loop's C(s), is the same, so these transfer functions, E -> U, describe the loop with any b, c
+  (the reference path K_p b + c D is left out). The friction feedforward is not linear: left out.
+  Mode ``paper``: the fractional terms are
   the printed closed forms in r and t -- feedforward (docs/errata.md) -- so the loop sees
   K_p e alone (a ``UserWarning`` says so). Saturation and anti-windup are not linear: left out.
 - :func:`implemented_tf`: the same law as the C runs it. Continuous form: each s^nu replaced
@@ -22,7 +28,9 @@
   operators there is no continuous rational form (None). Discrete form: the coefficients the
   runtime puts into the C controller's configuration (``operator_coefficients``: Tustin
   sections, or GL weights h^-nu w_j), the backward-Euler integral h/(1 - z^-1) and the
-  backward difference (1 - z^-1)/h of the integer terms, times z^-d for the config's
+  backward difference (1 - z^-1)/h of the integer terms (with a derivative filter: the sections on
+  the band lowered to 1/tau_f, the filtered GL weights, (1 - p)(1 - z^-1)/h/(1 - p z^-1); runtime/sim/
+  dfilter.py), times z^-d for the config's
   one-sample I/O delay (``io.delay`` on non-ideal I/O). :meth:`Implemented.loop` closes it with
   the plant's exact zero-order-hold discretization: L(z) = C(z) z^-d G_zoh(z).
 - :func:`analyze`: all of that per joint, with margins, Ms/Mt, bandwidth, stability, the
@@ -244,13 +252,22 @@ def _exact(jc, warn: bool = True) -> FOTF:
     if jc.family in c.HAS_I:
         C = C + jc.ki * (S_VAR ** (-jc.lam) if fractional else 1 / S_VAR)
     if jc.family in c.HAS_D:
-        C = C + jc.kd * (S_VAR ** jc.alpha if fractional else S_VAR)
+        tau_f = jc.tau_f
+        if tau_f is not None and not fractional:  # K_d s/(1 + tau_f s), tau_f = T_d/N (runtime/sim/dfilter.py)
+            C = C + jc.kd * S_VAR / (1 + tau_f * S_VAR)
+        else:
+            if tau_f is not None and warn:
+                warnings.warn(f"controller.derivative_filter_n: the exact FO transfer function cannot hold the filter "
+                              f"(1 + tau_f s)^-alpha of K_d s^alpha (tau_f = {tau_f:.6g} s); the exact form here is "
+                              "unfiltered, implemented_tf has the filter", UserWarning, stacklevel=3)
+            C = C + jc.kd * (S_VAR ** jc.alpha if fractional else S_VAR)
     return C
 
 
 @dataclass(frozen=True)
 class _Term:
-    """One term of the implemented law: gain x operator; kind 'p', 'int', 'diff', 'sos', 'fir'."""
+    """One term of the implemented law: gain x operator; kind 'p', 'int', 'diff', 'diff-f' (the filtered
+    difference, nu = its pole p), 'sos', 'fir'."""
 
     gain: float
     kind: str
@@ -306,6 +323,8 @@ class Implemented:
                     v = h / (1 - zi)
             elif t.kind == "diff":
                 v = (1 - zi) / h
+            elif t.kind == "diff-f":  # (1 - p)(1 - z^-1)/h / (1 - p z^-1)
+                v = (1 - t.nu) * (1 - zi) / h / (1 - t.nu * zi)
             elif t.kind == "sos":
                 zi2 = zi * zi
                 v = np.ones(w.shape, dtype=complex)
@@ -347,6 +366,10 @@ class Implemented:
                 a, b, c, d = np.eye(1), np.array([[h]]), np.eye(1), np.array([[h]])
             elif t.kind == "diff":  # p_{k+1} = e_k, D_k = (e_k - p_k)/h
                 a, b, c, d = np.zeros((1, 1)), np.eye(1), np.array([[-1 / h]]), np.array([[1 / h]])
+            elif t.kind == "diff-f":  # x = (e_k-1, D_f,k-1); D_f,k = p x2 + g (e_k - x1), g = (1 - p)/h
+                p, g = t.nu, (1 - t.nu) / h
+                a, b = np.array([[0.0, 0.0], [-g, p]]), np.array([[1.0], [g]])
+                c, d = np.array([[-g, p]]), np.array([[g]])
             elif t.kind == "sos":
                 a, b, c, d = t.filt.state_space()
             else:
@@ -403,6 +426,7 @@ def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
     from ..fo.approx import METHODS as approx_methods
     from ..fo.approx import approximate
     from ..sim.controllers import operator_coefficients  # the coefficients the C controller is given
+    from ..sim import dfilter
     from fopid.generated import controller as gc
 
     c = _families()
@@ -416,13 +440,18 @@ def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
     for on, gain, nu in ((jc.family in c.HAS_I, jc.ki, -jc.lam), (jc.family in c.HAS_D, jc.kd, jc.alpha)):
         if not on or (fractional and not feedback):
             continue
+        tau_f = jc.tau_f if nu > 0 else None  # the derivative filter (runtime/sim/dfilter.py)
+        if not fractional and tau_f is not None:
+            terms.append(_Term(gain, "diff-f", dfilter.integer_pole(tau_f, h)))
+            cont = cont + gain * S_VAR / (1 + tau_f * S_VAR)
+            continue
         if not fractional:
             terms.append(_Term(gain, "int" if nu < 0 else "diff"))
             cont = cont + gain * (1 / S_VAR if nu < 0 else S_VAR)
             continue
-        kind, n, scale, coef = operator_coefficients(op, nu, h)
+        kind, n, scale, coef = operator_coefficients(op, nu, h, tau_f)
         if gc.OPERATOR_KINDS[kind] == "sos":
-            ap = approximate(op.method, nu, op.order, op.band)
+            ap = approximate(op.method, nu, op.order, op.band if tau_f is None else dfilter.filtered_band(op.band, tau_f))
             filt = ap.discretize(h, op.prewarp)
             if not np.allclose(filt.sos.reshape(-1), coef[:6 * n], rtol=0, atol=0):
                 raise RuntimeError("implemented_tf: the rebuilt sections differ from the controller's")
