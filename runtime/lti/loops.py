@@ -451,7 +451,9 @@ def _implemented(jc, h: float, delay: int, j: int = 0) -> Implemented:
             continue
         kind, n, scale, coef = operator_coefficients(op, nu, h, tau_f)
         if gc.OPERATOR_KINDS[kind] == "sos":
-            ap = approximate(op.method, nu, op.order, op.band if tau_f is None else dfilter.filtered_band(op.band, tau_f))
+            band = op.band if tau_f is None else dfilter.rational_band(op.method, nu, op.order, op.band, tau_f, h,
+                                                                       op.prewarp)
+            ap = approximate(op.method, nu, op.order, band)
             filt = ap.discretize(h, op.prewarp)
             if not np.allclose(filt.sos.reshape(-1), coef[:6 * n], rtol=0, atol=0):
                 raise RuntimeError("implemented_tf: the rebuilt sections differ from the controller's")

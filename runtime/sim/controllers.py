@@ -183,7 +183,8 @@ def _build_operator(spec: OperatorSpec, nu: float, period: float,
             scale, w = dfilter.filtered_gl(nu, tau_f, period, n)
             return kind, n, scale, w
         return kind, n, period ** (-nu), fo.gl_weights(nu, n)
-    band = spec.band if tau_f is None else dfilter.filtered_band(spec.band, tau_f)
+    band = spec.band if tau_f is None else dfilter.rational_band(spec.method, nu, spec.order, spec.band, tau_f, period,
+                                                                 spec.prewarp)
     d = approximate(spec.method, nu, spec.order, band).discretize(period, spec.prewarp)
     return gc.OPERATOR_KINDS.index("sos"), d.sos.shape[0], 1.0, d.sos.reshape(-1)
 

@@ -22,7 +22,9 @@ Its realizations, each the form above discretized (nothing else changes in the C
 - rational approximations (feedback mode, maione, oustaloup...): an approximation of s^alpha on
   [w_b, w_h] behaves as w_h^alpha [(1 + s/w_b)/(1 + s/w_h)]^alpha, i.e. as the form above with
   tau_f = 1/w_h inside the band; the filter is the band's upper edge lowered to min(w_h, 1/tau_f)
-  (:func:`filtered_band`). 1/tau_f at or below w_b is an error (no band is left).
+  (:func:`filtered_band`), and further where the discretized sections' gain at Nyquist still exceeds
+  K_p N (:func:`rational_band`: Maione's high-frequency gain is not w_h^alpha). 1/tau_f at or below
+  w_b is an error (no band is left).
 - paper mode, fractional (the closed form R_d(t, r)): the closed form's output through the filter's
   own factor, (1 - p)^alpha (1 - p z^-1)^-alpha (DC gain 1), as a GL ring of weights
   g_j p^j (:func:`paper_lowpass`), truncated where p^j falls below :data:`TRUNCATION`.
@@ -36,7 +38,7 @@ import numpy as np
 from fopid.generated import fo
 
 __all__ = ["TRUNCATION", "filter_time_constant", "integer_pole", "lowpass_weights", "filtered_gl",
-           "filtered_band", "paper_lowpass", "nyquist_gain"]
+           "filtered_band", "BAND_ROUNDS", "sos_nyquist_gain", "rational_band", "paper_lowpass", "nyquist_gain"]
 
 #: The paper-mode filter's series stops once p^j is below this (or at fo.GL_CAPACITY weights: then
 #: its neglected tail is at most p^GL_CAPACITY / (1 - p) of a constant input, stated by paper_lowpass).
@@ -75,6 +77,38 @@ def filtered_band(band: tuple, tau_f: float, where: str = "controller.derivative
                          f"band's lower edge {lo:g} rad/s (no band is left); raise N or lower "
                          "controller.operator.band[0]")
     return lo, min(hi, wf)
+
+
+#: Rounds of :func:`rational_band`'s search for the upper edge, at most.
+BAND_ROUNDS = 8
+
+
+def sos_nyquist_gain(sos: np.ndarray) -> float:
+    """|H(z = -1)| of second-order sections (rows b0 b1 b2 a0 a1 a2)."""
+    sos = np.asarray(sos, dtype=float).reshape(-1, 6)
+    return float(abs(np.prod((sos[:, 0] - sos[:, 1] + sos[:, 2]) / (sos[:, 3] - sos[:, 4] + sos[:, 5]))))
+
+
+def rational_band(method: str, nu: float, order: int, band: tuple, tau_f: float, period: float,
+                  prewarp: float | None = None) -> tuple[float, float]:
+    """The band of a rational approximation of the filtered D^nu: upper edge lowered to 1/tau_f
+    (:func:`filtered_band`), then, for approximations whose high-frequency gain is not w_h^nu (Maione's
+    is up to twice that), lowered further by (bound/gain)^(1/nu) until the discretized sections' gain at
+    Nyquist is at most tau_f^-nu (= K_p N / K_d); at most :data:`BAND_ROUNDS` rounds."""
+    from ..fo.approx import approximate
+
+    lo, hi = filtered_band(band, tau_f)
+    bound = tau_f ** (-nu)
+    for _ in range(BAND_ROUNDS):
+        g = sos_nyquist_gain(approximate(method, nu, order, (lo, hi)).discretize(period, prewarp).sos)
+        if g <= bound * (1 + 1e-9):
+            break
+        hi = hi * (bound / g) ** (1.0 / nu)
+        if hi <= lo:
+            raise ValueError(f"controller.derivative_filter_n: the {method} operator's gain at Nyquist cannot be held "
+                             f"to K_p N above the band's lower edge {lo:g} rad/s; raise N or lower "
+                             "controller.operator.band[0]")
+    return lo, hi
 
 
 def paper_lowpass(alpha: float, tau_f: float, period: float) -> tuple[float, np.ndarray]:
