@@ -77,6 +77,7 @@ nav:
   - Simulate:
       - Closed-loop experiments: simulate.md
       - Config files: configs.md
+      - The control law: controllers.md
       - The main job: main-job.md
   - Design:
       - PI^ν rule, design to a specification: tuning.md

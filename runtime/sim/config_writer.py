@@ -21,7 +21,7 @@ from .outfolder import write_text
 __all__ = ["SUBTABLES", "rebased", "toml_text", "write_config"]
 
 #: Tables inside a table written as ``[parent.name]`` sections rather than inline (the configs' style).
-SUBTABLES = ("operator",)
+SUBTABLES = ("operator", "friction_compensation")
 
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
 _ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
