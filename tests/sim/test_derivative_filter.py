@@ -193,3 +193,55 @@ def test_a_filter_corner_below_the_operator_band_is_refused():
     data["controller"].update(Td=0.5, derivative_filter_n=0.01)  # tau_f = 2500 s: corner 4e-4 rad/s
     with pytest.raises(ConfigError, match=r"controller.derivative_filter_n: .*below the operator band"):
         parse_experiment(data)
+
+
+@pytest.mark.parametrize("method", [None, "gl-short", "oustaloup"])
+def test_lti_implemented_and_exact_tfs_have_the_filter(method):
+    """implemented_tf's discrete response and state space against the coefficients evaluated here;
+    controller_tf exact for the integer order, K_p + K_d s/(1 + tau_f s), with a warning for alpha < 1."""
+    import warnings
+
+    from fopid.runtime import lti
+
+    name = "rojas_pid_tuned" if method is None else "rojas_fopd_feedback"
+    data = tomllib.loads((ROOT / "configs" / f"{name}.toml").read_text())
+    c = data["controller"]
+    c.update(derivative_filter_n=5.0, Td=0.05)
+    if method is None:
+        c["family"] = "PD"
+        del c["Ti"]
+    else:
+        c.setdefault("operator", {})["method"] = method
+    ex = parse_experiment(data)
+    jc = ex.joints[0]
+    im = lti.implemented_tf(ex, 0)
+    w = np.array([3.0, 300.0, math.pi / H * (1 - 1e-12)])
+    zi = np.exp(-1j * w * H)
+    cfg = config_vector(jc, H)
+    if method is None:
+        p = cfg[O["d_p"]]
+        want = jc.kp + jc.kd * (1 - p) * (1 - zi) / H / (1 - p * zi)
+    elif method == "gl-short":
+        n = int(cfg[O["d_len"]])
+        wts = cfg[O["d_coef"]:O["d_coef"] + n] * cfg[O["d_scale"]]
+        want = jc.kp + jc.kd * np.array([np.sum(wts * z ** np.arange(n)) for z in zi])
+    else:
+        n = int(cfg[O["d_len"]])
+        rows = cfg[O["d_coef"]:O["d_coef"] + 6 * n].reshape(n, 6)
+        want = jc.kp + jc.kd * np.array([np.prod([(r[0] + r[1] * z + r[2] * z * z) / (r[3] + r[4] * z + r[5] * z * z)
+                                                  for r in rows]) for z in zi])
+    np.testing.assert_allclose(im.controller_response(w), want, rtol=1e-9)
+    A, B, C, D = im.state_space()
+    z = np.exp(1j * w[-1] * H)
+    ss = (C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B))[0, 0] + D[0, 0]
+    assert abs(ss - want[-1]) <= 1e-9 * abs(want[-1])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        exact = lti.controller_tf(ex, 0)
+    if method is None:
+        tau = 0.05 / 5.0
+        s = 1j * 40.0
+        assert complex(exact(s)) == pytest.approx(jc.kp + jc.kd * s / (1 + tau * s), rel=1e-12)
+        assert not caught
+    else:
+        assert any("derivative_filter_n" in str(x.message) for x in caught)
