@@ -10,6 +10,12 @@ written from the papers alone, independently of fopid's runtime and generated C:
   their roots found by mpmath at 40 digits, each mapped by Tustin's rule in mpmath, and
   run as second-order sections (scipy's pairing) by scipy.signal.sosfilt.
 
+Beyond the papers, from docs/controllers.md's equations: setpoint weights (K_p (b r - y), D of c r - y),
+the derivative filter K_d [s/(1 + tau_f s)]^alpha, tau_f = (T_d/N)^(1/alpha) (integer order: the
+recursion of backward Euler; GL: the product of two binomial sums; paper mode: the closed form through
+(1 - p)^alpha (1 - p z^-1)^-alpha; rational operators with a filter are not covered here), and the
+friction feedforward F_c tanh(((r - r_prev)/T + e/tau_e)/v_eps) before saturation.
+
 Only the controller's settings (the JointController dataclass: its fields, no methods or
 tables) come from the runtime.
 """
@@ -58,9 +64,24 @@ def rational_sos(method: str, nu: float, order: int, band: tuple, period: float,
         return signal.zpk2sos(to_c(zd), to_c(pd), float(mpmath.re(kd)))
 
 
+class ReferenceLowpass:
+    """(1 - p)^alpha (1 - p z^-1)^-alpha by its binomial sum over the whole history."""
+
+    def __init__(self, alpha, p):
+        self.alpha, self.p, self.hist = alpha, p, []
+
+    def __call__(self, x):
+        self.hist.append(x)
+        k = len(self.hist) - 1
+        return (1 - self.p) ** self.alpha * sum(binom(-self.alpha, j) * (-self.p) ** j * self.hist[k - j]
+                                                for j in range(k + 1) if self.p ** j > 1e-17)
+
+
 class ReferenceOperator:
-    def __init__(self, spec, nu, period):
-        self.nu, self.h = nu, period
+    def __init__(self, spec, nu, period, tau_f=None):
+        self.nu, self.h, self.tau_f = nu, period, tau_f
+        if tau_f is not None and spec.method not in ("gl", "gl-short"):
+            raise NotImplementedError("the reference has no filtered rational operator")
         if spec.method in ("gl", "gl-short"):
             self.kind = "gl"
             self.L = None if spec.method == "gl" else spec.memory
@@ -75,7 +96,14 @@ class ReferenceOperator:
             self.hist.append(x)
             k = len(self.hist) - 1
             jmax = k if self.L is None else min(k, self.L)
-            return self.h ** (-self.nu) * sum((-1) ** j * binom(self.nu, j) * self.hist[k - j] for j in range(jmax + 1))
+            if self.tau_f is None:
+                return self.h ** (-self.nu) * sum((-1) ** j * binom(self.nu, j) * self.hist[k - j] for j in range(jmax + 1))
+            # [(1 - z^-1)/(T + tau_f (1 - z^-1))]^nu = (T + tau_f)^-nu (1 - z^-1)^nu (1 - p z^-1)^-nu
+            p = self.tau_f / (self.tau_f + self.h)
+            w = self.__dict__.setdefault("w", [])
+            for j in range(len(w), jmax + 1):  # the product's coefficients, each once
+                w.append(sum((-1) ** i * binom(self.nu, i) * binom(-self.nu, j - i) * (-p) ** (j - i) for i in range(j + 1)))
+            return (self.h + self.tau_f) ** (-self.nu) * sum(w[j] * self.hist[k - j] for j in range(jmax + 1))
         y, self.zi = signal.sosfilt(self.sos, [x], zi=self.zi)
         return float(y[0])
 
@@ -87,9 +115,17 @@ class ReferenceController:
         self.ki = c.kp / c.ti if self.has_i else 0.0   # [R] eqs. 15-20
         self.kd = c.kp * c.td if self.has_d else 0.0
         self.e_prev, self.integ, self.sat, self.k = 0.0, 0.0, 0, 0
+        n = getattr(c, "derivative_filter_n", None)
+        order = c.alpha if self.fractional else 1.0
+        self.tau_f = (c.td / n) ** (1 / order) if n is not None and self.has_d and c.td > 0 else None
+        self.b, self.c_w = getattr(c, "setpoint_weight_p", 1.0), getattr(c, "setpoint_weight_d", 1.0)
+        self.ff = getattr(c, "friction", None)
+        self.d_filt, self.r_prev = 0.0, 0.0
+        if self.tau_f is not None and self.fractional and c.mode == "paper":
+            self.lowpass = ReferenceLowpass(c.alpha, self.tau_f / (self.tau_f + period))
         if self.fractional and c.mode == "feedback":
             if self.has_d:
-                self.dop = ReferenceOperator(c.operator, c.alpha, period)
+                self.dop = ReferenceOperator(c.operator, c.alpha, period, self.tau_f)
             if self.has_i:
                 self.iop = ReferenceOperator(c.operator, -c.lam, period)
 
@@ -99,24 +135,34 @@ class ReferenceController:
         # conditional integration: no integration while saturated and e drives further into the limit
         e_int = 0.0 if (self.sat > 0 and e > 0) or (self.sat < 0 and e < 0) else e
         D = I = 0.0
+        ed = self.c_w * r - y  # the D term's input; the P term's is b r - y
         if self.fractional and c.mode == "paper":
             T = max(t, h)
             a, lam = c.alpha, c.lam
-            D = r * T**-a / math.gamma(1 - a) - T ** (1 - a) / math.gamma(2 - a)
+            D = self.c_w * r * T**-a / math.gamma(1 - a) - T ** (1 - a) / math.gamma(2 - a)
             I = r * T**lam / math.gamma(1 + lam) - T ** (1 + lam) / math.gamma(2 + lam)
+            if self.tau_f is not None:
+                D = self.lowpass(D)
         elif self.fractional:
             if self.has_d:
-                D = self.dop(e)
+                D = self.dop(ed)
             if self.has_i:
                 I = self.iop(e_int)
         else:
             if self.has_d:
-                D = (e - self.e_prev) / h if self.k > 0 else 0.0
+                D = (ed - self.e_prev) / h if self.k > 0 else 0.0
+                if self.tau_f is not None:  # D_f = p D_f' + (1 - p) D
+                    p = self.tau_f / (self.tau_f + h)
+                    D = self.d_filt = p * self.d_filt + (1 - p) * D
             if self.has_i:
                 self.integ += h * e_int
                 I = self.integ
-        u = c.kp * e + self.ki * I + self.kd * D
+        u = c.kp * (self.b * r - y) + self.ki * I + self.kd * D
+        if self.ff is not None and self.ff.coulomb_v > 0:
+            v = ((r - self.r_prev) / h if self.k > 0 else 0.0) + (e / self.ff.error_time_s if self.ff.error_time_s else 0.0)
+            u += self.ff.coulomb_v * math.tanh(v / self.ff.velocity_rad_s)
+        self.r_prev = r
         self.sat = 1 if u > c.u_max else -1 if u < c.u_min else 0
         u = min(max(u, c.u_min), c.u_max)
-        self.e_prev, self.k = e, self.k + 1
+        self.e_prev, self.k = ed, self.k + 1
         return u

@@ -128,3 +128,24 @@ def test_reentrant_two_controllers_do_not_share_state():
 def test_bad_controller_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=rf"controller\.{field}"):
         JointController(**kwargs)
+
+
+@pytest.mark.parametrize("family, mode", [("PD", "feedback"), ("PID", "paper"), ("PDa", "feedback"),
+                                          ("PIlDa", "feedback"), ("PDa", "paper"), ("PIlDa", "paper"), ("PIl", "paper")])
+def test_filter_weights_and_feedforward_match_the_reference(family, mode):
+    """docs/controllers.md's law with every new term on, against the reference written from its equations."""
+    from fopid.runtime.sim.controllers import FrictionCompensation
+
+    c = JointController(family, mode, kp=40.0, ti=0.5, td=0.2, alpha=0.6, lam=0.4, u_min=-3.0, u_max=3.0,
+                        operator=OperatorSpec("gl-short", memory=120), derivative_filter_n=6.0,
+                        setpoint_weight_p=0.6, setpoint_weight_d=0.3, friction=FrictionCompensation(0.4, 0.05, 0.02))
+    rng = np.random.default_rng(2)
+    cfg, state, ref = config_vector(c, H), np.zeros(gc.STATE_SIZE), ReferenceController(c, H)
+    y = np.cumsum(rng.normal(scale=0.01, size=300))
+    got, want = [], []
+    for k in range(300):
+        t = k * H
+        r = 0.3 * math.sin(8 * t) + (0.2 if k >= 150 else 0.0)  # moving, then a step
+        got.append(gc.step(cfg, state, t, r, y[k]))
+        want.append(ref.step(t, r, y[k]))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
