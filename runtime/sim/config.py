@@ -549,10 +549,17 @@ def _joint_controllers(c: ControllerSection, n: int, period: float, duration: fl
                     dfilter.filtered_band(op.band, jc.tau_f)
                 except ValueError as exc:
                     raise ConfigError(f"{exc} (joint {j + 1})") from None
+    if c.derivative_filter_n is not None and c.family in FRACTIONAL and c.mode == "paper":
+        for j, jc in enumerate(joints):  # the closed form's filter series must fit its ring
+            if jc.tau_f is not None:
+                try:
+                    dfilter.paper_lowpass(jc.alpha, jc.tau_f, period)
+                except ValueError as exc:
+                    raise ConfigError(f"{exc} (joint {j + 1})") from None
     if c.family in FRACTIONAL:
         # build the operator now, in paper mode too (where it is not used): an approximation that
         # cannot be built or discretized is a config error, whatever the mode
-        feedback = joints if c.mode == "feedback" else tuple(replace(jc, mode="feedback") for jc in joints)
+        feedback = joints if c.mode == "feedback" else tuple(replace(jc, mode="feedback", derivative_filter_n=None) for jc in joints)
         try:  # the configuration, cached: in feedback mode the controllers take this one
             controller_configuration(feedback, float(period))
         except ValueError as whole:

@@ -28,7 +28,8 @@ from ..fo.approx import DEFAULT_BAND, METHODS, approximate
 from . import dfilter
 
 __all__ = ["FAMILIES", "OPERATORS", "HAS_I", "HAS_D", "FRACTIONAL", "tuned_gains", "GAIN_BOUNDS",
-           "OperatorSpec", "FrictionCompensation", "WEIGHT_BOUNDS", "FILTER_BOUNDS", "FF_BOUNDS", "JointController", "operator_coefficients", "config_vector",
+           "OperatorSpec", "FrictionCompensation", "WEIGHT_BOUNDS", "FILTER_BOUNDS", "FF_BOUNDS",
+           "JointController", "operator_coefficients", "config_vector",
            "configuration", "write_configuration", "Controllers"]
 
 FAMILIES = tuple(gc.FAMILIES)  # P, PD, PID, PDa, PIl, PIlDa

@@ -27,7 +27,8 @@ Its realizations, each the form above discretized (nothing else changes in the C
   w_b is an error (no band is left).
 - paper mode, fractional (the closed form R_d(t, r)): the closed form's output through the filter's
   own factor, (1 - p)^alpha (1 - p z^-1)^-alpha (DC gain 1), as a GL ring of weights
-  g_j p^j (:func:`paper_lowpass`), truncated where p^j falls below :data:`TRUNCATION`.
+  g_j p^j (:func:`paper_lowpass`), truncated where p^j falls below :data:`TRUNCATION` (or at
+  fo.GL_CAPACITY weights when p^GL_CAPACITY < :data:`PAPER_TAIL`; a longer tau_f is an error).
 """
 from __future__ import annotations
 
@@ -37,8 +38,8 @@ import numpy as np
 
 from fopid.generated import fo
 
-__all__ = ["TRUNCATION", "filter_time_constant", "integer_pole", "lowpass_weights", "filtered_gl",
-           "filtered_band", "BAND_ROUNDS", "sos_nyquist_gain", "rational_band", "paper_lowpass", "nyquist_gain"]
+__all__ = ["TRUNCATION", "PAPER_TAIL", "BAND_ROUNDS", "filter_time_constant", "integer_pole", "lowpass_weights",
+           "filtered_gl", "filtered_band", "sos_nyquist_gain", "rational_band", "paper_lowpass", "nyquist_gain"]
 
 #: The paper-mode filter's series stops once p^j is below this (or at fo.GL_CAPACITY weights: then
 #: its neglected tail is at most p^GL_CAPACITY / (1 - p) of a constant input, stated by paper_lowpass).
@@ -79,6 +80,9 @@ def filtered_band(band: tuple, tau_f: float, where: str = "controller.derivative
     return lo, min(hi, wf)
 
 
+#: The paper-mode series may stop at fo.GL_CAPACITY weights only where p^GL_CAPACITY is below this
+#: (the relative tail it neglects of a constant input); a longer tau_f is refused.
+PAPER_TAIL = 1e-6
 #: Rounds of :func:`rational_band`'s search for the upper edge, at most.
 BAND_ROUNDS = 8
 
@@ -116,6 +120,12 @@ def paper_lowpass(alpha: float, tau_f: float, period: float) -> tuple[float, np.
     where p^j < :data:`TRUNCATION` or at fo.GL_CAPACITY weights."""
     p = integer_pole(tau_f, period)
     need = 1 if p == 0.0 else int(math.ceil(math.log(TRUNCATION) / math.log(p))) + 1
+    if need > fo.GL_CAPACITY and p ** fo.GL_CAPACITY > PAPER_TAIL:
+        raise ValueError(f"controller.derivative_filter_n: in paper mode the filter's time constant tau_f = "
+                         f"{tau_f:.6g} s "
+                         f"needs more than {fo.GL_CAPACITY} weights at T = {period:g} s (p^{fo.GL_CAPACITY} = "
+                         f"{p ** fo.GL_CAPACITY:.3g} > {PAPER_TAIL:g}); allowed: tau_f up to "
+                         f"{-fo.GL_CAPACITY * period / math.log(PAPER_TAIL):.4g} s; raise N")
     n = max(2, min(fo.GL_CAPACITY, need))
     return (1.0 - p) ** alpha, lowpass_weights(alpha, p, n)
 

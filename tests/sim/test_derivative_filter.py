@@ -245,3 +245,12 @@ def test_lti_implemented_and_exact_tfs_have_the_filter(method):
         assert not caught
     else:
         assert any("derivative_filter_n" in str(x.message) for x in caught)
+
+
+def test_paper_mode_filter_past_its_ring_is_refused_and_a_paper_config_ignores_the_band():
+    data = tomllib.loads((ROOT / "configs" / "rojas_fopd.toml").read_text())
+    data["controller"].update(Td=0.5, derivative_filter_n=1.0)  # tau_f = 0.25 s: 16384 weights hold it
+    assert parse_experiment(data).joints[0].tau_f == pytest.approx(0.25)
+    data["controller"]["derivative_filter_n"] = 0.01  # tau_f = 2500 s: the ring would cut the series
+    with pytest.raises(ConfigError, match=r"controller\.derivative_filter_n: in paper mode .* allowed: tau_f up to"):
+        parse_experiment(data)
