@@ -20,6 +20,17 @@ estimated with them (the encoder's zero is arbitrary).
 - Fit: NRMSE = 100 ||y - theta|| / ||y - mean(y)|| [%] (fit % = 100 - NRMSE, Ljung's ``compare``)
   on the fit part and on the held-back part (the last ``validation`` fraction of the log,
   simulated on from the start, not used by the fit).
+- Friction (``friction=True``): Coulomb friction F_c at the input, u - F_c sign(omega), with exact
+  sticking, and with ``stiction=True`` a breakaway F_s >= F_c (:mod:`fopid.runtime.identify.friction`;
+  theta - theta_0 stays linear in K, so K and theta_0 are still projected). Start: the equation error
+  omega = K u - K F_c sign(omega) - T omega' on the filtered signals (rows moving faster than
+  :data:`MOVING_FRACTION` of the rms velocity). F_s moves the breakaway only from one sample to
+  another (the cost is a staircase in it): F_s - F_c is found by a bounded scalar search (a grid of
+  :data:`STATIC_GRID` points, then Brent's method, the others refitted at each point), its standard
+  deviation from the curvature of that profile, RSS(F_s) ~ RSS_min + (F_s - F_s*)^2 RSS_min/((N - p) sigma^2).
+- Residuals and warnings (:mod:`fopid.runtime.identify.stats`, :mod:`fopid.runtime.identify.diagnose`):
+  the residuals' lag-1 autocorrelation and Ljung-Box p-value; warnings when they are not white, when a
+  parameter ends on its search bound, when the standard deviations assume white residuals that are not.
 """
 from __future__ import annotations
 
@@ -31,11 +42,13 @@ from scipy.optimize import least_squares, minimize_scalar
 
 from . import DEFAULT_MAX_DELAY, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError
+from .diagnose import bound_warnings, residual_warnings
+from .friction import simulate_friction
 from .simulate import simulate_fractional, simulate_integer
-from .stats import ar1_factor, nrmse
+from .stats import ar1_factor, nrmse, quantization_step, whiteness
 
 __all__ = ["MAX_EVALUATIONS", "K_RANGE", "T_RANGE_PERIODS", "ALPHA_RANGE", "MAX_DELAY_SAMPLES",
-           "VALUE_LIMIT", "FitError", "ServoFit", "identify_servo"]
+           "VALUE_LIMIT", "MOVING_FRACTION", "STATIC_GRID", "MIN_MOVING_SAMPLES", "servo_causes", "FitError", "ServoFit", "identify_servo"]
 
 #: Function evaluations of one least-squares fit, at most.
 MAX_EVALUATIONS = 400
@@ -47,7 +60,30 @@ MAX_DELAY_SAMPLES = 1000
 #: Largest |u| [V] and |y| [rad] of a log: the fit squares and sums them (a residual of 1e300 overflows),
 #: and no servo's input or position comes near it.
 VALUE_LIMIT = 1e9
+#: Friction fit: rows of the starting equation error move faster than this fraction of the rms velocity;
+#: the static friction's grid points; a log must move (|omega| above this fraction of its peak) on at least
+#: MIN_MOVING_SAMPLES samples.
+MOVING_FRACTION = 0.1
+STATIC_GRID = 8
+STATIC_EVALUATIONS = 40
+MIN_MOVING_SAMPLES = 50
+#: Times the delay's refinement window may move when the delay ends on one of its edges.
+MAX_DELAY_WALKS = 3
 
+
+def servo_causes(friction: bool, stiction: bool, delay: bool) -> str:
+    """What a systematic residual of this servo fit usually is (the warnings' sentence): the effects the
+    fit did not model, each with the option that models it."""
+    parts = []
+    if not friction:
+        parts.append("unmodelled friction (a geared servo: fit it with --friction, --stiction)")
+    else:
+        parts.append(("" if stiction else "static friction (--stiction) or ")
+                     + "friction that is not Coulomb's (Stribeck, position-dependent)")
+    if not delay:
+        parts.append("an input delay (--delay)")
+    parts.append("dynamics the model lacks (backlash, a second time constant)")
+    return ", ".join(parts[:-1]) + " or " + parts[-1]
 
 class FitError(ValueError):
     """A fit that cannot be made or trusted; the message says why and what to change."""
@@ -79,12 +115,23 @@ class ServoFit:
     n_fit: int = 0
     delay_grid: list = field(default_factory=list)
     filter: dict = field(default_factory=dict)
+    residuals: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+    friction: dict | None = None
+
+    @property
+    def model_text(self) -> str:
+        text = "K/(s (T s^alpha + 1))" if self.fractional else "K/(s (T s + 1))"
+        text += " e^(-s tau)" if self.delay_s is not None else ""
+        if self.friction is not None:
+            text += (", Coulomb friction u - F_c sign(omega)" + (" and static friction F_s" if "static_v" in self.parameters
+                                                                 else "") + " at the input")
+        return text
 
     def as_json(self, data: Data, joint: int) -> dict:
         out = {
             "kind": "servo",
-            "model": ("K/(s (T s^alpha + 1))" if self.fractional else "K/(s (T s + 1))")
-                     + (" e^(-s tau)" if self.delay_s is not None else ""),
+            "model": self.model_text,
             "reference": "Lino & Maione [L] eq. 10 (K = K_E, T = T_E)" + (", with T s^alpha" if self.fractional else ""),
             "parameters": self.parameters,
             "std": self.std,
@@ -102,7 +149,11 @@ class ServoFit:
             "residual_std_rad": self.residual_std,
             "data": {**data.describe(), "joint": joint + 1, "fit_samples": self.n_fit},
             "starting_filter": self.filter,
+            "residuals": self.residuals,
+            "warnings": self.warnings,
         }
+        if self.friction is not None:
+            out["friction"] = self.friction
         if self.delay_s is not None:
             out["delay"] = {"delay_s": self.delay_s, "std_s": self.delay_std_s, "samples": self.delay_s / data.period,
                             "grid_cost": self.delay_grid}
@@ -141,16 +192,21 @@ class _Problem:
     g the unit-gain response for the non-linear parameters z = (T[, alpha][, tau]); for each z the
     linear (K, theta0) are the least-squares solution, so the search is over z alone."""
 
-    def __init__(self, u, y, h, n_fit, fractional, fit_delay, fixed_delay=0.0):
+    def __init__(self, u, y, h, n_fit, fractional, fit_delay, fixed_delay=0.0, friction=False, static_excess=0.0):
         self.u, self.y, self.h, self.n_fit = u, y, h, n_fit
         self.fractional, self.fit_delay, self.fixed_delay = fractional, fit_delay, fixed_delay
-        self.znames = ["T"] + (["alpha"] if fractional else []) + (["delay_s"] if fit_delay else [])
+        self.friction, self.static_excess = friction, static_excess
+        self.znames = (["T"] + (["alpha"] if fractional else []) + (["coulomb_v"] if friction else [])
+                       + (["delay_s"] if fit_delay else []))
         self.names = ["K"] + self.znames + ["theta0"]
 
     def response(self, z, n=None):
         d = dict(zip(self.znames, z))
         u = self.u if n is None else self.u[:n]
         tau = d.get("delay_s", self.fixed_delay)
+        if self.friction:
+            fc = d["coulomb_v"]
+            return simulate_friction(u, self.h, d["T"], fc, fc + self.static_excess, tau)
         if self.fractional:
             return simulate_fractional(u, self.h, 1.0, d["T"], d["alpha"], tau)
         return simulate_integer(u, self.h, 1.0, d["T"], tau)
@@ -192,12 +248,38 @@ class _Problem:
         return np.column_stack(cols)
 
 
-def _fit(problem: _Problem, z0, lo, hi):
+def _friction_start(u: np.ndarray, y: np.ndarray, h: float, cutoff_hz: float) -> tuple[float, float, float]:
+    """(K, T, F_c) from omega = K u - K F_c sign(omega) - T omega' (equation error, filtered signals, the rows
+    moving faster than MOVING_FRACTION of the rms velocity: at rest and near a reversal sign(omega) is not the
+    friction's sign); a DataError when the log hardly moves."""
+    zf = filters.design_filter(cutoff_hz, h)
+    inner = zf.inner(y.size)
+    u_c = np.r_[u[0], 0.5 * (u[1:] + u[:-1])]
+    _, om, dom = (a[inner] for a in zf.derivatives(y))
+    uf = zf.apply(u_c)[inner]
+    peak = float(np.abs(om).max()) if om.size else 0.0
+    rms = float(np.sqrt(np.mean(om ** 2))) if om.size else 0.0
+    rows = np.abs(om) > MOVING_FRACTION * rms
+    if not peak > 0 or int(np.sum(np.abs(om) > MOVING_FRACTION * peak)) < MIN_MOVING_SAMPLES:
+        raise DataError(f"data: the log hardly moves (fewer than {MIN_MOVING_SAMPLES} samples faster than "
+                        f"{MOVING_FRACTION:g} of its peak velocity): --friction needs the servo to move, at several "
+                        "speeds (steps or a PRBS of several levels)")
+    A = np.column_stack([uf[rows], -np.sign(om[rows]), -dom[rows]])
+    coef, *_ = np.linalg.lstsq(A, om[rows], rcond=None)
+    K, KF, T = (float(c) for c in coef)
+    if not (math.isfinite(K) and K > 0):
+        raise FitError(f"the starting fit gives K = {K:.4g} <= 0: the log shows no motion in the input's "
+                       "direction (check the sign of u, the column order, or excite more)")
+    Fc = KF / K if math.isfinite(KF) else 0.0
+    return K, T, min(max(Fc, 0.0), float(np.abs(u).max()))
+
+
+def _fit(problem: _Problem, z0, lo, hi, max_nfev: int = MAX_EVALUATIONS):
     z0 = np.clip(np.asarray(z0, float), lo, hi)
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a non-finite trial is refused below, not warned
             return least_squares(problem.residuals, z0, bounds=(lo, hi), x_scale=np.maximum(np.abs(z0), 1e-6),
-                                 method="trf", max_nfev=MAX_EVALUATIONS, xtol=1e-12, ftol=1e-12, gtol=1e-10)
+                                 method="trf", max_nfev=max_nfev, xtol=1e-12, ftol=1e-12, gtol=1e-10)
     except (ValueError, np.linalg.LinAlgError):
         # the solver's own message ("Residuals are not finite", "array must not contain infs") says nothing
         # about the log: name the fit and what to change
@@ -207,9 +289,10 @@ def _fit(problem: _Problem, z0, lo, hi):
 
 
 def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: bool = False,
-                   validation: float = DEFAULT_VALIDATION, max_delay: int = DEFAULT_MAX_DELAY) -> ServoFit:
+                   validation: float = DEFAULT_VALIDATION, max_delay: int = DEFAULT_MAX_DELAY,
+                   friction: bool = False, stiction: bool = False) -> ServoFit:
     """Fit the servo model K/(s (T s + 1)), or K/(s (T s^alpha + 1)), to one joint of a log by
-    output error (module docstring).
+    output error (module docstring), optionally with Coulomb (and static) friction at the input.
 
     Parameters
     ----------
@@ -225,17 +308,28 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
         The final fraction of the log held back for validation (0 .. 0.5).
     max_delay : int
         Largest delay of the grid [samples].
+    friction : bool
+        Fit Coulomb friction F_c [V] at the input, u - F_c sign(omega), with exact sticking (integer model).
+    stiction : bool
+        Also fit the static friction (breakaway) F_s >= F_c [V] (with ``friction``).
 
     Returns
     -------
     ServoFit
-        K [rad/(V s)], T [s] (and alpha, delay), their standard deviations, the fit and validation errors.
+        K [rad/(V s)], T [s] (and alpha, coulomb_v [V], static_v [V], delay), their standard deviations, the fit
+        and validation errors, the residuals' whiteness and the warnings.
 
     Raises
     ------
     ValueError
         An option out of range or a log that cannot be fitted, named.
     """
+    if stiction and not friction:
+        raise ValueError("--stiction: needs --friction (the static friction is the breakaway of the Coulomb "
+                         "friction model)")
+    if friction and fractional:
+        raise ValueError("--friction: the friction model is fitted with the integer servo K/(s (T s + 1)) only; "
+                         "drop --fractional")
     if not 0 <= joint < data.n_joints:
         raise DataError(f"--joint: {joint + 1} is out of range; allowed: 1 .. {data.n_joints} (the joints of "
                         f"{data.source})")
@@ -262,16 +356,26 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     K0, T0, finfo = _starting_values(u[:n_fit], y[:n_fit], h)
     lo_T, hi_T = T_RANGE_PERIODS[0] * h, T_RANGE_PERIODS[1] * h
     T0 = float(np.clip(T0, lo_T, hi_T))
+    u_max = float(np.abs(u[:n_fit]).max())
+    Fc0 = 0.0
+    if friction:
+        K0, T0f, Fc0 = _friction_start(u[:n_fit], y[:n_fit], h, finfo["cutoff_hz"])
+        T0 = float(np.clip(T0f, lo_T, hi_T)) if math.isfinite(T0f) and T0f > 0 else T0
 
     # the integer model first (cheap: a linear filter); with a delay, over whole samples d = 0..max_delay
+    # (with friction the grid's model has the starting F_c: a linear model's delay is biased by friction)
     grid, tau0 = [], 0.0
     delays = range(max_delay + 1) if delay else [0]
     best = None
     T_free = float(_fit(_Problem(u, y, h, n_fit, False, False), [T0], [lo_T], [hi_T]).x[0])
     for d in delays:
         # per whole-sample delay, the best T by a bounded scalar search in log T (K, theta0 projected)
-        p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h)
-        cost = lambda lt: float(np.sum(p.residuals([math.exp(lt)]) ** 2))  # noqa: E731
+        if friction:
+            p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h, friction=True)
+            cost = lambda lt: float(np.sum(p.residuals([math.exp(lt), Fc0]) ** 2))  # noqa: E731
+        else:
+            p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h)
+            cost = lambda lt: float(np.sum(p.residuals([math.exp(lt)]) ** 2))  # noqa: E731
         lt_lo, lt_hi = math.log(max(lo_T, T_free / 4)), math.log(min(hi_T, T_free * 4))
         with np.errstate(over="ignore", invalid="ignore"):
             m = minimize_scalar(cost, bounds=(lt_lo, lt_hi), method="bounded", options={"xatol": 1e-5, "maxiter": 100})
@@ -282,11 +386,32 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
             break  # well past the minimum
     _, d_best, T_int = best
     tau0 = d_best * h
-    problem = _Problem(u, y, h, n_fit, fractional, delay)
-    z0 = [T_int] + ([1.0] if fractional else []) + ([tau0] if delay else [])
-    lo = [lo_T] + ([ALPHA_RANGE[0]] if fractional else []) + ([max(0.0, tau0 - h)] if delay else [])
-    hi = [hi_T] + ([ALPHA_RANGE[1]] if fractional else []) + ([tau0 + h] if delay else [])
+    problem = _Problem(u, y, h, n_fit, fractional, delay, friction=friction)
+    z0 = ([T_int] + ([1.0] if fractional else []) + ([max(Fc0, 1e-3 * u_max)] if friction else [])
+          + ([tau0] if delay else []))
+    lo = ([lo_T] + ([ALPHA_RANGE[0]] if fractional else []) + ([0.0] if friction else [])
+          + ([max(0.0, tau0 - h)] if delay else []))
+    hi = ([hi_T] + ([ALPHA_RANGE[1]] if fractional else []) + ([u_max] if friction else [])
+          + ([tau0 + h] if delay else []))
     sol = _fit(problem, z0, lo, hi)
+    nfev = int(sol.nfev)
+    if delay:
+        # a delay on an edge of its window [d - 1, d + 1] samples (the grid's d is off by one or more, e.g.
+        # when friction biases the grid's model): move the window there and refit, at most MAX_DELAY_WALKS times
+        di = problem.znames.index("delay_s")
+        for _ in range(MAX_DELAY_WALKS):
+            tau = float(sol.x[di])
+            edge = lo[di] if tau <= lo[di] + 1e-9 * h and lo[di] > 0 else hi[di] if tau >= hi[di] - 1e-9 * h else None
+            if edge is None or edge >= (max_delay + 1) * h:
+                break
+            lo[di], hi[di] = max(0.0, edge - h), edge + h
+            z1 = np.array(sol.x, float)
+            sol = _fit(problem, z1, lo, hi)
+            nfev += int(sol.nfev)
+    static = None
+    if stiction:
+        sol, static, extra = _static_search(problem, sol, lo, hi, u_max)
+        nfev += extra
     x, yhat = problem.full(sol.x)
     if not x[0] > 0:
         raise FitError(f"the fit gives K = {x[0]:.4g} <= 0: the log shows no motion in the input's direction "
@@ -294,14 +419,16 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     names = problem.names
     J = problem.jacobian(x)
     r = yhat[:n_fit] - y[:n_fit]
-    dof = n_fit - x.size
+    dof = n_fit - x.size - (1 if stiction else 0)
     s2 = float(r @ r) / max(dof, 1)
     Js = J * np.where(np.abs(x) > 0, np.abs(x), 1.0)
-    sv = np.linalg.svd(Js / np.linalg.norm(Js, axis=0), compute_uv=False)
+    sv = np.linalg.svd(Js / np.where(np.linalg.norm(Js, axis=0) > 0, np.linalg.norm(Js, axis=0), 1.0),
+                       compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     if not cond < 1e12:
         raise FitError("the fit's Jacobian is (nearly) singular: the log does not determine the parameters "
-                       "(excite more: a step, PRBS or chirp that moves the servo)")
+                       "(excite more: a step, PRBS or chirp that moves the servo"
+                       + (", at several speeds for friction" if friction else "") + ")")
     cov = s2 * np.linalg.inv(J.T @ J)
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     inflate, rho = ar1_factor(r, x.size)
@@ -314,13 +441,107 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     units = {"K": "rad/(V s)", "T": "s^alpha" if fractional else "s"}
     if fractional:
         units["alpha"] = "1"
+    fric_info = None
+    if friction:
+        units["coulomb_v"] = "V"
+        fric_info = {"model": "u - F_c sign(omega) at the input, exact sticking while |u| <= F_s"
+                              + (" (F_s = F_c: Coulomb alone)" if not stiction else ""),
+                     "start": {"K": K0, "T": T0, "coulomb_v": Fc0}}
+        if stiction:
+            params["static_v"] = params["coulomb_v"] + static["excess"]
+            sd = None if static["std_white"] is None else math.hypot(static["std_white"], stds_white["coulomb_v"])
+            stds_white["static_v"] = sd
+            stds["static_v"] = None if sd is None else sd * inflate
+            units["static_v"] = "V"
+            fric_info["static_search"] = {k: v for k, v in static.items() if k != "points"}
     fits = {"fit": {**nrmse(y[:n_fit], yhat[:n_fit]), "t_s": [float(data.t[0]), float(data.t[n_fit - 1])]}}
     if n_fit < n:
         fits["validation"] = {**nrmse(y[n_fit:], yhat[n_fit:]), "t_s": [float(data.t[n_fit]), float(data.t[-1])]}
-    sol_nfev = sol.nfev
+    white = whiteness(r, quantization_step(y[:n_fit]))
+    white["std_factor"] = inflate
+    causes = servo_causes(friction, stiction, delay)
+    warns = residual_warnings(white, inflate, causes)
+    zb = dict(zip(problem.znames, zip(lo, hi)))
+    zvals = dict(zip(problem.znames, map(float, sol.x)))
+    warns += bound_warnings({k: v for k, v in zvals.items()}, zb, {**units, "delay_s": "s"})
+    if stiction:
+        if static["on_bound"]:
+            warns.append(f"static_v ended on its search bound ({static['on_bound']}): "
+                         + ("no breakaway above the Coulomb friction is seen (F_s = F_c)" if static["on_bound"] == "lower"
+                            else "the log never breaks away below its largest input")
+                         + "; static friction needs rest-to-motion transitions under a slowly rising input")
+        if static["std_white"] is None:
+            warns.append("static_v: the residuals hardly change with it, so it has no standard deviation: the log "
+                         "has too few rest-to-motion transitions under a slowly rising input")
+        elif stds["static_v"] > 0.5 * max(params["static_v"] - params["coulomb_v"], 1e-12):
+            warns.append(f"static_v is poorly determined (std {stds['static_v']:.3g} V against F_s - F_c = "
+                         f"{params['static_v'] - params['coulomb_v']:.3g} V): the log's rest-to-motion transitions "
+                         "start under inputs well above the breakaway; record slow input ramps from rest")
     ti = names.index("theta0")
     di = names.index("delay_s") if delay else None
-    return ServoFit(fractional, params, stds, stds_white, {"lag1_autocorrelation": rho, "std_factor": inflate}, units, float(x[ti]), float(std[ti]),
+    return ServoFit(fractional, params, stds, stds_white, {"lag1_autocorrelation": rho, "std_factor": inflate}, units,
+                    float(x[ti]), float(std[ti]),
                     float(x[di]) if delay else None, float(std[di]) if delay else None, fits, cond,
-                    corr.tolist(), {"K": K0, "T": T0, **({"delay_s": tau0} if delay else {})}, int(sol_nfev),
-                    sol.message, math.sqrt(s2), data.t, y, u, yhat, n_fit, grid, finfo)
+                    corr.tolist(), {"K": K0, "T": T0, **({"delay_s": tau0} if delay else {}),
+                                    **({"coulomb_v": Fc0} if friction else {})}, nfev,
+                    sol.message, math.sqrt(s2), data.t, y, u, yhat, n_fit, grid, finfo, white, warns, fric_info)
+
+
+def _static_search(problem: _Problem, sol, lo, hi, u_max: float):
+    """F_s - F_c by a grid of STATIC_GRID points on [0, u_max - F_c], then Brent's method between the best
+    point's neighbours (at most 20 iterations), the other parameters refitted at each (warm started, at most
+    STATIC_EVALUATIONS evaluations each). Its standard deviation: half the width of the interval where
+    RSS - RSS_min <= s^2 (one parameter's likelihood interval), the others held at the solution (a
+    conditional deviation), each edge bracketed by doubling from 1e-4 of the range (at most 12 steps)."""
+    fc = float(sol.x[problem.znames.index("coulomb_v")])
+    top = max(u_max - fc, 0.0)
+    cache = {}
+    count = [0]
+    start = [np.asarray(sol.x, float)]
+
+    def cost(dF):
+        dF = float(dF)
+        if dF in cache:
+            return cache[dF][0]
+        problem.static_excess = dF
+        s_ = _fit(problem, start[0], lo, hi, STATIC_EVALUATIONS)
+        count[0] += int(s_.nfev)
+        c = float(2.0 * s_.cost)
+        cache[dF] = (c, s_)
+        return c
+
+    grid = np.linspace(0.0, top, STATIC_GRID)
+    costs = [cost(g) for g in grid]
+    b = int(np.argmin(costs))
+    start[0] = np.asarray(cache[float(grid[b])][1].x, float)
+    a_, c_ = grid[max(b - 1, 0)], grid[min(b + 1, grid.size - 1)]
+    if c_ > a_:
+        minimize_scalar(cost, bounds=(a_, c_), method="bounded", options={"xatol": 1e-4 * max(top, 1e-9),
+                                                                           "maxiter": 20})
+    dF, (cmin, s_best) = min(cache.items(), key=lambda kv: kv[1][0])
+    m = problem.n_fit - len(problem.names) - 1
+    s2 = cmin / max(m, 1)
+    z = np.asarray(s_best.x, float)
+
+    def held(e):
+        problem.static_excess = e
+        count[0] += 1
+        return float(np.sum(problem.residuals(z) ** 2))
+
+    edges = []
+    for sgn in (-1.0, 1.0):
+        step, edge = 1e-4 * max(top, 1e-9), None
+        for _ in range(12):
+            e = min(max(dF + sgn * step, 0.0), top)
+            if held(e) - cmin > s2:
+                edge = e
+                break
+            if e in (0.0, top):
+                break
+            step *= 2.0
+        edges.append(edge)
+    problem.static_excess = dF
+    sd = 0.5 * (edges[1] - edges[0]) if None not in edges else None
+    on = "lower" if dF <= 1e-9 * max(top, 1e-12) else ("upper" if dF >= top * (1 - 1e-9) and top > 0 else None)
+    return s_best, {"excess": dF, "std_white": sd, "grid": grid.tolist(), "on_bound": on,
+                    "evaluations": len(cache)}, count[0]

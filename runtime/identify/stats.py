@@ -9,15 +9,32 @@
   sequence, m (1 - rho)/(1 + rho) (e.g. Box, Jenkins & Reinsel, *Time Series Analysis*, the
   variance of the mean of an AR(1) process). Both are reported: ``std`` is the corrected one,
   ``std_white`` the formula's.
+- whiteness (:func:`whiteness`): the residuals' lag-1 autocorrelation and the Ljung-Box
+  portmanteau statistic Q = m (m + 2) sum_{k=1..H} rho_k^2/(m - k) over H = :func:`ljung_box_lags`
+  lags, chi-squared with H degrees of freedom under whiteness (Ljung & Box, Biometrika 65, 1978);
+  p < :data:`WHITE_P` is "not white". An output-error residual that is not white is a systematic
+  error (unmodelled friction, delay or dynamics) unless it is of the size of the encoder's
+  quantization (a slowly changing quantization error is correlated too): :func:`quantization_step`
+  finds the lattice of a quantized log.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from scipy.stats import chi2
 
 
-__all__ = ["nrmse", "ar1_factor"]
+__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "ljung_box_lags", "ljung_box", "quantization_step",
+           "whiteness"]
+
+#: A Ljung-Box p-value below this is "not white".
+WHITE_P = 0.01
+#: Lags of the Ljung-Box statistic, at most.
+MAX_LAGS = 20
+#: A non-white residual whose rms is within this factor of a quantization error's (step/sqrt(12)) is the
+#: encoder's, not a model error.
+QUANT_RMS_FACTOR = 1.3
 
 def nrmse(y: np.ndarray, yhat: np.ndarray) -> dict:
     """NRMSE and fit [%] of a prediction; ``rms`` [units of y]; None where y does not vary."""
@@ -45,3 +62,63 @@ def ar1_factor(residuals: np.ndarray, n_params: int) -> tuple[float, float]:
     rho = min(max(rho, 0.0), 1.0 - 1e-12)
     cap = math.sqrt(max(r.shape[0] / max(n_params, 1), 1.0))
     return min(math.sqrt((1.0 + rho) / (1.0 - rho)), cap), rho
+
+
+def ljung_box_lags(m: int) -> int:
+    """H = min(MAX_LAGS, m // 5) lags for m samples (at least 1)."""
+    return max(1, min(MAX_LAGS, m // 5))
+
+
+def ljung_box(residuals: np.ndarray, lags: int | None = None) -> dict:
+    """Ljung-Box Q and its p-value (chi-squared, ``lags`` degrees of freedom) of one residual series.
+
+    rho_k = sum_t e_t e_(t-k) / sum_t e_t^2 with e the residuals minus their mean."""
+    e = np.asarray(residuals, float).ravel()
+    m = e.size
+    h = ljung_box_lags(m) if lags is None else int(lags)
+    e = e - e.mean()
+    den = float(e @ e)
+    if m < 3 or den == 0.0:
+        return {"q": 0.0, "lags": h, "p_value": 1.0}
+    k = np.arange(1, h + 1)
+    rho = np.array([float(e[j:] @ e[:-j]) / den for j in k])
+    q = float(m * (m + 2) * np.sum(rho ** 2 / (m - k)))
+    return {"q": q, "lags": h, "p_value": float(chi2.sf(q, h))}
+
+
+def quantization_step(y: np.ndarray) -> float | None:
+    """The lattice step of quantized positions (every distinct value a whole multiple of one step from
+    the smallest, to 1e-6 of the step), or None (noise after quantization, or a smooth log)."""
+    v = np.unique(np.asarray(y, float).ravel())
+    if v.size < 3 or v.size > 0.5 * np.asarray(y).size:
+        return None
+    d = np.diff(v)
+    step = float(d.min())
+    if not step > 0:
+        return None
+    n = (v - v[0]) / step
+    return step if np.abs(n - np.round(n)).max() <= 1e-6 else None
+
+
+def whiteness(residuals: np.ndarray, quant_step: float | None = None) -> dict:
+    """The residuals' whiteness: lag-1 autocorrelation, Ljung-Box (per channel; the smallest p-value
+    counts), rms, and whether a non-white residual is of the size of the quantization.
+
+    ``residuals``: (samples,) or (samples, channels)."""
+    r = np.asarray(residuals, float)
+    if r.ndim == 1:
+        r = r[:, None]
+    den = float(np.sum(r * r))
+    rho = float(np.sum(r[1:] * r[:-1]) / den) if den > 0 and r.shape[0] > 2 else 0.0
+    boxes = [ljung_box(r[:, c]) for c in range(r.shape[1])]
+    worst = min(boxes, key=lambda b: b["p_value"])
+    rms = float(math.sqrt(den / max(r.size, 1)))
+    white = worst["p_value"] >= WHITE_P
+    # a quantization error of step q has rms q/sqrt(12); up to QUANT_RMS_FACTOR times that the residual is
+    # the encoder's (with a little noise before the quantizer), beyond it a model error
+    quant = bool(quant_step is not None and rms <= QUANT_RMS_FACTOR * quant_step / math.sqrt(12.0))
+    out = {"lag1_autocorrelation": rho, "ljung_box": worst, "white": bool(white), "white_p_threshold": WHITE_P,
+           "rms": rms, "quantization_step": quant_step, "quantization_level": quant}
+    if r.shape[1] > 1:
+        out["ljung_box_per_channel"] = boxes
+    return out

@@ -1,0 +1,66 @@
+"""The warnings of a fit: residuals that are not white, parameters on a search bound, and standard
+deviations that assume what the residuals are not.
+
+Each warning is one sentence (or two) that says what was found and what it usually means, so that
+``identified.json``'s ``warnings``, report.md and the console say the same (the fits append them;
+:mod:`fopid.runtime.identify.stats` computes the figures).
+"""
+from __future__ import annotations
+
+import math
+
+__all__ = ["BOUND_RTOL", "residual_warnings", "bound_warnings"]
+
+#: A parameter within this fraction of its search range (in log scale for a positive range) of a bound
+#: is "on the bound".
+BOUND_RTOL = 1e-6
+
+
+def _p_text(p: float) -> str:
+    return "< 1e-300" if p < 1e-300 else f"{p:.3g}"
+
+
+def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
+    """Sentences for residuals that are not white (``white``: :func:`~fopid.runtime.identify.stats.whiteness`).
+
+    ``causes``: what a systematic error usually is for this fit (e.g. "unmodelled friction (fit it:
+    --friction), an input delay (--delay) or dynamics the model lacks")."""
+    if white["white"]:
+        return []
+    lb = white["ljung_box"]
+    found = (f"the residuals are not white (lag-1 autocorrelation {white['lag1_autocorrelation']:.3f}, Ljung-Box "
+             f"p = {_p_text(lb['p_value'])} over {lb['lags']} lags; white would be p >= {white['white_p_threshold']:g})")
+    out = []
+    if white["quantization_level"]:
+        out.append(f"{found}, but their rms {white['rms']:.3g} is of the size of the log's quantization (step "
+                   f"{white['quantization_step']:.3g}, rms step/sqrt(12) = {white['quantization_step'] / math.sqrt(12):.3g}): "
+                   "a slowly changing quantization error is correlated, not a model error")
+    else:
+        out.append(f"{found}: the model leaves a systematic error -- usually {causes}; the estimates may then be "
+                   "biased by more than their standard deviations")
+    out.append(f"the standard deviations assume white residuals, which these are not: `std` is inflated by "
+               f"{std_factor:.3g} for their lag-1 autocorrelation (AR(1)), `std_white` is the formula's alone; "
+               "neither bounds a bias from a model error")
+    return out
+
+
+def bound_warnings(values: dict, bounds: dict, units: dict | None = None) -> list[str]:
+    """Sentences for the parameters that ended on a search bound; ``bounds``: name -> (low, high)."""
+    out = []
+    for k, v in values.items():
+        if k not in bounds:
+            continue
+        lo, hi = bounds[k]
+        unit = f" {units[k]}" if units and units.get(k) not in (None, "", "1") else ""
+        for side, b in (("lower", lo), ("upper", hi)):
+            if b is None or not math.isfinite(b):
+                continue
+            if lo > 0 and hi > 0 and math.isfinite(lo) and math.isfinite(hi):
+                near = abs(math.log(max(v, 1e-300)) - math.log(b)) <= BOUND_RTOL * math.log(hi / lo) + 1e-12
+            else:
+                span = (hi - lo) if math.isfinite(hi - lo) else max(abs(b), 1.0)
+                near = abs(v - b) <= BOUND_RTOL * span + 1e-15 * abs(b)
+            if near:
+                out.append(f"{k} ended on its {side} search bound {b:.6g}{unit}: the data do not determine it inside "
+                           "the allowed range (or the model does not fit them); its standard deviation means little")
+    return out
