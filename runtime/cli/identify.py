@@ -42,19 +42,36 @@ def _servo(args) -> int:
         raise ValueError(f"--joint: {args.data} has {data.n_joints} joints; say which one to fit (1 .. {data.n_joints})")
     joint = (1 if args.joint is None else args.joint) - 1  # --joint 0 meets identify_servo's range check
     fit = identify_servo(data, joint, fractional=args.fractional, delay=args.delay, validation=args.validation,
-                         max_delay=args.max_delay)
+                         max_delay=args.max_delay, friction=args.friction, stiction=args.stiction)
     res = servo_outputs(fit, data, joint, out)
     print(f"{res['model']} from {args.data} (joint {joint + 1}, {data.samples} samples) -> {out}/identified.json, "
           "report.md, fit.png")
     for k, v in res["parameters"].items():
-        print(f"  {k} = {v:.6g} +- {res['std'][k]:.3g}{_unit(res['units'][k])}")
+        sd = res["std"][k]
+        print(f"  {k} = {v:.6g} +- {'n/a' if sd is None else format(sd, '.3g')}{_unit(res['units'][k])}")
     if fit.delay_s is not None:
         print(f"  delay = {fit.delay_s:.6g} +- {fit.delay_std_s:.3g} s ({fit.delay_s / data.period:.3f} samples)")
     f = res["fits"]
     print("  fit % (100 - NRMSE): " + ", ".join(f"{part} part {v['fit_pct']:.3f}" for part, v in f.items()
                                                 if v["fit_pct"] is not None)
           + f"; condition number {res['condition_number']:.3g}")
+    _print_residuals(res["residuals"], res["warnings"])
+    c = res.get("config")
+    if c is not None:
+        ctl = c.get("controller")
+        print(f"  config.toml: io.delay = {str(c['io_delay']).lower()}; "
+              + (f"{ctl['family']} designed for the identified plant: Kp = {ctl['Kp']:.6g}, Ti = {ctl['Ti']:.6g}, "
+                 f"lam = {ctl['lam']:.4g} (w_c = {ctl['wc_rad_s']:.4g} rad/s)" if ctl else
+                 f"no controller ({c['how_to_design']})"))
     return 0
+
+
+def _print_residuals(r: dict, warnings: list) -> None:
+    lb = r["ljung_box"]
+    print(f"  residuals: lag-1 autocorrelation {r['lag1_autocorrelation']:.3f}, Ljung-Box p = {lb['p_value']:.3g} "
+          f"({lb['lags']} lags): {'white' if r['white'] else 'not white'}")
+    for w in warnings:
+        print(f"  warning: {w}", file=sys.stderr)
 
 
 def _unit(unit: str) -> str:
@@ -157,6 +174,10 @@ def register(sub) -> None:
     sv.add_argument("--out", required=True, help="output folder")
     sv.add_argument("--fractional", action="store_true", help="fit K/(s (T s^alpha + 1)), alpha in [0.05, 1.95]")
     sv.add_argument("--delay", action="store_true", help="estimate an input delay (whole samples, then refined)")
+    sv.add_argument("--friction", action="store_true",
+                    help="fit Coulomb friction at the input, u - F_c sign(omega), with exact sticking (coulomb_v [V])")
+    sv.add_argument("--stiction", action="store_true",
+                    help="with --friction: also fit the static friction (breakaway) F_s >= F_c (static_v [V])")
     sv.add_argument("--max-delay", type=int, default=DEFAULT_MAX_DELAY, help="largest delay of the grid [samples] (0 .. 1000)")
     sv.add_argument("--joint", type=int, default=None, help="joint of a multi-joint log (1-based; default: the only joint)")
     sv.add_argument("--validation", type=float, default=DEFAULT_VALIDATION, help="held-back final fraction (0 .. 0.5)")

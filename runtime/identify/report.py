@@ -13,7 +13,7 @@ from ..sim.tomlfile import load_toml
 
 __all__ = ["write_strict_json", "plot_fit", "plot_series", "fmt", "markdown_table", "model_source",
            "identified_model_file", "identified_config", "shipped_config_for", "servo_outputs",
-           "servo_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
+           "servo_markdown", "residuals_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
 
 def write_strict_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
@@ -180,7 +180,9 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
         src = model_source("lino_servo")
         p = fit.parameters
         identified_model_file(src, out, {"K_E": p["K"], "T_E": p["T"]}, f"fopid identify servo {Path(data.source).name}")
-        identified_config(out, "model.toml", shipped_config_for("lino_servo"), {})
+        from .servo_config import write_servo_config
+
+        res["config"] = write_servo_config(fit, data, out, shipped_config_for("lino_servo"))
         files += ["model.toml", "config.toml"]
         res["model_file"] = "model.toml"
         res["tune"] = {"piv": f"fopid tune piv --nu 0.5 --ke {p['K']:.6g} --te {p['T']:.6g}",
@@ -191,9 +193,24 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
     return res
 
 
+def residuals_markdown(res: dict, warnings: list[str]) -> str:
+    """The residuals' whiteness and the fit's warnings, for report.md."""
+    lb = res["ljung_box"]
+    text = ["\n## Residuals\n\n", markdown_table(
+        [[fmt(res["lag1_autocorrelation"], ".4f"), fmt(lb["q"], ".4g"), lb["lags"], fmt(lb["p_value"], ".3g"),
+          "yes" if res["white"] else "no", fmt(res["rms"], ".3g"),
+          fmt(res.get("quantization_step"), ".3g")]],
+        ["lag-1 autocorrelation", "Ljung-Box Q", "lags", "p-value", "white (p >= %g)" % res["white_p_threshold"],
+         "rms", "quantization step"])]
+    if warnings:
+        text.append("\n## Warnings\n\n" + "".join(f"- {w}\n" for w in warnings))
+    return "".join(text)
+
+
 def servo_markdown(r: dict) -> str:
     rows = [[k, fmt(v), fmt(r["std"][k], ".3g"), r["units"][k],
-             fmt(100 * r["std"][k] / abs(v), ".3g") if v else "n/a"] for k, v in r["parameters"].items()]
+             fmt(100 * r["std"][k] / abs(v), ".3g") if v and r["std"][k] is not None else "n/a"]
+            for k, v in r["parameters"].items()]
     if "delay" in r:
         d = r["delay"]
         rows.append(["delay", fmt(d["delay_s"]), fmt(d["std_s"], ".3g"), "s", f"({d['samples']:.3f} samples)"])
@@ -218,9 +235,26 @@ def servo_markdown(r: dict) -> str:
     if v and v["nrmse_pct"] is not None and v["nrmse_pct"] > 10 and v["rms"] < 3 * r["residual_std_rad"]:
         text.append(f"\nNote: the held-back part moves little (its rms error {v['rms']:.3g} rad is within 3x the fit's "
                     "residual std), so its NRMSE, relative to its own small variation, is large; judge it by the rms.\n")
+    text.append(residuals_markdown(r["residuals"], r["warnings"]))
     if "tune" in r:
-        text.append(f"\n## Next\n\n`model.toml` is paper 002's servo model with K_E = K, T_E = T; `{r['tune']['piv']}`; "
-                    f"`{r['tune']['spec']}`.\n")
+        c = r.get("config", {})
+        text.append(f"\n## Next\n\n`model.toml` is paper 002's servo model with K_E = K, T_E = T. `config.toml` runs "
+                    f"it in paper 002's experiment at the log's period, io.delay = {str(c.get('io_delay')).lower()}"
+                    + (f" (the identified delay rounds to {c['delay_samples']} sample(s))" if c.get("delay_samples") is not None else "")
+                    + ", ")
+        ctl = c.get("controller")
+        if ctl:
+            text.append(f"with a PI^lambda designed for the identified plant ({c['design']['method']}, w_c = "
+                        f"{ctl['wc_rad_s']:.4g} rad/s, phase margin {c['design']['phase_margin_deg']:g} deg"
+                        + (", flat phase" if ctl["flat"] else "") + f"): Kp = {ctl['Kp']:.6g} V/rad, Ti = "
+                        f"{ctl['Ti']:.6g} s^lambda, lambda = {ctl['lam']:.4g}; operator {ctl['operator']['method']} "
+                        f"order {ctl['operator']['order']} on [{ctl['operator']['band'][0]:.4g}, "
+                        f"{ctl['operator']['band'][1]:.4g}] rad/s.")
+        else:
+            text.append(f"without a controller: {c.get('how_to_design', '')}.")
+        for n in c.get("notes", []):
+            text.append(f" Note: {n}.")
+        text.append(f" Other designs: `{r['tune']['piv']}`; `{r['tune']['spec']}`.\n")
     return "".join(text)
 
 
