@@ -12,8 +12,9 @@ import math
 __all__ = ["BOUND_RTOL", "residual_warnings", "bound_warnings"]
 
 #: A parameter within this fraction of its search range (in log scale for a positive range) of a bound
+#: (the trust-region solver keeps a little inside its bounds)
 #: is "on the bound".
-BOUND_RTOL = 1e-6
+BOUND_RTOL = 1e-4
 
 
 def _p_text(p: float) -> str:

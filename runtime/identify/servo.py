@@ -353,6 +353,10 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     max_delay = min(max_delay, max(0, n_fit // 4 - 1))
     if not np.any(u[:n_fit] != 0):
         raise DataError(f"data: column u{joint + 1} is zero over the fit part: nothing excites the servo")
+    if friction and int(np.count_nonzero(np.diff(y[:n_fit]))) < MIN_MOVING_SAMPLES:
+        raise DataError(f"data: column y{joint + 1} changes on {int(np.count_nonzero(np.diff(y[:n_fit])))} samples of "
+                        f"the fit part; allowed: at least {MIN_MOVING_SAMPLES}: --friction needs a log in which the "
+                        "servo moves (the input never overcame the friction?), at several speeds")
     K0, T0, finfo = _starting_values(u[:n_fit], y[:n_fit], h)
     lo_T, hi_T = T_RANGE_PERIODS[0] * h, T_RANGE_PERIODS[1] * h
     T0 = float(np.clip(T0, lo_T, hi_T))

@@ -1,0 +1,209 @@
+"""Identification that sees friction (issue 27 item 4) and identify servo's config (issue 28 item 4).
+
+The rig (friction_rig.py): a geared servo with Coulomb and static friction simulated by Heun's method on a
+grid 20x finer than the log with its own stick logic -- not the fit's simulator (closed-form parts) nor
+fopid's plant -- a one-sample I/O delay, 2e-4 rad encoder jitter and a 4096-count encoder. The servo is
+paper 002's (K = 0.9779 rad/(V s), T = 0.0798 s) with F_c = 0.3 V, F_s = 0.45 V: a geared servo's
+friction is some 5-15 % of its rated input (here 3 % of the +-10 V range, 10-50 % of the log's levels).
+"""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.stats import chi2
+
+from fopid.runtime.identify.data import Data, DataError, write_csv
+from fopid.runtime.identify.friction import simulate_friction
+from fopid.runtime.identify.servo import identify_servo
+from fopid.runtime.identify.simulate import simulate_integer
+from fopid.runtime.identify.stats import ljung_box, quantization_step, whiteness
+
+from friction_rig import friction_servo, multilevel, ramps
+
+K, T, FC, FS = 0.9779, 0.0798, 0.3, 0.45
+H = 1e-3
+
+
+def _data(u, y):
+    return Data(np.arange(u.size) * H, u[:, None], y[:, None], H, "rig")
+
+
+@pytest.fixture(scope="module")
+def coulomb_log():
+    u = multilevel(5000, np.random.default_rng(3))
+    return u, friction_servo(u, H, K, T, FC, noise=2e-4)
+
+
+@pytest.fixture(scope="module")
+def coulomb_fits(coulomb_log):
+    d = _data(*coulomb_log)
+    return identify_servo(d, delay=True), identify_servo(d, delay=True, friction=True)
+
+
+def test_fit_simulator_against_the_independent_rig():
+    """The fit's simulator (closed form, lfilter chunks) and the rig (Heun, 50 substeps) agree on a log
+    with stops, breakaways and reversals, to 1e-6 of the motion; without friction it is the linear model."""
+    rng = np.random.default_rng(11)
+    u = np.r_[multilevel(1500, rng), ramps(1500, rng)]
+    _, true = friction_servo(u, H, K, T, FC, FS, sub=50, return_true=True)
+    got = K * simulate_friction(u, H, T, FC, FS, delay=H)
+    assert np.abs(got - true).max() <= 1e-6 * np.ptp(true)
+    assert np.abs(simulate_friction(u, H, T, 0.0, 0.0, 2.4e-3) - simulate_integer(u, H, 1.0, T, 2.4e-3)).max() <= 1e-10
+
+
+def test_linear_fit_of_friction_data_warns(coulomb_fits):
+    """The issue's reproduction: the frictionless fit is biased (K several % low) and its residuals are far from
+    white; the warnings say so and name friction."""
+    lin, _ = coulomb_fits
+    assert lin.parameters["K"] < 0.95 * K                      # the bias a user would not see without the warning
+    assert lin.residuals["lag1_autocorrelation"] > 0.9 and not lin.residuals["white"]
+    text = " ".join(lin.warnings)
+    assert "not white" in text and "friction" in text and "--friction" in text
+    assert any("standard deviations assume white residuals" in w for w in lin.warnings)
+
+
+def test_friction_fit_recovers_K_T_Fc(coulomb_fits):
+    """Tolerances: K and T within 0.5 %, F_c within 2 %, each within 5 standard deviations (+0.05 %), the delay
+    within 0.1 sample; no systematic-error warning (the residual is the encoder's)."""
+    _, f = coulomb_fits
+    p, s = f.parameters, f.std
+    for name, true, tol in (("K", K, 5e-3), ("T", T, 5e-3), ("coulomb_v", FC, 2e-2)):
+        assert abs(p[name] - true) <= tol * true, name
+        assert abs(p[name] - true) <= 5 * s[name] + 5e-4 * true, name
+    assert abs(f.delay_s - H) <= 0.1 * H
+    assert not any("systematic" in w for w in f.warnings)
+    assert f.residuals["rms"] < 0.1 * identify_servo(_data(*_log_small()), delay=True).residuals["rms"] + 1e-3
+
+
+def _log_small():
+    u = multilevel(2000, np.random.default_rng(4))
+    return u, friction_servo(u, H, K, T, FC, noise=2e-4)
+
+
+def test_stiction_fit_recovers_the_breakaway():
+    """Steps and slow ramps from rest: F_s within 3 %, K, T, F_c within 1 %; F_s's standard deviation is given."""
+    rng = np.random.default_rng(3)
+    u = np.r_[multilevel(3000, rng), ramps(3000, rng)]
+    f = identify_servo(_data(u, friction_servo(u, H, K, T, FC, FS, noise=2e-4)), delay=True, friction=True,
+                       stiction=True)
+    p = f.parameters
+    assert abs(p["static_v"] - FS) <= 0.03 * FS
+    for name, true in (("K", K), ("T", T), ("coulomb_v", FC)):
+        assert abs(p[name] - true) <= 1e-2 * true, name
+    assert f.std["static_v"] is not None and 0 < f.std["static_v"] < 0.05
+
+
+def test_white_residuals_give_no_whiteness_warning():
+    """A friction-free rig, no quantization, white encoder noise: the linear fit's residuals are white."""
+    u = multilevel(3000, np.random.default_rng(5))
+    f = identify_servo(_data(u, friction_servo(u, H, K, T, 0.0, noise=1e-4, counts=0, seed=4)), delay=True)
+    assert f.residuals["white"] and f.residuals["ljung_box"]["p_value"] >= 0.01
+    assert not any("white" in w for w in f.warnings)
+    assert abs(f.parameters["K"] - K) <= 2e-3 * K
+
+
+def test_ljung_box_against_a_direct_computation():
+    rng = np.random.default_rng(0)
+    e = np.empty(400)
+    e[0] = 0.0
+    for k in range(1, e.size):      # AR(1), rho = 0.3
+        e[k] = 0.3 * e[k - 1] + rng.standard_normal()
+    m, hlag = e.size, 10
+    c = e - e.mean()
+    q = 0.0
+    for k in range(1, hlag + 1):
+        rk = sum(c[t] * c[t - k] for t in range(k, m)) / sum(x * x for x in c)
+        q += rk * rk / (m - k)
+    q *= m * (m + 2)
+    got = ljung_box(e, hlag)
+    assert got["q"] == pytest.approx(q, rel=1e-12) and got["lags"] == hlag
+    assert got["p_value"] == pytest.approx(chi2.sf(q, hlag), rel=1e-12) and got["p_value"] < 1e-4
+    assert ljung_box(rng.standard_normal(2000))["p_value"] > 1e-3
+
+
+def test_quantization_step_and_its_whiteness_verdict():
+    q = 2 * math.pi / 4096
+    y = np.floor(np.cumsum(np.random.default_rng(1).standard_normal(3000)) * 0.01 / q) * q
+    assert quantization_step(y) == pytest.approx(q, rel=1e-9)
+    assert quantization_step(y + 1e-5 * np.random.default_rng(2).standard_normal(y.size)) is None
+    w = whiteness(np.convolve(np.random.default_rng(3).standard_normal(1000), np.ones(5) / 5, "same") * 1e-4, q)
+    assert not w["white"] and w["quantization_level"]
+
+
+def test_a_parameter_on_its_search_bound_warns():
+    """A pure integrator (T = 0) has T on its lower bound, 0.01 h; a Coulomb-only rig has F_s on F_c."""
+    u = multilevel(2000, np.random.default_rng(6))
+    y = K * H * np.r_[0.0, np.cumsum(u)[:-1]] + 1e-4 * np.random.default_rng(7).standard_normal(u.size)
+    f = identify_servo(_data(u, y))
+    assert f.parameters["T"] == pytest.approx(0.01 * H, rel=1e-4)
+    assert any(w.startswith("T ended on its lower search bound") for w in f.warnings)
+    u2, y2 = _log_small()
+    g = identify_servo(_data(u2, y2), friction=True, stiction=True, delay=True)
+    assert any(w.startswith("static_v ended on its search bound (lower)") for w in g.warnings)
+
+
+def test_bad_requests_are_named():
+    u, y = _log_small()
+    d = _data(u, y)
+    with pytest.raises(ValueError, match="^--stiction: needs --friction"):
+        identify_servo(d, stiction=True)
+    with pytest.raises(ValueError, match="^--friction: .*drop --fractional"):
+        identify_servo(d, friction=True, fractional=True)
+    still = 0.2 * np.sign(u)                     # below F_c: the servo never moves
+    with pytest.raises(DataError, match="--friction needs a log in which the servo moves"):
+        identify_servo(_data(still, friction_servo(still, H, K, T, FC, noise=0.0)), friction=True)
+
+
+def _phase_margin(Kp, Ti, lam, Kc, Tc, tau, h):
+    """The sampled loop's phase margin [deg] from the formula (numpy): C = Kp (1 + s^-lam/Ti),
+    P = K e^{-s tau}/(s (T s + 1)) (1 - e^{-s h})/(s h)."""
+    def L(w):
+        s = 1j * w
+        return Kp * (1 + s ** -lam / Ti) * Kc * np.exp(-s * tau) / (s * (Tc * s + 1)) * (1 - np.exp(-s * h)) / (s * h)
+    wc = brentq(lambda w: abs(L(w)) - 1.0, 1e-3, 0.5 * math.pi / h)
+    return 180.0 + math.degrees(np.angle(L(wc))), wc
+
+
+def test_servo_config_carries_the_delay_and_a_designed_controller(tmp_path, monkeypatch, coulomb_log):
+    from fopid.runtime.cli import main
+
+    u, y = coulomb_log
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    out = tmp_path / "out"
+    assert main(["identify", "servo", str(tmp_path / "log.csv"), "--delay", "--friction", "--out", str(out)]) == 0
+    res = json.loads((out / "identified.json").read_text())
+    assert set(res["parameters"]) == {"K", "T", "coulomb_v"} and res["std"]["coulomb_v"] > 0
+    assert "residuals" in res and isinstance(res["warnings"], list)
+    report = (out / "report.md").read_text()
+    assert "## Residuals" in report and "Ljung-Box" in report
+    cfg = tomllib.loads((out / "config.toml").read_text())
+    assert cfg["io"]["delay"] is True and cfg["io"]["ideal"] is False
+    c = cfg["controller"]
+    paper = tomllib.loads((__import__("fopid.runtime.sim.shipped", fromlist=["x"]).shipped_configs()[0].parent
+                           / "lino_servo_piv.toml").read_text())["controller"]
+    assert c["family"] == "PIl" and not math.isclose(c["Kp"][0], paper["Kp"], rel_tol=0.05)
+    p = res["parameters"]
+    pm, wc = _phase_margin(c["Kp"][0], c["Ti"][0], c["lam"][0], p["K"], p["T"], res["delay"]["delay_s"], H)
+    assert pm == pytest.approx(60.0, abs=0.5) and wc == pytest.approx(0.25 / p["T"], rel=0.01)
+    # runnable from another folder
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    assert main(["simulate", str(out / "config.toml"), "--out", str(tmp_path / "sim")]) == 0
+    assert (tmp_path / "sim" / "trajectory.csv").is_file()
+
+
+def test_servo_config_without_a_delay_fit_says_so(tmp_path):
+    from fopid.runtime.identify.report import servo_outputs
+
+    u, y = _log_small()
+    d = _data(u, y)
+    out = tmp_path / "o"
+    out.mkdir()
+    res = servo_outputs(identify_servo(d), d, 0, out)
+    assert res["config"]["delay_samples"] is None and any("without --delay" in n for n in res["config"]["notes"])
