@@ -110,6 +110,8 @@ def _model(args) -> int:
             for part, v in r["fits"]["output_error"].items()))
     for n in r["notes"]:
         print(f"  note: {n}")
+    if r.get("residuals"):
+        _print_residuals(r["residuals"], r["warnings"])
     return 0
 
 
@@ -185,7 +187,8 @@ def register(sub) -> None:
     md = s.add_parser("model", help="named physical parameters of a model (regressor least squares, output error)")
     md.add_argument("model", help="shipped name, model file (.toml/.urdf) or derived folder")
     md.add_argument("data", help="CSV: t, u1..un, y1..yn (or fopid's trajectory.csv)")
-    md.add_argument("--params", required=True, help="comma-separated parameter names, e.g. m3,L3,J_g")
+    md.add_argument("--params", required=True, help="comma-separated parameter names, e.g. m3,L3,J_g; friction of "
+                    "joint j: coulomb_v<j>, viscous_v_s_per_rad<j> (the regressor gains sign(qd_j), qd_j columns)")
     md.add_argument("--out", required=True, help="output folder")
     md.add_argument("--config", default=None,
                     help="the closed-loop experiment that recorded DATA: enables the output-error refinement "

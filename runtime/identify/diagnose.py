@@ -45,8 +45,9 @@ def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
     return out
 
 
-def bound_warnings(values: dict, bounds: dict, units: dict | None = None) -> list[str]:
-    """Sentences for the parameters that ended on a search bound; ``bounds``: name -> (low, high)."""
+def bound_warnings(values: dict, bounds: dict, units: dict | None = None, scales: dict | None = None) -> list[str]:
+    """Sentences for the parameters that ended on a search bound; ``bounds``: name -> (low, high); for a
+    half-infinite range "on the bound" is within BOUND_RTOL of ``scales[name]`` (e.g. the start value)."""
     out = []
     for k, v in values.items():
         if k not in bounds:
@@ -59,7 +60,8 @@ def bound_warnings(values: dict, bounds: dict, units: dict | None = None) -> lis
             if lo > 0 and hi > 0 and math.isfinite(lo) and math.isfinite(hi):
                 near = abs(math.log(max(v, 1e-300)) - math.log(b)) <= BOUND_RTOL * math.log(hi / lo) + 1e-12
             else:
-                span = (hi - lo) if math.isfinite(hi - lo) else max(abs(b), 1.0)
+                span = (hi - lo) if math.isfinite(hi - lo) else max(abs(b), abs((scales or {}).get(k, 0.0)),
+                                                                     1e-300)
                 near = abs(v - b) <= BOUND_RTOL * span + 1e-15 * abs(b)
             if near:
                 out.append(f"{k} ended on its {side} search bound {b:.6g}{unit}: the data do not determine it inside "

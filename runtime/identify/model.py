@@ -54,7 +54,9 @@ from ..sim.models import import_from_folder
 
 from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
-from .stats import ar1_factor, nrmse
+from .diagnose import bound_warnings, residual_warnings
+from .model_friction import FRICTION_KINDS, friction_columns, split_names
+from .stats import ar1_factor, nrmse, whiteness
 
 __all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
            "LS_START_RTOL", "MAX_LS_ROWS", "IdentificationError", "load_regressor",
@@ -73,6 +75,17 @@ MAX_OE_EVALUATIONS = 200
 LS_START_RTOL = 0.05
 #: Rows of the least-squares problem, at most (after decimation).
 MAX_LS_ROWS = 2_000_000
+
+
+#: What a systematic residual of the model's fit usually is (the warnings' and refusals' sentence).
+MODEL_CAUSES = ("unmodelled friction (add coulomb_v<j> to --params: the regressor gains a sign(qd_j) column), "
+                "a parameter held at a wrong value, an input delay, or dynamics the model lacks (backlash, "
+                "elasticity, inductance)")
+
+
+def FRICTION_NAMES_OF(names) -> set:  # noqa: N802 (a set of names, read as a constant)
+    """The friction parameters among ``names`` (:mod:`fopid.runtime.identify.model_friction`)."""
+    return {k for k in names if any(k.startswith(p) and k[len(p):].isdigit() for p in FRICTION_KINDS)}
 
 
 class IdentificationError(ValueError):
@@ -227,6 +240,8 @@ class LinearFit:
     evaluations: int = 0
     std_white: np.ndarray = None
     rho: float = 0.0
+    residuals: dict = field(default_factory=dict)
+    excluded_rows: int | None = None
 
 
 def _name_combination(labels, vec, tol=1e-9) -> str:
@@ -277,22 +292,31 @@ def _lower(names, bounds, theta0) -> np.ndarray:
     return np.array(out, float)
 
 
-def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dict, lower: dict) -> LinearFit:
-    """The weighted least-squares fit of section 3 of the module docstring."""
+def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dict, lower: dict,
+               extra: np.ndarray | None = None, keep: np.ndarray | None = None) -> LinearFit:
+    """The weighted least-squares fit of section 3 of the module docstring; ``extra`` (N, n, F): columns of
+    the last F groups of ``sel`` beyond the regressor's (friction, :mod:`fopid.runtime.identify.model_friction`),
+    ``keep`` (N, n): the rows used (the others get weight 0)."""
     Yall = reg.regressor_rows(sig.q, sig.qd, sig.qdd, params)          # (N, n, K)
     A_all = Yall @ sel.combine                                          # (N, n, G)
+    if extra is not None:
+        A_all = np.concatenate([A_all, extra], axis=2)
     b_all = sig.u - Yall @ sel.known                                    # (N, n)
     N, n, G = A_all.shape
     fit = sig.fit
-    A, b = A_all[fit].reshape(-1, G), b_all[fit].reshape(-1)
-    m = A.shape[0]
+    kept = np.ones((N, n), bool) if keep is None else keep
+    kf = kept[fit].reshape(-1).astype(float)
+    A, b = A_all[fit].reshape(-1, G) * kf[:, None], b_all[fit].reshape(-1) * kf
+    m = int(kf.sum())
     if m < 2 * G:
         raise DataError(f"data: {m} equations after filtering for {G} unknown combinations; allowed: at least "
-                        f"{2 * G} (a longer log)")
+                        f"{2 * G} (a longer log" + (", moving more: rows at rest are not used for friction"
+                                                    if keep is not None else "") + ")")
     # ordinary pass -> per-joint residual std -> weighted pass
     phi0, *_ = np.linalg.lstsq(A, b, rcond=None)
     res = (b - A @ phi0).reshape(-1, n)
-    sigma = np.sqrt(np.mean(res ** 2, axis=0))
+    cnt = np.maximum(kf.reshape(-1, n).sum(axis=0), 1.0)
+    sigma = np.sqrt(np.sum(res ** 2, axis=0) / cnt)
     sigma = np.where(sigma > 0, sigma, max(float(sigma.max()), 1e-300))
     w = np.tile(1.0 / sigma, A.shape[0] // n)
     Aw, bw = A * w[:, None], b * w
@@ -324,6 +348,10 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
         lt, *_ = np.linalg.lstsq(E[pos], np.log(phi_ls[pos]), rcond=None)
         if np.all(np.isfinite(np.exp(lt))):
             theta0 = np.exp(lt)
+    for k in FRICTION_NAMES_OF(names):
+        if not theta0[names.index(k)] > 0:
+            # a friction term is its own group: its least-squares value, kept positive for the scaling
+            theta0[names.index(k)] = max(float(phi_ls[sel.groups.index({k: 1})]), 1e-6 * float(np.abs(b).max()))
     lo_eff = _lower(names, lower, theta0)
     theta0 = np.maximum(theta0, lo_eff)
     scale = np.maximum(np.abs(theta0), 1e-12)
@@ -357,8 +385,14 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
     inflate, rho = ar1_factor(r.reshape(-1, n), len(names))
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std = std_white * inflate
+    white = whiteness(r.reshape(-1, n)[kf.reshape(-1, n).all(axis=1)] if keep is not None else r.reshape(-1, n))
+    white["std_factor"] = inflate
     rel = std / np.maximum(np.abs(th), 1e-300)
     if np.any(rel > MAX_RELATIVE_STD):
+        why = ("Excite more (fopid excite), record longer, or identify fewer parameters" if white["white"] else
+               f"The residuals are not white (lag-1 autocorrelation {white['lag1_autocorrelation']:.3g}, Ljung-Box "
+               f"p = {white['ljung_box']['p_value']:.3g}): an effect the model lacks is the likelier cause than weak "
+               f"excitation -- usually {MODEL_CAUSES}")
         v = svt[2][-1]
         v = v / np.abs(v).max()
         weakest = " ".join(f"{'+' if c > 0 else '-'}{abs(c):.2g} d{k}/{k}" for c, k in zip(v, names) if abs(c) > 0.05)
@@ -366,7 +400,7 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
         raise IdentificationError(
             f"--params {','.join(names)}: these data determine {names[worst]} only to {100 * rel[worst]:.3g} % (one "
             f"standard deviation; allowed: at most {100 * MAX_RELATIVE_STD:g} %); the weakest combination is "
-            f"{weakest}. Excite more (fopid excite), record longer, or identify fewer parameters")
+            f"{weakest}. {why}")
     # phi (the groups) with their own covariance, for the report
     Ginv = np.linalg.pinv(Aw.T @ Aw)
     phi_std = np.sqrt(np.maximum(np.diag(s2 * Ginv), 0.0)) * inflate
@@ -376,7 +410,8 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
         if mask.sum() >= 2:
             fits[part] = {"voltage": [nrmse(sig.u[mask, j], u_hat[mask, j]) for j in range(n)]}
     return LinearFit(names, th, std, sel.phi(th), phi_std, labels, cond, rank, [float(x) for x in sv], base, sigma,
-                     fits, u_hat, int(sol.nfev), std_white, rho)
+                     fits, u_hat, int(sol.nfev), std_white, rho, white,
+                     None if keep is None else int(N * n - kept.sum()))
 
 
 # --- output error through the batch kernel --------------------------------------------------------
@@ -394,6 +429,9 @@ class OutputErrorFit:
     n_fit: int = 0
     std_white: np.ndarray = None
     rho: float = 0.0
+    residuals: dict = field(default_factory=dict)
+    lower: np.ndarray = None
+    start: np.ndarray = None
 
 
 def check_config(ex, model, data: Data) -> None:
@@ -467,12 +505,15 @@ def output_error_fit(ex, model, data: Data, names: list[str], start: dict, value
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     inflate, rho = ar1_factor(r.reshape(-1, nj), th.size)
     std = std_white * inflate
+    white = whiteness(r.reshape(-1, nj))
+    white["std_factor"] = inflate
     q = simulate(th)
     m = min(q.shape[0], n)
     fits = {"fit": {"position": [nrmse(y[:min(n_fit, m), j], q[:min(n_fit, m), j]) for j in range(nj)]}}
     if m > n_fit + 1:
         fits["validation"] = {"position": [nrmse(y[n_fit:m, j], q[n_fit:m, j]) for j in range(nj)]}
-    return OutputErrorFit(names, th, std, cond, fits, int(sol.nfev), sol.message, q[:m], n_fit, std_white, rho)
+    return OutputErrorFit(names, th, std, cond, fits, int(sol.nfev), sol.message, q[:m], n_fit, std_white, rho,
+                          white, lo, theta0)
 
 
 # --- the whole request ---------------------------------------------------------------------------
@@ -488,6 +529,7 @@ class ModelIdentification:
     signals: Signals | None
     data: Data
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     def parameters(self) -> dict:
         return {k: float(self.values[k]) for k in self.names}
@@ -556,7 +598,15 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
                          f"{VALIDATION_RANGE[1]}")
     check_joints(data, model.n_joints, model.MODEL_NAME, model.joint_names)
     reg = load_regressor(model)
-    lin, oe = classify(model, reg, names)
+    if not names:
+        classify(model, reg, names)       # its message: no parameter named
+    model_names, fric = split_names(list(names), model.n_joints)
+    if fric and config is not None:
+        raise IdentificationError(f"--params {', '.join(f[0] for f in fric)}: friction is identified by the least "
+                                  "squares on the regressor (sign(qd) columns), not by the output error: drop "
+                                  "--config, or identify the friction first and the rest with --config")
+    lin, oe = classify(model, reg, model_names) if model_names else ([], [])
+    lin = lin + [f[0] for f in fric]
     try:
         model.parameters(**dict(values or {}))
     except ValueError as exc:
@@ -570,6 +620,7 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
         raise IdentificationError(f"--params: {kinds} does not enter the regressor linearly; its identification "
                                   "needs the output-error refinement through the closed loop: give --config, the "
                                   "experiment that recorded the data")
+    values |= {f[0]: 0.0 for f in fric if f[0] not in values}
     start = {k: float(values[k]) for k in names}
     notes = []
     lf = sig = None
@@ -583,10 +634,15 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
         sig = prepare(data, cutoff_hz, validation)
         if sig.q.shape[0] * model.n_joints > MAX_LS_ROWS:
             raise DataError(f"data: {sig.q.shape[0] * model.n_joints} regression rows; allowed: at most {MAX_LS_ROWS}")
-        sel = select(reg, values, lin)
-        p = model.parameters(**values)
+        fnames = [f[0] for f in fric]
+        sel = select(reg, values, [k for k in lin if k not in fnames])
+        extra = keep = None
+        if fric:
+            sel = replace(sel, linear=sel.linear + fnames, groups=sel.groups + [{k: 1} for k in fnames])
+            extra, keep = friction_columns(sig, fric, model.n_joints, cutoff_hz)
+        p = model.parameters(**{k: v for k, v in values.items() if k not in fnames})
         try:
-            lf = linear_fit(reg, sel, sig, p, start, model.BOUNDS)
+            lf = linear_fit(reg, sel, sig, p, start, {**model.BOUNDS, **{k: (0.0, False) for k in fnames}}, extra, keep)
         except IdentificationError as exc:
             if config is None:
                 raise
@@ -609,5 +665,13 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
     else:
         final = {k: float(v) for k, v in zip(lf.names, lf.theta)}
     values = {**values, **final}
+    src = oef or lf
+    causes = MODEL_CAUSES if not fric else MODEL_CAUSES.replace(
+        "unmodelled friction (add coulomb_v<j> to --params: the regressor gains a sign(qd_j) column)",
+        "friction that is not Coulomb's or viscous (stiction, Stribeck)")
+    warns = residual_warnings(src.residuals, src.residuals["std_factor"], causes)
+    lower = {k: (model.BOUNDS[k][0] if k in model.BOUNDS else 0.0, math.inf) for k in names}
+    warns += bound_warnings(final, lower, {k: model.UNITS.get(k, "") for k in names},
+                            {k: abs(start[k]) for k in names})
     return ModelIdentification(model, list(names), values, {k: float(v) for k, v in start.items()}, lf, oef, sig,
-                               data, notes)
+                               data, notes, warns)

@@ -133,8 +133,10 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
     return path
 
 
-def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict, drop: tuple = ()) -> Path:
-    """config.toml for ``fopid tune spec``: ``base`` (a config) or the defaults, on ``model_ref``."""
+def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict, drop: tuple = (),
+                      friction: dict | None = None) -> Path:
+    """config.toml for ``fopid tune spec``: ``base`` (a config) or the defaults, on ``model_ref``; ``friction``:
+    the identified [friction] keys (per-joint lists), merged over the base's."""
     doc = load_toml(base, "--config", ValueError) if base is not None else {}
     exp = doc.setdefault("experiment", {})
     exp["model"] = model_ref
@@ -144,6 +146,8 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     doc["plant"] = pl
     if not pl:
         doc.pop("plant")
+    if friction:
+        doc["friction"] = {**doc.get("friction", {}), **friction}
     path = out / "config.toml"
     write_config(path, doc, "fopid identify: the experiment on the identified model (fopid simulate / "
                             "fopid tune spec config.toml)")
@@ -260,9 +264,14 @@ def servo_markdown(r: dict) -> str:
 
 def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) -> dict:
     """identified.json, model.toml (when the model has a model file), config.toml, report.md, PNGs."""
+    from .model_friction import FRICTION_KINDS, split_names
+
     m = res.model
     lf, oe = res.linear, res.output_error
-    units = {k: m.UNITS[k] for k in res.names}
+    model_names, fric = split_names(res.names, m.n_joints)
+    unit_in = getattr(m, "input_unit", "V")
+    units = {k: m.UNITS[k] for k in model_names}
+    units |= {f[0]: FRICTION_KINDS[f[1]].replace("V", unit_in, 1) for f in fric}
     out_json = {
         "kind": "model",
         "model": m.MODEL_NAME,
@@ -272,7 +281,7 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
         "parameters": res.parameters(),
         "std": res.std(),
         "units": units,
-        "model_values": {k: float(m.DEFAULTS[k]) for k in res.names},
+        "model_values": {k: float(m.DEFAULTS.get(k, 0.0)) for k in res.names},
         "condition_number": (lf.condition_number if lf else oe.condition_number),
         "fits": {},
         "data": res.data.describe(),
@@ -287,8 +296,10 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
             "condition_number": lf.condition_number, "rank": lf.rank, "rank_rtol": RANK_RTOL_TEXT,
             "singular_values_normalized": lf.singular_values, "base_combinations": lf.base,
             "joint_residual_std": lf.joint_sigma.tolist(), "evaluations": lf.evaluations,
-            "filter": res.signals.filter,
+            "filter": res.signals.filter, "residuals": lf.residuals,
         }
+        if lf.excluded_rows is not None:
+            out_json["least_squares"]["friction_rows_excluded"] = lf.excluded_rows
         out_json["fits"]["least_squares"] = lf.fits
         sig = res.signals
         plot_fit(out / "voltage.png", sig.t, sig.u, lf.u_hat, int(np.sum(sig.fit)), f"{m.MODEL_NAME}: filtered input "
@@ -305,18 +316,33 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
                  f"{m.MODEL_NAME}: logged positions against the closed loop simulated at the identified values",
                  "position [rad]", labels=list(m.joint_names))
         files.append("positions.png")
+    out_json["residuals"] = (oe or lf).residuals
+    out_json["warnings"] = res.warnings
     src = model_source(spec)
+    mparams = {k: v for k, v in res.parameters().items() if k in model_names}
     if src is not None:
-        identified_model_file(src, out, res.parameters(), f"fopid identify model {Path(res.data.source).name}")
+        identified_model_file(src, out, mparams, f"fopid identify model {Path(res.data.source).name}")
         files.append("model.toml")
-        model_ref, plant, drop = "model.toml", {}, tuple(res.names)
+        model_ref, plant, drop = "model.toml", {}, tuple(model_names)
     else:
         model_ref = str(Path(spec).resolve()) if Path(spec).exists() else spec
-        plant, drop = res.parameters(), ()
+        plant, drop = mparams, ()
         out_json["notes"].append("no model file behind this model (a derived folder or a URDF): config.toml holds "
                                  "the identified values in [plant]")
     base = config_path if config_path is not None else shipped_config_for(m.MODEL_NAME)
-    identified_config(out, model_ref, base, plant, drop)
+    friction = None
+    if fric:
+        friction = {}
+        for name, kind, j in fric:
+            friction.setdefault(kind, [0.0] * m.n_joints)[j] = float(res.values[name])
+        out_json["friction"] = friction
+        from .servo_config import _schema_has_friction
+
+        if not _schema_has_friction():
+            out_json["notes"].append(f"the identified friction is not written into config.toml: this fopid's config "
+                                     f"has no [friction] table (values per joint: {friction})")
+            friction = None
+    identified_config(out, model_ref, base, plant, drop, friction)
     files += ["config.toml", "report.md"]
     out_json["files"] = files
     write_strict_json(out / "identified.json", out_json)
@@ -331,6 +357,7 @@ def model_markdown(r: dict) -> str:
     rows = []
     for k, v in r["parameters"].items():
         s, mv = r["std"].get(k), r["model_values"][k]
+        s = 0.0 if s is None else s
         rows.append([k, fmt(v), fmt(s, ".3g"), r["units"][k], fmt(100 * s / abs(v), ".3g") if v else "n/a",
                      fmt(mv), fmt(100 * (v - mv) / mv, "+.3g") if mv else "n/a"])
     text = [f"# Identification of {r['model']}\n\n{r['reference']}. Data: `{r['data']['file']}` "
@@ -368,6 +395,8 @@ def model_markdown(r: dict) -> str:
                     "standard deviations.\n\n![positions](positions.png)\n")
     for n in r["notes"]:
         text.append(f"\nNote: {n}\n")
+    if r.get("residuals"):
+        text.append(residuals_markdown(r["residuals"], r["warnings"]))
     text.append("\nStandard deviations: s^2 (J^T W J)^-1 at the solution, inflated by sqrt((1 + rho)/(1 - rho)) for the "
                 "residuals' lag-1 autocorrelation rho (`std_white` in identified.json is the formula's alone); model "
                 "error is not in them.\n")

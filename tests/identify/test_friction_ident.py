@@ -88,7 +88,7 @@ def _log_small():
 def test_stiction_fit_recovers_the_breakaway():
     """Steps and slow ramps from rest: F_s within 3 %, K, T, F_c within 1 %; F_s's standard deviation is given."""
     rng = np.random.default_rng(3)
-    u = np.r_[multilevel(3000, rng), ramps(3000, rng)]
+    u = np.r_[multilevel(2000, rng), ramps(2500, rng)]
     f = identify_servo(_data(u, friction_servo(u, H, K, T, FC, FS, noise=2e-4)), delay=True, friction=True,
                        stiction=True)
     p = f.parameters
@@ -207,3 +207,92 @@ def test_servo_config_without_a_delay_fit_says_so(tmp_path):
     out.mkdir()
     res = servo_outputs(identify_servo(d), d, 0, out)
     assert res["config"]["delay_samples"] is None and any("without --delay" in n for n in res["config"]["notes"])
+
+
+# --- identify model: friction columns ---------------------------------------------------------------
+
+def _sines(t, f, a, ph):
+    w = 2 * np.pi * np.asarray(f)[:, None]
+    arg = w * t[None, :] + np.asarray(ph)[:, None]
+    a = np.asarray(a)[:, None]
+    return (a * np.sin(arg)).sum(0), (a * w * np.cos(arg)).sum(0), -(a * w * w * np.sin(arg)).sum(0)
+
+
+@pytest.fixture(scope="module")
+def arm_log():
+    """planar2 following sums of sines (reversals at many speeds); the input is the model's generated
+    inverse dynamics (Newton-Euler, held to an independent Lagrangian in test_identify_regressor) at the
+    centre of each ZOH period, plus the test's Coulomb friction F_c,j sign(qd_j), plus 5 mV noise; positions
+    through 4096-count motor encoders (gear 65.5)."""
+    from fopid.runtime import load_model
+
+    m = load_model("planar2")
+    p = m.parameters()
+    n = 8000
+    t = np.arange(n) * H
+    rng = np.random.default_rng(1)
+    spec = (([0.3, 0.7, 1.1], [0.5, 0.2, 0.1]), ([0.4, 0.9, 1.3], [0.6, 0.2, 0.1]))
+    phases = [rng.uniform(0, 2 * np.pi, 3) for _ in spec]
+    q = np.column_stack([_sines(t, f, a, ph)[0] for (f, a), ph in zip(spec, phases)])
+    qc, qdc, qddc = (np.column_stack(x) for x in zip(*[_sines(t + H / 2, f, a, ph) for (f, a), ph in zip(spec, phases)]))
+    fc = np.array([0.25, 0.15])
+    u = np.array([m.inverse_dynamics(qc[i], qdc[i], qddc[i], p) for i in range(n)]) + fc * np.sign(qdc)
+    u += 0.005 * rng.standard_normal(u.shape)
+    step = 2 * np.pi / (4096 * 65.5)
+    return m, Data(t, u, np.floor(q / step) * step, H, "arm"), fc
+
+
+def test_identify_model_friction_columns_recover_coulomb(arm_log):
+    """coulomb_v1, coulomb_v2 within 1 % and 4 standard deviations, with J_g (true: the model's 0.002) within
+    10 %; with the joint's viscous B_g too (several speeds separate Coulomb from viscous): within 1 %, and B_g
+    within 3 standard deviations and 30 % (true 0.005; measured 0.0061 +- 0.0007). Rows at rest or near a reversal are excluded, and counted."""
+    from fopid.runtime.identify.model import identify_model
+
+    m, d, fc = arm_log
+    r = identify_model(m, d, ["J_g", "coulomb_v1", "coulomb_v2"])
+    p, s = r.parameters(), r.std()
+    for j in (0, 1):
+        k = f"coulomb_v{j + 1}"
+        assert abs(p[k] - fc[j]) <= 1e-2 * fc[j] and abs(p[k] - fc[j]) <= 4 * s[k], k
+    assert abs(p["J_g"] - 0.002) <= 0.1 * 0.002
+    assert r.linear.excluded_rows > 0 and r.linear.residuals["white"]
+    r2 = identify_model(m, d, ["B_g", "coulomb_v1", "coulomb_v2"])
+    assert abs(r2.parameters()["B_g"] - 0.005) <= min(3 * r2.std()["B_g"], 0.3 * 0.005)
+    assert all(abs(r2.parameters()[f"coulomb_v{j + 1}"] - fc[j]) <= 1e-2 * fc[j] for j in (0, 1))
+
+
+def test_identify_model_without_friction_names_the_cause(arm_log):
+    """The issue's 'excite more' where the cause was unmodelled friction: the refusal now says the residuals
+    are not white and names the friction columns."""
+    from fopid.runtime.identify.model import IdentificationError, identify_model
+
+    m, d, _ = arm_log
+    with pytest.raises(IdentificationError, match="residuals are not white.*coulomb_v<j>"):
+        identify_model(m, d, ["J_g"])
+
+
+def test_identify_model_friction_bad_requests(arm_log, tmp_path):
+    from fopid.runtime.identify.model import identify_model
+
+    m, d, _ = arm_log
+    with pytest.raises(ValueError, match="^--params: coulomb_v3: joint 3 is out of range; allowed: coulomb_v1 .. coulomb_v2"):
+        identify_model(m, d, ["coulomb_v3"])
+    with pytest.raises(ValueError, match="^--params: static_v1: .*identify servo --friction --stiction"):
+        identify_model(m, d, ["static_v1"])
+    still = Data(d.t, d.u, np.zeros_like(d.y), H, "still")
+    with pytest.raises(ValueError, match="coulomb_v1"):
+        identify_model(m, still, ["coulomb_v1"])
+
+
+def test_identify_model_cli_writes_friction(tmp_path, arm_log):
+    from fopid.runtime.cli import main
+
+    m, d, fc = arm_log
+    write_csv(tmp_path / "arm.csv", d.t, d.u, d.y)
+    out = tmp_path / "o"
+    assert main(["identify", "model", "planar2", str(tmp_path / "arm.csv"), "--params", "coulomb_v1,coulomb_v2",
+                 "--out", str(out)]) == 0
+    res = json.loads((out / "identified.json").read_text())
+    assert res["units"]["coulomb_v1"] == "V" and res["friction"]["coulomb_v"][0] == pytest.approx(fc[0], rel=1e-2)
+    assert "residuals" in res and "## Residuals" in (out / "report.md").read_text()
+    assert "coulomb_v1" not in (out / "model.toml").read_text()
