@@ -145,15 +145,20 @@ def _excite(args) -> int:
                                progress=_progress)
     io = {"ideal": False, "dac_bits": 16, "dac_range_v": 10.0, "encoder_counts_per_rev": 4096, "delay": True,
           "noise_std_rad": args.noise, "seed": args.seed}
+    from ..identify.excite import with_sweep
+
+    sweep_v = floats(args.velocity_sweep, "--velocity-sweep") if args.velocity_sweep else []
+    traj = with_sweep(design.fourier, args.periods, sweep_v, design.limits["range_rad"], design.limits["v_max_rad_s"])
     cfg = excitation_config(args.model, design, args.periods, args.period, io, {"Kp": args.kp, "Td": args.td},
-                            args.saturation, _assignments(args.plant, "--plant"))
+                            args.saturation, _assignments(args.plant, "--plant"),
+                            traj.sweep if traj is not design.fourier else None)
     # validated by the config schema now, so that the file written is one fopid accepts
     base = Path(args.model).resolve().parent if Path(args.model).exists() else None
     if base is not None:
         cfg["experiment"]["model"] = str(Path(args.model).resolve())
     ex = parse_experiment({k: v for k, v in cfg.items() if k != "excitation"}, "excitation", base)
-    run = None if args.no_run else run_excitation(ex, design.fourier, progress=_progress)
-    res = excite_outputs(design, model, args.model, out, cfg, run)
+    run = None if args.no_run else run_excitation(ex, traj, progress=_progress)
+    res = excite_outputs(design, model, args.model, out, cfg, run, traj)
     print(f"{model.MODEL_NAME}: excitation of {len(design.columns)} regressor columns, condition number "
           f"{design.start_condition_number:.4g} -> {design.condition_number:.4g} ({design.iterations} iterations) -> "
           f"{out}/" + ", ".join(res["files"]))
@@ -218,5 +223,8 @@ def register(sub) -> None:
     e.add_argument("--saturation", type=float, default=10.0, help="input limit [V]")
     e.add_argument("--noise", type=NOISE, default=0.0, help="encoder noise of the simulated rig [rad]")
     e.add_argument("--plant", default=None, help="the simulated rig's parameters, NAME=VALUE,... (default: the model's)")
+    e.add_argument("--velocity-sweep", default=None, metavar="V1,V2,...",
+                   help="after the Fourier periods, slow constant-velocity sweeps at these speeds [rad/s] (each "
+                        "<= --v-max): they separate Coulomb from viscous friction (default: none)")
     e.add_argument("--no-run", action="store_true", help="design only; do not run on the simulated rig")
     e.set_defaults(func=_excite)

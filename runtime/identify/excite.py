@@ -46,7 +46,7 @@ from .model import classify, load_regressor, select
 
 __all__ = ["MAX_HARMONICS", "GRID_POINTS", "MAX_ITERATIONS", "MIN_MOTION", "STRUCTURAL_RTOL",
            "Fourier", "ExcitationDesign", "design_excitation", "trajectory_rows",
-           "excitation_config", "EXCITATION_KEYS", "ExcitationRun", "read_excitation", "PREROLL_S",
+           "excitation_config", "with_sweep", "EXCITATION_KEYS", "ExcitationRun", "read_excitation", "PREROLL_S",
            "run_excitation"]
 
 #: Limits of a design: harmonics, grid points per period, iterations.
@@ -366,11 +366,12 @@ def trajectory_rows(four: Fourier, model, duration: float, period: float) -> dic
 
 
 def excitation_config(model_spec: str, design: ExcitationDesign, periods: int, period: float, io: dict, gains: dict,
-                      saturation: float, plant: dict | None = None) -> dict:
-    """The excitation.toml document: a fopid config plus [excitation]."""
+                      saturation: float, plant: dict | None = None, sweep=None) -> dict:
+    """The excitation.toml document: a fopid config plus [excitation]; ``sweep``: constant-velocity sweeps after
+    the Fourier periods (:mod:`fopid.runtime.identify.excite_sweep`)."""
     f = design.fourier
     n = f.a.shape[0]
-    return {
+    doc = {
         "experiment": {"name": "excitation", "model": model_spec,
                        "description": "identification excitation (fopid excite): Fourier trajectory, feed-forward + PD",
                        "duration": periods / f.f0, "period": period, "substeps": 2},
@@ -384,11 +385,25 @@ def excitation_config(model_spec: str, design: ExcitationDesign, periods: int, p
                        "params": design.names, "condition_number": design.condition_number,
                        "feedforward": "model values (the model's own, not [plant])", "joints": n},
     }
+    if sweep is not None:
+        doc["experiment"]["duration"] += sweep.duration
+        doc["excitation"]["velocity_sweep"] = list(sweep.velocities)
+        doc["excitation"]["sweep_range_rad"] = design.limits["range_rad"]
+    return doc
+
+
+def with_sweep(four: Fourier, periods: int, velocities, q_range, v_max=math.inf):
+    """The Fourier periods followed by the sweeps of ``velocities`` [rad/s] (or the Fourier alone)."""
+    from .excite_sweep import WithSweep, make_sweep
+
+    if not velocities:
+        return four
+    return WithSweep(four, periods / four.f0, make_sweep(velocities, four.q_start, q_range, v_max))
 
 
 #: Keys of the [excitation] table (what excitation_config writes; f0_hz, a, b, q_start are read back).
 EXCITATION_KEYS = ("f0_hz", "periods", "harmonics", "a", "b", "q_start", "params", "condition_number",
-                   "feedforward", "joints")
+                   "feedforward", "joints", "velocity_sweep", "sweep_range_rad")
 
 
 @dataclass
@@ -430,7 +445,17 @@ def read_excitation(path: Path) -> tuple[dict, object, Fourier]:
         raise ValueError(f"excitation.a, .b, .q_start: expected {n} rows (one per joint) of equal length")
     if not (np.isfinite(a).all() and np.isfinite(b).all() and math.isfinite(f0) and f0 > 0):
         raise ValueError("excitation: coefficients and f0_hz must be finite (f0_hz > 0)")
-    return doc, ex, Fourier(f0, a, b, qs)
+    four = Fourier(f0, a, b, qs)
+    if "velocity_sweep" in exc:
+        try:
+            vs = [float(v) for v in exc["velocity_sweep"]]
+            rng_ = np.array(exc.get("sweep_range_rad", [1.0] * n), float)
+            periods = int(exc.get("periods", 1))
+        except (TypeError, ValueError):
+            raise ValueError("excitation.velocity_sweep: expected a list of velocities [rad/s] (and sweep_range_rad, "
+                             "one range per joint)") from None
+        four = with_sweep(four, periods, vs, rng_)
+    return doc, ex, four
 
 
 #: Seconds the rig holds the start pose (under the same loop) before the excitation and the log begin.

@@ -406,17 +406,19 @@ def model_markdown(r: dict) -> str:
     return "".join(text)
 
 
-def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None) -> dict:
-    """excitation.toml, excitation.json, excitation.csv, data.csv (the run), excitation.png."""
+def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None, trajectory=None) -> dict:
+    """excitation.toml, excitation.json, excitation.csv, data.csv (the run), excitation.png; ``trajectory``: the
+    Fourier excitation with its velocity sweeps (default the Fourier alone)."""
     import csv
 
     f = design.fourier
+    traj = f if trajectory is None else trajectory
     n = model.n_joints
     write_config(out / "excitation.toml", cfg_doc, "fopid excite: the excitation experiment. Run it on the simulated "
                                                   "rig: fopid excite --run excitation.toml --out DIR")
     ex_period = cfg_doc["experiment"]["period"]
     t = np.arange(int(round(cfg_doc["experiment"]["duration"] / ex_period)) + 1) * ex_period
-    q, qd, qdd = f.evaluate(t)
+    q, qd, qdd = traj.evaluate(t)
     from .model import load_regressor
 
     reg = load_regressor(model)
@@ -434,6 +436,10 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
            "optimizer": design.message, "limits": design.limits, "peaks": design.peaks,
            "fourier": {"f0_hz": f.f0, "harmonics": int(f.a.shape[1]), "a": f.a.tolist(), "b": f.b.tolist(),
                        "q_start": f.q_start.tolist()}}
+    if trajectory is not None and trajectory is not f:
+        sw = trajectory.sweep
+        res["velocity_sweep"] = {"velocities_rad_s": sw.velocities, "duration_s": sw.duration,
+                                 "starts_s": [trajectory.fourier_s + leg[0] for leg in sw.legs]}
     plot_series(out / "excitation.png", t, {f"q{j + 1} ref": q[:, j] for j in range(n)},
                 f"{model.MODEL_NAME}: excitation (cond {design.condition_number:.3g})", "position [rad]")
     files.append("excitation.png")

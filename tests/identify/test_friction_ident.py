@@ -296,3 +296,55 @@ def test_identify_model_cli_writes_friction(tmp_path, arm_log):
     assert res["units"]["coulomb_v1"] == "V" and res["friction"]["coulomb_v"][0] == pytest.approx(fc[0], rel=1e-2)
     assert "residuals" in res and "## Residuals" in (out / "report.md").read_text()
     assert "coulomb_v1" not in (out / "model.toml").read_text()
+
+
+# --- excite: constant-velocity sweeps ---------------------------------------------------------------
+
+def test_velocity_sweep_profile():
+    """Each leg cruises at v_j = v D_j / max D, the position is the integral of the velocity (trapezoid rule,
+    independent of the closed form), every leg returns to the start pose, and bad speeds are named."""
+    from fopid.runtime.identify.excite_sweep import PAUSE_S, SWEEP_FRACTION, make_sweep
+
+    sw = make_sweep([0.2, 0.5], [0.1, -0.2], [1.0, 0.5], 2.0)
+    t = np.arange(int(sw.duration / 1e-4) + 1) * 1e-4
+    q, qd, qdd = sw.evaluate(t)
+    integ = np.vstack([np.zeros(2), np.cumsum(0.5 * (qd[1:] + qd[:-1]) * 1e-4, axis=0)]) + q[0]
+    assert np.abs(integ - q).max() <= 1e-6
+    assert np.abs(q[-1] - [0.1, -0.2]).max() <= 1e-12
+    assert np.abs(q - [0.1, -0.2]).max(axis=0) == pytest.approx([SWEEP_FRACTION * 1.0, SWEEP_FRACTION * 0.5], rel=1e-6)
+    t0, dur, _, v, ta = sw.legs[2]                  # the first leg at 0.5 rad/s: mid-leg speed
+    assert sw.evaluate(t0 + dur / 2)[1][0] == pytest.approx([0.5, 0.25], rel=1e-12)
+    assert sw.legs[0][0] == pytest.approx(PAUSE_S)
+    with pytest.raises(ValueError, match="^--velocity-sweep: 3.0 rad/s is out of range; allowed: 0 < v <= 2"):
+        make_sweep([3.0], [0.0], [1.0], 2.0)
+
+
+def test_sweep_separates_coulomb_from_viscous(arm_log):
+    """A 4 s Fourier excitation followed by sweeps at 0.15, 0.4 and 0.8 rad/s (17.3 s in all) against the 8 s
+    sums of sines: B_g's standard deviation shrinks by more than 2x (the length alone gives sqrt(17.3/8) = 1.5;
+    measured 2.1x), and B_g and the Coulomb frictions land within 3 std."""
+    from fopid.runtime import load_model
+    from fopid.runtime.identify.excite import Fourier, with_sweep
+    from fopid.runtime.identify.model import identify_model
+
+    m = load_model("planar2")
+    p = m.parameters()
+    rng = np.random.default_rng(2)
+    four = Fourier.from_free(0.25, rng.uniform(-0.4, 0.4, 2 * 2 * 3), np.zeros(2), 2, 4)
+    traj = with_sweep(four, 1, [0.15, 0.4, 0.8], [0.6, 0.6])
+    n = int((4.0 + traj.sweep.duration) / H)
+    t = np.arange(n) * H
+    q, _, _ = traj.evaluate(t)
+    qc, qdc, qddc = traj.evaluate(t + H / 2)
+    fc = np.array([0.25, 0.15])
+    u = np.array([m.inverse_dynamics(qc[i], qdc[i], qddc[i], p) for i in range(n)]) + fc * np.sign(qdc)
+    u += 0.005 * rng.standard_normal(u.shape)
+    step = 2 * np.pi / (4096 * 65.5)
+    d = Data(t, u, np.floor(q / step) * step, H, "sweep")
+    names = ["B_g", "coulomb_v1", "coulomb_v2"]
+    r = identify_model(m, d, names, validation=0.0)
+    r0 = identify_model(m, arm_log[1], names)
+    assert r.std()["B_g"] < 0.5 * r0.std()["B_g"]
+    assert abs(r.parameters()["B_g"] - 0.005) <= 3 * r.std()["B_g"]
+    for j in (0, 1):
+        assert abs(r.parameters()[f"coulomb_v{j + 1}"] - fc[j]) <= 3 * r.std()[f"coulomb_v{j + 1}"] + 2e-3 * fc[j]
