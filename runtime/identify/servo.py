@@ -26,8 +26,8 @@ estimated with them (the encoder's zero is arbitrary).
   omega = K u - K F_c sign(omega) - T omega' on the filtered signals (rows moving faster than
   :data:`MOVING_FRACTION` of the rms velocity). F_s moves the breakaway only from one sample to
   another (the cost is a staircase in it): F_s - F_c is found by a bounded scalar search (a grid of
-  :data:`STATIC_GRID` points, then Brent's method, the others refitted at each point), its standard
-  deviation from the curvature of that profile, RSS(F_s) ~ RSS_min + (F_s - F_s*)^2 RSS_min/((N - p) sigma^2).
+  :data:`STATIC_GRID` points, then Brent's method, alternating with refits of the others), its standard
+  deviation from the width of that profile where it rises by s^2 (:func:`_static_search`).
 - Residuals and warnings (:mod:`fopid.runtime.identify.stats`, :mod:`fopid.runtime.identify.diagnose`):
   the residuals' lag-1 autocorrelation and Ljung-Box p-value; warnings when they are not white, when a
   parameter ends on its search bound, when the standard deviations assume white residuals that are not.
@@ -64,8 +64,8 @@ VALUE_LIMIT = 1e9
 #: the static friction's grid points; a log must move (|omega| above this fraction of its peak) on at least
 #: MIN_MOVING_SAMPLES samples.
 MOVING_FRACTION = 0.1
-STATIC_GRID = 8
-STATIC_EVALUATIONS = 40
+STATIC_GRID = 16
+STATIC_BRENT = 15
 MIN_MOVING_SAMPLES = 50
 #: Times the delay's refinement window may move when the delay ends on one of its edges.
 MAX_DELAY_WALKS = 3
@@ -492,46 +492,44 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
 
 
 def _static_search(problem: _Problem, sol, lo, hi, u_max: float):
-    """F_s - F_c by a grid of STATIC_GRID points on [0, u_max - F_c], then Brent's method between the best
-    point's neighbours (at most 20 iterations), the other parameters refitted at each (warm started, at most
-    STATIC_EVALUATIONS evaluations each). Its standard deviation: half the width of the interval where
-    RSS - RSS_min <= s^2 (one parameter's likelihood interval), the others held at the solution (a
-    conditional deviation), each edge bracketed by doubling from 1e-4 of the range (at most 12 steps)."""
+    """F_s - F_c: a grid of STATIC_GRID points on [0, u_max - F_c] with the other parameters held (a bracket),
+    then Brent's method between the best point's neighbours (at most :data:`STATIC_BRENT` iterations), the
+    others refitted at each of its points (warm started). Its standard deviation: half the width of the
+    interval where RSS - RSS_min <= s^2 (one parameter's likelihood interval), the others held at the
+    solution (a conditional deviation), each edge bracketed by doubling from 1e-4 of the range (at most 12
+    steps)."""
     fc = float(sol.x[problem.znames.index("coulomb_v")])
     top = max(u_max - fc, 0.0)
-    cache = {}
     count = [0]
-    start = [np.asarray(sol.x, float)]
-
-    def cost(dF):
-        dF = float(dF)
-        if dF in cache:
-            return cache[dF][0]
-        problem.static_excess = dF
-        s_ = _fit(problem, start[0], lo, hi, STATIC_EVALUATIONS)
-        count[0] += int(s_.nfev)
-        c = float(2.0 * s_.cost)
-        cache[dF] = (c, s_)
-        return c
-
-    grid = np.linspace(0.0, top, STATIC_GRID)
-    costs = [cost(g) for g in grid]
-    b = int(np.argmin(costs))
-    start[0] = np.asarray(cache[float(grid[b])][1].x, float)
-    a_, c_ = grid[max(b - 1, 0)], grid[min(b + 1, grid.size - 1)]
-    if c_ > a_:
-        minimize_scalar(cost, bounds=(a_, c_), method="bounded", options={"xatol": 1e-4 * max(top, 1e-9),
-                                                                           "maxiter": 20})
-    dF, (cmin, s_best) = min(cache.items(), key=lambda kv: kv[1][0])
-    m = problem.n_fit - len(problem.names) - 1
-    s2 = cmin / max(m, 1)
-    z = np.asarray(s_best.x, float)
+    z = np.asarray(sol.x, float)
+    refits = {}
 
     def held(e):
-        problem.static_excess = e
+        problem.static_excess = float(e)
         count[0] += 1
         return float(np.sum(problem.residuals(z) ** 2))
 
+    def refit(e):
+        e = float(e)
+        if e not in refits:
+            problem.static_excess = e
+            s_ = _fit(problem, z, lo, hi)
+            count[0] += int(s_.nfev)
+            refits[e] = (float(2.0 * s_.cost), s_)
+        return refits[e][0]
+
+    grid = np.linspace(0.0, top, STATIC_GRID)
+    b = int(np.argmin([held(g) for g in grid]))
+    a_, c_ = float(grid[max(b - 1, 0)]), float(grid[min(b + 1, grid.size - 1)])
+    refit(grid[b])
+    if c_ > a_:
+        minimize_scalar(refit, bounds=(a_, c_), method="bounded",
+                        options={"xatol": 1e-4 * max(top, 1e-9), "maxiter": STATIC_BRENT})
+    dF, (cmin, s_best) = min(refits.items(), key=lambda kv: (kv[1][0], kv[0]))
+    z = np.asarray(s_best.x, float)
+    problem.static_excess = dF
+    m = problem.n_fit - len(problem.names) - 1
+    s2 = cmin / max(m, 1)
     edges = []
     for sgn in (-1.0, 1.0):
         step, edge = 1e-4 * max(top, 1e-9), None
@@ -548,4 +546,4 @@ def _static_search(problem: _Problem, sol, lo, hi, u_max: float):
     sd = 0.5 * (edges[1] - edges[0]) if None not in edges else None
     on = "lower" if dF <= 1e-9 * max(top, 1e-12) else ("upper" if dF >= top * (1 - 1e-9) and top > 0 else None)
     return s_best, {"excess": dF, "std_white": sd, "grid": grid.tolist(), "on_bound": on,
-                    "evaluations": len(cache)}, count[0]
+                    "refits": len(refits)}, count[0]

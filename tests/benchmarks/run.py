@@ -734,6 +734,48 @@ def bench_identify() -> dict:
           + ", ".join(f"{100 * e:.3f} %" for e in err.values())
           + f"; condition number {res['identify_model_condition_number']:.3g}")
     print(f"  excite design (30 it.)   {design_s:10.2f} s; run on the rig {run_s:.2f} s")
+    res.update(bench_identify_friction())
+    return res
+
+
+def bench_identify_friction() -> dict:
+    """identify servo --delay --friction (and --stiction) on 8 s at 1 kHz of a geared servo with Coulomb and static
+    friction (tests/identify/friction_rig.py: an independent Heun simulation, F_c = 0.3 V, F_s = 0.45 V, one-sample
+    delay, 4096-count encoder, 2e-4 rad jitter; steps of several levels, then slow ramps from rest); the time of the
+    fit alone, medians of 3 runs, its errors against the rig, and the frictionless fit's K error and warnings."""
+    sys.path.insert(0, str(ROOT / "tests" / "identify"))
+    from friction_rig import friction_servo, multilevel, ramps
+
+    from fopid.runtime.identify.data import Data
+    from fopid.runtime.identify.servo import identify_servo
+
+    h, K, T, Fc, Fs = 1e-3, 0.9779, 0.0798, 0.3, 0.45
+    rng = np.random.default_rng(3)
+    u = np.r_[multilevel(4000, rng), ramps(4000, rng)]
+    y = friction_servo(u, h, K, T, Fc, Fs, noise=2e-4)
+    data = Data(np.arange(u.size) * h, u[:, None], y[:, None], h, "bench")
+    fits = {}
+
+    def fit(**kw):
+        fits[tuple(kw)] = identify_servo(data, delay=True, **kw)
+
+    fric_s = statistics.median(_timed(lambda: fit(friction=True)) for _ in range(3))
+    stic_s = statistics.median(_timed(lambda: fit(friction=True, stiction=True)) for _ in range(3))
+    fit()
+    lin, f, g = fits[()], fits[("friction",)], fits[("friction", "stiction")]
+    truth = {"K": K, "T": T, "coulomb_v": Fc, "static_v": Fs}
+    err = {k: abs(g.parameters[k] - v) / v for k, v in truth.items()}
+    err_c = {k: abs(f.parameters[k] - truth[k]) / truth[k] for k in ("K", "T", "coulomb_v")}
+    res = {"identify_servo_friction_s": fric_s, "identify_servo_stiction_s": stic_s,
+           "identify_servo_friction_rel_error": err_c, "identify_servo_stiction_rel_error": err,
+           "identify_servo_linear_on_friction_K_error": (lin.parameters["K"] - K) / K,
+           "identify_servo_linear_on_friction_warnings": len(lin.warnings)}
+    print(f"  identify servo --friction {fric_s:9.2f} s    (goal <= 5 s); K, T, F_c errors "
+          + ", ".join(f"{100 * e:.3f} %" for e in err_c.values()) + " (F_s not fitted: rig 0.45 V)")
+    print(f"  identify servo --stiction {stic_s:9.2f} s; K, T, F_c, F_s errors "
+          + ", ".join(f"{100 * e:.3f} %" for e in err.values()))
+    print(f"  (the frictionless fit of the same log: K {100 * res['identify_servo_linear_on_friction_K_error']:+.1f} %, "
+          f"{len(lin.warnings)} warnings, residual lag-1 {lin.residuals['lag1_autocorrelation']:.3f})")
     return res
 
 
