@@ -43,7 +43,14 @@ def _servo(args) -> int:
     joint = (1 if args.joint is None else args.joint) - 1  # --joint 0 meets identify_servo's range check
     fit = identify_servo(data, joint, fractional=args.fractional, delay=args.delay, validation=args.validation,
                          max_delay=args.max_delay, friction=args.friction, stiction=args.stiction)
-    res = servo_outputs(fit, data, joint, out)
+    design = None
+    if not fit.fractional:
+        # the config's controller: designed for the identified plant (the design layer; identification does not
+        # import it)
+        from ..design.servo_design import servo_controller
+
+        design = servo_controller(fit.parameters["K"], fit.parameters["T"], fit.delay_s or 0.0, data.period)
+    res = servo_outputs(fit, data, joint, out, design)
     print(f"{res['model']} from {args.data} (joint {joint + 1}, {data.samples} samples) -> {out}/identified.json, "
           "report.md, fit.png")
     for k, v in res["parameters"].items():

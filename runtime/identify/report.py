@@ -168,9 +168,10 @@ def shipped_config_for(model_name: str) -> Path | None:
     return None
 
 
-def servo_outputs(fit, data, joint: int, out: Path) -> dict:
-    """identified.json, fit.png (and delay.png), report.md; with the integer model also model.toml and
-    config.toml (paper 002's servo model file with K_E = K, T_E = T)."""
+def servo_outputs(fit, data, joint: int, out: Path, design: dict | None = None) -> dict:
+    """identified.json, fit.png (and delay.png), report.md; with the integer model also model.toml (paper 002's
+    servo model file with K_E = K, T_E = T) and config.toml (:mod:`fopid.runtime.identify.servo_config`, with the
+    controller ``design``: :func:`fopid.runtime.design.servo_design.servo_controller`'s result, or None)."""
     res = fit.as_json(data, joint)
     files = ["identified.json", "fit.png"]
     title = f"servo fit: {res['model']} ({Path(data.source).name}, joint {joint + 1})"
@@ -184,9 +185,10 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
         src = model_source("lino_servo")
         p = fit.parameters
         identified_model_file(src, out, {"K_E": p["K"], "T_E": p["T"]}, f"fopid identify servo {Path(data.source).name}")
-        from .servo_config import write_servo_config
+        from .servo_config import servo_config_doc
 
-        res["config"] = write_servo_config(fit, data, out, shipped_config_for("lino_servo"))
+        doc, res["config"], header = servo_config_doc(fit, data, out, shipped_config_for("lino_servo"), design)
+        write_config(out / "config.toml", doc, header)
         files += ["model.toml", "config.toml"]
         res["model_file"] = "model.toml"
         res["tune"] = {"piv": f"fopid tune piv --nu 0.5 --ke {p['K']:.6g} --te {p['T']:.6g}",
@@ -336,9 +338,9 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
         for name, kind, j in fric:
             friction.setdefault(kind, [0.0] * m.n_joints)[j] = float(res.values[name])
         out_json["friction"] = friction
-        from .servo_config import _schema_has_friction
+        from .servo_config import schema_has_friction
 
-        if not _schema_has_friction():
+        if not schema_has_friction():
             out_json["notes"].append(f"the identified friction is not written into config.toml: this fopid's config "
                                      f"has no [friction] table (values per joint: {friction})")
             friction = None
