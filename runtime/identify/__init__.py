@@ -4,10 +4,15 @@
 - ``filters``: zero-phase low-pass filtering and differentiation of quantized positions;
 - ``simulate``: exact responses of the servo models to a ZOH input (integer order by the matrix
   exponential, fractional order by the Mittag-Leffler step response);
-- ``servo``: ``fopid identify servo``, K/(s (T s + 1)) ([L] eq. 10) or K/(s (T s^alpha + 1)), output error;
+- ``friction``: the exact response of the servo with Coulomb and static friction at its input;
+- ``servo``: ``fopid identify servo``, K/(s (T s + 1)) ([L] eq. 10) or K/(s (T s^alpha + 1)), output error,
+  optionally with friction; ``servo_config``: its config.toml (delay, friction, the caller's controller);
+- ``stats``, ``diagnose``: fit statistics (NRMSE, AR(1), Ljung-Box whiteness) and the warnings they give;
 - ``model``: ``fopid identify model``, named parameters of any chain model by least squares on the
   generated regressor u = Y(q, qd, qdd) phi ([R] eq. 48) and output error through the batch kernel;
+- ``model_friction``: the friction columns (sign(qd), qd) of ``identify model``;
 - ``excite``: ``fopid excite``, an optimized Fourier excitation and its run on the simulated rig;
+  ``excite_sweep``: its constant-velocity sweeps;
 - ``report``: identified.json, model files, configs, report.md and PNG plots.
 
 May import: ``sim``, ``fo``, ``fopid.generated``. (``fopid.generated``: the models and their
