@@ -192,6 +192,13 @@ def design_excitation(model, names: list[str] | None = None, f0: float = 0.125, 
     if names is None:
         lin = [k for k in reg.LINEAR if any(k in e for _, e in reg.COLUMNS)]
     else:
+        from .model_friction import split_names
+
+        _, fric = split_names(list(names), n)
+        if fric:
+            raise ValueError(f"--params: {', '.join(f[0] for f in fric)}: the friction columns (sign(qd), qd) are "
+                             "not designed by the regressor's condition number; give --velocity-sweep V1,V2,... "
+                             "(constant-velocity sweeps after the Fourier periods) for them")
         lin, oe = classify(model, reg, names)
         if oe:
             raise ValueError(f"--params: {', '.join(oe)} do not enter the regressor linearly; an excitation "

@@ -348,3 +348,29 @@ def test_sweep_separates_coulomb_from_viscous(arm_log):
     assert abs(r.parameters()["B_g"] - 0.005) <= 3 * r.std()["B_g"]
     for j in (0, 1):
         assert abs(r.parameters()[f"coulomb_v{j + 1}"] - fc[j]) <= 3 * r.std()[f"coulomb_v{j + 1}"] + 2e-3 * fc[j]
+
+
+def test_excite_refuses_friction_params_naming_the_sweep():
+    from fopid.runtime.identify.excite import design_excitation
+
+    with pytest.raises(ValueError, match="^--params: coulomb_v1: .*--velocity-sweep"):
+        design_excitation(__import__("fopid.runtime", fromlist=["x"]).load_model("planar2"), ["coulomb_v1"])
+
+
+def test_excite_cli_sweep_round_trip(tmp_path):
+    """fopid excite --velocity-sweep: excitation.toml carries the sweep, the run's log is longer by the sweep's
+    duration and --run repeats it bit for bit."""
+    from fopid.runtime.cli import main
+    from fopid.runtime.identify.excite_sweep import make_sweep
+
+    out, again = tmp_path / "e", tmp_path / "r"
+    assert main(["excite", "lino_servo", "--out", str(out), "--iterations", "3", "--velocity-sweep", "0.5,1.5",
+                 "--f0", "1", "--range", "2"]) == 0
+    doc = tomllib.loads((out / "excitation.toml").read_text())
+    assert doc["excitation"]["velocity_sweep"] == [0.5, 1.5]
+    sweep_s = make_sweep([0.5, 1.5], [0.0], [2.0], 2.0).duration
+    assert doc["experiment"]["duration"] == pytest.approx(1.0 + sweep_s)
+    assert main(["excite", "--run", str(out / "excitation.toml"), "--out", str(again)]) == 0
+    assert (out / "data.csv").read_bytes() == (again / "data.csv").read_bytes()
+    res = json.loads((out / "excitation.json").read_text())
+    assert res["velocity_sweep"]["velocities_rad_s"] == [0.5, 1.5]
