@@ -64,6 +64,7 @@ def bound_warnings(values: dict, bounds: dict, units: dict | None = None, scales
                                                                      1e-300)
                 near = abs(v - b) <= BOUND_RTOL * span + 1e-15 * abs(b)
             if near:
-                out.append(f"{k} ended on its {side} search bound {b:.6g}{unit}: the data do not determine it inside "
-                           "the allowed range (or the model does not fit them); its standard deviation means little")
+                out.append(f"{k} ended on its {side} search bound {b:.6g}{unit}: the fit would take it past the "
+                           "allowed range, or the data do not determine it (or the model does not fit them); its "
+                           "standard deviation means little")
     return out

@@ -466,8 +466,10 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     causes = servo_causes(friction, stiction, delay)
     warns = residual_warnings(white, inflate, causes)
     zb = dict(zip(problem.znames, zip(lo, hi)))
+    if delay and zb["delay_s"][0] == 0.0:
+        zb["delay_s"] = (-math.inf, zb["delay_s"][1])   # no delay at all is an answer, not a bound
     zvals = dict(zip(problem.znames, map(float, sol.x)))
-    warns += bound_warnings({k: v for k, v in zvals.items()}, zb, {**units, "delay_s": "s"})
+    warns += bound_warnings(zvals, zb, {**units, "delay_s": "s"}, zvals)
     if stiction:
         if static["on_bound"]:
             warns.append(f"static_v ended on its search bound ({static['on_bound']}): "
