@@ -29,10 +29,16 @@ def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
     if white["white"]:
         return []
     lb = white["ljung_box"]
-    found = (f"the residuals are not white (lag-1 autocorrelation {white['lag1_autocorrelation']:.3f}, Ljung-Box "
+    found = (f"the residuals are not white (lag-1 autocorrelation {white['lag1_worst']:.3f}"
+             + (" in the worst channel" if "lag1_per_channel" in white else "") + ", Ljung-Box "
              f"p = {_p_text(lb['p_value'])} over {lb['lags']} lags; white would be p >= {white['white_p_threshold']:g})")
     out = []
-    if white["quantization_level"]:
+    lim = white.get("filter_rho")
+    if lim is not None and not white["quantization_level"] and white["lag1_worst"] <= lim:
+        out.append(f"{found}, but their lag-1 autocorrelation is within what the zero-phase filter alone gives the "
+                   f"decimated rows (<= {lim:.3g}, noise through the filter plus two standard errors): no evidence of "
+                   "a model error")
+    elif white["quantization_level"]:
         out.append(f"{found}, but their rms {white['rms']:.3g} is of the size of the log's quantization (step "
                    f"{white['quantization_step']:.3g}, rms step/sqrt(12) = {white['quantization_step'] / math.sqrt(12):.3g}): "
                    "a slowly changing quantization error is correlated, not a model error")

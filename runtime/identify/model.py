@@ -56,7 +56,7 @@ from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
 from .diagnose import bound_warnings, residual_warnings
 from .model_friction import FRICTION_KINDS, friction_columns, split_names
-from .stats import ar1_factor, nrmse, whiteness
+from .stats import ar1_factor, filter_rho_limit, nrmse, systematic, whiteness
 
 __all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
            "LS_START_RTOL", "MAX_LS_ROWS", "IdentificationError", "load_regressor",
@@ -385,12 +385,16 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
     inflate, rho = ar1_factor(r.reshape(-1, n), len(names))
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     std = std_white * inflate
-    white = whiteness(r.reshape(-1, n)[kf.reshape(-1, n).all(axis=1)] if keep is not None else r.reshape(-1, n))
+    rr = r.reshape(-1, n)          # (excluded rows are exact zeros: they keep the rows' time order)
+    white = whiteness(rr)
     white["std_factor"] = inflate
+    # filtered rows: a lag-1 correlation up to the filter's own is not a model error
+    f = sig.filter
+    white["filter_rho"] = filter_rho_limit(f["order"], f["cutoff_hz"] * float(np.median(np.diff(sig.t))), rr.shape[0])
     rel = std / np.maximum(np.abs(th), 1e-300)
     if np.any(rel > MAX_RELATIVE_STD):
-        why = ("Excite more (fopid excite), record longer, or identify fewer parameters" if white["white"] else
-               f"The residuals are not white (lag-1 autocorrelation {white['lag1_autocorrelation']:.3g}, Ljung-Box "
+        why = ("Excite more (fopid excite), record longer, or identify fewer parameters" if not systematic(white) else
+               f"The residuals are not white (lag-1 autocorrelation {white['lag1_worst']:.3g}, Ljung-Box "
                f"p = {white['ljung_box']['p_value']:.3g}): an effect the model lacks is the likelier cause than weak "
                f"excitation -- usually {MODEL_CAUSES}")
         v = svt[2][-1]
@@ -666,7 +670,8 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
         final = {k: float(v) for k, v in zip(lf.names, lf.theta)}
     values = {**values, **final}
     src = oef or lf
-    causes = MODEL_CAUSES if not fric else MODEL_CAUSES.replace(
+    every = {j for _, kind, j in fric if kind == "coulomb_v"} == set(range(model.n_joints))
+    causes = MODEL_CAUSES if not every else MODEL_CAUSES.replace(
         "unmodelled friction (add coulomb_v<j> to --params: the regressor gains a sign(qd_j) column)",
         "friction that is not Coulomb's or viscous (stiction, Stribeck)")
     warns = residual_warnings(src.residuals, src.residuals["std_factor"], causes)

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.stats import chi2
 
 
-__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "ljung_box_lags", "ljung_box", "quantization_step",
+__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "filter_rho_limit", "systematic", "ljung_box_lags", "ljung_box", "quantization_step",
            "whiteness"]
 
 #: A Ljung-Box p-value below this is "not white".
@@ -119,6 +119,33 @@ def whiteness(residuals: np.ndarray, quant_step: float | None = None) -> dict:
     quant = bool(quant_step is not None and rms <= QUANT_RMS_FACTOR * quant_step / math.sqrt(12.0))
     out = {"lag1_autocorrelation": rho, "ljung_box": worst, "white": bool(white), "white_p_threshold": WHITE_P,
            "rms": rms, "quantization_step": quant_step, "quantization_level": quant}
+    # the most correlated channel (a pooled rho averages one joint's model error with another's white residual)
+    per = [float(r[1:, c] @ r[:-1, c] / (r[:, c] @ r[:, c])) if r.shape[0] > 2 and r[:, c] @ r[:, c] > 0 else 0.0
+           for c in range(r.shape[1])]
+    out["lag1_worst"] = max(per) if per else rho
     if r.shape[1] > 1:
         out["ljung_box_per_channel"] = boxes
+        out["lag1_per_channel"] = per
     return out
+
+
+def systematic(white: dict) -> bool:
+    """Whether a :func:`whiteness` verdict shows a model error: not white, not of the quantization's size,
+    and (for filtered, decimated rows: ``white["filter_rho"]``) correlated beyond what the filter gives."""
+    lim = white.get("filter_rho")
+    return (not white["white"] and not white["quantization_level"]
+            and (lim is None or white["lag1_worst"] > lim))
+
+
+def filter_rho_limit(order: int, spacing_fc: float, rows: int) -> float:
+    """The lag-1 autocorrelation a residual of filtered, decimated rows may have without a model error: that of
+    white noise through the zero-phase Butterworth filter (power spectrum 1/(1 + x^(2 order))^2, x = f/f_c) at
+    the rows' spacing tau (``spacing_fc`` = tau f_c), rho_f = int P(x) cos(2 pi x tau f_c) dx / int P(x) dx
+    (0.677 for order 4 at tau = 1/(4 f_c)), plus two standard errors of a lag-1 estimate over ``rows`` rows,
+    2 (1 - rho_f^2)/sqrt(rows)."""
+    from scipy.integrate import quad
+
+    P = lambda x: 1.0 / (1.0 + x ** (2 * order)) ** 2  # noqa: E731
+    num = quad(lambda x: P(x) * math.cos(2 * math.pi * x * spacing_fc), 0.0, 50.0, limit=400)[0]
+    rho = num / quad(P, 0.0, 50.0, limit=400)[0]
+    return min(rho + 2.0 * (1.0 - rho * rho) / math.sqrt(max(rows, 1)), 1.0)

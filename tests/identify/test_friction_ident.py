@@ -374,3 +374,29 @@ def test_excite_cli_sweep_round_trip(tmp_path):
     assert (out / "data.csv").read_bytes() == (again / "data.csv").read_bytes()
     res = json.loads((out / "excitation.json").read_text())
     assert res["velocity_sweep"]["velocities_rad_s"] == [0.5, 1.5]
+
+
+def test_identify_model_whiteness_verdicts(arm_log):
+    """Joint 2's friction left out: a systematic-error warning naming friction; a friction-free log of the
+    same motion: its residuals' correlation is within the filter's own (no systematic-error warning)."""
+    from fopid.runtime.identify.model import identify_model
+
+    m, d, fc = arm_log
+    r = identify_model(m, d, ["coulomb_v1"])
+    assert any("systematic error" in w and "coulomb_v<j>" in w for w in r.warnings)
+    lim = r.linear.residuals["filter_rho"]
+    assert r.linear.residuals["lag1_per_channel"][1] > lim > r.linear.residuals["lag1_per_channel"][0]
+    p = m.parameters()
+    n = 4000
+    t = np.arange(n) * H
+    rng = np.random.default_rng(1)
+    spec = (([0.3, 0.7, 1.1], [0.5, 0.2, 0.1]), ([0.4, 0.9, 1.3], [0.6, 0.2, 0.1]))
+    phases = [rng.uniform(0, 2 * np.pi, 3) for _ in spec]
+    q = np.column_stack([_sines(t, f, a, ph)[0] for (f, a), ph in zip(spec, phases)])
+    qc, qdc, qddc = (np.column_stack(x) for x in zip(*[_sines(t + H / 2, f, a, ph) for (f, a), ph in zip(spec, phases)]))
+    u = np.array([m.inverse_dynamics(qc[i], qdc[i], qddc[i], p) for i in range(n)])
+    u += 0.005 * rng.standard_normal(u.shape)
+    step = 2 * np.pi / (4096 * 65.5)
+    r0 = identify_model(m, Data(t, u, np.floor(q / step) * step, H, "clean"), ["J_g"])
+    assert abs(r0.parameters()["J_g"] - 0.002) <= 0.05 * 0.002
+    assert not any("systematic error" in w for w in r0.warnings)
