@@ -56,7 +56,7 @@ from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
 from .diagnose import bound_warnings, residual_warnings
 from .model_friction import FRICTION_KINDS, friction_columns, split_names
-from .stats import ar1_factor, filter_rho_limit, nrmse, systematic, whiteness
+from .stats import ar1_factor, filter_rho_limit, nrmse, quantization_step, systematic, whiteness
 
 __all__ = ["RANK_RTOL", "MAX_RELATIVE_STD", "MAX_EVALUATIONS", "MAX_OE_EVALUATIONS",
            "LS_START_RTOL", "MAX_LS_ROWS", "IdentificationError", "load_regressor",
@@ -509,7 +509,17 @@ def output_error_fit(ex, model, data: Data, names: list[str], start: dict, value
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     inflate, rho = ar1_factor(r.reshape(-1, nj), th.size)
     std = std_white * inflate
-    white = whiteness(r.reshape(-1, nj))
+    # the residuals are scaled per joint: the quantization's step in the same scale (the largest joint's): the
+    # config's encoder on the motor shaft, 2 pi/(counts n) at the joint (servo_io's count scale), else the log's
+    # lattice
+    if not ex.io.ideal and ex.io.encoder_counts_per_rev > 0:
+        gear = np.broadcast_to(np.asarray(model.gear_ratio(model.parameters(**{**values, **dict(zip(names, th))})),
+                                          float), (nj,))
+        steps = [2 * math.pi / (ex.io.encoder_counts_per_rev * float(g)) for g in gear]
+    else:
+        steps = [quantization_step(y[:n_fit, j]) for j in range(nj)]
+    qstep = None if None in steps else max(st / sc for st, sc in zip(steps, yscale))
+    white = whiteness(r.reshape(-1, nj), qstep)
     white["std_factor"] = inflate
     q = simulate(th)
     m = min(q.shape[0], n)
@@ -674,6 +684,9 @@ def identify_model(model, data: Data, names: list[str], values: dict | None = No
     causes = MODEL_CAUSES if not every else MODEL_CAUSES.replace(
         "unmodelled friction (add coulomb_v<j> to --params: the regressor gains a sign(qd_j) column)",
         "friction that is not Coulomb's or viscous (stiction, Stribeck)")
+    if oef is not None:
+        causes = ("the simulated loop's missing encoder and DAC quantization (left out by design, for a smooth cost: "
+                  "their effect on the run stays in the residual), " + causes)
     warns = residual_warnings(src.residuals, src.residuals["std_factor"], causes)
     lower = {k: (model.BOUNDS[k][0] if k in model.BOUNDS else 0.0, math.inf) for k in names}
     warns += bound_warnings(final, lower, {k: model.UNITS.get(k, "") for k in names},
