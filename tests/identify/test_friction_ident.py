@@ -400,3 +400,19 @@ def test_identify_model_whiteness_verdicts(arm_log):
     r0 = identify_model(m, Data(t, u, np.floor(q / step) * step, H, "clean"), ["J_g"])
     assert abs(r0.parameters()["J_g"] - 0.002) <= 0.05 * 0.002
     assert not any("systematic error" in w for w in r0.warnings)
+
+
+def test_cli_bad_friction_requests_are_one_line_errors(tmp_path, capsys):
+    from fopid.runtime.cli import main
+
+    u, y = _log_small()
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    assert main(["identify", "servo", str(tmp_path / "log.csv"), "--stiction", "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["fopid: error: --stiction: needs --friction (the static friction is the breakaway of the Coulomb "
+                   "friction model)"]
+    still = 0.2 * np.sign(u)
+    write_csv(tmp_path / "still.csv", np.arange(u.size) * H, still, friction_servo(still, H, K, T, FC))
+    assert main(["identify", "servo", str(tmp_path / "still.csv"), "--friction", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("fopid: error: data: column y1 changes on 0 samples")
