@@ -390,7 +390,9 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
     white["std_factor"] = inflate
     # filtered rows: a lag-1 correlation up to the filter's own is not a model error
     f = sig.filter
-    white["filter_rho"] = filter_rho_limit(f["order"], f["cutoff_hz"] * float(np.median(np.diff(sig.t))), rr.shape[0])
+    if "order" in f and "cutoff_hz" in f and rr.shape[0] > 1:   # (rows built by hand carry no filter)
+        white["filter_rho"] = filter_rho_limit(f["order"], f["cutoff_hz"] * float(np.median(np.diff(sig.t))),
+                                               rr.shape[0])
     rel = std / np.maximum(np.abs(th), 1e-300)
     if np.any(rel > MAX_RELATIVE_STD):
         why = ("Excite more (fopid excite), record longer, or identify fewer parameters" if not systematic(white) else
