@@ -44,19 +44,43 @@ def _servo(args) -> int:
         raise ValueError(f"--joint: {args.data} has {data.n_joints} joints; say which one to fit (1 .. {data.n_joints})")
     joint = (1 if args.joint is None else args.joint) - 1  # --joint 0 meets identify_servo's range check
     fit = identify_servo(data, joint, fractional=args.fractional, delay=args.delay, validation=args.validation,
-                         max_delay=args.max_delay)
-    res = servo_outputs(fit, data, joint, out)
+                         max_delay=args.max_delay, friction=args.friction, stiction=args.stiction)
+    design = None
+    if not fit.fractional:
+        # the config's controller: designed for the identified plant (the design layer; identification does not
+        # import it)
+        from ..design.servo_design import servo_controller
+
+        design = servo_controller(fit.parameters["K"], fit.parameters["T"], fit.delay_s or 0.0, data.period)
+    res = servo_outputs(fit, data, joint, out, design)
     print(f"{res['model']} from {args.data} (joint {joint + 1}, {data.samples} samples) -> {out}/identified.json, "
           "report.md, fit.png")
     for k, v in res["parameters"].items():
-        print(f"  {k} = {v:.6g} +- {res['std'][k]:.3g}{_unit(res['units'][k])}")
+        sd = res["std"][k]
+        print(f"  {k} = {v:.6g} +- {'n/a' if sd is None else format(sd, '.3g')}{_unit(res['units'][k])}")
     if fit.delay_s is not None:
         print(f"  delay = {fit.delay_s:.6g} +- {fit.delay_std_s:.3g} s ({fit.delay_s / data.period:.3f} samples)")
     f = res["fits"]
     print("  fit % (100 - NRMSE): " + ", ".join(f"{part} part {v['fit_pct']:.3f}" for part, v in f.items()
                                                 if v["fit_pct"] is not None)
           + f"; condition number {res['condition_number']:.3g}")
+    _print_residuals(res["residuals"], res["warnings"])
+    c = res.get("config")
+    if c is not None:
+        ctl = c.get("controller")
+        print(f"  config.toml: io.delay = {str(c['io_delay']).lower()}; "
+              + (f"{ctl['family']} designed for the identified plant: Kp = {ctl['Kp']:.6g}, Ti = {ctl['Ti']:.6g}, "
+                 f"lam = {ctl['lam']:.4g} (w_c = {ctl['wc_rad_s']:.4g} rad/s)" if ctl else
+                 f"no controller ({c['how_to_design']})"))
     return 0
+
+
+def _print_residuals(r: dict, warnings: list) -> None:
+    lb = r["ljung_box"]
+    print(f"  residuals: lag-1 autocorrelation {r['lag1_autocorrelation']:.3f}, Ljung-Box p = {lb['p_value']:.3g} "
+          f"({lb['lags']} lags): {'white' if r['white'] else 'not white'}")
+    for w in warnings:
+        print(f"  warning: {w}", file=sys.stderr)
 
 
 def _unit(unit: str) -> str:
@@ -98,6 +122,8 @@ def _model(args) -> int:
             for part, v in r["fits"]["output_error"].items()))
     for n in r["notes"]:
         print(f"  note: {n}")
+    if r.get("residuals"):
+        _print_residuals(r["residuals"], r["warnings"])
     return 0
 
 
@@ -131,15 +157,20 @@ def _excite(args) -> int:
                                progress=_progress)
     io = {"ideal": False, "dac_bits": 16, "dac_range_v": 10.0, "encoder_counts_per_rev": 4096, "delay": True,
           "noise_std_rad": args.noise, "seed": args.seed}
+    from ..identify.excite import with_sweep
+
+    sweep_v = floats(args.velocity_sweep, "--velocity-sweep") if args.velocity_sweep else []
+    traj = with_sweep(design.fourier, args.periods, sweep_v, design.limits["range_rad"], design.limits["v_max_rad_s"])
     cfg = excitation_config(args.model, design, args.periods, args.period, io, {"Kp": args.kp, "Td": args.td},
-                            args.saturation, _assignments(args.plant, "--plant"))
+                            args.saturation, _assignments(args.plant, "--plant"),
+                            traj.sweep if traj is not design.fourier else None)
     # validated by the config schema now, so that the file written is one fopid accepts
     base = Path(args.model).resolve().parent if Path(args.model).exists() else None
     if base is not None:
         cfg["experiment"]["model"] = str(Path(args.model).resolve())
     ex = parse_experiment({k: v for k, v in cfg.items() if k != "excitation"}, "excitation", base)
-    run = None if args.no_run else run_excitation(ex, design.fourier, progress=_progress)
-    res = excite_outputs(design, model, args.model, out, cfg, run)
+    run = None if args.no_run else run_excitation(ex, traj, progress=_progress)
+    res = excite_outputs(design, model, args.model, out, cfg, run, traj)
     print(f"{model.MODEL_NAME}: excitation of {len(design.columns)} regressor columns, condition number "
           f"{design.start_condition_number:.4g} -> {design.condition_number:.4g} ({design.iterations} iterations) -> "
           f"{out}/" + ", ".join(res["files"]))
@@ -162,6 +193,10 @@ def register(sub) -> None:
     sv.add_argument("--out", required=True, help="output folder")
     sv.add_argument("--fractional", action="store_true", help="fit K/(s (T s^alpha + 1)), alpha in [0.05, 1.95]")
     sv.add_argument("--delay", action="store_true", help="estimate an input delay (whole samples, then refined)")
+    sv.add_argument("--friction", action="store_true",
+                    help="fit Coulomb friction at the input, u - F_c sign(omega), with exact sticking (coulomb_v [V])")
+    sv.add_argument("--stiction", action="store_true",
+                    help="with --friction: also fit the static friction (breakaway) F_s >= F_c (static_v [V])")
     sv.add_argument("--max-delay", type=int, default=DEFAULT_MAX_DELAY, help="largest delay of the grid [samples] (0 .. 1000)")
     sv.add_argument("--joint", type=int, default=None, help="joint of a multi-joint log (1-based; default: the only joint)")
     sv.add_argument("--validation", type=float, default=DEFAULT_VALIDATION, help="held-back final fraction (0 .. 0.5)")
@@ -169,7 +204,8 @@ def register(sub) -> None:
     md = s.add_parser("model", help="named physical parameters of a model (regressor least squares, output error)")
     md.add_argument("model", help="shipped name, model file (.toml/.urdf) or derived folder")
     md.add_argument("data", help="CSV: t, u1..un, y1..yn (or fopid's trajectory.csv)")
-    md.add_argument("--params", required=True, help="comma-separated parameter names, e.g. m3,L3,J_g")
+    md.add_argument("--params", required=True, help="comma-separated parameter names, e.g. m3,L3,J_g; friction of "
+                    "joint j: coulomb_v<j>, viscous_v_s_per_rad<j> (the regressor gains sign(qd_j), qd_j columns)")
     md.add_argument("--out", required=True, help="output folder")
     md.add_argument("--config", default=None,
                     help="the closed-loop experiment that recorded DATA: enables the output-error refinement "
@@ -199,5 +235,8 @@ def register(sub) -> None:
     e.add_argument("--saturation", type=float, default=10.0, help="input limit [V]")
     e.add_argument("--noise", type=NOISE, default=0.0, help="encoder noise of the simulated rig [rad]")
     e.add_argument("--plant", default=None, help="the simulated rig's parameters, NAME=VALUE,... (default: the model's)")
+    e.add_argument("--velocity-sweep", default=None, metavar="V1,V2,...",
+                   help="after the Fourier periods, slow constant-velocity sweeps at these speeds [rad/s] (each "
+                        "<= --v-max): they separate Coulomb from viscous friction (default: none)")
     e.add_argument("--no-run", action="store_true", help="design only; do not run on the simulated rig")
     e.set_defaults(func=_excite)

@@ -15,7 +15,7 @@ from ..sim.tomlfile import load_toml
 
 __all__ = ["write_strict_json", "plot_fit", "plot_series", "fmt", "markdown_table", "model_source",
            "identified_model_file", "identified_config", "shipped_config_for", "servo_outputs",
-           "servo_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
+           "servo_markdown", "residuals_markdown", "model_outputs", "RANK_RTOL_TEXT", "model_markdown", "excite_outputs"]
 
 def write_strict_json(path: Path, obj) -> Path:
     """Strict JSON (a non-finite number is an error naming its key, never NaN/Infinity)."""
@@ -135,8 +135,10 @@ def identified_model_file(source: Path, out: Path, values: dict, note: str) -> P
     return path
 
 
-def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict, drop: tuple = ()) -> Path:
-    """config.toml for ``fopid tune spec``: ``base`` (a config) or the defaults, on ``model_ref``."""
+def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict, drop: tuple = (),
+                      friction: dict | None = None) -> Path:
+    """config.toml for ``fopid tune spec``: ``base`` (a config) or the defaults, on ``model_ref``; ``friction``:
+    the identified [friction] keys (per-joint lists), merged over the base's."""
     doc = load_toml(base, "--config", ValueError) if base is not None else {}
     exp = doc.setdefault("experiment", {})
     exp["model"] = model_ref
@@ -147,6 +149,8 @@ def identified_config(out: Path, model_ref: str, base: Path | None, plant: dict,
     if not pl:
         doc.pop("plant")
     config_band_within(doc, ExperimentSection().period)  # the band rule of every design path (fo/sampled.py)
+    if friction:
+        doc["friction"] = {**doc.get("friction", {}), **friction}
     path = out / "config.toml"
     write_config(path, doc, "fopid identify: the experiment on the identified model (fopid simulate / "
                             "fopid tune spec config.toml)")
@@ -167,9 +171,10 @@ def shipped_config_for(model_name: str) -> Path | None:
     return None
 
 
-def servo_outputs(fit, data, joint: int, out: Path) -> dict:
-    """identified.json, fit.png (and delay.png), report.md; with the integer model also model.toml and
-    config.toml (paper 002's servo model file with K_E = K, T_E = T)."""
+def servo_outputs(fit, data, joint: int, out: Path, design: dict | None = None) -> dict:
+    """identified.json, fit.png (and delay.png), report.md; with the integer model also model.toml (paper 002's
+    servo model file with K_E = K, T_E = T) and config.toml (:mod:`fopid.runtime.identify.servo_config`, with the
+    controller ``design``: :func:`fopid.runtime.design.servo_design.servo_controller`'s result, or None)."""
     res = fit.as_json(data, joint)
     files = ["identified.json", "fit.png"]
     title = f"servo fit: {res['model']} ({Path(data.source).name}, joint {joint + 1})"
@@ -183,7 +188,10 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
         src = model_source("lino_servo")
         p = fit.parameters
         identified_model_file(src, out, {"K_E": p["K"], "T_E": p["T"]}, f"fopid identify servo {Path(data.source).name}")
-        identified_config(out, "model.toml", shipped_config_for("lino_servo"), {})
+        from .servo_config import servo_config_doc
+
+        doc, res["config"], header = servo_config_doc(fit, data, out, shipped_config_for("lino_servo"), design)
+        write_config(out / "config.toml", doc, header)
         files += ["model.toml", "config.toml"]
         res["model_file"] = "model.toml"
         res["tune"] = {"piv": f"fopid tune piv --nu 0.5 --ke {p['K']:.6g} --te {p['T']:.6g}",
@@ -194,9 +202,24 @@ def servo_outputs(fit, data, joint: int, out: Path) -> dict:
     return res
 
 
+def residuals_markdown(res: dict, warnings: list[str]) -> str:
+    """The residuals' whiteness and the fit's warnings, for report.md."""
+    lb = res["ljung_box"]
+    text = ["\n## Residuals\n\n", markdown_table(
+        [[fmt(res["lag1_autocorrelation"], ".4f"), fmt(lb["q"], ".4g"), lb["lags"], fmt(lb["p_value"], ".3g"),
+          "yes" if res["white"] else "no", fmt(res["rms"], ".3g"),
+          fmt(res.get("quantization_step"), ".3g")]],
+        ["lag-1 autocorrelation", "Ljung-Box Q", "lags", "p-value", "white (p >= %g)" % res["white_p_threshold"],
+         "rms", "quantization step"])]
+    if warnings:
+        text.append("\n## Warnings\n\n" + "".join(f"- {w}\n" for w in warnings))
+    return "".join(text)
+
+
 def servo_markdown(r: dict) -> str:
     rows = [[k, fmt(v), fmt(r["std"][k], ".3g"), r["units"][k],
-             fmt(100 * r["std"][k] / abs(v), ".3g") if v else "n/a"] for k, v in r["parameters"].items()]
+             fmt(100 * r["std"][k] / abs(v), ".3g") if v and r["std"][k] is not None else "n/a"]
+            for k, v in r["parameters"].items()]
     if "delay" in r:
         d = r["delay"]
         rows.append(["delay", fmt(d["delay_s"]), fmt(d["std_s"], ".3g"), "s", f"({d['samples']:.3f} samples)"])
@@ -221,17 +244,39 @@ def servo_markdown(r: dict) -> str:
     if v and v["nrmse_pct"] is not None and v["nrmse_pct"] > 10 and v["rms"] < 3 * r["residual_std_rad"]:
         text.append(f"\nNote: the held-back part moves little (its rms error {v['rms']:.3g} rad is within 3x the fit's "
                     "residual std), so its NRMSE, relative to its own small variation, is large; judge it by the rms.\n")
+    text.append(residuals_markdown(r["residuals"], r["warnings"]))
     if "tune" in r:
-        text.append(f"\n## Next\n\n`model.toml` is paper 002's servo model with K_E = K, T_E = T; `{r['tune']['piv']}`; "
-                    f"`{r['tune']['spec']}`.\n")
+        c = r.get("config", {})
+        text.append(f"\n## Next\n\n`model.toml` is paper 002's servo model with K_E = K, T_E = T. `config.toml` runs "
+                    f"it in paper 002's experiment at the log's period, io.delay = {str(c.get('io_delay')).lower()}"
+                    + (f" (the identified delay rounds to {c['delay_samples']} sample(s))" if c.get("delay_samples") is not None else "")
+                    + ", ")
+        ctl = c.get("controller")
+        if ctl:
+            text.append(f"with a PI^lambda designed for the identified plant ({c['design']['method']}, w_c = "
+                        f"{ctl['wc_rad_s']:.4g} rad/s, phase margin {c['design']['phase_margin_deg']:g} deg"
+                        + (", flat phase" if ctl["flat"] else "") + f"): Kp = {ctl['Kp']:.6g} V/rad, Ti = "
+                        f"{ctl['Ti']:.6g} s^lambda, lambda = {ctl['lam']:.4g}; operator {ctl['operator']['method']} "
+                        f"order {ctl['operator']['order']} on [{ctl['operator']['band'][0]:.4g}, "
+                        f"{ctl['operator']['band'][1]:.4g}] rad/s.")
+        else:
+            text.append(f"without a controller: {c.get('how_to_design', '')}.")
+        for n in c.get("notes", []):
+            text.append(f" Note: {n}.")
+        text.append(f" Other designs: `{r['tune']['piv']}`; `{r['tune']['spec']}`.\n")
     return "".join(text)
 
 
 def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) -> dict:
     """identified.json, model.toml (when the model has a model file), config.toml, report.md, PNGs."""
+    from .model_friction import FRICTION_KINDS, split_names
+
     m = res.model
     lf, oe = res.linear, res.output_error
-    units = {k: m.UNITS[k] for k in res.names}
+    model_names, fric = split_names(res.names, m.n_joints)
+    unit_in = getattr(m, "input_unit", "V")
+    units = {k: m.UNITS[k] for k in model_names}
+    units |= {f[0]: FRICTION_KINDS[f[1]].replace("V", unit_in, 1) for f in fric}
     out_json = {
         "kind": "model",
         "model": m.MODEL_NAME,
@@ -241,7 +286,7 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
         "parameters": res.parameters(),
         "std": res.std(),
         "units": units,
-        "model_values": {k: float(m.DEFAULTS[k]) for k in res.names},
+        "model_values": {k: float(m.DEFAULTS.get(k, 0.0)) for k in res.names},
         "condition_number": (lf.condition_number if lf else oe.condition_number),
         "fits": {},
         "data": res.data.describe(),
@@ -256,8 +301,10 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
             "condition_number": lf.condition_number, "rank": lf.rank, "rank_rtol": RANK_RTOL_TEXT,
             "singular_values_normalized": lf.singular_values, "base_combinations": lf.base,
             "joint_residual_std": lf.joint_sigma.tolist(), "evaluations": lf.evaluations,
-            "filter": res.signals.filter,
+            "filter": res.signals.filter, "residuals": lf.residuals,
         }
+        if lf.excluded_rows is not None:
+            out_json["least_squares"]["friction_rows_excluded"] = lf.excluded_rows
         out_json["fits"]["least_squares"] = lf.fits
         sig = res.signals
         plot_fit(out / "voltage.png", sig.t, sig.u, lf.u_hat, int(np.sum(sig.fit)), f"{m.MODEL_NAME}: filtered input "
@@ -274,18 +321,33 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
                  f"{m.MODEL_NAME}: logged positions against the closed loop simulated at the identified values",
                  "position [rad]", labels=list(m.joint_names))
         files.append("positions.png")
+    out_json["residuals"] = (oe or lf).residuals
+    out_json["warnings"] = res.warnings
     src = model_source(spec)
+    mparams = {k: v for k, v in res.parameters().items() if k in model_names}
     if src is not None:
-        identified_model_file(src, out, res.parameters(), f"fopid identify model {Path(res.data.source).name}")
+        identified_model_file(src, out, mparams, f"fopid identify model {Path(res.data.source).name}")
         files.append("model.toml")
-        model_ref, plant, drop = "model.toml", {}, tuple(res.names)
+        model_ref, plant, drop = "model.toml", {}, tuple(model_names)
     else:
         model_ref = str(Path(spec).resolve()) if Path(spec).exists() else spec
-        plant, drop = res.parameters(), ()
+        plant, drop = mparams, ()
         out_json["notes"].append("no model file behind this model (a derived folder or a URDF): config.toml holds "
                                  "the identified values in [plant]")
     base = config_path if config_path is not None else shipped_config_for(m.MODEL_NAME)
-    identified_config(out, model_ref, base, plant, drop)
+    friction = None
+    if fric:
+        friction = {}
+        for name, kind, j in fric:
+            friction.setdefault(kind, [0.0] * m.n_joints)[j] = float(res.values[name])
+        out_json["friction"] = friction
+        from .servo_config import schema_has_friction
+
+        if not schema_has_friction():
+            out_json["notes"].append(f"the identified friction is not written into config.toml: this fopid's config "
+                                     f"has no [friction] table (values per joint: {friction})")
+            friction = None
+    identified_config(out, model_ref, base, plant, drop, friction)
     files += ["config.toml", "report.md"]
     out_json["files"] = files
     write_strict_json(out / "identified.json", out_json)
@@ -300,6 +362,7 @@ def model_markdown(r: dict) -> str:
     rows = []
     for k, v in r["parameters"].items():
         s, mv = r["std"].get(k), r["model_values"][k]
+        s = 0.0 if s is None else s
         rows.append([k, fmt(v), fmt(s, ".3g"), r["units"][k], fmt(100 * s / abs(v), ".3g") if v else "n/a",
                      fmt(mv), fmt(100 * (v - mv) / mv, "+.3g") if mv else "n/a"])
     text = [f"# Identification of {r['model']}\n\n{r['reference']}. Data: `{r['data']['file']}` "
@@ -337,6 +400,8 @@ def model_markdown(r: dict) -> str:
                     "standard deviations.\n\n![positions](positions.png)\n")
     for n in r["notes"]:
         text.append(f"\nNote: {n}\n")
+    if r.get("residuals"):
+        text.append(residuals_markdown(r["residuals"], r["warnings"]))
     text.append("\nStandard deviations: s^2 (J^T W J)^-1 at the solution, inflated by sqrt((1 + rho)/(1 - rho)) for the "
                 "residuals' lag-1 autocorrelation rho (`std_white` in identified.json is the formula's alone); model "
                 "error is not in them.\n")
@@ -346,17 +411,19 @@ def model_markdown(r: dict) -> str:
     return "".join(text)
 
 
-def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None) -> dict:
-    """excitation.toml, excitation.json, excitation.csv, data.csv (the run), excitation.png."""
+def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None, trajectory=None) -> dict:
+    """excitation.toml, excitation.json, excitation.csv, data.csv (the run), excitation.png; ``trajectory``: the
+    Fourier excitation with its velocity sweeps (default the Fourier alone)."""
     import csv
 
     f = design.fourier
+    traj = f if trajectory is None else trajectory
     n = model.n_joints
     write_config(out / "excitation.toml", cfg_doc, "fopid excite: the excitation experiment. Run it on the simulated "
                                                   "rig: fopid excite --run excitation.toml --out DIR")
     ex_period = cfg_doc["experiment"]["period"]
     t = np.arange(int(round(cfg_doc["experiment"]["duration"] / ex_period)) + 1) * ex_period
-    q, qd, qdd = f.evaluate(t)
+    q, qd, qdd = traj.evaluate(t)
     from .model import load_regressor
 
     reg = load_regressor(model)
@@ -374,6 +441,10 @@ def excite_outputs(design, model, spec: str, out: Path, cfg_doc: dict, run=None)
            "optimizer": design.message, "limits": design.limits, "peaks": design.peaks,
            "fourier": {"f0_hz": f.f0, "harmonics": int(f.a.shape[1]), "a": f.a.tolist(), "b": f.b.tolist(),
                        "q_start": f.q_start.tolist()}}
+    if trajectory is not None and trajectory is not f:
+        sw = trajectory.sweep
+        res["velocity_sweep"] = {"velocities_rad_s": sw.velocities, "duration_s": sw.duration,
+                                 "starts_s": [trajectory.fourier_s + leg[0] for leg in sw.legs]}
     plot_series(out / "excitation.png", t, {f"q{j + 1} ref": q[:, j] for j in range(n)},
                 f"{model.MODEL_NAME}: excitation (cond {design.condition_number:.3g})", "position [rad]")
     files.append("excitation.png")
