@@ -132,6 +132,22 @@ int fopid_arm6_amplifier_gain(const double *p, double *K_A)
     return FOPID_OK;
 }
 
+int fopid_arm6_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold)
+{
+    const casadi_real *arg[5] = { x, u, p, fr, s };
+    casadi_real *res[2] = { xdot, hold };
+    casadi_int iw[1];
+    casadi_real w[213];
+    int i;
+    if (fopid_arm6_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 12; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    for (i = 0; i < 6; ++i)
+        if (!isfinite(hold[i])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
 int fopid_arm6_state_derivative(const double *x, const double *u, const double *p, double *xdot)
 {
     const casadi_real *arg[3] = { x, u, p };
@@ -199,6 +215,147 @@ int fopid_arm6_plant_step(const double *x, const double *u, const double *p,
     return FOPID_OK;
 }
 
+/* Plant step with friction and exact stiction (docs/friction.md). fr = (F_c[6], F_s[6],
+ * v_s[6], b_v[6]) in the model's input units (v_s in rad/s or m/s). Joint modes s_i: +1 / -1
+ * sliding in that direction, 0 stuck (qd_i = 0 exactly, q_i constant, held by the force the generated
+ * friction_dynamics returns while |hold_i| <= F_s,i). Within a substep the modes are fixed; an event
+ * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located by
+ * bisection on the substep's length to FOPID_FRICTION_TIME_TOL of it (at most FOPID_FRICTION_MAX_ITER
+ * halvings), the joint's velocity set to exactly 0 there, the modes re-solved and the rest of the
+ * substep integrated; at most FOPID_FRICTION_MAX_EVENTS events per substep are located (after them the
+ * rest of the substep keeps its modes). With F_c = F_s = b_v = 0 on every joint: the frictionless step. */
+#ifndef FOPID_FRICTION_MAX_EVENTS
+#define FOPID_FRICTION_MAX_EVENTS 8
+#define FOPID_FRICTION_MAX_ITER 60
+#define FOPID_FRICTION_TIME_TOL 1e-12
+#endif
+
+/* does joint i have Coulomb or static friction (modes and events only for those) */
+static int fopid_arm6_fr_sticky(const double *fr, int i)
+{
+    return fr[i] > 0.0 || fr[6 + i] > 0.0;
+}
+
+/* xout = one RK4 step of length h from x (k1 = f(x) given) with the modes s; stuck joints kept exactly */
+static int fopid_arm6_fr_rk4(const double *x, const double *k1, const double *u, const double *p, const double *fr,
+        const double *s, double h, double *xout)
+{
+    double k2[12], k3[12], k4[12], xs[12], hold[6];
+    int j, rc;
+    for (j = 0; j < 12; ++j) xs[j] = x[j] + 0.5 * h * k1[j];
+    if ((rc = fopid_arm6_friction_dynamics(xs, u, p, fr, s, k2, hold))) return rc;
+    for (j = 0; j < 12; ++j) xs[j] = x[j] + 0.5 * h * k2[j];
+    if ((rc = fopid_arm6_friction_dynamics(xs, u, p, fr, s, k3, hold))) return rc;
+    for (j = 0; j < 12; ++j) xs[j] = x[j] + h * k3[j];
+    if ((rc = fopid_arm6_friction_dynamics(xs, u, p, fr, s, k4, hold))) return rc;
+    for (j = 0; j < 12; ++j) xout[j] = x[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    for (j = 0; j < 6; ++j)
+        if (s[j] == 0.0) {
+            xout[j] = x[j];
+            xout[6 + j] = 0.0;
+        }
+    return FOPID_OK;
+}
+
+/* the modes at x: joints with friction at rest (qd == 0 exactly) start stuck; the stuck joint whose
+ * holding force exceeds F_s the most is released in the direction of that force, and the rest solved
+ * again, until every stuck joint holds (at most 6 releases). Leaves k1 = f(x) and hold. */
+static int fopid_arm6_fr_modes(const double *x, const double *u, const double *p, const double *fr, double *s,
+        double *k1, double *hold)
+{
+    int i, it, rc;
+    for (i = 0; i < 6; ++i) {
+        const double v = x[6 + i];
+        s[i] = !fopid_arm6_fr_sticky(fr, i) || v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0);
+    }
+    for (it = 0; it <= 6; ++it) {
+        int worst = -1;
+        double excess = 0.0;
+        if ((rc = fopid_arm6_friction_dynamics(x, u, p, fr, s, k1, hold))) return rc;
+        for (i = 0; i < 6; ++i)
+            if (s[i] == 0.0 && fabs(hold[i]) - fr[6 + i] > excess) {
+                excess = fabs(hold[i]) - fr[6 + i];
+                worst = i;
+            }
+        if (worst < 0) break;
+        s[worst] = hold[worst] > 0.0 ? 1.0 : -1.0;
+    }
+    return FOPID_OK;
+}
+
+/* an event at x (hold there): a sliding joint with friction at or past zero velocity, or a stuck joint
+ * whose holding force exceeds F_s */
+static int fopid_arm6_fr_event(const double *x, const double *hold, const double *fr, const double *s)
+{
+    int i;
+    for (i = 0; i < 6; ++i) {
+        if (!fopid_arm6_fr_sticky(fr, i)) continue;
+        if (s[i] == 0.0 ? fabs(hold[i]) > fr[6 + i] : s[i] * x[6 + i] <= 0.0) return 1;
+    }
+    return 0;
+}
+
+/* one substep of length h from x (k1, hold at x with the modes s; all updated to the end) */
+static int fopid_arm6_fr_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
+        double *hold, double h)
+{
+    double xe[12], ke[12], he[6], xm[12], km[12], hm[6], rest = h;
+    int events = 0, j, rc;
+    while (rest > 0.0) {
+        if ((rc = fopid_arm6_fr_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
+        if ((rc = fopid_arm6_friction_dynamics(xe, u, p, fr, s, ke, he))) return rc;
+        if (events < FOPID_FRICTION_MAX_EVENTS && fopid_arm6_fr_event(xe, he, fr, s)) {
+            double lo = 0.0, hi = rest;
+            int it;
+            for (it = 0; it < FOPID_FRICTION_MAX_ITER && hi - lo > FOPID_FRICTION_TIME_TOL * h; ++it) {
+                const double mid = 0.5 * (lo + hi);
+                if ((rc = fopid_arm6_fr_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
+                if ((rc = fopid_arm6_friction_dynamics(xm, u, p, fr, s, km, hm))) return rc;
+                if (fopid_arm6_fr_event(xm, hm, fr, s)) {
+                    hi = mid;
+                    for (j = 0; j < 12; ++j) xe[j] = xm[j];
+                } else {
+                    lo = mid;
+                }
+            }
+            /* at the event: a sliding joint that reached zero velocity is at rest, exactly */
+            for (j = 0; j < 6; ++j)
+                if (fopid_arm6_fr_sticky(fr, j) && s[j] != 0.0 && s[j] * xe[6 + j] <= 0.0) xe[6 + j] = 0.0;
+            for (j = 0; j < 12; ++j) x[j] = xe[j];
+            if ((rc = fopid_arm6_fr_modes(x, u, p, fr, s, k1, hold))) return rc;
+            rest = hi >= rest ? 0.0 : rest - hi;
+            ++events;
+        } else {
+            for (j = 0; j < 12; ++j) x[j] = xe[j];
+            for (j = 0; j < 12; ++j) k1[j] = ke[j];
+            for (j = 0; j < 6; ++j) hold[j] = he[j];
+            rest = 0.0;
+        }
+    }
+    return FOPID_OK;
+}
+
+/* The plant step with friction fr (layout above): the frictionless step when every F_c, F_s and b_v is 0
+ * (the same code and results, bit for bit); otherwise `substeps` substeps of the friction model. Returns
+ * as the frictionless step. */
+int fopid_arm6_plant_step_friction(const double *x, const double *u, const double *p, const double *fr,
+        double period, int substeps, double *x_next)
+{
+    double xa[12], k1[12], hold[6], s[6], h;
+    int k, j, rc, any = 0;
+    for (j = 0; j < 6; ++j) any |= fr[j] != 0.0 || fr[6 + j] != 0.0 || fr[18 + j] != 0.0;
+    if (!any) return fopid_arm6_plant_step(x, u, p, period, substeps, x_next);
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    h = period / (double)substeps;
+    for (j = 0; j < 12; ++j) xa[j] = x[j];
+    if ((rc = fopid_arm6_fr_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (k = 0; k < substeps; ++k)
+        if ((rc = fopid_arm6_fr_substep(xa, u, p, fr, s, k1, hold, h))) return rc;
+    for (j = 0; j < 12; ++j)
+        if (!isfinite(xa[j])) return FOPID_ENONFINITE;
+    for (j = 0; j < 12; ++j) x_next[j] = xa[j];
+    return FOPID_OK;
+}
 /* The closed-loop experiment: the one C loop of fopid, the same order of operations and stop
  * rules as the Python runtime (fopid.runtime.sim.loop.run_python):
  * r -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
@@ -251,7 +408,7 @@ int fopid_arm6_closed_loop_segment(const double *p, const double *ctrl_cfg, cons
         for (j = 0; j < 6; ++j) row[24 + j] = ua[j];
         status[0] = (double)(k + 1);
         if (k == n_samples) break;
-        rc = fopid_arm6_plant_step(x, ua, p, period, substeps, xn);
+        rc = fopid_arm6_plant_step_friction(x, ua, p, p + 10, period, substeps, xn);
         if (rc == FOPID_EINVAL) return rc;
         if (rc) {
             status[1] = FOPID_STOP_DIVERGED;
@@ -291,7 +448,7 @@ int fopid_arm6_closed_loop(const double *p, const double *ctrl_cfg, const double
 /* n_runs whole runs in one call (a sweep's chunk, a search's candidates): they share the joint
  * limits, the timing and the I/O layout; run i runs the controllers' configuration number
  * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
- * 6*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*10, I/O configuration
+ * 6*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*34 (the model's 10, then its friction), I/O configuration
  * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(6), initial state
  * x0 + i*12 and reference r + i*6. Each starts from its controllers' initial state
  * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
@@ -316,7 +473,7 @@ int fopid_arm6_closed_loop_batch(const double *p, const double *ctrl_cfg, const 
         rc = fopid_controller_reset_n(cfg, 6, ctrl_state);
         if (rc) return rc;
         for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(6); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(6) * run + j];
-        rc = fopid_arm6_closed_loop(p + 10 * run, cfg, io_cfg + (long long)io_cfg_len * run,
+        rc = fopid_arm6_closed_loop(p + 34 * run, cfg, io_cfg + (long long)io_cfg_len * run,
                 x0 + 12 * run, r + 6 * run, lim_lo, lim_hi, io_cfg_len, period, substeps, n_samples, ctrl_state,
                 io_state, traj, st);
         if (rc) return rc;

@@ -82,6 +82,17 @@ int fopid_arm6_gear_ratio(const double *p, double *n);
  */
 int fopid_arm6_amplifier_gain(const double *p, double *K_A);
 
+/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md.
+ *   in  x[12]
+ *   in  u[6]
+ *   in  p[10]
+ *   in  fr[24]
+ *   in  s[6]
+ *   out xdot[12]
+ *   out hold[6]
+ */
+int fopid_arm6_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[12]
  *   in  u[6]
@@ -114,6 +125,9 @@ int fopid_arm6_rk4_substep(const double *x, const double *u, const double *p, co
 
 int fopid_arm6_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 12 states */
+/* The plant step with friction fr[24] = (F_c, F_s, v_s, b_v) per joint; see api.c. */
+int fopid_arm6_plant_step_friction(const double *x, const double *u, const double *p,
+        const double *fr, double period, int substeps, double *x_next);
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_arm6_closed_loop_segment(const double *p, const double *ctrl_cfg, const double *io_cfg,
         const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,

@@ -33,6 +33,7 @@ extern "C" {
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f11 CASADI_PREFIX(f11)
+#define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -44,6 +45,7 @@ extern "C" {
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -59,6 +61,8 @@ extern "C" {
     #define CASADI_SYMBOL_EXPORT
   #endif
 #endif
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void fopid_lino_servo__casadi_version(int* major, int* minor, int* patch) {
@@ -925,8 +929,156 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work_bytes(casadi_in
   return 0;
 }
 
-/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+/* fopid_lino_servo_cs_friction_dynamics:(x[2],u,p[2],fr[4],s)->(xdot[2],hold) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[4]? arg[4][0] : 0;
+  a02=casadi_sq(a01);
+  a03=arg[1]? arg[1][0] : 0;
+  a04=arg[2]? arg[2][0] : 0;
+  a05=(a00/a04);
+  a05=(a03-a05);
+  a06=arg[3]? arg[3][0] : 0;
+  a07=arg[3]? arg[3][1] : 0;
+  a07=(a07-a06);
+  a08=arg[3]? arg[3][2] : 0;
+  a09=(a00/a08);
+  a09=casadi_sq(a09);
+  a09=(-a09);
+  a09=exp(a09);
+  a09=(a07*a09);
+  a09=(a06+a09);
+  a09=(a01*a09);
+  a10=arg[3]? arg[3][3] : 0;
+  a11=(a10*a00);
+  a09=(a09+a11);
+  a05=(a05-a09);
+  a05=(a02*a05);
+  a09=casadi_sq(a02);
+  a11=arg[2]? arg[2][1] : 0;
+  a11=(a11/a04);
+  a09=(a09*a11);
+  a12=1.;
+  a12=(a12-a02);
+  a09=(a09+a12);
+  a05=(a05/a09);
+  if (res[0]!=0) res[0][1]=a05;
+  a04=(a00/a04);
+  a03=(a03-a04);
+  a08=(a00/a08);
+  a08=casadi_sq(a08);
+  a08=(-a08);
+  a08=exp(a08);
+  a07=(a07*a08);
+  a06=(a06+a07);
+  a01=(a01*a06);
+  a10=(a10*a00);
+  a01=(a01+a10);
+  a03=(a03-a01);
+  a02=(a02*a03);
+  a02=(a02/a09);
+  a11=(a11*a02);
+  a03=(a03-a11);
+  if (res[1]!=0) res[1][0]=a03;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "fr";
+    case 4: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2;
   a0=arg[0]? arg[0][1] : 0;
@@ -944,7 +1096,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_checkout(void) {
@@ -1027,7 +1179,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_work_bytes(casadi_
 }
 
 /* fopid_lino_servo_cs_state_jacobians:(x[2],u,p[2])->(A[4],B[2]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3;
   a0=0.;
@@ -1050,7 +1202,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_checkout(void) {
@@ -1135,7 +1287,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_work_bytes(casadi_i
 }
 
 /* fopid_lino_servo_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
@@ -1189,7 +1341,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_checkout(void) {

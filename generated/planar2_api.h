@@ -82,6 +82,17 @@ int fopid_planar2_gear_ratio(const double *p, double *n);
  */
 int fopid_planar2_amplifier_gain(const double *p, double *K_A);
 
+/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md.
+ *   in  x[4]
+ *   in  u[2]
+ *   in  p[18]
+ *   in  fr[8]
+ *   in  s[2]
+ *   out xdot[4]
+ *   out hold[2]
+ */
+int fopid_planar2_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[4]
  *   in  u[2]
@@ -107,6 +118,17 @@ int fopid_planar2_state_jacobians(const double *x, const double *u, const double
  *   out x_next[4]
  */
 int fopid_planar2_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next);
+
+/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd, i_a); docs/friction.md.
+ *   in  x[6]
+ *   in  u[2]
+ *   in  p[18]
+ *   in  fr[8]
+ *   in  s[2]
+ *   out xdot[6]
+ *   out hold[2]
+ */
+int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd, i_a).
  *   in  x[6]
@@ -140,6 +162,9 @@ int fopid_planar2_rk4_substep_inductance(const double *x, const double *u, const
 
 int fopid_planar2_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 4 states */
+/* The plant step with friction fr[8] = (F_c, F_s, v_s, b_v) per joint; see api.c. */
+int fopid_planar2_plant_step_friction(const double *x, const double *u, const double *p,
+        const double *fr, double period, int substeps, double *x_next);
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_planar2_closed_loop_segment(const double *p, const double *ctrl_cfg, const double *io_cfg,
         const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,
@@ -157,6 +182,9 @@ int fopid_planar2_closed_loop_batch(const double *p, const double *ctrl_cfg, con
         long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);
 int fopid_planar2_plant_step_inductance(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 6 states */
+/* The plant step with friction fr[8] = (F_c, F_s, v_s, b_v) per joint; see api.c. */
+int fopid_planar2_plant_step_friction_inductance(const double *x, const double *u, const double *p,
+        const double *fr, double period, int substeps, double *x_next);
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_planar2_closed_loop_segment_inductance(const double *p, const double *ctrl_cfg, const double *io_cfg,
         const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,

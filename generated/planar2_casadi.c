@@ -36,6 +36,8 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -85,8 +87,8 @@ CASADI_SYMBOL_EXPORT int fopid_planar2__casadi_real_size(void) { return (int) si
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {18, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
-static const casadi_int casadi_s3[3] = {16, 1, 1};
-static const casadi_int casadi_s4[3] = {8, 1, 1};
+static const casadi_int casadi_s3[3] = {8, 1, 1};
+static const casadi_int casadi_s4[3] = {16, 1, 1};
 static const casadi_int casadi_s5[3] = {1, 1, 1};
 static const casadi_int casadi_s6[3] = {6, 1, 1};
 static const casadi_int casadi_s7[3] = {36, 1, 1};
@@ -1330,8 +1332,360 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_amplifier_gain_work_bytes(casadi_int *
   return 0;
 }
 
-/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+/* fopid_planar2_cs_friction_dynamics:(x[4],u[2],p[18],fr[8],s[2])->(xdot[4],hold[2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[4]? arg[4][0] : 0;
+  a03=casadi_sq(a02);
+  a04=arg[2]? arg[2][12] : 0;
+  a05=arg[2]? arg[2][10] : 0;
+  a06=(a04*a05);
+  a07=arg[2]? arg[2][8] : 0;
+  a06=(a06*a07);
+  a08=arg[2]? arg[2][9] : 0;
+  a06=(a06/a08);
+  a09=arg[1]? arg[1][0] : 0;
+  a09=(a06*a09);
+  a10=arg[2]? arg[2][2] : 0;
+  a11=arg[2]? arg[2][4] : 0;
+  a12=arg[0]? arg[0][1] : 0;
+  a13=cos(a12);
+  a14=arg[0]? arg[0][0] : 0;
+  a15=cos(a14);
+  a16=arg[2]? arg[2][7] : 0;
+  a15=(a15*a16);
+  a17=(a13*a15);
+  a18=sin(a12);
+  a19=sin(a14);
+  a19=(a19*a16);
+  a20=arg[2]? arg[2][0] : 0;
+  a21=(a00*a20);
+  a21=(a00*a21);
+  a19=(a19-a21);
+  a21=(a18*a19);
+  a17=(a17-a21);
+  a17=(a11*a17);
+  a21=(a10*a17);
+  a22=arg[2]? arg[2][1] : 0;
+  a23=arg[2]? arg[2][3] : 0;
+  a24=(a23*a15);
+  a24=(a22*a24);
+  a24=(a21+a24);
+  a19=(a13*a19);
+  a15=(a18*a15);
+  a19=(a19+a15);
+  a15=(a00+a01);
+  a25=(a15*a10);
+  a15=(a15*a25);
+  a19=(a19-a15);
+  a19=(a11*a19);
+  a18=(a18*a19);
+  a17=(a13*a17);
+  a18=(a18+a17);
+  a18=(a20*a18);
+  a24=(a24+a18);
+  a18=arg[2]? arg[2][16] : 0;
+  a17=arg[2]? arg[2][14] : 0;
+  a19=casadi_sq(a07);
+  a17=(a17*a19);
+  a18=(a18+a17);
+  a17=arg[2]? arg[2][11] : 0;
+  a17=(a17*a05);
+  a17=(a17/a08);
+  a17=(a17*a19);
+  a18=(a18+a17);
+  a17=(a18*a00);
+  a24=(a24+a17);
+  a24=(a09-a24);
+  a17=arg[3]? arg[3][0] : 0;
+  a15=arg[3]? arg[3][2] : 0;
+  a15=(a15-a17);
+  a25=arg[3]? arg[3][4] : 0;
+  a26=(a00/a25);
+  a26=casadi_sq(a26);
+  a26=(-a26);
+  a26=exp(a26);
+  a26=(a15*a26);
+  a26=(a17+a26);
+  a26=(a02*a26);
+  a27=arg[3]? arg[3][6] : 0;
+  a28=(a27*a00);
+  a26=(a26+a28);
+  a26=(a06*a26);
+  a24=(a24-a26);
+  a24=(a03*a24);
+  a26=arg[4]? arg[4][1] : 0;
+  a28=casadi_sq(a26);
+  a29=(a03*a28);
+  a30=arg[2]? arg[2][6] : 0;
+  a31=casadi_sq(a10);
+  a31=(a11*a31);
+  a30=(a30+a31);
+  a31=(a11*a10);
+  a32=(a13*a31);
+  a32=(a20*a32);
+  a32=(a30+a32);
+  a32=(a29*a32);
+  a33=casadi_sq(a28);
+  a34=arg[2]? arg[2][15] : 0;
+  a35=arg[2]? arg[2][13] : 0;
+  a35=(a35*a19);
+  a34=(a34+a35);
+  a35=(a30+a34);
+  a33=(a33*a35);
+  a19=1.;
+  a36=(a19-a28);
+  a33=(a33+a36);
+  a36=(a32/a33);
+  a37=arg[1]? arg[1][1] : 0;
+  a37=(a06*a37);
+  a38=(a18*a01);
+  a21=(a21+a38);
+  a21=(a37-a21);
+  a38=arg[3]? arg[3][1] : 0;
+  a39=arg[3]? arg[3][3] : 0;
+  a39=(a39-a38);
+  a40=arg[3]? arg[3][5] : 0;
+  a41=(a01/a40);
+  a41=casadi_sq(a41);
+  a41=(-a41);
+  a41=exp(a41);
+  a41=(a39*a41);
+  a41=(a38+a41);
+  a41=(a26*a41);
+  a42=arg[3]? arg[3][7] : 0;
+  a43=(a42*a01);
+  a41=(a41+a43);
+  a41=(a06*a41);
+  a21=(a21-a41);
+  a21=(a28*a21);
+  a41=(a36*a21);
+  a24=(a24-a41);
+  a41=casadi_sq(a03);
+  a43=arg[2]? arg[2][5] : 0;
+  a44=casadi_sq(a22);
+  a44=(a23*a44);
+  a43=(a43+a44);
+  a13=(a13*a31);
+  a13=(a20*a13);
+  a44=(a30+a13);
+  a44=(a44+a13);
+  a13=casadi_sq(a20);
+  a13=(a11*a13);
+  a44=(a44+a13);
+  a44=(a43+a44);
+  a44=(a44+a34);
+  a44=(a41*a44);
+  a19=(a19-a03);
+  a44=(a44+a19);
+  a32=(a36*a32);
+  a44=(a44-a32);
+  a24=(a24/a44);
+  if (res[0]!=0) res[0][2]=a24;
+  a21=(a21/a33);
+  a36=(a36*a24);
+  a21=(a21-a36);
+  if (res[0]!=0) res[0][3]=a21;
+  a08=(a08/a04);
+  a08=(a08/a05);
+  a08=(a08/a07);
+  a07=cos(a12);
+  a05=cos(a14);
+  a05=(a05*a16);
+  a04=(a07*a05);
+  a12=sin(a12);
+  a14=sin(a14);
+  a14=(a14*a16);
+  a16=(a00*a20);
+  a16=(a00*a16);
+  a14=(a14-a16);
+  a16=(a12*a14);
+  a04=(a04-a16);
+  a04=(a11*a04);
+  a16=(a10*a04);
+  a23=(a23*a05);
+  a22=(a22*a23);
+  a22=(a16+a22);
+  a14=(a07*a14);
+  a05=(a12*a05);
+  a14=(a14+a05);
+  a05=(a00+a01);
+  a10=(a05*a10);
+  a05=(a05*a10);
+  a14=(a14-a05);
+  a11=(a11*a14);
+  a12=(a12*a11);
+  a04=(a07*a04);
+  a12=(a12+a04);
+  a12=(a20*a12);
+  a22=(a22+a12);
+  a12=(a18*a00);
+  a22=(a22+a12);
+  a09=(a09-a22);
+  a25=(a00/a25);
+  a25=casadi_sq(a25);
+  a25=(-a25);
+  a25=exp(a25);
+  a15=(a15*a25);
+  a17=(a17+a15);
+  a02=(a02*a17);
+  a27=(a27*a00);
+  a02=(a02+a27);
+  a02=(a06*a02);
+  a09=(a09-a02);
+  a02=(a07*a31);
+  a02=(a20*a02);
+  a27=(a30+a02);
+  a27=(a27+a02);
+  a27=(a27+a13);
+  a43=(a43+a27);
+  a43=(a43+a34);
+  a03=(a03*a09);
+  a07=(a07*a31);
+  a20=(a20*a07);
+  a30=(a30+a20);
+  a29=(a29*a30);
+  a20=(a29/a33);
+  a18=(a18*a01);
+  a16=(a16+a18);
+  a37=(a37-a16);
+  a40=(a01/a40);
+  a40=casadi_sq(a40);
+  a40=(-a40);
+  a40=exp(a40);
+  a39=(a39*a40);
+  a38=(a38+a39);
+  a26=(a26*a38);
+  a42=(a42*a01);
+  a26=(a26+a42);
+  a06=(a06*a26);
+  a37=(a37-a06);
+  a28=(a28*a37);
+  a06=(a20*a28);
+  a03=(a03-a06);
+  a41=(a41*a43);
+  a41=(a41+a19);
+  a29=(a20*a29);
+  a41=(a41-a29);
+  a03=(a03/a41);
+  a43=(a43*a03);
+  a28=(a28/a33);
+  a20=(a20*a03);
+  a28=(a28-a20);
+  a20=(a30*a28);
+  a43=(a43+a20);
+  a09=(a09-a43);
+  a09=(a08*a09);
+  if (res[1]!=0) res[1][0]=a09;
+  a30=(a30*a03);
+  a35=(a35*a28);
+  a30=(a30+a35);
+  a37=(a37-a30);
+  a08=(a08*a37);
+  if (res[1]!=0) res[1][1]=a08;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "fr";
+    case 4: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s3;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -1446,7 +1800,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_checkout(void) {
@@ -1529,7 +1883,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_work_bytes(casadi_int
 }
 
 /* fopid_planar2_cs_state_jacobians:(x[4],u[2],p[18])->(A[16],B[8]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1777,7 +2131,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_checkout(void) {
@@ -1837,8 +2191,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_jacobians_sparsity
 CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_state_jacobians_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
-    case 0: return casadi_s3;
-    case 1: return casadi_s4;
+    case 0: return casadi_s4;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
@@ -1862,7 +2216,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_work_bytes(casadi_int 
 }
 
 /* fopid_planar2_cs_rk4_substep:(x[4],u[2],p[18],h)->(x_next[4]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2202,7 +2556,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_checkout(void) {
@@ -2286,8 +2640,378 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_work_bytes(casadi_int *sz_
   return 0;
 }
 
+/* fopid_planar2_cs_friction_dynamics_inductance:(x[6],u[2],p[18],fr[8],s[2])->(xdot[6],hold[2]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[4]? arg[4][0] : 0;
+  a03=casadi_sq(a02);
+  a04=arg[2]? arg[2][10] : 0;
+  a05=arg[2]? arg[2][8] : 0;
+  a06=(a04*a05);
+  a07=arg[0]? arg[0][4] : 0;
+  a08=(a06*a07);
+  a09=arg[2]? arg[2][2] : 0;
+  a10=arg[2]? arg[2][4] : 0;
+  a11=arg[0]? arg[0][1] : 0;
+  a12=cos(a11);
+  a13=arg[0]? arg[0][0] : 0;
+  a14=cos(a13);
+  a15=arg[2]? arg[2][7] : 0;
+  a14=(a14*a15);
+  a16=(a12*a14);
+  a17=sin(a11);
+  a18=sin(a13);
+  a18=(a18*a15);
+  a19=arg[2]? arg[2][0] : 0;
+  a20=(a00*a19);
+  a20=(a00*a20);
+  a18=(a18-a20);
+  a20=(a17*a18);
+  a16=(a16-a20);
+  a16=(a10*a16);
+  a20=(a09*a16);
+  a21=arg[2]? arg[2][1] : 0;
+  a22=arg[2]? arg[2][3] : 0;
+  a23=(a22*a14);
+  a23=(a21*a23);
+  a23=(a20+a23);
+  a18=(a12*a18);
+  a14=(a17*a14);
+  a18=(a18+a14);
+  a14=(a00+a01);
+  a24=(a14*a09);
+  a14=(a14*a24);
+  a18=(a18-a14);
+  a18=(a10*a18);
+  a17=(a17*a18);
+  a16=(a12*a16);
+  a17=(a17+a16);
+  a17=(a19*a17);
+  a23=(a23+a17);
+  a17=arg[2]? arg[2][16] : 0;
+  a16=arg[2]? arg[2][14] : 0;
+  a18=casadi_sq(a05);
+  a16=(a16*a18);
+  a17=(a17+a16);
+  a16=(a17*a00);
+  a23=(a23+a16);
+  a08=(a08-a23);
+  a23=arg[2]? arg[2][12] : 0;
+  a16=(a23*a04);
+  a16=(a16*a05);
+  a14=arg[2]? arg[2][9] : 0;
+  a16=(a16/a14);
+  a24=arg[3]? arg[3][0] : 0;
+  a25=arg[3]? arg[3][2] : 0;
+  a25=(a25-a24);
+  a26=arg[3]? arg[3][4] : 0;
+  a27=(a00/a26);
+  a27=casadi_sq(a27);
+  a27=(-a27);
+  a27=exp(a27);
+  a27=(a25*a27);
+  a27=(a24+a27);
+  a27=(a02*a27);
+  a28=arg[3]? arg[3][6] : 0;
+  a29=(a28*a00);
+  a27=(a27+a29);
+  a27=(a16*a27);
+  a08=(a08-a27);
+  a08=(a03*a08);
+  a27=arg[4]? arg[4][1] : 0;
+  a29=casadi_sq(a27);
+  a30=(a03*a29);
+  a31=arg[2]? arg[2][6] : 0;
+  a32=casadi_sq(a09);
+  a32=(a10*a32);
+  a31=(a31+a32);
+  a32=(a10*a09);
+  a33=(a12*a32);
+  a33=(a19*a33);
+  a33=(a31+a33);
+  a33=(a30*a33);
+  a34=casadi_sq(a29);
+  a35=arg[2]? arg[2][15] : 0;
+  a36=arg[2]? arg[2][13] : 0;
+  a36=(a36*a18);
+  a35=(a35+a36);
+  a36=(a31+a35);
+  a34=(a34*a36);
+  a18=1.;
+  a37=(a18-a29);
+  a34=(a34+a37);
+  a37=(a33/a34);
+  a38=arg[0]? arg[0][5] : 0;
+  a39=(a06*a38);
+  a40=(a17*a01);
+  a20=(a20+a40);
+  a39=(a39-a20);
+  a20=arg[3]? arg[3][1] : 0;
+  a40=arg[3]? arg[3][3] : 0;
+  a40=(a40-a20);
+  a41=arg[3]? arg[3][5] : 0;
+  a42=(a01/a41);
+  a42=casadi_sq(a42);
+  a42=(-a42);
+  a42=exp(a42);
+  a42=(a40*a42);
+  a42=(a20+a42);
+  a42=(a27*a42);
+  a43=arg[3]? arg[3][7] : 0;
+  a44=(a43*a01);
+  a42=(a42+a44);
+  a42=(a16*a42);
+  a39=(a39-a42);
+  a39=(a29*a39);
+  a42=(a37*a39);
+  a08=(a08-a42);
+  a42=casadi_sq(a03);
+  a44=arg[2]? arg[2][5] : 0;
+  a45=casadi_sq(a21);
+  a45=(a22*a45);
+  a44=(a44+a45);
+  a12=(a12*a32);
+  a12=(a19*a12);
+  a45=(a31+a12);
+  a45=(a45+a12);
+  a12=casadi_sq(a19);
+  a12=(a10*a12);
+  a45=(a45+a12);
+  a45=(a44+a45);
+  a45=(a45+a35);
+  a45=(a42*a45);
+  a18=(a18-a03);
+  a45=(a45+a18);
+  a33=(a37*a33);
+  a45=(a45-a33);
+  a08=(a08/a45);
+  if (res[0]!=0) res[0][2]=a08;
+  a39=(a39/a34);
+  a37=(a37*a08);
+  a39=(a39-a37);
+  if (res[0]!=0) res[0][3]=a39;
+  a39=arg[1]? arg[1][0] : 0;
+  a39=(a23*a39);
+  a37=(a14*a07);
+  a39=(a39-a37);
+  a37=arg[2]? arg[2][11] : 0;
+  a08=(a37*a05);
+  a08=(a08*a00);
+  a39=(a39-a08);
+  a08=arg[2]? arg[2][17] : 0;
+  a39=(a39/a08);
+  if (res[0]!=0) res[0][4]=a39;
+  a39=arg[1]? arg[1][1] : 0;
+  a39=(a23*a39);
+  a45=(a14*a38);
+  a39=(a39-a45);
+  a37=(a37*a05);
+  a37=(a37*a01);
+  a39=(a39-a37);
+  a39=(a39/a08);
+  if (res[0]!=0) res[0][5]=a39;
+  a14=(a14/a23);
+  a14=(a14/a04);
+  a14=(a14/a05);
+  a07=(a06*a07);
+  a05=cos(a11);
+  a04=cos(a13);
+  a04=(a04*a15);
+  a23=(a05*a04);
+  a11=sin(a11);
+  a13=sin(a13);
+  a13=(a13*a15);
+  a15=(a00*a19);
+  a15=(a00*a15);
+  a13=(a13-a15);
+  a15=(a11*a13);
+  a23=(a23-a15);
+  a23=(a10*a23);
+  a15=(a09*a23);
+  a22=(a22*a04);
+  a21=(a21*a22);
+  a21=(a15+a21);
+  a13=(a05*a13);
+  a04=(a11*a04);
+  a13=(a13+a04);
+  a04=(a00+a01);
+  a09=(a04*a09);
+  a04=(a04*a09);
+  a13=(a13-a04);
+  a10=(a10*a13);
+  a11=(a11*a10);
+  a23=(a05*a23);
+  a11=(a11+a23);
+  a11=(a19*a11);
+  a21=(a21+a11);
+  a11=(a17*a00);
+  a21=(a21+a11);
+  a07=(a07-a21);
+  a26=(a00/a26);
+  a26=casadi_sq(a26);
+  a26=(-a26);
+  a26=exp(a26);
+  a25=(a25*a26);
+  a24=(a24+a25);
+  a02=(a02*a24);
+  a28=(a28*a00);
+  a02=(a02+a28);
+  a02=(a16*a02);
+  a07=(a07-a02);
+  a02=(a05*a32);
+  a02=(a19*a02);
+  a28=(a31+a02);
+  a28=(a28+a02);
+  a28=(a28+a12);
+  a44=(a44+a28);
+  a44=(a44+a35);
+  a03=(a03*a07);
+  a05=(a05*a32);
+  a19=(a19*a05);
+  a31=(a31+a19);
+  a30=(a30*a31);
+  a19=(a30/a34);
+  a06=(a06*a38);
+  a17=(a17*a01);
+  a15=(a15+a17);
+  a06=(a06-a15);
+  a41=(a01/a41);
+  a41=casadi_sq(a41);
+  a41=(-a41);
+  a41=exp(a41);
+  a40=(a40*a41);
+  a20=(a20+a40);
+  a27=(a27*a20);
+  a43=(a43*a01);
+  a27=(a27+a43);
+  a16=(a16*a27);
+  a06=(a06-a16);
+  a29=(a29*a06);
+  a16=(a19*a29);
+  a03=(a03-a16);
+  a42=(a42*a44);
+  a42=(a42+a18);
+  a30=(a19*a30);
+  a42=(a42-a30);
+  a03=(a03/a42);
+  a44=(a44*a03);
+  a29=(a29/a34);
+  a19=(a19*a03);
+  a29=(a29-a19);
+  a19=(a31*a29);
+  a44=(a44+a19);
+  a07=(a07-a44);
+  a07=(a14*a07);
+  if (res[1]!=0) res[1][0]=a07;
+  a31=(a31*a03);
+  a36=(a36*a29);
+  a31=(a31+a36);
+  a06=(a06-a31);
+  a14=(a14*a06);
+  if (res[1]!=0) res[1][1]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f13(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_inductance_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_inductance_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_friction_dynamics_inductance_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_inductance_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "fr";
+    case 4: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_inductance_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_inductance_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s3;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_inductance_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* fopid_planar2_cs_state_derivative_inductance:(x[6],u[2],p[18])->(xdot[6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -2416,7 +3140,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_checkout(void) {
@@ -2499,7 +3223,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_work_bytes
 }
 
 /* fopid_planar2_cs_state_jacobians_inductance:(x[6],u[2],p[18])->(A[36],B[12]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2779,7 +3503,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_checkout(void) {
@@ -2864,7 +3588,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_work_bytes(
 }
 
 /* fopid_planar2_cs_rk4_substep_inductance:(x[6],u[2],p[18],h)->(x_next[6]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3281,7 +4005,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_checkout(void) {

@@ -47,6 +47,21 @@ DESCRIPTIONS = MappingProxyType({ "m1": 'equivalent base mass', "m2": 'equivalen
 #: Allowed range of each parameter: (lower bound, lower bound excluded).
 BOUNDS = MappingProxyType({ "m1": (0.0, True), "m2": (0.0, True), "m3": (0.0, True), "d": (0.0, False), "r_d": (0.0, False), "b": (0.0, False), "L_a": (0.0, True), "L_b": (0.0, False), "L1": (0.0, False), "L2": (0.0, True), "L3": (0.0, True), "J_m": (0.0, False), "J_g": (0.0, False), "J1": (0.0, True), "J2": (0.0, True), "J3": (0.0, True), "B_m": (0.0, False), "B_g": (0.0, False), "n": (0.0, True), "R_a": (0.0, True), "L_arm": (0.0, True), "K_A": (0.0, True), "K_m": (0.0, True), "K_b": (0.0, False), "g": (0.0, False), "d1": (0.0, False), })
 
+#: Friction of each joint (docs/friction.md), in the model's input units at the input
+#: (M q'' + P q' + d = u - f): kinetic (Coulomb) and breakaway (static) force, the Stribeck velocity of
+#: the decay from static to kinetic [rad/s, m/s for a prismatic joint] and a viscous coefficient added to
+#: the model's own. The C takes them as fr = the four per-joint blocks in this order.
+FRICTION_NAMES = ("coulomb_v", "static_v", "stribeck_rad_s", "viscous_v_s_per_rad")
+#: The unit of each friction key for this model's joints.
+FRICTION_UNITS = MappingProxyType({"coulomb_v": "V", "static_v": "V", "stribeck_rad_s": "rad/s",
+                                   "viscous_v_s_per_rad": "V s/rad"})
+#: The model file's friction per joint (zeros when it gives none); static_v None: = coulomb_v.
+FRICTION_DEFAULTS = MappingProxyType({ "coulomb_v": (0.0, 0.0, 0.0, ), "static_v": (None, None, None, ), "stribeck_rad_s": (None, None, None, ), "viscous_v_s_per_rad": (0.0, 0.0, 0.0, ), })
+#: The Stribeck velocity [rad/s or m/s] when neither the config nor the model file gives one.
+DEFAULT_STRIBECK = 0.01
+#: Entries of the closed-loop kernels' parameter vector p: the model's parameters, then fr.
+N_LOOP_PARAMETERS = 26 + 4 * N_JOINTS
+
 _LOWER = np.array([BOUNDS[k][0] for k in PARAMETER_NAMES])
 _STRICT = np.array([BOUNDS[k][1] for k in PARAMETER_NAMES], dtype=bool)
 
@@ -90,6 +105,42 @@ def _params(params) -> np.ndarray:
     if isinstance(params, Mapping):
         return parameters(**params)
     return _checked(as_vector("params", params, len(PARAMETER_NAMES)).copy())
+
+
+def friction_vector(coulomb_v=None, static_v=None, stribeck_rad_s=None, viscous_v_s_per_rad=None) -> np.ndarray:
+    """The friction vector fr (4 n entries) of per-joint sequences (or one number for every joint), the
+    model file's values where None; ``ValueError`` names the key and joint (``static_v[2]``, 0-based) of a
+    negative value, a static_v below coulomb_v or a stribeck_rad_s <= 0."""
+    given = dict(coulomb_v=coulomb_v, static_v=static_v, stribeck_rad_s=stribeck_rad_s,
+                 viscous_v_s_per_rad=viscous_v_s_per_rad)
+    out = {}
+    for k in FRICTION_NAMES:
+        v = given[k] if given[k] is not None else FRICTION_DEFAULTS[k]
+        v = [v] * N_JOINTS if np.ndim(v) == 0 else list(v)
+        if len(v) != N_JOINTS:
+            raise ValueError(f"{k}: expected {N_JOINTS} values (one per joint) or one number, got {len(v)}")
+        out[k] = v
+    out["static_v"] = [c if s is None else s for s, c in zip(out["static_v"], out["coulomb_v"])]
+    out["stribeck_rad_s"] = [DEFAULT_STRIBECK if v is None else v for v in out["stribeck_rad_s"]]
+    for k in FRICTION_NAMES:
+        for i, v in enumerate(out[k]):
+            v = float(v)
+            unit = FRICTION_UNITS[k] if joint_kinds[i] != "prismatic" else FRICTION_UNITS[k].replace("rad", "m")
+            if not np.isfinite(v) or (v <= 0.0 if k == "stribeck_rad_s" else v < 0.0):
+                raise ValueError(f"{k}[{i}]: {v!r} {unit} is out of range; allowed: "
+                                 f"{'> 0' if k == 'stribeck_rad_s' else '>= 0'} (finite)")
+            if k == "static_v" and v < float(out["coulomb_v"][i]):
+                raise ValueError(f"static_v[{i}]: {v!r} {unit} is below coulomb_v[{i}] = {float(out['coulomb_v'][i])!r}; "
+                                 "allowed: static_v >= coulomb_v (the breakaway force is at least the kinetic one)")
+    vec = np.array([float(v) for k in FRICTION_NAMES for v in out[k]])
+    vec.setflags(write=False)
+    return vec
+
+
+def _friction(friction) -> np.ndarray:
+    if isinstance(friction, Mapping):
+        return friction_vector(**friction)
+    return as_vector("friction", friction, 4 * N_JOINTS)
 
 
 def _a(x) -> np.ndarray:
@@ -192,8 +243,20 @@ def state_jacobians(x, u, params=None, inductance: bool = False) -> tuple[np.nda
     return a, b
 
 
-def plant_step(x, u, period: float, substeps: int = 10, params=None, inductance: bool = False) -> np.ndarray:
-    """State after one control period [s] with u held constant, by ``substeps`` RK4 steps in C.
+def friction_dynamics(x, u, s, friction, params=None, inductance: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(dx/dt, hold) with friction (a :func:`friction_vector` or a mapping of its keys) for the joint
+    modes ``s`` (+1 / -1 sliding that way, 0 stuck: qdd = 0 there); hold [V]: per stuck joint
+    the friction force that keeps it at rest (docs/friction.md)."""
+    nx, sfx = _sfx(inductance)
+    xdot, hold = np.empty(nx), np.empty(N_JOINTS)
+    getattr(_ext(), "friction_dynamics" + sfx)(_a(x), _a(u), _params(params), _friction(friction), _a(s), xdot, hold)
+    return xdot, hold
+
+
+def plant_step(x, u, period: float, substeps: int = 10, params=None, inductance: bool = False,
+               friction=None) -> np.ndarray:
+    """State after one control period [s] with u held constant, by ``substeps`` RK4 steps in C;
+    ``friction``: a :func:`friction_vector` (or a mapping of its keys) for friction with exact stiction.
 
     Raises ``FloatingPointError`` if the state becomes non-finite.
     """
@@ -203,5 +266,9 @@ def plant_step(x, u, period: float, substeps: int = 10, params=None, inductance:
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= MAX_SUBSTEPS:
         raise ValueError(f"substeps: {substeps!r} is out of range; allowed: integer 1 .. {MAX_SUBSTEPS}")
     out = np.empty(nx)
+    if friction is not None:
+        getattr(_ext(), "plant_step_friction" + sfx)(_a(x), _a(u), _params(params), _friction(friction), float(period),
+                                                     int(substeps), out)
+        return out
     getattr(_ext(), "plant_step" + sfx)(_a(x), _a(u), _params(params), float(period), int(substeps), out)
     return out

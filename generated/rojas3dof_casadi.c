@@ -36,6 +36,8 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -46,6 +48,7 @@ extern "C" {
 #define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -88,11 +91,12 @@ static const casadi_int casadi_s1[3] = {26, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {2, 1, 1};
 static const casadi_int casadi_s4[3] = {6, 1, 1};
-static const casadi_int casadi_s5[3] = {36, 1, 1};
-static const casadi_int casadi_s6[3] = {18, 1, 1};
-static const casadi_int casadi_s7[3] = {1, 1, 1};
-static const casadi_int casadi_s8[3] = {81, 1, 1};
-static const casadi_int casadi_s9[3] = {27, 1, 1};
+static const casadi_int casadi_s5[3] = {12, 1, 1};
+static const casadi_int casadi_s6[3] = {36, 1, 1};
+static const casadi_int casadi_s7[3] = {18, 1, 1};
+static const casadi_int casadi_s8[3] = {1, 1, 1};
+static const casadi_int casadi_s9[3] = {81, 1, 1};
+static const casadi_int casadi_s10[3] = {27, 1, 1};
 
 /* fopid_rojas3dof_cs_mass_matrix:(q[3],p[26])->(M[9]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1796,8 +1800,607 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_amplifier_gain_work_bytes(casadi_int
   return 0;
 }
 
-/* fopid_rojas3dof_cs_state_derivative:(x[6],u[3],p[26])->(xdot[6]) */
+/* fopid_rojas3dof_cs_friction_dynamics:(x[6],u[3],p[26],fr[12],s[3])->(xdot[6],hold[3]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66;
+  a00=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[4]? arg[4][0] : 0;
+  a04=casadi_sq(a03);
+  a05=arg[2]? arg[2][21] : 0;
+  a06=arg[2]? arg[2][22] : 0;
+  a07=(a05*a06);
+  a08=arg[2]? arg[2][18] : 0;
+  a07=(a07*a08);
+  a09=arg[2]? arg[2][19] : 0;
+  a07=(a07/a09);
+  a10=arg[1]? arg[1][0] : 0;
+  a10=(a07*a10);
+  a11=arg[0]? arg[0][1] : 0;
+  a12=sin(a11);
+  a13=cos(a11);
+  a14=(a13*a00);
+  a15=arg[2]? arg[2][14] : 0;
+  a16=(a15*a01);
+  a17=(a14*a16);
+  a18=arg[0]? arg[0][2] : 0;
+  a19=(a18-a11);
+  a20=cos(a19);
+  a21=(a20*a14);
+  a19=sin(a19);
+  a22=(a12*a00);
+  a23=(a19*a22);
+  a21=(a21-a23);
+  a23=arg[2]? arg[2][15] : 0;
+  a24=(a23*a02);
+  a25=(a21*a24);
+  a26=arg[2]? arg[2][10] : 0;
+  a27=arg[2]? arg[2][2] : 0;
+  a28=(a14*a01);
+  a29=arg[2]? arg[2][6] : 0;
+  a30=(a28*a29);
+  a31=(a01*a29);
+  a32=(a14*a31);
+  a30=(a30+a32);
+  a32=(a22*a01);
+  a32=(a19*a32);
+  a33=(a20*a28);
+  a32=(a32-a33);
+  a33=(a02-a01);
+  a33=(a21*a33);
+  a32=(a32-a33);
+  a32=(a32*a26);
+  a30=(a30-a32);
+  a32=(a02*a26);
+  a33=(a21*a32);
+  a30=(a30+a33);
+  a30=(a27*a30);
+  a33=(a26*a30);
+  a25=(a25+a33);
+  a33=(a20*a25);
+  a34=(a20*a22);
+  a35=(a19*a14);
+  a34=(a34+a35);
+  a24=(a34*a24);
+  a35=(a19*a24);
+  a33=(a33+a35);
+  a17=(a17+a33);
+  a33=arg[2]? arg[2][9] : 0;
+  a35=arg[2]? arg[2][1] : 0;
+  a28=(a28*a33);
+  a36=(a01*a33);
+  a36=(a14*a36);
+  a28=(a28+a36);
+  a28=(a35*a28);
+  a28=(a33*a28);
+  a17=(a17+a28);
+  a30=(a29*a30);
+  a17=(a17+a30);
+  a17=(a12*a17);
+  a25=(a19*a25);
+  a24=(a20*a24);
+  a25=(a25-a24);
+  a16=(a22*a16);
+  a25=(a25-a16);
+  a25=(a13*a25);
+  a17=(a17+a25);
+  a25=arg[2]? arg[2][17] : 0;
+  a16=arg[2]? arg[2][16] : 0;
+  a24=casadi_sq(a08);
+  a16=(a16*a24);
+  a25=(a25+a16);
+  a16=arg[2]? arg[2][23] : 0;
+  a16=(a16*a06);
+  a16=(a16/a09);
+  a16=(a16*a24);
+  a25=(a25+a16);
+  a16=(a25*a00);
+  a17=(a17+a16);
+  a17=(a10-a17);
+  a16=arg[3]? arg[3][0] : 0;
+  a30=arg[3]? arg[3][3] : 0;
+  a30=(a30-a16);
+  a28=arg[3]? arg[3][6] : 0;
+  a36=(a00/a28);
+  a36=casadi_sq(a36);
+  a36=(-a36);
+  a36=exp(a36);
+  a36=(a30*a36);
+  a36=(a16+a36);
+  a36=(a03*a36);
+  a37=arg[3]? arg[3][9] : 0;
+  a38=(a37*a00);
+  a36=(a36+a38);
+  a36=(a07*a36);
+  a17=(a17-a36);
+  a17=(a04*a17);
+  a36=casadi_sq(a04);
+  a38=arg[2]? arg[2][13] : 0;
+  a39=casadi_sq(a33);
+  a39=(a35*a39);
+  a40=casadi_sq(a26);
+  a40=(a27*a40);
+  a41=(a20*a40);
+  a42=(a41*a20);
+  a43=(a27*a26);
+  a44=(a20*a43);
+  a45=(a29*a44);
+  a42=(a42+a45);
+  a42=(a42+a45);
+  a45=casadi_sq(a29);
+  a45=(a27*a45);
+  a42=(a42+a45);
+  a42=(a39+a42);
+  a42=(a12*a42);
+  a41=(a41*a19);
+  a46=(a19*a43);
+  a46=(a29*a46);
+  a41=(a41+a46);
+  a46=(a13*a41);
+  a42=(a42+a46);
+  a42=(a42*a12);
+  a41=(a12*a41);
+  a46=(a19*a40);
+  a46=(a46*a19);
+  a46=(a13*a46);
+  a41=(a41+a46);
+  a41=(a41*a13);
+  a42=(a42+a41);
+  a42=(a38+a42);
+  a41=arg[2]? arg[2][12] : 0;
+  a46=arg[2]? arg[2][11] : 0;
+  a46=(a46*a24);
+  a41=(a41+a46);
+  a42=(a42+a41);
+  a42=(a36*a42);
+  a46=1.;
+  a24=(a46-a04);
+  a42=(a42+a24);
+  a17=(a17/a42);
+  if (res[0]!=0) res[0][3]=a17;
+  a17=arg[4]? arg[4][1] : 0;
+  a42=casadi_sq(a17);
+  a47=arg[1]? arg[1][1] : 0;
+  a47=(a07*a47);
+  a48=arg[2]? arg[2][24] : 0;
+  a13=(a13*a48);
+  a49=(a22*a29);
+  a50=(a22*a49);
+  a31=(a01*a31);
+  a50=(a50+a31);
+  a13=(a13-a50);
+  a50=(a20*a13);
+  a12=(a12*a48);
+  a49=(a14*a49);
+  a49=(a12+a49);
+  a31=(a19*a49);
+  a50=(a50-a31);
+  a31=(a34*a26);
+  a34=(a34*a31);
+  a32=(a02*a32);
+  a34=(a34+a32);
+  a50=(a50-a34);
+  a50=(a27*a50);
+  a50=(a19*a50);
+  a49=(a20*a49);
+  a19=(a19*a13);
+  a49=(a49+a19);
+  a21=(a21*a31);
+  a49=(a49+a21);
+  a49=(a27*a49);
+  a21=(a20*a49);
+  a50=(a50-a21);
+  a50=(a29*a50);
+  a49=(a26*a49);
+  a22=(a22*a33);
+  a14=(a14*a22);
+  a12=(a12+a14);
+  a12=(a35*a12);
+  a12=(a33*a12);
+  a12=(a49+a12);
+  a50=(a50-a12);
+  a50=(a50+a49);
+  a12=(a25*a01);
+  a50=(a50+a12);
+  a50=(a47-a50);
+  a12=arg[3]? arg[3][1] : 0;
+  a14=arg[3]? arg[3][4] : 0;
+  a14=(a14-a12);
+  a22=arg[3]? arg[3][7] : 0;
+  a21=(a01/a22);
+  a21=casadi_sq(a21);
+  a21=(-a21);
+  a21=exp(a21);
+  a21=(a14*a21);
+  a21=(a12+a21);
+  a21=(a17*a21);
+  a31=arg[3]? arg[3][10] : 0;
+  a19=(a31*a01);
+  a21=(a21+a19);
+  a21=(a07*a21);
+  a50=(a50-a21);
+  a50=(a42*a50);
+  a21=arg[4]? arg[4][2] : 0;
+  a19=casadi_sq(a21);
+  a13=(a42*a19);
+  a20=(a20*a43);
+  a20=(a29*a20);
+  a34=(a13*a20);
+  a32=casadi_sq(a19);
+  a51=casadi_sq(a26);
+  a51=(a27*a51);
+  a51=(a23+a51);
+  a52=(a51+a41);
+  a32=(a32*a52);
+  a53=(a46-a19);
+  a32=(a32+a53);
+  a53=(a34/a32);
+  a54=arg[1]? arg[1][2] : 0;
+  a54=(a07*a54);
+  a55=(a25*a02);
+  a55=(a55-a49);
+  a55=(a54-a55);
+  a49=arg[3]? arg[3][2] : 0;
+  a56=arg[3]? arg[3][5] : 0;
+  a56=(a56-a49);
+  a57=arg[3]? arg[3][8] : 0;
+  a58=(a02/a57);
+  a58=casadi_sq(a58);
+  a58=(-a58);
+  a58=exp(a58);
+  a58=(a56*a58);
+  a58=(a49+a58);
+  a58=(a21*a58);
+  a59=arg[3]? arg[3][11] : 0;
+  a60=(a59*a02);
+  a58=(a58+a60);
+  a58=(a07*a58);
+  a55=(a55-a58);
+  a55=(a19*a55);
+  a58=(a53*a55);
+  a50=(a50-a58);
+  a58=casadi_sq(a42);
+  a60=casadi_sq(a33);
+  a60=(a35*a60);
+  a60=(a15+a60);
+  a44=(a29*a44);
+  a61=(a51+a44);
+  a61=(a61+a44);
+  a44=casadi_sq(a29);
+  a44=(a27*a44);
+  a61=(a61+a44);
+  a61=(a60+a61);
+  a62=(a51+a20);
+  a61=(a61-a62);
+  a61=(a61-a20);
+  a61=(a61+a41);
+  a61=(a58*a61);
+  a46=(a46-a42);
+  a61=(a61+a46);
+  a34=(a53*a34);
+  a61=(a61-a34);
+  a50=(a50/a61);
+  if (res[0]!=0) res[0][4]=a50;
+  a55=(a55/a32);
+  a53=(a53*a50);
+  a55=(a55-a53);
+  if (res[0]!=0) res[0][5]=a55;
+  a09=(a09/a05);
+  a09=(a09/a06);
+  a09=(a09/a08);
+  a08=sin(a11);
+  a06=cos(a11);
+  a05=(a06*a00);
+  a15=(a15*a01);
+  a55=(a05*a15);
+  a18=(a18-a11);
+  a11=cos(a18);
+  a53=(a11*a05);
+  a18=sin(a18);
+  a50=(a08*a00);
+  a61=(a18*a50);
+  a53=(a53-a61);
+  a23=(a23*a02);
+  a61=(a53*a23);
+  a34=(a05*a01);
+  a20=(a34*a29);
+  a62=(a01*a29);
+  a63=(a05*a62);
+  a20=(a20+a63);
+  a63=(a50*a01);
+  a63=(a18*a63);
+  a64=(a11*a34);
+  a63=(a63-a64);
+  a64=(a02-a01);
+  a64=(a53*a64);
+  a63=(a63-a64);
+  a63=(a63*a26);
+  a20=(a20-a63);
+  a63=(a02*a26);
+  a64=(a53*a63);
+  a20=(a20+a64);
+  a20=(a27*a20);
+  a64=(a26*a20);
+  a61=(a61+a64);
+  a64=(a11*a61);
+  a65=(a11*a50);
+  a66=(a18*a05);
+  a65=(a65+a66);
+  a23=(a65*a23);
+  a66=(a18*a23);
+  a64=(a64+a66);
+  a55=(a55+a64);
+  a34=(a34*a33);
+  a64=(a01*a33);
+  a64=(a05*a64);
+  a34=(a34+a64);
+  a34=(a35*a34);
+  a34=(a33*a34);
+  a55=(a55+a34);
+  a20=(a29*a20);
+  a55=(a55+a20);
+  a55=(a08*a55);
+  a61=(a18*a61);
+  a23=(a11*a23);
+  a61=(a61-a23);
+  a15=(a50*a15);
+  a61=(a61-a15);
+  a61=(a06*a61);
+  a55=(a55+a61);
+  a61=(a25*a00);
+  a55=(a55+a61);
+  a10=(a10-a55);
+  a28=(a00/a28);
+  a28=casadi_sq(a28);
+  a28=(-a28);
+  a28=exp(a28);
+  a30=(a30*a28);
+  a16=(a16+a30);
+  a03=(a03*a16);
+  a37=(a37*a00);
+  a03=(a03+a37);
+  a03=(a07*a03);
+  a10=(a10-a03);
+  a03=(a11*a40);
+  a37=(a03*a11);
+  a00=(a11*a43);
+  a16=(a29*a00);
+  a37=(a37+a16);
+  a37=(a37+a16);
+  a37=(a37+a45);
+  a39=(a39+a37);
+  a39=(a08*a39);
+  a03=(a03*a18);
+  a37=(a18*a43);
+  a37=(a29*a37);
+  a03=(a03+a37);
+  a37=(a06*a03);
+  a39=(a39+a37);
+  a39=(a39*a08);
+  a03=(a08*a03);
+  a40=(a18*a40);
+  a40=(a40*a18);
+  a40=(a06*a40);
+  a03=(a03+a40);
+  a03=(a03*a06);
+  a39=(a39+a03);
+  a38=(a38+a39);
+  a38=(a38+a41);
+  a04=(a04*a10);
+  a36=(a36*a38);
+  a36=(a36+a24);
+  a04=(a04/a36);
+  a38=(a38*a04);
+  a10=(a10-a38);
+  a10=(a09*a10);
+  if (res[1]!=0) res[1][0]=a10;
+  a06=(a06*a48);
+  a10=(a50*a29);
+  a38=(a50*a10);
+  a62=(a01*a62);
+  a38=(a38+a62);
+  a06=(a06-a38);
+  a38=(a11*a06);
+  a08=(a08*a48);
+  a10=(a05*a10);
+  a10=(a08+a10);
+  a48=(a18*a10);
+  a38=(a38-a48);
+  a48=(a65*a26);
+  a65=(a65*a48);
+  a63=(a02*a63);
+  a65=(a65+a63);
+  a38=(a38-a65);
+  a38=(a27*a38);
+  a38=(a18*a38);
+  a10=(a11*a10);
+  a18=(a18*a06);
+  a10=(a10+a18);
+  a53=(a53*a48);
+  a10=(a10+a53);
+  a27=(a27*a10);
+  a10=(a11*a27);
+  a38=(a38-a10);
+  a38=(a29*a38);
+  a26=(a26*a27);
+  a50=(a50*a33);
+  a05=(a05*a50);
+  a08=(a08+a05);
+  a35=(a35*a08);
+  a33=(a33*a35);
+  a33=(a26+a33);
+  a38=(a38-a33);
+  a38=(a38+a26);
+  a33=(a25*a01);
+  a38=(a38+a33);
+  a47=(a47-a38);
+  a22=(a01/a22);
+  a22=casadi_sq(a22);
+  a22=(-a22);
+  a22=exp(a22);
+  a14=(a14*a22);
+  a12=(a12+a14);
+  a17=(a17*a12);
+  a31=(a31*a01);
+  a17=(a17+a31);
+  a17=(a07*a17);
+  a47=(a47-a17);
+  a00=(a29*a00);
+  a17=(a51+a00);
+  a17=(a17+a00);
+  a17=(a17+a44);
+  a60=(a60+a17);
+  a11=(a11*a43);
+  a29=(a29*a11);
+  a51=(a51+a29);
+  a60=(a60-a51);
+  a60=(a60-a29);
+  a60=(a60+a41);
+  a42=(a42*a47);
+  a13=(a13*a29);
+  a41=(a13/a32);
+  a25=(a25*a02);
+  a25=(a25-a26);
+  a54=(a54-a25);
+  a57=(a02/a57);
+  a57=casadi_sq(a57);
+  a57=(-a57);
+  a57=exp(a57);
+  a56=(a56*a57);
+  a49=(a49+a56);
+  a21=(a21*a49);
+  a59=(a59*a02);
+  a21=(a21+a59);
+  a07=(a07*a21);
+  a54=(a54-a07);
+  a19=(a19*a54);
+  a07=(a41*a19);
+  a42=(a42-a07);
+  a58=(a58*a60);
+  a58=(a58+a46);
+  a13=(a41*a13);
+  a58=(a58-a13);
+  a42=(a42/a58);
+  a60=(a60*a42);
+  a19=(a19/a32);
+  a41=(a41*a42);
+  a19=(a19-a41);
+  a41=(a29*a19);
+  a60=(a60+a41);
+  a47=(a47-a60);
+  a47=(a09*a47);
+  if (res[1]!=0) res[1][1]=a47;
+  a29=(a29*a42);
+  a52=(a52*a19);
+  a29=(a29+a52);
+  a54=(a54-a29);
+  a09=(a09*a54);
+  if (res[1]!=0) res[1][2]=a09;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_rojas3dof_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "fr";
+    case 4: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s5;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_rojas3dof_cs_state_derivative:(x[6],u[3],p[26])->(xdot[6]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2021,7 +2624,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_checkout(void) {
@@ -2104,7 +2707,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_work_bytes(casadi_i
 }
 
 /* fopid_rojas3dof_cs_state_jacobians:(x[6],u[3],p[26])->(A[36],B[18]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2877,7 +3480,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_checkout(void) {
@@ -2937,8 +3540,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_state_jacobians_sparsi
 CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_state_jacobians_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
-    case 0: return casadi_s5;
-    case 1: return casadi_s6;
+    case 0: return casadi_s6;
+    case 1: return casadi_s7;
     default: return 0;
   }
 }
@@ -2962,7 +3565,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_work_bytes(casadi_in
 }
 
 /* fopid_rojas3dof_cs_rk4_substep:(x[6],u[3],p[26],h)->(x_next[6]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3720,7 +4323,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_checkout(void) {
@@ -3773,7 +4376,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_rk4_substep_sparsity_i
     case 0: return casadi_s4;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     default: return 0;
   }
 }
@@ -3804,8 +4407,635 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_work_bytes(casadi_int *s
   return 0;
 }
 
+/* fopid_rojas3dof_cs_friction_dynamics_inductance:(x[9],u[3],p[26],fr[12],s[3])->(xdot[9],hold[3]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67;
+  a00=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[4]? arg[4][0] : 0;
+  a04=casadi_sq(a03);
+  a05=arg[2]? arg[2][22] : 0;
+  a06=arg[2]? arg[2][18] : 0;
+  a07=(a05*a06);
+  a08=arg[0]? arg[0][6] : 0;
+  a09=(a07*a08);
+  a10=arg[0]? arg[0][1] : 0;
+  a11=sin(a10);
+  a12=cos(a10);
+  a13=(a12*a00);
+  a14=arg[2]? arg[2][14] : 0;
+  a15=(a14*a01);
+  a16=(a13*a15);
+  a17=arg[0]? arg[0][2] : 0;
+  a18=(a17-a10);
+  a19=cos(a18);
+  a20=(a19*a13);
+  a18=sin(a18);
+  a21=(a11*a00);
+  a22=(a18*a21);
+  a20=(a20-a22);
+  a22=arg[2]? arg[2][15] : 0;
+  a23=(a22*a02);
+  a24=(a20*a23);
+  a25=arg[2]? arg[2][10] : 0;
+  a26=arg[2]? arg[2][2] : 0;
+  a27=(a13*a01);
+  a28=arg[2]? arg[2][6] : 0;
+  a29=(a27*a28);
+  a30=(a01*a28);
+  a31=(a13*a30);
+  a29=(a29+a31);
+  a31=(a21*a01);
+  a31=(a18*a31);
+  a32=(a19*a27);
+  a31=(a31-a32);
+  a32=(a02-a01);
+  a32=(a20*a32);
+  a31=(a31-a32);
+  a31=(a31*a25);
+  a29=(a29-a31);
+  a31=(a02*a25);
+  a32=(a20*a31);
+  a29=(a29+a32);
+  a29=(a26*a29);
+  a32=(a25*a29);
+  a24=(a24+a32);
+  a32=(a19*a24);
+  a33=(a19*a21);
+  a34=(a18*a13);
+  a33=(a33+a34);
+  a23=(a33*a23);
+  a34=(a18*a23);
+  a32=(a32+a34);
+  a16=(a16+a32);
+  a32=arg[2]? arg[2][9] : 0;
+  a34=arg[2]? arg[2][1] : 0;
+  a27=(a27*a32);
+  a35=(a01*a32);
+  a35=(a13*a35);
+  a27=(a27+a35);
+  a27=(a34*a27);
+  a27=(a32*a27);
+  a16=(a16+a27);
+  a29=(a28*a29);
+  a16=(a16+a29);
+  a16=(a11*a16);
+  a24=(a18*a24);
+  a23=(a19*a23);
+  a24=(a24-a23);
+  a15=(a21*a15);
+  a24=(a24-a15);
+  a24=(a12*a24);
+  a16=(a16+a24);
+  a24=arg[2]? arg[2][17] : 0;
+  a15=arg[2]? arg[2][16] : 0;
+  a23=casadi_sq(a06);
+  a15=(a15*a23);
+  a24=(a24+a15);
+  a15=(a24*a00);
+  a16=(a16+a15);
+  a09=(a09-a16);
+  a16=arg[2]? arg[2][21] : 0;
+  a15=(a16*a05);
+  a15=(a15*a06);
+  a29=arg[2]? arg[2][19] : 0;
+  a15=(a15/a29);
+  a27=arg[3]? arg[3][0] : 0;
+  a35=arg[3]? arg[3][3] : 0;
+  a35=(a35-a27);
+  a36=arg[3]? arg[3][6] : 0;
+  a37=(a00/a36);
+  a37=casadi_sq(a37);
+  a37=(-a37);
+  a37=exp(a37);
+  a37=(a35*a37);
+  a37=(a27+a37);
+  a37=(a03*a37);
+  a38=arg[3]? arg[3][9] : 0;
+  a39=(a38*a00);
+  a37=(a37+a39);
+  a37=(a15*a37);
+  a09=(a09-a37);
+  a09=(a04*a09);
+  a37=casadi_sq(a04);
+  a39=arg[2]? arg[2][13] : 0;
+  a40=casadi_sq(a32);
+  a40=(a34*a40);
+  a41=casadi_sq(a25);
+  a41=(a26*a41);
+  a42=(a19*a41);
+  a43=(a42*a19);
+  a44=(a26*a25);
+  a45=(a19*a44);
+  a46=(a28*a45);
+  a43=(a43+a46);
+  a43=(a43+a46);
+  a46=casadi_sq(a28);
+  a46=(a26*a46);
+  a43=(a43+a46);
+  a43=(a40+a43);
+  a43=(a11*a43);
+  a42=(a42*a18);
+  a47=(a18*a44);
+  a47=(a28*a47);
+  a42=(a42+a47);
+  a47=(a12*a42);
+  a43=(a43+a47);
+  a43=(a43*a11);
+  a42=(a11*a42);
+  a47=(a18*a41);
+  a47=(a47*a18);
+  a47=(a12*a47);
+  a42=(a42+a47);
+  a42=(a42*a12);
+  a43=(a43+a42);
+  a43=(a39+a43);
+  a42=arg[2]? arg[2][12] : 0;
+  a47=arg[2]? arg[2][11] : 0;
+  a47=(a47*a23);
+  a42=(a42+a47);
+  a43=(a43+a42);
+  a43=(a37*a43);
+  a47=1.;
+  a23=(a47-a04);
+  a43=(a43+a23);
+  a09=(a09/a43);
+  if (res[0]!=0) res[0][3]=a09;
+  a09=arg[4]? arg[4][1] : 0;
+  a43=casadi_sq(a09);
+  a48=arg[0]? arg[0][7] : 0;
+  a49=(a07*a48);
+  a50=arg[2]? arg[2][24] : 0;
+  a12=(a12*a50);
+  a51=(a21*a28);
+  a52=(a21*a51);
+  a30=(a01*a30);
+  a52=(a52+a30);
+  a12=(a12-a52);
+  a52=(a19*a12);
+  a11=(a11*a50);
+  a51=(a13*a51);
+  a51=(a11+a51);
+  a30=(a18*a51);
+  a52=(a52-a30);
+  a30=(a33*a25);
+  a33=(a33*a30);
+  a31=(a02*a31);
+  a33=(a33+a31);
+  a52=(a52-a33);
+  a52=(a26*a52);
+  a52=(a18*a52);
+  a51=(a19*a51);
+  a18=(a18*a12);
+  a51=(a51+a18);
+  a20=(a20*a30);
+  a51=(a51+a20);
+  a51=(a26*a51);
+  a20=(a19*a51);
+  a52=(a52-a20);
+  a52=(a28*a52);
+  a51=(a25*a51);
+  a21=(a21*a32);
+  a13=(a13*a21);
+  a11=(a11+a13);
+  a11=(a34*a11);
+  a11=(a32*a11);
+  a11=(a51+a11);
+  a52=(a52-a11);
+  a52=(a52+a51);
+  a11=(a24*a01);
+  a52=(a52+a11);
+  a49=(a49-a52);
+  a52=arg[3]? arg[3][1] : 0;
+  a11=arg[3]? arg[3][4] : 0;
+  a11=(a11-a52);
+  a13=arg[3]? arg[3][7] : 0;
+  a21=(a01/a13);
+  a21=casadi_sq(a21);
+  a21=(-a21);
+  a21=exp(a21);
+  a21=(a11*a21);
+  a21=(a52+a21);
+  a21=(a09*a21);
+  a20=arg[3]? arg[3][10] : 0;
+  a30=(a20*a01);
+  a21=(a21+a30);
+  a21=(a15*a21);
+  a49=(a49-a21);
+  a49=(a43*a49);
+  a21=arg[4]? arg[4][2] : 0;
+  a30=casadi_sq(a21);
+  a18=(a43*a30);
+  a19=(a19*a44);
+  a19=(a28*a19);
+  a12=(a18*a19);
+  a33=casadi_sq(a30);
+  a31=casadi_sq(a25);
+  a31=(a26*a31);
+  a31=(a22+a31);
+  a53=(a31+a42);
+  a33=(a33*a53);
+  a54=(a47-a30);
+  a33=(a33+a54);
+  a54=(a12/a33);
+  a55=arg[0]? arg[0][8] : 0;
+  a56=(a07*a55);
+  a57=(a24*a02);
+  a57=(a57-a51);
+  a56=(a56-a57);
+  a57=arg[3]? arg[3][2] : 0;
+  a51=arg[3]? arg[3][5] : 0;
+  a51=(a51-a57);
+  a58=arg[3]? arg[3][8] : 0;
+  a59=(a02/a58);
+  a59=casadi_sq(a59);
+  a59=(-a59);
+  a59=exp(a59);
+  a59=(a51*a59);
+  a59=(a57+a59);
+  a59=(a21*a59);
+  a60=arg[3]? arg[3][11] : 0;
+  a61=(a60*a02);
+  a59=(a59+a61);
+  a59=(a15*a59);
+  a56=(a56-a59);
+  a56=(a30*a56);
+  a59=(a54*a56);
+  a49=(a49-a59);
+  a59=casadi_sq(a43);
+  a61=casadi_sq(a32);
+  a61=(a34*a61);
+  a61=(a14+a61);
+  a45=(a28*a45);
+  a62=(a31+a45);
+  a62=(a62+a45);
+  a45=casadi_sq(a28);
+  a45=(a26*a45);
+  a62=(a62+a45);
+  a62=(a61+a62);
+  a63=(a31+a19);
+  a62=(a62-a63);
+  a62=(a62-a19);
+  a62=(a62+a42);
+  a62=(a59*a62);
+  a47=(a47-a43);
+  a62=(a62+a47);
+  a12=(a54*a12);
+  a62=(a62-a12);
+  a49=(a49/a62);
+  if (res[0]!=0) res[0][4]=a49;
+  a56=(a56/a33);
+  a54=(a54*a49);
+  a56=(a56-a54);
+  if (res[0]!=0) res[0][5]=a56;
+  a56=arg[1]? arg[1][0] : 0;
+  a56=(a16*a56);
+  a54=(a29*a08);
+  a56=(a56-a54);
+  a54=arg[2]? arg[2][23] : 0;
+  a49=(a54*a06);
+  a49=(a49*a00);
+  a56=(a56-a49);
+  a49=arg[2]? arg[2][20] : 0;
+  a56=(a56/a49);
+  if (res[0]!=0) res[0][6]=a56;
+  a56=arg[1]? arg[1][1] : 0;
+  a56=(a16*a56);
+  a62=(a29*a48);
+  a56=(a56-a62);
+  a62=(a54*a06);
+  a62=(a62*a01);
+  a56=(a56-a62);
+  a56=(a56/a49);
+  if (res[0]!=0) res[0][7]=a56;
+  a56=arg[1]? arg[1][2] : 0;
+  a56=(a16*a56);
+  a62=(a29*a55);
+  a56=(a56-a62);
+  a54=(a54*a06);
+  a54=(a54*a02);
+  a56=(a56-a54);
+  a56=(a56/a49);
+  if (res[0]!=0) res[0][8]=a56;
+  a29=(a29/a16);
+  a29=(a29/a05);
+  a29=(a29/a06);
+  a08=(a07*a08);
+  a06=sin(a10);
+  a05=cos(a10);
+  a16=(a05*a00);
+  a14=(a14*a01);
+  a56=(a16*a14);
+  a17=(a17-a10);
+  a10=cos(a17);
+  a49=(a10*a16);
+  a17=sin(a17);
+  a54=(a06*a00);
+  a62=(a17*a54);
+  a49=(a49-a62);
+  a22=(a22*a02);
+  a62=(a49*a22);
+  a12=(a16*a01);
+  a19=(a12*a28);
+  a63=(a01*a28);
+  a64=(a16*a63);
+  a19=(a19+a64);
+  a64=(a54*a01);
+  a64=(a17*a64);
+  a65=(a10*a12);
+  a64=(a64-a65);
+  a65=(a02-a01);
+  a65=(a49*a65);
+  a64=(a64-a65);
+  a64=(a64*a25);
+  a19=(a19-a64);
+  a64=(a02*a25);
+  a65=(a49*a64);
+  a19=(a19+a65);
+  a19=(a26*a19);
+  a65=(a25*a19);
+  a62=(a62+a65);
+  a65=(a10*a62);
+  a66=(a10*a54);
+  a67=(a17*a16);
+  a66=(a66+a67);
+  a22=(a66*a22);
+  a67=(a17*a22);
+  a65=(a65+a67);
+  a56=(a56+a65);
+  a12=(a12*a32);
+  a65=(a01*a32);
+  a65=(a16*a65);
+  a12=(a12+a65);
+  a12=(a34*a12);
+  a12=(a32*a12);
+  a56=(a56+a12);
+  a19=(a28*a19);
+  a56=(a56+a19);
+  a56=(a06*a56);
+  a62=(a17*a62);
+  a22=(a10*a22);
+  a62=(a62-a22);
+  a14=(a54*a14);
+  a62=(a62-a14);
+  a62=(a05*a62);
+  a56=(a56+a62);
+  a62=(a24*a00);
+  a56=(a56+a62);
+  a08=(a08-a56);
+  a36=(a00/a36);
+  a36=casadi_sq(a36);
+  a36=(-a36);
+  a36=exp(a36);
+  a35=(a35*a36);
+  a27=(a27+a35);
+  a03=(a03*a27);
+  a38=(a38*a00);
+  a03=(a03+a38);
+  a03=(a15*a03);
+  a08=(a08-a03);
+  a03=(a10*a41);
+  a38=(a03*a10);
+  a00=(a10*a44);
+  a27=(a28*a00);
+  a38=(a38+a27);
+  a38=(a38+a27);
+  a38=(a38+a46);
+  a40=(a40+a38);
+  a40=(a06*a40);
+  a03=(a03*a17);
+  a38=(a17*a44);
+  a38=(a28*a38);
+  a03=(a03+a38);
+  a38=(a05*a03);
+  a40=(a40+a38);
+  a40=(a40*a06);
+  a03=(a06*a03);
+  a41=(a17*a41);
+  a41=(a41*a17);
+  a41=(a05*a41);
+  a03=(a03+a41);
+  a03=(a03*a05);
+  a40=(a40+a03);
+  a39=(a39+a40);
+  a39=(a39+a42);
+  a04=(a04*a08);
+  a37=(a37*a39);
+  a37=(a37+a23);
+  a04=(a04/a37);
+  a39=(a39*a04);
+  a08=(a08-a39);
+  a08=(a29*a08);
+  if (res[1]!=0) res[1][0]=a08;
+  a48=(a07*a48);
+  a05=(a05*a50);
+  a08=(a54*a28);
+  a39=(a54*a08);
+  a63=(a01*a63);
+  a39=(a39+a63);
+  a05=(a05-a39);
+  a39=(a10*a05);
+  a06=(a06*a50);
+  a08=(a16*a08);
+  a08=(a06+a08);
+  a50=(a17*a08);
+  a39=(a39-a50);
+  a50=(a66*a25);
+  a66=(a66*a50);
+  a64=(a02*a64);
+  a66=(a66+a64);
+  a39=(a39-a66);
+  a39=(a26*a39);
+  a39=(a17*a39);
+  a08=(a10*a08);
+  a17=(a17*a05);
+  a08=(a08+a17);
+  a49=(a49*a50);
+  a08=(a08+a49);
+  a26=(a26*a08);
+  a08=(a10*a26);
+  a39=(a39-a08);
+  a39=(a28*a39);
+  a25=(a25*a26);
+  a54=(a54*a32);
+  a16=(a16*a54);
+  a06=(a06+a16);
+  a34=(a34*a06);
+  a32=(a32*a34);
+  a32=(a25+a32);
+  a39=(a39-a32);
+  a39=(a39+a25);
+  a32=(a24*a01);
+  a39=(a39+a32);
+  a48=(a48-a39);
+  a13=(a01/a13);
+  a13=casadi_sq(a13);
+  a13=(-a13);
+  a13=exp(a13);
+  a11=(a11*a13);
+  a52=(a52+a11);
+  a09=(a09*a52);
+  a20=(a20*a01);
+  a09=(a09+a20);
+  a09=(a15*a09);
+  a48=(a48-a09);
+  a00=(a28*a00);
+  a09=(a31+a00);
+  a09=(a09+a00);
+  a09=(a09+a45);
+  a61=(a61+a09);
+  a10=(a10*a44);
+  a28=(a28*a10);
+  a31=(a31+a28);
+  a61=(a61-a31);
+  a61=(a61-a28);
+  a61=(a61+a42);
+  a43=(a43*a48);
+  a18=(a18*a28);
+  a42=(a18/a33);
+  a07=(a07*a55);
+  a24=(a24*a02);
+  a24=(a24-a25);
+  a07=(a07-a24);
+  a58=(a02/a58);
+  a58=casadi_sq(a58);
+  a58=(-a58);
+  a58=exp(a58);
+  a51=(a51*a58);
+  a57=(a57+a51);
+  a21=(a21*a57);
+  a60=(a60*a02);
+  a21=(a21+a60);
+  a15=(a15*a21);
+  a07=(a07-a15);
+  a30=(a30*a07);
+  a15=(a42*a30);
+  a43=(a43-a15);
+  a59=(a59*a61);
+  a59=(a59+a47);
+  a18=(a42*a18);
+  a59=(a59-a18);
+  a43=(a43/a59);
+  a61=(a61*a43);
+  a30=(a30/a33);
+  a42=(a42*a43);
+  a30=(a30-a42);
+  a42=(a28*a30);
+  a61=(a61+a42);
+  a48=(a48-a61);
+  a48=(a29*a48);
+  if (res[1]!=0) res[1][1]=a48;
+  a28=(a28*a43);
+  a53=(a53*a30);
+  a28=(a28+a53);
+  a07=(a07-a28);
+  a29=(a29*a07);
+  if (res[1]!=0) res[1][2]=a29;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f13(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_rojas3dof_cs_friction_dynamics_inductance_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "fr";
+    case 4: return "s";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s5;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* fopid_rojas3dof_cs_state_derivative_inductance:(x[9],u[3],p[26])->(xdot[9]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4053,7 +5283,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_checkout(void) {
@@ -4136,7 +5366,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_work_byt
 }
 
 /* fopid_rojas3dof_cs_state_jacobians_inductance:(x[9],u[3],p[26])->(A[81],B[27]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4978,7 +6208,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance_checkout(void) {
@@ -5038,8 +6268,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_state_jacobians_induct
 CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_state_jacobians_inductance_sparsity_out(casadi_int i) {
   (void)i;
   switch (i) {
-    case 0: return casadi_s8;
-    case 1: return casadi_s9;
+    case 0: return casadi_s9;
+    case 1: return casadi_s10;
     default: return 0;
   }
 }
@@ -5063,7 +6293,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance_work_byte
 }
 
 /* fopid_rojas3dof_cs_rk4_substep_inductance:(x[9],u[3],p[26],h)->(x_next[9]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5940,7 +7170,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance_checkout(void) {
@@ -5993,7 +7223,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_rk4_substep_inductance
     case 0: return casadi_s2;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s7;
+    case 3: return casadi_s8;
     default: return 0;
   }
 }

@@ -179,6 +179,24 @@ int fopid_rojas3dof_cs_amplifier_gain_work_bytes(casadi_int *sz_arg, casadi_int*
 #define fopid_rojas3dof_cs_amplifier_gain_SZ_RES 1
 #define fopid_rojas3dof_cs_amplifier_gain_SZ_IW 0
 #define fopid_rojas3dof_cs_amplifier_gain_SZ_W 0
+int fopid_rojas3dof_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_rojas3dof_cs_friction_dynamics_checkout(void);
+void fopid_rojas3dof_cs_friction_dynamics_release(int mem);
+void fopid_rojas3dof_cs_friction_dynamics_incref(void);
+void fopid_rojas3dof_cs_friction_dynamics_decref(void);
+casadi_int fopid_rojas3dof_cs_friction_dynamics_n_in(void);
+casadi_int fopid_rojas3dof_cs_friction_dynamics_n_out(void);
+casadi_real fopid_rojas3dof_cs_friction_dynamics_default_in(casadi_int i);
+const char* fopid_rojas3dof_cs_friction_dynamics_name_in(casadi_int i);
+const char* fopid_rojas3dof_cs_friction_dynamics_name_out(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_in(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_out(casadi_int i);
+int fopid_rojas3dof_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_rojas3dof_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_rojas3dof_cs_friction_dynamics_SZ_ARG 5
+#define fopid_rojas3dof_cs_friction_dynamics_SZ_RES 2
+#define fopid_rojas3dof_cs_friction_dynamics_SZ_IW 0
+#define fopid_rojas3dof_cs_friction_dynamics_SZ_W 0
 int fopid_rojas3dof_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fopid_rojas3dof_cs_state_derivative_checkout(void);
 void fopid_rojas3dof_cs_state_derivative_release(int mem);
@@ -233,6 +251,24 @@ int fopid_rojas3dof_cs_rk4_substep_work_bytes(casadi_int *sz_arg, casadi_int* sz
 #define fopid_rojas3dof_cs_rk4_substep_SZ_RES 1
 #define fopid_rojas3dof_cs_rk4_substep_SZ_IW 0
 #define fopid_rojas3dof_cs_rk4_substep_SZ_W 0
+int fopid_rojas3dof_cs_friction_dynamics_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fopid_rojas3dof_cs_friction_dynamics_inductance_checkout(void);
+void fopid_rojas3dof_cs_friction_dynamics_inductance_release(int mem);
+void fopid_rojas3dof_cs_friction_dynamics_inductance_incref(void);
+void fopid_rojas3dof_cs_friction_dynamics_inductance_decref(void);
+casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_in(void);
+casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_out(void);
+casadi_real fopid_rojas3dof_cs_friction_dynamics_inductance_default_in(casadi_int i);
+const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_in(casadi_int i);
+const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_out(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_in(casadi_int i);
+const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_out(casadi_int i);
+int fopid_rojas3dof_cs_friction_dynamics_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fopid_rojas3dof_cs_friction_dynamics_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fopid_rojas3dof_cs_friction_dynamics_inductance_SZ_ARG 5
+#define fopid_rojas3dof_cs_friction_dynamics_inductance_SZ_RES 2
+#define fopid_rojas3dof_cs_friction_dynamics_inductance_SZ_IW 0
+#define fopid_rojas3dof_cs_friction_dynamics_inductance_SZ_W 0
 int fopid_rojas3dof_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fopid_rojas3dof_cs_state_derivative_inductance_checkout(void);
 void fopid_rojas3dof_cs_state_derivative_inductance_release(int mem);

@@ -221,6 +221,37 @@ fail:
     return NULL;
 }
 
+static PyObject *py_friction_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[7];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "friction_dynamics: expected 7 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 6, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 12, 0, 1, "fr") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 3, 0, 1, "s") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 6, 1, 0, "xdot") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 3, 1, 0, "hold") < 0) goto fail;
+    ++nb;
+    rc = fopid_rojas3dof_friction_dynamics((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (double *)b[5].buf, (double *)b[6].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "friction_dynamics");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyObject *py_state_derivative(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[4];
@@ -295,6 +326,37 @@ static PyObject *py_rk4_substep(PyObject *self, PyObject *const *args, Py_ssize_
     rc = fopid_rojas3dof_rk4_substep((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (double *)b[4].buf);
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return fopid_status(rc, "rk4_substep");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_friction_dynamics_inductance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[7];
+    int nb = 0, rc;
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "friction_dynamics_inductance: expected 7 arguments");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], 9, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 12, 0, 1, "fr") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[4], &b[nb], 3, 0, 1, "s") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[5], &b[nb], 9, 1, 0, "xdot") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 3, 1, 0, "hold") < 0) goto fail;
+    ++nb;
+    rc = fopid_rojas3dof_friction_dynamics_inductance((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, (const double *)b[4].buf, (double *)b[5].buf, (double *)b[6].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "friction_dynamics_inductance");
 fail:
     while (nb > 0) PyBuffer_Release(&b[--nb]);
     return NULL;
@@ -451,6 +513,82 @@ fail:
     return NULL;
 }
 
+static PyObject *py_plant_step_friction(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[5];
+    int nb = 0, rc;
+    long long iv;
+    double period;
+    int substeps;
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "plant_step_friction: expected 7 arguments");
+        return NULL;
+    }
+    period = PyFloat_AsDouble(args[4]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[5], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_vec(args[0], &b[nb], 6, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 12, 0, 1, "fr") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 6, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_rojas3dof_plant_step_friction((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, period, substeps, (double *)b[4].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "plant_step_friction");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
+static PyObject *py_plant_step_friction_inductance(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[5];
+    int nb = 0, rc;
+    long long iv;
+    double period;
+    int substeps;
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "plant_step_friction_inductance: expected 7 arguments");
+        return NULL;
+    }
+    period = PyFloat_AsDouble(args[4]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "period: expected a number");
+        return NULL;
+    }
+    if (fopid_int_arg(args[5], 1, FOPID_MAX_SUBSTEPS, "substeps", &iv) < 0) return NULL;
+    substeps = (int)iv;
+    if (fopid_vec(args[0], &b[nb], 9, 0, 1, "x") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], 3, 0, 1, "u") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[2], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[3], &b[nb], 12, 0, 1, "fr") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[6], &b[nb], 9, 1, 0, "x_next") < 0) goto fail;
+    ++nb;
+    rc = fopid_rojas3dof_plant_step_friction_inductance((const double *)b[0].buf, (const double *)b[1].buf, (const double *)b[2].buf, (const double *)b[3].buf, period, substeps, (double *)b[4].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "plant_step_friction_inductance");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer b[11];
@@ -477,7 +615,7 @@ static PyObject *py_closed_loop(PyObject *self, PyObject *const *args, Py_ssize_
     substeps = (int)iv;
     if (fopid_int_arg(args[10], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
-    if (fopid_vec(args[0], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], 38, 0, 1, "p") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], 3 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
     ++nb;
@@ -535,7 +673,7 @@ static PyObject *py_closed_loop_inductance(PyObject *self, PyObject *const *args
     substeps = (int)iv;
     if (fopid_int_arg(args[10], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
-    if (fopid_vec(args[0], &b[nb], 26, 0, 1, "p") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], 38, 0, 1, "p") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], 3 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
     ++nb;
@@ -599,7 +737,7 @@ static PyObject *py_closed_loop_batch(PyObject *self, PyObject *const *args, Py_
     substeps = (int)iv;
     if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
-    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 26, 0, 1, "p") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 38, 0, 1, "p") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], (Py_ssize_t)n_ctrl * 3 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
     ++nb;
@@ -671,7 +809,7 @@ static PyObject *py_closed_loop_batch_inductance(PyObject *self, PyObject *const
     substeps = (int)iv;
     if (fopid_int_arg(args[15], 0, FOPID_MAX_SAMPLES, "n_samples", &iv) < 0) return NULL;
     n_samples = (long long)iv;
-    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 26, 0, 1, "p") < 0) goto fail;
+    if (fopid_vec(args[0], &b[nb], (Py_ssize_t)n_runs * 38, 0, 1, "p") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[1], &b[nb], (Py_ssize_t)n_ctrl * 3 * (Py_ssize_t)FOPID_CTRL_CFG_SIZE, 0, 0, "ctrl_cfg") < 0) goto fail;
     ++nb;
@@ -721,14 +859,18 @@ static PyMethodDef fopid_methods[] = {
     {"voltage_scale", (PyCFunction)(void (*)(void))py_voltage_scale, METH_FASTCALL, "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."},
     {"gear_ratio", (PyCFunction)(void (*)(void))py_gear_ratio, METH_FASTCALL, "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."},
     {"amplifier_gain", (PyCFunction)(void (*)(void))py_amplifier_gain, METH_FASTCALL, "Per joint the amplifier gain K_A (1 without motors)."},
+    {"friction_dynamics", (PyCFunction)(void (*)(void))py_friction_dynamics, METH_FASTCALL, "dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md."},
     {"state_derivative", (PyCFunction)(void (*)(void))py_state_derivative, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd)."},
     {"state_jacobians", (PyCFunction)(void (*)(void))py_state_jacobians, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},
+    {"friction_dynamics_inductance", (PyCFunction)(void (*)(void))py_friction_dynamics_inductance, METH_FASTCALL, "dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd, i_a); docs/friction.md."},
     {"state_derivative_inductance", (PyCFunction)(void (*)(void))py_state_derivative_inductance, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd, i_a)."},
     {"state_jacobians_inductance", (PyCFunction)(void (*)(void))py_state_jacobians_inductance, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep_inductance", (PyCFunction)(void (*)(void))py_rk4_substep_inductance, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd, i_a)."},
     {"plant_step", (PyCFunction)(void (*)(void))py_plant_step, METH_FASTCALL, "State after one period by RK4 substeps (6 states)."},
     {"plant_step_inductance", (PyCFunction)(void (*)(void))py_plant_step_inductance, METH_FASTCALL, "State after one period by RK4 substeps (9 states)."},
+    {"plant_step_friction", (PyCFunction)(void (*)(void))py_plant_step_friction, METH_FASTCALL, "State after one period with friction and exact stiction (6 states)."},
+    {"plant_step_friction_inductance", (PyCFunction)(void (*)(void))py_plant_step_friction_inductance, METH_FASTCALL, "State after one period with friction and exact stiction (9 states)."},
     {"closed_loop", (PyCFunction)(void (*)(void))py_closed_loop, METH_FASTCALL, "One whole closed-loop run (6 states)."},
     {"closed_loop_inductance", (PyCFunction)(void (*)(void))py_closed_loop_inductance, METH_FASTCALL, "One whole closed-loop run (9 states)."},
     {"closed_loop_batch", (PyCFunction)(void (*)(void))py_closed_loop_batch, METH_FASTCALL, "n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit (6 states)."},

@@ -191,6 +191,48 @@ class ChainKernels:
         di = (KA * self.U - Ra * self.I - Kb * n_ * self.QD) / La
         return acc, di
 
+    def friction_kernel(self, inductance: bool, sfx: str, label: str) -> Kernel:
+        """``friction_dynamics``: dx/dt with friction at the input for a given mode of each joint, and the
+        force that holds each stuck joint (docs/friction.md).
+
+        Inputs: x, u, p, fr = (F_c, F_s, v_s, b_v), each n per-joint entries [input units; v_s in rad/s
+        or m/s], and s, per joint +1 / -1 (sliding in that direction) or 0 (stuck). The sliding friction
+        f_i = s_i (F_c + (F_s - F_c) exp(-(qd_i/v_s)^2)) + b_v qd_i acts as M qdd + P qd + d = u - f
+        (a torque gain_i f_i). Stuck joints (w_i = s_i^2 = 0) are constrained to qdd_i = 0: their rows
+        and columns of M are replaced by the identity, so the free joints obey M_FF qdd_F = rhs_F, and
+        the holding force is what the unconstrained equation leaves over, hold = scale (rhs - M qdd)
+        [input units]."""
+        n, Q, QD, U, p = self.n, self.Q, self.QD, self.U, self.p
+        fr, s = ca.SX.sym("fr", 4 * n), ca.SX.sym("s", n)
+        Fc, Fs, vs, bv = (fr[k * n:(k + 1) * n] for k in range(4))
+        f = s * (Fc + (Fs - Fc) * ca.exp(-(QD / vs) ** 2)) + bv * QD
+        if inductance:
+            d, c = self.model.desc, self.conv
+            nkm = ca.vertcat(*[c(j.motor.n * j.motor.K_m) for j in d.joints])
+            mech = ca.vertcat(*[c(m.n**2 * m.B_m + m.B_g + j.damping) for m, j in ((j.motor, j) for j in d.joints)])
+            drive = nkm * self.I - (self.rigid_bias + mech * QD)
+            _, di = self.inductance_dynamics()
+            x = ca.vertcat(Q, QD, self.I)
+        else:
+            drive = self.gain * U - self.bias
+            x = ca.vertcat(Q, QD)
+        rhs = drive - self.gain * f
+        w = s * s
+        M = self.M_total
+        Mm = ca.SX(n, n)
+        for i in range(n):
+            for j in range(n):
+                Mm[i, j] = w[i] * w[j] * M[i, j] + ((1 - w[i]) if i == j else 0)
+        qdd = ldlt_solve(Mm, w * rhs)
+        hold = self.scale * (rhs - ca.mtimes(M, qdd))
+        xdot = ca.vertcat(QD, qdd, di) if inductance else ca.vertcat(QD, qdd)
+        xs = ca.SX.sym("x", x.shape[0])
+        sub = lambda e: ca.substitute(e, x, xs)  # noqa: E731
+        return Kernel("friction_dynamics" + sfx, [("x", xs), ("u", U), ("p", p), ("fr", fr), ("s", s)],
+                      [("xdot", sub(xdot)), ("hold", sub(hold))],
+                      f"dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces "
+                      f"[input units], {label}; docs/friction.md.")
+
     def kernels(self) -> list[Kernel]:
         n, Q, QD, QDD, U, p = self.n, self.Q, self.QD, self.QDD, self.U, self.p
         volts = self.model.desc.has_motors
@@ -236,6 +278,7 @@ class ChainKernels:
             fun = ca.Function("f", [xs, U, p], [f_x])
             h = ca.SX.sym("h")
             out += [
+                self.friction_kernel(inductance, sfx, label),
                 Kernel("state_derivative" + sfx, [("x", xs), ("u", U), ("p", p)], [("xdot", f_x)],
                        f"dx/dt = f(x, u), {label}."),
                 Kernel("state_jacobians" + sfx, [("x", xs), ("u", U), ("p", p)],
@@ -256,6 +299,18 @@ def _symmetric(A: ca.SX) -> ca.SX:
             out[i, j] = A[i, j]
             out[j, i] = A[i, j]
     return out
+
+
+#: The Stribeck velocity [rad/s, m/s] when neither a config nor the model file gives one (docs/friction.md).
+DEFAULT_STRIBECK_RAD_S = 0.01
+
+
+def friction_defaults(d) -> dict[str, list]:
+    """Per friction key the model file's per-joint values (0, or None: static_v = coulomb_v, stribeck the
+    default)."""
+    keys = ("coulomb_v", "static_v", "stribeck_rad_s", "viscous_v_s_per_rad")
+    none = {"static_v", "stribeck_rad_s"}
+    return {k: [(getattr(j, "friction", None) or {}).get(k, None if k in none else 0.0) for j in d.joints] for k in keys}
 
 
 def parameter_table(model: ChainModel) -> list[dict]:
@@ -297,13 +352,17 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     ks = ck.kernels()
     n = model.n
     variants = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
-    plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, suffix=sfx).decode()
+    plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
+                                    friction=True).decode()
                       + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
                                row_groups=ROW_GROUPS, n_params=len(ck.params)).decode()
                       for nx, sfx in variants)
     plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
         f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
+        f"/* The plant step with friction fr[{4 * n}] = (F_c, F_s, v_s, b_v) per joint; see api.c. */\n"
+        f"int fopid_{module}_plant_step_friction{sfx}(const double *x, const double *u, const double *p,\n"
+        f"        const double *fr, double period, int substeps, double *x_next);\n"
         f"/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */\n"
         f"int fopid_{module}_closed_loop_segment{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
         f"        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,\n"
@@ -320,7 +379,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
         f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,\n"
         f"        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
         for nx, sfx in variants)
-    npar = len(ck.params)
+    npar = len(ck.params) + 4 * n  # the loops' p: the model's parameters, then the friction (fr)
     loops = [Binding("closed_loop" + sfx,
                      [{"name": "p", "size": npar}, {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
                                                     "trusted": True},
@@ -362,6 +421,12 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                      doc=f"State after one period by RK4 substeps ({nx} states).")
              for nx, sfx in variants]
+    steps += [Binding("plant_step_friction" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
+                                                    {"name": "p", "size": len(ck.params)}, {"name": "fr", "size": 4 * n}],
+                      [{"name": "x_next", "size": nx}],
+                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
+                      doc=f"State after one period with friction and exact stiction ({nx} states).")
+              for nx, sfx in variants]
     d = model.desc
     header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
               f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
@@ -370,6 +435,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                           parameters=parameter_table(model),
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
+                          friction_defaults=friction_defaults(d), default_stribeck=DEFAULT_STRIBECK_RAD_S,
                           description=d.description, source=d.source, stop_codes=STOP_CODES)
 
 

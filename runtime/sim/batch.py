@@ -27,6 +27,7 @@ from fopid.generated._clib import MAX_BATCH_RUNS
 from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
 
 from ..sim.config import Experiment
+from ..sim.friction import loop_parameters
 from ..sim.controllers import configuration, gc, write_configuration
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
@@ -130,14 +131,14 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     ex = exs[0]
     m, nj, runs = ex.model, ex.n_joints, len(exs)
     nx = m.N_STATES_INDUCTANCE if ex.inductance else m.N_STATES
-    p = np.empty((runs, len(m.PARAMETER_NAMES)))
+    p = np.empty((runs, m.N_LOOP_PARAMETERS))  # the model's parameters, then the friction
     x0 = np.zeros((runs, nx))
     r = np.empty((runs, nj))
     ios, seen = [], {}  # runs that share parameters and I/O settings (a candidate's steps) share their I/O
     for i, e in enumerate(exs):
-        key = (id(e.params), e.io)  # exs holds every params mapping for the whole call: ids stay unique
+        key = (id(e.params), e.io, e.friction)  # exs holds every params mapping for the whole call: ids stay unique
         if key not in seen:
-            seen[key] = (make_io(e), m.parameters(**e.params))
+            seen[key] = (make_io(e), loop_parameters(e, m.parameters(**e.params)))
         io, p[i] = seen[key]
         ios.append(io)
         x0[i, :nj], x0[i, nj:2 * nj] = e.q0, e.qd0

@@ -25,6 +25,7 @@ import numpy as np
 from fopid.generated import _clib
 
 from ..sim.controllers import Controllers
+from ..sim.friction import loop_parameters
 from ..sim.config import Experiment
 from ..sim.loop import Run, make_io
 from ..sim.trajectory import read_trajectory
@@ -62,7 +63,7 @@ def render(ex: Experiment) -> str:
                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     return env.get_template("sim_config.h.j2").render(
         name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
-        substeps=ex.substeps, params=[_c(v) for v in plant.parameters(**ex.params)], cfg_chunks=chunks,
+        substeps=ex.substeps, params=[_c(v) for v in loop_parameters(ex, plant.parameters(**ex.params))], cfg_chunks=chunks,
         r=[_c(v) for v in ex.r], x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
         lim_hi=[_c(b) for _, b in ex.joint_limits], io_cfg=[_c(v) for v in io.cfg], seed=int(io.s.seed), units=position_units(plant),
         segment=f"fopid_{plant.MODEL_NAME}_closed_loop_segment" + ("_inductance" if ex.inductance else ""),

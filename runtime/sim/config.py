@@ -41,6 +41,7 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
+from ..sim.friction import Friction
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
@@ -49,7 +50,7 @@ __all__ = ["MAX_JOINTS", "MAX_PATH", "MAX_NAME", "MAX_SAMPLES", "MAX_PLANT_SUBST
            "DEFAULT_SUBSTEPS", "MAX_SUBSTEPS", "ConfigError", "Num", "Gain", "Int", "SATURATION",
            "PerJoint", "NAME_PATTERN", "Name", "per_joint", "ExperimentSection", "ReferenceSection",
            "Band", "OperatorSection", "ControllerSection", "JointLimit", "IOSection",
-           "FaultSection", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
+           "FaultSection", "FrictionSection", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
            "parse_experiment", "with_controller", "load_experiment"]
 
 #: Joints of a model, at most (the generated controller's limit).
@@ -219,6 +220,14 @@ class IOSection(_Section):
     joint_limits_rad: Annotated[list[JointLimit], Field(min_length=1, max_length=MAX_JOINTS)] | None = None
 
 
+class FrictionSection(_Section):
+    """[friction] (docs/friction.md): per joint, or one number for every joint; None: the model file's."""
+    coulomb_v: PerJoint(Num(0, 1e4)) | None = None
+    static_v: PerJoint(Num(0, 1e4)) | None = None
+    stribeck_rad_s: PerJoint(Num(0, 1e3, lo_open=True, unit="rad/s")) | None = None
+    viscous_v_s_per_rad: PerJoint(Num(0, 1e6)) | None = None
+
+
 class FaultSection(_Section):
     kind: Literal[FAULT_KINDS]
     joint: Int(1, MAX_JOINTS)
@@ -234,7 +243,8 @@ SpecSection = create_model(
     **{k: (Num(0, c.upper, lo_open=True, unit=c.unit) | None, getattr(Specification(), k)) for k, c in CLAUSES.items()})
 
 
-_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection)
+_SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection,
+                 friction=FrictionSection)
 
 
 #: The largest value a [plant] key may take (the model file gives the lower bound).
@@ -257,7 +267,7 @@ def schema_for(model) -> type[BaseModel]:
     sections = {"experiment": ExperimentSection, "plant": plant_section, **_SECTIONS}
     return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
                         **{k: (sections[k], Field(default_factory=dict, validate_default=True))
-                           for k in ("experiment", "plant", "reference", "controller", "io", "spec")},
+                           for k in ("experiment", "plant", "reference", "controller", "io", "spec", "friction")},
                         faults=(Annotated[list[FaultSection], Field(max_length=servoio.MAX_FAULTS)], []))
 
 
@@ -292,7 +302,7 @@ def _message(err: dict) -> str:
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {echo(got)}"
 
 
-_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad)(?:\[(\d+)\])?[:\[ ]")
+_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad|friction\.stribeck_rad_s)(?:\[(\d+)\])?[:\[ ]")
 
 
 def _joint_units(message: str, model) -> str:
@@ -360,6 +370,8 @@ class Experiment:
     model: object = None
     model_spec: str = DEFAULT_MODEL
     spec: Specification = Specification()
+    #: The plant's friction (runtime/sim/friction.py); None: the model file's defaults.
+    friction: Friction | None = None
 
     @property
     def samples(self) -> int:
@@ -448,6 +460,11 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     except ValueError as exc:
         raise ConfigError(f"plant.{exc}".replace("plant.params.", "plant.")) from None
 
+    try:
+        friction = Friction.from_vector(model, model.friction_vector(**cfg.friction.model_dump()))
+    except ValueError as exc:
+        raise ConfigError(_joint_units(f"friction.{exc}", model)) from None
+
     faults = []
     for i, f in enumerate(cfg.faults):
         where = f"faults[{i}]"
@@ -479,7 +496,8 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         seed=io.seed, faults=tuple(faults))
     return Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
                       tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
-                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()))
+                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
+                      friction)
 
 
 def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:

@@ -14,6 +14,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
+from ..sim.friction import loop_parameters
 from ..sim.loop import Run, make_io
 from ..sim.units import position_units
 
@@ -41,7 +42,7 @@ class KernelRun:
             self.traj, self.status = buffers.traj, buffers.status
         else:
             self.traj, self.status = np.empty(size), np.zeros(STATUS_SIZE)
-        self.params = m.parameters(**ex.params)
+        self.params = loop_parameters(ex, m.parameters(**ex.params))
         self.fn = getattr(m._ext(), "closed_loop_inductance" if ex.inductance else "closed_loop")
 
     def call(self) -> None:

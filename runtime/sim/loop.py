@@ -25,6 +25,7 @@ from fopid.generated.loop import STOP_MESSAGES, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
+from ..sim.friction import friction_of
 from ..sim.servo_io import ServoIO
 from ..sim.units import position_units
 
@@ -88,8 +89,10 @@ def run_python(ex: Experiment, controller=None) -> Run:
     lo = np.array([lim[0] for lim in ex.joint_limits])
     hi = np.array([lim[1] for lim in ex.joint_limits])
     jout = np.zeros(1)
-    # the generated plant step, called directly: its arguments are validated here, once
-    step = getattr(plant._ext(), "plant_step_inductance" if ex.inductance else "plant_step")
+    # the generated plant step with friction (the frictionless one when fr is 0), called directly: its
+    # arguments are validated here, once
+    step = getattr(plant._ext(), "plant_step_friction_inductance" if ex.inductance else "plant_step_friction")
+    fr = friction_of(ex).vector()
     substeps = int(ex.substeps)
     stopped, last, bad = None, n, 0
     for k in range(n + 1):
@@ -115,7 +118,7 @@ def run_python(ex: Experiment, controller=None) -> Run:
         if k == n:
             break
         try:
-            step(x, ua, params, h, substeps, x_next)
+            step(x, ua, params, fr, h, substeps, x_next)
         except (FloatingPointError, ValueError):  # non-finite state, or a non-finite input
             stopped, last = stop_message("diverged", t=t), k
             break

@@ -145,11 +145,12 @@ def _kernel_args(exs):
     controller numbers left to the caller (the last but 14th argument: ctrl_of_run)."""
     from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
     from fopid.runtime.sim.controllers import configuration
+    from fopid.runtime.sim.friction import loop_parameters
     from fopid.runtime.sim.loop import make_io
 
     ex, m = exs[0], exs[0].model
     ios = [make_io(e) for e in exs]
-    p = np.concatenate([m.parameters(**e.params) for e in exs])
+    p = np.concatenate([loop_parameters(e, m.parameters(**e.params)) for e in exs])
     cfg = np.concatenate([configuration(tuple(e.joints), ex.period) for e in exs])
     x0 = np.concatenate([np.r_[e.q0, e.qd0] for e in exs])
     return dict(p=p, cfg=cfg, io_cfg=np.concatenate([io.cfg for io in ios]),
