@@ -278,8 +278,8 @@ def _path(loc) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part.startswith(("function-", "list[", "literal[", "float", "int", "bool", "str", "nullable[")) \
-                or part in ("constrained-float", "constrained-int"):
+        elif part.startswith(("function-", "list[", "literal[", "nullable[")) \
+                or part in ("float", "int", "bool", "str", "constrained-float", "constrained-int"):
             continue  # pydantic's name of a union branch or a validator wrapper, not a key
         else:
             out += ("." if out else "") + part
