@@ -243,13 +243,13 @@ def state_jacobians(x, u, params=None, inductance: bool = False) -> tuple[np.nda
     return a, b
 
 
-def friction_dynamics(x, u, s, friction, params=None, inductance: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(dx/dt, hold) with friction (a :func:`friction_vector` or a mapping of its keys) for the joint
-    modes ``s`` (+1 / -1 sliding that way, 0 stuck: qdd = 0 there); hold [V]: per stuck joint
-    the friction force that keeps it at rest (docs/friction.md)."""
+def friction_dynamics(x, u, f, free, params=None, inductance: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(dx/dt, hold) with friction forces ``f`` [V] at the input and the joints with ``free`` = 0 stuck
+    (qdd = 0 there; 1: free); hold [V]: per stuck joint the friction force that keeps it at rest
+    (docs/friction.md; the plant step evaluates the friction law for f)."""
     nx, sfx = _sfx(inductance)
     xdot, hold = np.empty(nx), np.empty(N_JOINTS)
-    getattr(_ext(), "friction_dynamics" + sfx)(_a(x), _a(u), _params(params), _friction(friction), _a(s), xdot, hold)
+    getattr(_ext(), "friction_dynamics" + sfx)(_a(x), _a(u), _params(params), _a(f), _a(free), xdot, hold)
     return xdot, hold
 
 

@@ -82,16 +82,16 @@ int fopid_arm6_gear_ratio(const double *p, double *n);
  */
 int fopid_arm6_amplifier_gain(const double *p, double *K_A);
 
-/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md.
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd); docs/friction.md.
  *   in  x[12]
  *   in  u[6]
  *   in  p[10]
- *   in  fr[24]
- *   in  s[6]
+ *   in  f[6]
+ *   in  free[6]
  *   out xdot[12]
  *   out hold[6]
  */
-int fopid_arm6_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+int fopid_arm6_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[12]

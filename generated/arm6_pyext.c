@@ -236,9 +236,9 @@ static PyObject *py_friction_dynamics(PyObject *self, PyObject *const *args, Py_
     ++nb;
     if (fopid_vec(args[2], &b[nb], 10, 0, 1, "p") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[3], &b[nb], 24, 0, 1, "fr") < 0) goto fail;
+    if (fopid_vec(args[3], &b[nb], 6, 0, 1, "f") < 0) goto fail;
     ++nb;
-    if (fopid_vec(args[4], &b[nb], 6, 0, 1, "s") < 0) goto fail;
+    if (fopid_vec(args[4], &b[nb], 6, 0, 1, "free") < 0) goto fail;
     ++nb;
     if (fopid_vec(args[5], &b[nb], 12, 1, 0, "xdot") < 0) goto fail;
     ++nb;
@@ -545,7 +545,7 @@ static PyMethodDef fopid_methods[] = {
     {"voltage_scale", (PyCFunction)(void (*)(void))py_voltage_scale, METH_FASTCALL, "Per joint the factor from torque [N m] to input units (R_a/(n K_m K_A); 1 without motors)."},
     {"gear_ratio", (PyCFunction)(void (*)(void))py_gear_ratio, METH_FASTCALL, "Per joint the gear ratio n (1 without motors): encoders on the motor shaft see n q."},
     {"amplifier_gain", (PyCFunction)(void (*)(void))py_amplifier_gain, METH_FASTCALL, "Per joint the amplifier gain K_A (1 without motors)."},
-    {"friction_dynamics", (PyCFunction)(void (*)(void))py_friction_dynamics, METH_FASTCALL, "dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md."},
+    {"friction_dynamics", (PyCFunction)(void (*)(void))py_friction_dynamics, METH_FASTCALL, "dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd); docs/friction.md."},
     {"state_derivative", (PyCFunction)(void (*)(void))py_state_derivative, METH_FASTCALL, "dx/dt = f(x, u), x = (q, qd)."},
     {"state_jacobians", (PyCFunction)(void (*)(void))py_state_jacobians, METH_FASTCALL, "df/dx and df/du, row-major."},
     {"rk4_substep", (PyCFunction)(void (*)(void))py_rk4_substep, METH_FASTCALL, "One RK4 step of length h [s], x = (q, qd)."},

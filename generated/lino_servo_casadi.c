@@ -929,61 +929,37 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work_bytes(casadi_in
   return 0;
 }
 
-/* fopid_lino_servo_cs_friction_dynamics:(x[2],u,p[2],fr[4],s)->(xdot[2],hold) */
+/* fopid_lino_servo_cs_friction_dynamics:(x[2],u,p[2],f,free)->(xdot[2],hold) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12;
-  a00=arg[0]? arg[0][1] : 0;
-  if (res[0]!=0) res[0][0]=a00;
-  a01=arg[4]? arg[4][0] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[1]? arg[1][0] : 0;
-  a04=arg[2]? arg[2][0] : 0;
-  a05=(a00/a04);
-  a05=(a03-a05);
-  a06=arg[3]? arg[3][0] : 0;
-  a07=arg[3]? arg[3][1] : 0;
-  a07=(a07-a06);
-  a08=arg[3]? arg[3][2] : 0;
-  a09=(a00/a08);
-  a09=casadi_sq(a09);
-  a09=(-a09);
-  a09=exp(a09);
-  a09=(a07*a09);
-  a09=(a06+a09);
-  a09=(a01*a09);
-  a10=arg[3]? arg[3][3] : 0;
-  a11=(a10*a00);
-  a09=(a09+a11);
-  a05=(a05-a09);
-  a05=(a02*a05);
-  a09=casadi_sq(a02);
-  a11=arg[2]? arg[2][1] : 0;
-  a11=(a11/a04);
-  a09=(a09*a11);
-  a12=1.;
-  a12=(a12-a02);
-  a09=(a09+a12);
-  a05=(a05/a09);
-  if (res[0]!=0) res[0][1]=a05;
-  a04=(a00/a04);
-  a03=(a03-a04);
-  a08=(a00/a08);
-  a08=casadi_sq(a08);
-  a08=(-a08);
-  a08=exp(a08);
-  a07=(a07*a08);
-  a06=(a06+a07);
-  a01=(a01*a06);
-  a10=(a10*a00);
-  a01=(a01+a10);
-  a03=(a03-a01);
-  a02=(a02*a03);
-  a02=(a02/a09);
-  a11=(a11*a02);
-  a03=(a03-a11);
-  if (res[1]!=0) res[1][0]=a03;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
+  a0=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=arg[4]? arg[4][0] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a3=arg[2]? arg[2][0] : 0;
+  a4=(a0/a3);
+  a4=(a2-a4);
+  a5=arg[3]? arg[3][0] : 0;
+  a4=(a4-a5);
+  a4=(a1*a4);
+  a6=casadi_sq(a1);
+  a7=arg[2]? arg[2][1] : 0;
+  a7=(a7/a3);
+  a6=(a6*a7);
+  a8=1.;
+  a8=(a8-a1);
+  a6=(a6+a8);
+  a4=(a4/a6);
+  if (res[0]!=0) res[0][1]=a4;
+  a0=(a0/a3);
+  a2=(a2-a0);
+  a2=(a2-a5);
+  a1=(a1*a2);
+  a1=(a1/a6);
+  a7=(a7*a1);
+  a2=(a2-a7);
+  if (res[1]!=0) res[1][0]=a2;
   return 0;
 }
 
@@ -1023,8 +999,8 @@ CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_friction_dynamics_name_in(c
     case 0: return "x";
     case 1: return "u";
     case 2: return "p";
-    case 3: return "fr";
-    case 4: return "s";
+    case 3: return "f";
+    case 4: return "free";
     default: return 0;
   }
 }
@@ -1044,7 +1020,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_friction_dynamics_spa
     case 0: return casadi_s1;
     case 1: return casadi_s0;
     case 2: return casadi_s1;
-    case 3: return casadi_s2;
+    case 3: return casadi_s0;
     case 4: return casadi_s0;
     default: return 0;
   }

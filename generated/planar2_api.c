@@ -132,12 +132,12 @@ int fopid_planar2_amplifier_gain(const double *p, double *K_A)
     return FOPID_OK;
 }
 
-int fopid_planar2_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold)
+int fopid_planar2_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold)
 {
-    const casadi_real *arg[5] = { x, u, p, fr, s };
+    const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[45];
+    casadi_real w[36];
     int i;
     if (fopid_planar2_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -192,12 +192,12 @@ int fopid_planar2_rk4_substep(const double *x, const double *u, const double *p,
     return FOPID_OK;
 }
 
-int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold)
+int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold)
 {
-    const casadi_real *arg[5] = { x, u, p, fr, s };
+    const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[46];
+    casadi_real w[37];
     int i;
     if (fopid_planar2_cs_friction_dynamics_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -290,6 +290,37 @@ int fopid_planar2_plant_step(const double *x, const double *u, const double *p,
 #define FOPID_FRICTION_TIME_TOL 1e-12
 #endif
 
+/* The friction law (docs/friction.md) at the velocities of x for the modes s: f_i = s_i (F_c + (F_s - F_c)
+ * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c), 0 on a stuck
+ * one (free_i = 0); then the generated friction_dynamics: xdot and the holding forces. */
+static int fopid_planar2_fr_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double *xdot, double *hold)
+{
+    double f[2], free[2];
+    int i, stuck = 0;
+    for (i = 0; i < 2; ++i) {
+        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i];
+        if (s[i] == 0.0) {
+            f[i] = 0.0;
+            free[i] = 0.0;
+            stuck = 1;
+        } else {
+            double r = v / fr[4 + i];
+            f[i] = s[i] * (dfs > 0.0 ? fc + dfs * exp(-r * r) : fc) + fr[6 + i] * v;
+            free[i] = 1.0;
+        }
+    }
+    if (!stuck) { /* every joint free: the model's own dynamics at the input u - f (cheaper, the same equation) */
+        double ue[2];
+        for (i = 0; i < 2; ++i) {
+            ue[i] = u[i] - f[i];
+            hold[i] = 0.0;
+        }
+        return fopid_planar2_state_derivative(x, ue, p, xdot);
+    }
+    return fopid_planar2_friction_dynamics(x, u, p, f, free, xdot, hold);
+}
+
 /* does joint i have Coulomb or static friction (modes and events only for those) */
 static int fopid_planar2_fr_sticky(const double *fr, int i)
 {
@@ -303,11 +334,11 @@ static int fopid_planar2_fr_rk4(const double *x, const double *k1, const double 
     double k2[4], k3[4], k4[4], xs[4], hold[2];
     int j, rc;
     for (j = 0; j < 4; ++j) xs[j] = x[j] + 0.5 * h * k1[j];
-    if ((rc = fopid_planar2_friction_dynamics(xs, u, p, fr, s, k2, hold))) return rc;
+    if ((rc = fopid_planar2_fr_eval(xs, u, p, fr, s, k2, hold))) return rc;
     for (j = 0; j < 4; ++j) xs[j] = x[j] + 0.5 * h * k2[j];
-    if ((rc = fopid_planar2_friction_dynamics(xs, u, p, fr, s, k3, hold))) return rc;
+    if ((rc = fopid_planar2_fr_eval(xs, u, p, fr, s, k3, hold))) return rc;
     for (j = 0; j < 4; ++j) xs[j] = x[j] + h * k3[j];
-    if ((rc = fopid_planar2_friction_dynamics(xs, u, p, fr, s, k4, hold))) return rc;
+    if ((rc = fopid_planar2_fr_eval(xs, u, p, fr, s, k4, hold))) return rc;
     for (j = 0; j < 4; ++j) xout[j] = x[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     for (j = 0; j < 2; ++j)
         if (s[j] == 0.0) {
@@ -331,7 +362,7 @@ static int fopid_planar2_fr_modes(const double *x, const double *u, const double
     for (it = 0; it <= 2; ++it) {
         int worst = -1;
         double excess = 0.0;
-        if ((rc = fopid_planar2_friction_dynamics(x, u, p, fr, s, k1, hold))) return rc;
+        if ((rc = fopid_planar2_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
         for (i = 0; i < 2; ++i)
             if (s[i] == 0.0 && fabs(hold[i]) - fr[2 + i] > excess) {
                 excess = fabs(hold[i]) - fr[2 + i];
@@ -343,39 +374,74 @@ static int fopid_planar2_fr_modes(const double *x, const double *u, const double
     return FOPID_OK;
 }
 
-/* an event at x (hold there): a sliding joint with friction at or past zero velocity, or a stuck joint
- * whose holding force exceeds F_s */
-static int fopid_planar2_fr_event(const double *x, const double *hold, const double *fr, const double *s)
+/* the event margin at x (hold there): the smallest over the joints with friction of s_i qd_i (sliding) and
+ * F_s,i - |hold_i| (stuck); *event: a sliding joint at or past zero velocity, or a stuck joint whose holding
+ * force exceeds F_s */
+static double fopid_planar2_fr_margin(const double *x, const double *hold, const double *fr, const double *s, int *event)
 {
+    double g = INFINITY;
     int i;
+    *event = 0;
     for (i = 0; i < 2; ++i) {
+        double gi;
         if (!fopid_planar2_fr_sticky(fr, i)) continue;
-        if (s[i] == 0.0 ? fabs(hold[i]) > fr[2 + i] : s[i] * x[2 + i] <= 0.0) return 1;
+        gi = s[i] == 0.0 ? fr[2 + i] - fabs(hold[i]) : s[i] * x[2 + i];
+        *event |= s[i] == 0.0 ? gi < 0.0 : gi <= 0.0;
+        if (gi < g) g = gi;
     }
-    return 0;
+    return g;
 }
 
 /* one substep of length h from x (k1, hold at x with the modes s; all updated to the end) */
 static int fopid_planar2_fr_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
-        double *hold, double h)
+        double *hold, double h, int *k1_valid)
 {
-    double xe[4], ke[4], he[2], xm[4], km[4], hm[2], rest = h;
+    double xe[4], ke[4], he[2] = { 0.0 }, xm[4], km[4], hm[2], rest = h;
     int events = 0, j, rc;
     while (rest > 0.0) {
+        /* every joint stuck: x, and so the holding forces, stay as they are to the end of the substep */
+        int moving = 0;
+        for (j = 0; j < 2; ++j) moving |= s[j] != 0.0;
+        if (!moving) return FOPID_OK;
+        int event, stuck = 0;
+        double g_hi;
+        for (j = 0; j < 2; ++j) stuck |= s[j] == 0.0;
+        if (!*k1_valid && (rc = fopid_planar2_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+        *k1_valid = 1;
         if ((rc = fopid_planar2_fr_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
-        if ((rc = fopid_planar2_friction_dynamics(xe, u, p, fr, s, ke, he))) return rc;
-        if (events < FOPID_FRICTION_MAX_EVENTS && fopid_planar2_fr_event(xe, he, fr, s)) {
-            double lo = 0.0, hi = rest;
-            int it;
+        /* the end's holding forces only when a joint is stuck (sliding joints' events need velocities) */
+        if (stuck && (rc = fopid_planar2_fr_eval(xe, u, p, fr, s, ke, he))) return rc;
+        g_hi = fopid_planar2_fr_margin(xe, he, fr, s, &event);
+        if (events < FOPID_FRICTION_MAX_EVENTS && event) {
+            /* the earliest event in (0, rest]: Illinois regula falsi on the margin (bisection when the
+             * margins give no secant), the bracket [lo, hi] kept with no event at lo and one at hi */
+            double lo = 0.0, hi = rest, g_lo = INFINITY;
+            int it, side = 0;
+            for (j = 0; j < 2; ++j) /* the margin at the substep's start: positive (no event there) */
+                if (fopid_planar2_fr_sticky(fr, j)) {
+                    const double gj = s[j] == 0.0 ? fr[2 + j] - fabs(hold[j]) : s[j] * x[2 + j];
+                    if (gj < g_lo) g_lo = gj;
+                }
             for (it = 0; it < FOPID_FRICTION_MAX_ITER && hi - lo > FOPID_FRICTION_TIME_TOL * h; ++it) {
-                const double mid = 0.5 * (lo + hi);
+                double mid = 0.5 * (lo + hi), g;
+                if (isfinite(g_lo) && g_lo > g_hi && it % 4 != 3) { /* every 4th: a bisection, so the bracket halves */
+                    mid = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+                    if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
+                }
                 if ((rc = fopid_planar2_fr_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
-                if ((rc = fopid_planar2_friction_dynamics(xm, u, p, fr, s, km, hm))) return rc;
-                if (fopid_planar2_fr_event(xm, hm, fr, s)) {
+                if ((rc = fopid_planar2_fr_eval(xm, u, p, fr, s, km, hm))) return rc;
+                g = fopid_planar2_fr_margin(xm, hm, fr, s, &event);
+                if (event) {
                     hi = mid;
+                    g_hi = g;
                     for (j = 0; j < 4; ++j) xe[j] = xm[j];
+                    if (side == -1) g_lo *= 0.5; /* Illinois: the end kept twice counts half */
+                    side = -1;
                 } else {
                     lo = mid;
+                    g_lo = g;
+                    if (side == 1) g_hi *= 0.5;
+                    side = 1;
                 }
             }
             /* at the event: a sliding joint that reached zero velocity is at rest, exactly */
@@ -387,8 +453,12 @@ static int fopid_planar2_fr_substep(double *x, const double *u, const double *p,
             ++events;
         } else {
             for (j = 0; j < 4; ++j) x[j] = xe[j];
-            for (j = 0; j < 4; ++j) k1[j] = ke[j];
-            for (j = 0; j < 2; ++j) hold[j] = he[j];
+            if (stuck) {
+                for (j = 0; j < 4; ++j) k1[j] = ke[j];
+                for (j = 0; j < 2; ++j) hold[j] = he[j];
+            } else {
+                *k1_valid = 0; /* evaluated at the next substep's start, if there is one */
+            }
             rest = 0.0;
         }
     }
@@ -402,7 +472,7 @@ int fopid_planar2_plant_step_friction(const double *x, const double *u, const do
         double period, int substeps, double *x_next)
 {
     double xa[4], k1[4], hold[2], s[2], h;
-    int k, j, rc, any = 0;
+    int k, j, rc, any = 0, k1_valid = 1;
     for (j = 0; j < 2; ++j) any |= fr[j] != 0.0 || fr[2 + j] != 0.0 || fr[6 + j] != 0.0;
     if (!any) return fopid_planar2_plant_step(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
@@ -410,7 +480,7 @@ int fopid_planar2_plant_step_friction(const double *x, const double *u, const do
     for (j = 0; j < 4; ++j) xa[j] = x[j];
     if ((rc = fopid_planar2_fr_modes(xa, u, p, fr, s, k1, hold))) return rc;
     for (k = 0; k < substeps; ++k)
-        if ((rc = fopid_planar2_fr_substep(xa, u, p, fr, s, k1, hold, h))) return rc;
+        if ((rc = fopid_planar2_fr_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 4; ++j)
         if (!isfinite(xa[j])) return FOPID_ENONFINITE;
     for (j = 0; j < 4; ++j) x_next[j] = xa[j];
@@ -582,6 +652,30 @@ int fopid_planar2_plant_step_inductance(const double *x, const double *u, const 
 #define FOPID_FRICTION_TIME_TOL 1e-12
 #endif
 
+/* The friction law (docs/friction.md) at the velocities of x for the modes s: f_i = s_i (F_c + (F_s - F_c)
+ * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c), 0 on a stuck
+ * one (free_i = 0); then the generated friction_dynamics: xdot and the holding forces. */
+static int fopid_planar2_fr_inductance_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double *xdot, double *hold)
+{
+    double f[2], free[2];
+    int i, stuck = 0;
+    for (i = 0; i < 2; ++i) {
+        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i];
+        if (s[i] == 0.0) {
+            f[i] = 0.0;
+            free[i] = 0.0;
+            stuck = 1;
+        } else {
+            double r = v / fr[4 + i];
+            f[i] = s[i] * (dfs > 0.0 ? fc + dfs * exp(-r * r) : fc) + fr[6 + i] * v;
+            free[i] = 1.0;
+        }
+    }
+    (void)stuck;
+    return fopid_planar2_friction_dynamics_inductance(x, u, p, f, free, xdot, hold);
+}
+
 /* does joint i have Coulomb or static friction (modes and events only for those) */
 static int fopid_planar2_fr_inductance_sticky(const double *fr, int i)
 {
@@ -595,11 +689,11 @@ static int fopid_planar2_fr_inductance_rk4(const double *x, const double *k1, co
     double k2[6], k3[6], k4[6], xs[6], hold[2];
     int j, rc;
     for (j = 0; j < 6; ++j) xs[j] = x[j] + 0.5 * h * k1[j];
-    if ((rc = fopid_planar2_friction_dynamics_inductance(xs, u, p, fr, s, k2, hold))) return rc;
+    if ((rc = fopid_planar2_fr_inductance_eval(xs, u, p, fr, s, k2, hold))) return rc;
     for (j = 0; j < 6; ++j) xs[j] = x[j] + 0.5 * h * k2[j];
-    if ((rc = fopid_planar2_friction_dynamics_inductance(xs, u, p, fr, s, k3, hold))) return rc;
+    if ((rc = fopid_planar2_fr_inductance_eval(xs, u, p, fr, s, k3, hold))) return rc;
     for (j = 0; j < 6; ++j) xs[j] = x[j] + h * k3[j];
-    if ((rc = fopid_planar2_friction_dynamics_inductance(xs, u, p, fr, s, k4, hold))) return rc;
+    if ((rc = fopid_planar2_fr_inductance_eval(xs, u, p, fr, s, k4, hold))) return rc;
     for (j = 0; j < 6; ++j) xout[j] = x[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     for (j = 0; j < 2; ++j)
         if (s[j] == 0.0) {
@@ -623,7 +717,7 @@ static int fopid_planar2_fr_inductance_modes(const double *x, const double *u, c
     for (it = 0; it <= 2; ++it) {
         int worst = -1;
         double excess = 0.0;
-        if ((rc = fopid_planar2_friction_dynamics_inductance(x, u, p, fr, s, k1, hold))) return rc;
+        if ((rc = fopid_planar2_fr_inductance_eval(x, u, p, fr, s, k1, hold))) return rc;
         for (i = 0; i < 2; ++i)
             if (s[i] == 0.0 && fabs(hold[i]) - fr[2 + i] > excess) {
                 excess = fabs(hold[i]) - fr[2 + i];
@@ -635,39 +729,70 @@ static int fopid_planar2_fr_inductance_modes(const double *x, const double *u, c
     return FOPID_OK;
 }
 
-/* an event at x (hold there): a sliding joint with friction at or past zero velocity, or a stuck joint
- * whose holding force exceeds F_s */
-static int fopid_planar2_fr_inductance_event(const double *x, const double *hold, const double *fr, const double *s)
+/* the event margin at x (hold there): the smallest over the joints with friction of s_i qd_i (sliding) and
+ * F_s,i - |hold_i| (stuck); *event: a sliding joint at or past zero velocity, or a stuck joint whose holding
+ * force exceeds F_s */
+static double fopid_planar2_fr_inductance_margin(const double *x, const double *hold, const double *fr, const double *s, int *event)
 {
+    double g = INFINITY;
     int i;
+    *event = 0;
     for (i = 0; i < 2; ++i) {
+        double gi;
         if (!fopid_planar2_fr_inductance_sticky(fr, i)) continue;
-        if (s[i] == 0.0 ? fabs(hold[i]) > fr[2 + i] : s[i] * x[2 + i] <= 0.0) return 1;
+        gi = s[i] == 0.0 ? fr[2 + i] - fabs(hold[i]) : s[i] * x[2 + i];
+        *event |= s[i] == 0.0 ? gi < 0.0 : gi <= 0.0;
+        if (gi < g) g = gi;
     }
-    return 0;
+    return g;
 }
 
 /* one substep of length h from x (k1, hold at x with the modes s; all updated to the end) */
 static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
-        double *hold, double h)
+        double *hold, double h, int *k1_valid)
 {
-    double xe[6], ke[6], he[2], xm[6], km[6], hm[2], rest = h;
+    double xe[6], ke[6], he[2] = { 0.0 }, xm[6], km[6], hm[2], rest = h;
     int events = 0, j, rc;
     while (rest > 0.0) {
+        int event, stuck = 0;
+        double g_hi;
+        for (j = 0; j < 2; ++j) stuck |= s[j] == 0.0;
+        if (!*k1_valid && (rc = fopid_planar2_fr_inductance_eval(x, u, p, fr, s, k1, hold))) return rc;
+        *k1_valid = 1;
         if ((rc = fopid_planar2_fr_inductance_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
-        if ((rc = fopid_planar2_friction_dynamics_inductance(xe, u, p, fr, s, ke, he))) return rc;
-        if (events < FOPID_FRICTION_MAX_EVENTS && fopid_planar2_fr_inductance_event(xe, he, fr, s)) {
-            double lo = 0.0, hi = rest;
-            int it;
+        /* the end's holding forces only when a joint is stuck (sliding joints' events need velocities) */
+        if (stuck && (rc = fopid_planar2_fr_inductance_eval(xe, u, p, fr, s, ke, he))) return rc;
+        g_hi = fopid_planar2_fr_inductance_margin(xe, he, fr, s, &event);
+        if (events < FOPID_FRICTION_MAX_EVENTS && event) {
+            /* the earliest event in (0, rest]: Illinois regula falsi on the margin (bisection when the
+             * margins give no secant), the bracket [lo, hi] kept with no event at lo and one at hi */
+            double lo = 0.0, hi = rest, g_lo = INFINITY;
+            int it, side = 0;
+            for (j = 0; j < 2; ++j) /* the margin at the substep's start: positive (no event there) */
+                if (fopid_planar2_fr_inductance_sticky(fr, j)) {
+                    const double gj = s[j] == 0.0 ? fr[2 + j] - fabs(hold[j]) : s[j] * x[2 + j];
+                    if (gj < g_lo) g_lo = gj;
+                }
             for (it = 0; it < FOPID_FRICTION_MAX_ITER && hi - lo > FOPID_FRICTION_TIME_TOL * h; ++it) {
-                const double mid = 0.5 * (lo + hi);
+                double mid = 0.5 * (lo + hi), g;
+                if (isfinite(g_lo) && g_lo > g_hi && it % 4 != 3) { /* every 4th: a bisection, so the bracket halves */
+                    mid = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+                    if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
+                }
                 if ((rc = fopid_planar2_fr_inductance_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
-                if ((rc = fopid_planar2_friction_dynamics_inductance(xm, u, p, fr, s, km, hm))) return rc;
-                if (fopid_planar2_fr_inductance_event(xm, hm, fr, s)) {
+                if ((rc = fopid_planar2_fr_inductance_eval(xm, u, p, fr, s, km, hm))) return rc;
+                g = fopid_planar2_fr_inductance_margin(xm, hm, fr, s, &event);
+                if (event) {
                     hi = mid;
+                    g_hi = g;
                     for (j = 0; j < 6; ++j) xe[j] = xm[j];
+                    if (side == -1) g_lo *= 0.5; /* Illinois: the end kept twice counts half */
+                    side = -1;
                 } else {
                     lo = mid;
+                    g_lo = g;
+                    if (side == 1) g_hi *= 0.5;
+                    side = 1;
                 }
             }
             /* at the event: a sliding joint that reached zero velocity is at rest, exactly */
@@ -679,8 +804,12 @@ static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const
             ++events;
         } else {
             for (j = 0; j < 6; ++j) x[j] = xe[j];
-            for (j = 0; j < 6; ++j) k1[j] = ke[j];
-            for (j = 0; j < 2; ++j) hold[j] = he[j];
+            if (stuck) {
+                for (j = 0; j < 6; ++j) k1[j] = ke[j];
+                for (j = 0; j < 2; ++j) hold[j] = he[j];
+            } else {
+                *k1_valid = 0; /* evaluated at the next substep's start, if there is one */
+            }
             rest = 0.0;
         }
     }
@@ -694,7 +823,7 @@ int fopid_planar2_plant_step_friction_inductance(const double *x, const double *
         double period, int substeps, double *x_next)
 {
     double xa[6], k1[6], hold[2], s[2], h;
-    int k, j, rc, any = 0;
+    int k, j, rc, any = 0, k1_valid = 1;
     for (j = 0; j < 2; ++j) any |= fr[j] != 0.0 || fr[2 + j] != 0.0 || fr[6 + j] != 0.0;
     if (!any) return fopid_planar2_plant_step_inductance(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
@@ -702,7 +831,7 @@ int fopid_planar2_plant_step_friction_inductance(const double *x, const double *
     for (j = 0; j < 6; ++j) xa[j] = x[j];
     if ((rc = fopid_planar2_fr_inductance_modes(xa, u, p, fr, s, k1, hold))) return rc;
     for (k = 0; k < substeps; ++k)
-        if ((rc = fopid_planar2_fr_inductance_substep(xa, u, p, fr, s, k1, hold, h))) return rc;
+        if ((rc = fopid_planar2_fr_inductance_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 6; ++j)
         if (!isfinite(xa[j])) return FOPID_ENONFINITE;
     for (j = 0; j < 6; ++j) x_next[j] = xa[j];

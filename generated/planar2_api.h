@@ -82,16 +82,16 @@ int fopid_planar2_gear_ratio(const double *p, double *n);
  */
 int fopid_planar2_amplifier_gain(const double *p, double *K_A);
 
-/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md.
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd); docs/friction.md.
  *   in  x[4]
  *   in  u[2]
  *   in  p[18]
- *   in  fr[8]
- *   in  s[2]
+ *   in  f[2]
+ *   in  free[2]
  *   out xdot[4]
  *   out hold[2]
  */
-int fopid_planar2_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+int fopid_planar2_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[4]
@@ -119,16 +119,16 @@ int fopid_planar2_state_jacobians(const double *x, const double *u, const double
  */
 int fopid_planar2_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
-/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd, i_a); docs/friction.md.
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd, i_a); docs/friction.md.
  *   in  x[6]
  *   in  u[2]
  *   in  p[18]
- *   in  fr[8]
- *   in  s[2]
+ *   in  f[2]
+ *   in  free[2]
  *   out xdot[6]
  *   out hold[2]
  */
-int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd, i_a).
  *   in  x[6]

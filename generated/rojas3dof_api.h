@@ -82,16 +82,16 @@ int fopid_rojas3dof_gear_ratio(const double *p, double *n);
  */
 int fopid_rojas3dof_amplifier_gain(const double *p, double *K_A);
 
-/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd); docs/friction.md.
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd); docs/friction.md.
  *   in  x[6]
  *   in  u[3]
  *   in  p[26]
- *   in  fr[12]
- *   in  s[3]
+ *   in  f[3]
+ *   in  free[3]
  *   out xdot[6]
  *   out hold[3]
  */
-int fopid_rojas3dof_friction_dynamics(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+int fopid_rojas3dof_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[6]
@@ -119,16 +119,16 @@ int fopid_rojas3dof_state_jacobians(const double *x, const double *u, const doub
  */
 int fopid_rojas3dof_rk4_substep(const double *x, const double *u, const double *p, const double *h, double *x_next);
 
-/* dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces [input units], x = (q, qd, i_a); docs/friction.md.
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd, i_a); docs/friction.md.
  *   in  x[9]
  *   in  u[3]
  *   in  p[26]
- *   in  fr[12]
- *   in  s[3]
+ *   in  f[3]
+ *   in  free[3]
  *   out xdot[9]
  *   out hold[3]
  */
-int fopid_rojas3dof_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *fr, const double *s, double *xdot, double *hold);
+int fopid_rojas3dof_friction_dynamics_inductance(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
 
 /* dx/dt = f(x, u), x = (q, qd, i_a).
  *   in  x[9]

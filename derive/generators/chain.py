@@ -192,24 +192,20 @@ class ChainKernels:
         return acc, di
 
     def friction_kernel(self, inductance: bool, sfx: str, label: str) -> Kernel:
-        """``friction_dynamics``: dx/dt with friction at the input for a given mode of each joint, and the
+        """``friction_dynamics``: dx/dt with a friction force f at the input and some joints stuck, and the
         force that holds each stuck joint (docs/friction.md).
 
-        Inputs: x, u, p, fr = (F_c, F_s, v_s, b_v), each n per-joint entries [input units; v_s in rad/s
-        or m/s], and s, per joint +1 / -1 (sliding in that direction) or 0 (stuck). The sliding friction
-        f_i = s_i (F_c + (F_s - F_c) exp(-(qd_i/v_s)^2)) + b_v qd_i acts as M qdd + P qd + d = u - f
-        (a torque gain_i f_i). Stuck joints (w_i = s_i^2 = 0) are constrained to qdd_i = 0: their rows
-        and columns of M are replaced by the identity, so the free joints obey M_FF qdd_F = rhs_F, and
-        the holding force is what the unconstrained equation leaves over, hold = scale (rhs - M qdd)
-        [input units]."""
+        Inputs: x, u, p, f (per joint the friction force [input units], M q'' + P q' + d = u - f, a torque
+        gain_i f_i; the plant step's C evaluates the friction law for it) and free (per joint 1: free,
+        0: stuck). Stuck joints are constrained to qdd_i = 0: their rows and columns of M are replaced by
+        the identity, so that the free joints obey M_FF qdd_F = rhs_F, and the holding force is what the
+        unconstrained equation leaves over, hold = scale (rhs - M qdd) [input units] (0 on free joints)."""
         n, Q, QD, U, p = self.n, self.Q, self.QD, self.U, self.p
-        fr, s = ca.SX.sym("fr", 4 * n), ca.SX.sym("s", n)
-        Fc, Fs, vs, bv = (fr[k * n:(k + 1) * n] for k in range(4))
-        f = s * (Fc + (Fs - Fc) * ca.exp(-(QD / vs) ** 2)) + bv * QD
+        f, w = ca.SX.sym("f", n), ca.SX.sym("w", n)
         if inductance:
             d, c = self.model.desc, self.conv
             nkm = ca.vertcat(*[c(j.motor.n * j.motor.K_m) for j in d.joints])
-            mech = ca.vertcat(*[c(m.n**2 * m.B_m + m.B_g + j.damping) for m, j in ((j.motor, j) for j in d.joints)])
+            mech = ca.vertcat(*[c(j.motor.n**2 * j.motor.B_m + j.motor.B_g + j.damping) for j in d.joints])
             drive = nkm * self.I - (self.rigid_bias + mech * QD)
             _, di = self.inductance_dynamics()
             x = ca.vertcat(Q, QD, self.I)
@@ -217,7 +213,6 @@ class ChainKernels:
             drive = self.gain * U - self.bias
             x = ca.vertcat(Q, QD)
         rhs = drive - self.gain * f
-        w = s * s
         M = self.M_total
         Mm = ca.SX(n, n)
         for i in range(n):
@@ -228,10 +223,10 @@ class ChainKernels:
         xdot = ca.vertcat(QD, qdd, di) if inductance else ca.vertcat(QD, qdd)
         xs = ca.SX.sym("x", x.shape[0])
         sub = lambda e: ca.substitute(e, x, xs)  # noqa: E731
-        return Kernel("friction_dynamics" + sfx, [("x", xs), ("u", U), ("p", p), ("fr", fr), ("s", s)],
+        return Kernel("friction_dynamics" + sfx, [("x", xs), ("u", U), ("p", p), ("f", f), ("free", w)],
                       [("xdot", sub(xdot)), ("hold", sub(hold))],
-                      f"dx/dt with friction for joint modes s (+1/-1 sliding, 0 stuck) and the holding forces "
-                      f"[input units], {label}; docs/friction.md.")
+                      f"dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the "
+                      f"holding forces of the stuck joints [input units], {label}; docs/friction.md.")
 
     def kernels(self) -> list[Kernel]:
         n, Q, QD, QDD, U, p = self.n, self.Q, self.QD, self.QDD, self.U, self.p

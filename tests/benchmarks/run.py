@@ -424,6 +424,46 @@ def bench_sweep() -> dict:
     return res
 
 
+#: The friction of the friction benchmark (rojas_fopd's three joints, V at the input): Coulomb and
+#: static friction of the size docs/friction.md calls typical of a geared joint, a Stribeck decay.
+BENCH_FRICTION = {"coulomb_v": [0.3, 0.4, 0.3], "static_v": [0.4, 0.5, 0.4], "stribeck_rad_s": 0.05}
+
+
+def bench_friction() -> dict:
+    """The batch kernel's period with friction and exact stiction against the frictionless kernel, both
+    timed in this run, interleaved (the fastest of 15 each): rojas_fopd with :data:`BENCH_FRICTION`, the
+    whole 3 s run (the joints stick once they settle) and its first 0.25 s (they move: the cost of
+    sliding friction, events and stiction while it matters)."""
+    from dataclasses import replace
+
+    from fopid.runtime.sim.config import load_experiment
+    from fopid.runtime.sim.friction import Friction
+    from fopid.runtime.sim.kernel import KernelRun
+
+    base = load_experiment(ROOT / "configs" / "rojas_fopd.toml")
+    fr = Friction.from_vector(base.model, base.model.friction_vector(**BENCH_FRICTION))
+    res = {}
+    for tag, ex in (("", base), ("_moving", replace(base, duration=0.25))):
+        plain, rough = KernelRun(ex), KernelRun(replace(ex, friction=fr))
+        plain.call()
+        rough.call()
+        t_plain, t_rough = [], []
+        for _ in range(15):
+            t_plain.append(_timed(plain.call))
+            t_rough.append(_timed(rough.call))
+        periods = ex.samples + 1
+        a, b = min(t_plain) / periods * 1e9, min(t_rough) / periods * 1e9
+        stuck = float((rough.result().qd == 0.0).mean())
+        res.update({f"closed_loop_kernel_period_frictionless{tag}_ns": a, f"closed_loop_kernel_period_friction{tag}_ns": b,
+                    f"closed_loop_friction{tag}_over_frictionless": b / a, f"closed_loop_friction{tag}_stuck_fraction": stuck})
+        print(f"batch kernel with friction, rojas_fopd {ex.duration:g} s ({ex.substeps} RK4 substeps per 1 ms period), "
+              f"{BENCH_FRICTION}:")
+        print(f"  frictionless   {a:10.1f} ns per period")
+        print(f"  with friction  {b:10.1f} ns per period ({b / a:.2f}x, goal <= 1.3x; joint samples at rest: "
+              f"{100 * stuck:.0f} %)")
+    return res
+
+
 def _baseline_run(over: dict) -> float:
     import tomllib
 
@@ -859,7 +899,7 @@ def bench_freq() -> dict:
     return res
 
 
-SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "fo": bench_fo, "closed_loop": bench_closed_loop, "tune": bench_tune,
+SECTIONS = {"manipulator": bench_manipulator, "models": bench_models, "sweep": bench_sweep, "friction": bench_friction, "fo": bench_fo, "closed_loop": bench_closed_loop, "tune": bench_tune,
             "export": bench_export, "lti": bench_lti, "freq": bench_freq, "identify": bench_identify}
 
 

@@ -131,7 +131,7 @@ def test_a_stuck_joint_is_held_while_the_others_move_and_breaks_away_when_the_ho
     assert (xs[:, 4] == 0.0).all() and (xs[:, 1] == 0.3).all() and abs(xs[-1, 5]) > 0.5
     holds = np.array([_hold_numpy(ARM, x, u, [1], 0.0)[0] for x in xs])
     for x, h in zip(xs[::30], holds[::30]):
-        _, hk = ARM.friction_dynamics(x, u, [np.sign(x[3]) or 1.0, 0.0, np.sign(x[5]) or 1.0], big)
+        _, hk = ARM.friction_dynamics(x, u, np.zeros(3), [1.0, 0.0, 1.0])  # joints 1 and 3 frictionless
         assert hk[1] == pytest.approx(h, rel=1e-9, abs=1e-12)
     a = np.abs(holds)
     assert a.max() > 1.5 * a[0]
