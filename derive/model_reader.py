@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from .generators import RESERVED_NAMES
 from .sources.model_file import (NAME, NAME_RULE, ChainDescription, ModelError, ModelFile, check_name, describe,
-                                 read_toml, schema_error)
+                                 friction_table, read_toml, schema_error)
 from .sources.urdf import chain_from_urdf
 
 __all__ = ["RESERVED_NAMES", "check_model_name", "load", "name_from"]
@@ -48,10 +48,13 @@ def load(path) -> ChainDescription:
     if mf.model.urdf is not None:
         if mf.joints:
             raise ModelError("joints: a model with model.urdf takes its joints from the URDF; remove [[joints]]")
-        return chain_from_urdf(path.parent / mf.model.urdf, mf, path)
-    if mf.motors:
-        raise ModelError("motors: only for model.urdf models; give each joint its [joints.motor]")
-    return describe(mf, str(path))
+        d = chain_from_urdf(path.parent / mf.model.urdf, mf, path)
+    else:
+        if mf.motors:
+            raise ModelError("motors: only for model.urdf models; give each joint its [joints.motor]")
+        d = describe(mf, str(path))
+    d.friction = friction_table(mf.friction, len(d.joints))
+    return d
 
 
 def name_from(path: Path) -> str:

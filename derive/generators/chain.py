@@ -301,11 +301,12 @@ DEFAULT_STRIBECK_RAD_S = 0.01
 
 
 def friction_defaults(d) -> dict[str, list]:
-    """Per friction key the model file's per-joint values (0, or None: static_v = coulomb_v, stribeck the
-    default)."""
+    """Per friction key the model file's per-joint values (:func:`~fopid.derive.sources.model_file.friction_table`;
+    not given: 0, and None for static_v (= coulomb_v) and stribeck_rad_s (the default))."""
     keys = ("coulomb_v", "static_v", "stribeck_rad_s", "viscous_v_s_per_rad")
     none = {"static_v", "stribeck_rad_s"}
-    return {k: [(getattr(j, "friction", None) or {}).get(k, None if k in none else 0.0) for j in d.joints] for k in keys}
+    table = getattr(d, "friction", None) or {}
+    return {k: [v if v is not None or k in none else 0.0 for v in table.get(k, [None] * len(d.joints))] for k in keys}
 
 
 def parameter_table(model: ChainModel) -> list[dict]:

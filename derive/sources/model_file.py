@@ -168,8 +168,22 @@ class ModelSection(_Strict):
     urdf: Annotated[str, Field(max_length=1000)] | None = None  # a URDF file, relative to the model file
 
 
+Number = Union[float, int]
+FrictionValue = Union[Number, Annotated[list[Number], Field(max_length=4 * MAX_JOINTS)]] | None
+
+
+class FrictionTable(_Strict):
+    """[friction] of a model file: the joints' default friction (docs/friction.md), per joint a list or one
+    number for every joint, in the model's input units; a config's [friction] overrides it."""
+    coulomb_v: FrictionValue = None
+    static_v: FrictionValue = None
+    stribeck_rad_s: FrictionValue = None
+    viscous_v_s_per_rad: FrictionValue = None
+
+
 class ModelFile(_Strict):
     model: ModelSection
+    friction: FrictionTable = FrictionTable()
     parameters: ParametersSection = ParametersSection()
     joints: Annotated[list[JointEntry], Field(max_length=4 * MAX_JOINTS)] = []
     motors: Annotated[dict[str, MotorEntry], Field(max_length=4 * MAX_JOINTS)] = {}  # URDF models: per joint name
@@ -335,6 +349,8 @@ class ChainDescription:
     joints: list[Joint]
     origin_file: str = ""
     notes: list[str] = field(default_factory=list)
+    #: The model file's [friction] per key: one value per joint (None: not given), see :func:`friction_table`.
+    friction: dict = field(default_factory=dict)
 
     @property
     def symbols(self) -> dict[str, sp.Symbol]:
@@ -755,6 +771,28 @@ def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
         return I + mass * ((d.T * d)[0] * sp.eye(3) - d * d.T)
 
     parent.link = Link(m, c, shifted(a.inertia, a.mass, a.com - c) + shifted(I2, m2, c2 - c))
+
+
+def friction_table(table: FrictionTable, n: int) -> dict[str, list]:
+    """The [friction] of a model file checked and expanded to one value per joint (None where not
+    given); a ModelError names the key (``friction.static_v[1]``, 0-based) of a list of the wrong
+    length, a negative value, a static_v below coulomb_v or a stribeck_rad_s <= 0."""
+    out = {}
+    for k in FrictionTable.model_fields:
+        v = getattr(table, k)
+        vals = [v] * n if v is None or not isinstance(v, list) else list(v)
+        if len(vals) != n:
+            raise ModelError(f"friction.{k}: expected {n} values (one per joint) or one number, got {len(vals)}")
+        for i, x in enumerate(vals):
+            if x is not None and (not math.isfinite(x) or (x <= 0 if k == "stribeck_rad_s" else x < 0)):
+                raise ModelError(f"friction.{k}[{i}]: {x!r} is out of range; allowed: "
+                                 f"{'> 0' if k == 'stribeck_rad_s' else '>= 0'}")
+        out[k] = [None if x is None else float(x) for x in vals]
+    for i, (c, s_) in enumerate(zip(out["coulomb_v"], out["static_v"])):
+        if s_ is not None and s_ < (c or 0.0):
+            raise ModelError(f"friction.static_v[{i}]: {s_!r} is below coulomb_v[{i}] = {c!r}; allowed: static_v >= "
+                             "coulomb_v")
+    return out
 
 
 def finish(d: ChainDescription) -> ChainDescription:

@@ -191,6 +191,7 @@ class Sweep:
             raise SweepError("sweep.vary: empty; give at least one [[sweep.vary]] with path and values, "
                              "low/high or normal")
         self.paths = [v.path for v in spec.vary]
+        self._fill_friction()
         if len(set(self.paths)) != len(self.paths):
             raise SweepError("sweep.vary: a path is varied twice")
         for i, v in enumerate(spec.vary):
@@ -222,6 +223,17 @@ class Sweep:
         self._run_name = (self.base.get("experiment") or {}).get("name")
         self.without_effect = self._without_effect()
         self.created = self.digest()
+
+    def _fill_friction(self) -> None:
+        """A varied ``friction.<key>[i]`` that the base config does not give starts from the base
+        experiment's values of that key (the model file's defaults; docs/friction.md)."""
+        for p in self.paths:
+            m = _PATH.match(p)
+            keys = m.group("keys").split(".") if m else []
+            if len(keys) == 2 and keys[0] == "friction" and m.group("index") is not None:
+                table = self.base.setdefault("friction", {})
+                if isinstance(table, dict) and keys[1] not in table and hasattr(self.base_ex.friction, keys[1]):
+                    table[keys[1]] = list(getattr(self.base_ex.friction, keys[1]))
 
     def _without_effect(self) -> list[str]:
         """Notes on varied controller keys that the base's controller law does not read (every run then

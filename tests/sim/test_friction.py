@@ -5,6 +5,7 @@ against numpy, the three loops bit for bit, and the config's errors."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -201,3 +202,41 @@ def test_bad_friction_names_the_key(friction, message):
     with pytest.raises(ConfigError) as err:
         parse_experiment({"experiment": {"name": "bad"}, "friction": friction})
     assert str(err.value).startswith(message), str(err.value)
+
+
+def test_a_sweep_varies_one_joints_friction(tmp_path):
+    import tomli_w
+
+    from fopid.runtime.sim.batch import run_batch
+    from fopid.runtime.sweep.runner import Sweep
+
+    (tmp_path / "base.toml").write_bytes(tomli_w.dumps(servo_config(controller={"Kp": 20.0})).encode())
+    (tmp_path / "sweep.toml").write_text('[sweep]\nbase = "base.toml"\n[[sweep.vary]]\npath = "friction.coulomb_v[0]"\n'
+                                         'values = [0.0, 0.3, 0.6]\n')
+    sw = Sweep(tmp_path / "sweep.toml")
+    exs = [sw.experiment(i) for i in range(sw.n_runs)]
+    assert [e.friction.coulomb_v for e in exs] == [(0.0,), (0.3,), (0.6,)]
+    assert [e.friction.static_v for e in exs] == [(0.0,), (0.3,), (0.6,)]  # static_v defaults to coulomb_v
+    res = run_batch(exs)
+    # more friction, more steady-state error of the P loop (it sticks further from r), within F_s/Kp
+    sse = [abs(res.run_metrics(i)["joints"][0]["steady_state_error_rad"]) for i in range(3)]
+    assert sse[0] < 1e-5 < sse[1] <= 0.3 / 20.0 + 1e-12 and sse[2] <= 0.6 / 20.0 + 1e-12
+
+
+def test_a_model_file_gives_friction_defaults_and_refuses_bad_ones(tmp_path):
+    from fopid.derive.generators.chain import friction_defaults
+    from fopid.derive.model_reader import load
+    from fopid.derive.sources.model_file import ModelError
+
+    src = (load.__globals__["Path"](__file__).resolve().parents[2] / "models" / "lino_servo.toml").read_text()
+    src = src.replace('name = "lino_servo"', 'name = "servo_fr"')
+    path = tmp_path / "servo_fr.toml"
+    path.write_text(src + "\n[friction]\ncoulomb_v = 0.2\nstatic_v = [0.3]\n")
+    assert friction_defaults(load(path)) == {"coulomb_v": [0.2], "static_v": [0.3], "stribeck_rad_s": [None],
+                                             "viscous_v_s_per_rad": [0.0]}
+    for table, message in (("static_v = 0.1\ncoulomb_v = 0.2", "friction.static_v[0]: 0.1 is below coulomb_v[0] = 0.2"),
+                           ("coulomb_v = [0.1, 0.2]", "friction.coulomb_v: expected 1 values"),
+                           ("stribeck_rad_s = -1", "friction.stribeck_rad_s[0]: -1 is out of range")):
+        path.write_text(src + "\n[friction]\n" + table + "\n")
+        with pytest.raises(ModelError, match=re.escape(message)):
+            load(path)
