@@ -77,6 +77,7 @@ nav:
   - Simulate:
       - Closed-loop experiments: simulate.md
       - Config files: configs.md
+      - Friction and stiction: friction.md
       - The main job: main-job.md
   - Design:
       - PI^ν rule, design to a specification: tuning.md
