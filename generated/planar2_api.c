@@ -288,28 +288,41 @@ int fopid_planar2_plant_step(const double *x, const double *u, const double *p,
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
 #define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 
 /* The friction law (docs/friction.md) at the velocities of x for the modes s: f_i = s_i (F_c + (F_s - F_c)
- * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c), 0 on a stuck
- * one (free_i = 0); then the generated friction_dynamics: xdot and the holding forces. */
-static int fopid_planar2_fr_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
-        double *xdot, double *hold)
+ * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c and where it
+ * counts: exp(-50) = 2e-22 of F_s - F_c is dropped), 0 on a stuck one (free_i = 0). Returns 1 if a joint
+ * is stuck; *constant: the force is constant in the velocity there (no viscous or Stribeck term). */
+static int fopid_planar2_fr_force(const double *x, const double *fr, const double *s, double *f, double *free, int *constant)
 {
-    double f[2], free[2];
     int i, stuck = 0;
+    *constant = 1;
     for (i = 0; i < 2; ++i) {
-        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i];
+        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i], bv = fr[6 + i];
         if (s[i] == 0.0) {
             f[i] = 0.0;
             free[i] = 0.0;
             stuck = 1;
         } else {
-            double r = v / fr[4 + i];
-            f[i] = s[i] * (dfs > 0.0 ? fc + dfs * exp(-r * r) : fc) + fr[6 + i] * v;
+            const double r = v / fr[4 + i], r2 = r * r;
+            const int stribeck = dfs > 0.0 && r2 < FOPID_FRICTION_STRIBECK_CUT;
+            f[i] = s[i] * (stribeck ? fc + dfs * exp(-r2) : fc) + bv * v;
             free[i] = 1.0;
+            *constant &= !stribeck && bv == 0.0;
         }
     }
+    return stuck;
+}
+
+/* xdot and the holding forces at x for the modes s: the generated friction_dynamics */
+static int fopid_planar2_fr_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double *xdot, double *hold)
+{
+    double f[2], free[2];
+    int i, constant;
+    const int stuck = fopid_planar2_fr_force(x, fr, s, f, free, &constant);
     if (!stuck) { /* every joint free: the model's own dynamics at the input u - f (cheaper, the same equation) */
         double ue[2];
         for (i = 0; i < 2; ++i) {
@@ -392,11 +405,24 @@ static double fopid_planar2_fr_margin(const double *x, const double *hold, const
     return g;
 }
 
+/* every joint free and sliding with a constant force (Coulomb friction, no viscous or Stribeck term at
+ * x): xout by the model's own RK4 substep of length h at the input u - f; 0 (nothing done) otherwise */
+static int fopid_planar2_fr_fused(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double h, double *xout, int *rc)
+{
+    double f[2], free[2], ue[2];
+    int j, constant;
+    if (fopid_planar2_fr_force(x, fr, s, f, free, &constant) || !constant) return 0;
+    for (j = 0; j < 2; ++j) ue[j] = u[j] - f[j];
+    *rc = fopid_planar2_rk4_substep(x, ue, p, &h, xout);
+    return 1;
+}
+
 /* one substep of length h from x (k1, hold at x with the modes s; all updated to the end) */
 static int fopid_planar2_fr_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
         double *hold, double h, int *k1_valid)
 {
-    double xe[4], ke[4], he[2] = { 0.0 }, xm[4], km[4], hm[2], rest = h;
+    double xe[4], ke[4], he[2] = { 0.0 }, xm[4], km[4], hm[2] = { 0.0 }, rest = h;
     int events = 0, j, rc;
     while (rest > 0.0) {
         /* every joint stuck: x, and so the holding forces, stay as they are to the end of the substep */
@@ -406,9 +432,14 @@ static int fopid_planar2_fr_substep(double *x, const double *u, const double *p,
         int event, stuck = 0;
         double g_hi;
         for (j = 0; j < 2; ++j) stuck |= s[j] == 0.0;
-        if (!*k1_valid && (rc = fopid_planar2_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
-        *k1_valid = 1;
-        if ((rc = fopid_planar2_fr_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
+        if (!stuck && fopid_planar2_fr_fused(x, u, p, fr, s, rest, xe, &rc)) {
+            if (rc) return rc;
+            *k1_valid = 0;
+        } else {
+            if (!*k1_valid && (rc = fopid_planar2_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+            *k1_valid = 1;
+            if ((rc = fopid_planar2_fr_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
+        }
         /* the end's holding forces only when a joint is stuck (sliding joints' events need velocities) */
         if (stuck && (rc = fopid_planar2_fr_eval(xe, u, p, fr, s, ke, he))) return rc;
         g_hi = fopid_planar2_fr_margin(xe, he, fr, s, &event);
@@ -417,6 +448,8 @@ static int fopid_planar2_fr_substep(double *x, const double *u, const double *p,
              * margins give no secant), the bracket [lo, hi] kept with no event at lo and one at hi */
             double lo = 0.0, hi = rest, g_lo = INFINITY;
             int it, side = 0;
+            if (!*k1_valid && (rc = fopid_planar2_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+            *k1_valid = 1;
             for (j = 0; j < 2; ++j) /* the margin at the substep's start: positive (no event there) */
                 if (fopid_planar2_fr_sticky(fr, j)) {
                     const double gj = s[j] == 0.0 ? fr[2 + j] - fabs(hold[j]) : s[j] * x[2 + j];
@@ -429,7 +462,7 @@ static int fopid_planar2_fr_substep(double *x, const double *u, const double *p,
                     if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
                 }
                 if ((rc = fopid_planar2_fr_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
-                if ((rc = fopid_planar2_fr_eval(xm, u, p, fr, s, km, hm))) return rc;
+                if (stuck && (rc = fopid_planar2_fr_eval(xm, u, p, fr, s, km, hm))) return rc;
                 g = fopid_planar2_fr_margin(xm, hm, fr, s, &event);
                 if (event) {
                     hi = mid;
@@ -650,29 +683,43 @@ int fopid_planar2_plant_step_inductance(const double *x, const double *u, const 
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
 #define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 
 /* The friction law (docs/friction.md) at the velocities of x for the modes s: f_i = s_i (F_c + (F_s - F_c)
- * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c), 0 on a stuck
- * one (free_i = 0); then the generated friction_dynamics: xdot and the holding forces. */
-static int fopid_planar2_fr_inductance_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
-        double *xdot, double *hold)
+ * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c and where it
+ * counts: exp(-50) = 2e-22 of F_s - F_c is dropped), 0 on a stuck one (free_i = 0). Returns 1 if a joint
+ * is stuck; *constant: the force is constant in the velocity there (no viscous or Stribeck term). */
+static int fopid_planar2_fr_inductance_force(const double *x, const double *fr, const double *s, double *f, double *free, int *constant)
 {
-    double f[2], free[2];
     int i, stuck = 0;
+    *constant = 1;
     for (i = 0; i < 2; ++i) {
-        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i];
+        const double v = x[2 + i], fc = fr[i], dfs = fr[2 + i] - fr[i], bv = fr[6 + i];
         if (s[i] == 0.0) {
             f[i] = 0.0;
             free[i] = 0.0;
             stuck = 1;
         } else {
-            double r = v / fr[4 + i];
-            f[i] = s[i] * (dfs > 0.0 ? fc + dfs * exp(-r * r) : fc) + fr[6 + i] * v;
+            const double r = v / fr[4 + i], r2 = r * r;
+            const int stribeck = dfs > 0.0 && r2 < FOPID_FRICTION_STRIBECK_CUT;
+            f[i] = s[i] * (stribeck ? fc + dfs * exp(-r2) : fc) + bv * v;
             free[i] = 1.0;
+            *constant &= !stribeck && bv == 0.0;
         }
     }
+    return stuck;
+}
+
+/* xdot and the holding forces at x for the modes s: the generated friction_dynamics */
+static int fopid_planar2_fr_inductance_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double *xdot, double *hold)
+{
+    double f[2], free[2];
+    int i, constant;
+    const int stuck = fopid_planar2_fr_inductance_force(x, fr, s, f, free, &constant);
     (void)stuck;
+    (void)i;
     return fopid_planar2_friction_dynamics_inductance(x, u, p, f, free, xdot, hold);
 }
 
@@ -751,7 +798,7 @@ static double fopid_planar2_fr_inductance_margin(const double *x, const double *
 static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
         double *hold, double h, int *k1_valid)
 {
-    double xe[6], ke[6], he[2] = { 0.0 }, xm[6], km[6], hm[2], rest = h;
+    double xe[6], ke[6], he[2] = { 0.0 }, xm[6], km[6], hm[2] = { 0.0 }, rest = h;
     int events = 0, j, rc;
     while (rest > 0.0) {
         int event, stuck = 0;
@@ -768,6 +815,8 @@ static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const
              * margins give no secant), the bracket [lo, hi] kept with no event at lo and one at hi */
             double lo = 0.0, hi = rest, g_lo = INFINITY;
             int it, side = 0;
+            if (!*k1_valid && (rc = fopid_planar2_fr_inductance_eval(x, u, p, fr, s, k1, hold))) return rc;
+            *k1_valid = 1;
             for (j = 0; j < 2; ++j) /* the margin at the substep's start: positive (no event there) */
                 if (fopid_planar2_fr_inductance_sticky(fr, j)) {
                     const double gj = s[j] == 0.0 ? fr[2 + j] - fabs(hold[j]) : s[j] * x[2 + j];
@@ -780,7 +829,7 @@ static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const
                     if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
                 }
                 if ((rc = fopid_planar2_fr_inductance_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
-                if ((rc = fopid_planar2_fr_inductance_eval(xm, u, p, fr, s, km, hm))) return rc;
+                if (stuck && (rc = fopid_planar2_fr_inductance_eval(xm, u, p, fr, s, km, hm))) return rc;
                 g = fopid_planar2_fr_inductance_margin(xm, hm, fr, s, &event);
                 if (event) {
                     hi = mid;
