@@ -38,6 +38,7 @@ def _main(argv, stack) -> int:
     ap.add_argument("--params", default=None, help=argparse.SUPPRESS)       # internal, with --export-plant
     ap.add_argument("--prefix", default="fopid_", help=argparse.SUPPRESS)   # internal, with --export-plant
     ap.add_argument("--bake", action="store_true", help=argparse.SUPPRESS)  # internal, with --export-plant
+    ap.add_argument("--friction", default=None, help=argparse.SUPPRESS)    # internal, with --export-plant
     args = ap.parse_args(argv)
     if args.export_plant is not None:
         from .generators.export_plant import plant_files
@@ -50,7 +51,8 @@ def _main(argv, stack) -> int:
             print("fopid derive: error: --export-plant needs --out and --params", file=sys.stderr)
             return 2
         try:
-            files = plant_files(ChainModel(load(args.export_plant)), json.loads(args.params), args.prefix, args.bake)
+            files = plant_files(ChainModel(load(args.export_plant)), json.loads(args.params), args.prefix, args.bake,
+                                None if args.friction is None else json.loads(args.friction))
         except (ModelError, ExpressionError, ValueError, TypeError) as exc:
             print(f"fopid derive: error: {exc}", file=sys.stderr)
             return 2

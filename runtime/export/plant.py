@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..export.controller import ExportError, check_out, check_request, load, write_folder
+from ..sim.friction import friction_of
 from ..sim.models import SHIPPED
 
 __all__ = ["REFERENCE_STEPS", "export_plant"]
@@ -43,7 +44,9 @@ def _reference(ex, seed: int = 1) -> dict:
     n = ex.n_joints
     xs = np.concatenate([rng.uniform(-1, 1, (REFERENCE_STEPS, n)), rng.uniform(-2, 2, (REFERENCE_STEPS, n))], axis=1)
     us = rng.uniform(-5, 5, (REFERENCE_STEPS, n))
-    out = np.array([m.plant_step(x, u, ex.period, ex.substeps, params=p) for x, u in zip(xs, us)])
+    fr = friction_of(ex)
+    fr = fr.vector() if fr.active else None
+    out = np.array([m.plant_step(x, u, ex.period, ex.substeps, params=p, friction=fr) for x, u in zip(xs, us)])
     return {"x": xs, "u": us, "x_next": out, "period": ex.period, "substeps": ex.substeps}
 
 
@@ -136,9 +139,11 @@ def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: b
         raise ExportError("experiment.inductance: the plant export covers the 2n-state model (no armature "
                           "inductance); set inductance = false")
     params = [float(v) for v in ex.model.parameters(**ex.params)]
+    friction = friction_of(ex)
     with tempfile.TemporaryDirectory(prefix=".fopid-plant.") as tmp:
         cmd = [sys.executable, "-m", "fopid.derive", "--export-plant", str(_model_file(ex)), "--params",
-               json.dumps(params), "--prefix", prefix, "--out", tmp] + (["--bake"] if bake_params else [])
+               json.dumps(params), "--prefix", prefix, "--out", tmp] + (["--bake"] if bake_params else []) \
+            + (["--friction", json.dumps(friction.vector().tolist())] if friction.active else [])
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode:
             raise ExportError(f"deriving the plant failed: {proc.stderr.strip()}")
@@ -156,7 +161,11 @@ def export_plant(config: Path, out: Path, prefix: str = "fopid_", bake_params: b
         "- C99 with CasADi's generated code: no allocation, work arrays on the stack, no global mutable state.\n\n"
         f"`make test` replays {REFERENCE_STEPS} plant steps recorded from fopid's generated plant step (seeded random "
         f"states and inputs; period {ex.period} s, {ex.substeps} substeps) to {tol:g} relative.\n"
-        "Parameters: " + ", ".join(f"{n} = {v!r}" for n, v in zip(ex.model.PARAMETER_NAMES, params)) + "\n")
+        "Parameters: " + ", ".join(f"{n} = {v!r}" for n, v in zip(ex.model.PARAMETER_NAMES, params)) + "\n"
+        + (f"\nFriction with exact stiction (docs/friction.md of fopid), per joint: coulomb_v = "
+           f"{list(friction.coulomb_v)}, static_v = {list(friction.static_v)}, stribeck_rad_s = "
+           f"{list(friction.stribeck_rad_s)}, viscous_v_s_per_rad = {list(friction.viscous_v_s_per_rad)}\n"
+           if friction.active else ""))
     # tested in a private folder: --out is written only once the harness passed (as export controller)
     with tempfile.TemporaryDirectory(prefix="fopid-plant-test-") as tmp:
         for name, text in files.items():

@@ -240,3 +240,20 @@ def test_a_model_file_gives_friction_defaults_and_refuses_bad_ones(tmp_path):
         path.write_text(src + "\n[friction]\n" + table + "\n")
         with pytest.raises(ModelError, match=re.escape(message)):
             load(path)
+
+
+@pytest.mark.parametrize("bake", [False, True])
+@pytest.mark.slow
+def test_the_exported_plant_steps_with_friction_as_fopid_does(tmp_path, bake):
+    import tomli_w
+
+    from fopid.runtime.export.plant import export_plant
+
+    cfg = servo_config(friction={"coulomb_v": 0.5, "static_v": 0.8, "stribeck_rad_s": 0.1,
+                                 "viscous_v_s_per_rad": 0.05})
+    (tmp_path / "fr.toml").write_bytes(tomli_w.dumps(cfg).encode())
+    r = export_plant(tmp_path / "fr.toml", tmp_path / "plant", prefix="hil_", bake_params=bake)
+    assert "PASS" in r["test"]  # 20 steps replayed against fopid's plant_step_friction
+    c = (tmp_path / "plant" / "hil_plant.c").read_text()
+    assert "HIL_PLANT_FRICTION" in c and "hil_plant_k_plant_step_friction" in c
+    assert "static_v = [0.8]" in (tmp_path / "plant" / "README.md").read_text()
