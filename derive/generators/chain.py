@@ -34,7 +34,8 @@ from .description import MODEL, Module
 from .loop import ROW_GROUPS, STOP_CODES
 from .manipulator import rk4
 
-__all__ = ["ChainKernels", "MODULE", "check_positive_definite", "files", "ldlt_solve", "parameter_table"]
+__all__ = ["ChainKernels", "DEFAULT_STRIBECK_RAD_S", "MODULE", "check_positive_definite", "files", "friction_defaults",
+           "ldlt_solve", "parameter_table"]
 
 
 def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:

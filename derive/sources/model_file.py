@@ -39,11 +39,11 @@ from . import physical
 from .expressions import CONSTANTS, FUNCTIONS, RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
 from .parameters import load_table
 
-__all__ = ["ChainDescription", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
+__all__ = ["ChainDescription", "FrictionTable", "FrictionValue", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
            "MAX_FILE_BYTES", "MAX_JOINTS", "MAX_PARAMETERS", "MAX_TEXT", "MAX_UNIT", "MOTOR_KEYS", "ModelError",
            "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "ModelParameter",
            "ParameterEntry", "ParametersSection", "RESERVED_PARAMETERS", "Text", "Unit", "Value", "Values",
-           "check_absolute", "check_name", "describe", "finish", "merge_fixed", "parameters_of", "physical_check",
+           "check_absolute", "check_name", "describe", "finish", "friction_table", "merge_fixed", "parameters_of", "physical_check",
            "read_toml", "rpy_matrix", "schema_error"]
 
 Value = Union[float, int, str]
@@ -340,6 +340,8 @@ class ChainDescription:
         The file it was read from ("" if none).
     notes : list of str
         Remarks of the reader (e.g. a URDF's rounded rotations).
+    friction : dict
+        The model file's [friction] per key, one value per joint (None: not given; :func:`friction_table`).
     """
     name: str
     description: str
@@ -349,7 +351,6 @@ class ChainDescription:
     joints: list[Joint]
     origin_file: str = ""
     notes: list[str] = field(default_factory=list)
-    #: The model file's [friction] per key: one value per joint (None: not given), see :func:`friction_table`.
     friction: dict = field(default_factory=dict)
 
     @property
@@ -774,9 +775,27 @@ def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
 
 
 def friction_table(table: FrictionTable, n: int) -> dict[str, list]:
-    """The [friction] of a model file checked and expanded to one value per joint (None where not
-    given); a ModelError names the key (``friction.static_v[1]``, 0-based) of a list of the wrong
-    length, a negative value, a static_v below coulomb_v or a stribeck_rad_s <= 0."""
+    """The [friction] of a model file checked and expanded to one value per joint.
+
+    Parameters
+    ----------
+    table : FrictionTable
+        The model file's [friction] table (values in the model's input units; stribeck_rad_s [rad/s]).
+    n : int
+        The model's moving joints.
+
+    Returns
+    -------
+    dict
+        Per key (coulomb_v, static_v, stribeck_rad_s, viscous_v_s_per_rad) a list of n values, None
+        where the file gives none.
+
+    Raises
+    ------
+    ModelError
+        Naming the key (``friction.static_v[1]``, 0-based) of a list of the wrong length, a negative
+        value, a static_v below coulomb_v or a stribeck_rad_s <= 0.
+    """
     out = {}
     for k in FrictionTable.model_fields:
         v = getattr(table, k)
