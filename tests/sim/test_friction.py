@@ -161,10 +161,11 @@ def test_a_p_loop_stops_within_its_dead_band_and_then_stays_exactly_still():
     assert abs(Kp * e) <= F_s and abs(e) > 1e-3  # held by static friction off the reference
 
 
-def test_the_three_loops_agree_bit_for_bit_with_friction():
+@pytest.mark.parametrize("inductance", [False, True])
+def test_the_three_loops_agree_bit_for_bit_with_friction(inductance):
     from fopid.runtime.sim.c_runtime import run_c
 
-    data = {"experiment": {"name": "frarm", "duration": 0.4, "period": H, "substeps": 2},
+    data = {"experiment": {"name": "frarm", "duration": 0.4, "period": H, "substeps": 2, "inductance": inductance},
             "reference": {"r": [0.3, 0.4, -0.2], "q0": [0.0, 0.1, 0.0]},
             "controller": {"family": "PID", "Kp": [20.0, 25.0, 30.0], "Ti": 0.5, "Td": 0.01},
             "io": {"ideal": False},
@@ -257,3 +258,22 @@ def test_the_exported_plant_steps_with_friction_as_fopid_does(tmp_path, bake):
     c = (tmp_path / "plant" / "hil_plant.c").read_text()
     assert "HIL_PLANT_FRICTION" in c and "hil_plant_k_plant_step_friction" in c
     assert "static_v = [0.8]" in (tmp_path / "plant" / "README.md").read_text()
+
+
+def test_with_inductance_the_held_joint_balances_the_input_in_volts():
+    # x = (q, qd, i_a): once the current settles (L/R of ms), a held joint's holding force is the
+    # voltage that balances it, u - d(q), as without inductance; below F_s nothing moves, above it does
+    assert ARM.HAS_INDUCTANCE
+    q0 = np.array([0.2, 0.6, -0.4])
+    u = np.array([0.3, 0.2, -0.25])
+    fr = ARM.friction_vector(coulomb_v=0.3, static_v=0.5)
+    x = np.r_[q0, np.zeros(6)]
+    for _ in range(300):
+        x = ARM.plant_step(x, u, H, 2, friction=fr, inductance=True)
+    assert (x[:6] == np.r_[q0, 0.0, 0.0, 0.0]).all()
+    _, hold = ARM.friction_dynamics(x, u, np.zeros(3), np.zeros(3), inductance=True)
+    np.testing.assert_allclose(hold, u - ARM.gravity_vector(q0), rtol=1e-9)
+    x = ARM.plant_step(x, [0.6, 0.0, 0.0], H, 2, friction=fr, inductance=True)  # joint 1 past F_s = 0.5 V ...
+    for _ in range(20):
+        x = ARM.plant_step(x, [0.6, 0.0, 0.0], H, 2, friction=fr, inductance=True)
+    assert x[3] > 0.0  # ... breaks away once its current has risen
