@@ -88,6 +88,17 @@ int fopid_arm6_amplifier_gain(const double *p, double *K_A);
  */
 int fopid_arm6_motor_inertia(const double *p, double *J);
 
+/* dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the holding forces of the stuck joints [input units], x = (q, qd); docs/friction.md.
+ *   in  x[12]
+ *   in  u[6]
+ *   in  p[10]
+ *   in  f[6]
+ *   in  free[6]
+ *   out xdot[12]
+ *   out hold[6]
+ */
+int fopid_arm6_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold);
+
 /* dx/dt = f(x, u), x = (q, qd).
  *   in  x[12]
  *   in  u[6]
@@ -137,6 +148,9 @@ int fopid_arm6_rk4_substep_drive(const double *x, const double *u, const double 
 
 int fopid_arm6_plant_step(const double *x, const double *u, const double *p,
         double period, int substeps, double *x_next);  /* 12 states */
+/* The plant step with friction fr[24] = (F_c, F_s, v_s, b_v) per joint; see api.c. */
+int fopid_arm6_plant_step_friction(const double *x, const double *u, const double *p,
+        const double *fr, double period, int substeps, double *x_next);
 /* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */
 int fopid_arm6_closed_loop_segment(const double *p, const double *ctrl_cfg, const double *io_cfg,
         const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,

@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -1454,8 +1456,311 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_motor_inertia_work_bytes(casadi_int *s
   return 0;
 }
 
-/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+/* fopid_planar2_cs_friction_dynamics:(x[4],u[2],p[18],f[2],free[2])->(xdot[4],hold[2]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[4]? arg[4][0] : 0;
+  a03=arg[2]? arg[2][12] : 0;
+  a04=arg[2]? arg[2][10] : 0;
+  a05=(a03*a04);
+  a06=arg[2]? arg[2][8] : 0;
+  a05=(a05*a06);
+  a07=arg[2]? arg[2][9] : 0;
+  a05=(a05/a07);
+  a08=arg[1]? arg[1][0] : 0;
+  a08=(a05*a08);
+  a09=arg[2]? arg[2][2] : 0;
+  a10=arg[2]? arg[2][4] : 0;
+  a11=arg[0]? arg[0][1] : 0;
+  a12=cos(a11);
+  a13=arg[0]? arg[0][0] : 0;
+  a14=cos(a13);
+  a15=arg[2]? arg[2][7] : 0;
+  a14=(a14*a15);
+  a16=(a12*a14);
+  a17=sin(a11);
+  a18=sin(a13);
+  a18=(a18*a15);
+  a19=arg[2]? arg[2][0] : 0;
+  a20=(a00*a19);
+  a20=(a00*a20);
+  a18=(a18-a20);
+  a20=(a17*a18);
+  a16=(a16-a20);
+  a16=(a10*a16);
+  a20=(a09*a16);
+  a21=arg[2]? arg[2][1] : 0;
+  a22=arg[2]? arg[2][3] : 0;
+  a23=(a22*a14);
+  a23=(a21*a23);
+  a23=(a20+a23);
+  a18=(a12*a18);
+  a14=(a17*a14);
+  a18=(a18+a14);
+  a14=(a00+a01);
+  a24=(a14*a09);
+  a14=(a14*a24);
+  a18=(a18-a14);
+  a18=(a10*a18);
+  a17=(a17*a18);
+  a16=(a12*a16);
+  a17=(a17+a16);
+  a17=(a19*a17);
+  a23=(a23+a17);
+  a17=arg[2]? arg[2][16] : 0;
+  a16=arg[2]? arg[2][14] : 0;
+  a18=casadi_sq(a06);
+  a16=(a16*a18);
+  a17=(a17+a16);
+  a16=arg[2]? arg[2][11] : 0;
+  a16=(a16*a04);
+  a16=(a16/a07);
+  a16=(a16*a18);
+  a17=(a17+a16);
+  a16=(a17*a00);
+  a23=(a23+a16);
+  a23=(a08-a23);
+  a16=arg[3]? arg[3][0] : 0;
+  a16=(a05*a16);
+  a23=(a23-a16);
+  a23=(a02*a23);
+  a14=arg[4]? arg[4][1] : 0;
+  a24=(a02*a14);
+  a25=arg[2]? arg[2][6] : 0;
+  a26=casadi_sq(a09);
+  a26=(a10*a26);
+  a25=(a25+a26);
+  a26=(a10*a09);
+  a27=(a12*a26);
+  a27=(a19*a27);
+  a27=(a25+a27);
+  a27=(a24*a27);
+  a28=casadi_sq(a14);
+  a29=arg[2]? arg[2][15] : 0;
+  a30=arg[2]? arg[2][13] : 0;
+  a30=(a30*a18);
+  a29=(a29+a30);
+  a30=(a25+a29);
+  a28=(a28*a30);
+  a18=1.;
+  a31=(a18-a14);
+  a28=(a28+a31);
+  a31=(a27/a28);
+  a32=arg[1]? arg[1][1] : 0;
+  a32=(a05*a32);
+  a33=(a17*a01);
+  a20=(a20+a33);
+  a20=(a32-a20);
+  a33=arg[3]? arg[3][1] : 0;
+  a05=(a05*a33);
+  a20=(a20-a05);
+  a20=(a14*a20);
+  a33=(a31*a20);
+  a23=(a23-a33);
+  a33=casadi_sq(a02);
+  a34=arg[2]? arg[2][5] : 0;
+  a35=casadi_sq(a21);
+  a35=(a22*a35);
+  a34=(a34+a35);
+  a12=(a12*a26);
+  a12=(a19*a12);
+  a35=(a25+a12);
+  a35=(a35+a12);
+  a12=casadi_sq(a19);
+  a12=(a10*a12);
+  a35=(a35+a12);
+  a35=(a34+a35);
+  a35=(a35+a29);
+  a35=(a33*a35);
+  a18=(a18-a02);
+  a35=(a35+a18);
+  a27=(a31*a27);
+  a35=(a35-a27);
+  a23=(a23/a35);
+  if (res[0]!=0) res[0][2]=a23;
+  a20=(a20/a28);
+  a31=(a31*a23);
+  a20=(a20-a31);
+  if (res[0]!=0) res[0][3]=a20;
+  a07=(a07/a03);
+  a07=(a07/a04);
+  a07=(a07/a06);
+  a06=cos(a11);
+  a04=cos(a13);
+  a04=(a04*a15);
+  a03=(a06*a04);
+  a11=sin(a11);
+  a13=sin(a13);
+  a13=(a13*a15);
+  a15=(a00*a19);
+  a15=(a00*a15);
+  a13=(a13-a15);
+  a15=(a11*a13);
+  a03=(a03-a15);
+  a03=(a10*a03);
+  a15=(a09*a03);
+  a22=(a22*a04);
+  a21=(a21*a22);
+  a21=(a15+a21);
+  a13=(a06*a13);
+  a04=(a11*a04);
+  a13=(a13+a04);
+  a04=(a00+a01);
+  a09=(a04*a09);
+  a04=(a04*a09);
+  a13=(a13-a04);
+  a10=(a10*a13);
+  a11=(a11*a10);
+  a03=(a06*a03);
+  a11=(a11+a03);
+  a11=(a19*a11);
+  a21=(a21+a11);
+  a00=(a17*a00);
+  a21=(a21+a00);
+  a08=(a08-a21);
+  a08=(a08-a16);
+  a16=(a06*a26);
+  a16=(a19*a16);
+  a21=(a25+a16);
+  a21=(a21+a16);
+  a21=(a21+a12);
+  a34=(a34+a21);
+  a34=(a34+a29);
+  a02=(a02*a08);
+  a06=(a06*a26);
+  a19=(a19*a06);
+  a25=(a25+a19);
+  a24=(a24*a25);
+  a19=(a24/a28);
+  a17=(a17*a01);
+  a15=(a15+a17);
+  a32=(a32-a15);
+  a32=(a32-a05);
+  a14=(a14*a32);
+  a05=(a19*a14);
+  a02=(a02-a05);
+  a33=(a33*a34);
+  a33=(a33+a18);
+  a24=(a19*a24);
+  a33=(a33-a24);
+  a02=(a02/a33);
+  a34=(a34*a02);
+  a14=(a14/a28);
+  a19=(a19*a02);
+  a14=(a14-a19);
+  a19=(a25*a14);
+  a34=(a34+a19);
+  a08=(a08-a34);
+  a08=(a07*a08);
+  if (res[1]!=0) res[1][0]=a08;
+  a25=(a25*a02);
+  a30=(a30*a14);
+  a25=(a25+a30);
+  a32=(a32-a25);
+  a07=(a07*a32);
+  if (res[1]!=0) res[1][1]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "f";
+    case 4: return "free";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_planar2_cs_state_derivative:(x[4],u[2],p[18])->(xdot[4]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -1570,7 +1875,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_checkout(void) {
@@ -1653,7 +1958,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_work_bytes(casadi_int
 }
 
 /* fopid_planar2_cs_state_jacobians:(x[4],u[2],p[18])->(A[16],B[8]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1901,7 +2206,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_checkout(void) {
@@ -1986,7 +2291,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_work_bytes(casadi_int 
 }
 
 /* fopid_planar2_cs_rk4_substep:(x[4],u[2],p[18],h)->(x_next[4]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2326,7 +2631,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_checkout(void) {
@@ -2410,8 +2715,330 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_work_bytes(casadi_int *sz_
   return 0;
 }
 
+/* fopid_planar2_cs_friction_dynamics_inductance:(x[6],u[2],p[18],f[2],free[2])->(xdot[6],hold[2]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36;
+  a00=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[4]? arg[4][0] : 0;
+  a03=arg[2]? arg[2][10] : 0;
+  a04=arg[2]? arg[2][8] : 0;
+  a05=(a03*a04);
+  a06=arg[0]? arg[0][4] : 0;
+  a07=(a05*a06);
+  a08=arg[2]? arg[2][2] : 0;
+  a09=arg[2]? arg[2][4] : 0;
+  a10=arg[0]? arg[0][1] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][0] : 0;
+  a13=cos(a12);
+  a14=arg[2]? arg[2][7] : 0;
+  a13=(a13*a14);
+  a15=(a11*a13);
+  a16=sin(a10);
+  a17=sin(a12);
+  a17=(a17*a14);
+  a18=arg[2]? arg[2][0] : 0;
+  a19=(a00*a18);
+  a19=(a00*a19);
+  a17=(a17-a19);
+  a19=(a16*a17);
+  a15=(a15-a19);
+  a15=(a09*a15);
+  a19=(a08*a15);
+  a20=arg[2]? arg[2][1] : 0;
+  a21=arg[2]? arg[2][3] : 0;
+  a22=(a21*a13);
+  a22=(a20*a22);
+  a22=(a19+a22);
+  a17=(a11*a17);
+  a13=(a16*a13);
+  a17=(a17+a13);
+  a13=(a00+a01);
+  a23=(a13*a08);
+  a13=(a13*a23);
+  a17=(a17-a13);
+  a17=(a09*a17);
+  a16=(a16*a17);
+  a15=(a11*a15);
+  a16=(a16+a15);
+  a16=(a18*a16);
+  a22=(a22+a16);
+  a16=arg[2]? arg[2][16] : 0;
+  a15=arg[2]? arg[2][14] : 0;
+  a17=casadi_sq(a04);
+  a15=(a15*a17);
+  a16=(a16+a15);
+  a15=(a16*a00);
+  a22=(a22+a15);
+  a07=(a07-a22);
+  a22=arg[2]? arg[2][12] : 0;
+  a15=(a22*a03);
+  a15=(a15*a04);
+  a13=arg[2]? arg[2][9] : 0;
+  a15=(a15/a13);
+  a23=arg[3]? arg[3][0] : 0;
+  a23=(a15*a23);
+  a07=(a07-a23);
+  a07=(a02*a07);
+  a24=arg[4]? arg[4][1] : 0;
+  a25=(a02*a24);
+  a26=arg[2]? arg[2][6] : 0;
+  a27=casadi_sq(a08);
+  a27=(a09*a27);
+  a26=(a26+a27);
+  a27=(a09*a08);
+  a28=(a11*a27);
+  a28=(a18*a28);
+  a28=(a26+a28);
+  a28=(a25*a28);
+  a29=casadi_sq(a24);
+  a30=arg[2]? arg[2][15] : 0;
+  a31=arg[2]? arg[2][13] : 0;
+  a31=(a31*a17);
+  a30=(a30+a31);
+  a31=(a26+a30);
+  a29=(a29*a31);
+  a17=1.;
+  a32=(a17-a24);
+  a29=(a29+a32);
+  a32=(a28/a29);
+  a33=arg[0]? arg[0][5] : 0;
+  a34=(a05*a33);
+  a35=(a16*a01);
+  a19=(a19+a35);
+  a34=(a34-a19);
+  a19=arg[3]? arg[3][1] : 0;
+  a15=(a15*a19);
+  a34=(a34-a15);
+  a34=(a24*a34);
+  a19=(a32*a34);
+  a07=(a07-a19);
+  a19=casadi_sq(a02);
+  a35=arg[2]? arg[2][5] : 0;
+  a36=casadi_sq(a20);
+  a36=(a21*a36);
+  a35=(a35+a36);
+  a11=(a11*a27);
+  a11=(a18*a11);
+  a36=(a26+a11);
+  a36=(a36+a11);
+  a11=casadi_sq(a18);
+  a11=(a09*a11);
+  a36=(a36+a11);
+  a36=(a35+a36);
+  a36=(a36+a30);
+  a36=(a19*a36);
+  a17=(a17-a02);
+  a36=(a36+a17);
+  a28=(a32*a28);
+  a36=(a36-a28);
+  a07=(a07/a36);
+  if (res[0]!=0) res[0][2]=a07;
+  a34=(a34/a29);
+  a32=(a32*a07);
+  a34=(a34-a32);
+  if (res[0]!=0) res[0][3]=a34;
+  a34=arg[1]? arg[1][0] : 0;
+  a34=(a22*a34);
+  a32=(a13*a06);
+  a34=(a34-a32);
+  a32=arg[2]? arg[2][11] : 0;
+  a07=(a32*a04);
+  a07=(a07*a00);
+  a34=(a34-a07);
+  a07=arg[2]? arg[2][17] : 0;
+  a34=(a34/a07);
+  if (res[0]!=0) res[0][4]=a34;
+  a34=arg[1]? arg[1][1] : 0;
+  a34=(a22*a34);
+  a36=(a13*a33);
+  a34=(a34-a36);
+  a32=(a32*a04);
+  a32=(a32*a01);
+  a34=(a34-a32);
+  a34=(a34/a07);
+  if (res[0]!=0) res[0][5]=a34;
+  a13=(a13/a22);
+  a13=(a13/a03);
+  a13=(a13/a04);
+  a06=(a05*a06);
+  a04=cos(a10);
+  a03=cos(a12);
+  a03=(a03*a14);
+  a22=(a04*a03);
+  a10=sin(a10);
+  a12=sin(a12);
+  a12=(a12*a14);
+  a14=(a00*a18);
+  a14=(a00*a14);
+  a12=(a12-a14);
+  a14=(a10*a12);
+  a22=(a22-a14);
+  a22=(a09*a22);
+  a14=(a08*a22);
+  a21=(a21*a03);
+  a20=(a20*a21);
+  a20=(a14+a20);
+  a12=(a04*a12);
+  a03=(a10*a03);
+  a12=(a12+a03);
+  a03=(a00+a01);
+  a08=(a03*a08);
+  a03=(a03*a08);
+  a12=(a12-a03);
+  a09=(a09*a12);
+  a10=(a10*a09);
+  a22=(a04*a22);
+  a10=(a10+a22);
+  a10=(a18*a10);
+  a20=(a20+a10);
+  a00=(a16*a00);
+  a20=(a20+a00);
+  a06=(a06-a20);
+  a06=(a06-a23);
+  a23=(a04*a27);
+  a23=(a18*a23);
+  a20=(a26+a23);
+  a20=(a20+a23);
+  a20=(a20+a11);
+  a35=(a35+a20);
+  a35=(a35+a30);
+  a02=(a02*a06);
+  a04=(a04*a27);
+  a18=(a18*a04);
+  a26=(a26+a18);
+  a25=(a25*a26);
+  a18=(a25/a29);
+  a05=(a05*a33);
+  a16=(a16*a01);
+  a14=(a14+a16);
+  a05=(a05-a14);
+  a05=(a05-a15);
+  a24=(a24*a05);
+  a15=(a18*a24);
+  a02=(a02-a15);
+  a19=(a19*a35);
+  a19=(a19+a17);
+  a25=(a18*a25);
+  a19=(a19-a25);
+  a02=(a02/a19);
+  a35=(a35*a02);
+  a24=(a24/a29);
+  a18=(a18*a02);
+  a24=(a24-a18);
+  a18=(a26*a24);
+  a35=(a35+a18);
+  a06=(a06-a35);
+  a06=(a13*a06);
+  if (res[1]!=0) res[1][0]=a06;
+  a26=(a26*a02);
+  a31=(a31*a24);
+  a26=(a26+a31);
+  a05=(a05-a26);
+  a13=(a13*a05);
+  if (res[1]!=0) res[1][1]=a13;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_planar2_cs_friction_dynamics_inductance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_inductance_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_planar2_cs_friction_dynamics_inductance_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_planar2_cs_friction_dynamics_inductance_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_inductance_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "f";
+    case 4: return "free";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_planar2_cs_friction_dynamics_inductance_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_inductance_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_planar2_cs_friction_dynamics_inductance_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_planar2_cs_friction_dynamics_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* fopid_planar2_cs_state_derivative_inductance:(x[6],u[2],p[18])->(xdot[6]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
@@ -2540,7 +3167,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_checkout(void) {
@@ -2623,7 +3250,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_work_bytes
 }
 
 /* fopid_planar2_cs_state_jacobians_inductance:(x[6],u[2],p[18])->(A[36],B[12]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2903,7 +3530,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_checkout(void) {
@@ -2988,7 +3615,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_jacobians_inductance_work_bytes(
 }
 
 /* fopid_planar2_cs_rk4_substep_inductance:(x[6],u[2],p[18],h)->(x_next[6]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3405,7 +4032,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_checkout(void) {
@@ -3490,7 +4117,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_work_bytes(casa
 }
 
 /* fopid_planar2_cs_state_derivative_drive:(x[8],u[2],p[31])->(xdot[8]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3712,7 +4339,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_checkout(void) {
@@ -3795,7 +4422,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_drive_work_bytes(casa
 }
 
 /* fopid_planar2_cs_rk4_substep_drive:(x[8],u[2],p[31],h)->(x_next[8]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4491,7 +5118,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_checkout(void) {
@@ -4576,7 +5203,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_drive_work_bytes(casadi_in
 }
 
 /* fopid_planar2_cs_state_derivative_inductance_drive:(x[10],u[2],p[31])->(xdot[10]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4851,7 +5478,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_checkout(void) {
@@ -4934,7 +5561,7 @@ CASADI_SYMBOL_EXPORT int fopid_planar2_cs_state_derivative_inductance_drive_work
 }
 
 /* fopid_planar2_cs_rk4_substep_inductance_drive:(x[10],u[2],p[31],h)->(x_next[10]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5854,7 +6481,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_planar2_cs_rk4_substep_inductance_drive_checkout(void) {

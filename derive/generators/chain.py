@@ -35,7 +35,8 @@ from .loop import ROW_GROUPS, STOP_CODES
 from .manipulator import rk4
 from . import drive as drive_kernels
 
-__all__ = ["ChainKernels", "MODULE", "check_positive_definite", "files", "ldlt_solve", "parameter_table"]
+__all__ = ["ChainKernels", "DEFAULT_STRIBECK_RAD_S", "MODULE", "check_positive_definite", "files", "friction_defaults",
+           "ldlt_solve", "parameter_table"]
 
 
 def ldlt_solve(M: ca.SX, b: ca.SX, tip_first: bool = True) -> ca.SX:
@@ -192,6 +193,43 @@ class ChainKernels:
         di = (KA * self.U - Ra * self.I - Kb * n_ * self.QD) / La
         return acc, di
 
+    def friction_kernel(self, inductance: bool, sfx: str, label: str) -> Kernel:
+        """``friction_dynamics``: dx/dt with a friction force f at the input and some joints stuck, and the
+        force that holds each stuck joint (docs/friction.md).
+
+        Inputs: x, u, p, f (per joint the friction force [input units], M q'' + P q' + d = u - f, a torque
+        gain_i f_i; the plant step's C evaluates the friction law for it) and free (per joint 1: free,
+        0: stuck). Stuck joints are constrained to qdd_i = 0: their rows and columns of M are replaced by
+        the identity, so that the free joints obey M_FF qdd_F = rhs_F, and the holding force is what the
+        unconstrained equation leaves over, hold = scale (rhs - M qdd) [input units] (0 on free joints)."""
+        n, Q, QD, U, p = self.n, self.Q, self.QD, self.U, self.p
+        f, w = ca.SX.sym("f", n), ca.SX.sym("w", n)
+        if inductance:
+            d, c = self.model.desc, self.conv
+            nkm = ca.vertcat(*[c(j.motor.n * j.motor.K_m) for j in d.joints])
+            mech = ca.vertcat(*[c(j.motor.n**2 * j.motor.B_m + j.motor.B_g + j.damping) for j in d.joints])
+            drive = nkm * self.I - (self.rigid_bias + mech * QD)
+            _, di = self.inductance_dynamics()
+            x = ca.vertcat(Q, QD, self.I)
+        else:
+            drive = self.gain * U - self.bias
+            x = ca.vertcat(Q, QD)
+        rhs = drive - self.gain * f
+        M = self.M_total
+        Mm = ca.SX(n, n)
+        for i in range(n):
+            for j in range(n):
+                Mm[i, j] = w[i] * w[j] * M[i, j] + ((1 - w[i]) if i == j else 0)
+        qdd = ldlt_solve(Mm, w * rhs)
+        hold = self.scale * (rhs - ca.mtimes(M, qdd))
+        xdot = ca.vertcat(QD, qdd, di) if inductance else ca.vertcat(QD, qdd)
+        xs = ca.SX.sym("x", x.shape[0])
+        sub = lambda e: ca.substitute(e, x, xs)  # noqa: E731
+        return Kernel("friction_dynamics" + sfx, [("x", xs), ("u", U), ("p", p), ("f", f), ("free", w)],
+                      [("xdot", sub(xdot)), ("hold", sub(hold))],
+                      f"dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the "
+                      f"holding forces of the stuck joints [input units], {label}; docs/friction.md.")
+
     def kernels(self) -> list[Kernel]:
         n, Q, QD, QDD, U, p = self.n, self.Q, self.QD, self.QDD, self.U, self.p
         volts = self.model.desc.has_motors
@@ -239,6 +277,7 @@ class ChainKernels:
             fun = ca.Function("f", [xs, U, p], [f_x])
             h = ca.SX.sym("h")
             out += [
+                self.friction_kernel(inductance, sfx, label),
                 Kernel("state_derivative" + sfx, [("x", xs), ("u", U), ("p", p)], [("xdot", f_x)],
                        f"dx/dt = f(x, u), {label}."),
                 Kernel("state_jacobians" + sfx, [("x", xs), ("u", U), ("p", p)],
@@ -260,6 +299,19 @@ def _symmetric(A: ca.SX) -> ca.SX:
             out[i, j] = A[i, j]
             out[j, i] = A[i, j]
     return out
+
+
+#: The Stribeck velocity [rad/s, m/s] when neither a config nor the model file gives one (docs/friction.md).
+DEFAULT_STRIBECK_RAD_S = 0.01
+
+
+def friction_defaults(d) -> dict[str, list]:
+    """Per friction key the model file's per-joint values (:func:`~fopid.derive.sources.model_file.friction_table`;
+    not given: 0, and None for static_v (= coulomb_v) and stribeck_rad_s (the default))."""
+    keys = ("coulomb_v", "static_v", "stribeck_rad_s", "viscous_v_s_per_rad")
+    none = {"static_v", "stribeck_rad_s"}
+    table = getattr(d, "friction", None) or {}
+    return {k: [v if v is not None or k in none else 0.0 for v in table.get(k, [None] * len(d.joints))] for k in keys}
 
 
 def parameter_table(model: ChainModel) -> list[dict]:
@@ -301,26 +353,34 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
     ks = ck.kernels()
     n = model.n
     rigid = [(2 * n, "")] + ([(3 * n, "_inductance")] if model.desc.has_inductance else [])
-    # the drive variants (generators/drive.py): two-inertia joints with backlash, the current limit
+    # the drive variants (generators/drive.py): two-inertia joints with backlash, the current limit (no
+    # friction there yet: runtime/sim/drive.py refuses the combination)
     drive = [(drive_kernels.n_states(n, ind), sfx + "_drive", ind) for (_, sfx), ind in zip(rigid, (False, True))]
     npar_drive = len(ck.params) + drive_kernels.drive_size(n)
-    plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, suffix=sfx).decode()
+    plant_c = "".join(MODULE.render("module/plant_step.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
+                                    friction=True).decode()
                       + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx,
-                               row_groups=ROW_GROUPS, n_params=len(ck.params), encoder_offset="").decode()
+                               row_groups=ROW_GROUPS, n_params=len(ck.params), encoder_offset="",
+                               friction=True).decode()
                       for nx, sfx in rigid)
     plant_c += "".join(
         MODULE.render("module/plant_step_drive.c.j2", module=module, nx=nx, nj=n, suffix=sfx, inductance=ind,
                       n_params=len(ck.params),
                       current_limit_field=drive_kernels.DRIVE_FIELDS.index("current_limit")).decode()
         + MODULE.render("chain/closed_loop.c.j2", module=module, nx=nx, nj=n, suffix=sfx, row_groups=ROW_GROUPS,
-                        n_params=npar_drive,
+                        n_params=npar_drive, friction=False,
                         encoder_offset=f"(p[{npar_drive - 1}] != 0.0 ? {nx - 2 * n} : 0)").decode()
         for nx, sfx, ind in drive)
-    variants = [(nx, sfx, len(ck.params)) for nx, sfx in rigid] + [(nx, sfx, npar_drive) for nx, sfx, _ in drive]
+    # (states, suffix, the loops' p: the model's parameters then the friction fr / the drive's, the plant step's p, friction)
+    variants = [(nx, sfx, len(ck.params) + 4 * n, len(ck.params), True) for nx, sfx in rigid] + \
+        [(nx, sfx, npar_drive, npar_drive, False) for nx, sfx, _ in drive]
     plant_h = '#include "controller_api.h"\n#include "servoio_api.h"\n#include "metrics_api.h"\n\n' + "".join(
         f"int fopid_{module}_plant_step{sfx}(const double *x, const double *u, const double *p,\n"
         f"        double period, int substeps, double *x_next);  /* {nx} states */\n"
-        f"/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */\n"
+        + (f"/* The plant step with friction fr[{4 * n}] = (F_c, F_s, v_s, b_v) per joint; see api.c. */\n"
+           f"int fopid_{module}_plant_step_friction{sfx}(const double *x, const double *u, const double *p,\n"
+           f"        const double *fr, double period, int substeps, double *x_next);\n" if fric else "")
+        + f"/* Samples k_first .. min(k_end, n_samples + 1) - 1 of a closed-loop run, from x (updated); see api.c. */\n"
         f"int fopid_{module}_closed_loop_segment{sfx}(const double *p, const double *ctrl_cfg, const double *io_cfg,\n"
         f"        const double *r, const double *lim_lo, const double *lim_hi, int io_cfg_len, double period, int substeps,\n"
         f"        long long k_first, long long k_end, long long n_samples, double *x, double *ctrl_state,\n"
@@ -335,7 +395,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
         f"        const double *io_cfg, const double *io_state0, const double *x0, const double *r, const double *lim_lo,\n"
         f"        const double *lim_hi, const double *t, int n_runs, int n_ctrl, int io_cfg_len, double period, int substeps,\n"
         f"        long long n_samples, double *ctrl_state, double *io_state, double *traj, double *status, double *metrics);\n"
-        for nx, sfx, _ in variants)
+        for nx, sfx, _, _, fric in variants)
     loops = [Binding("closed_loop" + sfx,
                      [{"name": "p", "size": npar}, {"name": "ctrl_cfg", "size": f"{n} * (Py_ssize_t)FOPID_CTRL_CFG_SIZE",
                                                     "trusted": True},
@@ -348,7 +408,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                      [scalar("io_cfg_len", "int", 1, "INT_MAX"), scalar("period", "double"),
                       scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS"), scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                      doc=f"One whole closed-loop run ({nx} states).", release_gil=True)
-             for nx, sfx, npar in variants]
+             for nx, sfx, npar, _, _ in variants]
     runs = "(Py_ssize_t)n_runs"
     loops += [Binding("closed_loop_batch" + sfx,
                       [{"name": "p", "size": f"{runs} * {npar}"},
@@ -371,12 +431,18 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                        scalar("n_samples", "long long", 0, "FOPID_MAX_SAMPLES")],
                       doc=f"n_runs whole closed-loop runs of n_ctrl controller configurations and their figures of merit "
                           f"({nx} states).", release_gil=True)
-              for nx, sfx, npar in variants]
+              for nx, sfx, npar, _, _ in variants]
     steps = [Binding("plant_step" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
-                                          {"name": "p", "size": npar}], [{"name": "x_next", "size": nx}],
+                                          {"name": "p", "size": npar_step}], [{"name": "x_next", "size": nx}],
                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
                      doc=f"State after one period by RK4 substeps ({nx} states).")
-             for nx, sfx, npar in variants]
+             for nx, sfx, _, npar_step, _ in variants]
+    steps += [Binding("plant_step_friction" + sfx, [{"name": "x", "size": nx}, {"name": "u", "size": n},
+                                                    {"name": "p", "size": len(ck.params)}, {"name": "fr", "size": 4 * n}],
+                      [{"name": "x_next", "size": nx}],
+                      [scalar("period", "double"), scalar("substeps", "int", 1, "FOPID_MAX_SUBSTEPS")],
+                      doc=f"State after one period with friction and exact stiction ({nx} states).")
+              for nx, sfx in rigid]
     d = model.desc
     header = (f"{d.name}: serial chain of {n} joints ({', '.join(j.name for j in d.joints)}), "
               f"{'geared DC motors, input in volts' if d.has_motors else 'torque-driven, input in N m'}.\n"
@@ -386,6 +452,7 @@ def files(model: ChainModel, module: str | None = None) -> dict[str, bytes]:
                           joints=[{"name": j.name, "kind": j.kind} for j in d.joints], n_joints=n,
                           input_unit="V" if d.has_motors else "N m", has_inductance=d.has_inductance,
                           drive_fields=drive_kernels.DRIVE_FIELDS,
+                          friction_defaults=friction_defaults(d), default_stribeck=DEFAULT_STRIBECK_RAD_S,
                           description=d.description, source=d.source, stop_codes=STOP_CODES)
 
 

@@ -42,6 +42,7 @@ from ..sim.controllers import (FAMILIES, FRACTIONAL, GAIN_BOUNDS, OPERATORS, Joi
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
 from ..sim.drive import DriveSpec, drive_spec, resolve
+from ..sim.friction import Friction
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.spec import CLAUSES, Specification
@@ -50,7 +51,8 @@ __all__ = ["MAX_JOINTS", "MAX_PATH", "MAX_NAME", "MAX_SAMPLES", "MAX_PLANT_SUBST
            "DEFAULT_SUBSTEPS", "MAX_SUBSTEPS", "ConfigError", "Num", "Gain", "Int", "SATURATION",
            "PerJoint", "NAME_PATTERN", "Name", "per_joint", "ExperimentSection", "ReferenceSection",
            "Band", "OperatorSection", "ControllerSection", "JointLimit", "IOSection",
-           "FaultSection", "GearSection", "MAX_BACKLASH", "SpecSection", "PLANT_UPPER", "plant_bounds", "schema_for", "Experiment",
+           "FaultSection", "FrictionSection", "GearSection", "MAX_BACKLASH", "SpecSection", "PLANT_UPPER", "plant_bounds",
+           "schema_for", "Experiment",
            "parse_experiment", "with_controller", "load_experiment"]
 
 #: Joints of a model, at most (the generated controller's limit).
@@ -235,6 +237,14 @@ class GearSection(_Section):
     contact_damping: PerJoint(Num(0, 1e12, unit="N m s/rad")) | None = None
 
 
+class FrictionSection(_Section):
+    """[friction] (docs/friction.md): per joint, or one number for every joint; None: the model file's."""
+    coulomb_v: PerJoint(Num(0, 1e4)) | None = None
+    static_v: PerJoint(Num(0, 1e4)) | None = None
+    stribeck_rad_s: PerJoint(Num(0, 1e3, lo_open=True, unit="rad/s")) | None = None
+    viscous_v_s_per_rad: PerJoint(Num(0, 1e6)) | None = None
+
+
 class FaultSection(_Section):
     kind: Literal[FAULT_KINDS]
     joint: Int(1, MAX_JOINTS)
@@ -251,7 +261,7 @@ SpecSection = create_model(
 
 
 _SECTIONS = dict(reference=ReferenceSection, controller=ControllerSection, io=IOSection, spec=SpecSection,
-                 gear=GearSection)
+                 gear=GearSection, friction=FrictionSection)
 
 
 #: The largest value a [plant] key may take (the model file gives the lower bound).
@@ -274,7 +284,8 @@ def schema_for(model) -> type[BaseModel]:
     sections = {"experiment": ExperimentSection, "plant": plant_section, **_SECTIONS}
     return create_model(f"ConfigFile_{model.MODEL_NAME}", __base__=_Section,
                         **{k: (sections[k], Field(default_factory=dict, validate_default=True))
-                           for k in ("experiment", "plant", "reference", "controller", "io", "spec", "gear")},
+                           for k in ("experiment", "plant", "reference", "controller", "io", "spec", "gear",
+                                     "friction")},
                         faults=(Annotated[list[FaultSection], Field(max_length=servoio.MAX_FAULTS)], []))
 
 
@@ -285,8 +296,8 @@ def _path(loc) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part.startswith(("function-", "list[", "literal[", "float", "int", "bool", "str", "nullable[")) \
-                or part in ("constrained-float", "constrained-int"):
+        elif part.startswith(("function-", "list[", "literal[", "nullable[")) \
+                or part in ("float", "int", "bool", "str", "constrained-float", "constrained-int"):
             continue  # pydantic's name of a union branch or a validator wrapper, not a key
         else:
             out += ("." if out else "") + part
@@ -309,7 +320,7 @@ def _message(err: dict) -> str:
     return f"{path}: {err['msg'][0].lower() + err['msg'][1:]}, got {echo(got)}"
 
 
-_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad)(?:\[(\d+)\])?[:\[ ]")
+_PER_JOINT_KEY = re.compile(r"^(reference\.(?:r|q0|qd0)|controller\.Kp|io\.joint_limits_rad|friction\.stribeck_rad_s)(?:\[(\d+)\])?[:\[ ]")
 
 
 def _joint_units(message: str, model) -> str:
@@ -380,6 +391,8 @@ class Experiment:
     #: The drive train (two-inertia joints with backlash, the current limit; runtime/sim/drive.py), or
     #: None: the rigid plant.
     drive: DriveSpec | None = None
+    #: The plant's friction (runtime/sim/friction.py); None: the model file's defaults.
+    friction: Friction | None = None
 
     @property
     def samples(self) -> int:
@@ -468,6 +481,11 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     except ValueError as exc:
         raise ConfigError(f"plant.{exc}".replace("plant.params.", "plant.")) from None
 
+    try:
+        friction = Friction.from_vector(model, model.friction_vector(**cfg.friction.model_dump()))
+    except ValueError as exc:
+        raise ConfigError(_joint_units(f"friction.{exc}", model)) from None
+
     faults = []
     for i, f in enumerate(cfg.faults):
         where = f"faults[{i}]"
@@ -498,13 +516,13 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
         encoder_counts_per_rev=io.encoder_counts_per_rev, delay=io.delay, noise_std_rad=io.noise_std_rad,
         seed=io.seed, faults=tuple(faults), encoder_side=io.encoder_side, amplifier_dead_zone_v=io.amplifier_dead_zone_v)
     try:
-        drive = drive_spec(model, cfg.gear, io, ex.inductance)
+        drive = drive_spec(model, cfg.gear, io, ex.inductance, friction.active)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     out = Experiment(ex.name or name, ex.description, ex.duration, ex.period, ex.substeps, ex.inductance, params,
                      tuple(cfg.reference.r), tuple(cfg.reference.q0), tuple(cfg.reference.qd0), joints, settings,
                      tuple((float(a), float(b)) for a, b in limits), model, spec, Specification(**cfg.spec.model_dump()),
-                     drive)
+                     drive, friction)
     try:
         resolve(out)  # the drive's checks at the config's parameters (a run checks its own again)
     except ValueError as exc:

@@ -35,8 +35,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..sim.friction import loop_parameters
+
 __all__ = ["DEFAULT_OMEGA_H", "DEFAULT_ZETA", "Drive", "DriveSpec", "NO_LIMIT", "drive_spec", "encoder_offset",
-           "initial_state", "plant_vector", "resolve", "rk4_stable", "variant"]
+           "initial_state", "loop_vector", "plant_vector", "resolve", "rk4_stable", "variant"]
 
 #: The current limit of "no limit" (the generated functions take finite numbers only): the largest double.
 NO_LIMIT = sys.float_info.max
@@ -246,6 +248,14 @@ def plant_vector(ex) -> np.ndarray:
     """The parameter vector the plant's generated functions take: the model's, then the drive's."""
     p = ex.model.parameters(**ex.params)
     return p if ex.drive is None else np.concatenate([p, resolve(ex).vector()])
+
+
+def loop_vector(ex) -> np.ndarray:
+    """The parameter vector of the closed-loop kernels: with a drive :func:`plant_vector`; without one
+    the model's parameters, then the friction fr (runtime/sim/friction.py; the drive variant has none)."""
+    if ex.drive is not None:
+        return plant_vector(ex)
+    return loop_parameters(ex, ex.model.parameters(**ex.params))
 
 
 def initial_state(ex) -> np.ndarray:

@@ -26,6 +26,7 @@ from fopid.generated.loop import STOP_MESSAGES, stop_message
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
 from ..sim.drive import encoder_offset, initial_state, plant_vector, variant
+from ..sim.friction import friction_of
 from ..sim.servo_io import ServoIO
 from ..sim.units import position_units
 
@@ -90,8 +91,15 @@ def run_python(ex: Experiment, controller=None) -> Run:
     lo = np.array([lim[0] for lim in ex.joint_limits])
     hi = np.array([lim[1] for lim in ex.joint_limits])
     jout = np.zeros(1)
-    # the generated plant step, called directly: its arguments are validated here, once
-    step = getattr(plant._ext(), "plant_step" + suffix)
+    # the generated plant step, called directly: its arguments are validated here, once. Without a drive
+    # the step with friction (the frictionless one when fr is 0); the drive variant has no friction
+    # (runtime/sim/drive.py refuses the combination)
+    if ex.drive is None:
+        rigid = getattr(plant._ext(), "plant_step_friction" + suffix)
+        fr = friction_of(ex).vector()
+        step = lambda x, u, p, h, s, xn: rigid(x, u, p, fr, h, s, xn)  # noqa: E731
+    else:
+        step = getattr(plant._ext(), "plant_step" + suffix)
     substeps = int(ex.substeps)
     stopped, last, bad = None, n, 0
     for k in range(n + 1):
