@@ -20,10 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["HUNTING_TAIL", "limit_cycle"]
+__all__ = ["HUNTING_COUNTS", "HUNTING_TAIL", "hunting_threshold_rad", "limit_cycle", "run_hunting"]
 
 #: The share of the run, at its end, in which hunting is measured.
 HUNTING_TAIL = 0.5
+#: The threshold of the reports: an oscillation of more than this many encoder counts at the joint
+#: (half peak-to-peak) is hunting; one or two counts are the encoder's quantization.
+HUNTING_COUNTS = 2
 
 
 def limit_cycle(t, e, threshold_rad: float, tail: float = HUNTING_TAIL) -> dict:
@@ -75,3 +78,31 @@ def limit_cycle(t, e, threshold_rad: float, tail: float = HUNTING_TAIL) -> dict:
     return {"limit_cycle_amplitude_rad": amplitude, "limit_cycle_period_s": period,
             "hunting": bool(period is not None and amplitude > threshold_rad),
             "window_s": float(tw[-1] - tw[0])}
+
+
+def hunting_threshold_rad(ex, counts: float = HUNTING_COUNTS) -> list[float]:
+    """Per joint, ``counts`` encoder counts at the joint [rad; m for a prismatic joint]: counts / (the
+    servo I/O's counts per joint radian, n counts_per_rev / 2 pi with the encoder on the motor shaft).
+
+    Raises
+    ------
+    ValueError
+        ``io.encoder_counts_per_rev`` = 0 (no encoder resolution to state a threshold in).
+    """
+    from ..sim.loop import make_io  # the I/O's own counts-per-radian rule (imported late: loop is heavy)
+
+    if ex.io.encoder_counts_per_rev <= 0:
+        raise ValueError("io.encoder_counts_per_rev: 0 gives hunting no threshold; allowed: >= 1 counts per revolution")
+    return [float(counts) / c for c in make_io(ex).count_scale]
+
+
+def run_hunting(run, threshold_rad=None) -> list[dict]:
+    """:func:`limit_cycle` of each joint of a run (e = r(t) - q), at :func:`hunting_threshold_rad` unless
+    ``threshold_rad`` (one value per joint) is given; each dict also holds its ``threshold_rad``."""
+    thr = hunting_threshold_rad(run.experiment) if threshold_rad is None else [float(v) for v in threshold_rad]
+    out = []
+    for j in range(run.q.shape[1]):
+        lc = limit_cycle(run.t, run.r[:, j] - run.q[:, j], thr[j])
+        lc["threshold_rad"] = thr[j]
+        out.append(lc)
+    return out

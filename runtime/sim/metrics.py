@@ -11,6 +11,8 @@ import numpy as np
 
 from fopid.generated import metrics as gm
 
+from ..sim.friction import friction_of
+from ..sim.hunting import hunting_threshold_rad, run_hunting
 from ..sim.spec import Specification, check
 
 __all__ = ["METRICS", "SETTLING_BAND", "TRACKING_METRICS", "step_metrics", "joint_step_metrics", "figures",
@@ -87,9 +89,27 @@ def run_metrics(run) -> dict:
     -------
     dict
         ``experiment``, ``samples``, ``stopped``, ``specification`` and ``joints`` (see :func:`measured`).
+        With friction in the plant (``[friction]``) each joint also has the hunting figures of
+        :func:`~fopid.runtime.sim.hunting.run_hunting`: ``limit_cycle_amplitude_rad``,
+        ``limit_cycle_period_s`` and ``hunting`` (None without an encoder resolution to judge it by);
+        a frictionless run's metrics.json is unchanged.
     """
     joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua, run.r)
+    if friction_of(run.experiment).active and run.t.size:
+        _add_hunting(run, joints)
     return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
+
+
+def _add_hunting(run, joints: list[dict]) -> None:
+    ex = run.experiment
+    try:
+        thr = hunting_threshold_rad(ex)
+    except ValueError:  # no encoder counts: the figures without a verdict
+        thr = None
+    for m, lc in zip(joints, run_hunting(run, thr if thr is not None else [1.0] * len(joints))):
+        m["limit_cycle_amplitude_rad"] = lc["limit_cycle_amplitude_rad"]
+        m["limit_cycle_period_s"] = lc["limit_cycle_period_s"]
+        m["hunting"] = lc["hunting"] if thr is not None else None
 
 
 def measured(ex, samples: int, stopped: str | None, joints: list[dict], bad_samples: int = 0) -> dict:
