@@ -11,6 +11,11 @@ quantization, worst joint [V]).
 The verdict of each pair (PD^alpha against PD, PI^lambda D^alpha against PID) is
 computed: the FO family "beats" the integer one iff both meet the specification and the
 FO objective is lower (ratio FO/IO < 1); the report says so either way.
+
+On a config with friction (``[friction]``, docs/friction.md) each tuned config, which keeps that
+friction, is also measured on the friction rig (runtime/sim/friction_rig.py: steady-state error,
+hunting, tracking of a trapezoid), and each pair gets the friction rig's verdicts: FO beats IO there
+iff its worst |e_ss| is smaller, its worst hunting amplitude no larger and its tracking RMS smaller.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from ..design.report import tune_spec
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
+from ..sim.friction_rig import friction_claims, friction_table, measure_friction_rig
 
 __all__ = ["PAIRS", "SHORT", "noise_sensitivity", "tuned_name", "compare_families"]
 
@@ -42,6 +48,13 @@ def noise_sensitivity(tuned_toml: Path, noise_std_rad: float, window_s: float = 
     run = run_python(ex)
     tail = run.t >= run.t[-1] - window_s
     return float(np.max(np.std(run.u[tail], axis=0)))
+
+
+def _has_friction(tuned_toml: Path) -> bool:
+    """Whether a tuned config's plant has friction (its own [friction], or its model file's)."""
+    from ..sim.friction import friction_of
+
+    return friction_of(parse_experiment(load_toml(tuned_toml, "config", DesignError), "friction", tuned_toml.parent)).active
 
 
 def tuned_name(config: Path, family: str) -> str:
@@ -121,6 +134,12 @@ def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_s
                                 f"{b['noise_sensitivity_v']:.3g} V", nratio,
                                 Criterion("noise sensitivity ratio FO / IO", "<", 1.0), note))
     result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims}
+    if rows and _has_friction(out / next(iter(rows)) / "tuned.toml"):
+        friction = {fam: measure_friction_rig(load_toml(out / fam / "tuned.toml", "config", DesignError), out / fam, fam)
+                    for fam in rows}
+        result["friction"] = {"families": friction, "verdicts": [
+            c for fo_f, io_f in PAIRS if fo_f in rows and io_f in rows
+            for c in friction_claims(fo_f, friction[fo_f], io_f, friction[io_f])]}
     write_json(out / "compare.json", result)
     write_text(out / "compare.md", "\n".join(_report(result)) + "\n")
     return result
@@ -148,4 +167,11 @@ def _report(result: dict) -> list[str]:
     lines += ["", f"Noise sensitivity: std of the command over the last second of the config's own step with "
               f"encoder noise sigma = {result['noise_std_rad']:g} rad added to the rig's quantization.", ""]
     lines += table(result["verdicts"])
+    if "friction" in result:
+        fr = result["friction"]
+        lines += ["", "## On the friction rig", "",
+                  "The config's `[friction]` (docs/friction.md): each tuned config's own step (e_ss: the mean error over "
+                  "the last 5 %; hunting over the last half of the run, a sustained cycle above 2 encoder counts at the "
+                  "joint) and the same step as a trapezoid (tracking RMS of r(t) - q).", ""]
+        lines += table(fr["verdicts"]) + [""] + friction_table(fr["families"])
     return lines
