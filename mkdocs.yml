@@ -81,6 +81,7 @@ nav:
       - Config files: configs.md
       - Gear backlash and the amplifier: backlash.md
       - Friction and stiction: friction.md
+      - The control law: controllers.md
       - The main job: main-job.md
   - Design:
       - PI^ν rule, design to a specification: tuning.md
