@@ -15,13 +15,15 @@ from ..sim.friction import friction_of
 from ..sim.hunting import hunting_threshold_rad, run_hunting
 from ..sim.spec import Specification, check
 
-__all__ = ["METRICS", "SETTLING_BAND", "TRACKING_METRICS", "step_metrics", "joint_step_metrics", "figures",
+__all__ = ["HUNTING_KEYS", "METRICS", "SETTLING_BAND", "TRACKING_METRICS", "step_metrics", "joint_step_metrics", "figures",
            "specification", "run_metrics", "measured"]
 
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
 #: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.generators.metrics`).
 METRICS = gm.METRICS
 SETTLING_BAND = gm.SETTLING_BAND
+#: The per-joint keys :func:`run_metrics` adds for a run with friction (runtime/sim/hunting.py).
+HUNTING_KEYS = ("limit_cycle_amplitude_rad", "limit_cycle_period_s", "hunting")
 #: The tracking figures (RMS and max of r - q over the run, r the reference of each sample), after the step's.
 TRACKING_METRICS = gm.TRACKING_METRICS
 
@@ -107,9 +109,9 @@ def _add_hunting(run, joints: list[dict]) -> None:
     except ValueError:  # no encoder counts: the figures without a verdict
         thr = None
     for m, lc in zip(joints, run_hunting(run, thr if thr is not None else [1.0] * len(joints))):
-        m["limit_cycle_amplitude_rad"] = lc["limit_cycle_amplitude_rad"]
-        m["limit_cycle_period_s"] = lc["limit_cycle_period_s"]
-        m["hunting"] = lc["hunting"] if thr is not None else None
+        m.update({k: lc[k] for k in HUNTING_KEYS})
+        if thr is None:
+            m["hunting"] = None
 
 
 def measured(ex, samples: int, stopped: str | None, joints: list[dict], bad_samples: int = 0) -> dict:

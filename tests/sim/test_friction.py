@@ -178,9 +178,13 @@ def test_the_three_loops_agree_bit_for_bit_with_friction(inductance):
         for k in ("q", "qd", "y", "u", "ua"):
             np.testing.assert_array_equal(getattr(x, k), getattr(y, k), err_msg=k)
     from fopid.runtime.sim.batch import run_batch
-    from fopid.runtime.sim.metrics import run_metrics
+    from fopid.runtime.sim.metrics import HUNTING_KEYS, run_metrics
 
-    assert run_batch([ex]).run_metrics(0) == run_metrics(b)
+    m = run_metrics(b)  # the batch keeps no samples: its figures are all but the hunting ones (of the samples)
+    for j in m["joints"]:
+        for k in HUNTING_KEYS:
+            j.pop(k)
+    assert run_batch([ex]).run_metrics(0) == m
 
 
 def test_zero_friction_is_the_frictionless_step_bit_for_bit():
