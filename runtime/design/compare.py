@@ -15,7 +15,8 @@ FO objective is lower (ratio FO/IO < 1); the report says so either way.
 On a config with friction (``[friction]``, docs/friction.md) each tuned config, which keeps that
 friction, is also measured on the friction rig (runtime/sim/friction_rig.py: steady-state error,
 hunting, tracking of a trapezoid), and each pair gets the friction rig's verdicts: FO beats IO there
-iff its worst |e_ss| is smaller, its worst hunting amplitude no larger and its tracking RMS smaller.
+iff its worst |e_ss| is smaller, its worst hunting amplitude no larger and its tracking RMS smaller;
+and the same with the friction feedforward on (friction_rig.feedforward_variant).
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ from ..design.report import tune_spec
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
-from ..sim.friction_rig import friction_claims, friction_table, measure_friction_rig
+from ..sim.friction_rig import feedforward_variant, friction_claims, friction_table, measure_friction_rig
 
 __all__ = ["PAIRS", "SHORT", "noise_sensitivity", "tuned_name", "compare_families"]
 
@@ -135,11 +136,14 @@ def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_s
                                 Criterion("noise sensitivity ratio FO / IO", "<", 1.0), note))
     result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims}
     if rows and _has_friction(out / next(iter(rows)) / "tuned.toml"):
-        friction = {fam: measure_friction_rig(load_toml(out / fam / "tuned.toml", "config", DesignError), out / fam, fam)
-                    for fam in rows}
-        result["friction"] = {"families": friction, "verdicts": [
+        docs = {fam: load_toml(out / fam / "tuned.toml", "config", DesignError) for fam in rows}
+        friction = {fam: measure_friction_rig(d, out / fam, fam) for fam, d in docs.items()}
+        # and each with the friction feedforward at the rig's own Coulomb friction (friction_rig.FEEDFORWARD)
+        ff = {fam: measure_friction_rig(feedforward_variant(d), out / fam, fam + "_ff") for fam, d in docs.items()}
+        result["friction"] = {"families": friction, "families_with_feedforward": ff, "verdicts": [
             c for fo_f, io_f in PAIRS if fo_f in rows and io_f in rows
-            for c in friction_claims(fo_f, friction[fo_f], io_f, friction[io_f])]}
+            for c in friction_claims(fo_f, friction[fo_f], io_f, friction[io_f])
+            + friction_claims(fo_f + " + FF", ff[fo_f], io_f + " + FF", ff[io_f])]}
     write_json(out / "compare.json", result)
     write_text(out / "compare.md", "\n".join(_report(result)) + "\n")
     return result
@@ -173,5 +177,8 @@ def _report(result: dict) -> list[str]:
                   "The config's `[friction]` (docs/friction.md): each tuned config's own step (e_ss: the mean error over "
                   "the last 5 %; hunting over the last half of the run, a sustained cycle above 2 encoder counts at the "
                   "joint) and the same step as a trapezoid (tracking RMS of r(t) - q).", ""]
-        lines += table(fr["verdicts"]) + [""] + friction_table(fr["families"])
+        lines += table(fr["verdicts"]) + [""] + friction_table(
+            {**fr["families"], **{f + " + FF": v for f, v in fr["families_with_feedforward"].items()}})
+        lines += ["", "+ FF: with `controller.friction_compensation` at the rig's own coulomb_v (fopid.runtime.sim."
+                  "friction_rig.FEEDFORWARD)."]
     return lines

@@ -26,7 +26,8 @@ from ..sim.metrics import run_metrics
 from ..sim.spec import PAPER_SPEC as SPEC
 from ..sim.plots import plot_run
 from ..sim.verdicts import Criterion, judge, table
-from ..sim.friction_rig import TRAPEZOID, friction_claims, friction_table, measure_friction_rig
+from ..sim.friction_rig import (FEEDFORWARD, TRAPEZOID, feedforward_variant, friction_claims, friction_table,
+                                measure_friction_rig)
 from ..sim.outputs import write_json
 
 __all__ = ["EXPERIMENTS", "FRICTION_CONFIGS", "FRICTION_PAIRS", "TUNED_CONFIGS", "friction_rig_claims", "rojas_claims",
@@ -192,15 +193,28 @@ def friction_rig_claims(m: dict) -> list[dict]:
                         f"{f['hunting_joints']}", f["hunting_joints"], Criterion("joints hunting", "<=", 0)))
     for fo, io in FRICTION_PAIRS:
         claims += friction_claims(FRICTION_CONFIGS[fo], fr[fo], FRICTION_CONFIGS[io], fr[io])
+    ff = m.get("friction_ff", {})
+    for name, label in FRICTION_CONFIGS.items():
+        if name in ff:
+            a, b = ff[name]["worst_abs_e_ss_rad"], fr[name]["worst_abs_e_ss_rad"]
+            claims.append(judge(f"The friction feedforward (controller.friction_compensation) reduces {label}'s "
+                                "steady-state error on the friction rig",
+                                f"worst |e_ss| with it {_fmt(a)} rad, without {_fmt(b)} rad",
+                                None if a is None or b is None else a - b,
+                                Criterion("worst |e_ss| with - without", "<", 0.0, "rad")))
+    for fo, io in FRICTION_PAIRS:
+        if fo in ff and io in ff:
+            claims += friction_claims(FRICTION_CONFIGS[fo] + " + FF", ff[fo], FRICTION_CONFIGS[io] + " + FF", ff[io])
     return claims
 
 
 def _friction_rig(out: Path) -> dict:
-    """Each friction config measured (runtime/sim/friction_rig.py) and its own run's folder written."""
+    """Each friction config measured (runtime/sim/friction_rig.py) and its own run's folder written;
+    and each with the friction feedforward (:func:`~fopid.runtime.sim.friction_rig.feedforward_variant`)."""
     from ..sim.kernel import run_kernel
     from ..sim.tomlfile import load_toml
 
-    res = {}
+    res, ff = {}, {}
     for name in tqdm(FRICTION_CONFIGS, desc="friction rig"):
         path = _config(name)
         run = run_kernel(load_experiment(path))  # bit for bit run_python's (tests/sim/test_friction.py)
@@ -209,8 +223,10 @@ def _friction_rig(out: Path) -> dict:
         metrics = run_metrics(run)
         write_json(folder / "metrics.json", metrics)
         plot_run(run, folder)
-        res[name] = {**measure_friction_rig(load_toml(path, "config"), path.parent, name), "metrics": metrics}
-    return res
+        data = load_toml(path, "config")
+        res[name] = {**measure_friction_rig(data, path.parent, name), "metrics": metrics}
+        ff[name] = measure_friction_rig(feedforward_variant(data), path.parent, name + "_ff")
+    return res, ff
 
 
 def _tuned_check(name: str) -> dict:
@@ -286,7 +302,7 @@ def reproduce(out: Path) -> int:
         "tuned_gains": {name: _gains_text(runs[name].experiment) for name in TUNED_CONFIGS},
     }
     claims = rojas_claims(m)
-    m["friction"] = _friction_rig(out)
+    m["friction"], m["friction_ff"] = _friction_rig(out)
     fclaims = friction_rig_claims(m)
 
     lines = ["# Reproduction: Rojas-Moreno & Jara-Sandoval, FOPD / FOPID control of a 3-DOF manipulator", "",
@@ -313,17 +329,18 @@ def reproduce(out: Path) -> int:
         if runs[name].stopped:
             lines.append(f"\nStopped early: {runs[name].stopped}")
         lines += ["", f"![{name}]({name}/positions_voltages.png)", ""]
-    lines += _friction_section(m["friction"], fclaims)
+    lines += _friction_section(m["friction"], m["friction_ff"], fclaims)
     write_text(out / "report.md", "\n".join(lines) + "\n")
     write_json(out / "summary.json", {"claims": claims, "c_runtime_max_abs_dq_rad": agreement, "metrics": metrics,
-                                      "friction": {"claims": fclaims, "configs": m["friction"]}})
+                                      "friction": {"claims": fclaims, "configs": m["friction"],
+                                                   "configs_with_feedforward": m["friction_ff"]}})
     print(f"wrote {out / 'report.md'} and {out / 'summary.json'}")
     for c in claims + fclaims:
         print(f"  [{c['verdict']}] {c['claim']}")
     return 0
 
 
-def _friction_section(fr: dict, fclaims: list[dict]) -> list[str]:
+def _friction_section(fr: dict, ff: dict, fclaims: list[dict]) -> list[str]:
     lines = ["## On a rig with friction", "",
              "The shipped controllers on the same rig with Coulomb and static friction of a size typical for the paper's "
              "motor and gear class (" + ", ".join(f"`configs/{n}.toml`" for n in FRICTION_CONFIGS) + "; the values and "
@@ -332,6 +349,9 @@ def _friction_section(fr: dict, fclaims: list[dict]) -> list[str]:
              "last half (a sustained cycle above 2 encoder counts at the joint), tracking on the same step as a "
              f"trapezoid (v_max {TRAPEZOID['v_max']:g} rad/s, a_max {TRAPEZOID['a_max']:g} rad/s^2).", ""]
     lines += table(fclaims)
-    lines += ["", *friction_table({n: fr[n] for n in FRICTION_CONFIGS}), ""]
+    lines += ["", *friction_table({**{FRICTION_CONFIGS[n]: fr[n] for n in FRICTION_CONFIGS},
+                                   **{FRICTION_CONFIGS[n] + " + FF": ff[n] for n in FRICTION_CONFIGS}}), "",
+              "+ FF: with `controller.friction_compensation` at the rig's own coulomb_v, velocity_rad_s = "
+              f"{FEEDFORWARD['velocity_rad_s']:g}, error_time_s = {FEEDFORWARD['error_time_s']:g} (docs/controllers.md).", ""]
     lines += [f"![{n}]({n}/positions_voltages.png)" for n in FRICTION_CONFIGS]
     return lines + [""]

@@ -28,11 +28,29 @@ from ..sim.kernel import run_kernel
 from ..sim.metrics import run_metrics
 from ..sim.verdicts import Criterion, all_of, judge
 
-__all__ = ["TRAPEZOID", "trapezoid_variant", "measure_friction_rig", "friction_claims", "friction_table"]
+__all__ = ["FEEDFORWARD", "TRAPEZOID", "feedforward_variant", "trapezoid_variant", "measure_friction_rig", "friction_claims", "friction_table"]
 
 #: The trapezoid of the tracking figures: per joint v_max [rad/s] and a_max [rad/s^2] (for the rojas
 #: steps of 0.5 rad: 0.2 s of acceleration, 0.3 s at 1 rad/s, 0.2 s of deceleration).
 TRAPEZOID = {"kind": "trapezoid", "v_max": 1.0, "a_max": 5.0}
+
+
+#: The friction feedforward of the "+ FF" variants (docs/controllers.md, "Friction compensation"), with
+#: the rig's own F_c (a perfectly identified Coulomb friction): v_eps = 0.01 rad/s and tau_e = 0.01 s,
+#: so that the tanh of e/(v_eps tau_e) is 1e-4 rad wide, four encoder counts of the rojas joints.
+FEEDFORWARD = {"velocity_rad_s": 0.01, "error_time_s": 0.01}
+
+
+def feedforward_variant(data: dict) -> dict:
+    """A copy of ``data`` whose controller compensates the config's ``[friction] coulomb_v`` by
+    :data:`FEEDFORWARD` (``controller.friction_compensation``)."""
+    out = copy.deepcopy(data)
+    fc = out.get("friction", {}).get("coulomb_v")
+    if fc is None:
+        raise ValueError("friction.coulomb_v: the feedforward variant needs the config's Coulomb friction")
+    out.setdefault("controller", {})["friction_compensation"] = {"coulomb_v": fc, **FEEDFORWARD}
+    out.setdefault("experiment", {})["name"] = out.get("experiment", {}).get("name", "experiment") + "_ff"
+    return out
 
 
 def trapezoid_variant(data: dict) -> dict:

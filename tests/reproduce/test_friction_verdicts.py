@@ -109,6 +109,15 @@ def test_rojas_friction_rows_follow_their_measurements():
     m["friction"]["rojas_fopd_friction"]["hunting_joints"] = 1  # the FOPD (no integral) row flips alone
     v = holds(reproduce_rojas.friction_rig_claims(m))
     assert not v[3] and sum(v) == len(v) - 1
+    # with the feedforward: a row per config (smaller |e_ss| with it than without) and the pair's four
+    m["friction"]["rojas_fopd_friction"]["hunting_joints"] = 0
+    m["friction_ff"] = {n: figures(e_ss=0.5e-4) for n in reproduce_rojas.FRICTION_CONFIGS}
+    m["friction_ff"]["rojas_pid_friction"] = figures(e_ss=0.9e-4, amp=1e-4, hunting_joints=1, track=2e-3)
+    v = holds(reproduce_rojas.friction_rig_claims(m))
+    assert len(v) == 8 + 3 + 4 and all(v)
+    m["friction_ff"]["rojas_fopd_friction"] = figures(e_ss=1e-4)  # no better than without: that row flips
+    v = holds(reproduce_rojas.friction_rig_claims(m))
+    assert not v[8] and sum(v) == len(v) - 1
 
 
 # --- the physics -------------------------------------------------------------------------------
