@@ -80,6 +80,7 @@ nav:
       - Closed-loop experiments: simulate.md
       - Config files: configs.md
       - Gear backlash and the amplifier: backlash.md
+      - Friction and stiction: friction.md
       - The control law: controllers.md
       - The main job: main-job.md
   - Design:

@@ -128,6 +128,21 @@ int fopid_lino_servo_motor_inertia(const double *p, double *J)
     return FOPID_OK;
 }
 
+int fopid_lino_servo_friction_dynamics(const double *x, const double *u, const double *p, const double *f, const double *free, double *xdot, double *hold)
+{
+    const casadi_real *arg[5] = { x, u, p, f, free };
+    casadi_real *res[2] = { xdot, hold };
+    casadi_int iw[1];
+    casadi_real w[9];
+    int i;
+    if (fopid_lino_servo_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
+    /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
+    for (i = 0; i < 2; ++i)
+        if (!isfinite(xdot[i])) return FOPID_ENONFINITE;
+    if (!isfinite(hold[0])) return FOPID_ENONFINITE;
+    return FOPID_OK;
+}
+
 int fopid_lino_servo_state_derivative(const double *x, const double *u, const double *p, double *xdot)
 {
     const casadi_real *arg[3] = { x, u, p };
@@ -223,6 +238,250 @@ int fopid_lino_servo_plant_step(const double *x, const double *u, const double *
     return FOPID_OK;
 }
 
+/* Plant step with friction and exact stiction (docs/friction.md). fr = (F_c[1], F_s[1],
+ * v_s[1], b_v[1]) in the model's input units (v_s in rad/s or m/s). Joint modes s_i: +1 / -1
+ * sliding in that direction, 0 stuck (qd_i = 0 exactly, q_i constant, held by the force the generated
+ * friction_dynamics returns while |hold_i| <= F_s,i). Within a substep the modes are fixed; an event
+ * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located by
+ * bisection on the substep's length to FOPID_FRICTION_TIME_TOL of it (at most FOPID_FRICTION_MAX_ITER
+ * halvings), the joint's velocity set to exactly 0 there, the modes re-solved and the rest of the
+ * substep integrated; at most FOPID_FRICTION_MAX_EVENTS events per substep are located (after them the
+ * rest of the substep keeps its modes). With F_c = F_s = b_v = 0 on every joint: the frictionless step. */
+#ifndef FOPID_FRICTION_MAX_EVENTS
+#define FOPID_FRICTION_MAX_EVENTS 8
+#define FOPID_FRICTION_MAX_ITER 60
+#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_STRIBECK_CUT 50.0
+#endif
+
+/* The friction law (docs/friction.md) at the velocities of x for the modes s: f_i = s_i (F_c + (F_s - F_c)
+ * exp(-(qd_i/v_s)^2)) + b_v qd_i on a sliding joint (the exponential only when F_s > F_c and where it
+ * counts: exp(-50) = 2e-22 of F_s - F_c is dropped), 0 on a stuck one (free_i = 0). Returns 1 if a joint
+ * is stuck; *constant: the force is constant in the velocity there (no viscous or Stribeck term). */
+static int fopid_lino_servo_fr_force(const double *x, const double *fr, const double *s, double *f, double *free, int *constant)
+{
+    int i, stuck = 0;
+    *constant = 1;
+    for (i = 0; i < 1; ++i) {
+        const double v = x[1 + i], fc = fr[i], dfs = fr[1 + i] - fr[i], bv = fr[3 + i];
+        if (s[i] == 0.0) {
+            f[i] = 0.0;
+            free[i] = 0.0;
+            stuck = 1;
+        } else {
+            const double r = v / fr[2 + i], r2 = r * r;
+            const int stribeck = dfs > 0.0 && r2 < FOPID_FRICTION_STRIBECK_CUT;
+            f[i] = s[i] * (stribeck ? fc + dfs * exp(-r2) : fc) + bv * v;
+            free[i] = 1.0;
+            *constant &= !stribeck && bv == 0.0;
+        }
+    }
+    return stuck;
+}
+
+/* xdot and the holding forces at x for the modes s: the generated friction_dynamics */
+static int fopid_lino_servo_fr_eval(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double *xdot, double *hold)
+{
+    double f[1], free[1];
+    int i, constant;
+    const int stuck = fopid_lino_servo_fr_force(x, fr, s, f, free, &constant);
+    if (!stuck) { /* every joint free: the model's own dynamics at the input u - f (cheaper, the same equation) */
+        double ue[1];
+        for (i = 0; i < 1; ++i) {
+            ue[i] = u[i] - f[i];
+            hold[i] = 0.0;
+        }
+        return fopid_lino_servo_state_derivative(x, ue, p, xdot);
+    }
+    return fopid_lino_servo_friction_dynamics(x, u, p, f, free, xdot, hold);
+}
+
+/* does joint i have Coulomb or static friction (modes and events only for those) */
+static int fopid_lino_servo_fr_sticky(const double *fr, int i)
+{
+    return fr[i] > 0.0 || fr[1 + i] > 0.0;
+}
+
+/* xout = one RK4 step of length h from x (k1 = f(x) given) with the modes s; stuck joints kept exactly */
+static int fopid_lino_servo_fr_rk4(const double *x, const double *k1, const double *u, const double *p, const double *fr,
+        const double *s, double h, double *xout)
+{
+    double k2[2], k3[2], k4[2], xs[2], hold[1];
+    int j, rc;
+    for (j = 0; j < 2; ++j) xs[j] = x[j] + 0.5 * h * k1[j];
+    if ((rc = fopid_lino_servo_fr_eval(xs, u, p, fr, s, k2, hold))) return rc;
+    for (j = 0; j < 2; ++j) xs[j] = x[j] + 0.5 * h * k2[j];
+    if ((rc = fopid_lino_servo_fr_eval(xs, u, p, fr, s, k3, hold))) return rc;
+    for (j = 0; j < 2; ++j) xs[j] = x[j] + h * k3[j];
+    if ((rc = fopid_lino_servo_fr_eval(xs, u, p, fr, s, k4, hold))) return rc;
+    for (j = 0; j < 2; ++j) xout[j] = x[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    for (j = 0; j < 1; ++j)
+        if (s[j] == 0.0) {
+            xout[j] = x[j];
+            xout[1 + j] = 0.0;
+        }
+    return FOPID_OK;
+}
+
+/* the modes at x: joints with friction at rest (qd == 0 exactly) start stuck; the stuck joint whose
+ * holding force exceeds F_s the most is released in the direction of that force, and the rest solved
+ * again, until every stuck joint holds (at most 1 releases). Leaves k1 = f(x) and hold. */
+static int fopid_lino_servo_fr_modes(const double *x, const double *u, const double *p, const double *fr, double *s,
+        double *k1, double *hold)
+{
+    int i, it, rc;
+    for (i = 0; i < 1; ++i) {
+        const double v = x[1 + i];
+        s[i] = !fopid_lino_servo_fr_sticky(fr, i) || v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0);
+    }
+    for (it = 0; it <= 1; ++it) {
+        int worst = -1;
+        double excess = 0.0;
+        if ((rc = fopid_lino_servo_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+        for (i = 0; i < 1; ++i)
+            if (s[i] == 0.0 && fabs(hold[i]) - fr[1 + i] > excess) {
+                excess = fabs(hold[i]) - fr[1 + i];
+                worst = i;
+            }
+        if (worst < 0) break;
+        s[worst] = hold[worst] > 0.0 ? 1.0 : -1.0;
+    }
+    return FOPID_OK;
+}
+
+/* the event margin at x (hold there): the smallest over the joints with friction of s_i qd_i (sliding) and
+ * F_s,i - |hold_i| (stuck); *event: a sliding joint at or past zero velocity, or a stuck joint whose holding
+ * force exceeds F_s */
+static double fopid_lino_servo_fr_margin(const double *x, const double *hold, const double *fr, const double *s, int *event)
+{
+    double g = INFINITY;
+    int i;
+    *event = 0;
+    for (i = 0; i < 1; ++i) {
+        double gi;
+        if (!fopid_lino_servo_fr_sticky(fr, i)) continue;
+        gi = s[i] == 0.0 ? fr[1 + i] - fabs(hold[i]) : s[i] * x[1 + i];
+        *event |= s[i] == 0.0 ? gi < 0.0 : gi <= 0.0;
+        if (gi < g) g = gi;
+    }
+    return g;
+}
+
+/* every joint free and sliding with a constant force (Coulomb friction, no viscous or Stribeck term at
+ * x): xout by the model's own RK4 substep of length h at the input u - f; 0 (nothing done) otherwise */
+static int fopid_lino_servo_fr_fused(const double *x, const double *u, const double *p, const double *fr, const double *s,
+        double h, double *xout, int *rc)
+{
+    double f[1], free[1], ue[1];
+    int j, constant;
+    if (fopid_lino_servo_fr_force(x, fr, s, f, free, &constant) || !constant) return 0;
+    for (j = 0; j < 1; ++j) ue[j] = u[j] - f[j];
+    *rc = fopid_lino_servo_rk4_substep(x, ue, p, &h, xout);
+    return 1;
+}
+
+/* one substep of length h from x (k1, hold at x with the modes s; all updated to the end) */
+static int fopid_lino_servo_fr_substep(double *x, const double *u, const double *p, const double *fr, double *s, double *k1,
+        double *hold, double h, int *k1_valid)
+{
+    double xe[2], ke[2], he[1] = { 0.0 }, xm[2], km[2], hm[1] = { 0.0 }, rest = h;
+    int events = 0, j, rc;
+    while (rest > 0.0) {
+        /* every joint stuck: x, and so the holding forces, stay as they are to the end of the substep */
+        int moving = 0;
+        for (j = 0; j < 1; ++j) moving |= s[j] != 0.0;
+        if (!moving) return FOPID_OK;
+        int event, stuck = 0;
+        double g_hi;
+        for (j = 0; j < 1; ++j) stuck |= s[j] == 0.0;
+        if (!stuck && fopid_lino_servo_fr_fused(x, u, p, fr, s, rest, xe, &rc)) {
+            if (rc) return rc;
+            *k1_valid = 0;
+        } else {
+            if (!*k1_valid && (rc = fopid_lino_servo_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+            *k1_valid = 1;
+            if ((rc = fopid_lino_servo_fr_rk4(x, k1, u, p, fr, s, rest, xe))) return rc;
+        }
+        /* the end's holding forces only when a joint is stuck (sliding joints' events need velocities) */
+        if (stuck && (rc = fopid_lino_servo_fr_eval(xe, u, p, fr, s, ke, he))) return rc;
+        g_hi = fopid_lino_servo_fr_margin(xe, he, fr, s, &event);
+        if (events < FOPID_FRICTION_MAX_EVENTS && event) {
+            /* the earliest event in (0, rest]: Illinois regula falsi on the margin (bisection when the
+             * margins give no secant), the bracket [lo, hi] kept with no event at lo and one at hi */
+            double lo = 0.0, hi = rest, g_lo = INFINITY;
+            int it, side = 0;
+            if (!*k1_valid && (rc = fopid_lino_servo_fr_eval(x, u, p, fr, s, k1, hold))) return rc;
+            *k1_valid = 1;
+            for (j = 0; j < 1; ++j) /* the margin at the substep's start: positive (no event there) */
+                if (fopid_lino_servo_fr_sticky(fr, j)) {
+                    const double gj = s[j] == 0.0 ? fr[1 + j] - fabs(hold[j]) : s[j] * x[1 + j];
+                    if (gj < g_lo) g_lo = gj;
+                }
+            for (it = 0; it < FOPID_FRICTION_MAX_ITER && hi - lo > FOPID_FRICTION_TIME_TOL * h; ++it) {
+                double mid = 0.5 * (lo + hi), g;
+                if (isfinite(g_lo) && g_lo > g_hi && it % 4 != 3) { /* every 4th: a bisection, so the bracket halves */
+                    mid = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+                    if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
+                }
+                if ((rc = fopid_lino_servo_fr_rk4(x, k1, u, p, fr, s, mid, xm))) return rc;
+                if (stuck && (rc = fopid_lino_servo_fr_eval(xm, u, p, fr, s, km, hm))) return rc;
+                g = fopid_lino_servo_fr_margin(xm, hm, fr, s, &event);
+                if (event) {
+                    hi = mid;
+                    g_hi = g;
+                    for (j = 0; j < 2; ++j) xe[j] = xm[j];
+                    if (side == -1) g_lo *= 0.5; /* Illinois: the end kept twice counts half */
+                    side = -1;
+                } else {
+                    lo = mid;
+                    g_lo = g;
+                    if (side == 1) g_hi *= 0.5;
+                    side = 1;
+                }
+            }
+            /* at the event: a sliding joint that reached zero velocity is at rest, exactly */
+            for (j = 0; j < 1; ++j)
+                if (fopid_lino_servo_fr_sticky(fr, j) && s[j] != 0.0 && s[j] * xe[1 + j] <= 0.0) xe[1 + j] = 0.0;
+            for (j = 0; j < 2; ++j) x[j] = xe[j];
+            if ((rc = fopid_lino_servo_fr_modes(x, u, p, fr, s, k1, hold))) return rc;
+            rest = hi >= rest ? 0.0 : rest - hi;
+            ++events;
+        } else {
+            for (j = 0; j < 2; ++j) x[j] = xe[j];
+            if (stuck) {
+                for (j = 0; j < 2; ++j) k1[j] = ke[j];
+                for (j = 0; j < 1; ++j) hold[j] = he[j];
+            } else {
+                *k1_valid = 0; /* evaluated at the next substep's start, if there is one */
+            }
+            rest = 0.0;
+        }
+    }
+    return FOPID_OK;
+}
+
+/* The plant step with friction fr (layout above): the frictionless step when every F_c, F_s and b_v is 0
+ * (the same code and results, bit for bit); otherwise `substeps` substeps of the friction model. Returns
+ * as the frictionless step. */
+int fopid_lino_servo_plant_step_friction(const double *x, const double *u, const double *p, const double *fr,
+        double period, int substeps, double *x_next)
+{
+    double xa[2], k1[2], hold[1], s[1], h;
+    int k, j, rc, any = 0, k1_valid = 1;
+    for (j = 0; j < 1; ++j) any |= fr[j] != 0.0 || fr[1 + j] != 0.0 || fr[3 + j] != 0.0;
+    if (!any) return fopid_lino_servo_plant_step(x, u, p, period, substeps, x_next);
+    if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
+    h = period / (double)substeps;
+    for (j = 0; j < 2; ++j) xa[j] = x[j];
+    if ((rc = fopid_lino_servo_fr_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (k = 0; k < substeps; ++k)
+        if ((rc = fopid_lino_servo_fr_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
+    for (j = 0; j < 2; ++j)
+        if (!isfinite(xa[j])) return FOPID_ENONFINITE;
+    for (j = 0; j < 2; ++j) x_next[j] = xa[j];
+    return FOPID_OK;
+}
 /* The closed-loop experiment: the one C loop of fopid, the same order of operations and stop
  * rules as the Python runtime (fopid.runtime.sim.loop.run_python):
  * r(t) (reference) -> encoders (servoio) -> controllers (controller_step_n) -> DAC/delay/amplifier (servoio)
@@ -280,7 +539,7 @@ int fopid_lino_servo_closed_loop_segment(const double *p, const double *ctrl_cfg
         for (j = 0; j < 1; ++j) row[5 + j] = r[j];
         status[0] = (double)(k + 1);
         if (k == n_samples) break;
-        rc = fopid_lino_servo_plant_step(x, ua, p, period, substeps, xn);
+        rc = fopid_lino_servo_plant_step_friction(x, ua, p, p + 2, period, substeps, xn);
         if (rc == FOPID_EINVAL) return rc;
         if (rc) {
             status[1] = FOPID_STOP_DIVERGED;
@@ -320,7 +579,7 @@ int fopid_lino_servo_closed_loop(const double *p, const double *ctrl_cfg, const 
 /* n_runs whole runs in one call (a sweep's chunk, a search's candidates): they share the joint
  * limits, the timing and the I/O layout; run i runs the controllers' configuration number
  * ctrl_of_run[i] (an integer 0 .. n_ctrl - 1) of the n_ctrl configurations in ctrl_cfg, each
- * 1*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*2, I/O configuration
+ * 1*FOPID_CTRL_CFG_SIZE long, and has its own parameters p + i*6 (the model's 2, then its friction), I/O configuration
  * io_cfg + i*io_cfg_len, initial I/O state io_state0 + i*FOPID_SERVOIO_STATE_SIZE(1), initial state
  * x0 + i*2 and reference configuration ref_cfg + i*ref_cfg_len (reference_api.h). Each starts from its controllers' initial state
  * (fopid_controller_reset_n); its samples go to traj (one run long, overwritten by the next run), its
@@ -348,7 +607,7 @@ int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, 
         rc = fopid_controller_reset_n(cfg, 1, ctrl_state);
         if (rc) return rc;
         for (j = 0; j < FOPID_SERVOIO_STATE_SIZE(1); ++j) io_state[j] = io_state0[FOPID_SERVOIO_STATE_SIZE(1) * run + j];
-        rc = fopid_lino_servo_closed_loop(p + 2 * run, cfg, io_cfg + (long long)io_cfg_len * run,
+        rc = fopid_lino_servo_closed_loop(p + 6 * run, cfg, io_cfg + (long long)io_cfg_len * run,
                 x0 + 2 * run, ref, lim_lo, lim_hi, io_cfg_len, ref_cfg_len, period, substeps, n_samples, ctrl_state,
                 io_state, traj, st);
         if (rc) return rc;

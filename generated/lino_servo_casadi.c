@@ -36,6 +36,7 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -50,6 +51,7 @@ extern "C" {
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -65,6 +67,8 @@ extern "C" {
     #define CASADI_SYMBOL_EXPORT
   #endif
 #endif
+
+casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
@@ -1041,8 +1045,132 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_motor_inertia_work_bytes(casadi_int
   return 0;
 }
 
-/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+/* fopid_lino_servo_cs_friction_dynamics:(x[2],u,p[2],f,free)->(xdot[2],hold) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
+  a0=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=arg[4]? arg[4][0] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a3=arg[2]? arg[2][0] : 0;
+  a4=(a0/a3);
+  a4=(a2-a4);
+  a5=arg[3]? arg[3][0] : 0;
+  a4=(a4-a5);
+  a4=(a1*a4);
+  a6=casadi_sq(a1);
+  a7=arg[2]? arg[2][1] : 0;
+  a7=(a7/a3);
+  a6=(a6*a7);
+  a8=1.;
+  a8=(a8-a1);
+  a6=(a6+a8);
+  a4=(a4/a6);
+  if (res[0]!=0) res[0][1]=a4;
+  a0=(a0/a3);
+  a2=(a2-a0);
+  a2=(a2-a5);
+  a1=(a1*a2);
+  a1=(a1/a6);
+  a7=(a7*a1);
+  a2=(a2-a7);
+  if (res[1]!=0) res[1][0]=a2;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_lino_servo_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_lino_servo_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_lino_servo_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "f";
+    case 4: return "free";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_lino_servo_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_lino_servo_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_lino_servo_cs_state_derivative:(x[2],u,p[2])->(xdot[2]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2;
   a0=arg[0]? arg[0][1] : 0;
@@ -1060,7 +1188,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_checkout(void) {
@@ -1143,7 +1271,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_work_bytes(casadi_
 }
 
 /* fopid_lino_servo_cs_state_jacobians:(x[2],u,p[2])->(A[4],B[2]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3;
   a0=0.;
@@ -1166,7 +1294,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_checkout(void) {
@@ -1251,7 +1379,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_jacobians_work_bytes(casadi_i
 }
 
 /* fopid_lino_servo_cs_rk4_substep:(x[2],u,p[2],h)->(x_next[2]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][0] : 0;
@@ -1305,7 +1433,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_checkout(void) {
@@ -1390,7 +1518,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_work_bytes(casadi_int *
 }
 
 /* fopid_lino_servo_cs_state_derivative_drive:(x[4],u,p[9])->(xdot[4]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=arg[0]? arg[0][1] : 0;
@@ -1463,7 +1591,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive_checkout(void) {
@@ -1546,7 +1674,7 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_state_derivative_drive_work_bytes(c
 }
 
 /* fopid_lino_servo_cs_rk4_substep_drive:(x[4],u,p[9],h)->(x_next[4]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1784,7 +1912,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_rk4_substep_drive_checkout(void) {

@@ -42,6 +42,8 @@ extern "C" {
 #define casadi_f18 CASADI_PREFIX(f18)
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -1923,8 +1925,534 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_motor_inertia_work_bytes(casadi_int 
   return 0;
 }
 
-/* fopid_rojas3dof_cs_state_derivative:(x[6],u[3],p[26])->(xdot[6]) */
+/* fopid_rojas3dof_cs_friction_dynamics:(x[6],u[3],p[26],f[3],free[3])->(xdot[6],hold[3]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53;
+  a00=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[4]? arg[4][0] : 0;
+  a04=arg[2]? arg[2][21] : 0;
+  a05=arg[2]? arg[2][22] : 0;
+  a06=(a04*a05);
+  a07=arg[2]? arg[2][18] : 0;
+  a06=(a06*a07);
+  a08=arg[2]? arg[2][19] : 0;
+  a06=(a06/a08);
+  a09=arg[1]? arg[1][0] : 0;
+  a09=(a06*a09);
+  a10=arg[0]? arg[0][1] : 0;
+  a11=sin(a10);
+  a12=cos(a10);
+  a13=(a12*a00);
+  a14=arg[2]? arg[2][14] : 0;
+  a15=(a14*a01);
+  a16=(a13*a15);
+  a17=arg[0]? arg[0][2] : 0;
+  a18=(a17-a10);
+  a19=cos(a18);
+  a20=(a19*a13);
+  a18=sin(a18);
+  a21=(a11*a00);
+  a22=(a18*a21);
+  a20=(a20-a22);
+  a22=arg[2]? arg[2][15] : 0;
+  a23=(a22*a02);
+  a24=(a20*a23);
+  a25=arg[2]? arg[2][10] : 0;
+  a26=arg[2]? arg[2][2] : 0;
+  a27=(a13*a01);
+  a28=arg[2]? arg[2][6] : 0;
+  a29=(a27*a28);
+  a30=(a01*a28);
+  a31=(a13*a30);
+  a29=(a29+a31);
+  a31=(a21*a01);
+  a31=(a18*a31);
+  a32=(a19*a27);
+  a31=(a31-a32);
+  a32=(a02-a01);
+  a32=(a20*a32);
+  a31=(a31-a32);
+  a31=(a31*a25);
+  a29=(a29-a31);
+  a31=(a02*a25);
+  a32=(a20*a31);
+  a29=(a29+a32);
+  a29=(a26*a29);
+  a32=(a25*a29);
+  a24=(a24+a32);
+  a32=(a19*a24);
+  a33=(a19*a21);
+  a34=(a18*a13);
+  a33=(a33+a34);
+  a23=(a33*a23);
+  a34=(a18*a23);
+  a32=(a32+a34);
+  a16=(a16+a32);
+  a32=arg[2]? arg[2][9] : 0;
+  a34=arg[2]? arg[2][1] : 0;
+  a27=(a27*a32);
+  a35=(a01*a32);
+  a35=(a13*a35);
+  a27=(a27+a35);
+  a27=(a34*a27);
+  a27=(a32*a27);
+  a16=(a16+a27);
+  a29=(a28*a29);
+  a16=(a16+a29);
+  a16=(a11*a16);
+  a24=(a18*a24);
+  a23=(a19*a23);
+  a24=(a24-a23);
+  a15=(a21*a15);
+  a24=(a24-a15);
+  a24=(a12*a24);
+  a16=(a16+a24);
+  a24=arg[2]? arg[2][17] : 0;
+  a15=arg[2]? arg[2][16] : 0;
+  a23=casadi_sq(a07);
+  a15=(a15*a23);
+  a24=(a24+a15);
+  a15=arg[2]? arg[2][23] : 0;
+  a15=(a15*a05);
+  a15=(a15/a08);
+  a15=(a15*a23);
+  a24=(a24+a15);
+  a15=(a24*a00);
+  a16=(a16+a15);
+  a16=(a09-a16);
+  a15=arg[3]? arg[3][0] : 0;
+  a15=(a06*a15);
+  a16=(a16-a15);
+  a16=(a03*a16);
+  a29=casadi_sq(a03);
+  a27=arg[2]? arg[2][13] : 0;
+  a35=casadi_sq(a32);
+  a35=(a34*a35);
+  a36=casadi_sq(a25);
+  a36=(a26*a36);
+  a37=(a19*a36);
+  a38=(a37*a19);
+  a39=(a26*a25);
+  a40=(a19*a39);
+  a41=(a28*a40);
+  a38=(a38+a41);
+  a38=(a38+a41);
+  a41=casadi_sq(a28);
+  a41=(a26*a41);
+  a38=(a38+a41);
+  a38=(a35+a38);
+  a38=(a11*a38);
+  a37=(a37*a18);
+  a42=(a18*a39);
+  a42=(a28*a42);
+  a37=(a37+a42);
+  a42=(a12*a37);
+  a38=(a38+a42);
+  a38=(a38*a11);
+  a37=(a11*a37);
+  a42=(a18*a36);
+  a42=(a42*a18);
+  a42=(a12*a42);
+  a37=(a37+a42);
+  a37=(a37*a12);
+  a38=(a38+a37);
+  a38=(a27+a38);
+  a37=arg[2]? arg[2][12] : 0;
+  a42=arg[2]? arg[2][11] : 0;
+  a42=(a42*a23);
+  a37=(a37+a42);
+  a38=(a38+a37);
+  a38=(a29*a38);
+  a42=1.;
+  a23=(a42-a03);
+  a38=(a38+a23);
+  a16=(a16/a38);
+  if (res[0]!=0) res[0][3]=a16;
+  a16=arg[4]? arg[4][1] : 0;
+  a38=arg[1]? arg[1][1] : 0;
+  a38=(a06*a38);
+  a43=arg[2]? arg[2][24] : 0;
+  a12=(a12*a43);
+  a44=(a21*a28);
+  a45=(a21*a44);
+  a30=(a01*a30);
+  a45=(a45+a30);
+  a12=(a12-a45);
+  a45=(a19*a12);
+  a11=(a11*a43);
+  a44=(a13*a44);
+  a44=(a11+a44);
+  a30=(a18*a44);
+  a45=(a45-a30);
+  a30=(a33*a25);
+  a33=(a33*a30);
+  a31=(a02*a31);
+  a33=(a33+a31);
+  a45=(a45-a33);
+  a45=(a26*a45);
+  a45=(a18*a45);
+  a44=(a19*a44);
+  a18=(a18*a12);
+  a44=(a44+a18);
+  a20=(a20*a30);
+  a44=(a44+a20);
+  a44=(a26*a44);
+  a20=(a19*a44);
+  a45=(a45-a20);
+  a45=(a28*a45);
+  a44=(a25*a44);
+  a21=(a21*a32);
+  a13=(a13*a21);
+  a11=(a11+a13);
+  a11=(a34*a11);
+  a11=(a32*a11);
+  a11=(a44+a11);
+  a45=(a45-a11);
+  a45=(a45+a44);
+  a11=(a24*a01);
+  a45=(a45+a11);
+  a45=(a38-a45);
+  a11=arg[3]? arg[3][1] : 0;
+  a11=(a06*a11);
+  a45=(a45-a11);
+  a45=(a16*a45);
+  a13=arg[4]? arg[4][2] : 0;
+  a21=(a16*a13);
+  a19=(a19*a39);
+  a19=(a28*a19);
+  a20=(a21*a19);
+  a30=casadi_sq(a13);
+  a18=casadi_sq(a25);
+  a18=(a26*a18);
+  a18=(a22+a18);
+  a12=(a18+a37);
+  a30=(a30*a12);
+  a33=(a42-a13);
+  a30=(a30+a33);
+  a33=(a20/a30);
+  a31=arg[1]? arg[1][2] : 0;
+  a31=(a06*a31);
+  a46=(a24*a02);
+  a46=(a46-a44);
+  a46=(a31-a46);
+  a44=arg[3]? arg[3][2] : 0;
+  a06=(a06*a44);
+  a46=(a46-a06);
+  a46=(a13*a46);
+  a44=(a33*a46);
+  a45=(a45-a44);
+  a44=casadi_sq(a16);
+  a47=casadi_sq(a32);
+  a47=(a34*a47);
+  a47=(a14+a47);
+  a40=(a28*a40);
+  a48=(a18+a40);
+  a48=(a48+a40);
+  a40=casadi_sq(a28);
+  a40=(a26*a40);
+  a48=(a48+a40);
+  a48=(a47+a48);
+  a49=(a18+a19);
+  a48=(a48-a49);
+  a48=(a48-a19);
+  a48=(a48+a37);
+  a48=(a44*a48);
+  a42=(a42-a16);
+  a48=(a48+a42);
+  a20=(a33*a20);
+  a48=(a48-a20);
+  a45=(a45/a48);
+  if (res[0]!=0) res[0][4]=a45;
+  a46=(a46/a30);
+  a33=(a33*a45);
+  a46=(a46-a33);
+  if (res[0]!=0) res[0][5]=a46;
+  a08=(a08/a04);
+  a08=(a08/a05);
+  a08=(a08/a07);
+  a07=sin(a10);
+  a05=cos(a10);
+  a04=(a05*a00);
+  a14=(a14*a01);
+  a46=(a04*a14);
+  a17=(a17-a10);
+  a10=cos(a17);
+  a33=(a10*a04);
+  a17=sin(a17);
+  a45=(a07*a00);
+  a48=(a17*a45);
+  a33=(a33-a48);
+  a22=(a22*a02);
+  a48=(a33*a22);
+  a20=(a04*a01);
+  a19=(a20*a28);
+  a49=(a01*a28);
+  a50=(a04*a49);
+  a19=(a19+a50);
+  a50=(a45*a01);
+  a50=(a17*a50);
+  a51=(a10*a20);
+  a50=(a50-a51);
+  a51=(a02-a01);
+  a51=(a33*a51);
+  a50=(a50-a51);
+  a50=(a50*a25);
+  a19=(a19-a50);
+  a50=(a02*a25);
+  a51=(a33*a50);
+  a19=(a19+a51);
+  a19=(a26*a19);
+  a51=(a25*a19);
+  a48=(a48+a51);
+  a51=(a10*a48);
+  a52=(a10*a45);
+  a53=(a17*a04);
+  a52=(a52+a53);
+  a22=(a52*a22);
+  a53=(a17*a22);
+  a51=(a51+a53);
+  a46=(a46+a51);
+  a20=(a20*a32);
+  a51=(a01*a32);
+  a51=(a04*a51);
+  a20=(a20+a51);
+  a20=(a34*a20);
+  a20=(a32*a20);
+  a46=(a46+a20);
+  a19=(a28*a19);
+  a46=(a46+a19);
+  a46=(a07*a46);
+  a48=(a17*a48);
+  a22=(a10*a22);
+  a48=(a48-a22);
+  a14=(a45*a14);
+  a48=(a48-a14);
+  a48=(a05*a48);
+  a46=(a46+a48);
+  a00=(a24*a00);
+  a46=(a46+a00);
+  a09=(a09-a46);
+  a09=(a09-a15);
+  a15=(a10*a36);
+  a46=(a15*a10);
+  a00=(a10*a39);
+  a48=(a28*a00);
+  a46=(a46+a48);
+  a46=(a46+a48);
+  a46=(a46+a41);
+  a35=(a35+a46);
+  a35=(a07*a35);
+  a15=(a15*a17);
+  a46=(a17*a39);
+  a46=(a28*a46);
+  a15=(a15+a46);
+  a46=(a05*a15);
+  a35=(a35+a46);
+  a35=(a35*a07);
+  a15=(a07*a15);
+  a36=(a17*a36);
+  a36=(a36*a17);
+  a36=(a05*a36);
+  a15=(a15+a36);
+  a15=(a15*a05);
+  a35=(a35+a15);
+  a27=(a27+a35);
+  a27=(a27+a37);
+  a03=(a03*a09);
+  a29=(a29*a27);
+  a29=(a29+a23);
+  a03=(a03/a29);
+  a27=(a27*a03);
+  a09=(a09-a27);
+  a09=(a08*a09);
+  if (res[1]!=0) res[1][0]=a09;
+  a05=(a05*a43);
+  a09=(a45*a28);
+  a27=(a45*a09);
+  a49=(a01*a49);
+  a27=(a27+a49);
+  a05=(a05-a27);
+  a27=(a10*a05);
+  a07=(a07*a43);
+  a09=(a04*a09);
+  a09=(a07+a09);
+  a43=(a17*a09);
+  a27=(a27-a43);
+  a43=(a52*a25);
+  a52=(a52*a43);
+  a50=(a02*a50);
+  a52=(a52+a50);
+  a27=(a27-a52);
+  a27=(a26*a27);
+  a27=(a17*a27);
+  a09=(a10*a09);
+  a17=(a17*a05);
+  a09=(a09+a17);
+  a33=(a33*a43);
+  a09=(a09+a33);
+  a26=(a26*a09);
+  a09=(a10*a26);
+  a27=(a27-a09);
+  a27=(a28*a27);
+  a25=(a25*a26);
+  a45=(a45*a32);
+  a04=(a04*a45);
+  a07=(a07+a04);
+  a34=(a34*a07);
+  a32=(a32*a34);
+  a32=(a25+a32);
+  a27=(a27-a32);
+  a27=(a27+a25);
+  a01=(a24*a01);
+  a27=(a27+a01);
+  a38=(a38-a27);
+  a38=(a38-a11);
+  a00=(a28*a00);
+  a11=(a18+a00);
+  a11=(a11+a00);
+  a11=(a11+a40);
+  a47=(a47+a11);
+  a10=(a10*a39);
+  a28=(a28*a10);
+  a18=(a18+a28);
+  a47=(a47-a18);
+  a47=(a47-a28);
+  a47=(a47+a37);
+  a16=(a16*a38);
+  a21=(a21*a28);
+  a37=(a21/a30);
+  a24=(a24*a02);
+  a24=(a24-a25);
+  a31=(a31-a24);
+  a31=(a31-a06);
+  a13=(a13*a31);
+  a06=(a37*a13);
+  a16=(a16-a06);
+  a44=(a44*a47);
+  a44=(a44+a42);
+  a21=(a37*a21);
+  a44=(a44-a21);
+  a16=(a16/a44);
+  a47=(a47*a16);
+  a13=(a13/a30);
+  a37=(a37*a16);
+  a13=(a13-a37);
+  a37=(a28*a13);
+  a47=(a47+a37);
+  a38=(a38-a47);
+  a38=(a08*a38);
+  if (res[1]!=0) res[1][1]=a38;
+  a28=(a28*a16);
+  a12=(a12*a13);
+  a28=(a28+a12);
+  a31=(a31-a28);
+  a08=(a08*a31);
+  if (res[1]!=0) res[1][2]=a08;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f10(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_rojas3dof_cs_friction_dynamics_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "f";
+    case 4: return "free";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* fopid_rojas3dof_cs_state_derivative:(x[6],u[3],p[26])->(xdot[6]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2148,7 +2676,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_checkout(void) {
@@ -2231,7 +2759,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_work_bytes(casadi_i
 }
 
 /* fopid_rojas3dof_cs_state_jacobians:(x[6],u[3],p[26])->(A[36],B[18]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3004,7 +3532,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_checkout(void) {
@@ -3089,7 +3617,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_work_bytes(casadi_in
 }
 
 /* fopid_rojas3dof_cs_rk4_substep:(x[6],u[3],p[26],h)->(x_next[6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3847,7 +4375,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_checkout(void) {
@@ -3931,8 +4459,562 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_work_bytes(casadi_int *s
   return 0;
 }
 
+/* fopid_rojas3dof_cs_friction_dynamics_inductance:(x[9],u[3],p[26],f[3],free[3])->(xdot[9],hold[3]) */
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54;
+  a00=arg[0]? arg[0][3] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[4]? arg[4][0] : 0;
+  a04=arg[2]? arg[2][22] : 0;
+  a05=arg[2]? arg[2][18] : 0;
+  a06=(a04*a05);
+  a07=arg[0]? arg[0][6] : 0;
+  a08=(a06*a07);
+  a09=arg[0]? arg[0][1] : 0;
+  a10=sin(a09);
+  a11=cos(a09);
+  a12=(a11*a00);
+  a13=arg[2]? arg[2][14] : 0;
+  a14=(a13*a01);
+  a15=(a12*a14);
+  a16=arg[0]? arg[0][2] : 0;
+  a17=(a16-a09);
+  a18=cos(a17);
+  a19=(a18*a12);
+  a17=sin(a17);
+  a20=(a10*a00);
+  a21=(a17*a20);
+  a19=(a19-a21);
+  a21=arg[2]? arg[2][15] : 0;
+  a22=(a21*a02);
+  a23=(a19*a22);
+  a24=arg[2]? arg[2][10] : 0;
+  a25=arg[2]? arg[2][2] : 0;
+  a26=(a12*a01);
+  a27=arg[2]? arg[2][6] : 0;
+  a28=(a26*a27);
+  a29=(a01*a27);
+  a30=(a12*a29);
+  a28=(a28+a30);
+  a30=(a20*a01);
+  a30=(a17*a30);
+  a31=(a18*a26);
+  a30=(a30-a31);
+  a31=(a02-a01);
+  a31=(a19*a31);
+  a30=(a30-a31);
+  a30=(a30*a24);
+  a28=(a28-a30);
+  a30=(a02*a24);
+  a31=(a19*a30);
+  a28=(a28+a31);
+  a28=(a25*a28);
+  a31=(a24*a28);
+  a23=(a23+a31);
+  a31=(a18*a23);
+  a32=(a18*a20);
+  a33=(a17*a12);
+  a32=(a32+a33);
+  a22=(a32*a22);
+  a33=(a17*a22);
+  a31=(a31+a33);
+  a15=(a15+a31);
+  a31=arg[2]? arg[2][9] : 0;
+  a33=arg[2]? arg[2][1] : 0;
+  a26=(a26*a31);
+  a34=(a01*a31);
+  a34=(a12*a34);
+  a26=(a26+a34);
+  a26=(a33*a26);
+  a26=(a31*a26);
+  a15=(a15+a26);
+  a28=(a27*a28);
+  a15=(a15+a28);
+  a15=(a10*a15);
+  a23=(a17*a23);
+  a22=(a18*a22);
+  a23=(a23-a22);
+  a14=(a20*a14);
+  a23=(a23-a14);
+  a23=(a11*a23);
+  a15=(a15+a23);
+  a23=arg[2]? arg[2][17] : 0;
+  a14=arg[2]? arg[2][16] : 0;
+  a22=casadi_sq(a05);
+  a14=(a14*a22);
+  a23=(a23+a14);
+  a14=(a23*a00);
+  a15=(a15+a14);
+  a08=(a08-a15);
+  a15=arg[2]? arg[2][21] : 0;
+  a14=(a15*a04);
+  a14=(a14*a05);
+  a28=arg[2]? arg[2][19] : 0;
+  a14=(a14/a28);
+  a26=arg[3]? arg[3][0] : 0;
+  a26=(a14*a26);
+  a08=(a08-a26);
+  a08=(a03*a08);
+  a34=casadi_sq(a03);
+  a35=arg[2]? arg[2][13] : 0;
+  a36=casadi_sq(a31);
+  a36=(a33*a36);
+  a37=casadi_sq(a24);
+  a37=(a25*a37);
+  a38=(a18*a37);
+  a39=(a38*a18);
+  a40=(a25*a24);
+  a41=(a18*a40);
+  a42=(a27*a41);
+  a39=(a39+a42);
+  a39=(a39+a42);
+  a42=casadi_sq(a27);
+  a42=(a25*a42);
+  a39=(a39+a42);
+  a39=(a36+a39);
+  a39=(a10*a39);
+  a38=(a38*a17);
+  a43=(a17*a40);
+  a43=(a27*a43);
+  a38=(a38+a43);
+  a43=(a11*a38);
+  a39=(a39+a43);
+  a39=(a39*a10);
+  a38=(a10*a38);
+  a43=(a17*a37);
+  a43=(a43*a17);
+  a43=(a11*a43);
+  a38=(a38+a43);
+  a38=(a38*a11);
+  a39=(a39+a38);
+  a39=(a35+a39);
+  a38=arg[2]? arg[2][12] : 0;
+  a43=arg[2]? arg[2][11] : 0;
+  a43=(a43*a22);
+  a38=(a38+a43);
+  a39=(a39+a38);
+  a39=(a34*a39);
+  a43=1.;
+  a22=(a43-a03);
+  a39=(a39+a22);
+  a08=(a08/a39);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=arg[4]? arg[4][1] : 0;
+  a39=arg[0]? arg[0][7] : 0;
+  a44=(a06*a39);
+  a45=arg[2]? arg[2][24] : 0;
+  a11=(a11*a45);
+  a46=(a20*a27);
+  a47=(a20*a46);
+  a29=(a01*a29);
+  a47=(a47+a29);
+  a11=(a11-a47);
+  a47=(a18*a11);
+  a10=(a10*a45);
+  a46=(a12*a46);
+  a46=(a10+a46);
+  a29=(a17*a46);
+  a47=(a47-a29);
+  a29=(a32*a24);
+  a32=(a32*a29);
+  a30=(a02*a30);
+  a32=(a32+a30);
+  a47=(a47-a32);
+  a47=(a25*a47);
+  a47=(a17*a47);
+  a46=(a18*a46);
+  a17=(a17*a11);
+  a46=(a46+a17);
+  a19=(a19*a29);
+  a46=(a46+a19);
+  a46=(a25*a46);
+  a19=(a18*a46);
+  a47=(a47-a19);
+  a47=(a27*a47);
+  a46=(a24*a46);
+  a20=(a20*a31);
+  a12=(a12*a20);
+  a10=(a10+a12);
+  a10=(a33*a10);
+  a10=(a31*a10);
+  a10=(a46+a10);
+  a47=(a47-a10);
+  a47=(a47+a46);
+  a10=(a23*a01);
+  a47=(a47+a10);
+  a44=(a44-a47);
+  a47=arg[3]? arg[3][1] : 0;
+  a47=(a14*a47);
+  a44=(a44-a47);
+  a44=(a08*a44);
+  a10=arg[4]? arg[4][2] : 0;
+  a12=(a08*a10);
+  a18=(a18*a40);
+  a18=(a27*a18);
+  a20=(a12*a18);
+  a19=casadi_sq(a10);
+  a29=casadi_sq(a24);
+  a29=(a25*a29);
+  a29=(a21+a29);
+  a17=(a29+a38);
+  a19=(a19*a17);
+  a11=(a43-a10);
+  a19=(a19+a11);
+  a11=(a20/a19);
+  a32=arg[0]? arg[0][8] : 0;
+  a30=(a06*a32);
+  a48=(a23*a02);
+  a48=(a48-a46);
+  a30=(a30-a48);
+  a48=arg[3]? arg[3][2] : 0;
+  a14=(a14*a48);
+  a30=(a30-a14);
+  a30=(a10*a30);
+  a48=(a11*a30);
+  a44=(a44-a48);
+  a48=casadi_sq(a08);
+  a46=casadi_sq(a31);
+  a46=(a33*a46);
+  a46=(a13+a46);
+  a41=(a27*a41);
+  a49=(a29+a41);
+  a49=(a49+a41);
+  a41=casadi_sq(a27);
+  a41=(a25*a41);
+  a49=(a49+a41);
+  a49=(a46+a49);
+  a50=(a29+a18);
+  a49=(a49-a50);
+  a49=(a49-a18);
+  a49=(a49+a38);
+  a49=(a48*a49);
+  a43=(a43-a08);
+  a49=(a49+a43);
+  a20=(a11*a20);
+  a49=(a49-a20);
+  a44=(a44/a49);
+  if (res[0]!=0) res[0][4]=a44;
+  a30=(a30/a19);
+  a11=(a11*a44);
+  a30=(a30-a11);
+  if (res[0]!=0) res[0][5]=a30;
+  a30=arg[1]? arg[1][0] : 0;
+  a30=(a15*a30);
+  a11=(a28*a07);
+  a30=(a30-a11);
+  a11=arg[2]? arg[2][23] : 0;
+  a44=(a11*a05);
+  a44=(a44*a00);
+  a30=(a30-a44);
+  a44=arg[2]? arg[2][20] : 0;
+  a30=(a30/a44);
+  if (res[0]!=0) res[0][6]=a30;
+  a30=arg[1]? arg[1][1] : 0;
+  a30=(a15*a30);
+  a49=(a28*a39);
+  a30=(a30-a49);
+  a49=(a11*a05);
+  a49=(a49*a01);
+  a30=(a30-a49);
+  a30=(a30/a44);
+  if (res[0]!=0) res[0][7]=a30;
+  a30=arg[1]? arg[1][2] : 0;
+  a30=(a15*a30);
+  a49=(a28*a32);
+  a30=(a30-a49);
+  a11=(a11*a05);
+  a11=(a11*a02);
+  a30=(a30-a11);
+  a30=(a30/a44);
+  if (res[0]!=0) res[0][8]=a30;
+  a28=(a28/a15);
+  a28=(a28/a04);
+  a28=(a28/a05);
+  a07=(a06*a07);
+  a05=sin(a09);
+  a04=cos(a09);
+  a15=(a04*a00);
+  a13=(a13*a01);
+  a30=(a15*a13);
+  a16=(a16-a09);
+  a09=cos(a16);
+  a44=(a09*a15);
+  a16=sin(a16);
+  a11=(a05*a00);
+  a49=(a16*a11);
+  a44=(a44-a49);
+  a21=(a21*a02);
+  a49=(a44*a21);
+  a20=(a15*a01);
+  a18=(a20*a27);
+  a50=(a01*a27);
+  a51=(a15*a50);
+  a18=(a18+a51);
+  a51=(a11*a01);
+  a51=(a16*a51);
+  a52=(a09*a20);
+  a51=(a51-a52);
+  a52=(a02-a01);
+  a52=(a44*a52);
+  a51=(a51-a52);
+  a51=(a51*a24);
+  a18=(a18-a51);
+  a51=(a02*a24);
+  a52=(a44*a51);
+  a18=(a18+a52);
+  a18=(a25*a18);
+  a52=(a24*a18);
+  a49=(a49+a52);
+  a52=(a09*a49);
+  a53=(a09*a11);
+  a54=(a16*a15);
+  a53=(a53+a54);
+  a21=(a53*a21);
+  a54=(a16*a21);
+  a52=(a52+a54);
+  a30=(a30+a52);
+  a20=(a20*a31);
+  a52=(a01*a31);
+  a52=(a15*a52);
+  a20=(a20+a52);
+  a20=(a33*a20);
+  a20=(a31*a20);
+  a30=(a30+a20);
+  a18=(a27*a18);
+  a30=(a30+a18);
+  a30=(a05*a30);
+  a49=(a16*a49);
+  a21=(a09*a21);
+  a49=(a49-a21);
+  a13=(a11*a13);
+  a49=(a49-a13);
+  a49=(a04*a49);
+  a30=(a30+a49);
+  a00=(a23*a00);
+  a30=(a30+a00);
+  a07=(a07-a30);
+  a07=(a07-a26);
+  a26=(a09*a37);
+  a30=(a26*a09);
+  a00=(a09*a40);
+  a49=(a27*a00);
+  a30=(a30+a49);
+  a30=(a30+a49);
+  a30=(a30+a42);
+  a36=(a36+a30);
+  a36=(a05*a36);
+  a26=(a26*a16);
+  a30=(a16*a40);
+  a30=(a27*a30);
+  a26=(a26+a30);
+  a30=(a04*a26);
+  a36=(a36+a30);
+  a36=(a36*a05);
+  a26=(a05*a26);
+  a37=(a16*a37);
+  a37=(a37*a16);
+  a37=(a04*a37);
+  a26=(a26+a37);
+  a26=(a26*a04);
+  a36=(a36+a26);
+  a35=(a35+a36);
+  a35=(a35+a38);
+  a03=(a03*a07);
+  a34=(a34*a35);
+  a34=(a34+a22);
+  a03=(a03/a34);
+  a35=(a35*a03);
+  a07=(a07-a35);
+  a07=(a28*a07);
+  if (res[1]!=0) res[1][0]=a07;
+  a39=(a06*a39);
+  a04=(a04*a45);
+  a07=(a11*a27);
+  a35=(a11*a07);
+  a50=(a01*a50);
+  a35=(a35+a50);
+  a04=(a04-a35);
+  a35=(a09*a04);
+  a05=(a05*a45);
+  a07=(a15*a07);
+  a07=(a05+a07);
+  a45=(a16*a07);
+  a35=(a35-a45);
+  a45=(a53*a24);
+  a53=(a53*a45);
+  a51=(a02*a51);
+  a53=(a53+a51);
+  a35=(a35-a53);
+  a35=(a25*a35);
+  a35=(a16*a35);
+  a07=(a09*a07);
+  a16=(a16*a04);
+  a07=(a07+a16);
+  a44=(a44*a45);
+  a07=(a07+a44);
+  a25=(a25*a07);
+  a07=(a09*a25);
+  a35=(a35-a07);
+  a35=(a27*a35);
+  a24=(a24*a25);
+  a11=(a11*a31);
+  a15=(a15*a11);
+  a05=(a05+a15);
+  a33=(a33*a05);
+  a31=(a31*a33);
+  a31=(a24+a31);
+  a35=(a35-a31);
+  a35=(a35+a24);
+  a01=(a23*a01);
+  a35=(a35+a01);
+  a39=(a39-a35);
+  a39=(a39-a47);
+  a00=(a27*a00);
+  a47=(a29+a00);
+  a47=(a47+a00);
+  a47=(a47+a41);
+  a46=(a46+a47);
+  a09=(a09*a40);
+  a27=(a27*a09);
+  a29=(a29+a27);
+  a46=(a46-a29);
+  a46=(a46-a27);
+  a46=(a46+a38);
+  a08=(a08*a39);
+  a12=(a12*a27);
+  a38=(a12/a19);
+  a06=(a06*a32);
+  a23=(a23*a02);
+  a23=(a23-a24);
+  a06=(a06-a23);
+  a06=(a06-a14);
+  a10=(a10*a06);
+  a14=(a38*a10);
+  a08=(a08-a14);
+  a48=(a48*a46);
+  a48=(a48+a43);
+  a12=(a38*a12);
+  a48=(a48-a12);
+  a08=(a08/a48);
+  a46=(a46*a08);
+  a10=(a10/a19);
+  a38=(a38*a08);
+  a10=(a10-a38);
+  a38=(a27*a10);
+  a46=(a46+a38);
+  a39=(a39-a46);
+  a39=(a28*a39);
+  if (res[1]!=0) res[1][1]=a39;
+  a27=(a27*a08);
+  a17=(a17*a10);
+  a27=(a27+a17);
+  a06=(a06-a27);
+  a28=(a28*a06);
+  if (res[1]!=0) res[1][2]=a28;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+  return casadi_f14(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void fopid_rojas3dof_cs_friction_dynamics_inductance_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int fopid_rojas3dof_cs_friction_dynamics_inductance_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real fopid_rojas3dof_cs_friction_dynamics_inductance_default_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "p";
+    case 3: return "f";
+    case 4: return "free";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* fopid_rojas3dof_cs_friction_dynamics_inductance_name_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return "xdot";
+    case 1: return "hold";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_in(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s0;
+    case 4: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* fopid_rojas3dof_cs_friction_dynamics_inductance_sparsity_out(casadi_int i) {
+  (void)i;
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_friction_dynamics_inductance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  (void)sz_arg; (void)sz_res; (void)sz_iw; (void)sz_w;
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* fopid_rojas3dof_cs_state_derivative_inductance:(x[9],u[3],p[26])->(xdot[9]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4180,7 +5262,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_checkout(void) {
@@ -4263,7 +5345,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_work_byt
 }
 
 /* fopid_rojas3dof_cs_state_jacobians_inductance:(x[9],u[3],p[26])->(A[81],B[27]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5105,7 +6187,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance_checkout(void) {
@@ -5190,7 +6272,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_jacobians_inductance_work_byte
 }
 
 /* fopid_rojas3dof_cs_rk4_substep_inductance:(x[9],u[3],p[26],h)->(x_next[9]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -6067,7 +7149,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance_checkout(void) {
@@ -6152,7 +7234,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance_work_bytes(ca
 }
 
 /* fopid_rojas3dof_cs_state_derivative_drive:(x[12],u[3],p[45])->(xdot[12]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -6536,7 +7618,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_drive_checkout(void) {
@@ -6619,7 +7701,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_drive_work_bytes(ca
 }
 
 /* fopid_rojas3dof_cs_rk4_substep_drive:(x[12],u[3],p[45],h)->(x_next[12]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -7918,7 +9000,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_drive_checkout(void) {
@@ -8003,7 +9085,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_drive_work_bytes(casadi_
 }
 
 /* fopid_rojas3dof_cs_state_derivative_inductance_drive:(x[15],u[3],p[45])->(xdot[15]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8468,7 +9550,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_drive_checkout(void) {
@@ -8551,7 +9633,7 @@ CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_state_derivative_inductance_drive_wo
 }
 
 /* fopid_rojas3dof_cs_rk4_substep_inductance_drive:(x[15],u[3],p[45],h)->(x_next[15]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -10190,7 +11272,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance_drive(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fopid_rojas3dof_cs_rk4_substep_inductance_drive_checkout(void) {

@@ -39,11 +39,11 @@ from . import physical
 from .expressions import CONSTANTS, FUNCTIONS, RANGE, ExpressionError, brief, cut, evaluate, exact_number, in_range, key_text
 from .parameters import load_table
 
-__all__ = ["ChainDescription", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
+__all__ = ["ChainDescription", "FrictionTable", "FrictionValue", "IDEALIZED_HINT", "Inertia", "Joint", "JointEntry", "Link", "LinkEntry",
            "MAX_FILE_BYTES", "MAX_JOINTS", "MAX_PARAMETERS", "MAX_TEXT", "MAX_UNIT", "MOTOR_KEYS", "ModelError",
            "ModelFile", "ModelSection", "Motor", "MotorEntry", "NAME", "NAME_RULE", "Origin", "ModelParameter",
            "ParameterEntry", "ParametersSection", "RESERVED_PARAMETERS", "Text", "Unit", "Value", "Values",
-           "check_absolute", "check_name", "describe", "finish", "merge_fixed", "parameters_of", "physical_check",
+           "check_absolute", "check_name", "describe", "finish", "friction_table", "merge_fixed", "parameters_of", "physical_check",
            "read_toml", "rpy_matrix", "schema_error"]
 
 Value = Union[float, int, str]
@@ -168,8 +168,22 @@ class ModelSection(_Strict):
     urdf: Annotated[str, Field(max_length=1000)] | None = None  # a URDF file, relative to the model file
 
 
+Number = Union[float, int]
+FrictionValue = Union[Number, Annotated[list[Number], Field(max_length=4 * MAX_JOINTS)]] | None
+
+
+class FrictionTable(_Strict):
+    """[friction] of a model file: the joints' default friction (docs/friction.md), per joint a list or one
+    number for every joint, in the model's input units; a config's [friction] overrides it."""
+    coulomb_v: FrictionValue = None
+    static_v: FrictionValue = None
+    stribeck_rad_s: FrictionValue = None
+    viscous_v_s_per_rad: FrictionValue = None
+
+
 class ModelFile(_Strict):
     model: ModelSection
+    friction: FrictionTable = FrictionTable()
     parameters: ParametersSection = ParametersSection()
     joints: Annotated[list[JointEntry], Field(max_length=4 * MAX_JOINTS)] = []
     motors: Annotated[dict[str, MotorEntry], Field(max_length=4 * MAX_JOINTS)] = {}  # URDF models: per joint name
@@ -326,6 +340,8 @@ class ChainDescription:
         The file it was read from ("" if none).
     notes : list of str
         Remarks of the reader (e.g. a URDF's rounded rotations).
+    friction : dict
+        The model file's [friction] per key, one value per joint (None: not given; :func:`friction_table`).
     """
     name: str
     description: str
@@ -335,6 +351,7 @@ class ChainDescription:
     joints: list[Joint]
     origin_file: str = ""
     notes: list[str] = field(default_factory=list)
+    friction: dict = field(default_factory=dict)
 
     @property
     def symbols(self) -> dict[str, sp.Symbol]:
@@ -755,6 +772,46 @@ def merge_fixed(parent: Joint, R: sp.Matrix, x: sp.Matrix, link: Link) -> None:
         return I + mass * ((d.T * d)[0] * sp.eye(3) - d * d.T)
 
     parent.link = Link(m, c, shifted(a.inertia, a.mass, a.com - c) + shifted(I2, m2, c2 - c))
+
+
+def friction_table(table: FrictionTable, n: int) -> dict[str, list]:
+    """The [friction] of a model file checked and expanded to one value per joint.
+
+    Parameters
+    ----------
+    table : FrictionTable
+        The model file's [friction] table (values in the model's input units; stribeck_rad_s [rad/s]).
+    n : int
+        The model's moving joints.
+
+    Returns
+    -------
+    dict
+        Per key (coulomb_v, static_v, stribeck_rad_s, viscous_v_s_per_rad) a list of n values, None
+        where the file gives none.
+
+    Raises
+    ------
+    ModelError
+        Naming the key (``friction.static_v[1]``, 0-based) of a list of the wrong length, a negative
+        value, a static_v below coulomb_v or a stribeck_rad_s <= 0.
+    """
+    out = {}
+    for k in FrictionTable.model_fields:
+        v = getattr(table, k)
+        vals = [v] * n if v is None or not isinstance(v, list) else list(v)
+        if len(vals) != n:
+            raise ModelError(f"friction.{k}: expected {n} values (one per joint) or one number, got {len(vals)}")
+        for i, x in enumerate(vals):
+            if x is not None and (not math.isfinite(x) or (x <= 0 if k == "stribeck_rad_s" else x < 0)):
+                raise ModelError(f"friction.{k}[{i}]: {x!r} is out of range; allowed: "
+                                 f"{'> 0' if k == 'stribeck_rad_s' else '>= 0'}")
+        out[k] = [None if x is None else float(x) for x in vals]
+    for i, (c, s_) in enumerate(zip(out["coulomb_v"], out["static_v"])):
+        if s_ is not None and s_ < (c or 0.0):
+            raise ModelError(f"friction.static_v[{i}]: {s_!r} is below coulomb_v[{i}] = {c!r}; allowed: static_v >= "
+                             "coulomb_v")
+    return out
 
 
 def finish(d: ChainDescription) -> ChainDescription:

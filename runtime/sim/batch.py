@@ -28,7 +28,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE
 
 from ..sim.config import Experiment
 from ..sim.controllers import configuration, gc, write_configuration
-from ..sim.drive import initial_state, plant_vector, variant
+from ..sim.drive import initial_state, loop_vector, variant
 from ..sim.kernel import stop_reason
 from ..sim.loop import make_io
 from ..sim.metrics import figures, measured
@@ -133,14 +133,14 @@ def _call(exs: list, status: np.ndarray, metrics: np.ndarray, buffers: _Buffers)
     ex = exs[0]
     m, nj, runs = ex.model, ex.n_joints, len(exs)
     nx, suffix = variant(ex)
-    p = np.empty((runs, len(plant_vector(ex))))
+    p = np.empty((runs, len(loop_vector(ex))))  # the model's parameters, then the friction or the drive's
     x0 = np.zeros((runs, nx))
     refs = []
     ios, seen = [], {}  # runs that share parameters and I/O settings (a candidate's steps) share their I/O
     for i, e in enumerate(exs):
-        key = (id(e.params), e.io, e.drive)  # exs holds every params mapping for the whole call: ids stay unique
+        key = (id(e.params), e.io, e.drive, e.friction)  # exs holds every params mapping for the whole call: ids stay unique
         if key not in seen:
-            seen[key] = (make_io(e), plant_vector(e))
+            seen[key] = (make_io(e), loop_vector(e))
         io, p[i] = seen[key]
         ios.append(io)
         x0[i] = initial_state(e)

@@ -25,7 +25,7 @@ import numpy as np
 from fopid.generated import _clib
 
 from ..sim.controllers import Controllers
-from ..sim.drive import initial_state, plant_vector, variant
+from ..sim.drive import initial_state, loop_vector, variant
 from ..sim.config import Experiment
 from ..sim.loop import Run, make_io
 from ..sim.reference import reference_config
@@ -66,7 +66,7 @@ def render(ex: Experiment) -> str:
                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     return env.get_template("sim_config.h.j2").render(
         name=ex.name, plant_module=plant.MODEL_NAME, nj=nj, nx=nx, samples=ex.samples, period=_c(ex.period),
-        substeps=ex.substeps, params=[_c(v) for v in plant_vector(ex)], cfg_chunks=chunks,
+        substeps=ex.substeps, params=[_c(v) for v in loop_vector(ex)], cfg_chunks=chunks,
         ref_chunks=ref_chunks, ref_len=len(ref), x0=[_c(v) for v in x0], lim_lo=[_c(a) for a, _ in ex.joint_limits],
         lim_hi=[_c(b) for _, b in ex.joint_limits], io_cfg=[_c(v) for v in io.cfg], seed=int(io.s.seed), units=position_units(plant),
         segment=f"fopid_{plant.MODEL_NAME}_closed_loop_segment" + suffix,

@@ -14,7 +14,7 @@ from fopid.generated.loop import ROW_GROUPS, STATUS_SIZE, stop_message
 
 from ..sim.config import Experiment
 from ..sim.controllers import Controllers
-from ..sim.drive import initial_state, plant_vector, variant
+from ..sim.drive import initial_state, loop_vector, variant
 from ..sim.loop import Run, make_io
 from ..sim.reference import reference_config
 from ..sim.units import position_units
@@ -42,7 +42,7 @@ class KernelRun:
             self.traj, self.status = buffers.traj, buffers.status
         else:
             self.traj, self.status = np.empty(size), np.zeros(STATUS_SIZE)
-        self.params = plant_vector(ex)
+        self.params = loop_vector(ex)
         self.fn = getattr(m._ext(), "closed_loop" + suffix)
 
     def call(self) -> None:
