@@ -504,14 +504,20 @@ static int fopid_planar2_fr_substep(double *x, const double *u, const double *p,
 int fopid_planar2_plant_step_friction(const double *x, const double *u, const double *p, const double *fr,
         double period, int substeps, double *x_next)
 {
-    double xa[4], k1[4], hold[2], s[2], h;
-    int k, j, rc, any = 0, k1_valid = 1;
+    double xa[4], k1[4], hold[2] = { 0.0 }, s[2], h;
+    int k, j, rc, any = 0, sliding = 1, k1_valid = 1;
     for (j = 0; j < 2; ++j) any |= fr[j] != 0.0 || fr[2 + j] != 0.0 || fr[6 + j] != 0.0;
     if (!any) return fopid_planar2_plant_step(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 4; ++j) xa[j] = x[j];
-    if ((rc = fopid_planar2_fr_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (j = 0; j < 2; ++j) sliding &= !fopid_planar2_fr_sticky(fr, j) || x[2 + j] != 0.0;
+    if (sliding) { /* no joint with friction at rest: every joint slides its way, f(x) when a substep needs it */
+        for (j = 0; j < 2; ++j) s[j] = x[2 + j] < 0.0 && fopid_planar2_fr_sticky(fr, j) ? -1.0 : 1.0;
+        k1_valid = 0;
+    } else if ((rc = fopid_planar2_fr_modes(xa, u, p, fr, s, k1, hold))) {
+        return rc;
+    }
     for (k = 0; k < substeps; ++k)
         if ((rc = fopid_planar2_fr_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 4; ++j)
@@ -871,14 +877,20 @@ static int fopid_planar2_fr_inductance_substep(double *x, const double *u, const
 int fopid_planar2_plant_step_friction_inductance(const double *x, const double *u, const double *p, const double *fr,
         double period, int substeps, double *x_next)
 {
-    double xa[6], k1[6], hold[2], s[2], h;
-    int k, j, rc, any = 0, k1_valid = 1;
+    double xa[6], k1[6], hold[2] = { 0.0 }, s[2], h;
+    int k, j, rc, any = 0, sliding = 1, k1_valid = 1;
     for (j = 0; j < 2; ++j) any |= fr[j] != 0.0 || fr[2 + j] != 0.0 || fr[6 + j] != 0.0;
     if (!any) return fopid_planar2_plant_step_inductance(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 6; ++j) xa[j] = x[j];
-    if ((rc = fopid_planar2_fr_inductance_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (j = 0; j < 2; ++j) sliding &= !fopid_planar2_fr_inductance_sticky(fr, j) || x[2 + j] != 0.0;
+    if (sliding) { /* no joint with friction at rest: every joint slides its way, f(x) when a substep needs it */
+        for (j = 0; j < 2; ++j) s[j] = x[2 + j] < 0.0 && fopid_planar2_fr_inductance_sticky(fr, j) ? -1.0 : 1.0;
+        k1_valid = 0;
+    } else if ((rc = fopid_planar2_fr_inductance_modes(xa, u, p, fr, s, k1, hold))) {
+        return rc;
+    }
     for (k = 0; k < substeps; ++k)
         if ((rc = fopid_planar2_fr_inductance_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 6; ++j)
