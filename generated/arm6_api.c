@@ -219,9 +219,10 @@ int fopid_arm6_plant_step(const double *x, const double *u, const double *p,
  * v_s[6], b_v[6]) in the model's input units (v_s in rad/s or m/s). Joint modes s_i: +1 / -1
  * sliding in that direction, 0 stuck (qd_i = 0 exactly, q_i constant, held by the force the generated
  * friction_dynamics returns while |hold_i| <= F_s,i). Within a substep the modes are fixed; an event
- * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located by
- * bisection on the substep's length to FOPID_FRICTION_TIME_TOL of it (at most FOPID_FRICTION_MAX_ITER
- * halvings), the joint's velocity set to exactly 0 there, the modes re-solved and the rest of the
+ * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located on
+ * the substep's length by Illinois regula falsi (every 4th trial a bisection) to FOPID_FRICTION_TIME_TOL
+ * of it (at most FOPID_FRICTION_MAX_ITER trials), the joint's velocity set to exactly 0 there, the modes
+ * re-solved and the rest of the
  * substep integrated; at most FOPID_FRICTION_MAX_EVENTS events per substep are located (after them the
  * rest of the substep keeps its modes). With F_c = F_s = b_v = 0 on every joint: the frictionless step. */
 #ifndef FOPID_FRICTION_MAX_EVENTS
