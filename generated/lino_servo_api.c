@@ -121,7 +121,7 @@ int fopid_lino_servo_friction_dynamics(const double *x, const double *u, const d
     const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[9];
+    casadi_real w[6];
     int i;
     if (fopid_lino_servo_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -211,7 +211,7 @@ int fopid_lino_servo_plant_step(const double *x, const double *u, const double *
 #ifndef FOPID_FRICTION_MAX_EVENTS
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
-#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_TIME_TOL 1e-9
 #define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 

@@ -932,33 +932,28 @@ CASADI_SYMBOL_EXPORT int fopid_lino_servo_cs_amplifier_gain_work_bytes(casadi_in
 /* fopid_lino_servo_cs_friction_dynamics:(x[2],u,p[2],f,free)->(xdot[2],hold) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
+  casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][1] : 0;
   if (res[0]!=0) res[0][0]=a0;
   a1=arg[4]? arg[4][0] : 0;
   a2=arg[1]? arg[1][0] : 0;
   a3=arg[2]? arg[2][0] : 0;
-  a4=(a0/a3);
-  a4=(a2-a4);
-  a5=arg[3]? arg[3][0] : 0;
-  a4=(a4-a5);
-  a4=(a1*a4);
-  a6=casadi_sq(a1);
-  a7=arg[2]? arg[2][1] : 0;
-  a7=(a7/a3);
-  a6=(a6*a7);
-  a8=1.;
-  a8=(a8-a1);
-  a6=(a6+a8);
-  a4=(a4/a6);
-  if (res[0]!=0) res[0][1]=a4;
   a0=(a0/a3);
   a2=(a2-a0);
+  a0=arg[3]? arg[3][0] : 0;
+  a2=(a2-a0);
+  a0=(a1*a2);
+  a4=casadi_sq(a1);
+  a5=arg[2]? arg[2][1] : 0;
+  a5=(a5/a3);
+  a4=(a4*a5);
+  a3=1.;
+  a3=(a3-a1);
+  a4=(a4+a3);
+  a0=(a0/a4);
+  if (res[0]!=0) res[0][1]=a0;
+  a5=(a5*a0);
   a2=(a2-a5);
-  a1=(a1*a2);
-  a1=(a1/a6);
-  a7=(a7*a1);
-  a2=(a2-a7);
   if (res[1]!=0) res[1][0]=a2;
   return 0;
 }

@@ -137,7 +137,7 @@ int fopid_planar2_friction_dynamics(const double *x, const double *u, const doub
     const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[36];
+    casadi_real w[27];
     int i;
     if (fopid_planar2_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -197,7 +197,7 @@ int fopid_planar2_friction_dynamics_inductance(const double *x, const double *u,
     const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[37];
+    casadi_real w[30];
     int i;
     if (fopid_planar2_cs_friction_dynamics_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -288,7 +288,7 @@ int fopid_planar2_plant_step(const double *x, const double *u, const double *p,
 #ifndef FOPID_FRICTION_MAX_EVENTS
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
-#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_TIME_TOL 1e-9
 #define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 
@@ -690,7 +690,7 @@ int fopid_planar2_plant_step_inductance(const double *x, const double *u, const 
 #ifndef FOPID_FRICTION_MAX_EVENTS
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
-#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_TIME_TOL 1e-9
 #define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 

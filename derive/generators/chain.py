@@ -223,9 +223,11 @@ class ChainKernels:
         hold = self.scale * (rhs - ca.mtimes(M, qdd))
         xdot = ca.vertcat(QD, qdd, di) if inductance else ca.vertcat(QD, qdd)
         xs = ca.SX.sym("x", x.shape[0])
-        sub = lambda e: ca.substitute(e, x, xs)  # noqa: E731
+        # both outputs in one substitution: they share M, the bias forces and the solve (two would copy them)
+        both = ca.substitute(ca.vertcat(xdot, hold), x, xs)
+        nx = x.shape[0]
         return Kernel("friction_dynamics" + sfx, [("x", xs), ("u", U), ("p", p), ("f", f), ("free", w)],
-                      [("xdot", sub(xdot)), ("hold", sub(hold))],
+                      [("xdot", both[:nx]), ("hold", both[nx:])],
                       f"dx/dt with friction forces f [input units] and joints free = 0 stuck (1 free), and the "
                       f"holding forces of the stuck joints [input units], {label}; docs/friction.md.")
 
