@@ -226,3 +226,20 @@ def test_the_trapezoid_variant_keeps_the_step_and_its_profile_is_the_stated_one(
     for t, want in ((0.1, 0.5 * a * 0.1**2), (0.45, 0.5 * a * t_a**2 + v * (0.45 - t_a)), (t_end + 0.1, 0.5)):
         k = int(round(t / ex.period))
         assert run.r[k, 0] == pytest.approx(want, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(FRICTION))
+def test_friction_figures_do_not_depend_on_the_substeps(name):
+    """The figures the verdicts use, at the config's 2 substeps and at 64: e_ss within half an encoder count,
+    the same hunting verdicts (the trajectories themselves part by a count or so: sticking is decided
+    against the encoder's counts, tests/sim/test_substeps.py)."""
+    data = load_toml(CONFIGS / f"{name}.toml", "config")
+    count = 2 * math.pi / (4096 * table1()["n"])
+    runs = []
+    for substeps in (data["experiment"]["substeps"], 64):
+        d = copy.deepcopy(data)
+        d["experiment"]["substeps"] = substeps
+        runs.append(run_metrics(run_kernel(parse_experiment(d, name, CONFIGS)))["joints"])
+    for a, b in zip(*runs):
+        assert abs(a["steady_state_error_rad"] - b["steady_state_error_rad"]) <= 0.5 * count
+        assert a["hunting"] == b["hunting"]

@@ -14,7 +14,11 @@ from fopid.runtime.sim.config import DEFAULT_SUBSTEPS, parse_experiment
 from fopid.runtime.sim.kernel import run_kernel
 
 ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = sorted((ROOT / "configs").glob("*.toml"))
+# A config with stick-slip friction (configs/*_friction.toml) is left out: where a joint sticks and
+# breaks away is decided against the encoder's counts, so runs of any two substep counts part by a count
+# or so (measured: 1 count even between 32 and 128 substeps); its figures are checked across substeps in
+# tests/reproduce/test_friction_verdicts.py.
+CONFIGS = [p for p in sorted((ROOT / "configs").glob("*.toml")) if "friction" not in tomllib.loads(p.read_text())]
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
