@@ -151,7 +151,7 @@ int fopid_rojas3dof_friction_dynamics(const double *x, const double *u, const do
     const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[54];
+    casadi_real w[38];
     int i;
     if (fopid_rojas3dof_cs_friction_dynamics(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -211,7 +211,7 @@ int fopid_rojas3dof_friction_dynamics_inductance(const double *x, const double *
     const casadi_real *arg[5] = { x, u, p, f, free };
     casadi_real *res[2] = { xdot, hold };
     casadi_int iw[1];
-    casadi_real w[55];
+    casadi_real w[41];
     int i;
     if (fopid_rojas3dof_cs_friction_dynamics_inductance(arg, res, iw, w, 0)) return FOPID_EINVAL;
     /* finite inputs can still overflow (qd = 1e200): say so instead of returning inf/nan */
@@ -349,15 +349,16 @@ int fopid_rojas3dof_plant_step(const double *x, const double *u, const double *p
  * v_s[3], b_v[3]) in the model's input units (v_s in rad/s or m/s). Joint modes s_i: +1 / -1
  * sliding in that direction, 0 stuck (qd_i = 0 exactly, q_i constant, held by the force the generated
  * friction_dynamics returns while |hold_i| <= F_s,i). Within a substep the modes are fixed; an event
- * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located by
- * bisection on the substep's length to FOPID_FRICTION_TIME_TOL of it (at most FOPID_FRICTION_MAX_ITER
- * halvings), the joint's velocity set to exactly 0 there, the modes re-solved and the rest of the
+ * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located on
+ * the substep's length by Illinois regula falsi (every 4th trial a bisection) to FOPID_FRICTION_TIME_TOL
+ * of it (at most FOPID_FRICTION_MAX_ITER trials), the joint's velocity set to exactly 0 there, the modes
+ * re-solved and the rest of the
  * substep integrated; at most FOPID_FRICTION_MAX_EVENTS events per substep are located (after them the
  * rest of the substep keeps its modes). With F_c = F_s = b_v = 0 on every joint: the frictionless step. */
 #ifndef FOPID_FRICTION_MAX_EVENTS
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
-#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_TIME_TOL 1e-9
 #define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 
@@ -574,14 +575,20 @@ static int fopid_rojas3dof_fr_substep(double *x, const double *u, const double *
 int fopid_rojas3dof_plant_step_friction(const double *x, const double *u, const double *p, const double *fr,
         double period, int substeps, double *x_next)
 {
-    double xa[6], k1[6], hold[3], s[3], h;
-    int k, j, rc, any = 0, k1_valid = 1;
+    double xa[6], k1[6], hold[3] = { 0.0 }, s[3], h;
+    int k, j, rc, any = 0, sliding = 1, k1_valid = 1;
     for (j = 0; j < 3; ++j) any |= fr[j] != 0.0 || fr[3 + j] != 0.0 || fr[9 + j] != 0.0;
     if (!any) return fopid_rojas3dof_plant_step(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 6; ++j) xa[j] = x[j];
-    if ((rc = fopid_rojas3dof_fr_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (j = 0; j < 3; ++j) sliding &= !fopid_rojas3dof_fr_sticky(fr, j) || x[3 + j] != 0.0;
+    if (sliding) { /* no joint with friction at rest: every joint slides its way, f(x) when a substep needs it */
+        for (j = 0; j < 3; ++j) s[j] = x[3 + j] < 0.0 && fopid_rojas3dof_fr_sticky(fr, j) ? -1.0 : 1.0;
+        k1_valid = 0;
+    } else if ((rc = fopid_rojas3dof_fr_modes(xa, u, p, fr, s, k1, hold))) {
+        return rc;
+    }
     for (k = 0; k < substeps; ++k)
         if ((rc = fopid_rojas3dof_fr_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 6; ++j)
@@ -757,15 +764,16 @@ int fopid_rojas3dof_plant_step_inductance(const double *x, const double *u, cons
  * v_s[3], b_v[3]) in the model's input units (v_s in rad/s or m/s). Joint modes s_i: +1 / -1
  * sliding in that direction, 0 stuck (qd_i = 0 exactly, q_i constant, held by the force the generated
  * friction_dynamics returns while |hold_i| <= F_s,i). Within a substep the modes are fixed; an event
- * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located by
- * bisection on the substep's length to FOPID_FRICTION_TIME_TOL of it (at most FOPID_FRICTION_MAX_ITER
- * halvings), the joint's velocity set to exactly 0 there, the modes re-solved and the rest of the
+ * (a sliding joint's velocity reaching zero, a stuck joint's holding force leaving +-F_s) is located on
+ * the substep's length by Illinois regula falsi (every 4th trial a bisection) to FOPID_FRICTION_TIME_TOL
+ * of it (at most FOPID_FRICTION_MAX_ITER trials), the joint's velocity set to exactly 0 there, the modes
+ * re-solved and the rest of the
  * substep integrated; at most FOPID_FRICTION_MAX_EVENTS events per substep are located (after them the
  * rest of the substep keeps its modes). With F_c = F_s = b_v = 0 on every joint: the frictionless step. */
 #ifndef FOPID_FRICTION_MAX_EVENTS
 #define FOPID_FRICTION_MAX_EVENTS 8
 #define FOPID_FRICTION_MAX_ITER 60
-#define FOPID_FRICTION_TIME_TOL 1e-12
+#define FOPID_FRICTION_TIME_TOL 1e-9
 #define FOPID_FRICTION_STRIBECK_CUT 50.0
 #endif
 
@@ -954,14 +962,20 @@ static int fopid_rojas3dof_fr_inductance_substep(double *x, const double *u, con
 int fopid_rojas3dof_plant_step_friction_inductance(const double *x, const double *u, const double *p, const double *fr,
         double period, int substeps, double *x_next)
 {
-    double xa[9], k1[9], hold[3], s[3], h;
-    int k, j, rc, any = 0, k1_valid = 1;
+    double xa[9], k1[9], hold[3] = { 0.0 }, s[3], h;
+    int k, j, rc, any = 0, sliding = 1, k1_valid = 1;
     for (j = 0; j < 3; ++j) any |= fr[j] != 0.0 || fr[3 + j] != 0.0 || fr[9 + j] != 0.0;
     if (!any) return fopid_rojas3dof_plant_step_inductance(x, u, p, period, substeps, x_next);
     if (substeps < 1 || substeps > FOPID_MAX_SUBSTEPS || !(period > 0.0) || !isfinite(period)) return FOPID_EINVAL;
     h = period / (double)substeps;
     for (j = 0; j < 9; ++j) xa[j] = x[j];
-    if ((rc = fopid_rojas3dof_fr_inductance_modes(xa, u, p, fr, s, k1, hold))) return rc;
+    for (j = 0; j < 3; ++j) sliding &= !fopid_rojas3dof_fr_inductance_sticky(fr, j) || x[3 + j] != 0.0;
+    if (sliding) { /* no joint with friction at rest: every joint slides its way, f(x) when a substep needs it */
+        for (j = 0; j < 3; ++j) s[j] = x[3 + j] < 0.0 && fopid_rojas3dof_fr_inductance_sticky(fr, j) ? -1.0 : 1.0;
+        k1_valid = 0;
+    } else if ((rc = fopid_rojas3dof_fr_inductance_modes(xa, u, p, fr, s, k1, hold))) {
+        return rc;
+    }
     for (k = 0; k < substeps; ++k)
         if ((rc = fopid_rojas3dof_fr_inductance_substep(xa, u, p, fr, s, k1, hold, h, &k1_valid))) return rc;
     for (j = 0; j < 9; ++j)
