@@ -243,3 +243,19 @@ def test_friction_figures_do_not_depend_on_the_substeps(name):
     for a, b in zip(*runs):
         assert abs(a["steady_state_error_rad"] - b["steady_state_error_rad"]) <= 0.5 * count
         assert a["hunting"] == b["hunting"]
+
+
+@pytest.mark.slow
+def test_reproduce_friction_section_writes_its_runs_and_its_verdicts_follow_them(tmp_path):
+    import json
+
+    res, ff = reproduce_rojas._friction_rig(tmp_path)
+    for name in reproduce_rojas.FRICTION_CONFIGS:
+        m = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert all(k in j for j in m["joints"] for k in ("limit_cycle_amplitude_rad", "limit_cycle_period_s", "hunting"))
+        # the report's figures are the run's: e_ss of metrics.json, the worst joint's
+        assert res[name]["worst_abs_e_ss_rad"] == max(abs(j["steady_state_error_rad"]) for j in m["joints"])
+    claims = reproduce_rojas.friction_rig_claims({"friction": res, "friction_ff": ff})
+    pair = next(c for c in claims if c["claim"].startswith("PIlDa (tuned) has a smaller steady-state error"))
+    a, b = res["rojas_fopid_friction"]["worst_abs_e_ss_rad"], res["rojas_pid_friction"]["worst_abs_e_ss_rad"]
+    assert pair["verdict"].startswith("holds") is (a < b)
