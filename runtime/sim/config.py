@@ -45,7 +45,7 @@ from ..sim.controllers import (FAMILIES, FF_BOUNDS, FILTER_BOUNDS, FRACTIONAL, G
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
 from ..sim.models import SHIPPED, ModelNotFound, load_model
 from ..sim.drive import DriveSpec, drive_spec, resolve
-from ..sim.friction import Friction
+from ..sim.friction import Friction, friction_of
 from ..sim.reference import Reference, check_reaches, read_reference_csv
 from ..sim.servo_io import FAULT_KINDS, Fault, IOSettings
 from ..sim.shipped import DEFAULT_MODEL
@@ -210,22 +210,20 @@ def _bounded(b: Bounds):
 
 
 class FrictionCompensationSection(_Section):
-    """``[controller.friction_compensation]`` (docs/controllers.md): u_ff = F_c tanh(v/v_eps)."""
+    """``[controller.friction_compensation]`` (docs/controllers.md): u_ff = F_c tanh(v/v_eps); coulomb_v
+    None: the config's ``[friction].coulomb_v`` (the model file's defaults included)."""
 
-    coulomb_v: PerJoint(_bounded(FF_BOUNDS["coulomb_v"]))
+    coulomb_v: PerJoint(_bounded(FF_BOUNDS["coulomb_v"])) | None = None
     velocity_rad_s: PerJoint(_bounded(FF_BOUNDS["velocity_rad_s"])) = per_joint(FrictionCompensation.velocity_rad_s)
     error_time_s: PerJoint(_bounded(FF_BOUNDS["error_time_s"])) | None = None
 
 
 def _friction_table(v):
-    # `friction_compensation = true` will mean "the config's [friction].coulomb_v" once configs carry a
-    # [friction] table (issue 27.1); until then a table with the numbers is required
+    # false: no feedforward; true: the table of defaults, whose coulomb_v is the config's [friction]'s
     if v is False:
         return None
     if v is True:
-        raise PydanticCustomError("expected", "true (the config's [friction] values) is not available yet: this "
-                                  "config has no [friction] table; give a table, e.g. "
-                                  "{{coulomb_v = [0.3, 0.2], velocity_rad_s = 0.01}}", {})
+        return {}
     return v
 
 
@@ -518,17 +516,16 @@ def parse_experiment(data: dict, name: str = "experiment", base: Path | None = N
     if samples * ex.substeps > MAX_PLANT_SUBSTEPS:
         raise ConfigError(f"experiment.substeps: {ex.substeps} substeps x {samples} samples exceeds "
                           f"{MAX_PLANT_SUBSTEPS} RK4 substeps per run")
-    joints = _joint_controllers(c, n, ex.period, ex.duration)
+    try:  # before the controllers: the feedforward may take its F_c from it
+        friction = Friction.from_vector(model, model.friction_vector(**cfg.friction.model_dump()))
+    except ValueError as exc:
+        raise ConfigError(_joint_units(f"friction.{exc}", model)) from None
+    joints = _joint_controllers(c, n, ex.period, ex.duration, friction, model)
     params = {k: v for k, v in cfg.plant.model_dump().items() if v is not None}
     try:
         model.parameters(**params)
     except ValueError as exc:
         raise ConfigError(f"plant.{exc}".replace("plant.params.", "plant.")) from None
-
-    try:
-        friction = Friction.from_vector(model, model.friction_vector(**cfg.friction.model_dump()))
-    except ValueError as exc:
-        raise ConfigError(_joint_units(f"friction.{exc}", model)) from None
 
     faults = []
     for i, f in enumerate(cfg.faults):
@@ -606,10 +603,35 @@ def _reference(s: ReferenceSection, n: int, duration: float, limits, model, base
     return ref, r
 
 
-def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float) -> tuple[JointController, ...]:
+def _feedforward(fc: FrictionCompensationSection | None, n: int, friction: Friction, model) -> list:
+    """Each joint's :class:`FrictionCompensation` of a validated ``[controller.friction_compensation]``
+    (None per joint without one). Without its own ``coulomb_v`` (``friction_compensation = true``, or a
+    table without the key) F_c is the plant's ``friction`` [friction].coulomb_v, the model file's defaults
+    included: there must be one."""
+    if fc is None:
+        return [None] * n
+    coulomb, source = fc.coulomb_v, "controller.friction_compensation.coulomb_v"
+    if coulomb is None:
+        coulomb, source = friction.coulomb_v, "friction.coulomb_v"
+        if not any(v > 0.0 for v in coulomb):
+            raise ConfigError(
+                f"controller.friction_compensation: takes its coulomb_v from the config's friction.coulomb_v, which "
+                f"is 0 for every joint (neither the config's [friction] nor model {model.MODEL_NAME!r}'s defaults "
+                "give one); set friction.coulomb_v or give controller.friction_compensation.coulomb_v")
+    hi = FF_BOUNDS["coulomb_v"]
+    for j, v in enumerate(coulomb):
+        if not hi.contains(v):
+            raise ConfigError(f"{source}[{j}]: {v:g} is out of range for the friction feedforward; allowed: "
+                              f"{hi.text()} (controller.friction_compensation.coulomb_v)")
+    return [FrictionCompensation(float(coulomb[j]), fc.velocity_rad_s[j],
+                                 None if fc.error_time_s is None else fc.error_time_s[j]) for j in range(n)]
+
+
+def _joint_controllers(c: ControllerSection, n: int, period: float, duration: float, friction: Friction,
+                       model) -> tuple[JointController, ...]:
     """The n joints' controllers of a validated [controller] table, with the rules that relate it to the
-    run (the full-memory GL history against its ``duration`` [s]) and its operator built and discretized
-    at ``period`` [s]."""
+    run (the full-memory GL history against its ``duration`` [s]; the feedforward's F_c from the plant's
+    ``friction`` when the table gives none) and its operator built and discretized at ``period`` [s]."""
     op, samples = c.operator, int(round(duration / period))
     if op.band[0] >= op.band[1]:
         raise ConfigError(f"controller.operator.band: {op.band} is empty or inverted; allowed: [w_b, w_h] with "
@@ -624,9 +646,7 @@ def _joint_controllers(c: ControllerSection, n: int, period: float, duration: fl
     spec_op = OperatorSpec(op.method, op.order, tuple(op.band), op.memory, op.prewarp)
     sat = math.inf if c.saturation_v is False else float(c.saturation_v)
     ti = c.Ti if c.Ti is not None else [math.inf] * n
-    fc = c.friction_compensation
-    ff = [None] * n if fc is None else [FrictionCompensation(
-        fc.coulomb_v[j], fc.velocity_rad_s[j], None if fc.error_time_s is None else fc.error_time_s[j]) for j in range(n)]
+    ff = _feedforward(c.friction_compensation, n, friction, model)
     nf = c.derivative_filter_n if c.derivative_filter_n is not None else [None] * n
     try:
         joints = tuple(JointController(c.family, c.mode, c.Kp[j], ti[j], c.Td[j], c.alpha[j], c.lam[j], -sat, sat,
@@ -677,7 +697,7 @@ def with_controller(ex: Experiment, controller: dict) -> Experiment:
     except ValidationError as exc:
         raise ConfigError(_joint_units(str(_first_error(exc, {"controller": controller}, ("controller",))),
                                        ex.model)) from None
-    return replace(ex, joints=_joint_controllers(c, ex.n_joints, ex.period, ex.duration))
+    return replace(ex, joints=_joint_controllers(c, ex.n_joints, ex.period, ex.duration, friction_of(ex), ex.model))
 
 
 def load_experiment(path) -> Experiment:
