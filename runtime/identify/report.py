@@ -336,17 +336,16 @@ def model_outputs(res, spec: str, out: Path, config_path: Path | None = None) ->
                                  "the identified values in [plant]")
     base = config_path if config_path is not None else shipped_config_for(m.MODEL_NAME)
     friction = None
-    if fric:
-        friction = {}
-        for name, kind, j in fric:
-            friction.setdefault(kind, [0.0] * m.n_joints)[j] = float(res.values[name])
-        out_json["friction"] = friction
-        from .servo_config import schema_has_friction
+    if fric:  # the identified joints' values; the others keep the base config's or the model file's
+        from .friction_table import identified_friction
 
-        if not schema_has_friction():
-            out_json["notes"].append(f"the identified friction is not written into config.toml: this fopid's config "
-                                     f"has no [friction] table (values per joint: {friction})")
-            friction = None
+        found: dict = {}
+        for name, kind, j in fric:
+            found.setdefault(kind, {})[j] = float(res.values[name])
+        base_fr = load_toml(base, "--config", ValueError).get("friction", {}) if base is not None else {}
+        friction, fr_notes = identified_friction(m, base_fr, found)
+        out_json["friction"] = friction
+        out_json["notes"] += fr_notes
     identified_config(out, model_ref, base, plant, drop, friction)
     files += ["config.toml", "report.md"]
     out_json["files"] = files

@@ -6,7 +6,7 @@ a controller designed for it (never paper 002's gains relabelled), or no control
   period; its controller section is dropped.
 - ``io.delay``: the I/O chain delays the command by one whole sample or none; it is set when the identified
   delay rounds to at least one sample (a longer one is noted: the config keeps one sample, the design all).
-- ``[friction]``: the identified Coulomb (and static) friction, when the config schema has the table.
+- ``[friction]``: the identified Coulomb (and static) friction, per-joint lists (:mod:`.friction_table`).
 - The controller: given by the caller (``fopid identify servo`` designs it with
   :func:`fopid.runtime.design.servo_design.servo_controller`: identification does not import the design
   layer), or none, and then the header and report.md say how to design one.
@@ -17,7 +17,10 @@ from pathlib import Path
 
 from ..sim.tomlfile import load_toml
 
-__all__ = ["servo_config_doc", "schema_has_friction"]
+__all__ = ["servo_config_doc"]
+
+#: The model of model.toml (paper 002's servo, K_E = K, T_E = T).
+SERVO_MODEL = "lino_servo"
 
 
 def servo_config_doc(fit, data, out: Path, base: Path | None, design: dict | None) -> tuple[dict, dict, str]:
@@ -47,15 +50,16 @@ def servo_config_doc(fit, data, out: Path, base: Path | None, design: dict | Non
                                  "sample only (io.delay), the controller's design took the whole delay")
     info["io_delay"] = bool(io.get("delay", False)) and not io.get("ideal", False)
     info["delay_samples"] = samples if fit.delay_s is not None else None
-    if fit.friction is not None:
-        fr = {"coulomb_v": float(p["coulomb_v"])}
+    if fit.friction is not None:  # [friction] of the one joint (docs/friction.md): what the fit found
+        from ..sim.models import load_model
+        from .friction_table import identified_friction
+
+        found = {"coulomb_v": {0: float(p["coulomb_v"])}}
         if "static_v" in p:
-            fr["static_v"] = float(p["static_v"])
-        if schema_has_friction():
-            doc["friction"] = fr
-        else:
-            info["notes"].append("the identified friction is not written into config.toml: this fopid's config has "
-                                 f"no [friction] table (values: {fr})")
+            found["static_v"] = {0: float(p["static_v"])}
+        fr, notes = identified_friction(load_model(SERVO_MODEL), doc.get("friction", {}), found)
+        doc["friction"] = {**doc.get("friction", {}), **fr}
+        info["notes"] += notes
         info["friction"] = fr
     header = ("fopid identify servo: the identified servo (model.toml) in paper 002's experiment, at the log's "
               "period, with the identified delay (io.delay)")
@@ -79,11 +83,3 @@ def servo_config_doc(fit, data, out: Path, base: Path | None, design: dict | Non
         header += (f"; a PI^lambda designed for the identified plant (design_freq, w_c = {s['wc_rad_s']:.4g} rad/s, "
                    f"{design['design']['phase_margin_deg']:g} deg)")
     return doc, info, header
-
-
-def schema_has_friction() -> bool:
-    """Whether this fopid's config schema has a [friction] table (issue 27's friction in the plant)."""
-    from ..sim.config import schema_for
-    from ..sim.models import load_model
-
-    return "friction" in schema_for(load_model("lino_servo")).model_fields
