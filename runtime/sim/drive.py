@@ -108,8 +108,9 @@ def drive_spec(model, gear, io, inductance: bool, friction: bool = False) -> Dri
     inductance : bool
         ``experiment.inductance``.
     friction : bool
-        Whether the run has friction (``[friction]``, branch fric): the drive variant has no friction
-        model yet, so a drive with friction is refused.
+        Whether the run has friction (``[friction]`` or the model file's defaults): the drive variant
+        has no friction model (the stiction solver is the rigid plant's), so a drive with friction is
+        refused, naming the drive's key and the friction's.
 
     Raises
     ------
@@ -131,8 +132,14 @@ def drive_spec(model, gear, io, inductance: bool, friction: bool = False) -> Dri
         if not limited:
             return None
     if friction:
-        raise ValueError("gear.backlash_rad: backlash and io.amplifier_current_limit_a are not combined with "
-                         "[friction] yet; allowed: either the drive (backlash, current limit) or friction")
+        # the exact stiction (docs/friction.md) is solved for the rigid plant's joints; on a two-inertia
+        # joint a geared servo's friction acts on the motor side, whose stick/slip events are not solved
+        key = "gear.backlash_rad" if any(b > 0 for b in backlash) else "io.amplifier_current_limit_a"
+        raise ValueError(f"{key}: the drive variant (backlash, current limit) has no friction model: it is not "
+                         "combined with friction (friction.coulomb_v, static_v or viscous_v_s_per_rad not 0, from "
+                         "the config's [friction] or the model file's defaults), because the exact stiction is "
+                         "solved on the rigid plant only; allowed: either the drive or friction "
+                         "(docs/backlash.md, docs/friction.md)")
     per = lambda v: None if v is None else tuple(float(x) for x in v)  # noqa: E731
     return DriveSpec(backlash, per(gear.motor_inertia), per(gear.contact_stiffness), per(gear.contact_damping),
                      float(limit) if limited else None, io.encoder_side == "motor")

@@ -244,9 +244,24 @@ def test_a_drive_with_friction_is_refused_for_now():
     io = SimpleNamespace(amplifier_current_limit_a=None, ideal=False, encoder_side="motor")
     m = load_model(JOINT)
     assert drive_spec(m, gear, io, False) is not None
-    with pytest.raises(ValueError, match=r"^gear\.backlash_rad: .*\[friction\]"):
+    with pytest.raises(ValueError, match=r"^gear\.backlash_rad: .*friction\.coulomb_v.*\[friction\].*"
+                                         r"stiction is solved on the rigid plant only"):
         drive_spec(m, gear, io, False, friction=True)
     assert drive_spec(m, SimpleNamespace(**{**vars(gear), "backlash_rad": [0.0]}), io, False, friction=True) is None
+
+
+@pytest.mark.parametrize("tables, key", [
+    ({}, "gear.backlash_rad"),
+    ({"gear": {"backlash_rad": 0.0}, "experiment": {"inductance": True},
+      "io": {"ideal": False, "amplifier_current_limit_a": 2.0}}, "io.amplifier_current_limit_a"),
+])
+def test_a_config_with_a_drive_and_friction_is_one_line_naming_both(tables, key):
+    """Through the config: the drive key that selects the drive variant, and the friction's keys."""
+    with pytest.raises(ConfigError) as err:
+        experiment(friction={"coulomb_v": 0.1}, **tables)
+    msg = str(err.value)
+    assert msg.startswith(key + ": ") and "friction.coulomb_v" in msg and "\n" not in msg, msg
+    experiment(**tables)  # without friction: the drive runs
 
 
 @pytest.mark.parametrize("side, ratio", [("motor", 50.0), ("link", 1.0)])
