@@ -42,13 +42,11 @@ FEEDFORWARD = {"velocity_rad_s": 0.01, "error_time_s": 0.01}
 
 
 def feedforward_variant(data: dict) -> dict:
-    """A copy of ``data`` whose controller compensates the config's ``[friction] coulomb_v`` by
-    :data:`FEEDFORWARD` (``controller.friction_compensation``)."""
+    """A copy of ``data`` whose controller compensates the config's ``[friction] coulomb_v`` (the model
+    file's defaults included) by :data:`FEEDFORWARD` (``controller.friction_compensation`` without its
+    own coulomb_v: the plant's; a config without Coulomb friction is refused when it is parsed)."""
     out = copy.deepcopy(data)
-    fc = out.get("friction", {}).get("coulomb_v")
-    if fc is None:
-        raise ValueError("friction.coulomb_v: the feedforward variant needs the config's Coulomb friction")
-    out.setdefault("controller", {})["friction_compensation"] = {"coulomb_v": fc, **FEEDFORWARD}
+    out.setdefault("controller", {})["friction_compensation"] = dict(FEEDFORWARD)
     out.setdefault("experiment", {})["name"] = out.get("experiment", {}).get("name", "experiment") + "_ff"
     return out
 
