@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 
-__all__ = ["C_PREFIX", "FILTERS", "IDENTIFIER", "ccomment", "cfloat", "cprefix", "cstr", "ident", "oneline",
+__all__ = ["C_PREFIX", "FILTERS", "IDENTIFIER", "ccomment", "cfloat", "cint", "cprefix", "cstr", "ident", "oneline",
            "pydoc", "pyrepr"]
 
 IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
@@ -224,6 +224,29 @@ def cstr(text) -> str:
     return '"' + "".join(out) + '"'
 
 
+def cint(x) -> str:
+    """An integer (a count: a length, a size) as a Python/C integer literal.
+
+    Parameters
+    ----------
+    x : int
+        The count; a bool, a float or a string is refused.
+
+    Returns
+    -------
+    str
+        Its decimal literal.
+
+    Raises
+    ------
+    TypeError
+        ``x`` is not an integer.
+    """
+    if isinstance(x, bool) or not isinstance(x, int):
+        raise TypeError(f"cint: {x!r} is not an integer")
+    return str(int(x))
+
+
 def cfloat(x) -> str:
     """A finite number as a Python/C double literal.
 
@@ -255,4 +278,4 @@ def cfloat(x) -> str:
 
 
 FILTERS = {"ident": ident, "cprefix": cprefix, "pyrepr": pyrepr, "oneline": oneline, "pydoc": pydoc,
-           "ccomment": ccomment, "cstr": cstr, "cfloat": cfloat}
+           "ccomment": ccomment, "cstr": cstr, "cfloat": cfloat, "cint": cint}

@@ -227,7 +227,7 @@ def test_float_filter_refuses_non_finite_numbers():
 #: manipulator, servo, package) and codegen.module_sources.
 MODEL_DATA = {"module", "description", "source", "joints", "parameters", "header_doc", "model", "names", "P", "PU",
               "params", "modules", "depends", "units", "defaults"}
-SAFE = {"ident", "cprefix", "pyrepr", "pydoc", "oneline", "ccomment", "cstr", "cfloat"}
+SAFE = {"ident", "cprefix", "pyrepr", "pydoc", "oneline", "ccomment", "cstr", "cfloat", "cint"}
 
 
 def _names(node) -> set[str]:
