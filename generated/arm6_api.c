@@ -324,6 +324,11 @@ int fopid_arm6_closed_loop_batch(const double *p, const double *ctrl_cfg, const 
                 30, 0, 18, 24,
                 metrics + 6 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 6, 30,
+                18, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 6 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }

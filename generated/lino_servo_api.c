@@ -308,6 +308,11 @@ int fopid_lino_servo_closed_loop_batch(const double *p, const double *ctrl_cfg, 
                 5, 0, 3, 4,
                 metrics + 1 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 1, 5,
+                3, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 1 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }

@@ -9,7 +9,7 @@ from __future__ import annotations
 from ._clib import extension
 
 #: The figures per joint, in the order of the C output.
-METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', )
+METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', 'command_noise_v_rms', 'command_tv_v_per_s', 'chatter_pct', )
 #: Settling band: a fraction of the step size.
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.
@@ -34,3 +34,19 @@ def step_metrics(t, rec, r, q0, q_col: int, u_col: int, ua_col: int, out) -> Non
     applied input in columns q_col + j, u_col + j, ua_col + j; a step from q0 to r per joint. ``out``
     is C-contiguous (written through a flat view)."""
     _ext().step_metrics(t, rec.reshape(-1), r, q0, t.size, r.size, rec.shape[1], q_col, u_col, ua_col, out.reshape(-1))
+
+
+#: The command's noise, total variation and chatter (:func:`command_metrics`), the last of METRICS.
+COMMAND_METRICS = ('command_noise_v_rms', 'command_tv_v_per_s', 'chatter_pct', )
+#: The command noise's local mean is centred over 2 NOISE_HALF_WINDOW + 1 samples.
+NOISE_HALF_WINDOW = 5
+#: A reversal is chatter when both its steps exceed this fraction of the DAC's full scale.
+CHATTER_STEP_FRACTION = 0.01
+
+
+def command_metrics(t, rec, u_col: int, full_scale_v: float, out) -> None:
+    """The command's noise [V rms], total variation [V/s] and chatter [%] per joint into ``out``
+    (filled by :func:`step_metrics` first: the noise starts at its settling time), joint j's command
+    in column u_col + j of rec; full_scale_v: the DAC's range [V]."""
+    _ext().command_metrics(t, rec.reshape(-1), t.size, out.shape[0], rec.shape[1], u_col, float(full_scale_v),
+                           out.reshape(-1))

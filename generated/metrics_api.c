@@ -65,3 +65,51 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
     return FOPID_OK;
 }
 
+/* The command figures of joint j (noise, total variation, chatter: metrics.py's docstring) into
+ * out[j * FOPID_METRICS_COUNT + ...]; the start of the noise's samples is the settling time already in
+ * out (step_metrics), the last half of the run when it has none. A NaN command makes each figure NaN. */
+int fopid_metrics_command_metrics(const double *t, const double *rec, long long rows, int nj, int width, int u_col,
+        double full_scale_v, double *out)
+{
+    long long k, start, first, last, n;
+    int j, i;
+    const double step_v = FOPID_METRICS_CHATTER_STEP_FRACTION * full_scale_v;
+    if (nj < 1 || nj > FOPID_METRICS_MAX_JOINTS || rows < 0 || rows > FOPID_METRICS_MAX_ROWS || width < 1
+        || u_col < 0 || u_col + nj > width || !(full_scale_v > 0.0))
+        return FOPID_EINVAL;
+    for (j = 0; j < nj; ++j) {
+        double *o = out + (long long)j * FOPID_METRICS_COUNT;
+        const double *u = rec + u_col + j;  /* u_k = u[k * width] */
+        double ts = o[FOPID_METRIC_SETTLING_TIME_S], noise = 0.0, tv = 0.0, chatter = 0.0;
+        o[FOPID_METRIC_COMMAND_NOISE_V_RMS] = o[FOPID_METRIC_COMMAND_TV_V_PER_S] = o[FOPID_METRIC_CHATTER_PCT] = NAN;
+        if (rows == 0) continue;
+        start = rows / 2;
+        if (!isnan(ts)) {
+            for (start = 0; start < rows && t[start] < ts; ++start) {}
+        }
+        /* noise about the centred moving average of 2W + 1 samples (each window summed afresh: no drift) */
+        first = start > FOPID_METRICS_NOISE_HALF_WINDOW ? start : FOPID_METRICS_NOISE_HALF_WINDOW;
+        last = rows - 1 - FOPID_METRICS_NOISE_HALF_WINDOW;
+        for (k = first, n = 0; k <= last; ++k, ++n) {
+            double mean = 0.0, d;
+            for (i = -FOPID_METRICS_NOISE_HALF_WINDOW; i <= FOPID_METRICS_NOISE_HALF_WINDOW; ++i)
+                mean += u[(k + i) * width];
+            d = u[k * width] - mean / (2.0 * FOPID_METRICS_NOISE_HALF_WINDOW + 1.0);
+            noise += d * d;
+        }
+        if (n > 0) o[FOPID_METRIC_COMMAND_NOISE_V_RMS] = sqrt(noise / (double)n);
+        for (k = 1; k < rows; ++k) {
+            double d0 = u[k * width] - u[(k - 1) * width];
+            tv += fabs(d0);
+            if (k + 1 < rows) {
+                double d1 = u[(k + 1) * width] - u[k * width];
+                if (isnan(d0) || isnan(d1)) chatter = NAN;
+                else if (d0 * d1 < 0.0 && fabs(d0) > step_v && fabs(d1) > step_v) chatter += 1.0;
+            }
+        }
+        o[FOPID_METRIC_COMMAND_TV_V_PER_S] = rows > 1 ? tv / (t[rows - 1] - t[0]) : 0.0;
+        o[FOPID_METRIC_CHATTER_PCT] = rows > 2 ? chatter / (double)(rows - 2) * 100.0 : 0.0;
+    }
+    return FOPID_OK;
+}
+

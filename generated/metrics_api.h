@@ -28,7 +28,10 @@ extern "C" {
 #define FOPID_METRIC_IAE 8
 #define FOPID_METRIC_ITAE 9
 #define FOPID_METRIC_CONTROL_ENERGY_V2S 10
-#define FOPID_METRICS_COUNT 11
+#define FOPID_METRIC_COMMAND_NOISE_V_RMS 11
+#define FOPID_METRIC_COMMAND_TV_V_PER_S 12
+#define FOPID_METRIC_CHATTER_PCT 13
+#define FOPID_METRICS_COUNT 14
 #define FOPID_METRICS_MAX_JOINTS 12
 #define FOPID_METRICS_MAX_ROWS 1000001LL
 #define FOPID_METRICS_SETTLING_BAND 0.02
@@ -41,6 +44,16 @@ extern "C" {
  * rec[k * width + ua_col + j], for a step from q0[j] to r[j]. FOPID_EINVAL for sizes out of range. */
 int fopid_metrics_step_metrics(const double *t, const double *rec, const double *r, const double *q0, long long rows,
         int nj, int width, int q_col, int u_col, int ua_col, double *out);
+
+#define FOPID_METRICS_NOISE_HALF_WINDOW 5
+#define FOPID_METRICS_CHATTER_STEP_FRACTION 0.01
+
+/* The command's noise [V rms], total variation [V/s] and chatter [%] of joint j (command
+ * rec[k * width + u_col + j]) into out[j * FOPID_METRICS_COUNT + FOPID_METRIC_COMMAND_NOISE_V_RMS ..],
+ * reading the settling time fopid_metrics_step_metrics wrote there first; full_scale_v: the DAC's range
+ * [V] (> 0). FOPID_EINVAL for sizes out of range. */
+int fopid_metrics_command_metrics(const double *t, const double *rec, long long rows, int nj, int width, int u_col,
+        double full_scale_v, double *out);
 
 #ifdef __cplusplus
 }

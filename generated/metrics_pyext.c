@@ -54,8 +54,52 @@ fail:
     return NULL;
 }
 
+static PyObject *py_command_metrics(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer b[3];
+    int nb = 0, rc;
+    long long iv;
+    long long rows;
+    int nj;
+    int width;
+    int u_col;
+    double full_scale_v;
+    (void)self;
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "command_metrics: expected 8 arguments");
+        return NULL;
+    }
+    if (fopid_int_arg(args[2], 0, FOPID_METRICS_MAX_ROWS, "rows", &iv) < 0) return NULL;
+    rows = (long long)iv;
+    if (fopid_int_arg(args[3], 1, FOPID_METRICS_MAX_JOINTS, "nj", &iv) < 0) return NULL;
+    nj = (int)iv;
+    if (fopid_int_arg(args[4], 1, INT_MAX, "width", &iv) < 0) return NULL;
+    width = (int)iv;
+    if (fopid_int_arg(args[5], 0, INT_MAX, "u_col", &iv) < 0) return NULL;
+    u_col = (int)iv;
+    full_scale_v = PyFloat_AsDouble(args[6]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_TypeError, "full_scale_v: expected a number");
+        return NULL;
+    }
+    if (fopid_vec(args[0], &b[nb], rows, 0, 0, "t") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[1], &b[nb], rows * (Py_ssize_t)width, 0, 0, "rec") < 0) goto fail;
+    ++nb;
+    if (fopid_vec(args[7], &b[nb], nj * FOPID_METRICS_COUNT, 1, 0, "out") < 0) goto fail;
+    ++nb;
+    rc = fopid_metrics_command_metrics((const double *)b[0].buf, (const double *)b[1].buf, rows, nj, width, u_col, full_scale_v, (double *)b[2].buf);
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return fopid_status(rc, "command_metrics");
+fail:
+    while (nb > 0) PyBuffer_Release(&b[--nb]);
+    return NULL;
+}
+
 static PyMethodDef fopid_methods[] = {
     {"step_metrics", (PyCFunction)(void (*)(void))py_step_metrics, METH_FASTCALL, "Figures of merit per joint of the rows (t, rec) of a run: rec is rows x width, q, u, ua of joint j in columns q_col + j, u_col + j, ua_col + j."},
+    {"command_metrics", (PyCFunction)(void (*)(void))py_command_metrics, METH_FASTCALL, "The command's noise, total variation and chatter per joint into out (after step_metrics, whose settling time it reads): u of joint j in column u_col + j of rec, the DAC's full scale full_scale_v."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -368,6 +368,11 @@ int fopid_planar2_closed_loop_batch(const double *p, const double *ctrl_cfg, con
                 10, 0, 6, 8,
                 metrics + 2 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 2, 10,
+                6, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 2 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }
@@ -517,6 +522,11 @@ int fopid_planar2_closed_loop_batch_inductance(const double *p, const double *ct
         if (rc) return rc;
         rc = fopid_metrics_step_metrics(t, traj, r + 2 * run, x0 + 6 * run, (long long)st[0], 2,
                 10, 0, 6, 8,
+                metrics + 2 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 2, 10,
+                6, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
                 metrics + 2 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
     }

@@ -368,6 +368,11 @@ int fopid_rojas3dof_closed_loop_batch(const double *p, const double *ctrl_cfg, c
                 15, 0, 9, 12,
                 metrics + 3 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 15,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 3 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }
@@ -517,6 +522,11 @@ int fopid_rojas3dof_closed_loop_batch_inductance(const double *p, const double *
         if (rc) return rc;
         rc = fopid_metrics_step_metrics(t, traj, r + 3 * run, x0 + 9 * run, (long long)st[0], 3,
                 15, 0, 9, 12,
+                metrics + 3 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 15,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
                 metrics + 3 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
     }

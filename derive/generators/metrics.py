@@ -12,6 +12,20 @@ s = 0; e = r - q; h = t_1 - t_0):
 - IAE = sum |e_k| h [rad s], ITAE = sum |e_k| t_k h [rad s^2] (rectangle rule);
 - peaks: max |u| (command), max |ua| (applied), max |u_k - u_(k-1)|/h [V/s]; energy sum u_k^2 h [V^2 s].
 
+Command figures (a separate pass, :data:`COMMAND_METRICS`, after the step figures: it reads the settling
+time), per joint, from the commands u_k [V] and the DAC's full scale F [V] (``io.dac_range_v``):
+
+- command noise [V rms]: sqrt(mean_k (u_k - ubar_k)^2), ubar_k the centred moving average of the
+  2 NOISE_HALF_WINDOW + 1 samples u_(k-W) .. u_(k+W) (W = NOISE_HALF_WINDOW), over the samples k from
+  the settling time on (the last half of the run, k >= rows/2, when the joint has no step or never
+  settles) that have a whole window (W <= k <= rows-1-W); no value when none has. What encoder
+  quantization and noise put on the amplifier once the response is still;
+- command total variation [V/s]: sum_k |u_k - u_(k-1)| / (t_(rows-1) - t_0) over the whole run (0 for
+  fewer than two samples);
+- chatter [%]: the share of the samples k = 1 .. rows-2 at which the command reverses direction,
+  (u_k - u_(k-1)) (u_(k+1) - u_k) < 0, with both steps larger than CHATTER_STEP_FRACTION F in size
+  (1 % of the DAC range: 0.1 V on +-10 V), over the whole run (0 for fewer than three samples).
+
 Overshoot, rise and settling time have no value for a joint without a step (s = 0), rise time
 none when 10 % or 90 % is never reached, settling time none when the last sample is outside the
 band; a run without samples has no figures. "No value" is NaN in C and None in Python. A NaN
@@ -22,11 +36,19 @@ from __future__ import annotations
 from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
 from .description import Module
 
-__all__ = ["HEADER_DOC", "METRICS", "MODULE", "RISE", "SETTLING_BAND", "TAIL_FRACTION", "files"]
+__all__ = ["CHATTER_STEP_FRACTION", "COMMAND_METRICS", "HEADER_DOC", "METRICS", "MODULE", "NOISE_HALF_WINDOW", "RISE",
+           "SETTLING_BAND", "TAIL_FRACTION", "files"]
 
+#: The command's noise, total variation and chatter (fopid_metrics_command_metrics), after the step figures.
+COMMAND_METRICS = ("command_noise_v_rms", "command_tv_v_per_s", "chatter_pct")
 #: The figures per joint, in the order of the C output (the columns of a sweep's table).
 METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
-           "peak_applied_v", "peak_voltage_v", "peak_rate_v_per_s", "iae", "itae", "control_energy_v2s")
+           "peak_applied_v", "peak_voltage_v", "peak_rate_v_per_s", "iae", "itae", "control_energy_v2s") + COMMAND_METRICS
+#: The command noise's local mean is centred over 2 NOISE_HALF_WINDOW + 1 samples (11: 11 ms at 1 kHz,
+#: long beside a count's flicker, short beside the settled response's own motion).
+NOISE_HALF_WINDOW = 5
+#: A reversal is chatter when both its steps exceed this fraction of the DAC's full scale (io.dac_range_v).
+CHATTER_STEP_FRACTION = 0.01
 #: Settling band: a fraction of the step size (2 %).
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.
@@ -40,7 +62,8 @@ The samples are rows of a caller-owned array; nothing is allocated or kept."""
 
 def files() -> dict[str, bytes]:
     ctx = dict(metrics=METRICS, band=SETTLING_BAND, tail=TAIL_FRACTION, rise=RISE, max_joints=LIMITS["max_joints"],
-               max_samples=LIMITS["max_samples"])
+               max_samples=LIMITS["max_samples"], command_metrics=COMMAND_METRICS, half_window=NOISE_HALF_WINDOW,
+               chatter_fraction=CHATTER_STEP_FRACTION)
     bindings = [
         Binding("step_metrics",
                 [{"name": "t", "size": "rows", "trusted": True}, {"name": "rec", "size": "rows * (Py_ssize_t)width",
@@ -52,6 +75,15 @@ def files() -> dict[str, bytes]:
                  scalar("u_col", "int", 0, "INT_MAX"), scalar("ua_col", "int", 0, "INT_MAX")],
                 "Figures of merit per joint of the rows (t, rec) of a run: rec is rows x width, q, u, ua of joint j in "
                 "columns q_col + j, u_col + j, ua_col + j."),
+        Binding("command_metrics",
+                [{"name": "t", "size": "rows", "trusted": True}, {"name": "rec", "size": "rows * (Py_ssize_t)width",
+                                                                 "trusted": True}],
+                [{"name": "out", "size": "nj * FOPID_METRICS_COUNT"}],
+                [scalar("rows", "long long", 0, "FOPID_METRICS_MAX_ROWS"), scalar("nj", "int", 1, "FOPID_METRICS_MAX_JOINTS"),
+                 scalar("width", "int", 1, "INT_MAX"), scalar("u_col", "int", 0, "INT_MAX"),
+                 scalar("full_scale_v", "double")],
+                "The command's noise, total variation and chatter per joint into out (after step_metrics, whose "
+                "settling time it reads): u of joint j in column u_col + j of rec, the DAC's full scale full_scale_v."),
     ]
     return MODULE.sources("metrics", [], HEADER_DOC, extra_c=MODULE.render("metrics/metrics.c.j2", **ctx).decode(),
                           extra_h=MODULE.render("metrics/metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)

@@ -4,7 +4,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..design import DEFAULT_BUDGET, DEFAULT_COMPARE_BUDGET, DEFAULT_FAMILIES, DEFAULT_TIME_LIMIT_S, NOISE_STD_RAD
+from ..design import (DEFAULT_BUDGET, DEFAULT_COMPARE_BUDGET, DEFAULT_FAMILIES, DEFAULT_TIME_LIMIT_S,
+                      DESIGN_COMMAND_LIMITS, NOISE_STD_RAD)
 from ..sim.outputs import strict_json
 from ..sim.spec import CLAUSES, Specification
 from ..sweep.cluster import CONNECT_TIMEOUT_S, MAX_CONNECT_TIMEOUT_S
@@ -143,7 +144,7 @@ def register(sub) -> None:
                     default=CONNECT_TIMEOUT_S, metavar="S",
                     help="seconds to wait for --scheduler to answer")
     for key, c in CLAUSES.items():
-        default = getattr(Specification(), key)
+        default = DESIGN_COMMAND_LIMITS.get(key, getattr(Specification(), key))
         unit = c.unit + (", m for prismatic joints" if key == "steady_state_error_rad" else "")
         ts.add_argument(c.flag, dest=f"spec__{key}", type=float, default=None, metavar="LIMIT",
                         help=(f"{c.text} {'below' if c.op == '<' else 'at most'} [{unit}] (default: the config's "

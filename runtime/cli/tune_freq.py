@@ -71,7 +71,8 @@ def _freq(args) -> int:
             ex = load_experiment(args.config)
             sampled = True if args.sampled is None else args.sampled
             code, res = tune_freq_config(args.config, args.family, _specs(args, ex.n_joints), out, sampled,
-                                         args.prefer, args.others, progress=not args.quiet)
+                                         args.prefer, args.others, progress=not args.quiet,
+                                         noise_limit_v=args.spec_command_noise, chatter_limit_pct=args.spec_chatter)
             if res.get("feasible"):
                 print(f"{args.family} on {args.config} ({'sampled loop' if sampled else 'continuous plant'}) -> "
                       f"{out}/tuned.toml, design.json, report.md")
@@ -89,7 +90,30 @@ def _freq(args) -> int:
         msgs = [res["message"]] if "message" in res else [f"joint {f['joint']}: {f['message']}" for f in res["joints"]]
         for m in msgs:
             print(f"fopid tune freq: {m}", file=sys.stderr)
+    _print_command_failures("tune freq", res)
     return code
+
+
+def _print_command_failures(cmd: str, res: dict) -> None:
+    """The command limits the rig run missed (exit 3), one line each, naming the clause and its flag."""
+    from ..sim.spec import CLAUSES
+
+    for f in res.get("command_failures") or []:
+        key = f.split(": ", 1)[1].split(" ", 1)[0]
+        print(f"fopid {cmd}: {f} on the rig run (the design's command limit; {CLAUSES[key].flag} sets another)",
+              file=sys.stderr)
+
+
+def _command_flags(p) -> None:
+    """--spec-command-noise and --spec-chatter of an exact-loop design (tune freq, tune relay)."""
+    from ..design import DESIGN_COMMAND_LIMITS
+    from ..sim.spec import CLAUSES
+
+    for key, dest in (("command_noise_v_rms", "spec_command_noise"), ("chatter_pct", "spec_chatter")):
+        c = CLAUSES[key]
+        p.add_argument(c.flag, dest=dest, type=float, default=None, metavar="LIMIT",
+                       help=(f"{c.text} of the rig run at most [{c.unit}] (default: the config's [spec], else "
+                             f"{DESIGN_COMMAND_LIMITS[key]:g}; missed: exit 3)").replace("%", "%%"))
 
 
 def _relay(args) -> int:
@@ -98,7 +122,8 @@ def _relay(args) -> int:
     code, res = tune_relay(Path(args.config), Path(args.out), family=args.family,
                            wc=_values(args.wc, "--wc"), pm_deg=_values(args.pm, "--pm"),
                            amplitude_v=args.amplitude, hysteresis_rad=args.hysteresis,
-                           lam=args.lam, alpha=args.alpha, progress=not args.quiet)
+                           lam=args.lam, alpha=args.alpha, progress=not args.quiet,
+                           noise_limit_v=args.spec_command_noise, chatter_limit_pct=args.spec_chatter)
     for jj in res["joints"]:
         e = jj["estimate"]
         print(f" joint {jj['joint']}: relay at {e['w_rad_s']:.4g} rad/s: |P| = {e['mag']:.4g}, arg P = "
@@ -108,6 +133,7 @@ def _relay(args) -> int:
     print(f"-> {args.out}/design.json, report.md" + (", tuned.toml" if res.get("tuned") else ""))
     for v in res.get("verdicts", []):
         print(f"  {v['verdict']}: {v['claim']}")
+    _print_command_failures("tune relay", res)
     return code
 
 
@@ -140,6 +166,7 @@ def register(tsub) -> None:
     tf.add_argument("--others", default="held", choices=Choices("fopid.runtime.lti.loops", "OTHERS"), help="other joints held (default) or free")
     tf.add_argument("--out", default="out/tune-freq", help="output folder (default out/tune-freq)")
     tf.add_argument("--quiet", action="store_true", help="no progress bar")
+    _command_flags(tf)
     tf.set_defaults(func=_freq)
     tr = tsub.add_parser("relay", help="model-free relay auto-tuning of a flat-phase PI^lambda per joint on the "
                          "simulated rig, against the model-based design")
@@ -157,4 +184,5 @@ def register(tsub) -> None:
     tr.add_argument("--alpha", type=float, default=0.5, help="alpha of --family PIlDa (default 0.5)")
     tr.add_argument("--out", default="out/tune-relay", help="output folder (default out/tune-relay)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    _command_flags(tr)
     tr.set_defaults(func=_relay)

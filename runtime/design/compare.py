@@ -22,7 +22,8 @@ from ..sim.outfolder import claim, write_bytes, write_text
 from ..sim.config import parse_experiment
 from ..sim.tomlfile import load_toml
 from . import DEFAULT_FAMILIES, NOISE_STD_RAD, DesignError
-from ..design.report import tune_spec
+from ..design.report import command_limits_text, tune_spec
+from ..sim.spec import Specification
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
@@ -120,7 +121,8 @@ def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_s
                                 f"std of u in steady state: {fo_f} {a['noise_sensitivity_v']:.3g} V, {io_f} "
                                 f"{b['noise_sensitivity_v']:.3g} V", nratio,
                                 Criterion("noise sensitivity ratio FO / IO", "<", 1.0), note))
-    result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims}
+    result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims,
+              "command_limits": command_limits_text(Specification(**res["specification"]), flags=False) if rows else ""}
     write_json(out / "compare.json", result)
     write_text(out / "compare.md", "\n".join(_report(result)) + "\n")
     return result
@@ -135,7 +137,8 @@ def _report(result: dict) -> list[str]:
     clauses = list(next(iter(rows.values()))["worst_margin"])
     lines = [f"# Fractional against integer order on {Path(result['config']).name}", "",
              "Every family tuned by `fopid tune spec` with the same optimizer, seed, budget, specification, design "
-             "steps and rig; each measured the same way (the worst joint and step).", "",
+             "steps and rig; each measured the same way (the worst joint and step). "
+             + result.get("command_limits", ""), "",
              "| family | meets spec | objective | " + " | ".join(f"margin {k}" for k in clauses)
              + " | robustness pass rate | peak command [V] | noise sensitivity [V] | candidates | wall [s] |",
              "|---|---|---|" + "---|" * len(clauses) + "---|---|---|---|---|"]

@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import DesignError
+from . import DESIGN_COMMAND_LIMITS, DesignError
+from . import command_checks as cc
 from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
 from ..sim.tomlfile import load_toml
@@ -126,6 +127,11 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
 
 
 # --- an LTI plant ---------------------------------------------------------------------------------
+
+def _limits_text(lim: dict) -> str:
+    """'command noise <= 0.1 V rms, chatter <= 5 %': the command limits in words."""
+    return f"command noise <= {lim['command_noise_v_rms']:g} V rms, chatter <= {lim['chatter_pct']:g} %"
+
 
 def _cond_rows(conds: list[dict]) -> list[str]:
     cell = lambda x: "n/a" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))  # noqa: E731
@@ -316,8 +322,11 @@ def tuned_data(data: dict, gains: list, operator, name: str, description: str) -
 
 
 def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled: bool = True,
-                     prefer: str = "flatness", others: str = "held", progress: bool = True) -> tuple[int, dict]:
-    """``fopid tune freq CONFIG``: (exit code, the content of design.json); ``specs`` one per joint."""
+                     prefer: str = "flatness", others: str = "held", progress: bool = True,
+                     noise_limit_v: float | None = None, chatter_limit_pct: float | None = None) -> tuple[int, dict]:
+    """``fopid tune freq CONFIG``: (exit code, the content of design.json); ``specs`` one per joint.
+    ``noise_limit_v``, ``chatter_limit_pct``: the command limits replacing the design paths' defaults
+    and the config's [spec] (:func:`.command_checks.command_limits`; exit 3 when the rig run misses one)."""
     from tqdm import tqdm
 
     from ..lti.fotf import feedback
@@ -334,6 +343,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     config = Path(config)
     ex = load_experiment(config)
     data = load_toml(config, "config", DesignError)
+    limits = cc.command_limits(ex.spec, noise_limit_v, chatter_limit_pct)  # a bad flag: refused before --out
     out = claim(out)
     n = ex.n_joints
     if len(specs) != n:
@@ -369,6 +379,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
             f"phi_m = {', '.join(f'{s.pm_deg:g}' for s in specs)} deg, flat {'yes' if specs[0].flat else 'no'}"
             f"{', sampled loop' if sampled else ''}) from {config.name}")
     tuned = tuned_data(data, [d.gains for d in designs], operator, f"{ex.name}_freq"[:64], desc)
+    tuned["spec"] = {**tuned.get("spec", {}), **limits}  # `fopid simulate tuned.toml` checks the command limits too
     header = (f"{fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
               f"{'sampled loop: hold and I/O delay as exact factors' if sampled else 'continuous plant'}).\n"
               f"Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).")
@@ -444,6 +455,13 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         v_rig = iso.verdict(f"joint {j + 1} {fam.text} design", rig_fo, rig_pid,
                             f"nonlinear rig, {rig['parameter']} scaled")
         verdicts += [v_lti, v_rig]
+        # what the command does to the amplifier: |C S| of the design loop, the implemented law at Nyquist, the rig
+        a = cc.noise_amplitude(ex_t, j)
+        command = {"noise_sensitivity": cc.noise_sensitivity(d.gains.fotf(), pl, wc),
+                   "nyquist_gain_v_per_rad": cc.nyquist_gain(impl, ex.period), "noise_amplitude_rad": a}
+        verdicts += cc.command_verdicts(j, f"{fam.text} design", command["noise_sensitivity"],
+                                        command["nyquist_gain_v_per_rad"], a, ex.io.dac_range_v, met_t["joints"][j],
+                                        limits)
         bar.update()
         suffix = f"_joint{j + 1}"
         _plots(out, suffix, f"joint {j + 1} ({names[j]})", d, pid, t, series,
@@ -451,7 +469,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                 "design, rig": rig_fo, **({"PID, rig": rig_pid} if rig_pid else {})})
         bar.update()
         joints.append({"joint": j + 1, "name": names[j], **d.to_dict(), "implementation": implementation,
-                       "implemented_sampled_loop": sampled_loop,
+                       "implemented_sampled_loop": sampled_loop, "command": command,
                        "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(),
                                                                     "conditions": pid.conditions,
                                                                     "margins": pid.evaluation["margins"],
@@ -467,6 +485,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         bar.update()
     bar.close()
     meets = all(d.evaluation["meets"] for d in designs)
+    command_failures = cc.rig_failures(verdicts)
     impl_ok = all(jj["implementation"].get("verdict", "holds") == "holds" for jj in joints)
     result = finite_or_none({
         "feasible": True, "meets": meets, "implementation_within_tolerance": impl_ok, "config": str(config),
@@ -476,13 +495,14 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                        **{k: [jj["controller"][k] for jj in joints] for k in ("Kp", "Ti", "Td", "lam", "alpha")}},
         "operator": None if operator is None else {"method": operator[0], "order": operator[1], "band_rad_s": operator[2],
                                                    "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
+        "command_limits": limits, "command_failures": command_failures,
         "joints": joints, "verdicts": verdicts, "rig": {"stopped": run_t.stopped, "isodamping_stopped": rig["stopped"]},
         "outputs": ["tuned.toml"] + (["tuned_pid.toml"] if ex_p is not None else [])})
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_config_report(config, ex, family, specs, result, table)) + "\n")
     for path, doc, text in configs:
         write_config(path, doc, text, source_dir=config.parent)
-    return (0 if meets else 3), result
+    return (0 if meets and not command_failures else 3), result
 
 
 def _config_report(config, ex, family, specs, result, table) -> list[str]:
@@ -495,6 +515,11 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
                 if result["sampled"] else "continuous (no hold, no delay)")
              + f"; flat phase {'yes' if s0.flat else 'no'}; criterion among feasible points: {result['criterion']}. "
              f"Runs as `fopid simulate {'tuned.toml'}` (family {fam.config}, mode feedback).", ""]
+    lim = result["command_limits"]
+    lines += [f"Command limits held on the rig run (the design paths' defaults: {_limits_text(DESIGN_COMMAND_LIMITS)}; "
+              f"the config's [spec], `--spec-command-noise` or `--spec-chatter` set others): "
+              f"{_limits_text(lim)}; " + ("met on every joint." if not result["command_failures"] else
+                                         "NOT met: " + "; ".join(result["command_failures"]) + "."), ""]
     op = result["operator"]
     if op:
         lines += [f"FO operator: {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "

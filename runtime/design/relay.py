@@ -297,11 +297,16 @@ def relay_joint(ex, j: int, wc: float | None, pm_deg: float, family: str, d: flo
 
 def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=None, amplitude_v=None,
                hysteresis_rad=None, lam: float = 0.5, alpha: float = 0.5, estimate: str = "fourier",
-               progress: bool = True) -> tuple[int, dict]:
-    """``fopid tune relay``: (exit code, the content of design.json)."""
+               progress: bool = True, noise_limit_v: float | None = None,
+               chatter_limit_pct: float | None = None) -> tuple[int, dict]:
+    """``fopid tune relay``: (exit code, the content of design.json). ``noise_limit_v``,
+    ``chatter_limit_pct``: the command limits replacing the design paths' defaults and the config's
+    [spec] (:func:`.command_checks.command_limits`; exit 3 when the tuned rig run misses one)."""
+    from . import command_checks as cc
     from tqdm import tqdm
 
     from ..sim.config import load_experiment, parse_experiment
+    from ..lti.loops import implemented_tf
     from ..sim.loop import run_python
     from ..sim.metrics import run_metrics
     from ..sim.config_writer import write_config
@@ -321,6 +326,7 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
     config = Path(config)
     ex = load_experiment(config)
     data = load_toml(config, "config", DesignError)
+    limits = cc.command_limits(ex.spec, noise_limit_v, chatter_limit_pct)
     n = ex.n_joints
     sat = ex.joints[0].u_max
     d = amplitude_v if amplitude_v is not None else min(0.1 * sat if math.isfinite(sat) else 1.0, 1.0)
@@ -391,8 +397,10 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
         op = choose_operator(ns(relay_gains, wcs_used), ex.joints[0].operator.method, ex.period)
         tuned = tuned_data(data, relay_gains, op, f"{ex.name}_relay"[:64],
                             f"{DESIGN_FAMILIES[family].text} by relay auto-tuning (fopid tune relay) from {config.name}")
+        tuned["spec"] = {**tuned.get("spec", {}), **limits}  # `fopid simulate tuned.toml` checks the command limits
         configs.append((out / "tuned.toml", tuned, "Relay auto-tuned (model-free) by `fopid tune relay`."))
-        met = run_metrics(run_python(parse_experiment(tuned, tuned["experiment"]["name"], config.parent)))
+        ex_t = parse_experiment(tuned, tuned["experiment"]["name"], config.parent)
+        met = run_metrics(run_python(ex_t))
         result["operator"] = {"method": op[0], "order": op[1], "band_rad_s": op[2], "max_phase_error_deg": op[3]}
         met_m = None
         if all(m is not None for m in model_designs):
@@ -413,13 +421,23 @@ def tune_relay(config: Path, out: Path, family: str = "PIl", wc=None, pm_deg=Non
                                   f"{jj['estimate']['mag']:.4g} (model {jj['model_at_wc']['mag']:.4g}), arg P = "
                                   f"{jj['estimate']['phase_deg']:.2f} deg (model {jj['model_at_wc']['phase_deg']:.2f})",
                                   abs(pmv["achieved"] - jj["pm_deg"]), Criterion("|PM - phi_m|", "<=", 3.0, "deg")))
+            # what the command does to the amplifier: |C S| on the linearized sampled plant, the law at Nyquist, the rig
+            a = cc.noise_amplitude(ex_t, j)
+            jj["command"] = {"noise_sensitivity": cc.noise_sensitivity(relay_gains[j].fotf(), plants[j], jj["wc_rad_s"]),
+                             "nyquist_gain_v_per_rad": cc.nyquist_gain(implemented_tf(ex_t, j), ex.period),
+                             "noise_amplitude_rad": a}
+            verdicts += cc.command_verdicts(j, "relay design", jj["command"]["noise_sensitivity"],
+                                            jj["command"]["nyquist_gain_v_per_rad"], a, ex.io.dac_range_v,
+                                            met["joints"][j], limits)
     result["verdicts"] = verdicts
+    result["command_limits"] = limits
+    result["command_failures"] = cc.rig_failures(verdicts)
     result = finite_or_none(result)
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_report(config, result, table)) + "\n")
     for path, doc, text in configs:  # last: after the report they belong to (as tune freq's)
         write_config(path, doc, text, source_dir=config.parent)
-    return (0 if ok else 3), result
+    return (0 if ok and not result["command_failures"] else 3), result
 
 
 def _report(config, res, table) -> list[str]:
@@ -458,6 +476,11 @@ def _report(config, res, table) -> list[str]:
                          f"{fmt(None if rig is None else rig['overshoot_pct'], '.2f')} | "
                          f"{fmt(None if rig is None else rig['settling_time_s'], '.3g')} |")
         lines.append("")
+    lim = res["command_limits"]
+    lines += [f"Command limits held on the rig run of tuned.toml: command noise <= {lim['command_noise_v_rms']:g} V rms, "
+              f"chatter <= {lim['chatter_pct']:g} % (the design paths' defaults unless the config's [spec], "
+              "`--spec-command-noise` or `--spec-chatter` set others)"
+              + (": NOT met: " + "; ".join(res["command_failures"]) if res.get("command_failures") else "") + ".", ""]
     if res.get("verdicts"):
         lines += table(res["verdicts"])
     return lines

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S
+from ..design import DEFAULT_BUDGET, DEFAULT_TIME_LIMIT_S, DESIGN_COMMAND_LIMITS
 from ..sim.config_writer import rebased, write_config
 from ..sweep.cluster import CONNECT_TIMEOUT_S
 from ..sim.outfolder import claim, savefig, write_text
@@ -32,13 +32,14 @@ from ..sim.loop import run_python
 from ..sim.metrics import run_metrics
 from ..sim.shipped import DEFAULT_MODEL
 from ..sim.outputs import write_json
-from ..sim.spec import Specification
+from ..sim.spec import CLAUSES, Specification
 from ..sim.readfile import read_bytes
 from ..sim.tomlfile import load_toml
 from ..sim.units import common
 from ..sim.verdicts import md_cell
 
-__all__ = ["NO_FEASIBLE", "load_config", "robust_variants", "SPEC_FLAGS", "tune_spec", "joint_units"]
+__all__ = ["NO_FEASIBLE", "load_config", "robust_variants", "SPEC_FLAGS", "command_limits_text", "tune_spec",
+           "joint_units"]
 
 #: Exit code of a design that found no feasible gains.
 NO_FEASIBLE = 3
@@ -70,20 +71,34 @@ def robust_variants(sweep_file: Path, samples: int) -> tuple[list[dict], list[di
 
 
 #: The command-line flag of each clause.
-SPEC_FLAGS = {"overshoot_pct": "--spec-overshoot", "settling_time_s": "--spec-settling",
-              "steady_state_error_rad": "--spec-ess", "peak_voltage_v": "--spec-peak-voltage",
-              "peak_rate_v_per_s": "--spec-peak-rate"}
+SPEC_FLAGS = {k: c.flag for k, c in CLAUSES.items()}
 
 
 def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
-    """The config's spec with the flags given on top; a flag out of range is named as the flag."""
+    """The design's spec: the design paths' command limits (:data:`DESIGN_COMMAND_LIMITS`), the config's
+    spec on top and the flags given on top of that; a flag out of range is named as the flag."""
     given = {k: v for k, v in args_spec.items() if v is not None}
     for k, v in given.items():
         try:
             Specification(**{k: v})
         except ValueError as exc:
             raise DesignError(f"{SPEC_FLAGS[k]}: {str(exc).split(': ', 1)[1]}") from None
-    return Specification(**{**ex_spec.as_dict(), **given})
+    return Specification(**{**DESIGN_COMMAND_LIMITS, **ex_spec.as_dict(), **given})
+
+
+def command_limits_text(spec: Specification, flags: bool = True) -> str:
+    """The report's sentence on the command limits a design holds: each of
+    :data:`DESIGN_COMMAND_LIMITS` with its number and whether it is the design path's default."""
+    parts = []
+    for k, default in DESIGN_COMMAND_LIMITS.items():
+        c, v = CLAUSES[k], getattr(spec, k)
+        if v is None:
+            parts.append(f"{c.text}: none")
+        else:
+            src = "the design paths' default" if v == default else f"set by the config or {c.flag}; default {default:g}"
+            parts.append(f"{c.text} {c.op} {v:g} {c.unit} ({src})")
+    how = " (`" + "`, `".join(CLAUSES[k].flag for k in DESIGN_COMMAND_LIMITS) + "` or the config's [spec] set others)"
+    return "Command limits held: " + "; ".join(parts) + (how if flags else "") + "."
 
 
 def tune_spec(config: Path, out: Path, *, family: str | None = None, objective: str = "itae", mode: str = "feedback",
@@ -351,6 +366,7 @@ def _report(result, verification, d: SpecDesign, problem: Problem, spec: Specifi
         sim = "meets" if verification["simulate"]["meets"] else "does not meet"
         lines.append("**No feasible gains found**: the best point found violates the clauses marked below "
                      f"(`fopid simulate tuned.toml` {sim} the specification).")
+    lines += ["", command_limits_text(spec)]
     start_note = "" if result["start_feasible"] else (
         f", infeasible: it violates {', '.join(result['start_violates'])}; the search ranks the violation before "
         "the objective")

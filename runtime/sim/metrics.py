@@ -11,18 +11,24 @@ import numpy as np
 
 from fopid.generated import metrics as gm
 
+from ..sim.servo_io import IOSettings
 from ..sim.spec import Specification, check
 
-__all__ = ["METRICS", "SETTLING_BAND", "step_metrics", "joint_step_metrics", "figures",
+__all__ = ["METRICS", "COMMAND_METRICS", "SETTLING_BAND", "DEFAULT_FULL_SCALE_V", "step_metrics", "joint_step_metrics", "figures",
            "specification", "run_metrics", "measured"]
 
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
 #: and the settling band (2 % of the step) are the generated C's (:mod:`fopid.derive.generators.metrics`).
 METRICS = gm.METRICS
 SETTLING_BAND = gm.SETTLING_BAND
+#: The command's noise [V rms], total variation [V/s] and chatter [%], the last of METRICS (definitions:
+#: :mod:`fopid.derive.generators.metrics`; the chatter threshold is 1 % of the DAC's range).
+COMMAND_METRICS = gm.COMMAND_METRICS
+#: The DAC range [V] the chatter threshold is a fraction of when none is given (io.dac_range_v's default).
+DEFAULT_FULL_SCALE_V = IOSettings.dac_range_v
 
 
-def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
+def step_metrics(t, q, r: float, q0: float, u, ua=None, full_scale_v: float = DEFAULT_FULL_SCALE_V) -> dict:
     """Figures of merit of one joint's step from q0 to r [rad], sampled at t [s]:
 
     overshoot [%], 10-90 % rise time [s], 2 % settling time [s] (the first sample after
@@ -32,16 +38,20 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     ``peak_applied_v`` (what reached the plant, ua; equal to the command when ua is not
     given) and ``peak_voltage_v`` (= ``peak_command_v``, kept for scripts that read it),
     the peak rate of the command max |u[k] - u[k-1]| / T [V/s] and the control energy
-    sum u^2 T [V^2 s].
+    sum u^2 T [V^2 s]; the command's noise about its centred 11-sample mean after settling
+    ``command_noise_v_rms`` [V], its total variation per second ``command_tv_v_per_s`` [V/s] and
+    ``chatter_pct``, the share of samples at which it reverses with both steps above 1 % of
+    ``full_scale_v`` (the DAC's range [V]).
     A run without samples (stopped at its first sample) has no figures (None)."""
     q, u = np.asarray(q, dtype=float), np.asarray(u, dtype=float)
     ua = u if ua is None else np.asarray(ua, dtype=float)
-    return joint_step_metrics(t, q[:, None], [r], [q0], u[:, None], ua[:, None])[0]
+    return joint_step_metrics(t, q[:, None], [r], [q0], u[:, None], ua[:, None], full_scale_v)[0]
 
 
-def joint_step_metrics(t, q, r, q0, u, ua) -> list[dict]:
+def joint_step_metrics(t, q, r, q0, u, ua, full_scale_v: float = DEFAULT_FULL_SCALE_V) -> list[dict]:
     """:func:`step_metrics` of every joint at once: q, u, ua of shape (samples, joints), r and q0
-    one value per joint; one pass of the generated C over the samples (sweeps measure every run)."""
+    one value per joint, ``full_scale_v`` the DAC's range [V]; the generated C's passes over the
+    samples (sweeps measure every run in the batch kernel alike)."""
     t = np.ascontiguousarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     rows, nj = q.shape
@@ -51,6 +61,7 @@ def joint_step_metrics(t, q, r, q0, u, ua) -> list[dict]:
     rec[:, :nj], rec[:, nj:2 * nj], rec[:, 2 * nj:] = q, u, ua  # one row per sample, as the kernel writes them
     out = np.empty((nj, len(METRICS)))
     gm.step_metrics(t, rec, np.asarray(r, dtype=float), np.asarray(q0, dtype=float), 0, nj, 2 * nj, out)
+    gm.command_metrics(t, rec, nj, full_scale_v, out)  # reads the settling time step_metrics wrote
     return [figures(row) for row in out.tolist()]
 
 
@@ -81,7 +92,8 @@ def run_metrics(run) -> dict:
     dict
         ``experiment``, ``samples``, ``stopped``, ``specification`` and ``joints`` (see :func:`measured`).
     """
-    joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua)
+    ex = run.experiment
+    joints = joint_step_metrics(run.t, run.q, ex.r, ex.q0, run.u, run.ua, ex.io.dac_range_v)
     return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
 
 

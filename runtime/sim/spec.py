@@ -3,7 +3,13 @@
 The default is paper 000's (Rojas-Moreno & Jara-Sandoval, Sections V and VIII):
 overshoot < 2 %, 2 % settling time < 1 s and a null steady-state error, taken as
 |e_ss| <= 1e-3 rad. A config's ``[spec]`` table (or ``fopid tune spec`` flags) sets
-others, including a limit on the peak command voltage and on its rate of change.
+others, including a limit on the peak command voltage and on its rate of change, and on what
+the command does to the amplifier: its noise about its local mean after settling
+(``command_noise_v_rms``), its total variation per second (``command_tv_v_per_s``) and its
+chatter, the share of samples at which it reverses with steps above 1 % of the DAC range
+(``chatter_pct``; definitions in :mod:`fopid.derive.generators.metrics`). Those three are off in a
+plain ``fopid simulate`` unless the config's ``[spec]`` sets them; the design paths add default
+limits of their own (:data:`fopid.runtime.design.DESIGN_COMMAND_LIMITS`).
 
 A clause is a :class:`~fopid.runtime.sim.verdicts.Criterion` on one figure of
 :func:`~fopid.runtime.sim.metrics.step_metrics`; its *margin* is ``limit - value`` in the
@@ -45,19 +51,30 @@ CLAUSES = {
     "steady_state_error_rad": Clause("steady_state_error_rad", "<=", "rad", "|steady-state error|", "--spec-ess", 1e3),
     "peak_voltage_v": Clause("peak_command_v", "<=", "V", "peak command voltage", "--spec-peak-voltage", 1e4),
     "peak_rate_v_per_s": Clause("peak_rate_v_per_s", "<=", "V/s", "peak rate of the command", "--spec-peak-rate", 1e9),
+    # what the command does to the amplifier (issue 28.3): noise after settling, total variation, chatter
+    "command_noise_v_rms": Clause("command_noise_v_rms", "<=", "V", "command noise (rms about its 11-sample mean "
+                                  "after settling)", "--spec-command-noise", 1e4),
+    "command_tv_v_per_s": Clause("command_tv_v_per_s", "<=", "V/s", "command total variation per second",
+                                 "--spec-command-tv", 1e9),
+    "chatter_pct": Clause("chatter_pct", "<=", "%", "chatter (command reversals with steps > 1 % of the DAC range)",
+                          "--spec-chatter", 100.0),
 }
 
 
 @dataclass(frozen=True)
 class Specification:
     """Limits of one joint's step response; ``None``: the clause is not part of the spec.
-    Units: overshoot %, settling s, steady-state error rad, peak voltage V, rate V/s."""
+    Units: overshoot %, settling s, steady-state error rad, peak voltage V, rate V/s, command noise V
+    rms, total variation V/s, chatter % of the samples."""
 
     overshoot_pct: float | None = PAPER_SPEC["overshoot_pct"]
     settling_time_s: float | None = PAPER_SPEC["settling_time_s"]
     steady_state_error_rad: float | None = PAPER_SPEC["steady_state_error_rad"]
     peak_voltage_v: float | None = None
     peak_rate_v_per_s: float | None = None
+    command_noise_v_rms: float | None = None
+    command_tv_v_per_s: float | None = None
+    chatter_pct: float | None = None
 
     def __post_init__(self):
         if [f.name for f in fields(self)] != list(CLAUSES):
