@@ -81,6 +81,7 @@ nav:
   - Design:
       - PI^ν rule, design to a specification: tuning.md
       - Frequency-domain design, relay tuning: frequency_design.md
+      - Command noise and chatter: command_noise.md
   - Analysis (LTI):
       - FO transfer functions: lti.md
       - Operators and approximations: fractional.md

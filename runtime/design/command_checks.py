@@ -80,10 +80,9 @@ def command_limits(spec: Specification | None = None, noise: float | None = None
     for key, v in (("command_noise_v_rms", noise), ("chatter_pct", chatter)):
         if v is None:
             continue
-        try:
-            Specification(**{key: v})
-        except ValueError as exc:
-            raise DesignError(f"{CLAUSES[key].flag}: {str(exc).split(': ', 1)[1]}") from None
+        c = CLAUSES[key]
+        if not 0 < v <= c.upper:  # the config schema's range, named as the flag
+            raise DesignError(f"{c.flag}: {v:g} is out of range; allowed: 0 < value <= {c.upper:g} {c.unit}")
         out[key] = float(v)
     return out
 

@@ -79,10 +79,9 @@ def _spec_from(args_spec: dict, ex_spec: Specification) -> Specification:
     spec on top and the flags given on top of that; a flag out of range is named as the flag."""
     given = {k: v for k, v in args_spec.items() if v is not None}
     for k, v in given.items():
-        try:
-            Specification(**{k: v})
-        except ValueError as exc:
-            raise DesignError(f"{SPEC_FLAGS[k]}: {str(exc).split(': ', 1)[1]}") from None
+        c = CLAUSES[k]
+        if not 0 < v <= c.upper:  # the config schema's range, named as the flag
+            raise DesignError(f"{c.flag}: {v:g} is out of range; allowed: 0 < value <= {c.upper:g} {c.unit}")
     return Specification(**{**DESIGN_COMMAND_LIMITS, **ex_spec.as_dict(), **given})
 
 
