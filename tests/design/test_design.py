@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from fopid.runtime.cli import main
+from fopid.runtime.design import DESIGN_COMMAND_LIMITS
 from fopid.runtime.sim.config import ConfigError, load_experiment, parse_experiment
 from fopid.runtime.design.search import (DEFAULT_STEPS, STOPPED_VIOLATION, DesignError, SearchSpace, design_spec, make_problem,
                                   run_candidate, run_candidates)
@@ -274,7 +275,8 @@ def test_shipped_tuned_configs_meet_their_spec_on_every_design_step(name):
     path = ROOT / "configs" / f"{name}.toml"
     data = tomllib.loads(path.read_text())
     ex = load_experiment(path)
-    assert ex.spec == Specification()  # paper 000's
+    # paper 000's, with the command limits every design path holds (issue 28.3)
+    assert ex.spec == Specification(**DESIGN_COMMAND_LIMITS)
     # the config as shipped, in what `fopid simulate` runs
     m = run_metrics(run_python(ex))
     assert m["stopped"] is None and all(j["specification"]["meets_specification"] for j in m["joints"])
