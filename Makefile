@@ -47,10 +47,12 @@ reproduce: venv
 	$(BIN)/fopid reproduce rojas --out out/reproduce-rojas
 	$(BIN)/fopid reproduce lino --out out/reproduce-lino
 
-# FO against integer order, tuned alike to paper 000's spec; writes configs/rojas_{pd,fopd,pid,fopid}_tuned.toml
+# FO against integer order, tuned alike to paper 000's spec and the design paths' command limits (chatter,
+# noise: docs/command_noise.md); writes configs/rojas_{pd,fopd,pid,fopid}_tuned.toml. 6000 candidates per
+# family: with 3000, PI^lambda D^alpha meets every clause but |e_ss| (1.45e-3 rad on one design step)
 tune: venv
 	$(BIN)/fopid tune compare configs/rojas_fopd.toml --robust sweeps/rojas_robustness.toml --out out/compare \
-		--ship configs
+		--budget 6000 --ship configs
 
 # the documentation site -> build/site (warnings are errors): the docs/ pages, the API reference from the
 # docstrings, the main job's figures and the executed notebooks (docs/site.md); installs the `docs` extra

@@ -175,15 +175,26 @@ def test_a_failing_command_clause_says_so_with_its_number():
 
 
 def test_spec_table_sets_the_clauses_in_simulate(tmp_path, capsys):
+    """A config's [spec] sets the clauses: total variation at most 1e-3 V/s fails on every joint, with the
+    value recomputed from trajectory.csv and the negative margin; simulate says which clause."""
     cfg = tmp_path / "c.toml"
     text = shipped_config("rojas_fopid_tuned").read_text()
-    text = text.split("[spec]")[0] + "[spec]\nchatter_pct = 0.001\ncommand_tv_v_per_s = 1.0\n"
-    cfg.write_text(text)
+    cfg.write_text(text.split("[spec]")[0] + "[spec]\ncommand_tv_v_per_s = 0.001\nchatter_pct = 100.0\n")
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) == 0
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())
-    j1 = m["joints"][0]["specification"]
-    assert j1["command_tv_v_per_s"]["holds"] is False and j1["command_tv_v_per_s"]["value"] > 1.0
-    assert "spec NOT met" in capsys.readouterr().out
+    assert m["specification"] == {"overshoot_pct": 2.0, "settling_time_s": 1.0, "steady_state_error_rad": 1e-3,
+                                  "command_tv_v_per_s": 0.001, "chatter_pct": 100.0}
+    with open(tmp_path / "o" / "trajectory.csv") as fh:
+        rows = list(csv.reader(fh))
+    t = np.array([float(r[0]) for r in rows[1:]])
+    for j, jm in enumerate(m["joints"]):
+        tv = jm["specification"]["command_tv_v_per_s"]
+        ref = ref_tv(t, np.array([float(r[rows[0].index(f"u{j + 1}")]) for r in rows[1:]]))
+        assert tv["holds"] is False and tv["value"] == pytest.approx(ref, rel=1e-9)
+        assert tv["margin"] == pytest.approx(0.001 - ref, rel=1e-9)
+        assert jm["specification"]["chatter_pct"]["holds"] is True
+    out = capsys.readouterr().out
+    assert out.count("spec NOT met (command_tv_v_per_s)") == 3, out
 
 
 @pytest.mark.parametrize("cmd", [["tune", "spec"], ["tune", "freq", "--wc", "20", "--pm", "60"], ["tune", "relay"]])
