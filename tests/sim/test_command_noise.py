@@ -248,3 +248,46 @@ def test_a_freq_design_that_chatters_exits_3_naming_chatter(tmp_path, capsys):
     d = json.loads((tmp_path / "f" / "design.json").read_text())
     assert d["command_failures"] and d["command_limits"]["chatter_pct"] == DESIGN_COMMAND_LIMITS["chatter_pct"]
     assert "chatter <= 1 %" in (tmp_path / "f" / "report.md").read_text()
+
+
+def test_freq_design_on_paper_002s_servo_exits_3_naming_both_command_clauses(tmp_path, capsys):
+    """PI^lambda D^alpha at w_c = 10 rad/s on paper 002's servo (an ungeared 500-count encoder) reverses its
+    command on ~47 % of the samples: exit 3, one stderr line per missed clause, the limits in design.json."""
+    code = main(["tune", "freq", str(shipped_config("lino_servo_piv")), "--wc", "10", "--pm", "60", "--quiet",
+                 "--out", str(tmp_path / "f")])
+    err = capsys.readouterr().err
+    d = json.loads((tmp_path / "f" / "design.json").read_text())
+    rig = d["joints"][0]["step"]["rig"]
+    assert code == 3 and rig["chatter_pct"] > 1.0 and rig["command_noise_v_rms"] > 0.1
+    assert f"joint 1: chatter_pct {rig['chatter_pct']:.3g} > 1 % on the rig run" in err and "--spec-chatter" in err
+    assert f"joint 1: command_noise_v_rms {rig['command_noise_v_rms']:.3g} > 0.1 V" in err
+    rows = {r["clause"]: r for r in d["verdicts"] if r.get("clause")}
+    assert rows["chatter_pct"]["verdict"] == "does not hold" and rows["chatter_pct"]["value"] == rig["chatter_pct"]
+    # |C S| and Nyquist rows: computed numbers against the stated criteria, from design.json's own figures
+    c = d["joints"][0]["command"]
+    a = c["noise_amplitude_rad"]
+    nyq = next(r for r in d["verdicts"] if "at Nyquist" in r["claim"])
+    assert nyq["value"] == pytest.approx(2 * a * c["nyquist_gain_v_per_rad"])
+    assert nyq["verdict"] == ("holds" if nyq["value"] <= 0.1 else "does not hold")
+    assert (tmp_path / "f" / "tuned.toml").exists()  # written, and its [spec] carries the limits
+    from fopid.runtime.sim.config import load_experiment
+
+    assert load_experiment(tmp_path / "f" / "tuned.toml").spec.chatter_pct == 1.0
+
+
+def test_tune_spec_states_and_writes_its_command_limits(tmp_path):
+    """The report states the limits with their numbers and whence; tuned.toml's [spec] carries them."""
+    from fopid.runtime.design.report import command_limits_text
+    from fopid.runtime.sim.config import load_experiment
+
+    assert "chatter (command reversals with steps > 1 % of the DAC range) <= 1 % (the design paths' default)" in \
+        command_limits_text(Specification(**DESIGN_COMMAND_LIMITS))
+    out = tmp_path / "o"
+    main(["tune", "spec", str(shipped_config("lino_servo_piv")), "--budget", "10", "--workers", "1", "--quiet",
+          "--out", str(out), "--spec-chatter", "3"])
+    report = (out / "report.md").read_text()
+    assert "chatter (command reversals with steps > 1 % of the DAC range) <= 3 % (set by the config or --spec-chatter; " \
+           "default 1)" in report and "command noise (rms about its 11-sample mean after settling) <= 0.1 V (the design " \
+           "paths' default)" in report
+    spec = load_experiment(out / "tuned.toml").spec
+    assert spec.chatter_pct == 3.0 and spec.command_noise_v_rms == 0.1
