@@ -9,7 +9,7 @@ from __future__ import annotations
 from ._clib import extension
 
 #: The figures per joint, in the order of the C output: the step figures, then the tracking figures.
-METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', 'tracking_rms_rad', 'tracking_max_rad', )
+METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', 'tracking_rms_rad', 'tracking_max_rad', 'command_noise_v_rms', 'command_tv_v_per_s', 'chatter_pct', )
 #: The step figures (:func:`step_metrics`) and the tracking figures (:func:`tracking_metrics`).
 STEP_METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', )
 TRACKING_METRICS = ('tracking_rms_rad', 'tracking_max_rad', )
@@ -44,3 +44,19 @@ def tracking_metrics(rec, q_col: int, r_col: int, out) -> None:
     (joints x len(METRICS); the other columns untouched) of rec (rows x width, C order) with joint j's
     position and reference in columns q_col + j, r_col + j."""
     _ext().tracking_metrics(rec.reshape(-1), rec.shape[0], out.shape[0], rec.shape[1], q_col, r_col, out.reshape(-1))
+
+
+#: The command's noise, total variation and chatter (:func:`command_metrics`), the last of METRICS.
+COMMAND_METRICS = ('command_noise_v_rms', 'command_tv_v_per_s', 'chatter_pct', )
+#: The command noise's local mean is centred over 2 NOISE_HALF_WINDOW + 1 samples.
+NOISE_HALF_WINDOW = 5
+#: A reversal is chatter when both its steps exceed this fraction of the DAC's full scale.
+CHATTER_STEP_FRACTION = 0.01
+
+
+def command_metrics(t, rec, u_col: int, full_scale_v: float, out) -> None:
+    """The command's noise [V rms], total variation [V/s] and chatter [%] per joint into ``out``
+    (filled by :func:`step_metrics` first: the noise starts at its settling time), joint j's command
+    in column u_col + j of rec; full_scale_v: the DAC's range [V]."""
+    _ext().command_metrics(t, rec.reshape(-1), t.size, out.shape[0], rec.shape[1], u_col, float(full_scale_v),
+                           out.reshape(-1))

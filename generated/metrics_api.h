@@ -30,7 +30,10 @@ extern "C" {
 #define FOPID_METRIC_CONTROL_ENERGY_V2S 10
 #define FOPID_METRIC_TRACKING_RMS_RAD 11
 #define FOPID_METRIC_TRACKING_MAX_RAD 12
-#define FOPID_METRICS_COUNT 13
+#define FOPID_METRIC_COMMAND_NOISE_V_RMS 13
+#define FOPID_METRIC_COMMAND_TV_V_PER_S 14
+#define FOPID_METRIC_CHATTER_PCT 15
+#define FOPID_METRICS_COUNT 16
 /* The step figures are the first FOPID_METRICS_STEP_COUNT, the tracking figures follow. */
 #define FOPID_METRICS_STEP_COUNT 11
 #define FOPID_METRICS_MAX_JOINTS 12
@@ -51,6 +54,16 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
  * figures untouched; NaN for a run without samples. FOPID_EINVAL for sizes out of range. */
 int fopid_metrics_tracking_metrics(const double *rec, long long rows, int nj, int width, int q_col, int r_col,
         double *out);
+
+#define FOPID_METRICS_NOISE_HALF_WINDOW 5
+#define FOPID_METRICS_CHATTER_STEP_FRACTION 0.01
+
+/* The command's noise [V rms], total variation [V/s] and chatter [%] of joint j (command
+ * rec[k * width + u_col + j]) into out[j * FOPID_METRICS_COUNT + FOPID_METRIC_COMMAND_NOISE_V_RMS ..],
+ * reading the settling time fopid_metrics_step_metrics wrote there first; full_scale_v: the DAC's range
+ * [V] (> 0). FOPID_EINVAL for sizes out of range. */
+int fopid_metrics_command_metrics(const double *t, const double *rec, long long rows, int nj, int width, int u_col,
+        double full_scale_v, double *out);
 
 #ifdef __cplusplus
 }

@@ -734,6 +734,11 @@ int fopid_rojas3dof_closed_loop_batch(const double *p, const double *ctrl_cfg, c
         rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 3, 18,
                 0, 15, fig);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 18,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 3 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }
@@ -1121,6 +1126,11 @@ int fopid_rojas3dof_closed_loop_batch_inductance(const double *p, const double *
         rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 3, 18,
                 0, 15, fig);
         if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 18,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 3 * FOPID_METRICS_COUNT * run);
+        if (rc) return rc;
     }
     return FOPID_OK;
 }
@@ -1287,6 +1297,11 @@ int fopid_rojas3dof_closed_loop_batch_drive(const double *p, const double *ctrl_
         if (rc) return rc;
         rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 3, 18,
                 0, 15, fig);
+        if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 18,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 3 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
     }
     return FOPID_OK;
@@ -1462,6 +1477,11 @@ int fopid_rojas3dof_closed_loop_batch_inductance_drive(const double *p, const do
         if (rc) return rc;
         rc = fopid_metrics_tracking_metrics(traj, (long long)st[0], 3, 18,
                 0, 15, fig);
+        if (rc) return rc;
+        /* the command's noise, total variation and chatter, the chatter's threshold from the run's DAC range */
+        rc = fopid_metrics_command_metrics(t, traj, (long long)st[0], 3, 18,
+                9, io_cfg[(long long)io_cfg_len * run + FOPID_SERVOIO_CFG_DAC_RANGE],
+                metrics + 3 * FOPID_METRICS_COUNT * run);
         if (rc) return rc;
     }
     return FOPID_OK;

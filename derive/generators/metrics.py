@@ -18,6 +18,20 @@ with e_k = r_k - q_k the error to the reference of each sample (rad, or m for a 
 
 - tracking RMS [rad]: sqrt(sum e_k^2 / N) over the N samples; tracking max [rad]: max |e_k|.
 
+Command figures (a separate pass, :data:`COMMAND_METRICS`, after the step figures: it reads the settling
+time), per joint, from the commands u_k [V] and the DAC's full scale F [V] (``io.dac_range_v``):
+
+- command noise [V rms]: sqrt(mean_k (u_k - ubar_k)^2), ubar_k the centred moving average of the
+  2 NOISE_HALF_WINDOW + 1 samples u_(k-W) .. u_(k+W) (W = NOISE_HALF_WINDOW), over the samples k from
+  the settling time on (the last half of the run, k >= rows/2, when the joint has no step or never
+  settles) that have a whole window (W <= k <= rows-1-W); no value when none has. What encoder
+  quantization and noise put on the amplifier once the response is still;
+- command total variation [V/s]: sum_k |u_k - u_(k-1)| / (t_(rows-1) - t_0) over the whole run (0 for
+  fewer than two samples);
+- chatter [%]: the share of the samples k = 1 .. rows-2 at which the command reverses direction,
+  (u_k - u_(k-1)) (u_(k+1) - u_k) < 0, with both steps larger than CHATTER_STEP_FRACTION F in size
+  (1 % of the DAC range: 0.1 V on +-10 V), over the whole run (0 for fewer than three samples).
+
 Overshoot, rise and settling time have no value for a joint without a step (s = 0), rise time
 none when 10 % or 90 % is never reached, settling time none when the last sample is outside the
 band; a run without samples has no figures. "No value" is NaN in C and None in Python. A NaN
@@ -28,16 +42,23 @@ from __future__ import annotations
 from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
 from .description import Module
 
-__all__ = ["HEADER_DOC", "METRICS", "MODULE", "RISE", "SETTLING_BAND", "STEP_METRICS", "TAIL_FRACTION",
-           "TRACKING_METRICS", "files"]
+__all__ = ["CHATTER_STEP_FRACTION", "COMMAND_METRICS", "HEADER_DOC", "METRICS", "MODULE", "NOISE_HALF_WINDOW", "RISE",
+           "SETTLING_BAND", "STEP_METRICS", "TAIL_FRACTION", "TRACKING_METRICS", "files"]
 
 #: The step figures per joint (fopid_metrics_step_metrics), in the order of the C output.
 STEP_METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
                 "peak_applied_v", "peak_voltage_v", "peak_rate_v_per_s", "iae", "itae", "control_energy_v2s")
 #: The tracking figures per joint (fopid_metrics_tracking_metrics), after the step figures.
 TRACKING_METRICS = ("tracking_rms_rad", "tracking_max_rad")
+#: The command's noise, total variation and chatter (fopid_metrics_command_metrics), after the tracking figures.
+COMMAND_METRICS = ("command_noise_v_rms", "command_tv_v_per_s", "chatter_pct")
 #: Every figure per joint, in the order of the C output (the columns of a sweep's table).
-METRICS = STEP_METRICS + TRACKING_METRICS
+METRICS = STEP_METRICS + TRACKING_METRICS + COMMAND_METRICS
+#: The command noise's local mean is centred over 2 NOISE_HALF_WINDOW + 1 samples (11: 11 ms at 1 kHz,
+#: long beside a count's flicker, short beside the settled response's own motion).
+NOISE_HALF_WINDOW = 5
+#: A reversal is chatter when both its steps exceed this fraction of the DAC's full scale (io.dac_range_v).
+CHATTER_STEP_FRACTION = 0.01
 #: Settling band: a fraction of the step size (2 %).
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.
@@ -50,8 +71,9 @@ The samples are rows of a caller-owned array; nothing is allocated or kept."""
 
 
 def files() -> dict[str, bytes]:
-    ctx = dict(metrics=METRICS, step_metrics=STEP_METRICS, tracking_metrics=TRACKING_METRICS, band=SETTLING_BAND, tail=TAIL_FRACTION, rise=RISE, max_joints=LIMITS["max_joints"],
-               max_samples=LIMITS["max_samples"])
+    ctx = dict(metrics=METRICS, step_metrics=STEP_METRICS, tracking_metrics=TRACKING_METRICS, band=SETTLING_BAND,
+               tail=TAIL_FRACTION, rise=RISE, max_joints=LIMITS["max_joints"], max_samples=LIMITS["max_samples"],
+               command_metrics=COMMAND_METRICS, half_window=NOISE_HALF_WINDOW, chatter_fraction=CHATTER_STEP_FRACTION)
     bindings = [
         Binding("step_metrics",
                 [{"name": "t", "size": "rows", "trusted": True}, {"name": "rec", "size": "rows * (Py_ssize_t)width",
@@ -71,6 +93,15 @@ def files() -> dict[str, bytes]:
                  scalar("r_col", "int", 0, "INT_MAX")],
                 "Tracking figures per joint (r - q per sample) of the rows rec (rows x width; q and r of joint j in "
                 "columns q_col + j, r_col + j) into their places of out; the other figures untouched."),
+        Binding("command_metrics",
+                [{"name": "t", "size": "rows", "trusted": True}, {"name": "rec", "size": "rows * (Py_ssize_t)width",
+                                                                 "trusted": True}],
+                [{"name": "out", "size": "nj * FOPID_METRICS_COUNT"}],
+                [scalar("rows", "long long", 0, "FOPID_METRICS_MAX_ROWS"), scalar("nj", "int", 1, "FOPID_METRICS_MAX_JOINTS"),
+                 scalar("width", "int", 1, "INT_MAX"), scalar("u_col", "int", 0, "INT_MAX"),
+                 scalar("full_scale_v", "double")],
+                "The command's noise, total variation and chatter per joint into out (after step_metrics, whose "
+                "settling time it reads): u of joint j in column u_col + j of rec, the DAC's full scale full_scale_v."),
     ]
     return MODULE.sources("metrics", [], HEADER_DOC, extra_c=MODULE.render("metrics/metrics.c.j2", **ctx).decode(),
                           extra_h=MODULE.render("metrics/metrics.h.j2", **ctx).decode(), extra_bindings=bindings, **ctx)

@@ -29,7 +29,8 @@ from ..sim.config import parse_experiment
 from ..sim.config_writer import rebased, write_config
 from ..sim.tomlfile import load_toml
 from . import DEFAULT_FAMILIES, NOISE_STD_RAD, DesignError
-from ..design.report import tune_spec
+from ..design.report import command_limits_text, tune_spec
+from ..sim.spec import Specification
 from ..sim.loop import run_python
 from ..sim.verdicts import Criterion, judge, table
 from ..sim.outputs import write_json
@@ -143,7 +144,8 @@ def compare_families(config: Path, out: Path, families=DEFAULT_FAMILIES, noise_s
                                 f"std of u in steady state: {fo_f} {a['noise_sensitivity_v']:.3g} V, {io_f} "
                                 f"{b['noise_sensitivity_v']:.3g} V", nratio,
                                 Criterion("noise sensitivity ratio FO / IO", "<", 1.0), note))
-    result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims}
+    result = {"config": str(config), "noise_std_rad": noise_std_rad, "families": rows, "verdicts": claims,
+              "command_limits": command_limits_text(Specification(**res["specification"]), flags=False) if rows else ""}
     if rows and _has_friction(out / next(iter(rows)) / "tuned.toml"):
         docs = {fam: load_toml(out / fam / "tuned.toml", "config", DesignError) for fam in rows}
         friction = {fam: measure_friction_rig(d, out / fam, fam) for fam, d in docs.items()}
@@ -167,7 +169,8 @@ def _report(result: dict) -> list[str]:
     clauses = list(next(iter(rows.values()))["worst_margin"])
     lines = [f"# Fractional against integer order on {Path(result['config']).name}", "",
              "Every family tuned by `fopid tune spec` with the same optimizer, seed, budget, specification, design "
-             "steps and rig; each measured the same way (the worst joint and step).", "",
+             "steps and rig; each measured the same way (the worst joint and step). "
+             + result.get("command_limits", ""), "",
              "| family | meets spec | objective | " + " | ".join(f"margin {k}" for k in clauses)
              + " | robustness pass rate | peak command [V] | noise sensitivity [V] | candidates | wall [s] |",
              "|---|---|---|" + "---|" * len(clauses) + "---|---|---|---|---|"]

@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import DesignError
+from . import DESIGN_COMMAND_LIMITS, DesignError
+from . import command_checks as cc
 from .frequency import (DESIGN_FAMILIES, FreqDesign, Infeasible, Spec, config_plants, design_freq, evaluate, lti_plant)
 from . import isodamping as iso
 # the band and order rules, their tolerances and range (one place: fopid.runtime.fo.sampled)
@@ -128,6 +129,11 @@ def _plots(out: Path, suffix: str, title: str, d: FreqDesign, pid: FreqDesign | 
 
 
 # --- an LTI plant ---------------------------------------------------------------------------------
+
+def _limits_text(lim: dict) -> str:
+    """'command noise <= 0.1 V rms, chatter <= 5 %': the command limits in words."""
+    return f"command noise <= {lim['command_noise_v_rms']:g} V rms, chatter <= {lim['chatter_pct']:g} %"
+
 
 def _cond_rows(conds: list[dict]) -> list[str]:
     cell = lambda x: ("-" if x is None else ("yes" if x else "no") if isinstance(x, bool)  # noqa: E731
@@ -421,8 +427,11 @@ def tuned_data(data: dict, gains: list, operator, name: str, description: str) -
 
 
 def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled: bool = True,
-                     prefer: str = "flatness", others: str = "held", progress: bool = True) -> tuple[int, dict]:
-    """``fopid tune freq CONFIG``: (exit code, the content of design.json); ``specs`` one per joint."""
+                     prefer: str = "flatness", others: str = "held", progress: bool = True,
+                     noise_limit_v: float | None = None, chatter_limit_pct: float | None = None) -> tuple[int, dict]:
+    """``fopid tune freq CONFIG``: (exit code, the content of design.json); ``specs`` one per joint.
+    ``noise_limit_v``, ``chatter_limit_pct``: the command limits replacing the design paths' defaults
+    and the config's [spec] (:func:`.command_checks.command_limits`; exit 3 when the rig run misses one)."""
     from tqdm import tqdm
 
     from ..lti.fotf import feedback
@@ -440,6 +449,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
     config = Path(config)
     ex = load_experiment(config)
     data = load_toml(config, "config", DesignError)
+    limits = cc.command_limits(ex.spec, noise_limit_v, chatter_limit_pct)  # a bad flag: refused before --out
     out = claim(out)
     n = ex.n_joints
     if len(specs) != n:
@@ -475,6 +485,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
             f"phi_m = {', '.join(f'{s.pm_deg:g}' for s in specs)} deg, flat {'yes' if specs[0].flat else 'no'}"
             f"{', sampled loop' if sampled else ''}) from {config.name}")
     tuned = tuned_data(data, [d.gains for d in designs], operator, f"{ex.name}_freq"[:64], desc)
+    tuned["spec"] = {**tuned.get("spec", {}), **limits}  # `fopid simulate tuned.toml` checks the command limits too
     header = (f"{fam.text} designed by `fopid tune freq` in the frequency domain (Monje-Vinagre conditions, "
               f"{'sampled loop: hold and I/O delay as exact factors' if sampled else 'continuous plant'}).\n"
               f"Meets every design condition on every joint: {'yes' if all(d.evaluation['meets'] for d in designs) else 'no'} (design.json).")
@@ -538,6 +549,13 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         v_rig = iso.verdict(f"joint {j + 1} {fam.text} design", rig_fo, rig_pid,
                             f"nonlinear rig, {rig['parameter']} scaled")
         verdicts += [v_lti, v_rig]
+        # what the command does to the amplifier: |C S| of the design loop, the implemented law at Nyquist, the rig
+        a = cc.noise_amplitude(ex_t, j)
+        command = {"noise_sensitivity": cc.noise_sensitivity(d.gains.fotf(), pl, wc),
+                   "nyquist_gain_v_per_rad": cc.nyquist_gain(impl, ex.period), "noise_amplitude_rad": a}
+        verdicts += cc.command_verdicts(j, f"{fam.text} design", command["noise_sensitivity"],
+                                        command["nyquist_gain_v_per_rad"], a, ex.io.dac_range_v, met_t["joints"][j],
+                                        limits)
         bar.update()
         suffix = f"_joint{j + 1}"
         k = plot_span(t, [step_fo, step_pid, met_t["joints"][j]])  # the transient, not the whole run
@@ -546,7 +564,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
                 "design, rig": rig_fo, **({"PID, rig": rig_pid} if rig_pid else {})})
         bar.update()
         joints.append({"joint": j + 1, "name": names[j], **d.to_dict(), "implementation": implementation,
-                       "implemented_sampled_loop": sampled_loop,
+                       "implemented_sampled_loop": sampled_loop, "command": command,
                        "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(),
                                                                     "conditions": pid.conditions,
                                                                     "margins": pid.evaluation["margins"],
@@ -562,6 +580,7 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         bar.update()
     bar.close()
     meets = all(d.evaluation["meets"] for d in designs)
+    command_failures = cc.rig_failures(verdicts)
     impl_ok = all(jj["implementation"].get("verdict", "holds") == "holds" for jj in joints)
     result = finite_or_none({
         "feasible": True, "meets": meets, "implementation_within_tolerance": impl_ok, "config": str(config),
@@ -570,13 +589,14 @@ def tune_freq_config(config, family: str, specs: list[Spec], out: Path, sampled:
         "controller": {"family": family, "config_family": fam.config,
                        **{k: [jj["controller"][k] for jj in joints] for k in ("Kp", "Ti", "Td", "lam", "alpha")}},
         "operator": None if operator is None else operator_entry(operator, ex.period),
+        "command_limits": limits, "command_failures": command_failures,
         "joints": joints, "verdicts": verdicts, "rig": {"stopped": run_t.stopped, "isodamping_stopped": rig["stopped"]},
         "outputs": ["tuned.toml"] + (["tuned_pid.toml"] if ex_p is not None else [])})
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_config_report(config, ex, family, specs, result, table)) + "\n")
     for path, doc, text in configs:
         write_config(path, doc, text, source_dir=config.parent)
-    return (0 if meets else 3), result
+    return (0 if meets and not command_failures else 3), result
 
 
 def _config_report(config, ex, family, specs, result, table) -> list[str]:
@@ -589,6 +609,11 @@ def _config_report(config, ex, family, specs, result, table) -> list[str]:
                 if result["sampled"] else "continuous (no hold, no delay)")
              + f"; flat phase {'yes' if s0.flat else 'no'}; criterion among feasible points: {result['criterion']}. "
              f"Runs as `fopid simulate {'tuned.toml'}` (family {fam.config}, mode feedback).", ""]
+    lim = result["command_limits"]
+    lines += [f"Command limits held on the rig run (the design paths' defaults: {_limits_text(DESIGN_COMMAND_LIMITS)}; "
+              f"the config's [spec], `--spec-command-noise` or `--spec-chatter` set others): "
+              f"{_limits_text(lim)}; " + ("met on every joint." if not result["command_failures"] else
+                                         "NOT met: " + "; ".join(result["command_failures"]) + "."), ""]
     op = result["operator"]
     if op:
         lines += [operator_text(op), ""]

@@ -13,9 +13,11 @@ from fopid.generated import metrics as gm
 
 from ..sim.friction import friction_of
 from ..sim.hunting import hunting_threshold_rad, run_hunting
+from ..sim.servo_io import IOSettings
 from ..sim.spec import Specification, check
 
-__all__ = ["HUNTING_KEYS", "METRICS", "SETTLING_BAND", "TRACKING_METRICS", "step_metrics", "joint_step_metrics", "figures",
+__all__ = ["HUNTING_KEYS", "METRICS", "COMMAND_METRICS", "SETTLING_BAND", "TRACKING_METRICS", "DEFAULT_FULL_SCALE_V",
+           "step_metrics", "joint_step_metrics", "figures",
            "specification", "run_metrics", "measured"]
 
 #: The figures of :func:`step_metrics`, per joint (the columns of a sweep's table); their definitions
@@ -26,9 +28,14 @@ SETTLING_BAND = gm.SETTLING_BAND
 HUNTING_KEYS = ("limit_cycle_amplitude_rad", "limit_cycle_period_s", "hunting")
 #: The tracking figures (RMS and max of r - q over the run, r the reference of each sample), after the step's.
 TRACKING_METRICS = gm.TRACKING_METRICS
+#: The command's noise [V rms], total variation [V/s] and chatter [%], the last of METRICS (definitions:
+#: :mod:`fopid.derive.generators.metrics`; the chatter threshold is 1 % of the DAC's range).
+COMMAND_METRICS = gm.COMMAND_METRICS
+#: The DAC range [V] the chatter threshold is a fraction of when none is given (io.dac_range_v's default).
+DEFAULT_FULL_SCALE_V = IOSettings.dac_range_v
 
 
-def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
+def step_metrics(t, q, r: float, q0: float, u, ua=None, full_scale_v: float = DEFAULT_FULL_SCALE_V) -> dict:
     """Figures of merit of one joint's step from q0 to r [rad], sampled at t [s]:
 
     overshoot [%], 10-90 % rise time [s], 2 % settling time [s] (the first sample after
@@ -38,18 +45,21 @@ def step_metrics(t, q, r: float, q0: float, u, ua=None) -> dict:
     ``peak_applied_v`` (what reached the plant, ua; equal to the command when ua is not
     given) and ``peak_voltage_v`` (= ``peak_command_v``, kept for scripts that read it),
     the peak rate of the command max |u[k] - u[k-1]| / T [V/s] and the control energy
-    sum u^2 T [V^2 s].
+    sum u^2 T [V^2 s]; the command's noise about its centred 11-sample mean after settling
+    ``command_noise_v_rms`` [V], its total variation per second ``command_tv_v_per_s`` [V/s] and
+    ``chatter_pct``, the share of samples at which it reverses with both steps above 1 % of
+    ``full_scale_v`` (the DAC's range [V]).
     A run without samples (stopped at its first sample) has no figures (None)."""
     q, u = np.asarray(q, dtype=float), np.asarray(u, dtype=float)
     ua = u if ua is None else np.asarray(ua, dtype=float)
-    return joint_step_metrics(t, q[:, None], [r], [q0], u[:, None], ua[:, None])[0]
+    return joint_step_metrics(t, q[:, None], [r], [q0], u[:, None], ua[:, None], full_scale_v)[0]
 
 
-def joint_step_metrics(t, q, r, q0, u, ua, r_samples=None) -> list[dict]:
+def joint_step_metrics(t, q, r, q0, u, ua, full_scale_v: float = DEFAULT_FULL_SCALE_V, r_samples=None) -> list[dict]:
     """:func:`step_metrics` of every joint at once: q, u, ua of shape (samples, joints), r (the final
-    values) and q0 one value per joint; one pass of the generated C over the samples (sweeps measure
-    every run). The tracking figures are against ``r_samples`` (samples x joints: the reference of
-    each sample), the constant r when not given."""
+    values) and q0 one value per joint, ``full_scale_v`` the DAC's range [V]; the generated C's passes
+    over the samples (sweeps measure every run in the batch kernel alike). The tracking figures are
+    against ``r_samples`` (samples x joints: the reference of each sample), the constant r when not given."""
     t = np.ascontiguousarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     rows, nj = q.shape
@@ -61,6 +71,7 @@ def joint_step_metrics(t, q, r, q0, u, ua, r_samples=None) -> list[dict]:
     out = np.empty((nj, len(METRICS)))
     gm.step_metrics(t, rec, np.asarray(r, dtype=float), np.asarray(q0, dtype=float), 0, nj, 2 * nj, out)
     gm.tracking_metrics(rec, 0, 3 * nj, out)
+    gm.command_metrics(t, rec, nj, full_scale_v, out)  # reads the settling time step_metrics wrote
     return [figures(row) for row in out.tolist()]
 
 
@@ -96,8 +107,9 @@ def run_metrics(run) -> dict:
         ``limit_cycle_period_s`` and ``hunting`` (None without an encoder resolution to judge it by);
         a frictionless run's metrics.json is unchanged.
     """
-    joints = joint_step_metrics(run.t, run.q, run.experiment.r, run.experiment.q0, run.u, run.ua, run.r)
-    if friction_of(run.experiment).active and run.t.size:
+    ex = run.experiment
+    joints = joint_step_metrics(run.t, run.q, ex.r, ex.q0, run.u, run.ua, ex.io.dac_range_v, r_samples=run.r)
+    if friction_of(ex).active and run.t.size:
         _add_hunting(run, joints)
     return measured(run.experiment, int(run.t.size), run.stopped, joints, run.extra.get("bad_samples", 0))
 
