@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all venv run derive check test test-fast mutation docs bench reproduce tune clean
+.PHONY: all venv run derive check test test-slow test-all mutation docs bench reproduce tune clean
 all: run
 
 venv: $(STAMP)
@@ -25,15 +25,20 @@ derive: venv
 check: venv
 	$(BIN)/fopid derive --check
 
-# the suite on every core (pytest-xdist; a test file's tests stay on one worker, so the fixtures
-# it builds once are built once); `$(BIN)/python -m pytest` runs it serially
+# the suite on every core (pytest-xdist; a test file's tests stay on one worker, so the fixtures it
+# builds once are built once) without the tests marked slow: the README's test command, <= 5 min on
+# 2 cores; `$(BIN)/python -m pytest -m "not slow"` runs it serially (docs/testing.md)
 test: venv
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
-
-# the suite without the tests marked slow (wheel builds, cold compiles, notebooks, Dask clusters, the
-# Cortex-M4F emulator, anything over ~3 s): the edit-test loop; see docs/testing.md
-test-fast: venv
 	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
+
+# the tests marked slow (wheel builds, cold compiles, notebooks, Dask clusters, the Cortex-M4F emulator,
+# the long closed-loop and design runs): CI runs them after `make test`
+test-slow: venv
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m slow
+
+# everything in one run
+test-all: venv
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # inject small faults one at a time into MODULES and run the tests that cover them (docs/testing.md)
 MODULES ?= runtime/lti/freq.py runtime/sim/spec.py

@@ -238,15 +238,20 @@ def test_nyquist_gain_of_the_discrete_pid():
 
 
 @pytest.mark.slow
-def test_a_freq_design_that_chatters_exits_3_naming_chatter(tmp_path, capsys):
-    """Issue 28's case: the flat PI^lambda D^alpha at w_c = 20 rad/s switches +-10 V every sample after
-    each step; its rig run chatters on more than 1 % of the samples: exit 3, naming chatter_pct."""
+def test_issue_28s_flat_design_no_longer_chatters_and_meets_the_command_limits(tmp_path, capsys):
+    """Issue 28's case: the flat PI^lambda D^alpha at w_c = 20 rad/s used to switch +-10 V every sample
+    after each step (a Maione band to 20000 rad/s at a 1 ms period). With the band rule
+    (fopid/runtime/fo/sampled.py) its rig run stays within the design paths' command limits: exit 0, each
+    joint's chatter at most 1 % and its noise at most 0.1 V rms, the limits stated in the report."""
     code = main(["tune", "freq", str(shipped_config("rojas_fopd")), "--family", "PIlDa", "--wc", "20", "--pm", "60",
                  "--flat", "--quiet", "--out", str(tmp_path / "f")])
-    err = capsys.readouterr().err
-    assert code == 3 and "chatter_pct" in err and "--spec-chatter" in err, err
+    capsys.readouterr()
     d = json.loads((tmp_path / "f" / "design.json").read_text())
-    assert d["command_failures"] and d["command_limits"]["chatter_pct"] == DESIGN_COMMAND_LIMITS["chatter_pct"]
+    assert code == 0 and d["command_failures"] == []
+    assert d["command_limits"]["chatter_pct"] == DESIGN_COMMAND_LIMITS["chatter_pct"]
+    for jj in d["joints"]:
+        rig = jj["step"]["rig"]
+        assert rig["chatter_pct"] <= 1.0 and rig["command_noise_v_rms"] <= 0.1
     assert "chatter <= 1 %" in (tmp_path / "f" / "report.md").read_text()
 
 
