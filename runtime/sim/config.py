@@ -39,7 +39,7 @@ from fopid.generated import servoio
 from ..sim.bounds import NOISE_STD, Bounds, echo
 from ..sim import dfilter
 from ..sim.tomlfile import MAX_DEPTH, load_toml, too_deep
-from ..sim.controllers import (FAMILIES, FF_BOUNDS, FILTER_BOUNDS, FRACTIONAL, GAIN_BOUNDS, OPERATORS, WEIGHT_BOUNDS,
+from ..sim.controllers import (FAMILIES, FF_BOUNDS, FILTER_BOUNDS, FRACTIONAL, GAIN_BOUNDS, HAS_D, OPERATORS, WEIGHT_BOUNDS,
                                FrictionCompensation, JointController, OperatorSpec, config_vector,
                                configuration as controller_configuration)
 from ..fo.approx import BAND_LIMITS, MAX_ORDER
@@ -647,6 +647,12 @@ def _joint_controllers(c: ControllerSection, n: int, period: float, duration: fl
     sat = math.inf if c.saturation_v is False else float(c.saturation_v)
     ti = c.Ti if c.Ti is not None else [math.inf] * n
     ff = _feedforward(c.friction_compensation, n, friction, model)
+    if c.family not in HAS_D:  # a D-term key on a family without one would be silently ignored
+        for key in ("derivative_filter_n", "setpoint_weight_d"):
+            if key in c.model_fields_set and getattr(c, key) is not None:
+                raise ConfigError(f"controller.{key}: family {c.family!r} has no derivative term; the key applies to "
+                                  f"{', '.join(f for f in FAMILIES if f in HAS_D)} (remove it or change "
+                                  f"controller.family)")
     nf = c.derivative_filter_n if c.derivative_filter_n is not None else [None] * n
     try:
         joints = tuple(JointController(c.family, c.mode, c.Kp[j], ti[j], c.Td[j], c.alpha[j], c.lam[j], -sat, sat,

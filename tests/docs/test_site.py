@@ -155,6 +155,8 @@ def test_the_readme_stays_short_and_says_how_to_build_the_docs():
 def test_api_pages_show_numpydoc_roles_as_code_not_as_raw_rest():
     import importlib.util
 
+    pytest.importorskip("griffe", reason="griffe comes with the docs extra (make docs installs it)")
+
     spec = importlib.util.spec_from_file_location("griffe_roles", ROOT / "scripts" / "griffe_roles.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -98,3 +98,20 @@ def test_bad_weights_are_refused_naming_the_key(key, value):
     with pytest.raises(ConfigError, match=rf"controller\.{key}.*allowed: 0 <= value <= 1") as exc:
         parse_experiment(data)
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("key, value", [("derivative_filter_n", 10.0), ("setpoint_weight_d", 0.0)])
+def test_a_d_term_key_on_a_family_without_d_is_refused_not_ignored(key, value):
+    """A fresh-clone trial found `derivative_filter_n` accepted on a PI^lambda and its run byte-identical
+    to the run without it: the key is refused, naming it and the families that have a D term."""
+    from fopid.runtime.sim.config import ConfigError, parse_experiment
+    from fopid.runtime.sim.shipped import shipped_config
+    from fopid.runtime.sim.tomlfile import load_toml
+
+    data = load_toml(shipped_config("lino_servo_piv"), "config")
+    assert data["controller"]["family"] == "PIl"
+    data["controller"][key] = value
+    with pytest.raises(ConfigError, match=rf"controller\.{key}: family 'PIl' has no derivative term.*PD"):
+        parse_experiment(data, "t", shipped_config("lino_servo_piv").parent)
+    del data["controller"][key]
+    parse_experiment(data, "t", shipped_config("lino_servo_piv").parent)  # the same config without it loads
