@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import re
-from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,7 +29,7 @@ from fopid.generated import _clib
 from fopid.generated import controller as gc
 
 from ..sim.bounds import echo
-from ..sim.readfile import text_lines
+from ..sim.readfile import numeric_csv
 
 __all__ = ["MAX_ROWS", "MIN_SAMPLES", "MAX_JOINTS", "UNIFORM_RTOL", "PERIOD_RANGE", "DataError",
            "Data", "read_csv", "check_joints", "write_csv"]
@@ -144,33 +143,15 @@ def read_csv(path, min_samples: int = MIN_SAMPLES) -> Data:
     """
     path = Path(path)
     where = str(path)
-    lines = text_lines(path, "csv", DataError, "data")
-    try:
-        reader = csv.reader(lines)
-        header = next(reader, None)
-        if header is None:
-            raise DataError(f"data: {where} is empty; expected a header t, u1..un, y1..yn")
-        header = [h.strip() for h in header]
-        cols, index, n, trajectory = _columns(header, where)
-        values = array("d")
-        rows = 0
-        for row in reader:
-            if rows >= MAX_ROWS:
-                raise DataError(f"data: {where} has more than {MAX_ROWS} rows; allowed: at most {MAX_ROWS}")
-            rows += 1
-            if len(row) != len(header):
-                raise DataError(f"data: {where}: row {rows} has {len(row)} cells; the header has {len(header)}")
-            for c, i in enumerate(index):
-                try:
-                    values.append(float(row[i]))
-                except ValueError:
-                    raise DataError(f"data: {where}: row {rows}, column {cols[c]}: {echo(row[i])} is not a "
-                                    "number") from None
-    except csv.Error as exc:
-        raise DataError(f"data: {where} is not a CSV file ({exc})") from None
-    finally:
-        lines.close()
-    data = np.frombuffer(values, dtype=float).reshape(rows, len(cols))
+    found = {}
+
+    def columns(header):
+        cols, index, found["n"], found["trajectory"] = _columns(header, where)
+        return cols, index
+
+    header, cols, data = numeric_csv(path, "csv", DataError, "data", f"data: {where}", "t, u1..un, y1..yn", columns,
+                                     MAX_ROWS)
+    n, trajectory = found["n"], found["trajectory"]
     bad = ~np.isfinite(data)
     if bad.any():
         k, c = map(int, np.argwhere(bad)[0])

@@ -25,7 +25,7 @@ from typing import Iterator
 
 from .bounds import echo
 
-__all__ = ["MiB", "LIMITS", "NOUNS", "MAX_LINE_CHARS", "FileError", "limit_text", "read_bytes",
+__all__ = ["MiB", "LIMITS", "NOUNS", "MAX_LINE_CHARS", "FileError", "limit_text", "numeric_csv", "read_bytes",
            "read_text", "text_lines"]
 
 MiB = 1 << 20
@@ -179,3 +179,68 @@ def text_lines(path, kind: str, error=FileError, what: str | None = None) -> Ite
                 return
     finally:
         os.close(fd)
+
+
+def numeric_csv(path, kind: str, error, what: str, where: str, header_text: str, columns, max_rows: int,
+                skip_blank: bool = False):
+    """The numbers of a CSV table: a header row, then rows of numbers, read with :func:`text_lines`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    kind, what : str
+        Its kind in :data:`LIMITS` and the name its errors start with (a config key, ``data``).
+    error : callable
+        ``error(message)`` is the exception raised.
+    where : str
+        How the file is named in messages (``"data: log.csv"``).
+    header_text : str
+        The header expected, for the message of an empty file.
+    columns : callable
+        ``columns(header)`` (the stripped header cells) -> (names, index): the names of the columns
+        read and their positions in a row; it raises ``error`` for a header it refuses.
+    max_rows : int
+        The most data rows accepted.
+    skip_blank : bool
+        Blank rows are passed over (else a blank row has the wrong number of cells).
+
+    Returns
+    -------
+    header, names, table
+        The header, the names of the columns read and a (rows x len(names)) float array (not yet
+        checked for finiteness: the caller names its own rule).
+    """
+    import csv
+    from array import array
+
+    import numpy as np
+
+    lines = text_lines(path, kind, error, what)
+    values, rows = array("d"), 0
+    try:
+        reader = csv.reader(lines)
+        header = next(reader, None)
+        if header is None:
+            raise error(f"{where} is empty; expected a header {header_text}")
+        header = [h.strip() for h in header]
+        names, index = columns(header)
+        for row in reader:
+            if skip_blank and not row:
+                continue
+            if rows >= max_rows:
+                raise error(f"{where} has more than {max_rows} rows; allowed: at most {max_rows}")
+            rows += 1
+            if len(row) != len(header):
+                raise error(f"{where}: row {rows} has {len(row)} cells; the header has {len(header)}")
+            for c, i in enumerate(index):
+                try:
+                    values.append(float(row[i]))
+                except ValueError:
+                    raise error(f"{where}: row {rows}, column {names[c]}: {echo(row[i].strip())} is not a "
+                                "number") from None
+    except csv.Error as exc:
+        raise error(f"{where} is not a CSV file ({exc})") from None
+    finally:
+        lines.close()
+    return header, list(names), np.frombuffer(values, dtype=float).reshape(rows, len(names))

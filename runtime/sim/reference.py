@@ -13,8 +13,6 @@ most the ``reference`` limit of :mod:`fopid.runtime.sim.readfile` (4 MiB).
 """
 from __future__ import annotations
 
-import csv
-from array import array
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -23,7 +21,7 @@ import numpy as np
 from fopid.generated import reference as gref
 
 from ..sim.bounds import echo
-from ..sim.readfile import text_lines
+from ..sim.readfile import numeric_csv
 from ..sim.units import position_units
 
 __all__ = ["KINDS", "MAX_ROWS", "Reference", "reference_config", "final_values", "check_reaches",
@@ -113,39 +111,18 @@ def read_reference_csv(path: Path, shown: str, n_joints: int, limits, model, err
     its joint's limits (``limits``: (low, high) per joint). Returned as the table's bytes
     (:attr:`Reference.table`); ``error(message)`` naming ``reference.file``, the row and column otherwise."""
     where = f"reference.file: {echo(shown)}"
-    lines = text_lines(path, "reference", error, "reference.file")
     expected = ["t"] + [f"r{j}" for j in range(1, n_joints + 1)]
-    values = array("d")
-    rows = 0
-    try:
-        reader = csv.reader(lines)
-        header = next(reader, None)
-        if header is None:
-            raise error(f"{where} is empty; expected a header {', '.join(expected)}")
-        header = [h.strip() for h in header]
+
+    def columns(header):
         if header != expected:
             raise error(f"{where}: header {echo(header[:8])}; expected {', '.join(expected)} (one column per joint)")
-        for row in reader:
-            if not row:
-                continue
-            if rows >= MAX_ROWS:
-                raise error(f"{where} has more than {MAX_ROWS} rows; allowed: at most {MAX_ROWS}")
-            rows += 1
-            if len(row) != len(expected):
-                raise error(f"{where}: row {rows} has {len(row)} cells; the header has {len(expected)}")
-            for c, cell in enumerate(row):
-                try:
-                    values.append(float(cell))
-                except ValueError:
-                    raise error(f"{where}: row {rows}, column {expected[c]}: {echo(cell.strip())} is not a "
-                                "number") from None
-    except csv.Error as exc:
-        raise error(f"{where} is not a CSV file ({exc})") from None
-    finally:
-        lines.close()
+        return expected, range(len(expected))
+
+    _, _, data = numeric_csv(path, "reference", error, "reference.file", where, ", ".join(expected), columns,
+                             MAX_ROWS, skip_blank=True)
+    rows = data.shape[0]
     if rows == 0:
         raise error(f"{where} has no rows; allowed: 1 .. {MAX_ROWS} rows of {', '.join(expected)}")
-    data = np.frombuffer(values, dtype=float).reshape(rows, len(expected))
     bad = ~np.isfinite(data)
     if bad.any():
         k, c = map(int, np.argwhere(bad)[0])
