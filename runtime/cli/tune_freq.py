@@ -65,7 +65,8 @@ def _freq(args) -> int:
             from ..design.freq_report import tune_freq_plant
 
             code, res = tune_freq_plant(args.plant, args.family, _specs(args, 1)[0], out, args.prefer,
-                                        progress=not args.quiet)
+                                        progress=not args.quiet, noise_limit_v=args.spec_command_noise,
+                                        chatter_limit_pct=args.spec_chatter)
             if res.get("feasible"):
                 rig = res["rig"]
                 print(f"{args.family} on {args.plant}: {_gains_text(res['controller'])} -> {out}/design.json, report.md"
@@ -76,8 +77,13 @@ def _freq(args) -> int:
                 for n in res.get("notes", []):
                     print(f"  note: the design degenerates: {n}")
                 if rig.get("written"):
-                    print(f"  tuned.toml (paper 002's servo model, {rig['why']}): meets its [spec] as fopid simulate "
+                    lim = res["command_limits"]
+                    print(f"  tuned.toml (paper 002's servo model, {rig['why']}; lino_servo_piv's "
+                          f"{rig['encoder_counts_per_rev']}-count encoder): meets its [spec] as fopid simulate "
                           f"runs it: {'yes' if rig['meets'] else 'no'} (report.md)")
+                    print(f"  command limits (in its [spec]): chatter <= {lim['chatter_pct']:g} %, command noise <= "
+                          f"{lim['command_noise_v_rms']:g} V rms: "
+                          + ("met" if not res["command_failures"] else "NOT met") + " on the rig run")
                 else:
                     print(f"  no tuned.toml: {rig['why']}")
         else:

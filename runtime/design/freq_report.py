@@ -43,7 +43,7 @@ from ..sim.tomlfile import load_toml
 from ..sim.numtext import num
 from ..sim.spec import CLAUSES
 from ..sim.verdicts import md_cell
-from .plant_tuned import ENCODER_COUNTS, ESS_SHARE, RIG_OVERSHOOT_PP, RIG_SETTLING_FACTOR, STEP_SHARE
+from .plant_tuned import ESS_SHARE, RIG_OVERSHOOT_PP, RIG_SETTLING_FACTOR, STEP_SHARE
 
 __all__ = ["PHASE_TOL_DEG", "IMPL_DECADES", "comparison_pid", "tune_freq_plant", "flag_per_joint",
            "choose_operator", "tuned_data", "tune_freq_config"]
@@ -175,8 +175,11 @@ def plot_span(t, infos) -> int:
     return int(min(len(t), np.searchsorted(t, end) + 1))
 
 
-def _rig_run(out: Path, doc: dict, why: str, expr: str) -> dict:
-    """tuned.toml written for ``doc`` and run as ``fopid simulate`` runs it: its step figures and verdicts."""
+def _rig_run(out: Path, doc: dict, why: str, expr: str, d, plant, limits: dict) -> dict:
+    """tuned.toml written for ``doc`` and run as ``fopid simulate`` runs it: its step figures and verdicts,
+    and the command limits judged on the run as the CONFIG path judges them (:mod:`.command_checks`: the
+    rig's chatter and command noise, |C S| of the design ``d`` on ``plant``, the implemented law at Nyquist)."""
+    from ..lti.loops import implemented_tf
     from ..sim.config import load_experiment
     from ..sim.config_writer import write_config
     from ..sim.loop import run_python
@@ -184,26 +187,38 @@ def _rig_run(out: Path, doc: dict, why: str, expr: str) -> dict:
 
     path = write_config(out / "tuned.toml", doc, f"fopid tune freq --plant {expr}: the design on paper 002's servo "
                         f"model (lino_servo) with K_E, T_E of the plant; {why}.\nThe [spec] is the exact FO loop's "
-                        "step with room for the sampled rig (report.md).")
-    m = run_metrics(run_python(load_experiment(path)))
+                        "step with room for the sampled rig, and the design paths' command limits (report.md).")
+    ex = load_experiment(path)
+    m = run_metrics(run_python(ex))
     j = m["joints"][0]
+    fam = DESIGN_FAMILIES[d.gains.family]
+    verdicts = cc.command_verdicts(0, f"{fam.text} design", cc.noise_sensitivity(d.gains.fotf(), plant, d.spec.wc),
+                                   cc.nyquist_gain(implemented_tf(ex, 0), ex.period), cc.noise_amplitude(ex, 0),
+                                   ex.io.dac_range_v, j, limits)
+    failures = cc.rig_failures(verdicts)
     return {"written": True, "file": "tuned.toml", "period_s": doc["experiment"]["period"], "why": why,
             "spec": doc["spec"], "r_rad": doc["reference"]["r"], "stopped": m["stopped"],
+            "encoder_counts_per_rev": doc["io"].get("encoder_counts_per_rev"),
             "metrics": {k: v for k, v in j.items() if k != "specification"},
             "clauses": {k: v for k, v in j["specification"].items() if isinstance(v, dict)},
-            "meets": m["stopped"] is None and bool(j["specification"]["meets_specification"])}
+            "meets": m["stopped"] is None and bool(j["specification"]["meets_specification"]),
+            "command_verdicts": verdicts, "command_failures": failures}
 
 
 def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str = "flatness",
-                    progress: bool = True) -> tuple[int, dict]:
+                    progress: bool = True, noise_limit_v: float | None = None,
+                    chatter_limit_pct: float | None = None) -> tuple[int, dict]:
     """``fopid tune freq --plant EXPR``: (exit code, the content of design.json). A plant of the servo form
-    also gets tuned.toml (:mod:`.plant_tuned`), run at once as ``fopid simulate`` runs it."""
+    also gets tuned.toml (:mod:`.plant_tuned`), run at once as ``fopid simulate`` runs it; its [spec] carries
+    the command limits (the design paths' defaults or ``noise_limit_v`` [V rms], ``chatter_limit_pct`` [%]),
+    and a rig run that misses one exits 3 (``command_failures``)."""
     from ..sim.outfolder import claim, write_text
     from ..sim.outputs import finite_or_none, strict_json
     from .delay_grid import error_estimate, plant_step_grid, step_model
     from .plant_tuned import degeneracy_notes, plant_config, rig_period, servo_form
 
     plant = lti_plant(expr)
+    limits = cc.command_limits(None, noise_limit_v, chatter_limit_pct)  # a bad flag: refused before --out
     out = claim(out)
     try:
         d = design_freq(plant, family, spec, prefer)
@@ -252,7 +267,7 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
                           f"phi_m = {spec.pm_deg:g} deg) on {expr}")
         if operator is None:
             base["controller"].pop("operator", None)
-    doc, why = plant_config(plant.G, d, base, infos["design"])
+    doc, why = plant_config(plant.G, d, base, infos["design"], limits)
     result = finite_or_none({
         "feasible": True, "plant": expr, **d.to_dict(),
         "comparison_pid": None if pid is None else {"controller": pid.gains.to_dict(), "conditions": pid.conditions,
@@ -265,16 +280,19 @@ def tune_freq_plant(expr: str, family: str, spec: Spec, out: Path, prefer: str =
         "notes": notes, "verdicts": verdicts,
         "operator": None if operator is None else {"method": operator[0], "order": operator[1], "band_rad_s": operator[2],
                                                    "max_phase_error_deg": operator[3], "max_mag_error_db": operator[4]},
+        "command_limits": limits, "command_failures": [],
         "rig": {"written": False, "why": why if doc is None else "being run (tuned.toml follows)"}})
     # design.json and report.md first with the rig "being run", then tuned.toml and its run, then both again:
     # a Ctrl-C in between leaves no tuned.toml without a report
     write_text(out / "design.json", strict_json(result) + "\n")
     write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
     if doc is not None:
-        result["rig"] = finite_or_none(_rig_run(out, doc, why, expr))
+        result["rig"] = finite_or_none(_rig_run(out, doc, why, expr, d, plant, limits))
+        result["command_failures"] = result["rig"]["command_failures"]
+        result["verdicts"] = verdicts + result["rig"]["command_verdicts"]
         write_text(out / "design.json", strict_json(result) + "\n")
         write_text(out / "report.md", "\n".join(_plant_report(expr, d, pid, result)) + "\n")
-    return (0 if d.evaluation["meets"] else 3), result
+    return (0 if d.evaluation["meets"] and not result["command_failures"] else 3), result
 
 
 def _margin_text(m: dict) -> str:
@@ -349,17 +367,30 @@ def _rig_lines(result) -> list[str]:
     op = result.get("operator")
     mt = rig["metrics"]
     lines += [f"`tuned.toml` runs the design on paper 002's servo model (`lino_servo`, K_E and T_E of the plant) at "
-              f"{rig['why']}; 16-bit DAC of +-10 V, {ENCODER_COUNTS}-count encoder, +-10 V saturation"
+              f"{rig['why']}; the I/O of `configs/lino_servo_piv.toml`: 16-bit DAC of +-10 V, its "
+              f"{rig['encoder_counts_per_rev']}-count encoder, +-10 V saturation"
               + (f"; FO operator {op['method']}, order {op['order']}, band [{op['band_rad_s'][0]:.4g}, "
                  f"{op['band_rad_s'][1]:.4g}] rad/s" if op else "") + ". `fopid simulate`, `fopid analyze` and "
               "`fopid export controller` take it from any folder.", "",
               f"Its [spec]: the exact FO loop's overshoot + {RIG_OVERSHOOT_PP:g} pp and 2 % settling time x "
-              f"{RIG_SETTLING_FACTOR:g}, |steady-state error| <= {ESS_SHARE:.0%} of the step r = {rig['r_rad']:.3g} rad (the largest "
+              f"{RIG_SETTLING_FACTOR:g}, |steady-state error| <= {ESS_SHARE:.0%} of the step r = {rig['r_rad']:.3g} rad or one encoder count if larger (the largest "
               f"step <= 1 rad whose peak command is at most {STEP_SHARE:.0%} of the saturation: a linear step). As `fopid simulate tuned.toml` runs it "
               f"(measured now): overshoot {num(mt.get('overshoot_pct'), '.2f', '%')}, settling "
               f"{num(mt.get('settling_time_s'), '.3g', 's', 'not within the run')}, peak command "
               f"{num(mt.get('peak_command_v'), '.3g', 'V')}" + (f", stopped: {rig['stopped']}" if rig.get("stopped") else "")
-              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}.", "",
+              + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}."
+              + (f" The step is {rig['r_rad'] * rig['encoder_counts_per_rev'] / (2 * math.pi):.3g} encoder counts; the "
+                 f"steady-state error limit is at least one count ({2 * math.pi / rig['encoder_counts_per_rev']:.3g} rad)."
+                 if rig.get("encoder_counts_per_rev") else ""), "",
+              f"Command limits in its [spec] (the design paths' defaults {_limits_text(DESIGN_COMMAND_LIMITS)}; "
+              f"`--spec-command-noise`, `--spec-chatter` set others): {_limits_text(result['command_limits'])}; on the rig "
+              f"run: chatter {num(mt.get('chatter_pct'), '.3g', '%')}, command noise "
+              f"{num(mt.get('command_noise_v_rms'), '.3g', 'V rms')} -> "
+              + ("met." if not rig["command_failures"] else
+                 "NOT met: " + "; ".join(rig["command_failures"]) + " (exit 3). What usually helps: a lower `--wc` "
+                 "(less derivative gain at Nyquist), a derivative filter (`controller.derivative_filter_n` in "
+                 "tuned.toml), `controller.setpoint_weight_d = 0` (no derivative kick on the step); each changes the "
+                 "loop, so re-check it with `fopid analyze`."), "",
               "| clause of tuned.toml's [spec] | measured | limit | verdict |", "|---|---|---|---|"]
     for k, c in rig["clauses"].items():
         unit = CLAUSES[k].unit if k in CLAUSES else ""

@@ -3,10 +3,13 @@ that say when a design degenerates.
 
 **The rig.** A plant of paper 002's servo form G(s) = K e^{-tau s}/(s (T s + 1)) (K, T > 0, tau >= 0)
 is the shipped servo model ``lino_servo`` with K_E = K, T_E = T ([plant] of the config; a shipped
-model, so the file runs from any folder), on the I/O of ``configs/lino_servo_piv.toml`` (16-bit DAC of
-+-10 V, +-10 V saturation) with a 20-bit encoder (:data:`ENCODER_COUNTS`), a step small enough to stay
-linear (:func:`linear_step`) and a [spec] from the exact FO loop's step (:data:`RIG_OVERSHOOT_PP`,
-:data:`RIG_SETTLING_FACTOR`, :data:`ESS_SHARE`). The sampling period is chosen so that the plant's delay
+model, so the file runs from any folder), on the I/O of ``configs/lino_servo_piv.toml`` as it is (16-bit
+DAC of +-10 V, +-10 V saturation, its 4096-count encoder: :func:`encoder_counts`), a step small enough to
+stay linear (:func:`linear_step`) and a [spec] from the exact FO loop's step (:data:`RIG_OVERSHOOT_PP`,
+:data:`RIG_SETTLING_FACTOR`; the steady-state error :data:`ESS_SHARE` of the step, or one encoder count
+when that is larger: the encoder cannot tell less) plus the design paths' command limits (chatter and
+command noise, :data:`fopid.runtime.design.DESIGN_COMMAND_LIMITS` or the flags), which the rig run is
+judged against as the CONFIG path judges it (:mod:`.command_checks`). The sampling period is chosen so that the plant's delay
 is the one-sample I/O delay of the simulator (``io.delay``): h = tau. Without a delay h = 1 ms, or
 :data:`HOLD_PHASE_RAD`/w_c if smaller. Either way the hold's phase lag at w_c, w_c h/2, is at most
 :data:`HOLD_PHASE_RAD`/2 rad (2.9 deg); a delay longer than :data:`HOLD_PHASE_RAD`/w_c cannot be one
@@ -30,7 +33,7 @@ from ..sim.controllers import GAIN_BOUNDS
 from .frequency import DESIGN_FAMILIES, ORDER_RANGE
 
 __all__ = ["HOLD_PHASE_RAD", "RIG_MAX_SAMPLES", "NEGLIGIBLE_SHARE", "CANCEL_TOL", "EDGE_REL", "RIG_OVERSHOOT_PP",
-           "RIG_SETTLING_FACTOR", "STEP_SHARE", "ENCODER_COUNTS", "ESS_SHARE", "linear_step", "servo_form", "rig_period", "degeneracy_notes", "plant_config"]
+           "RIG_SETTLING_FACTOR", "STEP_SHARE", "encoder_counts", "ESS_SHARE", "linear_step", "servo_form", "rig_period", "degeneracy_notes", "plant_config"]
 
 #: Largest w_c h of the rig's period h [rad] (the hold's lag w_c h/2 at w_c at most half of it).
 HOLD_PHASE_RAD = 0.1
@@ -49,9 +52,6 @@ RIG_OVERSHOOT_PP = 2.0
 #: The rig's step r [rad]: 1 rad, or less so that the run's peak command (measured on ideal I/O without
 #: saturation: the derivative's first samples) is at most this share of the saturation: a linear step.
 STEP_SHARE = 0.8
-#: The rig's encoder [counts/rev]: 20 bits, a servo motor's absolute encoder (a small linear step is still
-#: many counts: the 2 % band of a 0.01 rad step is 33 of them).
-ENCODER_COUNTS = 2 ** 20
 #: The [spec]'s steady-state error as a share of the step (half the 2 % settling band: a fractional
 #: integral s^-lambda removes the error slowly, as t^-lambda).
 ESS_SHARE = 0.01
@@ -187,11 +187,19 @@ def linear_step(doc: dict) -> float:
     return float(f"{r * (1 - 5e-3):.3g}")  # rounded down: the peak stays within the share
 
 
-def plant_config(G, d, base: dict | None, step_exact: dict) -> tuple[dict | None, str]:
+def encoder_counts(doc: dict) -> int | None:
+    """The rig's encoder [counts/rev]: the servo config's own (``io.encoder_counts_per_rev`` of
+    ``configs/lino_servo_piv.toml``, 4096: a 1024-pulse quadrature encoder); None: no encoder."""
+    return doc.get("io", {}).get("encoder_counts_per_rev")
+
+
+def plant_config(G, d, base: dict | None, step_exact: dict,
+                 limits: dict | None = None) -> tuple[dict | None, str]:
     """The tuned.toml document of a design ``d`` (a FreqDesign) on the plant ``G``, or None and why (module
     docstring). ``base``: ``configs/lino_servo_piv.toml`` with the design's controller (``tuned_data`` of
     :mod:`.freq_report`; its FO operator, if any, chosen at :func:`rig_period`); ``step_exact``: the exact FO
-    closed loop's step_info dict (overshoot_pct, settling_time)."""
+    closed loop's step_info dict (overshoot_pct, settling_time); ``limits``: the command limits
+    (:func:`.command_checks.command_limits`) the [spec] carries."""
     form = servo_form(G)
     if form is None:
         return None, ("the plant is not of the servo form K e^{-tau s}/(s (T s + 1)) that the servo model "
@@ -214,13 +222,17 @@ def plant_config(G, d, base: dict | None, step_exact: dict) -> tuple[dict | None
     exp.update({"model": "lino_servo", "duration": duration, "period": h})
     doc["plant"] = {"K_E": float(K), "T_E": float(T)}
     doc["reference"] = {"q0": 0.0, "r": 1.0}
-    doc["io"] = {**doc.get("io", {}), "ideal": False, "delay": tau > 0, "encoder_counts_per_rev": ENCODER_COUNTS}
+    doc["io"] = {**doc.get("io", {}), "ideal": False, "delay": tau > 0}
     doc["reference"]["r"] = linear_step(doc)
     spec = {}
     if os_ is not None:
         spec["overshoot_pct"] = round(os_ + RIG_OVERSHOOT_PP, 3)
     if ts:
         spec["settling_time_s"] = float(f"{RIG_SETTLING_FACTOR * ts:.4g}")
-    spec["steady_state_error_rad"] = float(f"{ESS_SHARE * doc['reference']['r']:.3g}")
+    counts = encoder_counts(doc)
+    count_rad = 2 * math.pi / counts if counts else 0.0  # lino_servo has no gear: a count at the joint
+    spec["steady_state_error_rad"] = float(f"{max(ESS_SHARE * doc['reference']['r'], count_rad):.3g}")
+    if limits:
+        spec.update({k: float(v) for k, v in limits.items()})
     doc["spec"] = spec
     return doc, why

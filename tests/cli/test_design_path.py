@@ -45,9 +45,17 @@ def servo_design(tmp_path_factory):
 
 def test_plant_design_writes_a_tuned_toml_that_runs_from_another_folder(servo_design, tmp_path, monkeypatch, capsys):
     rc, out = servo_design
-    assert rc == 0
     res = json.loads((out / "design.json").read_text())
     doc = tomllib.loads((out / "tuned.toml").read_text())
+    # the servo config's own I/O: configs/lino_servo_piv.toml's encoder, read here from the file
+    piv = tomllib.loads((Path(__file__).parents[2] / "configs" / "lino_servo_piv.toml").read_text())
+    counts = piv["io"]["encoder_counts_per_rev"]
+    assert counts == 4096 and doc["io"].get("encoder_counts_per_rev", counts) == counts
+    # the command limits are in its [spec] (the design paths' defaults: 1 %, 0.1 V rms)
+    assert doc["spec"]["chatter_pct"] == 1.0 and doc["spec"]["command_noise_v_rms"] == 0.1
+    # the steady-state error limit: 1 % of the step or one encoder count (2 pi / 4096 rad), whichever is larger
+    assert doc["spec"]["steady_state_error_rad"] == pytest.approx(max(0.01 * doc["reference"]["r"], 2 * math.pi / counts),
+                                                                  rel=5e-3)
     # the plant's K, T and delay, read off the expression here: K e^{-tau s}/(s (T s + 1))
     assert doc["experiment"]["model"] == "lino_servo"
     assert doc["plant"]["K_E"] == pytest.approx(K_E, rel=1e-12) and doc["plant"]["T_E"] == pytest.approx(T_E, rel=1e-12)
@@ -68,16 +76,24 @@ def test_plant_design_writes_a_tuned_toml_that_runs_from_another_folder(servo_de
     m = json.loads((elsewhere / "sim" / "metrics.json").read_text())["joints"][0]
     # what the report says the run meets, clause by clause, is what fopid simulate measures
     assert m["specification"]["meets_specification"] == rig["meets"]
-    assert set(rig["clauses"]) == set(doc["spec"]) == {"overshoot_pct", "settling_time_s", "steady_state_error_rad"}
+    assert set(rig["clauses"]) == set(doc["spec"]) == {"overshoot_pct", "settling_time_s", "steady_state_error_rad",
+                                                       "chatter_pct", "command_noise_v_rms"}
     for key, said in rig["clauses"].items():
         got = m["specification"][key]
-        assert got["holds"] == said["holds"] and got["value"] == pytest.approx(said["value"], rel=1e-12, abs=1e-15)
+        assert got["holds"] == said["holds"]
+        assert (got["value"] is None) == (said["value"] is None)
+        if said["value"] is not None:
+            assert got["value"] == pytest.approx(said["value"], rel=1e-12, abs=1e-15)
         # the verdict recomputed here from the figure and the file's limit
         value = abs(m[key]) if key == "steady_state_error_rad" else m[key]
-        assert said["holds"] == (value is not None and (value <= doc["spec"][key] if key == "steady_state_error_rad"
+        inclusive = key in ("steady_state_error_rad", "chatter_pct", "command_noise_v_rms")
+        assert said["holds"] == (value is not None and (value <= doc["spec"][key] if inclusive
                                                         else value < doc["spec"][key]))
         assert f"{'holds' if said['holds'] else 'does not hold'} |" in report
-    assert rig["meets"]  # the design on this rig meets the exact loop's step with the stated room
+    # the exit code and the command failures follow the command clauses measured by fopid simulate
+    missed = [k for k in ("chatter_pct", "command_noise_v_rms") if not m["specification"][k]["holds"]]
+    assert sorted(f.split(": ", 1)[1].split(" ", 1)[0] for f in res["command_failures"]) == sorted(missed)
+    assert rc == (3 if missed or not res["meets"] else 0)
     assert main(["analyze", str(out / "tuned.toml"), "--out", "an", "--no-run", "--no-plots"]) == 0
     assert main(["export", "controller", str(out / "tuned.toml"), "--out", "c", "--no-target"]) == 0
     assert (elsewhere / "c" / "fopid_controller.c").is_file()
@@ -88,8 +104,9 @@ def test_a_degenerate_design_is_noted(tmp_path, capsys):
     """No delay, PI^lambda D^alpha at w_c 20, phi_m 60, flat: the search lands T_d on its bound 100 s with a
     controller zero on the plant's pole -1/T."""
     out = tmp_path / "o"
+    # exit 3: on lino_servo_piv's 4096-count encoder this design chatters beyond the 1 % command limit
     assert main(["tune", "freq", "--plant", "0.9779/(s*(0.0798*s+1))", "--wc", "20", "--pm", "60", "--flat",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--out", str(out), "--quiet"]) == 3
     stdout = capsys.readouterr().out
     res = json.loads((out / "design.json").read_text())
     g = res["controller"]
@@ -105,6 +122,47 @@ def test_a_degenerate_design_is_noted(tmp_path, capsys):
         assert "Td = 100 s^alpha is on its upper bound 100" in text
         assert "pole cancellation" in text and "-12.5313" in text
     assert "Td = None" not in stdout and "Ti = 0.000797917 s^lambda" in stdout
+
+
+def _chatter_pct(u: np.ndarray, step_v: float) -> float:
+    """Chatter recomputed here (docs/command_noise.md): the share [%] of samples k at which the command's
+    increment reverses sign with both increments larger than ``step_v``."""
+    du = np.diff(u)
+    rev = (du[1:] * du[:-1] < 0) & (np.abs(du[1:]) > step_v) & (np.abs(du[:-1]) > step_v)
+    return 100.0 * np.count_nonzero(rev) / u.size
+
+
+def test_plant_design_holds_the_command_limits_or_exits_3(tmp_path, capsys):
+    """Issue 28: the --plant tuned.toml carries the design paths' command limits (or the flags') and the run
+    is judged against them; the brief's design (no --flat) chatters on the 4096-count encoder: exit 3."""
+    out = tmp_path / "a"
+    rc = main(["tune", "freq", "--plant", SERVO, "--wc", "20", "--pm", "60", "--out", str(out), "--quiet"])
+    cap = capsys.readouterr()
+    doc = tomllib.loads((out / "tuned.toml").read_text())
+    assert doc["spec"]["chatter_pct"] == 1.0 and doc["spec"]["command_noise_v_rms"] == 0.1
+    assert doc["io"].get("encoder_counts_per_rev", 4096) == 4096
+    res = json.loads((out / "design.json").read_text())
+    # chatter from the run's own command, recomputed here: 1 % of the +-10 V DAC (F = 10 V) is the threshold
+    sim = tmp_path / "sim"
+    assert main(["simulate", str(out / "tuned.toml"), "--out", str(sim)]) in (0, 3)
+    capsys.readouterr()
+    tr = np.genfromtxt(sim / "trajectory.csv", delimiter=",", names=True)
+    ucol = [n for n in tr.dtype.names if n.startswith("u")][0]
+    chatter = _chatter_pct(tr[ucol], 0.01 * 10.0)
+    assert chatter > 1.0  # the case this test is about: well beyond the limit
+    assert rc == 3 and "chatter_pct" in cap.err and "--spec-chatter" in cap.err
+    assert any(f.startswith("joint 1: chatter_pct") for f in res["command_failures"])
+    report = (out / "report.md").read_text()
+    assert "NOT met" in report and "derivative_filter_n" in report and "setpoint_weight_d = 0" in report
+    assert "4096-count encoder" in report and "4096-count encoder" in cap.out
+    # the flags set the limits in the [spec]; loose enough, the command clauses hold
+    out2 = tmp_path / "b"
+    main(["tune", "freq", "--plant", SERVO, "--wc", "20", "--pm", "60", "--out", str(out2), "--quiet",
+          "--spec-chatter", "60", "--spec-command-noise", "2"])
+    capsys.readouterr()
+    doc2 = tomllib.loads((out2 / "tuned.toml").read_text())
+    assert doc2["spec"]["chatter_pct"] == 60.0 and doc2["spec"]["command_noise_v_rms"] == 2.0
+    assert json.loads((out2 / "design.json").read_text())["command_failures"] == []
 
 
 def _pi_delay_loop(kp, ki, t_end, m=8):
