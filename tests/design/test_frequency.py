@@ -88,7 +88,9 @@ def test_log_derivative_against_finite_differences():
 @pytest.mark.parametrize("family", ["PIl", "PIlDa"])
 def test_plant_design_meets_every_condition_evaluated_without_the_solver(family, tmp_path, capsys):
     code, _ = run(["tune", "freq", "--plant", PLANT, "--family", family, "--wc", "4.11", "--pm", "45", "--flat",
-                   "--T-db", "-10", "--wt", "60", "--S-db", "-20", "--ws", "0.2", "--out", str(tmp_path), "--quiet"],
+                   "--T-db", "-10", "--wt", "60", "--S-db", "-20", "--ws", "0.2", "--out", str(tmp_path), "--quiet",
+                   # the design conditions alone: the rig's command limits off (their own test: test_design_path.py)
+                   "--spec-chatter", "100", "--spec-command-noise", "1e4"],
                   capsys)
     assert code == 0
     text = (tmp_path / "design.json").read_text()

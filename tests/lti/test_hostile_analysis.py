@@ -116,7 +116,8 @@ def controller(c, w):
 def test_tune_freq_designs_the_help_example_at_wc_10(capsys, tmp_path):
     # was: SciPy's "f(a) and f(b) must have different signs" (a gain crossover exactly on a grid point)
     rc, _, _, wall = run(["tune", "freq", "--plant", "0.9779/(s*(0.0798*s+1))", "--wc", "10", "--pm", "60",
-                          "--out", str(tmp_path / "o"), "--quiet"], capsys)
+                          "--out", str(tmp_path / "o"), "--quiet",  # the design alone: the rig's command limits off
+                          "--spec-chatter", "100", "--spec-command-noise", "1e4"], capsys)
     assert rc == 0 and wall < WALL_S
     c = json.loads((tmp_path / "o" / "design.json").read_text())["controller"]
     # independent: L(j w) = C(j w) P(j w) evaluated here, the crossover located by bisection on a fine grid
