@@ -13,6 +13,8 @@ METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_erro
 #: The step figures (:func:`step_metrics`) and the tracking figures (:func:`tracking_metrics`).
 STEP_METRICS = ('overshoot_pct', 'rise_time_s', 'settling_time_s', 'steady_state_error_rad', 'peak_command_v', 'peak_applied_v', 'peak_voltage_v', 'peak_rate_v_per_s', 'iae', 'itae', 'control_energy_v2s', )
 TRACKING_METRICS = ('tracking_rms_rad', 'tracking_max_rad', )
+#: A step |r - q0| at most this [rad or m] is no step (overshoot, rise and settling time: no value).
+STEP_TOL = 1e-09
 #: Settling band: a fraction of the step size.
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.

@@ -23,7 +23,10 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
         return FOPID_EINVAL;
     for (j = 0; j < nj; ++j) {
         double *o = out + (long long)j * FOPID_METRICS_COUNT;
-        double step = r[j] - q0[j], size = step != 0.0 ? fabs(step) : 1.0, sgn = step > 0 ? 1.0 : (step < 0 ? -1.0 : 0.0);
+        /* a step within FOPID_METRICS_STEP_TOL is no step (a trajectory back at its start: rounding) */
+        const int has_step = fabs(r[j] - q0[j]) > FOPID_METRICS_STEP_TOL;
+        double step = has_step ? r[j] - q0[j] : 0.0, size = has_step ? fabs(step) : 1.0;
+        double sgn = step > 0 ? 1.0 : (step < 0 ? -1.0 : 0.0);
         double h = rows > 1 ? t[1] - t[0] : 0.0;
         double over = -INFINITY, peak_u = -INFINITY, peak_ua = -INFINITY, rate = rows > 1 ? -INFINITY : 0.0;
         double iae = 0.0, itae = 0.0, energy = 0.0, ess = 0.0;
@@ -48,7 +51,7 @@ int fopid_metrics_step_metrics(const double *t, const double *rec, const double 
             iae += ae;
             itae += ae * t[k];
         }
-        if (step != 0.0) {
+        if (has_step) {
             o[FOPID_METRIC_OVERSHOOT_PCT] = (isnan(over) ? over : (over > 0.0 ? over : 0.0)) / size * 100.0;
             if (first_lo >= 0 && first_hi >= 0) o[FOPID_METRIC_RISE_TIME_S] = t[first_hi] - t[first_lo];
             if (last_out < 0) o[FOPID_METRIC_SETTLING_TIME_S] = 0.0;

@@ -39,6 +39,8 @@ extern "C" {
 #define FOPID_METRICS_MAX_JOINTS 12
 #define FOPID_METRICS_MAX_ROWS 1000001LL
 #define FOPID_METRICS_SETTLING_BAND 0.02
+/* |r - q0| at most this [rad or m] is no step: overshoot, rise and settling time NaN */
+#define FOPID_METRICS_STEP_TOL 1e-09
 #define FOPID_METRICS_TAIL_FRACTION 0.05
 #define FOPID_METRICS_RISE_LOW 0.1
 #define FOPID_METRICS_RISE_HIGH 0.9

@@ -3,7 +3,9 @@ implementation that both runtimes and every sweep call (:mod:`fopid.runtime.sim.
 them against the specification).
 
 Per joint, from the samples t_k [s] of a step from q0 to r (step s = r - q0, size |s|, or 1 for
-s = 0; e = r - q; h = t_1 - t_0):
+no step; e = r - q; h = t_1 - t_0). A joint has **no step** when |s| <= STEP_TOL (1e-9 rad, or m for a
+prismatic joint: far below any encoder count, far above the rounding of a trajectory that returns to
+its start, e.g. 0.3 sin(pi t) at t = 4 s is 3.7e-17 rad):
 
 - overshoot [%]: max(0, max_k sign(s) (q_k - r)) / |s| 100;
 - rise time [s]: t of the first sample with sign(s) (q - q0)/|s| >= 0.9 minus that of >= 0.1;
@@ -32,7 +34,7 @@ time), per joint, from the commands u_k [V] and the DAC's full scale F [V] (``io
   (u_k - u_(k-1)) (u_(k+1) - u_k) < 0, with both steps larger than CHATTER_STEP_FRACTION F in size
   (1 % of the DAC range: 0.1 V on +-10 V), over the whole run (0 for fewer than three samples).
 
-Overshoot, rise and settling time have no value for a joint without a step (s = 0), rise time
+Overshoot, rise and settling time have no value for a joint without a step (|s| <= STEP_TOL), rise time
 none when 10 % or 90 % is never reached, settling time none when the last sample is outside the
 band; a run without samples has no figures. "No value" is NaN in C and None in Python. A NaN
 sample makes every maximum and sum it enters NaN (as numpy's max and sum would).
@@ -43,7 +45,7 @@ from ..codegen import MODULE_TEMPLATES, LIMITS, Binding, scalar
 from .description import Module
 
 __all__ = ["CHATTER_STEP_FRACTION", "COMMAND_METRICS", "HEADER_DOC", "METRICS", "MODULE", "NOISE_HALF_WINDOW", "RISE",
-           "SETTLING_BAND", "STEP_METRICS", "TAIL_FRACTION", "TRACKING_METRICS", "files"]
+           "SETTLING_BAND", "STEP_METRICS", "STEP_TOL", "TAIL_FRACTION", "TRACKING_METRICS", "files"]
 
 #: The step figures per joint (fopid_metrics_step_metrics), in the order of the C output.
 STEP_METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_rad", "peak_command_v",
@@ -59,6 +61,9 @@ METRICS = STEP_METRICS + TRACKING_METRICS + COMMAND_METRICS
 NOISE_HALF_WINDOW = 5
 #: A reversal is chatter when both its steps exceed this fraction of the DAC's full scale (io.dac_range_v).
 CHATTER_STEP_FRACTION = 0.01
+#: A step |r - q0| at most this [rad, or m] is no step: overshoot, rise and settling time have no value
+#: (a trajectory back at its start ends a rounding error away from it, not a step of 1e-17 rad).
+STEP_TOL = 1e-9
 #: Settling band: a fraction of the step size (2 %).
 SETTLING_BAND = 0.02
 #: The steady-state error is the mean error over this fraction of the last samples.
@@ -72,6 +77,7 @@ The samples are rows of a caller-owned array; nothing is allocated or kept."""
 
 def files() -> dict[str, bytes]:
     ctx = dict(metrics=METRICS, step_metrics=STEP_METRICS, tracking_metrics=TRACKING_METRICS, band=SETTLING_BAND,
+               step_tol=STEP_TOL,
                tail=TAIL_FRACTION, rise=RISE, max_joints=LIMITS["max_joints"], max_samples=LIMITS["max_samples"],
                command_metrics=COMMAND_METRICS, half_window=NOISE_HALF_WINDOW, chatter_fraction=CHATTER_STEP_FRACTION)
     bindings = [

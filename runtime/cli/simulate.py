@@ -48,11 +48,13 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
     for j, m in enumerate(metrics["joints"]):
         fmt = lambda v, f, unit: "n/a" if v is None else f"{v:{f}} {unit}"  # noqa: E731  (no unit on n/a)
         spec = m["specification"]
-        why = ", ".join(k for k, c in spec.items() if k != "meets_specification" and not c["holds"])
+        why = ", ".join(k for k, c in spec.items() if k != "meets_specification" and c["holds"] is False)
+        na = [k for k, c in spec.items() if k != "meets_specification" and c.get("applicable") is False]
         print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f', '%')}, rise {fmt(m['rise_time_s'], '.3f', 's')}, "
               f"settling {fmt(m['settling_time_s'], '.3f', 's')}, e_ss {fmt(m['steady_state_error_rad'], '.2e', units[j])}, "
               f"peak command {fmt(m['peak_command_v'], '.2f', volts)}, applied {fmt(m['peak_applied_v'], '.2f', volts)}, "
-              "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})"))
+              "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})")
+              + (f"; not applicable: {', '.join(na)} (no step: the reference ends where it starts)" if na else ""))
         if ex.reference.kind != "step":  # a trajectory: how closely q followed r(t)
             print(f"           tracking ({ex.reference.kind}): RMS {fmt(m['tracking_rms_rad'], '.2e', units[j])}, "
                   f"max {fmt(m['tracking_max_rad'], '.2e', units[j])}")

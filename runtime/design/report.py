@@ -425,7 +425,7 @@ def _report(result, verification, d: SpecDesign, problem: Problem, spec: Specifi
     for k, c in clauses.items():
         vals = [(j["specification"][k]["value"], j["specification"][k]["holds"]) for r in verification["after"]
                 for j in r["metrics"]["joints"]]
-        ok = all(h for _, h in vals) and all(r["metrics"]["stopped"] is None for r in verification["after"])
+        ok = all(h is not False for _, h in vals) and all(r["metrics"]["stopped"] is None for r in verification["after"])
         unit = pos if c.unit == "rad" else c.unit
         lines.append(f"| {md_cell(c.text().replace(' rad', ' ' + pos))} | {_fmt(result['worst_margin'][k])} {unit} | "
                      f"{'holds' if ok else 'does not hold'} |")

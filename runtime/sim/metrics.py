@@ -14,7 +14,7 @@ from fopid.generated import metrics as gm
 from ..sim.friction import friction_of
 from ..sim.hunting import hunting_threshold_rad, run_hunting
 from ..sim.servo_io import IOSettings
-from ..sim.spec import Specification, check
+from ..sim.spec import Specification, check, has_step
 
 __all__ = ["HUNTING_KEYS", "METRICS", "COMMAND_METRICS", "SETTLING_BAND", "TRACKING_METRICS", "DEFAULT_FULL_SCALE_V",
            "step_metrics", "joint_step_metrics", "figures",
@@ -81,9 +81,10 @@ def figures(row) -> dict:
     return {k: None if v != v else v for k, v in zip(METRICS, row)}
 
 
-def specification(m: dict, spec: Specification | None = None) -> dict:
-    """Each clause of ``spec`` (paper 000's by default) on one joint's metrics, with margins."""
-    return check(spec or Specification(), m)
+def specification(m: dict, spec: Specification | None = None, step: bool = True) -> dict:
+    """Each clause of ``spec`` (paper 000's by default) on one joint's metrics, with margins; ``step``: the
+    joint has a step (without one the step clauses are not applicable: :func:`fopid.runtime.sim.spec.check`)."""
+    return check(spec or Specification(), m, step)
 
 
 def run_metrics(run) -> dict:
@@ -129,10 +130,12 @@ def _add_hunting(run, joints: list[dict]) -> None:
 def measured(ex, samples: int, stopped: str | None, joints: list[dict], bad_samples: int = 0) -> dict:
     """A run's metrics.json: its joints' figures, each checked against the experiment's specification
     (paper 000's by default), and ``bad_samples`` when the controller met any (samples its bad-sample
-    rule refused, commanding 0 V; the key is absent for a run without one)."""
+    rule refused, commanding 0 V; the key is absent for a run without one). A joint whose reference ends
+    at its start (no step, :func:`fopid.runtime.sim.spec.has_step`) has its step clauses not applicable."""
     spec = getattr(ex, "spec", None) or Specification()
-    for m in joints:
-        m["specification"] = specification(m, spec)
+    steps = has_step(ex.r, ex.q0) if joints else []
+    for m, st in zip(joints, steps):
+        m["specification"] = specification(m, spec, bool(st))
     out = {"experiment": ex.name, "samples": samples, "stopped": stopped, "specification": spec.as_dict(),
            "joints": joints}
     if bad_samples:

@@ -16,15 +16,24 @@ A clause is a :class:`~fopid.runtime.sim.verdicts.Criterion` on one figure of
 figure's unit (positive: met with room to spare) and its *violation* the relative
 excess ``max(0, value - limit) / limit`` (the tuner's constraint, dimensionless, so
 no clause needs a weight).
+
+**No step, not applicable.** A joint whose reference ends where it starts (|r_final - q0| <=
+:data:`fopid.generated.metrics.STEP_TOL`, 1e-9 rad: a joint held at its pose, a trajectory back at its
+start) has no overshoot or settling time (the generated metrics give none), so the step clauses
+(:data:`STEP_CLAUSES`) are *not applicable* to it: neither met nor failed (``holds: null``,
+``applicable: false`` in metrics.json), and they leave ``meets_specification`` to the other clauses
+(steady-state error, tracking, command), which still apply.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
+from fopid.generated import metrics as gm
+
 from ..sim.verdicts import Criterion
 
-__all__ = ["PAPER_SPEC", "Clause", "CLAUSES", "Specification", "clause_value", "check",
+__all__ = ["PAPER_SPEC", "Clause", "CLAUSES", "STEP_CLAUSES", "Specification", "clause_value", "check", "has_step",
            "meets_each", "violation"]
 
 #: Paper 000's specification (Sections V and VIII).
@@ -62,6 +71,18 @@ CLAUSES = {
     "chatter_pct": Clause("chatter_pct", "<=", "%", "chatter (command reversals with steps > 1 % of the DAC range)",
                           "--spec-chatter", 100.0),
 }
+
+
+#: The clauses on figures only a step has: not applicable to a joint without one (module docstring).
+STEP_CLAUSES = ("overshoot_pct", "settling_time_s")
+
+
+def has_step(r, q0):
+    """Whether a joint steps, |r - q0| > :data:`fopid.generated.metrics.STEP_TOL` [rad or m] (the generated
+    metrics' rule); r the reference's final value. Scalars or numpy arrays (elementwise)."""
+    import numpy as np
+
+    return np.abs(np.asarray(r, dtype=float) - np.asarray(q0, dtype=float)) > gm.STEP_TOL
 
 
 @dataclass(frozen=True)
@@ -109,27 +130,35 @@ def clause_value(clause: str, m: dict):
     return v
 
 
-def check(spec: Specification, m: dict) -> dict:
+def check(spec: Specification, m: dict, step: bool = True) -> dict:
     """Each active clause on one joint's metrics: ``{clause: {value, limit, margin, holds}}`` plus
     ``meets_specification``. A figure that is missing (a run that stopped, a response that never
-    settled) does not meet its clause."""
+    settled) does not meet its clause. ``step``: whether the joint has a step (:func:`has_step`); without
+    one the step clauses are not applicable (``holds`` None, ``applicable`` False) and do not count."""
     out = {}
     for k, crit in spec.clauses().items():
         v = clause_value(k, m)
+        if not step and k in STEP_CLAUSES:
+            out[k] = {"value": v, "limit": crit.threshold, "margin": None, "holds": None, "applicable": False}
+            continue
         out[k] = {"value": v, "limit": crit.threshold, "margin": None if v is None else crit.threshold - v,
                   "holds": crit.holds(v)}
-    out["meets_specification"] = all(c["holds"] for c in out.values())
+    out["meets_specification"] = all(c["holds"] for c in out.values() if c.get("applicable", True))
     return out
 
 
-def meets_each(spec: Specification, figures) -> "np.ndarray":
-    """``check(spec, m)["meets_specification"]`` of many joints' metrics at once: ``figures`` maps
-    each figure of step_metrics to an array (NaN: missing); the result has the arrays' shape."""
+def meets_each(spec: Specification, figures, step=None) -> "np.ndarray":
+    """``check(spec, m, step)["meets_specification"]`` of many joints' metrics at once: ``figures`` maps
+    each figure of step_metrics to an array (NaN: missing); ``step`` a bool array of the same shape (None:
+    every joint steps); the result has the arrays' shape."""
     import numpy as np
 
     ok = np.ones(np.shape(next(iter(figures.values()))), dtype=bool)  # no clause: met (as all([]))
     for k, crit in spec.clauses().items():
-        ok &= crit.holds_each(clause_value(k, figures))
+        holds = crit.holds_each(clause_value(k, figures))
+        if step is not None and k in STEP_CLAUSES:
+            holds = holds | ~np.asarray(step, dtype=bool)  # not applicable without a step
+        ok &= holds
     return ok
 
 

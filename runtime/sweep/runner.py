@@ -414,15 +414,16 @@ def run_chunk(sweep_path: str, runs: list[int], trajectories: bool = False):
 def _measure(exs: list, rows: list[dict], n: int) -> None:
     """The figures, verdict and stop reason of each run into its row (batch kernel)."""
     from ..sim.batch import run_batch
-    from ..sim.spec import Specification, meets_each
+    from ..sim.spec import Specification, has_step, meets_each
 
     res = run_batch(exs)
     by_figure = {k: res.metrics[:, :, i] for i, k in enumerate(METRICS)}
     ok = np.zeros(len(exs), dtype=bool)
     specs = [getattr(ex, "spec", None) or Specification() for ex in exs]
+    steps = np.array([has_step(ex.r, ex.q0) for ex in exs]).reshape(len(exs), -1)  # no step: step clauses n/a
     for spec in set(specs):  # one spec unless the sweep varies it
         sel = np.array([s == spec for s in specs])
-        ok[sel] = meets_each(spec, {k: v[sel] for k, v in by_figure.items()}).all(axis=1)
+        ok[sel] = meets_each(spec, {k: v[sel] for k, v in by_figure.items()}, steps[sel]).all(axis=1)
     values = res.metrics.tolist()
     for i, row in enumerate(rows):
         for j in range(n):

@@ -20,10 +20,11 @@ def reference_figures(t, q, r: float, q0: float, u, ua=None) -> dict:
                               "control_energy_v2s"))
     h = t[1] - t[0] if n > 1 else 0.0
     step = r - q0
-    size = abs(step) if step else 1.0
+    moves = abs(step) > 1e-9  # a step of at most 1e-9 rad is no step (the documented tolerance)
+    size = abs(step) if moves else 1.0
     e = r - q
     out = {"overshoot_pct": None, "rise_time_s": None, "settling_time_s": None}
-    if step:
+    if moves:
         sgn = np.sign(step)
         out["overshoot_pct"] = 100 * max(0.0, float(np.max(sgn * (q - r)))) / size
         frac = sgn * (q - q0) / size

@@ -28,7 +28,9 @@ def test_a_denormal_reference_writes_strict_metrics(tmp_path):
     m = strict_load((tmp_path / "o" / "metrics.json").read_text())
     j1, j3 = m["joints"][0], m["joints"][2]
     assert j1["overshoot_pct"] is None                      # was Infinity
-    assert j1["specification"]["overshoot_pct"]["holds"] is False
+    # 1e-320 rad is no step (|r - q0| <= 1e-9 rad, docs/simulate.md): the step clauses are not applicable
+    assert j1["specification"]["overshoot_pct"]["holds"] is None
+    assert j1["specification"]["overshoot_pct"]["applicable"] is False
     assert j3["overshoot_pct"] is not None and math.isfinite(j3["overshoot_pct"])
     # the other figures stay numbers: joint 1's IAE against the trajectory's rectangle rule h sum |r - q|
     traj = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
