@@ -380,7 +380,9 @@ def _rig_lines(result) -> list[str]:
               f"{num(mt.get('peak_command_v'), '.3g', 'V')}" + (f", stopped: {rig['stopped']}" if rig.get("stopped") else "")
               + f" -> meets its [spec]: {'yes' if rig['meets'] else 'no'}."
               + (f" The step is {rig['r_rad'] * rig['encoder_counts_per_rev'] / (2 * math.pi):.3g} encoder counts; the "
-                 f"steady-state error limit is at least one count ({2 * math.pi / rig['encoder_counts_per_rev']:.3g} rad)."
+                 f"steady-state error limit is at least one count ({2 * math.pi / rig['encoder_counts_per_rev']:.3g} rad); "
+                 f"the 2 % settling band is {0.02 * rig['r_rad'] * rig['encoder_counts_per_rev'] / (2 * math.pi):.2g} "
+                 "counts, so a loop that hunts within a count (the controller sees only counts) may not settle in it."
                  if rig.get("encoder_counts_per_rev") else ""), "",
               f"Command limits in its [spec] (the design paths' defaults {_limits_text(DESIGN_COMMAND_LIMITS)}; "
               f"`--spec-command-noise`, `--spec-chatter` set others): {_limits_text(result['command_limits'])}; on the rig "
