@@ -10,7 +10,7 @@ import pytest
 from fopid.runtime.export.build import ExportedController, export_controller
 from fopid.runtime.export.controller import describe, render_sources, switches
 from fopid.runtime.sim.config import load_experiment
-from fopid.runtime.sim.controllers import Controllers
+from fopid.runtime.sim.controllers import HAS_D, Controllers
 
 from test_export import family_config, harness
 
@@ -22,7 +22,8 @@ TERMS = dict(derivative_filter_n=[6.0, 10.0, 4.0], setpoint_weight_p=[0.7, 1.0, 
                                             ("PIlDa", "oustaloup"), ("PIl", "gl-short")])
 def test_exported_double_step_with_every_term_equals_fopid_controller(tmp_path, family, method):
     op = {"method": method, "memory": 300} if method == "gl-short" else {"method": method or "maione", "order": 5}
-    cfg = family_config(tmp_path, "rojas3dof", family, Kp=[80.0, 60.0, 90.0], Td=[0.05, 0.02, 0.01], operator=op, **TERMS)
+    terms = TERMS if family in HAS_D else {k: v for k, v in TERMS.items() if k not in ("derivative_filter_n", "setpoint_weight_d")}
+    cfg = family_config(tmp_path, "rojas3dof", family, Kp=[80.0, 60.0, 90.0], Td=[0.05, 0.02, 0.01], operator=op, **terms)
     ex = load_experiment(cfg)
     d = describe(ex, "double", "t_", family == "PID", cfg)
     sw = {k for k, on in switches(d).items() if on}
