@@ -28,6 +28,9 @@ estimated with them (the encoder's zero is arbitrary).
   another (the cost is a staircase in it): F_s - F_c is found by a bounded scalar search (a grid of
   :data:`STATIC_GRID` points, then Brent's method, alternating with refits of the others), its standard
   deviation from the width of that profile where it rises by s^2 (:func:`_static_search`).
+  With ``delay``, the grid fits (T, F_c) at each whole-sample delay (:func:`_friction_delay_grid`: the
+  starting F_c held would bias the grid's best delay), and with ``stiction`` the grid, the joint fit and
+  the F_s search are redone with the found F_s until the delay settles (at most :data:`STICTION_ROUNDS`).
 - Residuals and warnings (:mod:`fopid.runtime.identify.stats`, :mod:`fopid.runtime.identify.diagnose`):
   the residuals' lag-1 autocorrelation and Ljung-Box p-value; warnings when they are not white, when a
   parameter ends on its search bound, when the standard deviations assume white residuals that are not.
@@ -66,7 +69,14 @@ VALUE_LIMIT = 1e9
 MOVING_FRACTION = 0.1
 STATIC_GRID = 16
 STATIC_BRENT = 15
+#: The static friction's fine grid between the coarse grid's neighbours (held evaluations).
+STATIC_FINE = 101
 MIN_MOVING_SAMPLES = 50
+#: Evaluations of each (T, F_c) fit of the friction model's delay grid, at most (a grid of up to max_delay + 1
+#: such fits, twice with --stiction: at most 2 (max_delay + 1) GRID_EVALUATIONS evaluations).
+GRID_EVALUATIONS = 60
+#: --stiction with --delay: rounds of (delay grid with the found F_s, joint fit, F_s search), at most.
+STICTION_ROUNDS = 3
 #: Times the delay's refinement window may move when the delay ends on one of its edges.
 MAX_DELAY_WALKS = 3
 
@@ -372,50 +382,67 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     delays = range(max_delay + 1) if delay else [0]
     best = None
     T_free = float(_fit(_Problem(u, y, h, n_fit, False, False), [T0], [lo_T], [hi_T]).x[0])
-    for d in delays:
-        # per whole-sample delay, the best T by a bounded scalar search in log T (K, theta0 projected)
-        if friction:
-            p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h, friction=True)
-            cost = lambda lt: float(np.sum(p.residuals([math.exp(lt), Fc0]) ** 2))  # noqa: E731
-        else:
-            p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h)
-            cost = lambda lt: float(np.sum(p.residuals([math.exp(lt)]) ** 2))  # noqa: E731
-        lt_lo, lt_hi = math.log(max(lo_T, T_free / 4)), math.log(min(hi_T, T_free * 4))
-        with np.errstate(over="ignore", invalid="ignore"):
-            m = minimize_scalar(cost, bounds=(lt_lo, lt_hi), method="bounded", options={"xatol": 1e-5, "maxiter": 100})
-        grid.append({"samples": d, "rss": float(m.fun)})
-        if best is None or m.fun < best[0]:
-            best = (float(m.fun), d, math.exp(float(m.x)))
-        if d > 5 and m.fun > 4 * best[0] and d > best[1] + 5:
-            break  # well past the minimum
-    _, d_best, T_int = best
+    Fc_int = Fc0
+    if friction and delay:
+        # friction: (T, F_c) fitted at every grid delay (a delay's cost with the starting F_c is biased: the
+        # friction's stops look like delay), _friction_delay_grid
+        grid, (_, d_best, T_int, Fc_int), nfev_grid = _friction_delay_grid(u, y, h, n_fit, delays, T0, Fc0, 0.0,
+                                                                           lo_T, hi_T, u_max)
+    else:
+        nfev_grid = 0
+        for d in delays:
+            # per whole-sample delay, the best T by a bounded scalar search in log T (K, theta0 projected)
+            if friction:
+                p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h, friction=True)
+                cost = lambda lt: float(np.sum(p.residuals([math.exp(lt), Fc0]) ** 2))  # noqa: E731
+            else:
+                p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h)
+                cost = lambda lt: float(np.sum(p.residuals([math.exp(lt)]) ** 2))  # noqa: E731
+            lt_lo, lt_hi = math.log(max(lo_T, T_free / 4)), math.log(min(hi_T, T_free * 4))
+            with np.errstate(over="ignore", invalid="ignore"):
+                m = minimize_scalar(cost, bounds=(lt_lo, lt_hi), method="bounded",
+                                    options={"xatol": 1e-5, "maxiter": 100})
+            grid.append({"samples": d, "rss": float(m.fun)})
+            if best is None or m.fun < best[0]:
+                best = (float(m.fun), d, math.exp(float(m.x)))
+            if d > 5 and m.fun > 4 * best[0] and d > best[1] + 5:
+                break  # well past the minimum
+        _, d_best, T_int = best
     tau0 = d_best * h
     problem = _Problem(u, y, h, n_fit, fractional, delay, friction=friction)
-    z0 = ([T_int] + ([1.0] if fractional else []) + ([max(Fc0, 1e-3 * u_max)] if friction else [])
+    z0 = ([T_int] + ([1.0] if fractional else []) + ([max(Fc_int, 1e-3 * u_max)] if friction else [])
           + ([tau0] if delay else []))
     lo = ([lo_T] + ([ALPHA_RANGE[0]] if fractional else []) + ([0.0] if friction else [])
           + ([max(0.0, tau0 - h)] if delay else []))
     hi = ([hi_T] + ([ALPHA_RANGE[1]] if fractional else []) + ([u_max] if friction else [])
           + ([tau0 + h] if delay else []))
     sol = _fit(problem, z0, lo, hi)
-    nfev = int(sol.nfev)
+    nfev = int(sol.nfev) + nfev_grid
     if delay:
-        # a delay on an edge of its window [d - 1, d + 1] samples (the grid's d is off by one or more, e.g.
-        # when friction biases the grid's model): move the window there and refit, at most MAX_DELAY_WALKS times
-        di = problem.znames.index("delay_s")
-        for _ in range(MAX_DELAY_WALKS):
-            tau = float(sol.x[di])
-            edge = lo[di] if tau <= lo[di] + 1e-9 * h and lo[di] > 0 else hi[di] if tau >= hi[di] - 1e-9 * h else None
-            if edge is None or edge >= (max_delay + 1) * h:
-                break
-            lo[di], hi[di] = max(0.0, edge - h), edge + h
-            z1 = np.array(sol.x, float)
-            sol = _fit(problem, z1, lo, hi)
-            nfev += int(sol.nfev)
+        sol, extra = _walk_delay(problem, sol, lo, hi, h, max_delay)
+        nfev += extra
     static = None
     if stiction:
         sol, static, extra = _static_search(problem, sol, lo, hi, u_max)
         nfev += extra
+        if delay:
+            # the grid's model had no breakaway (F_s = F_c), which also looks like delay: the grid again with the
+            # found F_s - F_c, the joint fit in the window around its best delay, the search there -- until the
+            # delay stays within 0.01 sample, at most STICTION_ROUNDS rounds
+            di = problem.znames.index("delay_s")
+            for _ in range(STICTION_ROUNDS):
+                tau_before = float(sol.x[di])
+                grid, (_, d2, T2, F2), extra = _friction_delay_grid(
+                    u, y, h, n_fit, delays, float(sol.x[0]), float(sol.x[1]), static["excess"], lo_T, hi_T, u_max)
+                nfev += extra
+                lo[di], hi[di] = max(0.0, (d2 - 1) * h), (d2 + 1) * h
+                s2_ = _fit(problem, [T2, F2, d2 * h], lo, hi)
+                s2_, extra = _walk_delay(problem, s2_, lo, hi, h, max_delay)
+                nfev += int(s2_.nfev) + extra
+                sol, static, extra = _static_search(problem, s2_, lo, hi, u_max)
+                nfev += extra
+                if abs(float(sol.x[di]) - tau_before) <= 0.01 * h:
+                    break
     x, yhat = problem.full(sol.x)
     if not x[0] > 0:
         raise FitError(f"the fit gives K = {x[0]:.4g} <= 0: the log shows no motion in the input's direction "
@@ -493,9 +520,46 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
                     sol.message, math.sqrt(s2), data.t, y, u, yhat, n_fit, grid, finfo, white, warns, fric_info)
 
 
+def _walk_delay(problem: _Problem, sol, lo, hi, h: float, max_delay: int):
+    """A delay on an edge of its window [d - 1, d + 1] samples (the grid's d is off by one or more): move the
+    window there and refit, at most MAX_DELAY_WALKS times; (solution, evaluations). ``lo``, ``hi`` updated."""
+    di = problem.znames.index("delay_s")
+    nfev = 0
+    for _ in range(MAX_DELAY_WALKS):
+        tau = float(sol.x[di])
+        edge = lo[di] if tau <= lo[di] + 1e-9 * h and lo[di] > 0 else hi[di] if tau >= hi[di] - 1e-9 * h else None
+        if edge is None or edge >= (max_delay + 1) * h:
+            break
+        lo[di], hi[di] = max(0.0, edge - h), edge + h
+        sol = _fit(problem, np.array(sol.x, float), lo, hi)
+        nfev += int(sol.nfev)
+    return sol, nfev
+
+
+def _friction_delay_grid(u, y, h, n_fit, delays, T0, Fc0, excess, lo_T, hi_T, u_max):
+    """(grid, (RSS, d, T, F_c) of the best d, evaluations): for each whole-sample delay d, (T, F_c) fitted by
+    least squares at that fixed delay (F_s - F_c = ``excess`` held), warm started from the previous d, at most
+    :data:`GRID_EVALUATIONS` evaluations each; the grid stops well past its minimum (as the linear one)."""
+    grid, best, nfev = [], None, 0
+    z = [T0, max(Fc0, 1e-3 * u_max)]
+    for d in delays:
+        p = _Problem(u, y, h, n_fit, False, False, fixed_delay=d * h, friction=True, static_excess=excess)
+        s_ = _fit(p, z, [lo_T, 0.0], [hi_T, u_max], max_nfev=GRID_EVALUATIONS)
+        nfev += int(s_.nfev)
+        rss = float(2.0 * s_.cost)
+        grid.append({"samples": d, "rss": rss})
+        if best is None or rss < best[0]:
+            best = (rss, d, float(s_.x[0]), float(s_.x[1]))
+            z = list(map(float, s_.x))
+        if d > 5 and rss > 4 * best[0] and d > best[1] + 5:
+            break
+    return grid, best, nfev
+
+
 def _static_search(problem: _Problem, sol, lo, hi, u_max: float):
     """F_s - F_c: a grid of STATIC_GRID points on [0, u_max - F_c] with the other parameters held (a bracket),
-    then Brent's method between the best point's neighbours (at most :data:`STATIC_BRENT` iterations), the
+    a fine grid of STATIC_FINE held points between the best point's neighbours, then Brent's method between the
+    best fine point's neighbours (at most :data:`STATIC_BRENT` iterations), the
     others refitted at each of its points (warm started). Its standard deviation: half the width of the
     interval where RSS - RSS_min <= s^2 (one parameter's likelihood interval), the others held at the
     solution (a conditional deviation), each edge bracketed by doubling from 1e-4 of the range (at most 12
@@ -523,7 +587,12 @@ def _static_search(problem: _Problem, sol, lo, hi, u_max: float):
     grid = np.linspace(0.0, top, STATIC_GRID)
     b = int(np.argmin([held(g) for g in grid]))
     a_, c_ = float(grid[max(b - 1, 0)]), float(grid[min(b + 1, grid.size - 1)])
-    refit(grid[b])
+    # the cost is a staircase in F_s (Brent's method stalls on a flat step): a fine grid of STATIC_FINE held
+    # points between the coarse neighbours first, Brent's then between the fine neighbours
+    fine = np.linspace(a_, c_, STATIC_FINE)
+    bf = int(np.argmin([held(g) for g in fine]))
+    a_, c_ = float(fine[max(bf - 1, 0)]), float(fine[min(bf + 1, fine.size - 1)])
+    refit(fine[bf])
     if c_ > a_:
         minimize_scalar(refit, bounds=(a_, c_), method="bounded",
                         options={"xatol": 1e-4 * max(top, 1e-9), "maxiter": STATIC_BRENT})

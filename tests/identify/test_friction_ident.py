@@ -416,3 +416,30 @@ def test_cli_bad_friction_requests_are_one_line_errors(tmp_path, capsys):
     assert main(["identify", "servo", str(tmp_path / "still.csv"), "--friction", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fopid: error: data: column y1 changes on 0 samples")
+
+
+def _delay_rig(noisy):
+    """The trial's rig: K = 2, T = 0.05 s, F_c = 0.4 V, F_s = 0.6 V, one sample of delay at 1 kHz, steps then
+    slow ramps; noise-free and unquantized, or with 2e-4 rad jitter and a 4096-count encoder."""
+    rng = np.random.default_rng(5)
+    u = np.r_[multilevel(4000, rng), ramps(3000, rng)]
+    y = friction_servo(u, H, 2.0, 0.05, 0.4, 0.6, delay_samples=1, sub=50,
+                       noise=2e-4 if noisy else 0.0, counts=4096 if noisy else 0)
+    return _data(u, y)
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_delay_with_stiction_finds_the_true_minimum(noisy):
+    """--delay --friction --stiction on the trial's rig: the delay grid fits (T, F_c) at every delay and is redone
+    with the found breakaway, so the delay is the true one sample (0.01 sample noise-free, 0.1 noisy), K, T, F_c
+    within 0.1 % noise-free (0.5 % noisy); F_s moves the breakaway only at whole samples (a staircase cost
+    whose step is the ramps' rise per sample: a fine grid then Brent): within 0.1 % (0.5 % noisy). Before the fix: delay 2 or
+    4 samples, T -2.6 %."""
+    f = identify_servo(_delay_rig(noisy), delay=True, friction=True, stiction=True)
+    p = f.parameters
+    assert abs(f.delay_s / H - 1.0) <= (0.1 if noisy else 0.01)
+    tol = 5e-3 if noisy else 1e-3
+    for name, true in (("K", 2.0), ("T", 0.05), ("coulomb_v", 0.4)):
+        assert abs(p[name] - true) <= tol * true, name
+    assert abs(p["static_v"] - 0.6) <= (5e-3 if noisy else 1e-3) * 0.6
+    assert not any("delay_s ended" in w for w in f.warnings)
