@@ -259,6 +259,12 @@ def servo_markdown(r: dict) -> str:
                         f"{ctl['Ti']:.6g} s^lambda, lambda = {ctl['lam']:.4g}; operator {ctl['operator']['method']} "
                         f"order {ctl['operator']['order']} on [{ctl['operator']['band'][0]:.4g}, "
                         f"{ctl['operator']['band'][1]:.4g}] rad/s.")
+            ff = c.get("friction_compensation")
+            if ff:
+                text.append(f" The controller compensates the identified friction "
+                            f"(`controller.friction_compensation`: F_c = {ff['coulomb_v']:.6g} V from [friction], "
+                            f"u_ff = F_c tanh(v/v_eps) with the error term tau_e = {ff['error_time_s']:.4g} s = "
+                            "1/(10 w_c), docs/controllers.md).")
         else:
             text.append(f"without a controller: {c.get('how_to_design', '')}.")
         for n in c.get("notes", []):

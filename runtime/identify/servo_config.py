@@ -6,7 +6,9 @@ a controller designed for it (never paper 002's gains relabelled), or no control
   period; its controller section is dropped.
 - ``io.delay``: the I/O chain delays the command by one whole sample or none; it is set when the identified
   delay rounds to at least one sample (a longer one is noted: the config keeps one sample, the design all).
-- ``[friction]``: the identified Coulomb (and static) friction, per-joint lists (:mod:`.friction_table`).
+- ``[friction]``: the identified Coulomb (and static) friction, per-joint lists (:mod:`.friction_table`); with
+  a designed controller, ``[controller.friction_compensation]`` compensates it (its coulomb_v from [friction],
+  the error term tau_e = 1/(:data:`FF_ERROR_TIME_WC` w_c)).
 - The controller: given by the caller (``fopid identify servo`` designs it with
   :func:`fopid.runtime.design.servo_design.servo_controller`: identification does not import the design
   layer), or none, and then the header and report.md say how to design one.
@@ -19,6 +21,11 @@ from ..sim.tomlfile import load_toml
 
 __all__ = ["servo_config_doc"]
 
+#: With identified friction the controller's friction feedforward (controller.friction_compensation) takes the
+#: error term with tau_e = 1/(FF_ERROR_TIME_WC w_c): a step's reference velocity is zero after its first sample
+#: (the feedforward would be idle), and a tenth of the loop's time scale pushes through the breakaway while
+#: the error is large and fades as the loop closes it.
+FF_ERROR_TIME_WC = 10.0
 #: The model of model.toml (paper 002's servo, K_E = K, T_E = T).
 SERVO_MODEL = "lino_servo"
 
@@ -76,6 +83,12 @@ def servo_config_doc(fit, data, out: Path, base: Path | None, design: dict | Non
     else:
         s = design["summary"]
         doc["controller"] = {**ctl, **({"saturation_v": float(saturation)} if saturation is not None else {})}
+        if fit.friction is not None:
+            # compensate the identified friction (docs/controllers.md: coulomb_v from [friction]); a step's r' is
+            # zero after its first sample, so ``true`` alone would be idle: the error term, tau_e = 1/(10 w_c)
+            tau_e = float(f"{1.0 / (FF_ERROR_TIME_WC * s['wc_rad_s']):.4g}")
+            doc["controller"]["friction_compensation"] = {"error_time_s": tau_e}
+            info["friction_compensation"] = {"coulomb_v": float(p["coulomb_v"]), "error_time_s": tau_e}
         exp["description"] = (f"identified servo K = {p['K']:.6g} rad/(V s), T = {p['T']:.6g} s, delay {tau:.6g} s; "
                               f"PI^lambda by design_freq at w_c = {s['wc_rad_s']:.4g} rad/s, phase margin "
                               f"{design['design']['phase_margin_deg']:g} deg" + (", flat phase" if s["flat"] else ""))

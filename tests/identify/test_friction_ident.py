@@ -443,3 +443,32 @@ def test_delay_with_stiction_finds_the_true_minimum(noisy):
         assert abs(p[name] - true) <= tol * true, name
     assert abs(p["static_v"] - 0.6) <= (5e-3 if noisy else 1e-3) * 0.6
     assert not any("delay_s ended" in w for w in f.warnings)
+
+
+def test_servo_config_compensates_the_identified_friction(tmp_path, monkeypatch, coulomb_log):
+    """identify servo --friction: config.toml's controller carries controller.friction_compensation (F_c from
+    [friction]), report.md says so, and fopid simulate of it from another folder ends nearer the step (|e_ss|)
+    than the same config without it."""
+    from fopid.runtime.cli import main
+
+    u, y = coulomb_log
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    out = tmp_path / "out"
+    assert main(["identify", "servo", str(tmp_path / "log.csv"), "--delay", "--friction", "--out", str(out)]) == 0
+    text = (out / "config.toml").read_text()
+    cfg = tomllib.loads(text)
+    ff = cfg["controller"]["friction_compensation"]
+    assert ff["error_time_s"] > 0 and cfg["friction"]["coulomb_v"][0] == pytest.approx(FC, rel=0.02)
+    assert "controller.friction_compensation" in (out / "report.md").read_text()
+    without = "\n".join(line for line in text.splitlines()
+                        if not line.startswith(("[controller.friction_compensation]", "error_time_s")))
+    assert "friction_compensation" not in without
+    (out / "plain.toml").write_text(without)
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    ess = {}
+    for name in ("config", "plain"):
+        assert main(["simulate", str(out / f"{name}.toml"), "--out", str(tmp_path / name)]) == 0
+        ess[name] = abs(json.loads((tmp_path / name / "metrics.json").read_text())["joints"][0]["steady_state_error_rad"])
+    assert ess["config"] < 0.8 * ess["plain"]
