@@ -25,7 +25,7 @@ import numpy as np
 from scipy.stats import chi2
 
 
-__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "filter_rho_limit", "systematic", "ljung_box_lags", "ljung_box", "quantization_step",
+__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "QUANT_PRINT_RTOL", "QUANT_MAX_TOL", "filter_rho_limit", "systematic", "ljung_box_lags", "ljung_box", "quantization_step",
            "whiteness"]
 
 #: A Ljung-Box p-value below this is "not white".
@@ -35,6 +35,11 @@ MAX_LAGS = 20
 #: A non-white residual whose rms is within this factor of a quantization error's (step/sqrt(12)) is the
 #: encoder's, not a model error.
 QUANT_RMS_FACTOR = 1.3
+#: A quantized log's values sit on their lattice to within this fraction of the largest |y| (a CSV printed
+#: with 8 or more significant digits; 9 digits round by at most 5e-10 of the value).
+QUANT_PRINT_RTOL = 1e-8
+#: A lattice tolerance above this fraction of the step is not a test of a lattice.
+QUANT_MAX_TOL = 0.05
 
 def nrmse(y: np.ndarray, yhat: np.ndarray) -> dict:
     """NRMSE and fit [%] of a prediction; ``rms`` [units of y]; None where y does not vary."""
@@ -87,8 +92,13 @@ def ljung_box(residuals: np.ndarray, lags: int | None = None) -> dict:
 
 
 def quantization_step(y: np.ndarray) -> float | None:
-    """The lattice step of quantized positions (every distinct value a whole multiple of one step from
-    the smallest, to 1e-6 of the step), or None (noise after quantization, or a smooth log)."""
+    """The lattice step of quantized positions, or None (noise after quantization, or a smooth log).
+
+    Every distinct value is a whole multiple n of one step from the smallest, to within 1e-6 of the step plus
+    :data:`QUANT_PRINT_RTOL` of the largest |y| -- a log printed with 9 significant digits rounds each count
+    by up to 5e-10 of its magnitude, which at 20 rad is 3e-5 of a 4096-count step. The step is the least-
+    squares slope of the values on their counts (the smallest difference alone carries that rounding too);
+    a tolerance above :data:`QUANT_MAX_TOL` of the step cannot tell a lattice from a smooth log: None."""
     v = np.unique(np.asarray(y, float).ravel())
     if v.size < 3 or v.size > 0.5 * np.asarray(y).size:
         return None
@@ -96,8 +106,15 @@ def quantization_step(y: np.ndarray) -> float | None:
     step = float(d.min())
     if not step > 0:
         return None
-    n = (v - v[0]) / step
-    return step if np.abs(n - np.round(n)).max() <= 1e-6 else None
+    x = v - v[0]
+    n = np.round(x / step)
+    if float(n @ n) > 0:
+        step = float(n @ x) / float(n @ n)       # the lattice's step, fitted on the counts
+        n = np.round(x / step)
+    tol = 1e-6 * step + QUANT_PRINT_RTOL * float(np.abs(v).max())
+    if tol > QUANT_MAX_TOL * step:
+        return None
+    return step if float(np.abs(x - n * step).max()) <= tol else None
 
 
 def whiteness(residuals: np.ndarray, quant_step: float | None = None) -> dict:

@@ -472,3 +472,22 @@ def test_servo_config_compensates_the_identified_friction(tmp_path, monkeypatch,
         assert main(["simulate", str(out / f"{name}.toml"), "--out", str(tmp_path / name)]) == 0
         ess[name] = abs(json.loads((tmp_path / name / "metrics.json").read_text())["joints"][0]["steady_state_error_rad"])
     assert ess["config"] < 0.8 * ess["plain"]
+
+
+def test_quantization_is_seen_in_a_log_printed_with_9_digits(tmp_path, coulomb_log):
+    """A 4096-count encoder's log, 20 rad from the encoder's zero, printed with 9 significant digits (each count
+    rounded by up to 5e-10 of 20 rad = 3e-5 of a step): the lattice is found (the step within 1e-6), and the
+    friction fit's whiteness verdict names the quantization, not a systematic error."""
+    from fopid.runtime.identify.data import read_csv
+
+    u, y = coulomb_log
+    q = 2 * math.pi / 4096
+    y20 = y + 13037 * q                       # whole counts: still on the lattice
+    path = tmp_path / "log9.csv"
+    path.write_text("t,u1,y1\n" + "".join(f"{k * H:.9g},{a:.9g},{b:.9g}\n" for k, (a, b) in enumerate(zip(u, y20))))
+    data = read_csv(path)
+    assert np.abs(data.y[:, 0] - y20).max() > 1e-6 * q   # the printing did move the counts off the lattice
+    assert quantization_step(data.y[:, 0]) == pytest.approx(q, rel=1e-6)
+    f = identify_servo(data, delay=True, friction=True)
+    assert f.residuals["quantization_step"] == pytest.approx(q, rel=1e-6)
+    assert not any("systematic" in w for w in f.warnings)
