@@ -35,7 +35,7 @@ def _assignments(text: str | None, option: str) -> dict:
 
 def _servo(args) -> int:
     from ..identify.data import read_csv
-    from ..identify.report import servo_outputs
+    from ..identify.report import servo_outputs, std_text
     from ..identify.servo import identify_servo
 
     data = read_csv(args.data)
@@ -57,7 +57,7 @@ def _servo(args) -> int:
           "report.md, fit.png")
     for k, v in res["parameters"].items():
         sd = res["std"][k]
-        print(f"  {k} = {v:.6g} +- {'n/a' if sd is None else format(sd, '.3g')}{_unit(res['units'][k])}")
+        print(f"  {k} = {v:.6g}{_unit(res['units'][k])}, " + (std_text(res, k) if sd is None else f"std {sd:.3g}"))
     if fit.delay_s is not None:
         print(f"  delay = {fit.delay_s:.6g} +- {fit.delay_std_s:.3g} s ({fit.delay_s / data.period:.3f} samples)")
     f = res["fits"]
@@ -76,8 +76,10 @@ def _servo(args) -> int:
 
 
 def _print_residuals(r: dict, warnings: list) -> None:
+    from ..identify.diagnose import p_text
+
     lb = r["ljung_box"]
-    print(f"  residuals: lag-1 autocorrelation {r['lag1_autocorrelation']:.3f}, Ljung-Box p = {lb['p_value']:.3g} "
+    print(f"  residuals: lag-1 autocorrelation {r['lag1_autocorrelation']:.3f}, Ljung-Box {p_text(lb['p_value'])} "
           f"({lb['lags']} lags): {'white' if r['white'] else 'not white'}")
     for w in warnings:
         print(f"  warning: {w}", file=sys.stderr)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["BOUND_RTOL", "residual_warnings", "bound_warnings"]
+__all__ = ["BOUND_RTOL", "p_text", "residual_warnings", "bound_warnings"]
 
 #: A parameter within this fraction of its search range (in log scale for a positive range) of a bound
 #: (the trust-region solver keeps a little inside its bounds)
@@ -17,8 +17,9 @@ __all__ = ["BOUND_RTOL", "residual_warnings", "bound_warnings"]
 BOUND_RTOL = 1e-4
 
 
-def _p_text(p: float) -> str:
-    return "< 1e-300" if p < 1e-300 else f"{p:.3g}"
+def p_text(p: float) -> str:
+    """"p = 0.0123", or "p < 1e-300" where the chi-squared tail underflows (never "p = < ...")."""
+    return "p < 1e-300" if p < 1e-300 else f"p = {p:.3g}"
 
 
 def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
@@ -31,7 +32,7 @@ def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
     lb = white["ljung_box"]
     found = (f"the residuals are not white (lag-1 autocorrelation {white['lag1_worst']:.3f}"
              + (" in the worst channel" if "lag1_per_channel" in white else "") + ", Ljung-Box "
-             f"p = {_p_text(lb['p_value'])} over {lb['lags']} lags; white would be p >= {white['white_p_threshold']:g})")
+             f"{p_text(lb['p_value'])} over {lb['lags']} lags; white would be p >= {white['white_p_threshold']:g})")
     out = []
     lim = white.get("filter_rho")
     if lim is not None and not white["quantization_level"] and white["lag1_worst"] <= lim:

@@ -54,7 +54,7 @@ from ..sim.models import import_from_folder
 
 from . import DEFAULT_CUTOFF_HZ, DEFAULT_VALIDATION, VALIDATION_RANGE, filters
 from .data import Data, DataError, check_joints
-from .diagnose import bound_warnings, residual_warnings
+from .diagnose import bound_warnings, p_text, residual_warnings
 from .model_friction import FRICTION_KINDS, friction_columns, split_names
 from .stats import ar1_factor, filter_rho_limit, nrmse, quantization_step, systematic, whiteness
 
@@ -397,7 +397,7 @@ def linear_fit(reg, sel: Selection, sig: Signals, params: np.ndarray, start: dic
     if np.any(rel > MAX_RELATIVE_STD):
         why = ("Excite more (fopid excite), record longer, or identify fewer parameters" if not systematic(white) else
                f"The residuals are not white (lag-1 autocorrelation {white['lag1_worst']:.3g}, Ljung-Box "
-               f"p = {white['ljung_box']['p_value']:.3g}): an effect the model lacks is the likelier cause than weak "
+               f"{p_text(white['ljung_box']['p_value'])}): an effect the model lacks is the likelier cause than weak "
                f"excitation -- usually {MODEL_CAUSES}")
         v = svt[2][-1]
         v = v / np.abs(v).max()

@@ -11,6 +11,7 @@ from ..sim.config_writer import write_config
 from ..sim.outfolder import open_atomic, savefig, write_text
 from ..sim.outputs import strict_json
 from ..sim.tomlfile import load_toml
+from .diagnose import p_text
 
 
 __all__ = ["write_strict_json", "plot_fit", "plot_series", "fmt", "markdown_table", "model_source",
@@ -206,7 +207,7 @@ def residuals_markdown(res: dict, warnings: list[str]) -> str:
     """The residuals' whiteness and the fit's warnings, for report.md."""
     lb = res["ljung_box"]
     text = ["\n## Residuals\n\n", markdown_table(
-        [[fmt(res["lag1_autocorrelation"], ".4f"), fmt(lb["q"], ".4g"), lb["lags"], fmt(lb["p_value"], ".3g"),
+        [[fmt(res["lag1_autocorrelation"], ".4f"), fmt(lb["q"], ".4g"), lb["lags"], p_text(lb["p_value"]).removeprefix("p = "),
           "yes" if res["white"] else "no", fmt(res["rms"], ".3g"),
           fmt(res.get("quantization_step"), ".3g")]],
         ["lag-1 autocorrelation", "Ljung-Box Q", "lags", "p-value", "white (p >= %g)" % res["white_p_threshold"],
@@ -216,9 +217,21 @@ def residuals_markdown(res: dict, warnings: list[str]) -> str:
     return "".join(text)
 
 
+def std_text(r: dict, name: str) -> str:
+    """A parameter's missing standard deviation in words (identified.json ``r``): why there is none."""
+    if name == "static_v":
+        on = r.get("friction", {}).get("static_search", {}).get("on_bound")
+        if on == "lower":
+            return "std not available (F_s on its lower bound F_c)"
+        if on == "upper":
+            return "std not available (F_s on its upper bound, the largest input)"
+        return "std not available (the residuals hardly change with F_s)"
+    return "std not available"
+
+
 def servo_markdown(r: dict) -> str:
-    rows = [[k, fmt(v), fmt(r["std"][k], ".3g"), r["units"][k],
-             fmt(100 * r["std"][k] / abs(v), ".3g") if v and r["std"][k] is not None else "n/a"]
+    rows = [[k, fmt(v), std_text(r, k) if r["std"][k] is None else format(r["std"][k], ".3g"), r["units"][k],
+             fmt(100 * r["std"][k] / abs(v), ".3g") if v and r["std"][k] is not None else "-"]
             for k, v in r["parameters"].items()]
     if "delay" in r:
         d = r["delay"]

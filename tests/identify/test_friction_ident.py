@@ -491,3 +491,27 @@ def test_quantization_is_seen_in_a_log_printed_with_9_digits(tmp_path, coulomb_l
     f = identify_servo(data, delay=True, friction=True)
     assert f.residuals["quantization_step"] == pytest.approx(q, rel=1e-6)
     assert not any("systematic" in w for w in f.warnings)
+
+
+def test_report_says_missing_figures_in_words(tmp_path, capsys):
+    """report.md and the console: a static friction on its lower bound F_c has its missing std said in words (no
+    "n/a"), and a Ljung-Box p-value below 1e-300 reads "p < 1e-300" (no "p = < 1e-300")."""
+    import re
+
+    from fopid.runtime.cli import main
+
+    u, y = _log_small()                      # Coulomb only: F_s ends on F_c
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    texts = []
+    for args, name in ((["--delay", "--friction", "--stiction"], "stiction"), ([], "linear")):
+        assert main(["identify", "servo", str(tmp_path / "log.csv"), *args, "--out", str(tmp_path / name)]) == 0
+        texts.append((tmp_path / name / "report.md").read_text())
+    cap = capsys.readouterr()
+    stiction, linear = texts
+    res = json.loads((tmp_path / "stiction" / "identified.json").read_text())
+    assert res["friction"]["static_search"]["on_bound"] == "lower"
+    assert res["std"]["static_v"] is None and "std not available (F_s on its lower bound F_c)" in stiction
+    assert json.loads((tmp_path / "linear" / "identified.json").read_text())["residuals"]["ljung_box"]["p_value"] < 1e-300
+    assert "p < 1e-300" in linear
+    for text in (stiction, linear, cap.out + cap.err):
+        assert not re.search(r"n/a|= <", text)
