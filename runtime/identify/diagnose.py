@@ -27,8 +27,8 @@ def residual_warnings(white: dict, std_factor: float, causes: str) -> list[str]:
 
     ``causes``: what a systematic error usually is for this fit (e.g. "unmodelled friction (fit it:
     --friction), an input delay (--delay) or dynamics the model lacks")."""
-    if white["white"]:
-        return []
+    if white["white"] or white.get("exact", False):
+        return []   # an exact fit's residual is rounding: its correlation is no model error (stats.EXACT_RTOL)
     lb = white["ljung_box"]
     found = (f"the residuals are not white (lag-1 autocorrelation {white['lag1_worst']:.3f}"
              + (" in the worst channel" if "lag1_per_channel" in white else "") + ", Ljung-Box "

@@ -488,7 +488,7 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     fits = {"fit": {**nrmse(y[:n_fit], yhat[:n_fit]), "t_s": [float(data.t[0]), float(data.t[n_fit - 1])]}}
     if n_fit < n:
         fits["validation"] = {**nrmse(y[n_fit:], yhat[n_fit:]), "t_s": [float(data.t[n_fit]), float(data.t[-1])]}
-    white = whiteness(r, quantization_step(y[:n_fit]))
+    white = whiteness(r, quantization_step(y[:n_fit]), scale=float(np.std(y[:n_fit])))
     white["std_factor"] = inflate
     causes = servo_causes(friction, stiction, delay)
     warns = residual_warnings(white, inflate, causes)

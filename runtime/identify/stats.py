@@ -15,7 +15,8 @@
   p < :data:`WHITE_P` is "not white". An output-error residual that is not white is a systematic
   error (unmodelled friction, delay or dynamics) unless it is of the size of the encoder's
   quantization (a slowly changing quantization error is correlated too): :func:`quantization_step`
-  finds the lattice of a quantized log.
+  finds the lattice of a quantized log. Nor is it one when the fit is exact (rms <= :data:`EXACT_RTOL` of
+  the signal's: noise-free data inside the model class, the residual the simulators' rounding).
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import numpy as np
 from scipy.stats import chi2
 
 
-__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "QUANT_PRINT_RTOL", "QUANT_MAX_TOL", "filter_rho_limit", "systematic", "ljung_box_lags", "ljung_box", "quantization_step",
+__all__ = ["nrmse", "ar1_factor", "WHITE_P", "MAX_LAGS", "QUANT_RMS_FACTOR", "QUANT_PRINT_RTOL", "QUANT_MAX_TOL", "EXACT_RTOL", "filter_rho_limit", "systematic", "ljung_box_lags", "ljung_box", "quantization_step",
            "whiteness"]
 
 #: A Ljung-Box p-value below this is "not white".
@@ -40,6 +41,10 @@ QUANT_RMS_FACTOR = 1.3
 QUANT_PRINT_RTOL = 1e-8
 #: A lattice tolerance above this fraction of the step is not a test of a lattice.
 QUANT_MAX_TOL = 0.05
+#: A residual whose rms is at most this fraction of the signal's (its rms about the mean) is an exact fit --
+#: noise-free data inside the model class, left with the simulators' rounding -- whose correlation says nothing
+#: of a model error.
+EXACT_RTOL = 1e-9
 
 def nrmse(y: np.ndarray, yhat: np.ndarray) -> dict:
     """NRMSE and fit [%] of a prediction; ``rms`` [units of y]; None where y does not vary."""
@@ -117,9 +122,10 @@ def quantization_step(y: np.ndarray) -> float | None:
     return step if float(np.abs(x - n * step).max()) <= tol else None
 
 
-def whiteness(residuals: np.ndarray, quant_step: float | None = None) -> dict:
+def whiteness(residuals: np.ndarray, quant_step: float | None = None, scale: float | None = None) -> dict:
     """The residuals' whiteness: lag-1 autocorrelation, Ljung-Box (per channel; the smallest p-value
-    counts), rms, and whether a non-white residual is of the size of the quantization.
+    counts), rms, whether a non-white residual is of the size of the quantization, and (with ``scale``, the
+    signal's rms about its mean, in the residuals' units) whether the fit is exact: rms <= EXACT_RTOL scale.
 
     ``residuals``: (samples,) or (samples, channels)."""
     r = np.asarray(residuals, float)
@@ -135,7 +141,8 @@ def whiteness(residuals: np.ndarray, quant_step: float | None = None) -> dict:
     # the encoder's (with a little noise before the quantizer), beyond it a model error
     quant = bool(quant_step is not None and rms <= QUANT_RMS_FACTOR * quant_step / math.sqrt(12.0))
     out = {"lag1_autocorrelation": rho, "ljung_box": worst, "white": bool(white), "white_p_threshold": WHITE_P,
-           "rms": rms, "quantization_step": quant_step, "quantization_level": quant}
+           "rms": rms, "quantization_step": quant_step, "quantization_level": quant,
+           "exact": bool(scale is not None and scale > 0 and rms <= EXACT_RTOL * scale)}
     # the most correlated channel (a pooled rho averages one joint's model error with another's white residual)
     per = [float(r[1:, c] @ r[:-1, c] / (r[:, c] @ r[:, c])) if r.shape[0] > 2 and r[:, c] @ r[:, c] > 0 else 0.0
            for c in range(r.shape[1])]
@@ -150,7 +157,7 @@ def systematic(white: dict) -> bool:
     """Whether a :func:`whiteness` verdict shows a model error: not white, not of the quantization's size,
     and (for filtered, decimated rows: ``white["filter_rho"]``) correlated beyond what the filter gives."""
     lim = white.get("filter_rho")
-    return (not white["white"] and not white["quantization_level"]
+    return (not white["white"] and not white["quantization_level"] and not white.get("exact", False)
             and (lim is None or white["lag1_worst"] > lim))
 
 

@@ -107,6 +107,19 @@ def test_white_residuals_give_no_whiteness_warning():
     assert abs(f.parameters["K"] - K) <= 2e-3 * K
 
 
+def test_an_exact_fit_is_not_a_systematic_error():
+    """The rule: a residual at most 1e-9 of the signal's rms (about its mean) is an exact fit; however correlated,
+    no whiteness warning; 1e-7 of it is not exact and warns."""
+    from fopid.runtime.identify.diagnose import residual_warnings
+    from fopid.runtime.identify.stats import systematic
+
+    smooth = np.sin(np.linspace(0.0, 20.0, 2000))              # lag-1 autocorrelation ~1
+    for size, exact in ((1e-10, True), (1e-7, False)):
+        w = whiteness(size * smooth * math.sqrt(2.0), scale=1.0)   # rms = size
+        assert not w["white"] and w["exact"] is exact and systematic(w) is not exact
+        assert (residual_warnings(w, 1.0, "x") == []) is exact
+
+
 def test_ljung_box_against_a_direct_computation():
     rng = np.random.default_rng(0)
     e = np.empty(400)
@@ -443,6 +456,9 @@ def test_delay_with_stiction_finds_the_true_minimum(noisy):
         assert abs(p[name] - true) <= tol * true, name
     assert abs(p["static_v"] - 0.6) <= (5e-3 if noisy else 1e-3) * 0.6
     assert not any("delay_s ended" in w for w in f.warnings)
+    if not noisy:   # an exact fit (residual rms <= 1e-9 of the signal's): its rounding residual is no model error
+        assert f.residuals["rms"] <= 1e-9 * np.std(f.y[:f.n_fit]) and f.residuals["exact"]
+        assert not any("not white" in w for w in f.warnings)
 
 
 def test_servo_config_compensates_the_identified_friction(tmp_path, monkeypatch, coulomb_log):
