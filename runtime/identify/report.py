@@ -182,7 +182,8 @@ def servo_outputs(fit, data, joint: int, out: Path, design: dict | None = None) 
     plot_fit(out / "fit.png", fit.t, fit.y, fit.model_y, fit.n_fit, title, "position [rad]")
     if fit.delay_s is not None and fit.delay_grid:
         plot_series(out / "delay.png", np.array([g["samples"] for g in fit.delay_grid]),
-                    {"RSS (integer model, best T)": np.array([g["rss"] for g in fit.delay_grid])},
+                    {("RSS (friction model, best T and F_c)" if fit.friction is not None else "RSS (integer model, best T)"):
+                     np.array([g["rss"] for g in fit.delay_grid])},
                     "delay grid: residual sum of squares per whole-sample delay", "RSS [rad^2]")
         files.append("delay.png")
     if not fit.fractional:

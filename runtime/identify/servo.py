@@ -377,7 +377,7 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
         T0 = float(np.clip(T0f, lo_T, hi_T)) if math.isfinite(T0f) and T0f > 0 else T0
 
     # the integer model first (cheap: a linear filter); with a delay, over whole samples d = 0..max_delay
-    # (with friction the grid's model has the starting F_c: a linear model's delay is biased by friction)
+    # (with friction the grid's model is the friction model, its (T, F_c) fitted at each delay: _friction_delay_grid)
     grid, tau0 = [], 0.0
     delays = range(max_delay + 1) if delay else [0]
     best = None
