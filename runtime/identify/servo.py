@@ -463,6 +463,9 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     cov = s2 * np.linalg.inv(J.T @ J)
     std_white = np.sqrt(np.maximum(np.diag(cov), 0.0))
     inflate, rho = ar1_factor(r, x.size)
+    white = whiteness(r, quantization_step(y[:n_fit]), scale=float(np.std(y[:n_fit])))
+    if white["exact"]:
+        inflate = 1.0   # an exact fit's residual is rounding: its correlation is no AR(1) error to inflate for
     std = std_white * inflate
     dscale = np.where(std_white > 0, std_white, 1.0)
     corr = cov / np.outer(dscale, dscale)
@@ -488,7 +491,6 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
     fits = {"fit": {**nrmse(y[:n_fit], yhat[:n_fit]), "t_s": [float(data.t[0]), float(data.t[n_fit - 1])]}}
     if n_fit < n:
         fits["validation"] = {**nrmse(y[n_fit:], yhat[n_fit:]), "t_s": [float(data.t[n_fit]), float(data.t[-1])]}
-    white = whiteness(r, quantization_step(y[:n_fit]), scale=float(np.std(y[:n_fit])))
     white["std_factor"] = inflate
     causes = servo_causes(friction, stiction, delay)
     warns = residual_warnings(white, inflate, causes)

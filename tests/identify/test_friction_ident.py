@@ -459,6 +459,7 @@ def test_delay_with_stiction_finds_the_true_minimum(noisy):
     if not noisy:   # an exact fit (residual rms <= 1e-9 of the signal's): its rounding residual is no model error
         assert f.residuals["rms"] <= 1e-9 * np.std(f.y[:f.n_fit]) and f.residuals["exact"]
         assert not any("not white" in w for w in f.warnings)
+        assert f.residuals["std_factor"] == 1.0 and not any("static_v is poorly determined" in w for w in f.warnings)
 
 
 def test_servo_config_compensates_the_identified_friction(tmp_path, monkeypatch, coulomb_log):
