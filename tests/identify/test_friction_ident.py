@@ -107,6 +107,19 @@ def test_white_residuals_give_no_whiteness_warning():
     assert abs(f.parameters["K"] - K) <= 2e-3 * K
 
 
+def test_an_exact_fit_is_not_a_systematic_error():
+    """The rule: a residual at most 1e-9 of the signal's rms (about its mean) is an exact fit; however correlated,
+    no whiteness warning; 1e-7 of it is not exact and warns."""
+    from fopid.runtime.identify.diagnose import residual_warnings
+    from fopid.runtime.identify.stats import systematic
+
+    smooth = np.sin(np.linspace(0.0, 20.0, 2000))              # lag-1 autocorrelation ~1
+    for size, exact in ((1e-10, True), (1e-7, False)):
+        w = whiteness(size * smooth * math.sqrt(2.0), scale=1.0)   # rms = size
+        assert not w["white"] and w["exact"] is exact and systematic(w) is not exact
+        assert (residual_warnings(w, 1.0, "x") == []) is exact
+
+
 def test_ljung_box_against_a_direct_computation():
     rng = np.random.default_rng(0)
     e = np.empty(400)
@@ -416,3 +429,106 @@ def test_cli_bad_friction_requests_are_one_line_errors(tmp_path, capsys):
     assert main(["identify", "servo", str(tmp_path / "still.csv"), "--friction", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fopid: error: data: column y1 changes on 0 samples")
+
+
+def _delay_rig(noisy):
+    """The trial's rig: K = 2, T = 0.05 s, F_c = 0.4 V, F_s = 0.6 V, one sample of delay at 1 kHz, steps then
+    slow ramps; noise-free and unquantized, or with 2e-4 rad jitter and a 4096-count encoder."""
+    rng = np.random.default_rng(5)
+    u = np.r_[multilevel(4000, rng), ramps(3000, rng)]
+    y = friction_servo(u, H, 2.0, 0.05, 0.4, 0.6, delay_samples=1, sub=50,
+                       noise=2e-4 if noisy else 0.0, counts=4096 if noisy else 0)
+    return _data(u, y)
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_delay_with_stiction_finds_the_true_minimum(noisy):
+    """--delay --friction --stiction on the trial's rig: the delay grid fits (T, F_c) at every delay and is redone
+    with the found breakaway, so the delay is the true one sample (0.01 sample noise-free, 0.1 noisy), K, T, F_c
+    within 0.1 % noise-free (0.5 % noisy); F_s moves the breakaway only at whole samples (a staircase cost
+    whose step is the ramps' rise per sample: a fine grid then Brent): within 0.1 % (0.5 % noisy). Before the fix: delay 2 or
+    4 samples, T -2.6 %."""
+    f = identify_servo(_delay_rig(noisy), delay=True, friction=True, stiction=True)
+    p = f.parameters
+    assert abs(f.delay_s / H - 1.0) <= (0.1 if noisy else 0.01)
+    tol = 5e-3 if noisy else 1e-3
+    for name, true in (("K", 2.0), ("T", 0.05), ("coulomb_v", 0.4)):
+        assert abs(p[name] - true) <= tol * true, name
+    assert abs(p["static_v"] - 0.6) <= (5e-3 if noisy else 1e-3) * 0.6
+    assert not any("delay_s ended" in w for w in f.warnings)
+    if not noisy:   # an exact fit (residual rms <= 1e-9 of the signal's): its rounding residual is no model error
+        assert f.residuals["rms"] <= 1e-9 * np.std(f.y[:f.n_fit]) and f.residuals["exact"]
+        assert not any("not white" in w for w in f.warnings)
+        assert f.residuals["std_factor"] == 1.0 and not any("static_v is poorly determined" in w for w in f.warnings)
+
+
+def test_servo_config_compensates_the_identified_friction(tmp_path, monkeypatch, coulomb_log):
+    """identify servo --friction: config.toml's controller carries controller.friction_compensation (F_c from
+    [friction]), report.md says so, and fopid simulate of it from another folder ends nearer the step (|e_ss|)
+    than the same config without it."""
+    from fopid.runtime.cli import main
+
+    u, y = coulomb_log
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    out = tmp_path / "out"
+    assert main(["identify", "servo", str(tmp_path / "log.csv"), "--delay", "--friction", "--out", str(out)]) == 0
+    text = (out / "config.toml").read_text()
+    cfg = tomllib.loads(text)
+    ff = cfg["controller"]["friction_compensation"]
+    assert ff["error_time_s"] > 0 and cfg["friction"]["coulomb_v"][0] == pytest.approx(FC, rel=0.02)
+    assert "controller.friction_compensation" in (out / "report.md").read_text()
+    without = "\n".join(line for line in text.splitlines()
+                        if not line.startswith(("[controller.friction_compensation]", "error_time_s")))
+    assert "friction_compensation" not in without
+    (out / "plain.toml").write_text(without)
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    ess = {}
+    for name in ("config", "plain"):
+        assert main(["simulate", str(out / f"{name}.toml"), "--out", str(tmp_path / name)]) == 0
+        ess[name] = abs(json.loads((tmp_path / name / "metrics.json").read_text())["joints"][0]["steady_state_error_rad"])
+    assert ess["config"] < 0.8 * ess["plain"]
+
+
+def test_quantization_is_seen_in_a_log_printed_with_9_digits(tmp_path, coulomb_log):
+    """A 4096-count encoder's log, 20 rad from the encoder's zero, printed with 9 significant digits (each count
+    rounded by up to 5e-10 of 20 rad = 3e-5 of a step): the lattice is found (the step within 1e-6), and the
+    friction fit's whiteness verdict names the quantization, not a systematic error."""
+    from fopid.runtime.identify.data import read_csv
+
+    u, y = coulomb_log
+    q = 2 * math.pi / 4096
+    y20 = y + 13037 * q                       # whole counts: still on the lattice
+    path = tmp_path / "log9.csv"
+    path.write_text("t,u1,y1\n" + "".join(f"{k * H:.9g},{a:.9g},{b:.9g}\n" for k, (a, b) in enumerate(zip(u, y20))))
+    data = read_csv(path)
+    assert np.abs(data.y[:, 0] - y20).max() > 1e-6 * q   # the printing did move the counts off the lattice
+    assert quantization_step(data.y[:, 0]) == pytest.approx(q, rel=1e-6)
+    f = identify_servo(data, delay=True, friction=True)
+    assert f.residuals["quantization_step"] == pytest.approx(q, rel=1e-6)
+    assert not any("systematic" in w for w in f.warnings)
+
+
+def test_report_says_missing_figures_in_words(tmp_path, capsys):
+    """report.md and the console: a static friction on its lower bound F_c has its missing std said in words (no
+    "n/a"), and a Ljung-Box p-value below 1e-300 reads "p < 1e-300" (no "p = < 1e-300")."""
+    import re
+
+    from fopid.runtime.cli import main
+
+    u, y = _log_small()                      # Coulomb only: F_s ends on F_c
+    write_csv(tmp_path / "log.csv", np.arange(u.size) * H, u, y)
+    texts = []
+    for args, name in ((["--delay", "--friction", "--stiction"], "stiction"), ([], "linear")):
+        assert main(["identify", "servo", str(tmp_path / "log.csv"), *args, "--out", str(tmp_path / name)]) == 0
+        texts.append((tmp_path / name / "report.md").read_text())
+    cap = capsys.readouterr()
+    stiction, linear = texts
+    res = json.loads((tmp_path / "stiction" / "identified.json").read_text())
+    assert res["friction"]["static_search"]["on_bound"] == "lower"
+    assert res["std"]["static_v"] is None and "std not available (F_s on its lower bound F_c)" in stiction
+    assert json.loads((tmp_path / "linear" / "identified.json").read_text())["residuals"]["ljung_box"]["p_value"] < 1e-300
+    assert "p < 1e-300" in linear
+    for text in (stiction, linear, cap.out + cap.err):
+        assert not re.search(r"n/a|= <", text)
