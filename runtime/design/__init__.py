@@ -34,7 +34,8 @@ class DesignError(ValueError):
     PI^nu rule); the message names the option or the equation."""
 
 __getattr__ = lazy_names(__name__, {'design_spec': 'search', 'tune_spec': 'report', 'compare_families': 'compare',
-                                    'design_piv': 'loop_shaping', 'design_freq': 'frequency'})
+                                    'design_piv': 'loop_shaping', 'design_freq': 'frequency',
+                                    'DesignPlant': 'frequency', 'Spec': 'frequency', 'FreqDesign': 'frequency'})
 __all__ = ['DesignError', 'OBJECTIVES', 'DESIGN_COMMAND_LIMITS', 'DEFAULT_FAMILIES', 'NOISE_STD_RAD', 'DEFAULT_BUDGET', 'DEFAULT_TIME_LIMIT_S',
            'DEFAULT_COMPARE_BUDGET', 'design_spec', 'tune_spec',
-           'compare_families', 'design_piv', 'design_freq']
+           'compare_families', 'design_piv', 'design_freq', 'DesignPlant', 'Spec', 'FreqDesign']

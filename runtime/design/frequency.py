@@ -189,9 +189,21 @@ def _finite(name: str, v, lo=None, hi=None, lo_open=True, hi_open=False, unit=""
 
 @dataclass(frozen=True)
 class Spec:
-    """A Monje-Vinagre specification: crossover ``wc`` [rad/s], phase margin ``pm_deg`` [deg], flat phase,
-    and the optional bounds |T(j w)| <= ``t_db`` [dB] for w >= ``wt`` [rad/s], |S(j w)| <= ``s_db`` [dB]
-    for w <= ``ws`` [rad/s]."""
+    """A Monje-Vinagre specification of the open loop L = C P.
+
+    Parameters
+    ----------
+    wc : float
+        The gain crossover frequency [rad/s], 1e-6 .. 1e6.
+    pm_deg : float
+        The phase margin there [deg], 0 .. 180 (excluded).
+    flat : bool
+        Flat phase at ``wc`` (d arg L / d w = 0: iso-damping).
+    t_db, wt : float, optional
+        |T(j w)| <= ``t_db`` [dB] for w >= ``wt`` [rad/s] (noise rejection); both or neither.
+    s_db, ws : float, optional
+        |S(j w)| <= ``s_db`` [dB] for w <= ``ws`` [rad/s] (disturbance rejection); both or neither.
+    """
 
     wc: float
     pm_deg: float
@@ -250,7 +262,19 @@ class DesignPlant:
         P(j w) = G(j w) (1 - e^{-j w h})/(j w h) e^{-j w d h}
 
     (the hold and the computation delay; the first harmonic of the sampled loop, valid below the
-    Nyquist frequency pi/h). Published designs leave both out; ``period=None`` does too."""
+    Nyquist frequency pi/h). Published designs leave both out; ``period=None`` does too.
+
+    Parameters
+    ----------
+    G : FOTF
+        The plant, u [V] -> y [rad].
+    period : float, optional
+        The sampling period h [s]; None: a continuous loop.
+    delay_samples : int
+        The I/O delay d in samples (1: the computation delay of ``io.delay``).
+    label : str
+        The plant's name in reports.
+    """
 
     G: FOTF
     period: float | None = None
@@ -768,7 +792,23 @@ class Infeasible(DesignError):
 
 @dataclass
 class FreqDesign:
-    """A design: the gains, every condition's verdict (:func:`evaluate`), the search's statistics."""
+    """A design: the gains, every condition's verdict (:func:`evaluate`), the search's statistics.
+
+    Parameters
+    ----------
+    plant : DesignPlant
+        What the controller was designed for.
+    spec : Spec
+        The specification asked for.
+    gains : Gains
+        The controller's gains and orders.
+    evaluation : dict
+        Every condition's target, achieved value and verdict, the margins and the peaks.
+    search : dict
+        The search's statistics (evaluations, feasible points).
+    prefer : str
+        The criterion among feasible points (``flatness``, ``ms`` or ``gm``).
+    """
 
     plant: DesignPlant
     spec: Spec
