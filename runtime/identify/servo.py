@@ -77,6 +77,11 @@ MIN_MOVING_SAMPLES = 50
 GRID_EVALUATIONS = 60
 #: --stiction with --delay: rounds of (delay grid with the found F_s, joint fit, F_s search), at most.
 STICTION_ROUNDS = 3
+#: Whole-sample delays on each side of the fit's that the friction model is fitted at too, the lowest residual
+#: kept (the grid holds some parameters, and its best delay can be off by one or two).
+NEIGHBOUR_DELAYS = 2
+#: With --stiction, rounds of (joint fit, static search) at the winning delay, at most.
+NEIGHBOUR_ROUNDS = 3
 #: Times the delay's refinement window may move when the delay ends on one of its edges.
 MAX_DELAY_WALKS = 3
 
@@ -443,6 +448,11 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
                 nfev += extra
                 if abs(float(sol.x[di]) - tau_before) <= 0.01 * h:
                     break
+    if friction and delay:
+        # the grid's delay is fitted with some parameters held; the whole model's fit at the neighbouring whole
+        # delays decides (NEIGHBOUR_DELAYS each side, every parameter free in a window of one sample)
+        sol, static, extra = _neighbour_delays(problem, sol, static, lo, hi, h, max_delay, stiction, u_max)
+        nfev += extra
     x, yhat = problem.full(sol.x)
     if not x[0] > 0:
         raise FitError(f"the fit gives K = {x[0]:.4g} <= 0: the log shows no motion in the input's direction "
@@ -520,6 +530,47 @@ def identify_servo(data: Data, joint: int = 0, fractional: bool = False, delay: 
                     corr.tolist(), {"K": K0, "T": T0, **({"delay_s": tau0} if delay else {}),
                                     **({"coulomb_v": Fc0} if friction else {})}, nfev,
                     sol.message, math.sqrt(s2), data.t, y, u, yhat, n_fit, grid, finfo, white, warns, fric_info)
+
+
+def _neighbour_delays(problem: _Problem, sol, static, lo, hi, h: float, max_delay: int, stiction: bool, u_max: float):
+    """The friction model's fit with its delay started at each whole sample within NEIGHBOUR_DELAYS of the
+    fit's (a window of one sample each, every parameter free; with --stiction the static friction searched
+    again at each, since its staircase and the delay trade off): the lowest residual wins; (solution,
+    static, evaluations). ``lo``, ``hi`` and ``problem.static_excess`` are left at the winner's."""
+    di = problem.znames.index("delay_s")
+    cost = lambda z: float(np.sum(problem.residuals(z) ** 2))  # noqa: E731
+    excess0 = problem.static_excess
+    best = (cost(sol.x), sol, static, (lo[di], hi[di]), excess0)
+    nfev = 0
+    d0 = int(round(float(sol.x[di]) / h))
+    for d in range(max(0, d0 - NEIGHBOUR_DELAYS), min(max_delay, d0 + NEIGHBOUR_DELAYS) + 1):
+        if abs(d * h - float(sol.x[di])) < 0.5 * h:
+            continue  # the fit's own sample
+        lo_d, hi_d = list(lo), list(hi)
+        lo_d[di], hi_d[di] = max(0.0, (d - 0.5) * h), (d + 0.5) * h
+        z0 = np.array(sol.x, float)
+        z0[di] = d * h
+        problem.static_excess = excess0
+        s_d = _fit(problem, z0, lo_d, hi_d)
+        nfev += int(s_d.nfev)
+        st_d = static
+        if stiction:
+            s_d, st_d, extra = _static_search(problem, s_d, lo_d, hi_d, u_max)
+            nfev += extra
+        c = cost(s_d.x)
+        if c < best[0]:
+            best = (c, s_d, st_d, (lo_d[di], hi_d[di]), problem.static_excess)
+    _, sol, static, (lo[di], hi[di]), problem.static_excess = best
+    if stiction:
+        for _ in range(NEIGHBOUR_ROUNDS):  # the winner's parameters and static friction refined in turn
+            before = cost(sol.x)
+            s2 = _fit(problem, sol.x, lo, hi)
+            s2, st2, extra = _static_search(problem, s2, lo, hi, u_max)
+            nfev += int(s2.nfev) + extra
+            if not cost(s2.x) < before:
+                break
+            sol, static = s2, st2
+    return sol, static, nfev
 
 
 def _walk_delay(problem: _Problem, sol, lo, hi, h: float, max_delay: int):

@@ -532,3 +532,32 @@ def test_report_says_missing_figures_in_words(tmp_path, capsys):
     assert "p < 1e-300" in linear
     for text in (stiction, linear, cap.out + cap.err):
         assert not re.search(r"n/a|= <", text)
+
+
+@pytest.mark.slow
+def test_delay_with_stiction_is_exact_on_a_ten_second_log_inside_the_model_class():
+    """The second fresh-clone trial's log, rebuilt by the independent rig (friction_rig.py): 10 s at 1 kHz,
+    steps at several levels then slow ramps, noise-free, K = 2, T = 0.05 s, F_c = 0.4 V, F_s = 0.6 V and one
+    sample of delay. The grid held some parameters and ended at 2 samples; the neighbouring delays' whole
+    fits (runtime/identify/servo.py, _neighbour_delays) find the exact minimum."""
+    import numpy as np
+
+    from fopid.runtime.identify.data import Data
+    from fopid.runtime.identify.servo import identify_servo
+    from friction_rig import friction_servo
+
+    h, n = 1e-3, 10000
+    t = np.arange(n) * h
+    u, k = np.zeros(n), 0
+    for level in (1.5, -1.0, 2.5, -2.0, 0.9, -3.0, 1.2, -0.8):  # steps of several levels, rests between
+        u[k:k + 400] = level
+        k += 700
+    for sgn in (1, -1):  # slow ramps from rest through the breakaway
+        u[k:k + 1200] = sgn * np.linspace(0.0, 1.0, 1200)
+        k += 1500
+    y = friction_servo(u, h, 2.0, 0.05, 0.4, 0.6, delay_samples=1, counts=0)
+    fit = identify_servo(Data(t, u[:, None], y[:, None], h, "rig"), delay=True, friction=True, stiction=True)
+    p = fit.parameters
+    assert abs(fit.delay_s / h - 1.0) < 0.01
+    for key, truth in (("K", 2.0), ("T", 0.05), ("coulomb_v", 0.4), ("static_v", 0.6)):
+        assert abs(p[key] / truth - 1.0) < 1e-3, (key, p[key])
