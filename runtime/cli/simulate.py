@@ -50,8 +50,12 @@ def simulate_to(config: Path, out: Path, runtime: str = "python") -> int:
         spec = m["specification"]
         why = ", ".join(k for k, c in spec.items() if k != "meets_specification" and c["holds"] is False)
         na = [k for k, c in spec.items() if k != "meets_specification" and c.get("applicable") is False]
-        print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f', '%')}, rise {fmt(m['rise_time_s'], '.3f', 's')}, "
-              f"settling {fmt(m['settling_time_s'], '.3f', 's')}, e_ss {fmt(m['steady_state_error_rad'], '.2e', units[j])}, "
+        # a step that never settles (or never reaches 10/90 %) says so; "n/a" stays for a joint without a step
+        settling = ("not within the run" if m["settling_time_s"] is None and not na
+                    else fmt(m["settling_time_s"], ".3f", "s"))
+        rise = "not reached" if m["rise_time_s"] is None and not na else fmt(m["rise_time_s"], ".3f", "s")
+        print(f"  joint {j + 1}: overshoot {fmt(m['overshoot_pct'], '.2f', '%')}, rise {rise}, "
+              f"settling {settling}, e_ss {fmt(m['steady_state_error_rad'], '.2e', units[j])}, "
               f"peak command {fmt(m['peak_command_v'], '.2f', volts)}, applied {fmt(m['peak_applied_v'], '.2f', volts)}, "
               "spec " + ("met" if spec["meets_specification"] else f"NOT met ({why})")
               + (f"; not applicable: {', '.join(na)} (no step: the reference ends where it starts)" if na else ""))

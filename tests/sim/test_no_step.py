@@ -117,3 +117,23 @@ def test_a_joint_held_at_its_pose_in_a_step_config_has_its_step_clauses_not_appl
     ess = held["specification"]["steady_state_error_rad"]
     assert ess["holds"] == (abs(held["steady_state_error_rad"]) <= 1e-3)
     assert held["specification"]["meets_specification"] == ess["holds"]
+
+
+def test_a_step_that_never_settles_says_so_on_the_console(tmp_path, capsys):
+    """The second trial found "settling n/a" printed for a step that does not settle within the run,
+    where report.md says "not within the run": the console says the same (n/a stays for no step)."""
+    from fopid.runtime.cli import main
+    from fopid.runtime.sim.shipped import shipped_config
+    from fopid.runtime.sim.tomlfile import load_toml
+    from fopid.runtime.sim.config_writer import write_config
+
+    data = load_toml(shipped_config("rojas_fopd"), "config")
+    data["experiment"]["duration"] = 0.05  # 50 ms: no joint settles within 2 % of a 0.5 rad step
+    data["experiment"]["model"] = "rojas3dof"  # the shipped model, by name
+    cfg = tmp_path / "short.toml"
+    write_config(cfg, data, "a run too short to settle")
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o")]) in (0, 3)
+    printed = capsys.readouterr().out
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert all(j["settling_time_s"] is None for j in m["joints"])
+    assert printed.count("settling not within the run") == 3 and "settling n/a" not in printed
