@@ -30,6 +30,7 @@ import numpy as np
 from fopid.generated import metrics as gm
 
 from . import DESIGN_COMMAND_LIMITS, DesignError
+from ..sim.numtext import num
 from ..sim.spec import CLAUSES, Specification
 from ..sim.verdicts import Criterion, judge
 
@@ -103,7 +104,7 @@ def command_verdicts(j: int, label: str, cs: dict | None, nyq: float | None, a: 
             c = CLAUSES[key]
             v = rig.get(key)
             row = judge(f"joint {k}: the {label}'s command on the rig {what.format(lim)} ({key})",
-                        f"{c.text} {_g(v)} {c.unit}" + (f" (threshold {step_v:g} V)" if key == "chatter_pct" else ""),
+                        f"{c.text} {num(v, '.3g', c.unit)}" + (f" (threshold {step_v:g} V)" if key == "chatter_pct" else ""),
                         v, Criterion(key, c.op, lim, c.unit))
             rows.append({**row, "clause": key, "joint": k})
     if cs is not None:
@@ -124,9 +125,6 @@ def command_verdicts(j: int, label: str, cs: dict | None, nyq: float | None, a: 
 def rig_failures(verdicts: list[dict]) -> list[str]:
     """The rig clauses (chatter_pct, command_noise_v_rms) that do not hold among a design's verdict rows,
     as 'joint K: clause value > limit unit' (what makes ``tune freq`` and ``tune relay`` exit 3)."""
-    return [f"joint {v['joint']}: {v['clause']} {_g(v['value'])} > {v['criterion'].rsplit(' ', 2)[1]} "
+    return [f"joint {v['joint']}: {v['clause']} {num(v['value'], '.3g')} > {v['criterion'].rsplit(' ', 2)[1]} "
             f"{CLAUSES[v['clause']].unit}" for v in verdicts if v.get("clause") and v["verdict"] != "holds"]
 
-
-def _g(v) -> str:
-    return "n/a" if v is None else f"{v:.3g}"

@@ -25,6 +25,7 @@ from ..sim.config import parse_experiment
 from ..sim.friction import friction_of
 from ..sim.hunting import run_hunting
 from ..sim.kernel import run_kernel
+from ..sim.numtext import num
 from ..sim.metrics import run_metrics
 from ..sim.verdicts import Criterion, all_of, judge
 
@@ -105,8 +106,6 @@ def _diff(a, b):
     return None if a is None or b is None else a - b
 
 
-def _g(v, f=".3g"):
-    return "n/a" if v is None else format(v, f)
 
 
 def friction_claims(fo: str, a: dict, io: str, b: dict) -> list[dict]:
@@ -119,12 +118,12 @@ def friction_claims(fo: str, a: dict, io: str, b: dict) -> list[dict]:
     track = (_diff(a["worst_tracking_rms_rad"], b["worst_tracking_rms_rad"]),
              Criterion("worst trapezoid tracking RMS FO - IO", "<", 0.0, "rad"))
     thr = a["joints"][0]["threshold_rad"]
-    m_e = f"worst |e_ss|: {fo} {_g(a['worst_abs_e_ss_rad'])} rad, {io} {_g(b['worst_abs_e_ss_rad'])} rad"
+    m_e = f"worst |e_ss|: {fo} {num(a['worst_abs_e_ss_rad'], '.3g', 'rad')}, {io} {num(b['worst_abs_e_ss_rad'], '.3g', 'rad')}"
     m_h = (f"joints hunting (> {thr:.3g} rad, {len(a['joints'])} joints): {fo} {a['hunting_joints']}, {io} "
-           f"{b['hunting_joints']}; worst amplitude {fo} {_g(a['worst_hunting_amplitude_rad'])} rad, {io} "
-           f"{_g(b['worst_hunting_amplitude_rad'])} rad")
+           f"{b['hunting_joints']}; worst amplitude {fo} {num(a['worst_hunting_amplitude_rad'], '.3g', 'rad')}, {io} "
+           f"{num(b['worst_hunting_amplitude_rad'], '.3g', 'rad')}")
     m_t = (f"worst tracking RMS on the trapezoid (v_max {TRAPEZOID['v_max']:g} rad/s, a_max {TRAPEZOID['a_max']:g} "
-           f"rad/s^2): {fo} {_g(a['worst_tracking_rms_rad'])} rad, {io} {_g(b['worst_tracking_rms_rad'])} rad")
+           f"rad/s^2): {fo} {num(a['worst_tracking_rms_rad'], '.3g', 'rad')}, {io} {num(b['worst_tracking_rms_rad'], '.3g', 'rad')}")
     return [
         judge(f"{fo} has a smaller steady-state error than {io} on the friction rig", m_e, e_ss[0], e_ss[1]),
         judge(f"{fo} hunts no more than {io} on the friction rig", m_h, hunt[0], hunt[1]),
@@ -141,8 +140,8 @@ def friction_table(rows: dict) -> list[str]:
              "trapezoid tracking RMS / max [rad] |", "|---|---|---|---|---|---|---|"]
     for label, f in rows.items():
         for j, m in enumerate(f["joints"]):
-            lines.append(f"| {label} | {j + 1} | {_g(m['steady_state_error_rad'], '.2e')} | "
-                         f"{_g(m['limit_cycle_amplitude_rad'], '.2e')} | {_g(m['limit_cycle_period_s'], '.3g')} | "
-                         f"{'yes' if m['hunting'] else 'no'} | {_g(m['tracking_rms_rad'], '.2e')} / "
-                         f"{_g(m['tracking_max_rad'], '.2e')} |")
+            lines.append(f"| {label} | {j + 1} | {num(m['steady_state_error_rad'], '.2e')} | "
+                         f"{num(m['limit_cycle_amplitude_rad'], '.2e')} | {num(m['limit_cycle_period_s'], '.3g')} | "
+                         f"{'yes' if m['hunting'] else 'no'} | {num(m['tracking_rms_rad'], '.2e')} / "
+                         f"{num(m['tracking_max_rad'], '.2e')} |")
     return lines
