@@ -42,6 +42,8 @@ PYTHON = sys.executable
 #: The tests that cover a module (module path relative to the root -> test paths); a module not listed
 #: needs --tests.
 COVERING = {
+    "runtime/sim/hunting.py": ["tests/sim/test_hunting.py", "tests/reproduce/test_friction_verdicts.py"],
+    "runtime/fo/sampled.py": ["tests/design/test_nyquist_bands.py"],
     "runtime/lti/freq.py": ["tests/lti/test_lti_freq.py", "tests/lti/test_lti_crossovers.py",
                             "tests/lti/test_hostile_analysis.py"],
     "runtime/design/frequency.py": ["tests/design/test_frequency.py", "tests/design/test_sampled_hold.py",

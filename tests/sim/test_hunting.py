@@ -54,3 +54,25 @@ def test_one_period_is_not_a_sustained_cycle():
 def test_bad_input_names_the_argument(kw, key):
     with pytest.raises(ValueError, match=key):
         limit_cycle(np.arange(10.0), np.zeros(10), **kw)
+
+
+def test_three_up_crossings_are_two_periods_and_the_window_is_the_last_half():
+    # the window (the last half) holds 2.4 periods of -cos: up-crossings at 0.29, 1.29 and 2.29 periods,
+    # two whole periods between them: the fewest that count as a sustained cycle
+    P = 0.5
+    t = np.arange(-2.4 * P, 2.4 * P + T / 2, T)
+    lc = limit_cycle(t, -1e-3 * np.cos(2 * np.pi * t / P), threshold_rad=1e-4)
+    assert lc["limit_cycle_period_s"] == pytest.approx(P, abs=2 * T)
+    assert lc["window_s"] == pytest.approx(2.4 * P, abs=T)
+    t2 = t[t <= 2.2 * P]  # two up-crossings only (0.29 and 1.29 periods into a window of 2.2): no period
+    assert limit_cycle(t2, -1e-3 * np.cos(2 * np.pi * t2 / P), threshold_rad=1e-4)["limit_cycle_period_s"] is None
+
+
+def test_an_amplitude_at_the_threshold_is_not_hunting():
+    a = 2.0 ** -10  # exact in binary: the balanced square wave's amplitude is a to the bit
+    t = np.arange(0, 4.0, T)
+    e = np.where((np.arange(t.size) // 50) % 2 == 0, a, -a)
+    lc = limit_cycle(t, e, threshold_rad=a)
+    assert lc["limit_cycle_amplitude_rad"] == a and lc["limit_cycle_period_s"] == pytest.approx(0.1, abs=2 * T)
+    assert lc["hunting"] is False
+    assert limit_cycle(t, e, threshold_rad=a * (1 - 1e-12))["hunting"] is True
